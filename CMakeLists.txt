@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.18)
+project(penumbra VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_C_FLAGS_RELEASE "-O2 -g")
+
+option(PN_WERROR "Treat warnings as errors" OFF)
+option(PN_ASAN "Build with AddressSanitizer and UBSan" OFF)
+
+set(PN_WARNINGS -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion
+    -Wswitch-enum -Wmissing-prototypes -Wno-sign-conversion)
+if(PN_WERROR)
+  list(APPEND PN_WARNINGS -Werror)
+endif()
+if(PN_ASAN)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+find_package(embree 3 REQUIRED)
+pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)
+pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+find_package(Threads REQUIRED)
+
+file(GLOB PN_SOURCES CONFIGURE_DEPENDS
+  src/core/*.c src/scene/*.c src/shapes/*.c src/bsdfs/*.c src/emitters/*.c
+  src/textures/*.c src/accel/*.c src/render/*.c)
+
+add_library(penumbra ${PN_SOURCES})
+target_include_directories(penumbra PUBLIC include PRIVATE src)
+target_compile_options(penumbra PRIVATE ${PN_WARNINGS})
+# OpenEXR's pkg-config entry names the C++ libraries; penumbra only uses the C
+# core library (OpenEXRCore), so link that one directly.
+target_include_directories(penumbra PRIVATE ${OPENEXR_INCLUDE_DIRS})
+target_link_libraries(penumbra PUBLIC embree PkgConfig::EXPAT OpenEXRCore
+  PkgConfig::STB Threads::Threads m)
+
+add_executable(penumbra_cli cli/main.c)
+set_target_properties(penumbra_cli PROPERTIES OUTPUT_NAME penumbra)
+target_compile_options(penumbra_cli PRIVATE ${PN_WARNINGS})
+target_link_libraries(penumbra_cli PRIVATE penumbra)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

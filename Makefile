@@ -1,0 +1,37 @@
+# Thin wrapper over CMake. `make` builds into build/, `make test` runs ctest,
+# `make demo` renders the built-in scene, `make bench` runs the benchmarks,
+# `make asan` builds and tests with sanitizers into build-asan/.
+BUILD ?= build
+JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
+WERROR ?= 0
+CMAKE_FLAGS ?=
+
+.PHONY: all deps configure test demo bench asan clean
+
+all: configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+deps:
+	@scripts/install-deps
+
+configure: deps
+	@if [ ! -f $(BUILD)/CMakeCache.txt ]; then \
+	  cmake -S . -B $(BUILD) -DPN_WERROR=$(if $(filter 1,$(WERROR)),ON,OFF) $(CMAKE_FLAGS); \
+	else \
+	  cmake $(BUILD) -DPN_WERROR=$(if $(filter 1,$(WERROR)),ON,OFF) > /dev/null; \
+	fi
+
+test: all
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+demo: all
+	$(BUILD)/penumbra demo
+
+bench: all
+	$(BUILD)/bench_primal
+
+asan:
+	$(MAKE) BUILD=build-asan CMAKE_FLAGS="-DPN_ASAN=ON -DCMAKE_BUILD_TYPE=Debug" test
+
+clean:
+	rm -rf $(BUILD) build-asan

@@ -1,0 +1,184 @@
+/*
+ * penumbra: a differentiable physically based renderer.
+ *
+ * This header is the whole public interface and its manual. The command-line
+ * tool uses nothing else.
+ *
+ * Conventions
+ * - Every fallible call returns a pn_status. On failure a human-readable
+ *   message (with file:line:column for scene errors) is kept on the context
+ *   and returned by pn_context_message() until the next failing call.
+ * - Inputs are copied unless a function says it borrows them. Outputs go into
+ *   caller-provided buffers. Objects returned through `**out` are owned by the
+ *   caller and released with the matching _destroy function.
+ * - Thread safety: a pn_context and the scenes loaded through it may be used
+ *   from one thread at a time. Distinct contexts are independent (the library
+ *   has no global state). A render uses the context's worker threads itself.
+ * - Images are linear RGB, float32, row-major with the top row first,
+ *   3 floats per pixel (width * height * 3 in all).
+ * - Determinism: a render with a given seed and sample count is bit-identical
+ *   whatever the thread count.
+ */
+#ifndef PENUMBRA_H
+#define PENUMBRA_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define PN_VERSION_MAJOR 0
+#define PN_VERSION_MINOR 1
+#define PN_VERSION_PATCH 0
+
+/* Status codes. PN_OK is zero; every other value is an error. */
+typedef enum pn_status {
+    PN_OK = 0,
+    PN_ERROR_INVALID_ARGUMENT, /* a NULL pointer, an out-of-range option */
+    PN_ERROR_IO,               /* a file could not be opened, read or written */
+    PN_ERROR_PARSE,            /* malformed XML, OBJ, PLY or image file */
+    PN_ERROR_SCENE,            /* well-formed but invalid scene (unknown plugin, bad property, NaN vertex, ...) */
+    PN_ERROR_OUT_OF_MEMORY,
+    PN_ERROR_UNSUPPORTED,      /* valid Mitsuba input outside penumbra's subset */
+    PN_ERROR_CANCELLED,        /* the progress callback asked to stop */
+    PN_ERROR_INTERNAL
+} pn_status;
+
+/* A short constant name for a status ("ok", "parse error", ...). Never NULL. */
+const char *pn_status_string(pn_status status);
+
+/* ---- context ------------------------------------------------------------ */
+
+typedef struct pn_context pn_context;
+
+/* Progress callback: called from the rendering thread that completes work, at
+ * most a few hundred times per render, with the fraction done in [0, 1] and
+ * the name of the phase ("render"). Calls are serialised (never concurrent).
+ * Return non-zero to cancel the render (it then fails with PN_ERROR_CANCELLED). */
+typedef int (*pn_progress_fn)(void *user, const char *phase, double fraction);
+
+/* Creates a context. `threads` <= 0 uses every available core.
+ * Returns PN_ERROR_OUT_OF_MEMORY or PN_OK; *out is NULL on failure. */
+pn_status pn_context_create(int threads, pn_context **out);
+/* Releases the context. Scenes loaded through it must be destroyed first. NULL is ignored. */
+void pn_context_destroy(pn_context *ctx);
+/* The message of the last failing call on this context ("" if none). The string
+ * is owned by the context and valid until the next call on it. */
+const char *pn_context_message(const pn_context *ctx);
+/* Number of worker threads the context renders with (>= 1). */
+int pn_context_threads(const pn_context *ctx);
+/* Installs (or, with fn = NULL, removes) the progress callback. `user` is borrowed. */
+void pn_context_set_progress(pn_context *ctx, pn_progress_fn fn, void *user);
+
+/* ---- scenes --------------------------------------------------------------- */
+
+typedef struct pn_scene pn_scene;
+
+/* A `-D name=value` definition that overrides a <default> of the scene file. */
+typedef struct pn_define {
+    const char *name;
+    const char *value;
+} pn_define;
+
+/* Loads a Mitsuba 3 XML scene (the subset described in docs/scene-format.md).
+ * Relative file names inside it resolve against the scene file's folder.
+ * `defines` may be NULL when `define_count` is 0.
+ * Errors: PN_ERROR_IO (missing file), PN_ERROR_PARSE (malformed XML or mesh),
+ * PN_ERROR_SCENE / PN_ERROR_UNSUPPORTED (invalid or unsupported content); the
+ * message names the file, line, column and element. The scene is committed
+ * (ready to render) on success. */
+pn_status pn_scene_load_file(pn_context *ctx, const char *path, const pn_define *defines,
+                             size_t define_count, pn_scene **out);
+/* As pn_scene_load_file, from an in-memory XML string. Relative file names
+ * resolve against `base_dir` (NULL: the working directory). Messages name the
+ * file as "<string>". */
+pn_status pn_scene_load_string(pn_context *ctx, const char *xml, const char *base_dir,
+                               const pn_define *defines, size_t define_count, pn_scene **out);
+/* Builds a scene compiled into the library. Names: "demo" (a torus knot in
+ * front of a uniform area emitter, seen reflected in a rough conductor plane
+ * with GGX alpha = 0.005). Unknown names give PN_ERROR_INVALID_ARGUMENT. */
+pn_status pn_scene_load_builtin(pn_context *ctx, const char *name, pn_scene **out);
+/* Recomputes derived data (acceleration structure, light and area
+ * distributions, bounds) after the scene's parameters changed. Loading
+ * already commits. */
+pn_status pn_scene_commit(pn_context *ctx, pn_scene *scene);
+/* Releases a scene. NULL is ignored. */
+void pn_scene_destroy(pn_scene *scene);
+
+/* Summary figures of a scene. */
+typedef struct pn_scene_info {
+    uint32_t width, height;      /* film resolution */
+    uint32_t spp;                /* the sampler's sample_count */
+    uint64_t seed;               /* the sampler's seed */
+    uint32_t shape_count, bsdf_count, emitter_count, texture_count;
+    uint64_t triangle_count;     /* over all meshes */
+    const char *integrator;      /* "path", "direct", "prb_projective", "direct_projective" */
+    int max_depth;
+} pn_scene_info;
+
+/* Fills *info. Strings point into the scene and live as long as it. */
+pn_status pn_scene_get_info(const pn_scene *scene, pn_scene_info *info);
+
+typedef enum pn_object_kind { PN_OBJECT_SHAPE, PN_OBJECT_BSDF, PN_OBJECT_EMITTER, PN_OBJECT_TEXTURE } pn_object_kind;
+
+/* One object of the scene for listings: its id ("" when anonymous), its plugin
+ * type ("mesh", "sphere", "roughconductor", ...) and a one-line description.
+ * Strings live as long as the scene (the description until the next call of
+ * this function on the same scene). */
+typedef struct pn_object_desc {
+    const char *id;
+    const char *type;
+    const char *detail;
+} pn_object_desc;
+
+/* Describes object `index` (< the count in pn_scene_info) of the given kind. */
+pn_status pn_scene_describe(pn_scene *scene, pn_object_kind kind, uint32_t index, pn_object_desc *out);
+
+/* ---- rendering ---------------------------------------------------------- */
+
+/* Options of a render. Zero-initialise, then set what you need. */
+typedef struct pn_render_options {
+    uint32_t spp;        /* samples per pixel; 0 uses the scene's sampler sample_count */
+    uint64_t seed;       /* used when has_seed is non-zero, else the scene's sampler seed */
+    int has_seed;
+} pn_render_options;
+
+/* Renders the primal image with the scene's integrator into `rgb`, which must
+ * hold width * height * 3 floats (pn_scene_info). `options` may be NULL.
+ * Non-finite sample values are dropped and counted (pn_render_stats).
+ * Errors: PN_ERROR_INVALID_ARGUMENT, PN_ERROR_OUT_OF_MEMORY, PN_ERROR_CANCELLED. */
+pn_status pn_render(pn_context *ctx, const pn_scene *scene, const pn_render_options *options,
+                    float *rgb);
+
+/* Figures of the last render on this context. */
+typedef struct pn_render_stats {
+    double seconds;          /* wall-clock time of the render */
+    uint64_t samples;        /* camera samples traced */
+    uint64_t rays;           /* rays cast (closest-hit and shadow) */
+    uint64_t nonfinite;      /* samples dropped because they were NaN or infinite */
+} pn_render_stats;
+
+/* Copies the statistics of the last successful render on `ctx`. */
+void pn_context_render_stats(const pn_context *ctx, pn_render_stats *out);
+
+/* ---- images ------------------------------------------------------------- */
+
+/* Writes an image by file extension: .exr (float32 RGB), .png (sRGB, clamped),
+ * .pfm, .npy (float32, shape height x width x channels). `channels` is 1 or 3.
+ * Errors: PN_ERROR_IO, PN_ERROR_UNSUPPORTED (unknown extension). */
+pn_status pn_image_write(pn_context *ctx, const char *path, uint32_t width, uint32_t height,
+                         uint32_t channels, const float *data);
+/* Reads an image (.exr, .pfm, .npy, .png, .jpg, .hdr) as linear RGB float32.
+ * On success *data is allocated with malloc and owned by the caller
+ * (release with pn_free). 8-bit formats are decoded from sRGB. */
+pn_status pn_image_read(pn_context *ctx, const char *path, uint32_t *width, uint32_t *height,
+                        float **data);
+/* Releases memory the library allocated for the caller. NULL is ignored. */
+void pn_free(void *ptr);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

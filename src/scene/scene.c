@@ -1,0 +1,150 @@
+/* Scene containers: kind names, growable arrays, Mitsuba's defaults, release. */
+#include "scene/scene.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#define PN_NAME_ITEM(e, s) s,
+const char *const shape_kind_names[SHAPE_KIND_COUNT] = {PN_SHAPE_KINDS(PN_NAME_ITEM)};
+const char *const bsdf_kind_names[BSDF_KIND_COUNT] = {PN_BSDF_KINDS(PN_NAME_ITEM)};
+const char *const emitter_kind_names[EMITTER_KIND_COUNT] = {PN_EMITTER_KINDS(PN_NAME_ITEM)};
+const char *const integrator_kind_names[INTEGRATOR_KIND_COUNT] = {PN_INTEGRATOR_KINDS(PN_NAME_ITEM)};
+const char *const rfilter_kind_names[RFILTER_KIND_COUNT] = {PN_RFILTER_KINDS(PN_NAME_ITEM)};
+
+/* Appends one zeroed element of `size` bytes to *arr (length *count). */
+static int32_t grow(void **arr, uint32_t *count, size_t size)
+{
+    if (*count >= (uint32_t)INT32_MAX) return -1;
+    void *p = realloc(*arr, size * (*count + 1u));
+    if (!p) return -1;
+    *arr = p;
+    memset((char *)p + size * *count, 0, size);
+    return (int32_t)(*count)++;
+}
+
+int32_t scene_add_shape(scene *s)
+{
+    int32_t i = grow((void **)&s->shapes, &s->shape_count, sizeof(shape));
+    if (i >= 0) {
+        s->shapes[i].bsdf = PN_NONE;
+        s->shapes[i].emitter = PN_NONE;
+    }
+    return i;
+}
+int32_t scene_add_bsdf(scene *s) { return grow((void **)&s->bsdfs, &s->bsdf_count, sizeof(bsdf)); }
+int32_t scene_add_emitter(scene *s)
+{
+    int32_t i = grow((void **)&s->emitters, &s->emitter_count, sizeof(emitter));
+    if (i >= 0) {
+        s->emitters[i].shape = PN_NONE;
+        s->emitters[i].tex = PN_NONE;
+    }
+    return i;
+}
+int32_t scene_add_texture(scene *s) { return grow((void **)&s->textures, &s->texture_count, sizeof(texture)); }
+
+static tparam tconst(float v)
+{
+    tparam t;
+    t.value = v3s(v);
+    t.tex = PN_NONE;
+    return t;
+}
+
+void bsdf_set_defaults(bsdf *b, bsdf_kind kind)
+{
+    char *id = b->id;
+    memset(b, 0, sizeof *b);
+    b->id = id;
+    b->kind = kind;
+    b->reflectance = tconst(0.5f);
+    b->specular_reflectance = tconst(1.0f);
+    b->specular_transmittance = tconst(1.0f);
+    b->alpha = tconst(0.1f);
+    b->distribution = MICROFACET_BECKMANN;
+    b->sample_visible = true;
+    /* material "none": a perfect mirror, flagged by eta = k = 0 */
+    b->eta = v3s(0.0f);
+    b->k = v3s(0.0f);
+    b->ext_ior = 1.000277f; /* air */
+    b->int_ior = kind == BSDF_PLASTIC ? 1.49f : 1.5046f; /* polypropylene / bk7 */
+    b->nonlinear = false;
+}
+
+void emitter_set_defaults(emitter *e, emitter_kind kind)
+{
+    char *id = e->id;
+    memset(e, 0, sizeof *e);
+    e->id = id;
+    e->kind = kind;
+    e->radiance = tconst(1.0f);
+    e->intensity = v3s(1.0f);
+    e->irradiance = v3s(1.0f);
+    e->shape = PN_NONE;
+    e->tex = PN_NONE;
+    e->direction = v3(0.0f, 0.0f, 1.0f);
+    e->to_world = mat4_identity();
+    e->to_local = mat4_identity();
+    e->scale = 1.0f;
+}
+
+void sensor_set_defaults(sensor *c)
+{
+    memset(c, 0, sizeof *c);
+    c->to_world = mat4_identity();
+    c->fov = 39.597755f; /* Mitsuba's default 50 mm focal length on a 36 mm film, x axis */
+    c->fov_axis = 'x';
+    c->near_clip = 1e-2f;
+    c->far_clip = 1e4f;
+    c->width = 768;
+    c->height = 576;
+    c->rfilter = RFILTER_GAUSSIAN;
+    c->rfilter_stddev = 0.5f;
+    c->sample_border = false;
+    c->spp = 4;
+    c->seed = 0;
+}
+
+void integrator_set_defaults(integrator *it, integrator_kind kind)
+{
+    memset(it, 0, sizeof *it);
+    it->kind = kind;
+    it->max_depth = -1;
+    it->rr_depth = 5;
+    it->hide_emitters = false;
+    it->emitter_samples = 1;
+    it->bsdf_samples = 1;
+    it->sppc = it->sppp = it->sppi = -1;
+    memcpy(it->guiding, "octree", 7);
+    it->guiding_proj = true;
+    it->proj_seed_spp = -1;
+}
+
+void scene_clear(scene *s)
+{
+    for (uint32_t i = 0; i < s->shape_count; ++i) {
+        shape *sh = &s->shapes[i];
+        free(sh->id);
+        free(sh->positions);
+        free(sh->normals);
+        free(sh->texcoords);
+        free(sh->faces);
+        distrib1d_free(&sh->area_distrib);
+    }
+    for (uint32_t i = 0; i < s->bsdf_count; ++i) free(s->bsdfs[i].id);
+    for (uint32_t i = 0; i < s->emitter_count; ++i) {
+        free(s->emitters[i].id);
+        distrib2d_free(&s->emitters[i].env_distrib);
+    }
+    for (uint32_t i = 0; i < s->texture_count; ++i) {
+        free(s->textures[i].id);
+        free(s->textures[i].data);
+    }
+    free(s->shapes);
+    free(s->bsdfs);
+    free(s->emitters);
+    free(s->textures);
+    free(s->path);
+    distrib1d_free(&s->emitter_distrib);
+    memset(s, 0, sizeof *s);
+}

@@ -1,0 +1,195 @@
+/* The committed scene: plain arrays and structs that reference each other by
+ * index, never by pointer, so that the whole thing can be copied to another
+ * device unchanged. Built by the XML loader (scene/loader.c) or by code
+ * (scene/builtin.c), finished by scene_commit (derived data), then only read
+ * by the render passes. */
+#ifndef PN_SCENE_SCENE_H
+#define PN_SCENE_SCENE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "math/distrib.h"
+#include "math/vec.h"
+
+/* ---- kinds: one X-macro list per family generates the enum and names ---- */
+#define PN_SHAPE_KINDS(X) X(MESH, "mesh") X(SPHERE, "sphere")
+#define PN_BSDF_KINDS(X)                                                        \
+    X(DIFFUSE, "diffuse") X(CONDUCTOR, "conductor")                             \
+    X(ROUGHCONDUCTOR, "roughconductor") X(DIELECTRIC, "dielectric")             \
+    X(ROUGHDIELECTRIC, "roughdielectric") X(PLASTIC, "plastic")
+#define PN_EMITTER_KINDS(X)                                                     \
+    X(AREA, "area") X(CONSTANT, "constant") X(ENVMAP, "envmap")                 \
+    X(DIRECTIONAL, "directional") X(POINT, "point")
+#define PN_INTEGRATOR_KINDS(X)                                                  \
+    X(PATH, "path") X(DIRECT, "direct") X(PRB_PROJECTIVE, "prb_projective")     \
+    X(DIRECT_PROJECTIVE, "direct_projective")
+#define PN_RFILTER_KINDS(X) X(BOX, "box") X(TENT, "tent") X(GAUSSIAN, "gaussian")
+
+#define PN_ENUM_ITEM_SHAPE(e, s) SHAPE_##e,
+#define PN_ENUM_ITEM_BSDF(e, s) BSDF_##e,
+#define PN_ENUM_ITEM_EMITTER(e, s) EMITTER_##e,
+#define PN_ENUM_ITEM_INTEGRATOR(e, s) INTEGRATOR_##e,
+#define PN_ENUM_ITEM_RFILTER(e, s) RFILTER_##e,
+typedef enum shape_kind { PN_SHAPE_KINDS(PN_ENUM_ITEM_SHAPE) SHAPE_KIND_COUNT } shape_kind;
+typedef enum bsdf_kind { PN_BSDF_KINDS(PN_ENUM_ITEM_BSDF) BSDF_KIND_COUNT } bsdf_kind;
+typedef enum emitter_kind { PN_EMITTER_KINDS(PN_ENUM_ITEM_EMITTER) EMITTER_KIND_COUNT } emitter_kind;
+typedef enum integrator_kind { PN_INTEGRATOR_KINDS(PN_ENUM_ITEM_INTEGRATOR) INTEGRATOR_KIND_COUNT } integrator_kind;
+typedef enum rfilter_kind { PN_RFILTER_KINDS(PN_ENUM_ITEM_RFILTER) RFILTER_KIND_COUNT } rfilter_kind;
+
+extern const char *const shape_kind_names[SHAPE_KIND_COUNT];
+extern const char *const bsdf_kind_names[BSDF_KIND_COUNT];
+extern const char *const emitter_kind_names[EMITTER_KIND_COUNT];
+extern const char *const integrator_kind_names[INTEGRATOR_KIND_COUNT];
+extern const char *const rfilter_kind_names[RFILTER_KIND_COUNT];
+
+#define PN_NONE (-1)
+
+/* ---- textures --------------------------------------------------------- */
+typedef enum tex_filter { TEX_FILTER_BILINEAR, TEX_FILTER_NEAREST } tex_filter;
+typedef enum tex_wrap { TEX_WRAP_REPEAT, TEX_WRAP_MIRROR, TEX_WRAP_CLAMP } tex_wrap;
+
+/* A bitmap texture: linear RGB floats, row-major, row 0 at the top (v = 1 maps to
+ * row 0 as in Mitsuba: lookups use (u, 1 - v)). Single-channel images are
+ * expanded to RGB at load. */
+typedef struct texture {
+    char *id;
+    uint32_t width, height;
+    float *data;               /* 3 * width * height, owned */
+    tex_filter filter;
+    tex_wrap wrap;
+    float uv_scale[2], uv_offset[2]; /* to_uv transform restricted to scale+offset */
+    bool raw;                  /* data used as is (no sRGB decoding was done) */
+} texture;
+
+/* A BSDF or emitter parameter that may be textured: `value` when tex is PN_NONE,
+ * else textures[tex] looked up at the hit's uv. Scalars use value.x. */
+typedef struct tparam {
+    vec3 value;
+    int32_t tex;
+} tparam;
+
+/* ---- BSDFs ------------------------------------------------------------ */
+typedef enum microfacet_kind { MICROFACET_GGX, MICROFACET_BECKMANN } microfacet_kind;
+
+typedef struct bsdf {
+    bsdf_kind kind;
+    char *id;                  /* NULL when anonymous */
+    bool twosided;             /* wrapped in <bsdf type="twosided"> */
+    tparam reflectance;        /* diffuse: reflectance; plastic: diffuse_reflectance */
+    tparam specular_reflectance;   /* conductors, dielectrics, plastic */
+    tparam specular_transmittance; /* dielectrics */
+    tparam alpha;              /* roughness (value.x), isotropic */
+    microfacet_kind distribution;
+    bool sample_visible;
+    vec3 eta, k;               /* conductor complex IOR (per channel); eta = k = 0 means perfect mirror */
+    float int_ior, ext_ior;    /* dielectric / plastic: relative eta = int_ior / ext_ior */
+    bool nonlinear;            /* plastic */
+} bsdf;
+
+/* ---- shapes ----------------------------------------------------------- */
+/* Meshes store world-space positions (to_world applied at load), so
+ * `<id>.vertex_positions` are world coordinates, as in Mitsuba. Spheres store
+ * a world-space centre and radius. */
+typedef struct shape {
+    shape_kind kind;
+    char *id;
+    int32_t bsdf;              /* index into scene.bsdfs (every shape has one) */
+    int32_t emitter;           /* index of its area emitter, or PN_NONE */
+    bool flip_normals;
+    /* mesh */
+    uint32_t vertex_count, face_count;
+    float *positions;          /* 3 * vertex_count */
+    float *normals;            /* 3 * vertex_count, or NULL (face normals used) */
+    float *texcoords;          /* 2 * vertex_count, or NULL */
+    uint32_t *faces;           /* 3 * face_count */
+    bool face_normals;         /* ignore stored normals */
+    /* sphere */
+    vec3 center;
+    float radius;
+    /* derived at commit */
+    float area;
+    distrib1d area_distrib;    /* over faces (meshes) */
+    bool has_derived;
+} shape;
+
+/* ---- emitters --------------------------------------------------------- */
+typedef struct emitter {
+    emitter_kind kind;
+    char *id;
+    tparam radiance;           /* area, constant, envmap (scale folded in): emitted radiance */
+    vec3 intensity;            /* point: W/sr */
+    vec3 irradiance;           /* directional: W/m^2 */
+    int32_t shape;             /* area: the shape it sits on */
+    vec3 position;             /* point */
+    vec3 direction;            /* directional: direction the light travels */
+    mat4 to_world, to_local;   /* envmap orientation */
+    int32_t tex;               /* envmap: its texture (lat-long) */
+    float scale;               /* envmap scale */
+    /* derived at commit */
+    distrib2d env_distrib;     /* envmap importance over texels (sin-theta weighted) */
+    bool has_derived;
+} emitter;
+
+/* ---- sensor, film, integrator ---------------------------------------- */
+typedef struct sensor {
+    mat4 to_world;             /* camera to world; camera looks along +z, +y up... as Mitsuba */
+    float fov;                 /* degrees */
+    char fov_axis;             /* 'x', 'y', 'd' (diagonal), 's' (smaller), 'l' (larger) */
+    float near_clip, far_clip;
+    uint32_t width, height;
+    rfilter_kind rfilter;
+    float rfilter_stddev;      /* gaussian */
+    bool sample_border;
+    uint32_t spp;              /* sampler sample_count */
+    uint64_t seed;             /* sampler seed */
+} sensor;
+
+typedef struct integrator {
+    integrator_kind kind;
+    int max_depth;             /* -1: unlimited; 1: emitters only; 2: direct light */
+    int rr_depth;
+    bool hide_emitters;
+    uint32_t emitter_samples, bsdf_samples; /* direct */
+    /* derivative budgets and guiding: parsed now, used by the derivative passes */
+    int64_t sppc, sppp, sppi;  /* -1: not set in the scene */
+    char guiding[16];          /* "none", "grid", "octree" */
+    bool guiding_proj;
+    int64_t proj_seed_spp;
+} integrator;
+
+/* ---- the scene -------------------------------------------------------- */
+typedef struct scene {
+    shape *shapes;     uint32_t shape_count;
+    bsdf *bsdfs;       uint32_t bsdf_count;
+    emitter *emitters; uint32_t emitter_count;
+    texture *textures; uint32_t texture_count;
+    sensor sensor;
+    integrator integrator;
+    char *path;                /* file it was loaded from, or NULL */
+    /* derived at commit */
+    int32_t env_emitter;       /* the one constant/envmap emitter, or PN_NONE */
+    distrib1d emitter_distrib; /* uniform over emitters for NEE */
+    vec3 bbox_min, bbox_max;
+    float scene_radius;
+    vec3 scene_center;
+} scene;
+
+/* Growable-array helpers used by builders: append a zeroed element, return its index
+ * or -1 on allocation failure. */
+int32_t scene_add_shape(scene *s);
+int32_t scene_add_bsdf(scene *s);
+int32_t scene_add_emitter(scene *s);
+int32_t scene_add_texture(scene *s);
+
+/* Default values (Mitsuba's) for a freshly added element of each kind. */
+void bsdf_set_defaults(bsdf *b, bsdf_kind kind);
+void emitter_set_defaults(emitter *e, emitter_kind kind);
+void sensor_set_defaults(sensor *c);
+void integrator_set_defaults(integrator *it, integrator_kind kind);
+
+/* Frees everything the scene owns (not the struct itself). */
+void scene_clear(scene *s);
+
+#endif

@@ -1,0 +1,17 @@
+# Every tests/test_*.c is one cmocka program and one ctest test. Tests find
+# their data through PN_TEST_DATA (tests/data) and PN_SHARED_DATA (../shared/data).
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+file(GLOB PN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+foreach(src ${PN_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${OPENEXR_INCLUDE_DIRS})
+  target_compile_options(${name} PRIVATE ${PN_WARNINGS})
+  target_compile_definitions(${name} PRIVATE
+    PN_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    PN_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+    PN_CLI="$<TARGET_FILE:penumbra_cli>")
+  target_link_libraries(${name} PRIVATE penumbra PkgConfig::CMOCKA)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+endforeach()
