@@ -50,8 +50,8 @@ extern const char *const rfilter_kind_names[RFILTER_KIND_COUNT];
 typedef enum tex_filter { TEX_FILTER_BILINEAR, TEX_FILTER_NEAREST } tex_filter;
 typedef enum tex_wrap { TEX_WRAP_REPEAT, TEX_WRAP_MIRROR, TEX_WRAP_CLAMP } tex_wrap;
 
-/* A bitmap texture: linear RGB floats, row-major, row 0 at the top (v = 1 maps to
- * row 0 as in Mitsuba: lookups use (u, 1 - v)). Single-channel images are
+/* A bitmap texture: linear RGB floats, row-major, row 0 at the top; uv (0, 0)
+ * is the top-left corner (see textures/texture.h). Single-channel images are
  * expanded to RGB at load. */
 typedef struct texture {
     char *id;

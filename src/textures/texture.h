@@ -5,7 +5,10 @@
 
 #include "scene/scene.h"
 
-/* Linear RGB value of t at surface uv (v up, so row 0 is v = 1). */
+/* Linear RGB value of t at surface uv. As in Mitsuba, uv (0, 0) is the top-left
+ * corner of the image (row 0) and u grows to the right, v downward; OBJ texture
+ * coordinates are flipped at load (flip_tex_coords) to match. The to_uv scale
+ * and offset are applied first. */
 vec3 texture_eval(const texture *t, vec2 uv);
 
 /* The value of p at uv: p->value, or its texture's value. */
