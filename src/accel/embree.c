@@ -1,0 +1,220 @@
+/* Embree 3 backend. Triangle meshes use Embree's triangle geometry with
+ * buffers it owns (copied from the scene, padded as Embree requires);
+ * spheres are user geometry intersected by shapes/sphere.c so that their hit
+ * distances match the analytic code used elsewhere. */
+#include <embree3/rtcore.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "accel/accel.h"
+#include "shapes/shape.h"
+
+struct accel {
+    RTCScene scene;
+    const struct scene *src;
+    unsigned *geom_to_shape; /* Embree geometry id -> shape index */
+    unsigned geom_count;
+};
+
+pn_status accel_device_create(void **device, errbuf *err)
+{
+    RTCDevice dev = rtcNewDevice("verbose=0");
+    if (!dev) return pn_error(err, PN_ERROR_INTERNAL, "cannot create the Embree device (error %d)", (int)rtcGetDeviceError(NULL));
+    *device = dev;
+    return PN_OK;
+}
+
+void accel_device_free(void *device)
+{
+    if (device) rtcReleaseDevice((RTCDevice)device);
+}
+
+typedef struct sphere_data {
+    vec3 center;
+    float radius;
+    unsigned geom_id;
+} sphere_data;
+
+static void sphere_bounds(const struct RTCBoundsFunctionArguments *args)
+{
+    const sphere_data *s = (const sphere_data *)args->geometryUserPtr;
+    /* Pad by a relative epsilon so that rounding never clips the surface. */
+    float r = s->radius * (1.0f + 1e-5f) + 1e-6f;
+    args->bounds_o->lower_x = s->center.x - r;
+    args->bounds_o->lower_y = s->center.y - r;
+    args->bounds_o->lower_z = s->center.z - r;
+    args->bounds_o->upper_x = s->center.x + r;
+    args->bounds_o->upper_y = s->center.y + r;
+    args->bounds_o->upper_z = s->center.z + r;
+}
+
+static void sphere_intersect_cb(const struct RTCIntersectFunctionNArguments *args)
+{
+    if (!args->valid[0]) return;
+    const sphere_data *s = (const sphere_data *)args->geometryUserPtr;
+    RTCRayHit *rh = (RTCRayHit *)args->rayhit;
+    vec3 o = v3(rh->ray.org_x, rh->ray.org_y, rh->ray.org_z);
+    vec3 d = v3(rh->ray.dir_x, rh->ray.dir_y, rh->ray.dir_z);
+    float t;
+    if (!sphere_intersect(s->center, s->radius, o, d, rh->ray.tnear, rh->ray.tfar, &t)) return;
+    rh->ray.tfar = t;
+    vec3 n = v3_sub(v3_fma(o, d, t), s->center);
+    rh->hit.Ng_x = n.x;
+    rh->hit.Ng_y = n.y;
+    rh->hit.Ng_z = n.z;
+    rh->hit.u = 0.0f;
+    rh->hit.v = 0.0f;
+    rh->hit.primID = args->primID;
+    rh->hit.geomID = s->geom_id;
+    rh->hit.instID[0] = args->context->instID[0];
+}
+
+static void sphere_occluded_cb(const struct RTCOccludedFunctionNArguments *args)
+{
+    if (!args->valid[0]) return;
+    const sphere_data *s = (const sphere_data *)args->geometryUserPtr;
+    RTCRay *r = (RTCRay *)args->ray;
+    vec3 o = v3(r->org_x, r->org_y, r->org_z);
+    vec3 d = v3(r->dir_x, r->dir_y, r->dir_z);
+    float t;
+    if (sphere_intersect(s->center, s->radius, o, d, r->tnear, r->tfar, &t)) r->tfar = -INFINITY;
+}
+
+/* Sphere parameters live in a side array so that Embree's callbacks need no
+ * scene lookup; allocated once per build. */
+typedef struct accel_full {
+    struct accel a;
+    sphere_data *spheres;
+} accel_full;
+
+pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
+{
+    *out = NULL;
+    accel_full *af = calloc(1, sizeof *af);
+    if (!af) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
+    accel *a = &af->a;
+    a->src = s;
+    a->geom_to_shape = calloc(s->shape_count ? s->shape_count : 1u, sizeof(unsigned));
+    af->spheres = calloc(s->shape_count ? s->shape_count : 1u, sizeof(sphere_data));
+    if (!a->geom_to_shape || !af->spheres) {
+        accel_free(a);
+        return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
+    }
+    RTCDevice dev = (RTCDevice)device;
+    a->scene = rtcNewScene(dev);
+    rtcSetSceneBuildQuality(a->scene, RTC_BUILD_QUALITY_HIGH);
+    rtcSetSceneFlags(a->scene, RTC_SCENE_FLAG_ROBUST);
+    for (uint32_t i = 0; i < s->shape_count; ++i) {
+        const shape *sh = &s->shapes[i];
+        RTCGeometry g = NULL;
+        switch (sh->kind) {
+        case SHAPE_MESH: {
+            g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+            float *vb = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                3 * sizeof(float), sh->vertex_count);
+            unsigned *ib = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                   3 * sizeof(unsigned), sh->face_count);
+            if (!vb || !ib) {
+                rtcReleaseGeometry(g);
+                accel_free(a);
+                return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the geometry of shape %u", i);
+            }
+            memcpy(vb, sh->positions, sizeof(float) * 3 * sh->vertex_count);
+            memcpy(ib, sh->faces, sizeof(unsigned) * 3 * sh->face_count);
+            break;
+        }
+        case SHAPE_SPHERE: {
+            g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
+            sphere_data *sd = &af->spheres[i];
+            sd->center = sh->center;
+            sd->radius = sh->radius;
+            rtcSetGeometryUserPrimitiveCount(g, 1);
+            rtcSetGeometryUserData(g, sd);
+            rtcSetGeometryBoundsFunction(g, sphere_bounds, NULL);
+            rtcSetGeometryIntersectFunction(g, sphere_intersect_cb);
+            rtcSetGeometryOccludedFunction(g, sphere_occluded_cb);
+            break;
+        }
+        case SHAPE_KIND_COUNT: break;
+        }
+        if (!g) continue;
+        rtcCommitGeometry(g);
+        unsigned id = rtcAttachGeometry(a->scene, g);
+        rtcReleaseGeometry(g);
+        if (sh->kind == SHAPE_SPHERE) af->spheres[i].geom_id = id;
+        if (id >= s->shape_count) {
+            accel_free(a);
+            return pn_error(err, PN_ERROR_INTERNAL, "unexpected Embree geometry id %u", id);
+        }
+        a->geom_to_shape[id] = i;
+        if (id + 1 > a->geom_count) a->geom_count = id + 1;
+    }
+    rtcCommitScene(a->scene);
+    RTCError e = rtcGetDeviceError(dev);
+    if (e != RTC_ERROR_NONE) {
+        accel_free(a);
+        return pn_error(err, e == RTC_ERROR_OUT_OF_MEMORY ? PN_ERROR_OUT_OF_MEMORY : PN_ERROR_INTERNAL,
+                        "Embree failed to build the scene (error %d)", (int)e);
+    }
+    *out = a;
+    return PN_OK;
+}
+
+void accel_free(accel *a)
+{
+    if (!a) return;
+    accel_full *af = (accel_full *)a;
+    if (a->scene) rtcReleaseScene(a->scene);
+    free(a->geom_to_shape);
+    free(af->spheres);
+    free(af);
+}
+
+bool accel_intersect(const accel *a, vec3 o, vec3 d, float tmin, float tmax, ray_hit *out)
+{
+    struct RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRayHit rh;
+    rh.ray.org_x = o.x;
+    rh.ray.org_y = o.y;
+    rh.ray.org_z = o.z;
+    rh.ray.dir_x = d.x;
+    rh.ray.dir_y = d.y;
+    rh.ray.dir_z = d.z;
+    rh.ray.tnear = tmin;
+    rh.ray.tfar = tmax;
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xFFFFFFFFu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(a->scene, &ctx, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+    out->t = rh.ray.tfar;
+    out->shape = (int32_t)a->geom_to_shape[rh.hit.geomID];
+    out->prim = rh.hit.primID;
+    out->bary = v2(rh.hit.u, rh.hit.v);
+    return true;
+}
+
+bool accel_occluded(const accel *a, vec3 o, vec3 d, float tmin, float tmax)
+{
+    struct RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRay r;
+    r.org_x = o.x;
+    r.org_y = o.y;
+    r.org_z = o.z;
+    r.dir_x = d.x;
+    r.dir_y = d.y;
+    r.dir_z = d.z;
+    r.tnear = tmin;
+    r.tfar = tmax;
+    r.time = 0.0f;
+    r.mask = 0xFFFFFFFFu;
+    r.id = 0;
+    r.flags = 0;
+    rtcOccluded1(a->scene, &ctx, &r);
+    return r.tfar < 0.0f;
+}

@@ -1,0 +1,99 @@
+/* Public context functions and the image entry points of the API. */
+#define _POSIX_C_SOURCE 200809L
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "accel/accel.h"
+#include "core/context.h"
+#include "core/image.h"
+
+pn_status pn_context_create(int threads, pn_context **out)
+{
+    if (!out) return PN_ERROR_INVALID_ARGUMENT;
+    *out = NULL;
+    pn_context *ctx = calloc(1, sizeof *ctx);
+    if (!ctx) return PN_ERROR_OUT_OF_MEMORY;
+    if (threads <= 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        threads = n > 0 ? (int)n : 1;
+    }
+    if (threads > 1024) threads = 1024;
+    ctx->threads = threads;
+    if (accel_device_create(&ctx->accel_device, &ctx->err) != PN_OK) {
+        free(ctx);
+        return PN_ERROR_INTERNAL;
+    }
+    *out = ctx;
+    return PN_OK;
+}
+
+void pn_context_destroy(pn_context *ctx)
+{
+    if (!ctx) return;
+    accel_device_free(ctx->accel_device);
+    free(ctx);
+}
+
+const char *pn_context_message(const pn_context *ctx) { return ctx ? ctx->err.msg : ""; }
+
+int pn_context_threads(const pn_context *ctx) { return ctx ? ctx->threads : 0; }
+
+void pn_context_set_progress(pn_context *ctx, pn_progress_fn fn, void *user)
+{
+    if (!ctx) return;
+    ctx->progress = fn;
+    ctx->progress_user = user;
+}
+
+void pn_context_render_stats(const pn_context *ctx, pn_render_stats *out)
+{
+    if (!ctx || !out) return;
+    *out = ctx->stats;
+}
+
+pn_status pn_image_write(pn_context *ctx, const char *path, uint32_t width, uint32_t height,
+                         uint32_t channels, const float *data)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!path || !data || width == 0 || height == 0 || (channels != 1 && channels != 3))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_image_write: invalid arguments");
+    image img;
+    img.width = width;
+    img.height = height;
+    img.channels = channels;
+    img.data = (float *)(uintptr_t)data; /* image_write only reads it */
+    return image_write(path, &img, &ctx->err);
+}
+
+pn_status pn_image_read(pn_context *ctx, const char *path, uint32_t *width, uint32_t *height, float **data)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!path || !width || !height || !data)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_image_read: invalid arguments");
+    *data = NULL;
+    image img;
+    memset(&img, 0, sizeof img);
+    pn_status st = image_read(path, false, &img, &ctx->err);
+    if (st != PN_OK) return st;
+    *width = img.width;
+    *height = img.height;
+    if (img.channels == 3) {
+        *data = img.data;
+    } else {
+        size_t n = (size_t)img.width * img.height;
+        float *rgb = malloc(n * 3u * sizeof(float));
+        if (!rgb) {
+            image_free(&img);
+            return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory reading '%s'", path);
+        }
+        for (size_t i = 0; i < n; ++i)
+            for (uint32_t k = 0; k < 3; ++k)
+                rgb[3 * i + k] = img.data[i * img.channels + (img.channels == 1 ? 0 : k)];
+        image_free(&img);
+        *data = rgb;
+    }
+    return PN_OK;
+}
+
+void pn_free(void *ptr) { free(ptr); }

@@ -1,0 +1,17 @@
+/* The library context (opaque in the public header): error message, worker
+ * thread count, progress callback, ray-tracing device, last render's figures. */
+#ifndef PN_CORE_CONTEXT_H
+#define PN_CORE_CONTEXT_H
+
+#include "core/error.h"
+
+struct pn_context {
+    errbuf err;
+    int threads;
+    pn_progress_fn progress;
+    void *progress_user;
+    void *accel_device;
+    pn_render_stats stats;
+};
+
+#endif

@@ -1,0 +1,74 @@
+/* Shared estimators of the primal integrators: tracing, next-event estimation
+ * with multiple importance sampling, emission at hits and escapes. Emitters
+ * are chosen uniformly (probability 1/N), as in Mitsuba. */
+#include "bsdfs/bsdf.h"
+#include "emitters/emitter.h"
+#include "math/warp.h"
+#include "render/integrator.h"
+
+bool trace_ray(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, surface_hit *h,
+               path_counters *c)
+{
+    ray_hit rh;
+    c->rays++;
+    if (!accel_intersect(v->a, o, d, tmin, tmax, &rh)) return false;
+    shape_fill_hit(&v->s->shapes[rh.shape], rh.shape, o, d, rh.t, rh.prim, rh.bary, h);
+    return true;
+}
+
+static float emitter_select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (float)s->emitter_count : 0.0f; }
+
+vec3 sample_emitter_mis(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc,
+                        vec3 wi_local, rng *r, float light_count, float bsdf_count, path_counters *c)
+{
+    const scene *s = v->s;
+    if (s->emitter_count == 0) return v3s(0.0f);
+    float u = rng_next_float(r);
+    vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+    uint32_t idx = (uint32_t)(u * (float)s->emitter_count);
+    if (idx >= s->emitter_count) idx = s->emitter_count - 1;
+    const emitter *e = &s->emitters[idx];
+    emitter_sample es;
+    if (!emitter_sample_direction(s, e, h->p, u2, &es) || !(es.pdf > 0.0f)) return v3s(0.0f);
+    vec3 wo_local = frame_to_local(fr, es.wi);
+    vec3 f = bsdf_eval(bc, wi_local, wo_local);
+    if (v3_is_zero(f)) return v3s(0.0f);
+    /* The shadow ray leaves the surface on the side of wi and stops short of
+     * the light point by the light's own epsilon. */
+    vec3 o = spawn_origin(h->p, h->ng, es.wi);
+    float tmax = isinf(es.dist) ? INFINITY : es.dist * (1.0f - 1e-6f) - ray_epsilon(es.p);
+    c->rays++;
+    if (tmax <= 0.0f || accel_occluded(v->a, o, es.wi, 0.0f, tmax)) return v3s(0.0f);
+    float sel = emitter_select_pdf(s);
+    float w = 1.0f;
+    if (!es.delta) {
+        float pb = bsdf_pdf(bc, wi_local, wo_local);
+        w = mis_power(es.pdf * sel * light_count, pb * bsdf_count);
+    }
+    return v3_scale(v3_mul(f, es.weight), w / sel);
+}
+
+vec3 emission_mis(const render_view *v, const surface_hit *h, vec3 ref, vec3 d, bool prev_delta,
+                  float prev_pdf, float light_count, float bsdf_count)
+{
+    const scene *s = v->s;
+    const shape *sh = &s->shapes[h->shape];
+    if (sh->emitter == PN_NONE) return v3s(0.0f);
+    const emitter *e = &s->emitters[sh->emitter];
+    vec3 Le = emitter_eval_area(s, e, h, v3_neg(d));
+    if (v3_is_zero(Le)) return Le;
+    if (prev_delta || light_count <= 0.0f) return Le;
+    float pl = emitter_pdf_area_hit(s, e, ref, h) * emitter_select_pdf(s);
+    return v3_scale(Le, mis_power(prev_pdf * bsdf_count, pl * light_count));
+}
+
+vec3 env_mis(const render_view *v, vec3 d, bool prev_delta, float prev_pdf, float light_count, float bsdf_count)
+{
+    const scene *s = v->s;
+    if (s->env_emitter == PN_NONE) return v3s(0.0f);
+    const emitter *e = &s->emitters[s->env_emitter];
+    vec3 Le = emitter_eval_env(s, e, d);
+    if (v3_is_zero(Le) || prev_delta || light_count <= 0.0f) return Le;
+    float pl = emitter_pdf_env(s, e, d) * emitter_select_pdf(s);
+    return v3_scale(Le, mis_power(prev_pdf * bsdf_count, pl * light_count));
+}

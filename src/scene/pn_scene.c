@@ -1,0 +1,253 @@
+/* Public scene functions: loading, commit (derived data), descriptions. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "emitters/emitter.h"
+#include "scene/loader.h"
+#include "scene/pn_scene.h"
+#include "shapes/shape.h"
+
+pn_status scene_commit(pn_context *ctx, struct pn_scene *sc)
+{
+    scene *s = &sc->s;
+    errbuf *err = &ctx->err;
+    vec3 lo = v3s(INFINITY), hi = v3s(-INFINITY);
+    for (uint32_t i = 0; i < s->shape_count; ++i) {
+        shape *sh = &s->shapes[i];
+        if (sh->bsdf < 0 || (uint32_t)sh->bsdf >= s->bsdf_count)
+            return pn_error(err, PN_ERROR_SCENE, "shape %u ('%s') has no BSDF", i, sh->id ? sh->id : "");
+        switch (sh->kind) {
+        case SHAPE_MESH:
+            for (uint32_t v = 0; v < sh->vertex_count; ++v) {
+                vec3 p = v3(sh->positions[3 * v], sh->positions[3 * v + 1], sh->positions[3 * v + 2]);
+                if (!v3_is_finite(p))
+                    return pn_error(err, PN_ERROR_SCENE, "shape '%s': vertex %u is not finite",
+                                    sh->id ? sh->id : "", v);
+                lo = v3_min(lo, p);
+                hi = v3_max(hi, p);
+            }
+            for (uint32_t f = 0; f < 3 * sh->face_count; ++f)
+                if (sh->faces[f] >= sh->vertex_count)
+                    return pn_error(err, PN_ERROR_SCENE, "shape '%s': face index out of range",
+                                    sh->id ? sh->id : "");
+            break;
+        case SHAPE_SPHERE:
+            if (!v3_is_finite(sh->center) || !isfinite(sh->radius) || !(sh->radius > 0.0f))
+                return pn_error(err, PN_ERROR_SCENE, "sphere '%s': centre and radius must be finite, radius > 0",
+                                sh->id ? sh->id : "");
+            lo = v3_min(lo, v3_sub(sh->center, v3s(sh->radius)));
+            hi = v3_max(hi, v3_add(sh->center, v3s(sh->radius)));
+            break;
+        case SHAPE_KIND_COUNT: break;
+        }
+        shape_commit(sh);
+    }
+    if (!(lo.x <= hi.x)) {
+        lo = v3s(0.0f);
+        hi = v3s(0.0f);
+    }
+    s->bbox_min = lo;
+    s->bbox_max = hi;
+    s->scene_center = v3_scale(v3_add(lo, hi), 0.5f);
+    s->scene_radius = 0.5f * v3_length(v3_sub(hi, lo));
+    s->env_emitter = PN_NONE;
+    for (uint32_t i = 0; i < s->emitter_count; ++i) {
+        emitter *e = &s->emitters[i];
+        if (e->kind == EMITTER_CONSTANT || e->kind == EMITTER_ENVMAP) {
+            if (s->env_emitter != PN_NONE)
+                return pn_error(err, PN_ERROR_UNSUPPORTED, "more than one infinite emitter (constant/envmap)");
+            s->env_emitter = (int32_t)i;
+        }
+        emitter_commit(s, e);
+    }
+    accel_free(sc->accel);
+    sc->accel = NULL;
+    return accel_build(ctx->accel_device, s, &sc->accel, err);
+}
+
+static pn_status finish_load(pn_context *ctx, struct pn_scene *sc, pn_status st, pn_scene **out)
+{
+    if (st == PN_OK) st = scene_commit(ctx, sc);
+    if (st != PN_OK) {
+        pn_scene_destroy(sc);
+        return st;
+    }
+    *out = sc;
+    return PN_OK;
+}
+
+static struct pn_scene *new_scene(pn_context *ctx)
+{
+    struct pn_scene *sc = calloc(1, sizeof *sc);
+    if (sc) sc->ctx = ctx;
+    return sc;
+}
+
+pn_status pn_scene_load_file(pn_context *ctx, const char *path, const pn_define *defines, size_t define_count,
+                             pn_scene **out)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!path || !out || (define_count && !defines))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_load_file: invalid arguments");
+    *out = NULL;
+    struct pn_scene *sc = new_scene(ctx);
+    if (!sc) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
+    pn_status st = scene_load_xml_file(&sc->s, path, defines, define_count, &ctx->err);
+    return finish_load(ctx, sc, st, out);
+}
+
+pn_status pn_scene_load_string(pn_context *ctx, const char *xml, const char *base_dir, const pn_define *defines,
+                               size_t define_count, pn_scene **out)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!xml || !out || (define_count && !defines))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_load_string: invalid arguments");
+    *out = NULL;
+    struct pn_scene *sc = new_scene(ctx);
+    if (!sc) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
+    pn_status st = scene_load_xml_string(&sc->s, xml, base_dir, defines, define_count, &ctx->err);
+    return finish_load(ctx, sc, st, out);
+}
+
+pn_status pn_scene_load_builtin(pn_context *ctx, const char *name, pn_scene **out)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!name || !out) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_load_builtin: invalid arguments");
+    *out = NULL;
+    struct pn_scene *sc = new_scene(ctx);
+    if (!sc) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
+    pn_status st = scene_build_builtin(&sc->s, name, &ctx->err);
+    return finish_load(ctx, sc, st, out);
+}
+
+pn_status pn_scene_commit(pn_context *ctx, pn_scene *scene)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!scene) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_commit: scene is NULL");
+    return scene_commit(ctx, scene);
+}
+
+void pn_scene_destroy(pn_scene *sc)
+{
+    if (!sc) return;
+    accel_free(sc->accel);
+    scene_clear(&sc->s);
+    free(sc);
+}
+
+pn_status pn_scene_get_info(const pn_scene *sc, pn_scene_info *info)
+{
+    if (!sc || !info) return PN_ERROR_INVALID_ARGUMENT;
+    const scene *s = &sc->s;
+    memset(info, 0, sizeof *info);
+    info->width = s->sensor.width;
+    info->height = s->sensor.height;
+    info->spp = s->sensor.spp;
+    info->seed = s->sensor.seed;
+    info->shape_count = s->shape_count;
+    info->bsdf_count = s->bsdf_count;
+    info->emitter_count = s->emitter_count;
+    info->texture_count = s->texture_count;
+    for (uint32_t i = 0; i < s->shape_count; ++i)
+        if (s->shapes[i].kind == SHAPE_MESH) info->triangle_count += s->shapes[i].face_count;
+    info->integrator = integrator_kind_names[s->integrator.kind];
+    info->max_depth = s->integrator.max_depth;
+    return PN_OK;
+}
+
+static void rgb_str(char *buf, size_t n, const char *name, const tparam *t)
+{
+    if (t->tex != PN_NONE)
+        snprintf(buf, n, "%s=texture", name);
+    else
+        snprintf(buf, n, "%s=(%g %g %g)", name, (double)t->value.x, (double)t->value.y, (double)t->value.z);
+}
+
+pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, pn_object_desc *out)
+{
+    if (!sc || !out) return PN_ERROR_INVALID_ARGUMENT;
+    const scene *s = &sc->s;
+    char a[160], b[160];
+    switch (kind) {
+    case PN_OBJECT_SHAPE: {
+        if (index >= s->shape_count) return PN_ERROR_INVALID_ARGUMENT;
+        const shape *sh = &s->shapes[index];
+        out->id = sh->id ? sh->id : "";
+        out->type = shape_kind_names[sh->kind];
+        if (sh->kind == SHAPE_MESH)
+            snprintf(sc->detail, sizeof sc->detail, "%u vertices, %u triangles%s%s, area %g, bsdf #%d%s",
+                     sh->vertex_count, sh->face_count, sh->normals && !sh->face_normals ? ", normals" : "",
+                     sh->texcoords ? ", uv" : "", (double)sh->area, sh->bsdf,
+                     sh->emitter != PN_NONE ? ", emitter" : "");
+        else
+            snprintf(sc->detail, sizeof sc->detail, "center (%g %g %g), radius %g, bsdf #%d%s",
+                     (double)sh->center.x, (double)sh->center.y, (double)sh->center.z, (double)sh->radius,
+                     sh->bsdf, sh->emitter != PN_NONE ? ", emitter" : "");
+        break;
+    }
+    case PN_OBJECT_BSDF: {
+        if (index >= s->bsdf_count) return PN_ERROR_INVALID_ARGUMENT;
+        const bsdf *bs = &s->bsdfs[index];
+        out->id = bs->id ? bs->id : "";
+        out->type = bsdf_kind_names[bs->kind];
+        switch (bs->kind) {
+        case BSDF_DIFFUSE: rgb_str(a, sizeof a, "reflectance", &bs->reflectance); b[0] = 0; break;
+        case BSDF_PLASTIC: rgb_str(a, sizeof a, "diffuse_reflectance", &bs->reflectance); snprintf(b, sizeof b, " ior %g", (double)(bs->int_ior / bs->ext_ior)); break;
+        case BSDF_CONDUCTOR:
+        case BSDF_ROUGHCONDUCTOR:
+            snprintf(a, sizeof a, "eta=(%g %g %g) k=(%g %g %g)", (double)bs->eta.x, (double)bs->eta.y,
+                     (double)bs->eta.z, (double)bs->k.x, (double)bs->k.y, (double)bs->k.z);
+            b[0] = 0;
+            break;
+        case BSDF_DIELECTRIC:
+        case BSDF_ROUGHDIELECTRIC:
+            snprintf(a, sizeof a, "ior %g", (double)(bs->int_ior / bs->ext_ior));
+            b[0] = 0;
+            break;
+        case BSDF_KIND_COUNT: a[0] = b[0] = 0; break;
+        }
+        if (bs->kind == BSDF_ROUGHCONDUCTOR || bs->kind == BSDF_ROUGHDIELECTRIC) {
+            size_t l = strlen(b);
+            snprintf(b + l, sizeof b - l, " %s alpha=%g", bs->distribution == MICROFACET_GGX ? "ggx" : "beckmann",
+                     (double)bs->alpha.value.x);
+        }
+        snprintf(sc->detail, sizeof sc->detail, "%s%s%s", a, b, bs->twosided ? " twosided" : "");
+        break;
+    }
+    case PN_OBJECT_EMITTER: {
+        if (index >= s->emitter_count) return PN_ERROR_INVALID_ARGUMENT;
+        const emitter *e = &s->emitters[index];
+        out->id = e->id ? e->id : "";
+        out->type = emitter_kind_names[e->kind];
+        switch (e->kind) {
+        case EMITTER_AREA: rgb_str(a, sizeof a, "radiance", &e->radiance); snprintf(sc->detail, sizeof sc->detail, "%s on shape #%d", a, e->shape); break;
+        case EMITTER_CONSTANT: rgb_str(sc->detail, sizeof sc->detail, "radiance", &e->radiance); break;
+        case EMITTER_ENVMAP: snprintf(sc->detail, sizeof sc->detail, "texture #%d scale %g", e->tex, (double)e->scale); break;
+        case EMITTER_DIRECTIONAL:
+            snprintf(sc->detail, sizeof sc->detail, "irradiance (%g %g %g) direction (%g %g %g)", (double)e->irradiance.x,
+                     (double)e->irradiance.y, (double)e->irradiance.z, (double)e->direction.x,
+                     (double)e->direction.y, (double)e->direction.z);
+            break;
+        case EMITTER_POINT:
+            snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g)", (double)e->intensity.x,
+                     (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
+                     (double)e->position.y, (double)e->position.z);
+            break;
+        case EMITTER_KIND_COUNT: sc->detail[0] = 0; break;
+        }
+        break;
+    }
+    case PN_OBJECT_TEXTURE: {
+        if (index >= s->texture_count) return PN_ERROR_INVALID_ARGUMENT;
+        const texture *t = &s->textures[index];
+        out->id = t->id ? t->id : "";
+        out->type = "bitmap";
+        snprintf(sc->detail, sizeof sc->detail, "%u x %u", t->width, t->height);
+        break;
+    }
+    default: return PN_ERROR_INVALID_ARGUMENT;
+    }
+    out->detail = sc->detail;
+    return PN_OK;
+}

@@ -1,0 +1,15 @@
+/* Per-kind shape functions, dispatched by shapes/shape.c. */
+#ifndef PN_SHAPES_KINDS_H
+#define PN_SHAPES_KINDS_H
+
+#include "shapes/shape.h"
+
+bool mesh_commit(shape *sh);
+bool mesh_sample_area(const shape *sh, vec2 u, shape_sample *out);
+void mesh_fill_hit(const shape *sh, vec3 o, vec3 d, float t, uint32_t prim, vec2 bary, surface_hit *h);
+
+bool sphere_commit(shape *sh);
+bool sphere_sample_area(const shape *sh, vec2 u, shape_sample *out);
+void sphere_fill_hit(const shape *sh, vec3 o, vec3 d, float t, surface_hit *h);
+
+#endif
