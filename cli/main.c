@@ -323,7 +323,7 @@ static int cmd_compare(int argc, char **argv)
             sb += fabs((double)img[1][i]);
             if (fabs(d) > mx) mx = fabs(d);
         }
-        double mae = sa / (double)m, rmse = sqrt(s2 / (double)m), rel = sb > 0.0 ? sa / sb : (sa > 0.0 ? INFINITY : 0.0);
+        double mae = sa / (double)m, rmse = sqrt(s2 / (double)m), rel = sb > 0.0 ? sa / sb : (sa > 0.0 ? (double)INFINITY : 0.0);
         printf("images      %s vs %s (%u x %u)\n", paths[0], paths[1], w[0], h[0]);
         printf("MAE         %.6g\nRMSE        %.6g\nrelative    %.6g\nmax abs     %.6g\n", mae, rmse, rel, mx);
         printf("mae=%.9g rmse=%.9g rel=%.9g max=%.9g\n", mae, rmse, rel, mx);

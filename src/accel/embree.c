@@ -52,7 +52,7 @@ static void sphere_intersect_cb(const struct RTCIntersectFunctionNArguments *arg
 {
     if (!args->valid[0]) return;
     const sphere_data *s = (const sphere_data *)args->geometryUserPtr;
-    RTCRayHit *rh = (RTCRayHit *)args->rayhit;
+    struct RTCRayHit *rh = (struct RTCRayHit *)args->rayhit;
     vec3 o = v3(rh->ray.org_x, rh->ray.org_y, rh->ray.org_z);
     vec3 d = v3(rh->ray.dir_x, rh->ray.dir_y, rh->ray.dir_z);
     float t;
@@ -73,7 +73,7 @@ static void sphere_occluded_cb(const struct RTCOccludedFunctionNArguments *args)
 {
     if (!args->valid[0]) return;
     const sphere_data *s = (const sphere_data *)args->geometryUserPtr;
-    RTCRay *r = (RTCRay *)args->ray;
+    struct RTCRay *r = (struct RTCRay *)args->ray;
     vec3 o = v3(r->org_x, r->org_y, r->org_z);
     vec3 d = v3(r->dir_x, r->dir_y, r->dir_z);
     float t;
@@ -150,7 +150,7 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
         if (id + 1 > a->geom_count) a->geom_count = id + 1;
     }
     rtcCommitScene(a->scene);
-    RTCError e = rtcGetDeviceError(dev);
+    enum RTCError e = rtcGetDeviceError(dev);
     if (e != RTC_ERROR_NONE) {
         accel_free(a);
         return pn_error(err, e == RTC_ERROR_OUT_OF_MEMORY ? PN_ERROR_OUT_OF_MEMORY : PN_ERROR_INTERNAL,
@@ -174,7 +174,7 @@ bool accel_intersect(const accel *a, vec3 o, vec3 d, float tmin, float tmax, ray
 {
     struct RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    RTCRayHit rh;
+    struct RTCRayHit rh;
     rh.ray.org_x = o.x;
     rh.ray.org_y = o.y;
     rh.ray.org_z = o.z;
@@ -202,7 +202,7 @@ bool accel_occluded(const accel *a, vec3 o, vec3 d, float tmin, float tmax)
 {
     struct RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    RTCRay r;
+    struct RTCRay r;
     r.org_x = o.x;
     r.org_y = o.y;
     r.org_z = o.z;

@@ -33,4 +33,13 @@ void mesh_transform(shape *sh, mat4 to_world);
  * range. Degenerate (zero-area) triangles are removed, counted in *removed. */
 pn_status mesh_validate(shape *sh, const char *origin, uint32_t *removed, errbuf *err);
 
+/* Replaces every texture v by 1 - v: Mitsuba's OBJ/PLY flip_tex_coords
+ * (default true), which the readers leave to the XML loader. */
+void mesh_flip_texcoords(shape *sh);
+/* Frees a shape's mesh arrays and sets them to NULL and the counts to 0. */
+void mesh_free_arrays(shape *sh);
+/* Reads a whole file into a malloc'ed buffer with a NUL appended (not counted
+ * in *size). PN_ERROR_IO naming the file if it cannot be read. */
+pn_status mesh_read_whole_file(const char *path, char **data, size_t *size, errbuf *err);
+
 #endif

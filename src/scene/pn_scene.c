@@ -121,11 +121,11 @@ pn_status pn_scene_load_builtin(pn_context *ctx, const char *name, pn_scene **ou
     return finish_load(ctx, sc, st, out);
 }
 
-pn_status pn_scene_commit(pn_context *ctx, pn_scene *scene)
+pn_status pn_scene_commit(pn_context *ctx, pn_scene *sc)
 {
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
-    if (!scene) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_commit: scene is NULL");
-    return scene_commit(ctx, scene);
+    if (!sc) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_commit: scene is NULL");
+    return scene_commit(ctx, sc);
 }
 
 void pn_scene_destroy(pn_scene *sc)

@@ -10,9 +10,10 @@ bool sphere_intersect(vec3 center, float radius, vec3 o, vec3 d, float tmin, flo
      * d need not be unit. */
     double ox = (double)o.x - (double)center.x, oy = (double)o.y - (double)center.y,
            oz = (double)o.z - (double)center.z;
-    double a = (double)d.x * d.x + (double)d.y * d.y + (double)d.z * d.z;
-    double b = 2.0 * (ox * d.x + oy * d.y + oz * d.z);
-    double c = ox * ox + oy * oy + oz * oz - (double)radius * radius;
+    double dx = (double)d.x, dy = (double)d.y, dz = (double)d.z, r = (double)radius;
+    double a = dx * dx + dy * dy + dz * dz;
+    double b = 2.0 * (ox * dx + oy * dy + oz * dz);
+    double c = ox * ox + oy * oy + oz * oz - r * r;
     double disc = b * b - 4.0 * a * c;
     if (!(disc >= 0.0) || !(a > 0.0)) return false;
     double sq = sqrt(disc);

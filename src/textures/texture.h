@@ -3,6 +3,7 @@
 #ifndef PN_TEXTURES_TEXTURE_H
 #define PN_TEXTURES_TEXTURE_H
 
+#include "core/error.h"
 #include "scene/scene.h"
 
 /* Linear RGB value of t at surface uv. As in Mitsuba, uv (0, 0) is the top-left
@@ -10,6 +11,12 @@
  * coordinates are flipped at load (flip_tex_coords) to match. The to_uv scale
  * and offset are applied first. */
 vec3 texture_eval(const texture *t, vec2 uv);
+
+/* Reads the image at path (core/image.h: sRGB-decoded unless raw) into t's
+ * width, height, data (3 floats per texel; 1-channel images are expanded to
+ * gray RGB) and raw. The other fields are left as they are; t->data must not
+ * own memory on entry. On failure t->data is NULL and the message names path. */
+pn_status texture_load(texture *t, const char *path, bool raw, errbuf *err);
 
 /* The value of p at uv: p->value, or its texture's value. */
 static inline vec3 tparam_eval(const scene *s, const tparam *p, vec2 uv)
