@@ -1,0 +1,151 @@
+/* BSDF dispatch: resolves textured parameters into a closure and forwards
+ * eval/pdf/sample to the kind's file, handling the twosided flag (mirror both
+ * directions to the upper side for opaque kinds, as Mitsuba's "twosided"). */
+#include "bsdfs/bsdf.h"
+
+#include <string.h>
+
+#include "bsdfs/kinds.h"
+#include "bsdfs/microfacet.h"
+#include "textures/texture.h"
+
+bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
+{
+    bsdf_closure c;
+    memset(&c, 0, sizeof c);
+    c.kind = b->kind;
+    c.twosided = b->twosided;
+    c.distribution = b->distribution;
+    c.sample_visible = b->sample_visible;
+    c.eta = b->eta;
+    c.k = b->k;
+    c.eta_rel = b->ext_ior > 0.0f ? b->int_ior / b->ext_ior : b->int_ior;
+    c.nonlinear = b->nonlinear;
+    c.alpha = PN_MIN_ALPHA;
+    /* look up only the textures the kind reads */
+    switch (b->kind) {
+    case BSDF_DIFFUSE:
+        c.reflectance = tparam_eval(s, &b->reflectance, uv);
+        break;
+    case BSDF_CONDUCTOR:
+        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        break;
+    case BSDF_ROUGHCONDUCTOR:
+        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        c.alpha = tparam_eval(s, &b->alpha, uv).x;
+        break;
+    case BSDF_DIELECTRIC:
+        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        c.specular_transmittance = tparam_eval(s, &b->specular_transmittance, uv);
+        break;
+    case BSDF_ROUGHDIELECTRIC:
+        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        c.specular_transmittance = tparam_eval(s, &b->specular_transmittance, uv);
+        c.alpha = tparam_eval(s, &b->alpha, uv).x;
+        break;
+    case BSDF_PLASTIC:
+        c.reflectance = tparam_eval(s, &b->reflectance, uv);
+        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        break;
+    case BSDF_KIND_COUNT:
+        break;
+    }
+    /* as Mitsuba: roughness below 1e-4 overflows D (NaN -> the minimum too) */
+    c.alpha = c.alpha > PN_MIN_ALPHA ? c.alpha : PN_MIN_ALPHA;
+    return c;
+}
+
+/* Opaque kinds honour the twosided flag; dielectrics are two-sided anyway. */
+static bool mirrors_to_upper(const bsdf_closure *c, vec3 wi)
+{
+    if (!c->twosided || !(wi.z < 0.0f)) return false;
+    switch (c->kind) {
+    case BSDF_DIFFUSE:
+    case BSDF_CONDUCTOR:
+    case BSDF_ROUGHCONDUCTOR:
+    case BSDF_PLASTIC:
+        return true;
+    case BSDF_DIELECTRIC:
+    case BSDF_ROUGHDIELECTRIC:
+    case BSDF_KIND_COUNT:
+        return false;
+    }
+    return false;
+}
+
+vec3 bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
+{
+    if (mirrors_to_upper(c, wi)) {
+        wi.z = -wi.z;
+        wo.z = -wo.z;
+    }
+    switch (c->kind) {
+    case BSDF_DIFFUSE: return diffuse_eval(c, wi, wo);
+    case BSDF_ROUGHCONDUCTOR: return roughconductor_eval(c, wi, wo);
+    case BSDF_ROUGHDIELECTRIC: return roughdielectric_eval(c, wi, wo);
+    case BSDF_PLASTIC: return plastic_eval(c, wi, wo);
+    case BSDF_CONDUCTOR:
+    case BSDF_DIELECTRIC:
+    case BSDF_KIND_COUNT:
+        return v3s(0.0f); /* delta lobes only */
+    }
+    return v3s(0.0f);
+}
+
+float bsdf_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
+{
+    if (mirrors_to_upper(c, wi)) {
+        wi.z = -wi.z;
+        wo.z = -wo.z;
+    }
+    switch (c->kind) {
+    case BSDF_DIFFUSE: return diffuse_pdf(c, wi, wo);
+    case BSDF_ROUGHCONDUCTOR: return roughconductor_pdf(c, wi, wo);
+    case BSDF_ROUGHDIELECTRIC: return roughdielectric_pdf(c, wi, wo);
+    case BSDF_PLASTIC: return plastic_pdf(c, wi, wo);
+    case BSDF_CONDUCTOR:
+    case BSDF_DIELECTRIC:
+    case BSDF_KIND_COUNT:
+        return 0.0f;
+    }
+    return 0.0f;
+}
+
+bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out)
+{
+    memset(out, 0, sizeof *out);
+    bool flip = mirrors_to_upper(c, wi);
+    if (flip) wi.z = -wi.z;
+    bool ok = false;
+    switch (c->kind) {
+    case BSDF_DIFFUSE: ok = diffuse_sample(c, wi, u2, out); break;
+    case BSDF_CONDUCTOR: ok = conductor_sample(c, wi, out); break;
+    case BSDF_ROUGHCONDUCTOR: ok = roughconductor_sample(c, wi, u2, out); break;
+    case BSDF_DIELECTRIC: ok = dielectric_sample(c, wi, u1, out); break;
+    case BSDF_ROUGHDIELECTRIC: ok = roughdielectric_sample(c, wi, u1, u2, out); break;
+    case BSDF_PLASTIC: ok = plastic_sample(c, wi, u1, u2, out); break;
+    case BSDF_KIND_COUNT: break;
+    }
+    if (!ok || !(out->pdf > 0.0f) || !v3_is_finite(out->weight) || !v3_is_finite(out->wo)) {
+        memset(out, 0, sizeof *out);
+        return false;
+    }
+    if (flip) out->wo.z = -out->wo.z;
+    return true;
+}
+
+bool bsdf_has_smooth(const bsdf_closure *c)
+{
+    switch (c->kind) {
+    case BSDF_DIFFUSE:
+    case BSDF_ROUGHCONDUCTOR:
+    case BSDF_ROUGHDIELECTRIC:
+    case BSDF_PLASTIC:
+        return true;
+    case BSDF_CONDUCTOR:
+    case BSDF_DIELECTRIC:
+    case BSDF_KIND_COUNT:
+        return false;
+    }
+    return false;
+}

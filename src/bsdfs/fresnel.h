@@ -1,0 +1,89 @@
+/* Fresnel reflectance of dielectric and conductor interfaces (unpolarised
+ * light), and the diffuse Fresnel reflectance used by the plastic model.
+ * Formulas: Born & Wolf, "Principles of Optics", ch. 1.5 and 14.2; the
+ * conductor form is the usual real-arithmetic expansion of the complex one. */
+#ifndef PN_BSDFS_FRESNEL_H
+#define PN_BSDFS_FRESNEL_H
+
+#include "math/vec.h"
+
+typedef struct fresnel_dielectric_result {
+    float F;      /* reflectance */
+    float cos_t;  /* cosine of the refracted direction, sign opposite to cos_i */
+    float eta_it; /* relative IOR crossed: eta when arriving from outside, 1/eta from inside */
+    float eta_ti; /* 1 / eta_it */
+} fresnel_dielectric_result;
+
+/* cos_i is measured against the normal on the outside of the interface, so a
+ * negative cos_i means the ray arrives from inside; eta = int_ior / ext_ior.
+ * Total internal reflection gives F = 1 and cos_t = 0. */
+static inline fresnel_dielectric_result fresnel_dielectric(float cos_i, float eta)
+{
+    fresnel_dielectric_result r;
+    bool outside = cos_i >= 0.0f;
+    float inv_eta = eta > 0.0f ? 1.0f / eta : 1.0f;
+    r.eta_it = outside ? eta : inv_eta;
+    r.eta_ti = outside ? inv_eta : eta;
+    float ci = fminf(fabsf(cos_i), 1.0f);
+    /* Snell: sin_t = sin_i * eta_ti */
+    float cos_t2 = 1.0f - (1.0f - ci * ci) * r.eta_ti * r.eta_ti;
+    float ct = safe_sqrtf(cos_t2);
+    if (eta == 1.0f || !(eta > 0.0f)) {
+        r.F = 0.0f; /* index matched: nothing reflects */
+    } else if (ci == 0.0f || cos_t2 <= 0.0f) {
+        r.F = 1.0f; /* grazing or total internal reflection */
+    } else {
+        /* r_s = (cos_i - eta cos_t)/(cos_i + eta cos_t), r_p = (cos_t - eta cos_i)/(cos_t + eta cos_i) */
+        float rs = (ci - r.eta_it * ct) / (ci + r.eta_it * ct);
+        float rp = (ct - r.eta_it * ci) / (ct + r.eta_it * ci);
+        r.F = 0.5f * (rs * rs + rp * rp);
+    }
+    r.cos_t = outside ? -ct : ct;
+    return r;
+}
+
+/* Reflectance of a conductor with complex IOR eta + i k (relative to the
+ * outside medium) at incidence cosine cos_i (clamped to [0, 1]). */
+static inline float fresnel_conductor(float cos_i, float eta, float k)
+{
+    float c = clampf(cos_i, 0.0f, 1.0f);
+    float c2 = c * c, s2 = 1.0f - c2, s4 = s2 * s2;
+    /* With n^2 - sin^2 = a^2 - b^2 + 2iab (a, b real): */
+    float t1 = eta * eta - k * k - s2;
+    float a2pb2 = safe_sqrtf(t1 * t1 + 4.0f * eta * eta * k * k); /* a^2 + b^2 */
+    float a = safe_sqrtf(0.5f * (a2pb2 + t1));
+    float t2 = a2pb2 + c2, t3 = 2.0f * a * c;
+    float den_s = t2 + t3;
+    float rs = den_s > 0.0f ? (t2 - t3) / den_s : 1.0f;
+    float t4 = a2pb2 * c2 + s4, t5 = t3 * s2;
+    float den_p = t4 + t5;
+    float rp = den_p > 0.0f ? rs * (t4 - t5) / den_p : rs;
+    return 0.5f * (rs + rp);
+}
+
+/* Per channel; a channel with eta = k = 0 is a perfect mirror (material
+ * "none"), where the formula above would be 0/0 at normal incidence. */
+static inline vec3 fresnel_conductor_rgb(float cos_i, vec3 eta, vec3 k)
+{
+    vec3 r;
+    r.x = (eta.x == 0.0f && k.x == 0.0f) ? 1.0f : fresnel_conductor(cos_i, eta.x, k.x);
+    r.y = (eta.y == 0.0f && k.y == 0.0f) ? 1.0f : fresnel_conductor(cos_i, eta.y, k.y);
+    r.z = (eta.z == 0.0f && k.z == 0.0f) ? 1.0f : fresnel_conductor(cos_i, eta.z, k.z);
+    return r;
+}
+
+/* Diffuse Fresnel reflectance Fdr(eta) = int_0^1 F(mu, eta) 2 mu dmu: the
+ * fraction of uniformly diffuse light that an interface of relative IOR eta
+ * reflects. Fits as in Mitsuba: Egan & Hilgeman 1973 for eta < 1, d'Eon &
+ * Irving 2011 (polynomial in 1/eta) for eta >= 1; both within ~0.6% for
+ * ordinary IORs (tests/test_bsdf.c compares them with quadrature). */
+static inline float fresnel_diffuse_reflectance(float eta)
+{
+    if (!(eta > 0.0f)) return 0.0f;
+    float ie = 1.0f / eta;
+    if (eta < 1.0f) return -1.4399f * eta * eta + 0.7099f * eta + 0.6681f + 0.0636f * ie;
+    float ie2 = ie * ie, ie3 = ie2 * ie, ie4 = ie3 * ie, ie5 = ie4 * ie;
+    return 0.919317f - 3.4793f * ie + 6.75335f * ie2 - 7.80989f * ie3 + 4.98554f * ie4 - 1.36881f * ie5;
+}
+
+#endif

@@ -1,0 +1,38 @@
+/* Per-kind BSDF functions behind the dispatch in bsdf.c. They see wi already
+ * mirrored to the upper side for twosided opaque materials; the dispatcher
+ * zeroes the sample record before calling a kind's sample, so a kind only
+ * fills it on success. Internal to src/bsdfs (and the tests). */
+#ifndef PN_BSDFS_KINDS_H
+#define PN_BSDFS_KINDS_H
+
+#include "bsdfs/bsdf.h"
+
+/* diffuse.c: Lambertian reflection, cosine-weighted sampling. */
+vec3 diffuse_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+float diffuse_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool diffuse_sample(const bsdf_closure *c, vec3 wi, vec2 u2, bsdf_sample_rec *out);
+
+/* conductor.c: smooth mirror with conductor Fresnel (delta only). */
+bool conductor_sample(const bsdf_closure *c, vec3 wi, bsdf_sample_rec *out);
+
+/* roughconductor.c: microfacet reflection with conductor Fresnel. */
+vec3 roughconductor_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+float roughconductor_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool roughconductor_sample(const bsdf_closure *c, vec3 wi, vec2 u2, bsdf_sample_rec *out);
+
+/* dielectric.c: smooth interface, delta reflection and refraction. */
+bool dielectric_sample(const bsdf_closure *c, vec3 wi, float u1, bsdf_sample_rec *out);
+
+/* roughdielectric.c: Walter et al. 2007 rough interface. */
+vec3 roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+float roughdielectric_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool roughdielectric_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+
+/* plastic.c: smooth dielectric coating over a diffuse base. */
+vec3 plastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+float plastic_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool plastic_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+/* Probability that plastic_sample picks the specular lobe for cos_theta_i. */
+float plastic_specular_probability(const bsdf_closure *c, float cos_theta_i);
+
+#endif

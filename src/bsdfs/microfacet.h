@@ -1,0 +1,238 @@
+/* Isotropic microfacet distributions (GGX / Trowbridge-Reitz and Beckmann):
+ * normal distribution D, Smith masking G1 and G, and the sampling of
+ * microfacet normals, either of D(m) cos(theta_m) or of the normals visible
+ * from a direction (Heitz 2018 "Sampling the GGX distribution of visible
+ * normals" for GGX; the slope-space CDF inversion of Jakob 2014 / Heitz &
+ * d'Eon 2014 for Beckmann). Walter et al. 2007 for D and G1. All vectors are
+ * in the local frame (z = macro normal), unit length. */
+#ifndef PN_BSDFS_MICROFACET_H
+#define PN_BSDFS_MICROFACET_H
+
+#include "math/vec.h"
+#include "scene/scene.h"
+
+/* Smallest roughness used (as in Mitsuba): below it D overflows floats. */
+#define PN_MIN_ALPHA 1e-4f
+
+typedef struct microfacet {
+    microfacet_kind kind;
+    float alpha;
+    bool sample_visible;
+} microfacet;
+
+static inline microfacet microfacet_make(microfacet_kind kind, float alpha, bool sample_visible)
+{
+    microfacet d;
+    d.kind = kind;
+    d.alpha = fmaxf(alpha, PN_MIN_ALPHA);
+    if (!(d.alpha < 1e4f)) d.alpha = 1e4f; /* also catches NaN */
+    d.sample_visible = sample_visible;
+    return d;
+}
+
+/* Inverse error function, single precision (Giles 2010, "Approximating the
+ * erfinv function"); x is clamped into the open interval (-1, 1) so the result
+ * stays finite (|result| <= ~3.9). */
+static inline float pn_erfinvf(float x)
+{
+    x = clampf(x, -0.99999994f, 0.99999994f);
+    float w = -logf((1.0f - x) * (1.0f + x)), p;
+    if (w < 5.0f) {
+        w -= 2.5f;
+        p = 2.81022636e-08f;
+        p = 3.43273939e-07f + p * w;
+        p = -3.5233877e-06f + p * w;
+        p = -4.39150654e-06f + p * w;
+        p = 0.00021858087f + p * w;
+        p = -0.00125372503f + p * w;
+        p = -0.00417768164f + p * w;
+        p = 0.246640727f + p * w;
+        p = 1.50140941f + p * w;
+    } else {
+        w = sqrtf(w) - 3.0f;
+        p = -0.000200214257f;
+        p = 0.000100950558f + p * w;
+        p = 0.00134934322f + p * w;
+        p = -0.00367342844f + p * w;
+        p = 0.00573950773f + p * w;
+        p = -0.0076224613f + p * w;
+        p = 0.00943887047f + p * w;
+        p = 1.00167406f + p * w;
+        p = 2.83297682f + p * w;
+    }
+    return p * x;
+}
+
+/* D(m), per unit solid angle of m; zero for m below the macro surface. */
+static inline float microfacet_D(const microfacet *d, vec3 m)
+{
+    if (!(m.z > 0.0f)) return 0.0f;
+    float a2 = d->alpha * d->alpha;
+    float xy = m.x * m.x + m.y * m.y, z2 = m.z * m.z;
+    float r = 0.0f;
+    switch (d->kind) {
+    case MICROFACET_GGX: {
+        /* D = 1 / (pi a^2 cos^4 (1 + tan^2/a^2)^2) = 1 / (pi a^2 (xy/a^2 + z^2)^2) */
+        float t = xy / a2 + z2;
+        r = 1.0f / (PN_PI * a2 * t * t);
+        break;
+    }
+    case MICROFACET_BECKMANN: {
+        /* D = exp(-tan^2/a^2) / (pi a^2 cos^4); past e = 80 the value is far
+         * below the cut-off below, and z2 may have underflowed */
+        float za = z2 * a2;
+        float e = za > 0.0f ? xy / za : 81.0f;
+        if (e > 80.0f) return 0.0f;
+        r = expf(-e) / (PN_PI * a2 * z2 * z2);
+        break;
+    }
+    }
+    /* Tiny values only cost denormal arithmetic downstream (Mitsuba does the same). */
+    return r * m.z > 1e-20f ? r : 0.0f;
+}
+
+/* Smith masking G1(v, m); zero when v sees the back of m or v lies on the
+ * other side of the macro surface than m faces it from. Exact forms: GGX
+ * 2 / (1 + sqrt(1 + a^2 tan^2)); Beckmann 1 / (1 + Lambda(a)) with
+ * a = 1/(alpha tan) and Lambda = (exp(-a^2)/(a sqrt(pi)) - erfc(a)) / 2. */
+static inline float microfacet_G1(const microfacet *d, vec3 v, vec3 m)
+{
+    if (v3_dot(v, m) * v.z <= 0.0f) return 0.0f;
+    float xy = d->alpha * d->alpha * (v.x * v.x + v.y * v.y); /* alpha^2 sin^2 */
+    if (xy == 0.0f) return 1.0f;
+    float z2 = v.z * v.z;
+    switch (d->kind) {
+    case MICROFACET_GGX:
+        return 2.0f / (1.0f + sqrtf(1.0f + xy / z2));
+    case MICROFACET_BECKMANN: {
+        float a = fabsf(v.z) / sqrtf(xy);
+        if (a >= 4.5f) return 1.0f; /* Lambda < 1e-10 */
+        float lambda = 0.5f * (expf(-a * a) / (a * 1.77245385f) - erfcf(a));
+        return 1.0f / (1.0f + fmaxf(lambda, 0.0f));
+    }
+    }
+    return 0.0f;
+}
+
+/* Separable Smith shadowing-masking G(wi, wo, m) = G1(wi, m) G1(wo, m). */
+static inline float microfacet_G(const microfacet *d, vec3 wi, vec3 wo, vec3 m)
+{
+    return microfacet_G1(d, wi, m) * microfacet_G1(d, wo, m);
+}
+
+/* Density of microfacet_sample producing m, per unit solid angle of m.
+ * wi must lie in the upper hemisphere (callers flip it). Visible:
+ * D(m) G1(wi, m) |wi.m| / cos(theta_i); otherwise D(m) cos(theta_m). */
+static inline float microfacet_pdf(const microfacet *d, vec3 wi, vec3 m)
+{
+    float D = microfacet_D(d, m);
+    if (D == 0.0f) return 0.0f;
+    if (!d->sample_visible) return D * m.z;
+    if (!(wi.z > 0.0f)) return 0.0f;
+    return D * microfacet_G1(d, wi, m) * fabsf(v3_dot(wi, m)) / wi.z;
+}
+
+/* x slope of the visible Beckmann slopes for alpha = 1 and incidence at
+ * tan(theta) = tan_t in the xz plane (Jakob 2014, "An improved visible normal
+ * sampling routine for the Beckmann distribution"). The marginal density is
+ * (1 - x tan_t) exp(-x^2) / sqrt(pi) for x < cot_t; in the variable
+ * b = erf(x) its CDF is
+ *   C(b) = (1 + b + tan_t/sqrt(pi) exp(-x^2)) / (1 + erf(cot_t) + tan_t/sqrt(pi) exp(-cot_t^2)),
+ * increasing with dC/db = (1 - x tan_t) / norm. C(b) = u is solved by Newton
+ * iteration kept inside a shrinking bisection bracket, so it always
+ * converges. */
+static inline float beckmann_visible_slope_x(float tan_t, float u)
+{
+    const float inv_sqrt_pi = 0.564189584f;
+    if (tan_t < 1e-6f) return pn_erfinvf(2.0f * u - 1.0f); /* normal incidence: a Gaussian */
+    float cot_t = 1.0f / tan_t;
+    float maxval = erff(cot_t);
+    float k = tan_t * inv_sqrt_pi;
+    float norm = 1.0f + maxval + k * expf(-cot_t * cot_t);
+    float target = u * norm;
+    float lo = -1.0f, hi = maxval;
+    /* start from the CDF without the tan term */
+    float b = clampf(-1.0f + u * (1.0f + maxval), lo, hi);
+    for (int i = 0; i < 32; ++i) {
+        float x = pn_erfinvf(b);
+        float g = 1.0f + b + k * expf(-x * x) - target;
+        if (g < 0.0f) lo = b;
+        else hi = b;
+        float dg = 1.0f - x * tan_t;
+        float bn = dg > 0.0f ? b - g / dg : 0.5f * (lo + hi);
+        if (!(bn > lo && bn < hi)) bn = 0.5f * (lo + hi);
+        float step = fabsf(bn - b);
+        b = bn;
+        if (step < 2e-7f || hi - lo < 2e-7f) break;
+    }
+    return pn_erfinvf(b);
+}
+
+/* Samples a microfacet normal for wi (upper hemisphere) with u in [0,1)^2;
+ * *pdf receives microfacet_pdf(d, wi, m) (zero for a failed sample). */
+static inline vec3 microfacet_sample(const microfacet *d, vec3 wi, vec2 u, float *pdf)
+{
+    float a = d->alpha;
+    vec3 m;
+    if (!d->sample_visible) {
+        float tan2 = 0.0f;
+        switch (d->kind) {
+        case MICROFACET_GGX:
+            /* CDF of D cos in tan^2: (tan^2/a^2) / (1 + tan^2/a^2) */
+            tan2 = a * a * u.x / fmaxf(1.0f - u.x, 1e-12f);
+            break;
+        case MICROFACET_BECKMANN:
+            /* CDF 1 - exp(-tan^2/a^2) */
+            tan2 = -a * a * logf(fmaxf(1.0f - u.x, 1e-12f));
+            break;
+        }
+        float cos_t = 1.0f / sqrtf(1.0f + tan2);
+        float sin_t = safe_sqrtf(1.0f - cos_t * cos_t);
+        float phi = 2.0f * PN_PI * u.y;
+        m = v3(sin_t * cosf(phi), sin_t * sinf(phi), cos_t);
+    } else {
+        /* stretch wi to the alpha = 1 configuration */
+        vec3 ws = v3_normalize(v3(a * wi.x, a * wi.y, fmaxf(wi.z, 0.0f)));
+        if (ws.z == 0.0f && ws.x == 0.0f && ws.y == 0.0f) {
+            *pdf = 0.0f;
+            return v3(0.0f, 0.0f, 1.0f);
+        }
+        switch (d->kind) {
+        case MICROFACET_GGX: {
+            /* Heitz 2018: uniform point on the projected hemisphere of ws */
+            float len2 = ws.x * ws.x + ws.y * ws.y;
+            vec3 t1 = len2 > 0.0f ? v3_scale(v3(-ws.y, ws.x, 0.0f), 1.0f / sqrtf(len2)) : v3(1.0f, 0.0f, 0.0f);
+            vec3 t2 = v3_cross(ws, t1);
+            float r = sqrtf(u.x), phi = 2.0f * PN_PI * u.y;
+            float p1 = r * cosf(phi), p2 = r * sinf(phi);
+            float s = 0.5f * (1.0f + ws.z);
+            p2 = (1.0f - s) * safe_sqrtf(1.0f - p1 * p1) + s * p2;
+            vec3 nh = v3_add(v3_add(v3_scale(t1, p1), v3_scale(t2, p2)),
+                             v3_scale(ws, safe_sqrtf(1.0f - p1 * p1 - p2 * p2)));
+            m = v3_normalize(v3(a * nh.x, a * nh.y, fmaxf(nh.z, 0.0f)));
+            break;
+        }
+        case MICROFACET_BECKMANN: {
+            float sin_t = sqrtf(ws.x * ws.x + ws.y * ws.y);
+            float cos_phi = 1.0f, sin_phi = 0.0f;
+            if (sin_t > 0.0f) {
+                cos_phi = ws.x / sin_t;
+                sin_phi = ws.y / sin_t;
+            }
+            float tan_t = ws.z > 0.0f ? sin_t / ws.z : 1e7f;
+            /* the 1e-6 clamp cuts ~1e-6 of the tails, which keeps the slopes finite */
+            float sx = beckmann_visible_slope_x(fminf(tan_t, 1e7f), clampf(u.x, 1e-6f, 1.0f - 1e-6f));
+            float sy = pn_erfinvf(2.0f * u.y - 1.0f);
+            /* rotate back to wi's azimuth and unstretch */
+            float px = a * (cos_phi * sx - sin_phi * sy);
+            float py = a * (sin_phi * sx + cos_phi * sy);
+            m = v3_normalize(v3(-px, -py, 1.0f));
+            break;
+        }
+        }
+    }
+    *pdf = microfacet_pdf(d, wi, m);
+    return m;
+}
+
+#endif

@@ -1,0 +1,60 @@
+/* Rough conductor: Torrance-Sparrow microfacet reflection
+ * f = F(wi.m) D(m) G(wi, wo, m) / (4 cos_i cos_o), with the conductor Fresnel
+ * at the microfacet (Walter et al. 2007; Mitsuba 3 "roughconductor"). */
+#include "bsdfs/fresnel.h"
+#include "bsdfs/kinds.h"
+#include "bsdfs/microfacet.h"
+
+static microfacet distribution(const bsdf_closure *c)
+{
+    return microfacet_make(c->distribution, c->alpha, c->sample_visible);
+}
+
+vec3 roughconductor_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
+{
+    if (!(wi.z > 0.0f) || !(wo.z > 0.0f)) return v3s(0.0f);
+    vec3 m = v3_normalize(v3_add(wi, wo));
+    microfacet d = distribution(c);
+    float D = microfacet_D(&d, m);
+    if (D == 0.0f) return v3s(0.0f);
+    float G = microfacet_G(&d, wi, wo, m);
+    vec3 F = fresnel_conductor_rgb(v3_dot(wi, m), c->eta, c->k);
+    /* f |cos_o| = F D G / (4 cos_i) */
+    return v3_scale(v3_mul(c->specular_reflectance, F), D * G / (4.0f * wi.z));
+}
+
+float roughconductor_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
+{
+    if (!(wi.z > 0.0f) || !(wo.z > 0.0f)) return 0.0f;
+    vec3 m = v3_normalize(v3_add(wi, wo));
+    float dot_om = v3_dot(wo, m);
+    if (!(dot_om > 0.0f)) return 0.0f;
+    microfacet d = distribution(c);
+    /* reflection Jacobian d(omega_m)/d(omega_o) = 1 / (4 wo.m) */
+    return microfacet_pdf(&d, wi, m) / (4.0f * dot_om);
+}
+
+bool roughconductor_sample(const bsdf_closure *c, vec3 wi, vec2 u2, bsdf_sample_rec *out)
+{
+    if (!(wi.z > 0.0f)) return false;
+    microfacet d = distribution(c);
+    float pdf_m;
+    vec3 m = microfacet_sample(&d, wi, u2, &pdf_m);
+    float dot_im = v3_dot(wi, m);
+    if (!(pdf_m > 0.0f) || !(dot_im > 0.0f)) return false;
+    vec3 wo = v3_reflect(wi, m);
+    if (!(wo.z > 0.0f)) return false;
+    float w;
+    if (d.sample_visible)
+        w = microfacet_G1(&d, wo, m); /* D G1(wi) G1(wo) / (4 cos_i) over D G1(wi) / (4 cos_i) */
+    else
+        w = microfacet_G(&d, wi, wo, m) * dot_im / (wi.z * m.z); /* pdf_m = D cos_m */
+    if (!(w > 0.0f)) return false;
+    vec3 F = fresnel_conductor_rgb(dot_im, c->eta, c->k);
+    out->wo = wo;
+    out->pdf = pdf_m / (4.0f * dot_im);
+    out->weight = v3_scale(v3_mul(c->specular_reflectance, F), w);
+    out->eta = 1.0f;
+    out->delta = false;
+    return true;
+}
