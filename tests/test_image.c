@@ -1,0 +1,623 @@
+/* Image I/O: exact round trips through EXR/PFM/NPY, sRGB PNG round trips and
+ * decoding against hand-computed values, the diverging colour map, and bad
+ * input (truncated, garbage, absurd sizes, missing files) failing cleanly. */
+#define _POSIX_C_SOURCE 200809L
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <openexr.h>
+#include <stb/stb_image.h>
+#include <stb/stb_image_write.h>
+
+#include "core/image.h"
+
+/* ---- helpers ---------------------------------------------------------- */
+
+static char tmpdir[256];
+
+static int setup_dir(void **state)
+{
+    (void)state;
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/pn_test_image_XXXXXX");
+    return mkdtemp(tmpdir) ? 0 : -1;
+}
+
+static int remove_dir(void **state)
+{
+    (void)state;
+    return rmdir(tmpdir); /* fails (and the test run reports it) if a test left a file */
+}
+
+static const char *tmp_path(const char *name, char *buf, size_t cap)
+{
+    snprintf(buf, cap, "%s/%s", tmpdir, name);
+    return buf;
+}
+
+static void write_bytes(const char *path, const void *data, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(data, 1, n, f), n);
+    assert_int_equal(fclose(f), 0);
+}
+
+static long file_size(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fclose(f);
+    return n;
+}
+
+/* Values that a lossy or badly byte-swapped path would change: negatives,
+ * huge and tiny magnitudes, a denormal, infinities, a NaN. */
+static float tricky(size_t i)
+{
+    static const float v[] = {0.0f,   -0.0f,   1.0f,    -1.5f,   3.14159274f, 1e30f,
+                              -3e20f, 1e-30f,  1e-40f,  65504.0f, 0.1f,       -7.25f,
+                              (float)INFINITY, -(float)INFINITY, 123456.789f, 2.5e-8f};
+    if (i % 23 == 22)
+        return (float)NAN;
+    return v[i % (sizeof v / sizeof v[0])] * (float)(1 + i / 16);
+}
+
+static image make_image(uint32_t w, uint32_t h, uint32_t c)
+{
+    image img = {w, h, c, malloc((size_t)w * h * c * sizeof(float))};
+    assert_non_null(img.data);
+    for (size_t i = 0; i < (size_t)w * h * c; i++)
+        img.data[i] = tricky(i);
+    return img;
+}
+
+/* Bit-exact round trip of a w x h x c image through the file name. */
+static void exact_round_trip(const char *name, uint32_t w, uint32_t h, uint32_t c)
+{
+    char path[512];
+    tmp_path(name, path, sizeof path);
+    image img = make_image(w, h, c), back;
+    errbuf err = {{0}};
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    pn_status st = image_read(path, false, &back, &err);
+    if (st != PN_OK)
+        fail_msg("%s", err.msg);
+    assert_int_equal(back.width, w);
+    assert_int_equal(back.height, h);
+    assert_int_equal(back.channels, c);
+    /* Exact: these formats store float32 losslessly (NaN payloads included). */
+    assert_memory_equal(back.data, img.data, (size_t)w * h * c * sizeof(float));
+    image_free(&back);
+    image_free(&img);
+    assert_int_equal(unlink(path), 0);
+}
+
+static void expect_error(const char *path, pn_status want)
+{
+    image img = {1, 1, 1, (float *)&img}; /* garbage that image_read must reset */
+    errbuf err = {{0}};
+    pn_status st = image_read(path, false, &img, &err);
+    if (st != want)
+        fail_msg("'%s': status %d, want %d (%s)", path, (int)st, (int)want, err.msg);
+    assert_null(img.data);
+    assert_int_equal(img.width, 0);
+    assert_non_null(strstr(err.msg, path)); /* the message names the file */
+}
+
+/* ---- exact round trips ------------------------------------------------ */
+
+static void test_exr_round_trip(void **state)
+{
+    (void)state;
+    exact_round_trip("rgb.exr", 7, 5, 3);
+    exact_round_trip("gray.EXR", 4, 37, 1); /* 37 rows: three ZIP chunks, the last partial */
+}
+
+static void test_pfm_round_trip(void **state)
+{
+    (void)state;
+    exact_round_trip("rgb.pfm", 6, 4, 3);
+    exact_round_trip("gray.pfm", 3, 5, 1);
+}
+
+static void test_npy_round_trip(void **state)
+{
+    (void)state;
+    exact_round_trip("rgb.npy", 5, 3, 3);
+    exact_round_trip("gray.npy", 2, 9, 1);
+}
+
+/* RGBA EXR: alpha is written, then dropped on reading. */
+static void test_exr_rgba_drops_alpha(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("rgba.exr", path, sizeof path);
+    image img = make_image(3, 2, 4), back;
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    assert_int_equal(image_read(path, false, &back, &err), PN_OK);
+    assert_int_equal(back.channels, 3);
+    for (size_t p = 0; p < 6; p++)
+        assert_memory_equal(&back.data[3 * p], &img.data[4 * p], 3 * sizeof(float));
+    image_free(&back);
+    image_free(&img);
+    unlink(path);
+}
+
+/* Writes a HALF RGB EXR through the core API, scanline or tiled (2x2 tiles
+ * with partial edge tiles), with values that half represents exactly. */
+static void write_half_exr(const char *path, bool tiled, uint32_t w, uint32_t h, const float *rgb)
+{
+    exr_context_t ctxt;
+    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
+    int part;
+    assert_int_equal(exr_start_write(&ctxt, path, EXR_WRITE_FILE_DIRECTLY, &init), 0);
+    assert_int_equal(exr_add_part(ctxt, NULL, tiled ? EXR_STORAGE_TILED : EXR_STORAGE_SCANLINE,
+                                  &part), 0);
+    assert_int_equal(exr_initialize_required_attr_simple(ctxt, part, (int32_t)w, (int32_t)h,
+                                                         EXR_COMPRESSION_ZIP), 0);
+    if (tiled)
+        assert_int_equal(exr_set_tile_descriptor(ctxt, part, 2, 2, EXR_TILE_ONE_LEVEL,
+                                                 EXR_TILE_ROUND_DOWN), 0);
+    const char *names[3] = {"R", "G", "B"};
+    for (int k = 0; k < 3; k++)
+        assert_int_equal(exr_add_channel(ctxt, part, names[k], EXR_PIXEL_HALF,
+                                         EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1), 0);
+    assert_int_equal(exr_write_header(ctxt), 0);
+    uint32_t nx = tiled ? (w + 1) / 2 : 1, ny = tiled ? (h + 1) / 2 : h;
+    int32_t lines = 1;
+    if (!tiled) {
+        assert_int_equal(exr_get_scanlines_per_chunk(ctxt, part, &lines), 0);
+        ny = (h + (uint32_t)lines - 1) / (uint32_t)lines;
+    }
+    for (uint32_t ty = 0; ty < ny; ty++)
+        for (uint32_t tx = 0; tx < nx; tx++) {
+            exr_chunk_info_t ci;
+            exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
+            size_t x0 = tiled ? 2 * tx : 0, y0 = tiled ? 2 * ty : ty * (uint32_t)lines;
+            if (tiled)
+                assert_int_equal(exr_write_tile_chunk_info(ctxt, part, (int)tx, (int)ty, 0, 0, &ci), 0);
+            else
+                assert_int_equal(exr_write_scanline_chunk_info(ctxt, part, (int)y0, &ci), 0);
+            assert_int_equal(exr_encoding_initialize(ctxt, part, &ci, &enc), 0);
+            for (int i = 0; i < enc.channel_count; i++) {
+                int k = enc.channels[i].channel_name[0] == 'R' ? 0
+                        : enc.channels[i].channel_name[0] == 'G' ? 1 : 2;
+                enc.channels[i].encode_from_ptr = (const uint8_t *)(rgb + 3 * (y0 * w + x0) + (size_t)k);
+                enc.channels[i].user_pixel_stride = 12;
+                enc.channels[i].user_line_stride = (int32_t)(12 * w);
+                enc.channels[i].user_data_type = EXR_PIXEL_FLOAT;
+                enc.channels[i].user_bytes_per_element = 4;
+            }
+            assert_int_equal(exr_encoding_choose_default_routines(ctxt, part, &enc), 0);
+            assert_int_equal(exr_encoding_run(ctxt, part, &enc), 0);
+            exr_encoding_destroy(ctxt, &enc);
+        }
+    assert_int_equal(exr_finish(&ctxt), 0);
+}
+
+static void test_exr_half_scanline_and_tiled(void **state)
+{
+    (void)state;
+    enum { W = 5, H = 3 };
+    float rgb[3 * W * H];
+    for (int i = 0; i < 3 * W * H; i++) /* multiples of 1/8 up to 512: exact in half */
+        rgb[i] = (float)(i * 37 % 41 - 20) * 0.125f * (float)(1 << (i % 6));
+    for (int tiled = 0; tiled < 2; tiled++) {
+        char path[512];
+        tmp_path(tiled ? "tiled.exr" : "half.exr", path, sizeof path);
+        write_half_exr(path, tiled != 0, W, H, rgb);
+        image back;
+        errbuf err;
+        pn_status st = image_read(path, false, &back, &err);
+        if (st != PN_OK)
+            fail_msg("%s", err.msg);
+        assert_int_equal(back.width, W);
+        assert_int_equal(back.height, H);
+        assert_int_equal(back.channels, 3);
+        assert_memory_equal(back.data, rgb, sizeof rgb); /* exact: all values are halfs */
+        image_free(&back);
+        unlink(path);
+    }
+}
+
+/* ---- PFM and NPY details ---------------------------------------------- */
+
+/* A big-endian gray PFM written by hand: positive scale, rows bottom first. */
+static void test_pfm_big_endian(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("be.pfm", path, sizeof path);
+    /* 2x2: file rows (bottom first) 1.0, -2.0 / 0.5, 3.0 in big-endian. */
+    const unsigned char data[] = {'P', 'f', '\n', '2', ' ', '2', '\n', '1', '.', '0', '\n',
+                                  0x3f, 0x80, 0, 0, 0xc0, 0, 0, 0,
+                                  0x3f, 0, 0, 0, 0x40, 0x40, 0, 0};
+    write_bytes(path, data, sizeof data);
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    assert_int_equal(img.channels, 1);
+    /* Top row of the image is the last file row. Exact: plain float decoding. */
+    assert_true(img.data[0] == 0.5f && img.data[1] == 3.0f);
+    assert_true(img.data[2] == 1.0f && img.data[3] == -2.0f);
+    image_free(&img);
+    unlink(path);
+}
+
+/* Our PFM writer puts the top image row last in the file, little-endian. */
+static void test_pfm_layout(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("layout.pfm", path, sizeof path);
+    float px[2] = {1.0f, 2.0f}; /* 1x2 gray: top 1.0, bottom 2.0 */
+    image img = {1, 2, 1, px};
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    FILE *f = fopen(path, "rb");
+    unsigned char buf[64];
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    const char head[] = "Pf\n1 2\n-1.0\n";
+    size_t hl = sizeof head - 1;
+    assert_int_equal(n, hl + 8);
+    assert_memory_equal(buf, head, hl);
+    const unsigned char body[8] = {0, 0, 0, 0x40, 0, 0, 0x80, 0x3f}; /* 2.0f then 1.0f, LE */
+    assert_memory_equal(buf + hl, body, 8);
+    unlink(path);
+}
+
+static void write_npy_raw(const char *path, const char *dict, const void *data, size_t n)
+{
+    size_t len = strlen(dict);
+    size_t hlen = (10 + len + 1 + 63) / 64 * 64 - 10;
+    unsigned char buf[512];
+    assert_true(10 + hlen + n <= sizeof buf);
+    unsigned char pre[10] = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0, (unsigned char)hlen, 0};
+    memcpy(buf, pre, 10);
+    memcpy(buf + 10, dict, len);
+    memset(buf + 10 + len, ' ', hlen - len - 1);
+    buf[10 + hlen - 1] = '\n';
+    memcpy(buf + 10 + hlen, data, n);
+    write_bytes(path, buf, 10 + hlen + n);
+}
+
+static void test_npy_f8_and_header(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("f8.npy", path, sizeof path);
+    const double d[6] = {0.5, -1.25, 1e10, 3.0, -0.0, 0.1}; /* shape (1, 2, 3) */
+    unsigned char le[48];
+    for (int i = 0; i < 6; i++) { /* little-endian bytes, whatever the host */
+        uint64_t u;
+        memcpy(&u, &d[i], 8);
+        for (int b = 0; b < 8; b++)
+            le[8 * i + b] = (unsigned char)(u >> (8 * b));
+    }
+    write_npy_raw(path, "{'descr': '<f8', 'fortran_order': False, 'shape': (1, 2, 3), }", le,
+                  sizeof le);
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    assert_int_equal(img.width, 2);
+    assert_int_equal(img.height, 1);
+    assert_int_equal(img.channels, 3);
+    for (int i = 0; i < 6; i++) /* exact: the nearest float of each double */
+        assert_true(img.data[i] == (float)d[i]);
+    image_free(&img);
+
+    /* The header we write is what numpy writes: 64-byte aligned, '<f4', C order. */
+    float px[6] = {1, 2, 3, 4, 5, 6};
+    image out = {3, 2, 1, px};
+    assert_int_equal(image_write(path, &out, &err), PN_OK);
+    assert_int_equal(file_size(path), 128 + 24);
+    FILE *f = fopen(path, "rb");
+    char buf[129] = {0};
+    assert_int_equal(fread(buf, 1, 128, f), 128);
+    fclose(f);
+    assert_non_null(strstr(buf + 10, "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 3), }"));
+    assert_int_equal(buf[127], '\n');
+
+    /* Fortran order is refused with a message that says so. */
+    write_npy_raw(path, "{'descr': '<f4', 'fortran_order': True, 'shape': (2, 3), }", px,
+                  sizeof px);
+    expect_error(path, PN_ERROR_UNSUPPORTED);
+    assert_int_equal(image_read(path, false, &img, &err), PN_ERROR_UNSUPPORTED);
+    assert_non_null(strstr(err.msg, "Fortran"));
+    unlink(path);
+}
+
+/* ---- PNG and sRGB ----------------------------------------------------- */
+
+static double srgb_encode(double v)
+{
+    return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055;
+}
+
+static void test_srgb8_values(void **state)
+{
+    (void)state;
+    /* Hand-computed: 0.5 -> 187.516 -> 188; 0.18 -> 117.646 -> 118;
+     * 0.001 -> 12.92 * 0.001 * 255 = 3.29 -> 3; 0.9 -> 243.445 -> 243;
+     * clamps: -1 -> 0, 2 -> 255, NaN -> 0. */
+    const float in[8] = {0.0f, 1.0f, 0.5f, 0.18f, 0.001f, 0.9f, -1.0f, 2.0f};
+    const unsigned char want[8] = {0, 255, 188, 118, 3, 243, 0, 255};
+    unsigned char out[8];
+    image_to_srgb8(in, 8, out);
+    assert_memory_equal(out, want, 8);
+    float nan = (float)NAN;
+    image_to_srgb8(&nan, 1, out);
+    assert_int_equal(out[0], 0);
+}
+
+/* A PNG written by stb in the test, decoded against the sRGB formula. */
+static void test_png_decode_known(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("known.png", path, sizeof path);
+    const unsigned char px[6] = {0, 1, 10, 11, 128, 255}; /* 2x1 RGB */
+    assert_true(stbi_write_png(path, 2, 1, 3, px, 6) != 0);
+    /* Hand-computed linear values: b/255/12.92 for b/255 <= 0.04045, else
+     * ((b/255 + 0.055)/1.055)^2.4: 1 -> 3.0353e-4, 10 -> 3.0353e-3,
+     * 11 -> 3.34654e-3, 128 -> 0.215861. */
+    const float want[6] = {0.0f, 3.035270e-4f, 3.035270e-3f, 3.346536e-3f, 0.2158605f, 1.0f};
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    assert_int_equal(img.width, 2);
+    assert_int_equal(img.channels, 3);
+    for (int i = 0; i < 6; i++) /* 1e-6 relative: float rounding of the formula */
+        assert_float_equal(img.data[i], want[i], 1e-6f * want[i] + 1e-9f);
+    image_free(&img);
+    /* raw: plain b / 255 */
+    assert_int_equal(image_read(path, true, &img, &err), PN_OK);
+    for (int i = 0; i < 6; i++)
+        assert_float_equal(img.data[i], (float)px[i] / 255.0f, 1e-7f);
+    image_free(&img);
+
+    /* Gray+alpha PNG -> one channel, RGBA -> three (alpha dropped). */
+    const unsigned char ga[4] = {128, 7, 255, 9};
+    assert_true(stbi_write_png(path, 2, 1, 2, ga, 4) != 0);
+    assert_int_equal(image_read(path, true, &img, &err), PN_OK);
+    assert_int_equal(img.channels, 1);
+    assert_float_equal(img.data[0], 128.0f / 255.0f, 1e-7f);
+    assert_float_equal(img.data[1], 1.0f, 1e-7f);
+    image_free(&img);
+    const unsigned char rgba[4] = {10, 20, 30, 40};
+    assert_true(stbi_write_png(path, 1, 1, 4, rgba, 4) != 0);
+    assert_int_equal(image_read(path, true, &img, &err), PN_OK);
+    assert_int_equal(img.channels, 3);
+    assert_float_equal(img.data[2], 30.0f / 255.0f, 1e-7f);
+    image_free(&img);
+    unlink(path);
+}
+
+static void png_round_trip(uint32_t c)
+{
+    char path[512];
+    tmp_path(c == 1 ? "rt1.png" : "rt3.PNG", path, sizeof path);
+    enum { W = 16, H = 8 };
+    image img = {W, H, c, malloc(W * H * c * sizeof(float))}, back;
+    for (size_t i = 0; i < (size_t)W * H * c; i++) /* in-range values, dense near 0 */
+        img.data[i] = powf((float)i / (float)(W * H * c - 1), 2.2f);
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    assert_int_equal(image_read(path, false, &back, &err), PN_OK);
+    assert_int_equal(back.channels, c);
+    for (size_t i = 0; i < (size_t)W * H * c; i++) {
+        /* 8-bit quantisation in sRGB space: at most half a step (plus float
+         * noise), i.e. well within 1/255. */
+        double d = fabs(srgb_encode((double)back.data[i]) - srgb_encode((double)img.data[i]));
+        assert_true(d <= 0.5 / 255.0 + 1e-6);
+    }
+    image_free(&back);
+    image_free(&img);
+    unlink(path);
+}
+
+static void test_png_round_trip(void **state)
+{
+    (void)state;
+    png_round_trip(3);
+    png_round_trip(1);
+}
+
+/* Out-of-range values clamp on writing: -1 -> 0, NaN -> 0, 7 -> 255. */
+static void test_png_clamp(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("clamp.png", path, sizeof path);
+    float px[3] = {-1.0f, (float)NAN, 7.0f};
+    image img = {3, 1, 1, px}, back;
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    assert_int_equal(image_read(path, true, &back, &err), PN_OK);
+    assert_true(back.data[0] == 0.0f && back.data[1] == 0.0f && back.data[2] == 1.0f);
+    image_free(&back);
+    unlink(path);
+}
+
+/* ---- diverging colour map --------------------------------------------- */
+
+static void test_diverging(void **state)
+{
+    (void)state;
+    unsigned char c[3];
+    image_diverging_color(-1.0f, c); /* exact end colours: CIELAB round trip + rounding */
+    assert_true(c[0] == 59 && c[1] == 76 && c[2] == 192);
+    image_diverging_color(0.0f, c);
+    assert_true(c[0] == 255 && c[1] == 255 && c[2] == 255);
+    image_diverging_color(1.0f, c);
+    assert_true(c[0] == 180 && c[1] == 4 && c[2] == 38);
+    image_diverging_color(-0.5f, c); /* half way: a lighter blue */
+    assert_true(c[2] > c[0] && c[0] > 59 && c[0] < 255);
+    image_diverging_color(0.5f, c); /* a lighter red */
+    assert_true(c[0] > c[2] && c[2] > 38 && c[2] < 255);
+    /* Lightness (green, the main part of luminance here) falls monotonically
+     * from the white centre to both ends. */
+    int prev_neg = 256, prev_pos = 256;
+    for (int i = 0; i <= 20; i++) {
+        image_diverging_color(-0.05f * (float)i, c);
+        assert_true(c[1] <= prev_neg);
+        prev_neg = c[1];
+        image_diverging_color(0.05f * (float)i, c);
+        assert_true(c[1] <= prev_pos);
+        prev_pos = c[1];
+    }
+
+    /* The PNG: per-pixel mean, automatic range = max |mean| = 2, clamping. */
+    char path[512];
+    tmp_path("div.png", path, sizeof path);
+    const float rgb[5 * 3] = {-2, -2, -2,  3, -3, 0,  6, 0, 0,  1, 1, 1,  (float)NAN, 0, 0};
+    errbuf err;
+    assert_int_equal(image_write_diverging_png(path, 5, 1, rgb, 0.0f, &err), PN_OK);
+    int w, h, n;
+    unsigned char *p = stbi_load(path, &w, &h, &n, 3);
+    assert_non_null(p);
+    assert_true(w == 5 && h == 1);
+    unsigned char want[5][3] = {{59, 76, 192}, {255, 255, 255}, {180, 4, 38}, {0, 0, 0},
+                                      {0, 0, 0}};
+    image_diverging_color(0.5f, c); /* mean 1 of range 2 */
+    memcpy(want[3], c, 3);
+    assert_memory_equal(p, want, 15);
+    stbi_image_free(p);
+    /* An explicit range of 1 clamps the mean -2 to the blue end and maps 1 to red. */
+    assert_int_equal(image_write_diverging_png(path, 5, 1, rgb, 1.0f, &err), PN_OK);
+    p = stbi_load(path, &w, &h, &n, 3);
+    assert_non_null(p);
+    assert_true(p[0] == 59 && p[2] == 192 && p[9] == 180 && p[11] == 38);
+    stbi_image_free(p);
+    unlink(path);
+}
+
+/* ---- bad input -------------------------------------------------------- */
+
+static void test_missing_and_unknown(void **state)
+{
+    (void)state;
+    const char *names[] = {"none.exr", "none.pfm", "none.npy", "none.png", "none.jpg", "none.hdr"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        char path[512];
+        tmp_path(names[i], path, sizeof path);
+        expect_error(path, PN_ERROR_IO);
+        errbuf err;
+        image img;
+        image_read(path, false, &img, &err);
+        assert_non_null(strstr(err.msg, "cannot open"));
+        assert_non_null(strstr(err.msg, "No such file"));
+    }
+    char path[512];
+    tmp_path("picture.tiff", path, sizeof path);
+    write_bytes(path, "II*", 3);
+    expect_error(path, PN_ERROR_UNSUPPORTED);
+    float px[3] = {0, 0, 0};
+    image img = {1, 1, 3, px};
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_ERROR_UNSUPPORTED);
+    assert_non_null(strstr(err.msg, path));
+    unlink(path);
+    /* Writing into a directory that does not exist: an I/O error naming it. */
+    const char *bad = "/nonexistent-dir-pn/out.exr";
+    assert_int_equal(image_write(bad, &img, &err), PN_ERROR_IO);
+    assert_non_null(strstr(err.msg, bad));
+}
+
+static void test_corrupt_files(void **state)
+{
+    (void)state;
+    char path[512];
+    errbuf err;
+    /* Truncated EXR: inside the header, and inside the pixel data. */
+    tmp_path("trunc.exr", path, sizeof path);
+    image img = make_image(64, 64, 3);
+    for (size_t i = 0; i < 64 * 64 * 3; i++)
+        img.data[i] = (float)(i % 97) * 0.37f; /* finite, poorly compressible */
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    image_free(&img);
+    long full = file_size(path);
+    assert_int_equal(truncate(path, full - 100), 0);
+    expect_error(path, PN_ERROR_PARSE);
+    assert_int_equal(truncate(path, 40), 0);
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "garbage, not an EXR at all", 26);
+    expect_error(path, PN_ERROR_PARSE);
+    unlink(path);
+
+    tmp_path("garbage.png", path, sizeof path);
+    write_bytes(path, "\x89PNG\r\n\x1a\nthis is not a PNG stream", 32);
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "", 0);
+    expect_error(path, PN_ERROR_PARSE);
+    unlink(path);
+
+    tmp_path("bad.npy", path, sizeof path);
+    write_bytes(path, "\x93NUMPY\x01\x00\x20\x00{'descr': '<f4', 'shape': (2,", 41);
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "NOTNPY", 6);
+    expect_error(path, PN_ERROR_PARSE);
+    float px[2] = {1, 2};
+    write_npy_raw(path, "{'descr': '<f4', 'fortran_order': False, 'shape': (4, 4), }", px,
+                  sizeof px); /* 16 floats promised, 2 present */
+    expect_error(path, PN_ERROR_PARSE);
+    write_npy_raw(path, "{'descr': '<f4', 'fortran_order': False, 'shape': (100000, 100000), }",
+                  px, sizeof px);
+    expect_error(path, PN_ERROR_PARSE);
+    write_npy_raw(path, "{'descr': '<i4', 'fortran_order': False, 'shape': (1, 2), }", px,
+                  sizeof px);
+    expect_error(path, PN_ERROR_UNSUPPORTED);
+    unlink(path);
+
+    tmp_path("bad.pfm", path, sizeof path);
+    write_bytes(path, "PF\n100000 100000\n-1.0\n", 22); /* over 65536 per side */
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "PF\n30000 30000\n-1.0\n", 20); /* sides fine, 9e8 pixels > 2^28 */
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "PF\n99999999999999999999 1\n-1.0\n", 31); /* overflowing number */
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "PF\n0 4\n-1.0\n", 12);
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "PF\n4 4\n-1.0\n\0\0\0\0", 16); /* truncated data */
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, "P6\n4 4\n255\n", 11);
+    expect_error(path, PN_ERROR_PARSE);
+    unlink(path);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_exr_round_trip),
+        cmocka_unit_test(test_pfm_round_trip),
+        cmocka_unit_test(test_npy_round_trip),
+        cmocka_unit_test(test_exr_rgba_drops_alpha),
+        cmocka_unit_test(test_exr_half_scanline_and_tiled),
+        cmocka_unit_test(test_pfm_big_endian),
+        cmocka_unit_test(test_pfm_layout),
+        cmocka_unit_test(test_npy_f8_and_header),
+        cmocka_unit_test(test_srgb8_values),
+        cmocka_unit_test(test_png_decode_known),
+        cmocka_unit_test(test_png_round_trip),
+        cmocka_unit_test(test_png_clamp),
+        cmocka_unit_test(test_diverging),
+        cmocka_unit_test(test_missing_and_unknown),
+        cmocka_unit_test(test_corrupt_files),
+    };
+    return cmocka_run_group_tests(tests, setup_dir, remove_dir);
+}
