@@ -12,6 +12,7 @@ foreach(src ${PN_TESTS})
     PN_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
     PN_CLI="$<TARGET_FILE:penumbra_cli>")
   target_link_libraries(${name} PRIVATE penumbra PkgConfig::CMOCKA)
+  add_dependencies(${name} penumbra_cli)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES TIMEOUT 900)
 endforeach()

@@ -98,7 +98,9 @@ pn_status pn_scene_load_string(pn_context *ctx, const char *xml, const char *bas
                                const pn_define *defines, size_t define_count, pn_scene **out);
 /* Builds a scene compiled into the library. Names: "demo" (a torus knot in
  * front of a uniform area emitter, seen reflected in a rough conductor plane
- * with GGX alpha = 0.005). Unknown names give PN_ERROR_INVALID_ARGUMENT. */
+ * with GGX alpha = 0.005) and "demo-heavy" (the same with a knot of about
+ * one million triangles, for benchmarks). Unknown names give
+ * PN_ERROR_INVALID_ARGUMENT. */
 pn_status pn_scene_load_builtin(pn_context *ctx, const char *name, pn_scene **out);
 /* Recomputes derived data (acceleration structure, light and area
  * distributions, bounds) after the scene's parameters changed. Loading

@@ -58,7 +58,7 @@ static mat4 lookat(vec3 origin, vec3 target, vec3 up)
     return m;
 }
 
-static pn_status build_demo(scene *s, errbuf *err)
+static pn_status build_demo(scene *s, uint32_t knot_segments, uint32_t knot_sides, errbuf *err)
 {
     integrator_set_defaults(&s->integrator, INTEGRATOR_PATH);
     s->integrator.max_depth = 4;
@@ -85,7 +85,7 @@ static pn_status build_demo(scene *s, errbuf *err)
     pn_status st;
     int32_t knot = scene_add_shape(s);
     if (knot < 0) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
-    st = mesh_make_torus_knot(&s->shapes[knot], 2, 3, 0.5f, 0.14f, 256, 24, err);
+    st = mesh_make_torus_knot(&s->shapes[knot], 2, 3, 0.5f, 0.14f, knot_segments, knot_sides, err);
     if (st != PN_OK) return st;
     mesh_transform(&s->shapes[knot], translate_scale(v3(0.0f, 0.9f, -0.6f), v3s(1.0f)));
     s->shapes[knot].bsdf = knot_b;
@@ -124,9 +124,11 @@ pn_status scene_build_builtin(scene *s, const char *name, errbuf *err)
 {
     pn_status st;
     if (strcmp(name, "demo") == 0)
-        st = build_demo(s, err);
+        st = build_demo(s, 256, 24, err);
+    else if (strcmp(name, "demo-heavy") == 0)
+        st = build_demo(s, 8192, 64, err); /* 1,048,576 knot triangles, for benchmarks */
     else
-        st = pn_error(err, PN_ERROR_INVALID_ARGUMENT, "unknown built-in scene '%s' (known: demo)", name);
+        st = pn_error(err, PN_ERROR_INVALID_ARGUMENT, "unknown built-in scene '%s' (known: demo, demo-heavy)", name);
     if (st != PN_OK) scene_clear(s);
     return st;
 }
