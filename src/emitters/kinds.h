@@ -1,0 +1,37 @@
+/* Per-kind emitter functions behind the dispatch in emitter.c. Each kind's
+ * file owns its model; the dispatcher resets an emitter_sample to zero when a
+ * kind reports an invalid sample, so kinds need not. Internal to
+ * src/emitters (and the tests). */
+#ifndef PN_EMITTERS_KINDS_H
+#define PN_EMITTERS_KINDS_H
+
+#include "emitters/emitter.h"
+
+/* area.c: a uniform-by-area light on any shape, one-sided. */
+bool area_commit(scene *s, emitter *e);
+bool area_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u, emitter_sample *out);
+float area_pdf_hit(const scene *s, const emitter *e, vec3 ref, const surface_hit *h);
+vec3 area_eval(const scene *s, const emitter *e, const surface_hit *h, vec3 w);
+
+/* constant.c: the same radiance from every direction. */
+bool constant_sample_direction(const emitter *e, vec3 ref, vec2 u, emitter_sample *out);
+float constant_pdf(void);
+vec3 constant_eval(const emitter *e);
+
+/* envmap.c: a lat-long environment image (Mitsuba 3 conventions). */
+bool envmap_commit(scene *s, emitter *e);
+bool envmap_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u, emitter_sample *out);
+float envmap_pdf(const scene *s, const emitter *e, vec3 d);
+vec3 envmap_eval(const scene *s, const emitter *e, vec3 d);
+/* Local direction <-> lat-long uv in [0,1)x[0,1]; exposed for the tests. */
+vec2 envmap_direction_to_uv(vec3 v);
+vec3 envmap_uv_to_direction(vec2 uv);
+/* Radiance of the image at lat-long uv (bilinear, Mitsuba's texel layout),
+ * without the scale. */
+vec3 envmap_lookup(const texture *t, vec2 uv);
+
+/* directional.c and point.c: delta lights. */
+bool directional_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
+bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
+
+#endif

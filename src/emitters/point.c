@@ -1,0 +1,20 @@
+/* Point light (Mitsuba 3 `point`): intensity (W/sr) radiated equally in all
+ * directions from `position`. A delta in position: pdf 1, and the weight is the
+ * irradiance at the reference point, intensity / dist^2 (inverse square law). */
+#include "emitters/kinds.h"
+
+bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out)
+{
+    vec3 d = v3_sub(e->position, ref);
+    float dist2 = v3_length2(d);
+    if (!(dist2 > 0.0f)) return false;
+    float dist = sqrtf(dist2);
+    out->wi = v3_scale(d, 1.0f / dist);
+    out->dist = dist;
+    out->p = e->position;
+    out->n = v3s(0.0f); /* a point has no normal */
+    out->pdf = 1.0f;
+    out->delta = true;
+    out->weight = v3_scale(e->intensity, 1.0f / dist2);
+    return true;
+}
