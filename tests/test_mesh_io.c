@@ -156,8 +156,9 @@ static void test_obj_mixed_lines(void **state)
     (void)state;
     shape s = blank();
     errbuf err;
-    /* CRLF endings, tabs, trailing blanks, o/g/s/usemtl/mtllib, a 4-component v,
-     * a 3-component vt, no newline at the end */
+    /* CRLF endings, tabs, trailing blanks, a trailing comment,
+     * o/g/s/usemtl/mtllib, a 4-component v, a 3-component vt, no newline at
+     * the end */
     pn_status st = mesh_read_obj(DATA "mixed.obj", &s, &err);
     if (st != PN_OK) fprintf(stderr, "%s\n", err.msg);
     assert_int_equal(st, PN_OK);

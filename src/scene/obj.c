@@ -159,10 +159,11 @@ static void skip_blanks(obj_parser *ps)
     while (ps->p < ps->eol && is_blank(*ps->p)) ++ps->p;
 }
 
+/* End of the line's content: its end or a '#' comment after a blank. */
 static bool at_eol(obj_parser *ps)
 {
     skip_blanks(ps);
-    return ps->p >= ps->eol;
+    return ps->p >= ps->eol || *ps->p == '#';
 }
 
 /* The current token, for messages: at most 32 characters. */

@@ -82,7 +82,8 @@ static bool zero_area(const float *pos, uint32_t a, uint32_t b, uint32_t c)
 
 typedef struct half { uint32_t v0, v1, f; } half;
 
-/* Stable counting sort of src into dst by key (v0 or v1), keys < n. */
+/* Stable counting sort of src into dst by key (v0 or v1), keys < n. (src is
+ * not const: gcc 12 then warns maybe-uninitialized about malloc'ed input.) */
 static void counting_sort(half *src, half *dst, size_t m, uint32_t n, uint32_t *count, bool by_v0)
 {
     memset(count, 0, ((size_t)n + 1) * sizeof *count);
