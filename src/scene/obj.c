@@ -267,7 +267,8 @@ static pn_status parse_corner(obj_parser *ps, uint32_t *vid)
         ps->p = start;
         return parse_error(ps, "malformed face corner");
     }
-    /* All corners must agree on having vt and vn: one vertex layout per mesh. */
+    /* All corners must agree on having vt and vn (one vertex layout per
+     * mesh): a mix is an error, not zero-filled, as in Mitsuba. */
     int ht = t != NO_INDEX, hn = n != NO_INDEX;
     if (ps->has_vt < 0) {
         ps->has_vt = ht;
