@@ -118,6 +118,8 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     memcpy(it->guiding, "octree", 7);
     it->guiding_proj = true;
     it->proj_seed_spp = -1;
+    it->guiding_rounds = 1;
+    memcpy(it->project_seed, "both", 5);
 }
 
 void scene_clear(scene *s)

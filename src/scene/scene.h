@@ -157,6 +157,8 @@ typedef struct integrator {
     char guiding[16];          /* "none", "grid", "octree" */
     bool guiding_proj;
     int64_t proj_seed_spp;
+    int guiding_rounds;        /* sampling rounds that build the guiding structure */
+    char project_seed[8];      /* "both", "bsdf", "emitter": seed rays for projection */
 } integrator;
 
 /* ---- the scene -------------------------------------------------------- */
