@@ -599,9 +599,10 @@ static double polygon_irradiance(const vec3 *p, int n, vec3 x, vec3 nrm, double 
     return 0.5 * radiance * fabs(sum);
 }
 
-/* Form factor from a point to a parallel a x b rectangle with one corner above
- * it at height h (Howell's catalogue, configuration B-3... as a point source:
- * F = 1/(2 pi) [X/sqrt(1+X^2) atan(Y/sqrt(1+X^2)) + Y/sqrt(1+Y^2) atan(X/sqrt(1+Y^2))]). */
+/* Form factor from a differential area to a parallel a x b rectangle with one
+ * corner straight above it at height h (the standard catalogue entry), with
+ * X = a/h, Y = b/h:
+ * F = 1/(2 pi) [X/sqrt(1+X^2) atan(Y/sqrt(1+X^2)) + Y/sqrt(1+Y^2) atan(X/sqrt(1+Y^2))]. */
 static double corner_form_factor(double a, double b, double h)
 {
     double x = a / h, y = b / h;
@@ -656,6 +657,61 @@ static void test_irradiance_rectangle(void **state)
     vec3 x = v3(0.5f, -0.2f, 0.1f), nrm = v3_normalize(v3(0.2f, 0.3f, 1.0f));
     double e_off = polygon_irradiance(verts, 4, x, nrm, radiance);
     check_irradiance(&s, &s.emitters[k], x, nrm, e_off, 22);
+    scene_clear(&s);
+}
+
+/* A textured quad light: a 2x2 nearest-filtered radiance texture over the
+ * quad's (0,0)..(1,1) texcoords. The sampler must look the texture up at the
+ * sampled point's uv: its irradiance is the sum over the four texel
+ * sub-rectangles of texel radiance x polygon formula. */
+static void test_irradiance_textured_rectangle(void **state)
+{
+    (void)state;
+    scene s;
+    scene_init(&s);
+    vec3 c = v3(0.2f, 0.1f, 1.0f), e1 = v3(0.6f, 0.0f, 0.0f), e2 = v3(0.0f, -0.5f, 0.0f);
+    int32_t sh = add_quad(&s, c, e1, e2, false);
+    shape *q = &s.shapes[sh];
+    q->texcoords = malloc(sizeof(float) * 8);
+    assert_non_null(q->texcoords);
+    const float tc[8] = {0, 0, 1, 0, 1, 1, 0, 1}; /* vertex k at c + (+-e1) + (+-e2), see add_quad */
+    memcpy(q->texcoords, tc, sizeof tc);
+    int32_t ti = scene_add_texture(&s);
+    texture *t = &s.textures[ti];
+    t->width = t->height = 2;
+    t->filter = TEX_FILTER_NEAREST;
+    t->wrap = TEX_WRAP_CLAMP;
+    t->uv_scale[0] = t->uv_scale[1] = 1.0f;
+    t->data = malloc(sizeof(float) * 12);
+    assert_non_null(t->data);
+    const float texels[12] = {1, 1, 1, 4, 4, 4, 2, 2, 2, 8, 8, 8}; /* row 0: 1, 4; row 1: 2, 8 */
+    memcpy(t->data, texels, sizeof texels);
+    int32_t k = add_area_emitter(&s, sh, v3s(0.0f));
+    s.emitters[k].radiance.tex = ti;
+    assert_true(emitter_commit(&s, &s.emitters[k]));
+    /* uv (a, b) in [0,1]^2 maps to c + (2a - 1) e1 + (2b - 1) e2; texel (i, j)
+     * covers a in [i/2, (i+1)/2], b in [j/2, (j+1)/2] (row j = v) */
+    double expected = 0.0;
+    vec3 x = v3(0.0f, 0.0f, 0.0f), nrm = v3(0.0f, 0.0f, 1.0f);
+    for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i) {
+            vec3 corner[4];
+            const float a[4] = {0.5f * (float)i, 0.5f * (float)(i + 1), 0.5f * (float)(i + 1), 0.5f * (float)i};
+            const float b[4] = {0.5f * (float)j, 0.5f * (float)j, 0.5f * (float)(j + 1), 0.5f * (float)(j + 1)};
+            for (int m = 0; m < 4; ++m)
+                corner[m] = v3_add(c, v3_add(v3_scale(e1, 2.0f * a[m] - 1.0f), v3_scale(e2, 2.0f * b[m] - 1.0f)));
+            expected += polygon_irradiance(corner, 4, x, nrm, (double)texels[3 * (2 * j + i)]);
+        }
+    check_irradiance(&s, &s.emitters[k], x, nrm, expected, 23);
+    /* eval at a hit reads the texture at the hit's uv, front side only */
+    surface_hit h;
+    memset(&h, 0, sizeof h);
+    h.p = c;
+    h.ng = h.ns = v3(0.0f, 0.0f, -1.0f);
+    h.uv = v2(0.75f, 0.25f);
+    h.shape = sh;
+    vec3 l = emitter_eval_area(&s, &s.emitters[k], &h, v3(0.0f, 0.0f, -1.0f));
+    assert_true(l.x == 4.0f && l.z == 4.0f);
     scene_clear(&s);
 }
 
@@ -975,6 +1031,7 @@ int main(void)
         cmocka_unit_test(test_chi2_envmap),
         cmocka_unit_test(test_chi2_constant),
         cmocka_unit_test(test_irradiance_rectangle),
+        cmocka_unit_test(test_irradiance_textured_rectangle),
         cmocka_unit_test(test_envmap_mapping),
         cmocka_unit_test(test_envmap_eval),
         cmocka_unit_test(test_envmap_rotation_moves_spot),
