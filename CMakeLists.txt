@@ -7,7 +7,8 @@ set(CMAKE_C_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-set(CMAKE_C_FLAGS_RELEASE "-O2 -g")
+# errno is never read after math calls: let sqrtf and friends inline.
+set(CMAKE_C_FLAGS_RELEASE "-O2 -g -fno-math-errno")
 
 option(PN_WERROR "Treat warnings as errors" OFF)
 option(PN_ASAN "Build with AddressSanitizer and UBSan" OFF)

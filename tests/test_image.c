@@ -52,6 +52,9 @@ static void write_bytes(const char *path, const void *data, size_t n)
     assert_int_equal(fclose(f), 0);
 }
 
+/* A string literal's bytes without its terminating NUL. */
+#define write_lit(path, lit) write_bytes(path, lit, sizeof(lit) - 1)
+
 static long file_size(const char *path)
 {
     FILE *f = fopen(path, "rb");
@@ -454,6 +457,42 @@ static void test_png_clamp(void **state)
     unlink(path);
 }
 
+/* Radiance HDR stays linear (no sRGB decoding, raw or not); JPEG is decoded
+ * from sRGB. */
+static void test_hdr_and_jpeg(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("lin.hdr", path, sizeof path);
+    const float px[6] = {0.5f, 2.0f, 100.0f, 0.01f, 0.25f, 1.0f};
+    assert_true(stbi_write_hdr(path, 2, 1, 3, px) != 0);
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    assert_int_equal(img.channels, 3);
+    for (int i = 0; i < 6; i++) {
+        /* RGBE shares one exponent per pixel with 8-bit mantissas: the error is
+         * below 1/128 of the pixel's largest component. */
+        float scale = i < 3 ? 100.0f : 1.0f;
+        assert_float_equal(img.data[i], px[i], scale / 128.0f);
+    }
+    image_free(&img);
+    unlink(path);
+
+    tmp_path("gray.JPG", path, sizeof path);
+    unsigned char g[64];
+    memset(g, 128, sizeof g);
+    assert_true(stbi_write_jpg(path, 8, 8, 1, g, 100) != 0);
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    assert_int_equal(img.channels, 3); /* stb's JPEG writer always stores YCbCr */
+    /* A flat block at quality 100 decodes to 128 +- 1: linear 0.2159 within
+     * the sRGB slope there (about 0.0018 per level). */
+    for (int i = 0; i < 3 * 64; i++)
+        assert_float_equal(img.data[i], 0.2158605f, 0.002f);
+    image_free(&img);
+    unlink(path);
+}
+
 /* ---- diverging colour map --------------------------------------------- */
 
 static void test_diverging(void **state)
@@ -525,7 +564,7 @@ static void test_missing_and_unknown(void **state)
     }
     char path[512];
     tmp_path("picture.tiff", path, sizeof path);
-    write_bytes(path, "II*", 3);
+    write_lit(path, "II*");
     expect_error(path, PN_ERROR_UNSUPPORTED);
     float px[3] = {0, 0, 0};
     image img = {1, 1, 3, px};
@@ -556,21 +595,21 @@ static void test_corrupt_files(void **state)
     expect_error(path, PN_ERROR_PARSE);
     assert_int_equal(truncate(path, 40), 0);
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "garbage, not an EXR at all", 26);
+    write_lit(path, "garbage, not an EXR at all");
     expect_error(path, PN_ERROR_PARSE);
     unlink(path);
 
     tmp_path("garbage.png", path, sizeof path);
-    write_bytes(path, "\x89PNG\r\n\x1a\nthis is not a PNG stream", 32);
+    write_lit(path, "\x89PNG\r\n\x1a\nthis is not a PNG stream");
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "", 0);
+    write_lit(path, "");
     expect_error(path, PN_ERROR_PARSE);
     unlink(path);
 
     tmp_path("bad.npy", path, sizeof path);
-    write_bytes(path, "\x93NUMPY\x01\x00\x20\x00{'descr': '<f4', 'shape': (2,", 41);
+    write_lit(path, "\x93NUMPY\x01\x00\x20\x00{'descr': '<f4', 'shape': (2,");
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "NOTNPY", 6);
+    write_lit(path, "NOTNPY");
     expect_error(path, PN_ERROR_PARSE);
     float px[2] = {1, 2};
     write_npy_raw(path, "{'descr': '<f4', 'fortran_order': False, 'shape': (4, 4), }", px,
@@ -585,17 +624,17 @@ static void test_corrupt_files(void **state)
     unlink(path);
 
     tmp_path("bad.pfm", path, sizeof path);
-    write_bytes(path, "PF\n100000 100000\n-1.0\n", 22); /* over 65536 per side */
+    write_lit(path, "PF\n100000 100000\n-1.0\n"); /* over 65536 per side */
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "PF\n30000 30000\n-1.0\n", 20); /* sides fine, 9e8 pixels > 2^28 */
+    write_lit(path, "PF\n30000 30000\n-1.0\n"); /* sides fine, 9e8 pixels > 2^28 */
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "PF\n99999999999999999999 1\n-1.0\n", 31); /* overflowing number */
+    write_lit(path, "PF\n99999999999999999999 1\n-1.0\n"); /* overflowing number */
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "PF\n0 4\n-1.0\n", 12);
+    write_lit(path, "PF\n0 4\n-1.0\n");
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "PF\n4 4\n-1.0\n\0\0\0\0", 16); /* truncated data */
+    write_lit(path, "PF\n4 4\n-1.0\n\0\0\0\0"); /* truncated data */
     expect_error(path, PN_ERROR_PARSE);
-    write_bytes(path, "P6\n4 4\n255\n", 11);
+    write_lit(path, "P6\n4 4\n255\n");
     expect_error(path, PN_ERROR_PARSE);
     unlink(path);
 }
@@ -615,6 +654,7 @@ int main(void)
         cmocka_unit_test(test_png_decode_known),
         cmocka_unit_test(test_png_round_trip),
         cmocka_unit_test(test_png_clamp),
+        cmocka_unit_test(test_hdr_and_jpeg),
         cmocka_unit_test(test_diverging),
         cmocka_unit_test(test_missing_and_unknown),
         cmocka_unit_test(test_corrupt_files),
