@@ -595,6 +595,32 @@ static void test_corrupt_files(void **state)
     expect_error(path, PN_ERROR_PARSE);
     assert_int_equal(truncate(path, 40), 0);
     expect_error(path, PN_ERROR_PARSE);
+    /* Valid EXR whose dataWindow is patched to absurd sizes: refused before
+     * any pixel memory is allocated. */
+    const int32_t sizes[3][2] = {{100000, 1}, {1, 70000}, {20000, 20000}};
+    for (int k = 0; k < 3; k++) {
+        image one = make_image(1, 1, 3);
+        assert_int_equal(image_write(path, &one, &err), PN_OK);
+        image_free(&one);
+        unsigned char buf[4096];
+        FILE *f = fopen(path, "rb");
+        size_t n = fread(buf, 1, sizeof buf, f);
+        fclose(f);
+        assert_true(n < sizeof buf);
+        /* "dataWindow\0box2i\0" + int32 size + xMin yMin xMax yMax */
+        unsigned char *dwp = NULL;
+        for (size_t i = 0; i + 17 < n && !dwp; i++)
+            if (memcmp(buf + i, "dataWindow\0box2i\0", 17) == 0)
+                dwp = buf + i + 17 + 4;
+        assert_non_null(dwp);
+        for (int a = 0; a < 2; a++) {
+            uint32_t v = (uint32_t)(sizes[k][a] - 1);
+            for (int b = 0; b < 4; b++)
+                dwp[8 + 4 * a + b] = (unsigned char)(v >> (8 * b));
+        }
+        write_bytes(path, buf, n);
+        expect_error(path, PN_ERROR_PARSE);
+    }
     write_lit(path, "garbage, not an EXR at all");
     expect_error(path, PN_ERROR_PARSE);
     unlink(path);

@@ -63,7 +63,10 @@ static pn_status check_image(const image *img, const char *path, errbuf *err)
 {
     if (!img || !img->data)
         return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "'%s': no image data to write", path);
-    return check_size(img->width, img->height, img->channels, path, err);
+    /* Same limits as reading, but here a bad size is the caller's mistake. */
+    return check_size(img->width, img->height, img->channels, path, err) == PN_OK
+               ? PN_OK
+               : PN_ERROR_INVALID_ARGUMENT;
 }
 
 /* The extension of path, lower-cased into buf ("" when there is none). */

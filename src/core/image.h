@@ -11,7 +11,7 @@
 #include "core/error.h"
 
 typedef struct image {
-    uint32_t width, height, channels; /* channels: 1, 3 (or 4 when read with keep_alpha) */
+    uint32_t width, height, channels; /* 1 or 3 from image_read; image_write also takes 4 */
     float *data;                      /* width * height * channels, row-major, top row first; malloc'd */
 } image;
 
@@ -31,7 +31,7 @@ typedef struct image {
  * Errors (out->data is NULL): PN_ERROR_IO "cannot open 'path': reason",
  * PN_ERROR_PARSE for corrupt or oversized files, PN_ERROR_UNSUPPORTED for an
  * unknown extension or a valid file outside the subset. Messages name the file.
- * Thread-safe (stb's failure reason is thread-local). */
+ * Thread-safe, except that stb's failure-reason text may be shared. */
 pn_status image_read(const char *path, bool raw, image *out, errbuf *err);
 /* Writes by extension: .exr (float32, ZIP; RGB, Y for 1 channel, RGBA for 4),
  * .png (sRGB-encoded, 8-bit, clamped; gray/RGB/RGBA with alpha stored linearly),
