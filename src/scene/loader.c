@@ -163,6 +163,15 @@ static pn_status no_children(loader *ld, const xml_node *n)
     return PN_OK;
 }
 
+/* "<point name=\"center\">" or "<translate>", for messages. */
+static const char *elem_desc(const xml_node *n, char *buf, size_t size)
+{
+    const char *name = xml_attr_get(n, "name");
+    if (name) snprintf(buf, size, "<%s name=\"%s\">", n->tag, name);
+    else snprintf(buf, size, "<%s>", n->tag);
+    return buf;
+}
+
 /* ---- strict number parsing ---------------------------------------------- */
 /* One token: only digits, sign, '.', exponent; consumed whole; finite and
  * representable as a float. Rejects "nan", "inf", hex floats, "1.2.3". */
@@ -208,9 +217,10 @@ static pn_status attr_number(loader *ld, const xml_node *n, const char *attr, co
                              double *out)
 {
     double tmp[1];
+    char desc[160];
     if (parse_numbers(v, tmp, 1) != 1)
-        return failf(ld, n, PN_ERROR_SCENE, "invalid number '%s' in attribute '%s' of <%s>", v, attr,
-                     n->tag);
+        return failf(ld, n, PN_ERROR_SCENE, "invalid number '%s' in attribute '%s' of %s", v, attr,
+                     elem_desc(n, desc, sizeof desc));
     *out = tmp[0];
     return PN_OK;
 }
@@ -244,10 +254,11 @@ static pn_status read_xyz(loader *ld, const xml_node *n, float def, bool allow_s
 {
     const char *value = xml_attr_get(n, "value");
     const char *xyz[3] = {xml_attr_get(n, "x"), xml_attr_get(n, "y"), xml_attr_get(n, "z")};
+    char desc[160];
+    elem_desc(n, desc, sizeof desc);
     if (value) {
         if (xyz[0] || xyz[1] || xyz[2])
-            return failf(ld, n, PN_ERROR_SCENE, "<%s> takes either 'value' or 'x'/'y'/'z', not both",
-                         n->tag);
+            return failf(ld, n, PN_ERROR_SCENE, "%s takes either 'value' or 'x'/'y'/'z', not both", desc);
         double v[3];
         int c = parse_numbers(value, v, 3);
         if (c == 1 && allow_scalar) {
@@ -255,8 +266,8 @@ static pn_status read_xyz(loader *ld, const xml_node *n, float def, bool allow_s
             return PN_OK;
         }
         if (c != 3)
-            return failf(ld, n, PN_ERROR_SCENE, "invalid value '%s' of <%s>: expected %s", value,
-                         n->tag, allow_scalar ? "1 or 3 numbers" : "3 numbers");
+            return failf(ld, n, PN_ERROR_SCENE, "invalid value '%s' of %s: expected %s", value, desc,
+                         allow_scalar ? "1 or 3 numbers" : "3 numbers");
         *out = v3((float)v[0], (float)v[1], (float)v[2]);
         return PN_OK;
     }
@@ -654,7 +665,7 @@ static const char *describe_kind(const prop *p)
 
 static pn_status kind_error(loader *ld, const props *ps, const prop *p, const char *expected)
 {
-    return failf(ld, p->node, PN_ERROR_SCENE, "property '%s' of %s must be %s, not a %s%s%s%s", p->name,
+    return failf(ld, p->node, PN_ERROR_SCENE, "property '%s' of the %s must be %s, not a %s%s%s%s", p->name,
                  ps->what, expected, p->kind == PROP_REF ? "reference to a " : "", describe_kind(p),
                  p->kind == PROP_REF ? " " : "", p->kind == PROP_REF ? p->ref_id : "");
 }
@@ -762,9 +773,13 @@ static pn_status check_unused(loader *ld, const props *ps)
         const prop *p = &ps->p[i];
         if (p->used) continue;
         if (p->kind == PROP_OBJECT)
-            return failf(ld, p->node, PN_ERROR_SCENE, "nested <%s%s%s%s> is not used by the %s",
+            return failf(ld, p->node, PN_ERROR_SCENE, "nested <%s%s%s%s> is not used by the %s%s",
                          p->node->tag, p->name ? " name=\"" : "", p->name ? p->name : "",
-                         p->name ? "\"" : "", ps->what);
+                         p->name ? "\"" : "", ps->what,
+                         p->cat == CAT_TEXTURE && !p->name
+                             ? " (a nested texture needs a name attribute naming its parameter, "
+                               "e.g. name=\"reflectance\")"
+                             : "");
         if (p->kind == PROP_REF)
             return failf(ld, p->node, PN_ERROR_SCENE, "<ref id=\"%s\"%s%s%s> (a %s) is not used by the %s",
                          p->ref_id, p->name ? " name=\"" : "", p->name ? p->name : "",

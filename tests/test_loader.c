@@ -1,0 +1,639 @@
+/* Mitsuba XML loader: a complete scene read into the right structs, $name
+ * substitution, transform order, refs, twosided, spheres with to_world, and
+ * one test per kind of bad input (status and "file:line:" in the message). */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "scene/loader.h"
+
+#define DATA PN_TEST_DATA "/loader"
+
+/* Values that went through float parsing and float matrix products: 1e-6 is
+ * a few float ulps at the magnitudes used (<= 10). */
+#define EPS 1e-6f
+
+static void assert_near(float got, float want, float tol, const char *what)
+{
+    if (!(got >= want - tol && got <= want + tol)) {
+        print_error("%s: got %.9g, want %.9g (tol %g)\n", what, (double)got, (double)want, (double)tol);
+        fail();
+    }
+}
+
+static void assert_vec(vec3 got, float x, float y, float z, float tol, const char *what)
+{
+    assert_near(got.x, x, tol, what);
+    assert_near(got.y, y, tol, what);
+    assert_near(got.z, z, tol, what);
+}
+
+static void assert_mat(mat4 m, const float want[3][4], float tol, const char *what)
+{
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 4; ++j) assert_near(m.m[i][j], want[i][j], tol, what);
+    assert_near(m.m[3][0], 0.0f, 0.0f, what);
+    assert_near(m.m[3][3], 1.0f, 0.0f, what);
+}
+
+static pn_status load(const char *xml, scene *s, errbuf *err)
+{
+    memset(s, 0, sizeof *s);
+    memset(err, 0, sizeof *err);
+    return scene_load_xml_string(s, xml, DATA, NULL, 0, err);
+}
+
+/* Loads xml expecting success, with a useful message if it fails. */
+static void load_ok(const char *xml, scene *s)
+{
+    errbuf err;
+    pn_status st = load(xml, s, &err);
+    if (st != PN_OK) {
+        print_error("load failed: %s\n", err.msg);
+        fail();
+    }
+}
+
+static void expect_error(const char *xml, pn_status want, const char *sub1, const char *sub2)
+{
+    scene s;
+    errbuf err;
+    pn_status st = load(xml, &s, &err);
+    if (st != want || !strstr(err.msg, sub1) || (sub2 && !strstr(err.msg, sub2))) {
+        print_error("status %d (want %d), message: %s\n(want '%s'%s%s)\nxml:\n%s\n", (int)st, (int)want,
+                    err.msg, sub1, sub2 ? " and " : "", sub2 ? sub2 : "", xml);
+        fail();
+    }
+    /* On failure the scene is left cleared. */
+    assert_null(s.shapes);
+    assert_int_equal(s.shape_count, 0);
+    assert_int_equal(s.bsdf_count, 0);
+}
+
+/* ---- the complete scene ------------------------------------------------- */
+static void test_complete_scene(void **state)
+{
+    (void)state;
+    scene s;
+    memset(&s, 0, sizeof s);
+    errbuf err;
+    pn_status st = scene_load_xml_file(&s, DATA "/scene.xml", NULL, 0, &err);
+    if (st != PN_OK) print_error("%s\n", err.msg);
+    assert_int_equal(st, PN_OK);
+    assert_string_equal(s.path, DATA "/scene.xml");
+
+    /* integrator */
+    assert_int_equal(s.integrator.kind, INTEGRATOR_PATH);
+    assert_int_equal(s.integrator.max_depth, 6);
+    assert_int_equal(s.integrator.rr_depth, 3);
+    assert_true(s.integrator.hide_emitters);
+
+    /* sensor: lookat from (3,0,0) to the origin with up = z. dir = (-1,0,0),
+     * left = normalize(cross(up, dir)) = (0,-1,0), up' = cross(dir, left) =
+     * (0,0,1); the matrix columns are (left, up', dir, origin). */
+    static const float cam[3][4] = {{0, 0, -1, 3}, {-1, 0, 0, 0}, {0, 1, 0, 0}};
+    assert_mat(s.sensor.to_world, cam, EPS, "camera to_world");
+    assert_near(s.sensor.fov, 45.0f, 0.0f, "fov");
+    assert_int_equal(s.sensor.fov_axis, 'y');
+    assert_near(s.sensor.near_clip, 0.1f, 0.0f, "near_clip");
+    assert_near(s.sensor.far_clip, 100.0f, 0.0f, "far_clip");
+    assert_int_equal(s.sensor.width, 64);
+    assert_int_equal(s.sensor.height, 48);
+    assert_int_equal(s.sensor.rfilter, RFILTER_GAUSSIAN);
+    assert_near(s.sensor.rfilter_stddev, 0.25f, 0.0f, "stddev");
+    assert_true(s.sensor.sample_border);
+    assert_int_equal(s.sensor.spp, 16); /* through <default name="spp"> */
+    assert_int_equal(s.sensor.seed, 7);
+
+    /* texture: tex.pfm is 2 x 1 texels (0.25 0.5 0.75) (1 0 0.125) */
+    assert_int_equal(s.texture_count, 1);
+    const texture *t = &s.textures[0];
+    assert_string_equal(t->id, "checker");
+    assert_int_equal(t->width, 2);
+    assert_int_equal(t->height, 1);
+    assert_near(t->data[1], 0.5f, 0.0f, "texel 0 g");
+    assert_near(t->data[5], 0.125f, 0.0f, "texel 1 b");
+    assert_int_equal(t->filter, TEX_FILTER_NEAREST);
+    assert_int_equal(t->wrap, TEX_WRAP_CLAMP);
+    assert_true(t->raw);
+    /* scale (4, 2) then translate (0.5, 0.25): uv' = (4u + 0.5, 2v + 0.25) */
+    assert_near(t->uv_scale[0], 4.0f, 0.0f, "uv_scale u");
+    assert_near(t->uv_scale[1], 2.0f, 0.0f, "uv_scale v");
+    assert_near(t->uv_offset[0], 0.5f, 0.0f, "uv_offset u");
+    assert_near(t->uv_offset[1], 0.25f, 0.0f, "uv_offset v");
+
+    /* shapes */
+    assert_int_equal(s.shape_count, 3);
+    const shape *tri = &s.shapes[0];
+    assert_string_equal(tri->id, "tri");
+    assert_int_equal(tri->kind, SHAPE_MESH);
+    assert_int_equal(tri->vertex_count, 3);
+    assert_int_equal(tri->face_count, 1);
+    /* to_world translate z = 2 applied to the vertices */
+    for (int i = 0; i < 3; ++i) assert_near(tri->positions[3 * i + 2], 2.0f, 0.0f, "tri z");
+    assert_near(tri->positions[3], 1.0f, 0.0f, "tri v1 x");
+    /* flip_tex_coords (default true): vt (0,0) (1,0) (0,1) -> v' = 1 - v */
+    assert_non_null(tri->texcoords);
+    assert_near(tri->texcoords[1], 1.0f, 0.0f, "v0 v");
+    assert_near(tri->texcoords[2], 1.0f, 0.0f, "v1 u");
+    assert_near(tri->texcoords[3], 1.0f, 0.0f, "v1 v");
+    assert_near(tri->texcoords[5], 0.0f, 0.0f, "v2 v");
+    assert_int_equal(tri->emitter, PN_NONE);
+
+    const bsdf *gold = &s.bsdfs[tri->bsdf];
+    assert_string_equal(gold->id, "gold");
+    assert_int_equal(gold->kind, BSDF_ROUGHCONDUCTOR);
+    assert_int_equal(gold->distribution, MICROFACET_GGX);
+    assert_near(gold->alpha.value.x, 0.05f, 0.0f, "alpha");
+    assert_int_equal(gold->alpha.tex, PN_NONE);
+    assert_false(gold->sample_visible);
+    assert_vec(gold->eta, 0.143119f, 0.374957f, 1.44248f, 0.0f, "Au eta");
+    assert_vec(gold->k, 3.98316f, 2.38572f, 1.60322f, 0.0f, "Au k");
+
+    const shape *light = &s.shapes[1];
+    assert_true(light->flip_normals);
+    assert_int_equal(light->vertex_count, 4);
+    /* scale 0.5 then translate z = 4: corners (+-0.5, +-0.5, 4) */
+    for (int i = 0; i < 4; ++i) {
+        assert_near(light->positions[3 * i + 0] * light->positions[3 * i + 0], 0.25f, EPS, "light x");
+        assert_near(light->positions[3 * i + 2], 4.0f, EPS, "light z");
+    }
+    const bsdf *lb = &s.bsdfs[light->bsdf];
+    assert_int_equal(lb->kind, BSDF_DIFFUSE);
+    assert_int_equal(lb->reflectance.tex, 0); /* <ref name="reflectance" id="checker"/> */
+    assert_int_not_equal(light->emitter, PN_NONE);
+    const emitter *area = &s.emitters[light->emitter];
+    assert_int_equal(area->kind, EMITTER_AREA);
+    assert_int_equal(area->shape, 1);
+    assert_vec(area->radiance.value, 5.0f, 4.0f, 3.0f, 0.0f, "area radiance");
+    assert_int_equal(area->radiance.tex, PN_NONE);
+
+    const shape *ball = &s.shapes[2];
+    assert_int_equal(ball->kind, SHAPE_SPHERE);
+    assert_vec(ball->center, 1.0f, 2.0f, 3.0f, 0.0f, "ball center");
+    assert_near(ball->radius, 0.5f, 0.0f, "ball radius");
+    const bsdf *glass = &s.bsdfs[ball->bsdf];
+    assert_int_equal(glass->kind, BSDF_DIELECTRIC);
+    assert_near(glass->int_ior, 1.333f, 0.0f, "water ior");
+    assert_near(glass->ext_ior, 1.0f, 0.0f, "ext_ior");
+
+    /* emitters: the area light and the constant environment */
+    assert_int_equal(s.emitter_count, 2);
+    const emitter *env = &s.emitters[1];
+    assert_int_equal(env->kind, EMITTER_CONSTANT);
+    assert_vec(env->radiance.value, 0.125f, 0.125f, 0.125f, 0.0f, "constant radiance");
+    assert_int_equal(s.env_emitter, 1);
+    scene_clear(&s);
+}
+
+static void test_defaults_without_sensor(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok("<scene version=\"3.0.0\"><shape type=\"cube\"/></scene>", &s);
+    /* Mitsuba defaults: path integrator, 768 x 576, 4 spp, diffuse 0.5 bsdf */
+    assert_int_equal(s.integrator.kind, INTEGRATOR_PATH);
+    assert_int_equal(s.integrator.max_depth, -1);
+    assert_int_equal(s.integrator.rr_depth, 5);
+    assert_int_equal(s.sensor.width, 768);
+    assert_int_equal(s.sensor.height, 576);
+    assert_int_equal(s.sensor.spp, 4);
+    assert_int_equal(s.shape_count, 1);
+    assert_int_equal(s.shapes[0].vertex_count, 24);
+    const bsdf *b = &s.bsdfs[s.shapes[0].bsdf];
+    assert_int_equal(b->kind, BSDF_DIFFUSE);
+    assert_vec(b->reflectance.value, 0.5f, 0.5f, 0.5f, 0.0f, "default reflectance");
+    assert_int_equal(s.env_emitter, PN_NONE);
+    scene_clear(&s);
+}
+
+static void test_focal_length(void **state)
+{
+    (void)state;
+    scene s;
+    /* Mitsuba: 35 mm equivalent, diagonal fov = 2 atan(sqrt(36^2 + 24^2) / (2 f));
+     * f = 28 mm -> 2 atan(43.2666 / 56) = 75.380 degrees. */
+    load_ok("<scene version=\"3.0.0\"><sensor type=\"perspective\">"
+            "<string name=\"focal_length\" value=\"28mm\"/></sensor></scene>",
+            &s);
+    assert_near(s.sensor.fov, 75.3806f, 1e-3f, "fov from 28mm");
+    assert_int_equal(s.sensor.fov_axis, 'd');
+    scene_clear(&s);
+}
+
+/* ---- substitution -------------------------------------------------------- */
+static const char *const subst_xml =
+    "<scene version=\"3.0.0\">\n"
+    "  <default name=\"spp\" value=\"8\"/>\n"
+    "  <default name=\"name\" value=\"tri\"/>\n"
+    "  <default name=\"r\" value=\"0.$spp\"/>\n"
+    "  <sensor type=\"perspective\">\n"
+    "    <sampler type=\"independent\"><integer name=\"sample_count\" value=\"$spp\"/></sampler>\n"
+    "  </sensor>\n"
+    "  <shape type=\"obj\" id=\"$name\"><string name=\"filename\" value=\"$name.obj\"/></shape>\n"
+    "  <shape type=\"sphere\"><float name=\"radius\" value=\"$r\"/></shape>\n"
+    "</scene>\n";
+
+static void test_substitution(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(subst_xml, &s);
+    assert_int_equal(s.sensor.spp, 8);
+    assert_string_equal(s.shapes[0].id, "tri");
+    assert_int_equal(s.shapes[0].vertex_count, 3);
+    /* a default's value is itself substituted: r = "0.8" */
+    assert_near(s.shapes[1].radius, 0.8f, 0.0f, "radius");
+    scene_clear(&s);
+
+    /* -D overrides the <default>s, including inside the later default r */
+    pn_define defs[2] = {{"spp", "32"}, {"unused", "x"}};
+    errbuf err;
+    memset(&s, 0, sizeof s);
+    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 2, &err), PN_OK);
+    assert_int_equal(s.sensor.spp, 32);
+    assert_near(s.shapes[1].radius, 0.32f, 0.0f, "radius from override");
+    scene_clear(&s);
+}
+
+/* ---- transforms ---------------------------------------------------------- */
+static void test_transform_order(void **state)
+{
+    (void)state;
+    scene s;
+    /* Each child is left-multiplied: translate then scale is S * T, so the
+     * translation is scaled too; scale then translate is T * S. */
+    load_ok("<scene version=\"3.0.0\">"
+            "<emitter type=\"point\"><transform name=\"to_world\">"
+            "<translate x=\"1\" y=\"2\"/><scale value=\"2\"/></transform></emitter>"
+            "<emitter type=\"point\"><transform name=\"to_world\">"
+            "<scale value=\"2\"/><translate x=\"1\" y=\"2\"/></transform></emitter>"
+            "<emitter type=\"point\"><transform name=\"to_world\">"
+            "<rotate y=\"1\" angle=\"90\"/><translate value=\"0 0 5\"/></transform></emitter>"
+            "<emitter type=\"point\"><transform name=\"to_world\">"
+            "<matrix value=\"1 0 0 7  0 0 -1 0  0 1 0 0  0 0 0 1\"/>"
+            "<scale x=\"1\" y=\"1\" z=\"3\"/></transform></emitter>"
+            "</scene>",
+            &s);
+    assert_int_equal(s.emitter_count, 4);
+    static const float st[3][4] = {{2, 0, 0, 2}, {0, 2, 0, 4}, {0, 0, 2, 0}};
+    static const float ts[3][4] = {{2, 0, 0, 1}, {0, 2, 0, 2}, {0, 0, 2, 0}};
+    assert_mat(s.emitters[0].to_world, st, 0.0f, "translate then scale");
+    assert_vec(s.emitters[0].position, 2.0f, 4.0f, 0.0f, 0.0f, "position S*T");
+    assert_mat(s.emitters[1].to_world, ts, 0.0f, "scale then translate");
+    assert_vec(s.emitters[1].position, 1.0f, 2.0f, 0.0f, 0.0f, "position T*S");
+    /* rotation by +90 degrees about y maps x to -z and z to x (right-handed):
+     * R = [[0,0,1],[0,1,0],[-1,0,0]]; cos(pi/2) in double is 6e-17. */
+    static const float rt[3][4] = {{0, 0, 1, 0}, {0, 1, 0, 0}, {-1, 0, 0, 5}};
+    assert_mat(s.emitters[2].to_world, rt, EPS, "rotate then translate");
+    /* S(1,1,3) * M: the matrix's rows scale, row 2 becomes (0 3 0 0) */
+    static const float sm[3][4] = {{1, 0, 0, 7}, {0, 0, -1, 0}, {0, 3, 0, 0}};
+    assert_mat(s.emitters[3].to_world, sm, 0.0f, "matrix then scale");
+    scene_clear(&s);
+}
+
+static void test_sphere_to_world(void **state)
+{
+    (void)state;
+    scene s;
+    /* center (1,0,0), radius 2, then rotate 90 about z (x -> y), scale 3,
+     * translate (0,0,1): center = (0,3,1), radius = 6. */
+    load_ok("<scene version=\"3.0.0\"><shape type=\"sphere\">"
+            "<point name=\"center\" value=\"1 0 0\"/><float name=\"radius\" value=\"2\"/>"
+            "<transform name=\"to_world\"><rotate z=\"1\" angle=\"90\"/><scale value=\"3\"/>"
+            "<translate z=\"1\"/></transform></shape></scene>",
+            &s);
+    assert_vec(s.shapes[0].center, 0.0f, 3.0f, 1.0f, 1e-6f, "center");
+    assert_near(s.shapes[0].radius, 6.0f, 1e-6f, "radius");
+    scene_clear(&s);
+}
+
+/* ---- refs, textures, twosided -------------------------------------------- */
+static void test_refs_and_twosided(void **state)
+{
+    (void)state;
+    scene s;
+    /* a shape takes one bsdf */
+    expect_error("<scene version=\"3.0.0\">\n"
+                 "<bsdf type=\"diffuse\" id=\"red\"/>\n"
+                 "<shape type=\"disk\"><ref id=\"red\"/>\n"
+                 "<bsdf type=\"conductor\"/></shape>\n"
+                 "</scene>",
+                 PN_ERROR_SCENE, "<string>:4:", "one bsdf");
+
+    load_ok("<scene version=\"3.0.0\">"
+            "<bsdf type=\"diffuse\" id=\"red\"><rgb name=\"reflectance\" value=\"0.8 0.1 0.1\"/></bsdf>"
+            "<bsdf type=\"twosided\" id=\"ts\"><bsdf type=\"plastic\">"
+            "<float name=\"diffuse_reflectance\" value=\"0.2\"/><string name=\"int_ior\" value=\"diamond\"/>"
+            "<boolean name=\"nonlinear\" value=\"true\"/></bsdf></bsdf>"
+            "<bsdf type=\"twosided\" id=\"red2\"><ref id=\"red\"/></bsdf>"
+            "<shape type=\"sphere\"><ref id=\"ts\"/></shape>"
+            "<shape type=\"sphere\"><ref name=\"bsdf\" id=\"red\"/></shape>"
+            "<shape type=\"disk\"><ref id=\"red2\"/></shape>"
+            "</scene>",
+            &s);
+    assert_int_equal(s.shape_count, 3);
+    const bsdf *ts = &s.bsdfs[s.shapes[0].bsdf];
+    assert_true(ts->twosided);
+    assert_string_equal(ts->id, "ts");
+    assert_int_equal(ts->kind, BSDF_PLASTIC);
+    assert_near(ts->reflectance.value.y, 0.2f, 0.0f, "plastic diffuse");
+    assert_near(ts->int_ior, 2.419f, 0.0f, "diamond");
+    assert_near(ts->ext_ior, 1.000277f, 0.0f, "air default");
+    assert_true(ts->nonlinear);
+    const bsdf *red = &s.bsdfs[s.shapes[1].bsdf];
+    assert_string_equal(red->id, "red");
+    assert_false(red->twosided); /* wrapping a ref copies it */
+    assert_vec(red->reflectance.value, 0.8f, 0.1f, 0.1f, 0.0f, "red");
+    const bsdf *red2 = &s.bsdfs[s.shapes[2].bsdf];
+    assert_int_not_equal(s.shapes[2].bsdf, s.shapes[1].bsdf);
+    assert_true(red2->twosided);
+    assert_string_equal(red2->id, "red2");
+    assert_vec(red2->reflectance.value, 0.8f, 0.1f, 0.1f, 0.0f, "red2");
+    assert_int_equal(s.shapes[2].vertex_count > 128, 1); /* disk: 128 segments */
+    scene_clear(&s);
+}
+
+static void test_textures(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok("<scene version=\"3.0.0\">"
+            "<texture type=\"bitmap\" id=\"t\"><string name=\"filename\" value=\"tex.pfm\"/></texture>"
+            "<shape type=\"rectangle\"><bsdf type=\"roughdielectric\">"
+            "<ref name=\"alpha\" id=\"t\"/>"
+            "<texture type=\"bitmap\" name=\"specular_transmittance\">"
+            "<string name=\"filename\" value=\"tex.pfm\"/></texture>"
+            "<float name=\"specular_reflectance\" value=\"0.5\"/>"
+            "</bsdf></shape>"
+            "<emitter type=\"envmap\"><string name=\"filename\" value=\"tex.pfm\"/>"
+            "<float name=\"scale\" value=\"2\"/>"
+            "<transform name=\"to_world\"><rotate x=\"1\" angle=\"-90\"/></transform></emitter>"
+            "</scene>",
+            &s);
+    assert_int_equal(s.texture_count, 3);
+    const bsdf *b = &s.bsdfs[s.shapes[0].bsdf];
+    assert_int_equal(b->kind, BSDF_ROUGHDIELECTRIC);
+    assert_int_equal(b->alpha.tex, 0);
+    assert_int_equal(b->specular_transmittance.tex, 1);
+    assert_int_equal(b->specular_reflectance.tex, PN_NONE);
+    assert_near(b->specular_reflectance.value.x, 0.5f, 0.0f, "specular_reflectance");
+    assert_near(b->int_ior, 1.5046f, 0.0f, "bk7 default");
+    /* default texture settings */
+    assert_int_equal(s.textures[1].filter, TEX_FILTER_BILINEAR);
+    assert_int_equal(s.textures[1].wrap, TEX_WRAP_REPEAT);
+    assert_near(s.textures[1].uv_scale[0], 1.0f, 0.0f, "uv scale");
+    const emitter *e = &s.emitters[0];
+    assert_int_equal(e->kind, EMITTER_ENVMAP);
+    assert_int_equal(e->tex, 2);
+    assert_true(s.textures[2].raw);
+    assert_near(e->scale, 2.0f, 0.0f, "scale");
+    assert_int_equal(e->radiance.tex, 2);
+    /* to_local is the inverse rotation: to_local * to_world = I */
+    mat4 p = mat4_mul(e->to_local, e->to_world);
+    static const float id[3][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};
+    assert_mat(p, id, EPS, "to_local * to_world");
+    scene_clear(&s);
+}
+
+static void test_emitters_and_integrators(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok("<scene version=\"2.1\">"
+            "<emitter type=\"directional\"><vector name=\"direction\" value=\"0 0 -2\"/>"
+            "<rgb name=\"irradiance\" value=\"3\"/></emitter>"
+            "<emitter type=\"directional\"><transform name=\"to_world\">"
+            "<lookat origin=\"0 0 0\" target=\"1 0 0\" up=\"0 1 0\"/></transform></emitter>"
+            "<emitter type=\"point\"><point name=\"position\" value=\"1,2,3\"/>"
+            "<rgb name=\"intensity\" value=\"10 20 30\"/></emitter>"
+            "<integrator type=\"prb_projective\"><integer name=\"max_depth\" value=\"3\"/>"
+            "<integer name=\"sppc\" value=\"32\"/><integer name=\"sppp\" value=\"16\"/>"
+            "<integer name=\"sppi\" value=\"128\"/><string name=\"guiding\" value=\"grid\"/>"
+            "<boolean name=\"guiding_proj\" value=\"false\"/><integer name=\"guiding_rounds\" value=\"3\"/>"
+            "<integer name=\"proj_seed_spp\" value=\"64\"/><string name=\"project_seed\" value=\"bsdf\"/>"
+            "</integrator></scene>",
+            &s);
+    assert_vec(s.emitters[0].direction, 0.0f, 0.0f, -1.0f, 0.0f, "direction normalised");
+    assert_vec(s.emitters[0].irradiance, 3.0f, 3.0f, 3.0f, 0.0f, "irradiance");
+    assert_vec(s.emitters[1].direction, 1.0f, 0.0f, 0.0f, EPS, "direction from to_world +z");
+    assert_vec(s.emitters[2].position, 1.0f, 2.0f, 3.0f, 0.0f, "position");
+    assert_vec(s.emitters[2].intensity, 10.0f, 20.0f, 30.0f, 0.0f, "intensity");
+    const integrator *it = &s.integrator;
+    assert_int_equal(it->kind, INTEGRATOR_PRB_PROJECTIVE);
+    assert_int_equal(it->max_depth, 3);
+    assert_int_equal(it->rr_depth, 5);
+    assert_int_equal(it->sppc, 32);
+    assert_int_equal(it->sppp, 16);
+    assert_int_equal(it->sppi, 128);
+    assert_string_equal(it->guiding, "grid");
+    assert_false(it->guiding_proj);
+    assert_int_equal(it->guiding_rounds, 3);
+    assert_int_equal(it->proj_seed_spp, 64);
+    assert_string_equal(it->project_seed, "bsdf");
+    scene_clear(&s);
+
+    load_ok("<scene version=\"3.5.0\"><integrator type=\"direct\">"
+            "<integer name=\"shading_samples\" value=\"4\"/><integer name=\"bsdf_samples\" value=\"2\"/>"
+            "</integrator></scene>",
+            &s);
+    assert_int_equal(s.integrator.kind, INTEGRATOR_DIRECT);
+    assert_int_equal(s.integrator.emitter_samples, 4);
+    assert_int_equal(s.integrator.bsdf_samples, 2);
+    scene_clear(&s);
+
+    load_ok("<scene version=\"3.0.0\"><integrator type=\"direct_projective\">"
+            "<integer name=\"sppi\" value=\"0\"/></integrator></scene>",
+            &s);
+    assert_int_equal(s.integrator.kind, INTEGRATOR_DIRECT_PROJECTIVE);
+    assert_int_equal(s.integrator.max_depth, 2);
+    assert_int_equal(s.integrator.sppi, 0);
+    assert_int_equal(s.integrator.sppc, -1); /* not set */
+    assert_string_equal(s.integrator.guiding, "octree");
+    scene_clear(&s);
+}
+
+/* ---- bad input ------------------------------------------------------------ */
+#define HEAD "<scene version=\"3.0.0\">\n"
+
+static void test_error_positions(void **state)
+{
+    (void)state;
+    /* line 3 is where expat finds the mismatched </scene> */
+    expect_error(HEAD "  <shape type=\"sphere\">\n</scene>\n", PN_ERROR_PARSE, "<string>:3:", "mismatched tag");
+    expect_error(HEAD "    <bsdf type=\"foo\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:5:", "'foo'");
+    expect_error(HEAD "<shape type=\"teapot\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "teapot");
+    expect_error(HEAD "<shape type=\"sphere\">\n  <float name=\"radiuz\" value=\"1\"/>\n</shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:3:", "'radiuz'");
+    expect_error(HEAD "<bsdf type=\"diffuse\">\n<float name=\"alpha\" value=\"0.1\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "'alpha' (<float>) of the diffuse bsdf");
+    expect_error(HEAD "<sensor type=\"perspective\">\n<string name=\"fov\" value=\"45\"/></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "'fov' of the perspective sensor must be a <float>");
+    expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"independent\">\n"
+                      "<integer name=\"sample_count\" value=\"$spp\"/></sampler></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "'$spp'");
+    expect_error(HEAD "<shape type=\"sphere\">\n<ref id=\"nothere\"/></shape></scene>", PN_ERROR_SCENE,
+                 "<string>:3:", "nothere");
+    expect_error(HEAD "<bsdf type=\"diffuse\" id=\"a\"/>\n<bsdf type=\"diffuse\" id=\"a\"/></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "duplicate id 'a'");
+    /* a ref of the wrong kind in a texture slot, and in a shape */
+    expect_error(HEAD "<bsdf type=\"diffuse\" id=\"a\"/>\n<bsdf type=\"diffuse\">\n"
+                      "<ref name=\"reflectance\" id=\"a\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:4:", "reference to a bsdf a");
+    expect_error(HEAD "<texture type=\"bitmap\" id=\"t\"><string name=\"filename\" value=\"tex.pfm\"/>"
+                      "</texture>\n<shape type=\"cube\">\n<ref id=\"t\"/></shape></scene>",
+                 PN_ERROR_SCENE, "<string>:4:", "a texture) is not used by the cube shape");
+    expect_error(HEAD "<shape type=\"sphere\">\n<sensor type=\"perspective\"/></shape></scene>", PN_ERROR_SCENE,
+                 "<string>:3:", "nested <sensor> is not used by the sphere shape");
+    expect_error("<scene>\n</scene>", PN_ERROR_SCENE, "<string>:1:1:", "version");
+    expect_error("<scene version=\"0.6.0\">\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:1:", "0.6.0");
+    expect_error(HEAD "<include filename=\"x.xml\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "<include>");
+    expect_error(HEAD "<alias id=\"a\" as=\"b\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "<alias>");
+    expect_error(HEAD "<path value=\"x\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "<path>");
+    expect_error(HEAD "<shape type=\"sphere\" colour=\"red\"/>\n</scene>", PN_ERROR_SCENE, "<string>:2:",
+                 "'colour'");
+    expect_error(HEAD "<shape type=\"sphere\">hello</shape>\n</scene>", PN_ERROR_SCENE, "<string>:2:",
+                 "unexpected text");
+}
+
+static void test_bad_numbers(void **state)
+{
+    (void)state;
+    static const char *const bad[] = {"1.2.3", "nan", "inf", "-inf", "1e99", "0x10", "", "1 2", "1,5"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        char xml[256];
+        snprintf(xml, sizeof xml, HEAD "<shape type=\"sphere\">\n<float name=\"radius\" value=\"%s\"/></shape></scene>",
+                 bad[i]);
+        expect_error(xml, PN_ERROR_SCENE, "<string>:3:", "radius");
+    }
+    expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"independent\">\n"
+                      "<integer name=\"sample_count\" value=\"12abc\"/></sampler></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "12abc");
+    expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"independent\">\n"
+                      "<integer name=\"seed\" value=\"99999999999999999999999\"/></sampler></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "seed");
+    expect_error(HEAD "<shape type=\"sphere\">\n<boolean name=\"flip_normals\" value=\"yes\"/></shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "'yes'");
+    expect_error(HEAD "<shape type=\"sphere\">\n<point name=\"center\" value=\"1 2\"/></shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "center");
+    expect_error(HEAD "<shape type=\"sphere\">\n<transform name=\"to_world\">"
+                      "<translate x=\"nan\"/></transform></shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "'nan'");
+}
+
+static void test_limits(void **state)
+{
+    (void)state;
+    expect_error(HEAD "<sensor type=\"perspective\"><film type=\"hdrfilm\">\n"
+                      "<integer name=\"width\" value=\"100000\"/></film></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "100000");
+    expect_error(HEAD "<sensor type=\"perspective\"><film type=\"hdrfilm\">\n"
+                      "<integer name=\"height\" value=\"0\"/></film></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "height");
+    /* each side within 16384, but 16384^2 > 2^26 pixels */
+    expect_error(HEAD "<sensor type=\"perspective\">\n<film type=\"hdrfilm\">"
+                      "<integer name=\"width\" value=\"16384\"/><integer name=\"height\" value=\"16384\"/>"
+                      "</film></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "16384 x 16384");
+    expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"independent\">\n"
+                      "<integer name=\"sample_count\" value=\"2000000\"/></sampler></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "2000000");
+    expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"independent\">\n"
+                      "<integer name=\"sample_count\" value=\"0\"/></sampler></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "sample_count");
+    expect_error(HEAD "<integrator type=\"path\">\n<integer name=\"max_depth\" value=\"-2\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "max_depth");
+    expect_error(HEAD "<integrator type=\"path\">\n<integer name=\"rr_depth\" value=\"-1\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "rr_depth");
+    expect_error(HEAD "<integrator type=\"volpath\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "volpath");
+    expect_error(HEAD "<sensor type=\"perspective\"/>\n<sensor type=\"perspective\"/></scene>", PN_ERROR_UNSUPPORTED,
+                 "<string>:3:", "more than one sensor");
+    expect_error(HEAD "<sensor type=\"thinlens\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "thinlens");
+    expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"stratified\"/>\n</sensor></scene>",
+                 PN_ERROR_UNSUPPORTED, "<string>:2:", "stratified");
+    expect_error(HEAD "<sensor type=\"perspective\">\n<float name=\"fov\" value=\"180\"/></sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "fov");
+}
+
+static void test_unsupported_content(void **state)
+{
+    (void)state;
+    expect_error(HEAD "<bsdf type=\"roughconductor\">\n<float name=\"alpha_u\" value=\"0.1\"/>\n"
+                      "<float name=\"alpha_v\" value=\"0.2\"/></bsdf></scene>",
+                 PN_ERROR_UNSUPPORTED, "<string>:4:", "anisotropic");
+    expect_error(HEAD "<emitter type=\"area\"/>\n</scene>", PN_ERROR_SCENE, "<string>:2:", "area emitter");
+    expect_error(HEAD "<shape type=\"sphere\">\n<emitter type=\"point\"/></shape></scene>", PN_ERROR_SCENE,
+                 "<string>:3:", "only an area emitter");
+    expect_error(HEAD "<emitter type=\"constant\"/>\n<emitter type=\"constant\"/></scene>", PN_ERROR_UNSUPPORTED,
+                 "<string>:3:", "second infinite emitter");
+    expect_error(HEAD "<shape type=\"sphere\"><emitter type=\"area\">\n"
+                      "<spectrum name=\"radiance\" value=\"400:1, 700:2\"/></emitter></shape></scene>",
+                 PN_ERROR_UNSUPPORTED, "<string>:3:", "spectrum");
+    expect_error(HEAD "<bsdf type=\"twosided\">\n<bsdf type=\"diffuse\"/>\n<bsdf type=\"diffuse\"/></bsdf></scene>",
+                 PN_ERROR_UNSUPPORTED, "<string>:4:", "twosided");
+    expect_error(HEAD "<bsdf type=\"conductor\">\n<string name=\"material\" value=\"Unobtainium\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "Au, Ag, Al, Cu, Cr");
+    expect_error(HEAD "<bsdf type=\"dielectric\">\n<string name=\"int_ior\" value=\"glass\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "bk7");
+    expect_error(HEAD "<shape type=\"sphere\">\n<transform name=\"to_world\"><scale x=\"2\"/></transform>"
+                      "</shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "uniformly");
+    expect_error(HEAD "<texture type=\"bitmap\"><string name=\"filename\" value=\"tex.pfm\"/>\n"
+                      "<transform name=\"to_uv\"><rotate z=\"1\" angle=\"30\"/></transform></texture></scene>",
+                 PN_ERROR_UNSUPPORTED, "<string>:3:", "to_uv");
+    expect_error(HEAD "<texture type=\"checkerboard\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:",
+                 "checkerboard");
+    expect_error(HEAD "<shape type=\"sphere\">\n<transform name=\"to_world\"><lookat origin=\"0 0 0\" "
+                      "target=\"0 1 0\" up=\"0 1 0\"/></transform></shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "lookat");
+}
+
+static void test_files(void **state)
+{
+    (void)state;
+    scene s;
+    errbuf err;
+    memset(&s, 0, sizeof s);
+    assert_int_equal(scene_load_xml_file(&s, DATA "/no_such_scene.xml", NULL, 0, &err), PN_ERROR_IO);
+    assert_non_null(strstr(err.msg, "no_such_scene.xml"));
+
+    expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"missing.obj\"/></shape></scene>",
+                 PN_ERROR_IO, "<string>:2:", DATA "/missing.obj");
+    expect_error(HEAD "<texture type=\"bitmap\">\n<string name=\"filename\" value=\"missing.exr\"/></texture></scene>",
+                 PN_ERROR_IO, "<string>:2:", "missing.exr");
+    expect_error(HEAD "<shape type=\"obj\"/>\n</scene>", PN_ERROR_SCENE, "<string>:2:", "filename");
+    /* the OBJ reader refuses a NaN coordinate itself */
+    expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"nan.obj\"/></shape></scene>",
+                 PN_ERROR_PARSE, "<string>:2:", "nan.obj");
+    /* a finite vertex (3e38) that to_world (scale 10) sends to infinity is
+     * caught by mesh_validate */
+    expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"huge.obj\"/>"
+                      "<transform name=\"to_world\"><scale value=\"10\"/></transform></shape></scene>",
+                 PN_ERROR_SCENE, "<string>:2:", "non-finite");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_complete_scene),
+        cmocka_unit_test(test_defaults_without_sensor),
+        cmocka_unit_test(test_focal_length),
+        cmocka_unit_test(test_substitution),
+        cmocka_unit_test(test_transform_order),
+        cmocka_unit_test(test_sphere_to_world),
+        cmocka_unit_test(test_refs_and_twosided),
+        cmocka_unit_test(test_textures),
+        cmocka_unit_test(test_emitters_and_integrators),
+        cmocka_unit_test(test_error_positions),
+        cmocka_unit_test(test_bad_numbers),
+        cmocka_unit_test(test_limits),
+        cmocka_unit_test(test_unsupported_content),
+        cmocka_unit_test(test_files),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
