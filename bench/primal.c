@@ -50,10 +50,10 @@ static void make_rays(const struct pn_scene *sc, size_t n, ray_set *rs)
         if (!accel_intersect(sc->accel, cam.origin, d, tmin, tmax, &h)) continue;
         surface_hit sh;
         shape_fill_hit(&sc->s.shapes[h.shape], h.shape, cam.origin, d, h.t, h.prim, h.bary, &sh);
-        vec3 n = v3_dot(sh.ng, d) < 0.0f ? sh.ng : v3_neg(sh.ng);
-        frame f = frame_from_normal(n);
+        vec3 nf = v3_dot(sh.ng, d) < 0.0f ? sh.ng : v3_neg(sh.ng);
+        frame f = frame_from_normal(nf);
         vec3 w = frame_to_world(f, square_to_cosine_hemisphere(v2(rng_next_float(&r), rng_next_float(&r))));
-        rs->o[rs->n] = spawn_origin(sh.p, n, w);
+        rs->o[rs->n] = spawn_origin(sh.p, nf, w);
         rs->d[rs->n] = w;
         rs->n++;
     }
