@@ -252,7 +252,7 @@ pn_status xml_parse(const char *text, size_t len, const char *file, const pn_def
     c.file = file;
     c.err = err;
     c.status = PN_OK;
-    c.parser = XML_ParserCreate("UTF-8");
+    c.parser = XML_ParserCreate(NULL); /* honour the encoding declaration */
     if (!c.parser) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", file);
     for (size_t i = 0; i < define_count; ++i) {
         if (!defines[i].name || !defines[i].value) {
