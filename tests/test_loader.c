@@ -13,6 +13,7 @@
 #include "scene/loader.h"
 
 #define DATA PN_TEST_DATA "/loader"
+#define HEAD_ "<scene version=\"3.0.0\">\n"
 
 /* Values that went through float parsing and float matrix products: 1e-6 is
  * a few float ulps at the magnitudes used (<= 10). */
@@ -259,6 +260,18 @@ static void test_substitution(void **state)
     assert_int_equal(s.sensor.spp, 32);
     assert_near(s.shapes[1].radius, 0.32f, 0.0f, "radius from override");
     scene_clear(&s);
+
+    /* Mitsuba's rule: the longest defined name after the '$' wins, and the
+     * rest of the identifier stays text: "$ab$a_x" -> "2" "1" "_x". */
+    load_ok("<scene version=\"3.0.0\"><default name=\"a\" value=\"1\"/><default name=\"ab\" value=\"2\"/>"
+            "<shape type=\"sphere\" id=\"$ab$a_x\"/><shape type=\"sphere\" id=\"cost$\"/></scene>",
+            &s);
+    assert_string_equal(s.shapes[0].id, "21_x");
+    assert_string_equal(s.shapes[1].id, "cost$"); /* a lone '$' is kept */
+    scene_clear(&s);
+    /* a <default> applies only to the elements after it, as in Mitsuba */
+    expect_error(HEAD_ "<shape type=\"sphere\" id=\"$late\"/>\n<default name=\"late\" value=\"x\"/></scene>",
+                 PN_ERROR_SCENE, "<string>:2:", "'$late'");
 }
 
 /* ---- transforms ---------------------------------------------------------- */

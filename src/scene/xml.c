@@ -99,6 +99,22 @@ static bool is_ident_char(char ch)
            ch == '_';
 }
 
+/* The longest defined name that starts the text at p, as Mitsuba (which
+ * replaces "$" + name for every name, longest first); NULL if none. */
+static const define_entry *match_define(const parse_ctx *c, const char *p)
+{
+    const define_entry *best = NULL;
+    size_t best_len = 0;
+    for (size_t i = 0; i < c->def_count; ++i) {
+        size_t n = strlen(c->defs[i].name);
+        if (n > best_len && strncmp(p, c->defs[i].name, n) == 0) {
+            best = &c->defs[i];
+            best_len = n;
+        }
+    }
+    return best;
+}
+
 /* Returns a malloc'd copy of v with every $name replaced; NULL after an error
  * (already recorded). Replacement text is not scanned again. */
 static char *substitute(parse_ctx *c, const char *v, const char *tag, const char *attr,
@@ -114,10 +130,10 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
         const char *piece = p;
         size_t piece_len = 1;
         if (*p == '$' && is_ident_char(p[1])) {
-            size_t n = 1;
-            while (is_ident_char(p[n])) ++n;
-            const char *val = lookup(c, p + 1, n - 1);
-            if (!val) {
+            const define_entry *d = match_define(c, p + 1);
+            if (!d) {
+                size_t n = 1;
+                while (is_ident_char(p[n])) ++n;
                 fail(c, PN_ERROR_SCENE, line, col,
                      "undefined parameter '$%.*s' in attribute '%s' of <%s> (define it with "
                      "<default name=\"%.*s\" value=\"...\"/> or -D %.*s=...)",
@@ -125,9 +141,9 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
                 free(out);
                 return NULL;
             }
-            piece = val;
-            piece_len = strlen(val);
-            p += n;
+            piece = d->value;
+            piece_len = strlen(d->value);
+            p += 1 + strlen(d->name);
         } else {
             ++p;
         }

@@ -28,8 +28,9 @@ typedef struct xml_node {
 
 /* Parses text (len bytes) into a tree. `file` names the document in messages
  * ("file:line:column: ..."). $name in an attribute value is replaced by the
- * define of that name (a name is the longest run of [A-Za-z0-9_] after the
- * '$'; a '$' not followed by one is kept as is). Definitions come from
+ * value of the longest defined name that follows the '$' (as Mitsuba, so with
+ * only "mesh" defined "$mesh_2" is "<mesh>_2"); a '$' not followed by a name
+ * character [A-Za-z0-9_] is kept as is. Definitions come from
  * `defines` first, then from <default name="..." value="..."/> elements in
  * document order; the first definition of a name wins, so a define overrides
  * a default. An undefined $name and text content inside an element are
