@@ -62,8 +62,8 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-#define SCENE_HEAD                                                                          \
-    "<scene version=\"3.0.0\">\n"                                                           \
+#define SCENE_HEAD(defaults)                                                                \
+    "<scene version=\"3.0.0\">\n" defaults                                                  \
     "  <sensor type=\"perspective\">\n"                                                     \
     "    <transform name=\"to_world\"><lookat origin=\"0,0,3\" target=\"0,0,0\" up=\"0,1,0\"/></transform>\n" \
     "    <film type=\"hdrfilm\"><integer name=\"width\" value=\"$res\"/><integer name=\"height\" value=\"8\"/></film>\n" \
@@ -88,8 +88,7 @@ static void help_everywhere(void **state)
 static void render_info_compare(void **state)
 {
     (void)state;
-    write_file("ok.xml", SCENE_HEAD
-               "  <default name=\"res\" value=\"8\"/><default name=\"spp\" value=\"4\"/>\n"
+    write_file("ok.xml", SCENE_HEAD("  <default name=\"res\" value=\"8\"/><default name=\"spp\" value=\"4\"/>\n")
                "  <emitter type=\"constant\"/>\n"
                "  <shape type=\"sphere\"><bsdf type=\"diffuse\"/></shape>\n"
                "</scene>\n");
@@ -137,7 +136,7 @@ static void bad_scenes(void **state)
     write_file("flat.xml", "<scene version=\"3.0.0\">\n<shape type=\"obj\">\n"
                            "<string name=\"filename\" value=\"flat.obj\"/></shape>\n</scene>\n");
     expect_fail("flat.xml", "flat.obj");
-    write_file("res.xml", SCENE_HEAD "</scene>\n");
+    write_file("res.xml", SCENE_HEAD("") "</scene>\n");
     assert_int_equal(run("render res.xml -o x.exr -q -D res=100000000 -D spp=1"), 1);
     assert_non_null(strstr(out_, "width"));
     assert_int_equal(run("render res.xml -o x.exr -q -D res=8 -D spp=0"), 1);
@@ -150,7 +149,7 @@ static void bad_scenes(void **state)
 static void bad_options(void **state)
 {
     (void)state;
-    write_file("ok2.xml", SCENE_HEAD "<default name=\"res\" value=\"8\"/><default name=\"spp\" value=\"1\"/></scene>\n");
+    write_file("ok2.xml", SCENE_HEAD("<default name=\"res\" value=\"8\"/><default name=\"spp\" value=\"1\"/>") "</scene>\n");
     assert_int_equal(run("render ok2.xml -o x.exr --spp 0"), 2);
     assert_int_equal(run("render ok2.xml -o x.exr --spp 1e9"), 2);
     assert_int_equal(run("render ok2.xml -o x.exr --spp 99999999999"), 2);

@@ -14,6 +14,8 @@
 
 #include "penumbra/penumbra.h"
 
+#define PI 3.14159265358979323846
+
 static pn_context *ctx_;
 
 static int setup(void **state)
@@ -113,9 +115,11 @@ static void furnace_dielectric(void **state)
 }
 
 /* Energy conservation of the rough conductor: with a Fresnel factor of 1
- * (material none) the reflected radiance is the directional albedo, which
- * is <= 1, and above 0.9 for GGX at alpha 0.3 at these angles (single
- * scattering loses a few percent). */
+ * (material none) the reflected radiance of the convex sphere is the
+ * directional albedo of single-scattering Smith GGX. At alpha 0.3 it is
+ * 0.8774 at normal incidence and 0.8741 at 15 degrees (the largest angle in
+ * the central pixels), by independent quadrature of D G / (4 cos_i cos_o)
+ * cos_o over the hemisphere. Noise ~0.3%; tolerance 0.01. */
 static void furnace_roughconductor(void **state)
 {
     (void)state;
@@ -124,8 +128,7 @@ static void furnace_roughconductor(void **state)
                             "<bsdf type='roughconductor'><string name='distribution' value='ggx'/>"
                             "<float name='alpha' value='0.3'/></bsdf>");
     double m = centre_mean(img, w, h, 0);
-    assert_true(m <= 1.0 + 0.005);
-    assert_true(m > 0.9);
+    assert_true(fabs(m - 0.876) < 0.01);
     free(img);
 }
 
@@ -157,10 +160,10 @@ static void point_light_plane(void **state)
                 for (int sx = 0; sx < 4; ++sx) {
                     double fx = (px + (sx + 0.5) / 4.0) / w, fy = (py + (sy + 0.5) / 4.0) / h;
                     /* camera x is world -x (left), y is world y */
-                    double X = -(2.0 * fx - 1.0) * t * H * -1.0, Y = -(2.0 * fy - 1.0) * t * H;
+                    double X = (2.0 * fx - 1.0) * (double)t * (double)H, Y = -(2.0 * fy - 1.0) * (double)t * (double)H;
                     double r2 = X * X + Y * Y + (double)(zl * zl);
                     double c = (double)zl / sqrt(r2);
-                    acc += (double)rho / M_PI * (double)I * c / r2;
+                    acc += (double)rho / PI * (double)I * c / r2;
                 }
             acc /= 16.0;
             double got = (double)img[3 * (py * w + px)];
@@ -212,7 +215,7 @@ static void area_light_plane(void **state)
         "<bsdf type='diffuse'><rgb name='reflectance' value='%g'/></bsdf></shape></scene>",
         a, zl, Le, rho);
     double v[4][3] = {{-a, -a, zl}, {a, -a, zl}, {a, a, zl}, {-a, a, zl}};
-    double expect = rho / M_PI * Le * polygon_irradiance((const double(*)[3])v, 4);
+    double expect = rho / PI * Le * polygon_irradiance((const double(*)[3])v, 4);
     double m = centre_mean(img, w, h, 0);
     assert_true(fabs(m - expect) / expect < 0.015);
     free(img);
@@ -237,20 +240,22 @@ static double image_mean(const float *img, uint32_t w, uint32_t h)
 }
 
 /* Emitter sampling only, BSDF sampling only and MIS estimate the same
- * integral (a glossy plane lit by a spherical light). The image means must
- * agree within 3% (each estimate's relative standard error at this sample
- * count is below 1%, measured). */
+ * integral (a glossy plane lit by a spherical light; the shadow rays toward
+ * the light at grazing angles are what this caught once). The image means
+ * must agree within 2.5%: the relative standard error of the BSDF-sampling
+ * estimate at 2048 spp is about 0.75% (measured over seeds), the others'
+ * smaller. */
 static void estimators_agree(void **state)
 {
     (void)state;
     uint32_t w, h;
-    float *nee = render_xml(&w, &h, 512, MIS_SCENE, 1, 0);
-    float *bsdf = render_xml(&w, &h, 512, MIS_SCENE, 0, 1);
-    float *mis = render_xml(&w, &h, 512, MIS_SCENE, 1, 1);
+    float *nee = render_xml(&w, &h, 2048, MIS_SCENE, 1, 0);
+    float *bsdf = render_xml(&w, &h, 2048, MIS_SCENE, 0, 1);
+    float *mis = render_xml(&w, &h, 2048, MIS_SCENE, 1, 1);
     double a = image_mean(nee, w, h), b = image_mean(bsdf, w, h), c = image_mean(mis, w, h);
     assert_true(a > 0.01);
-    assert_true(fabs(a - c) / c < 0.03);
-    assert_true(fabs(b - c) / c < 0.03);
+    assert_true(fabs(a - c) / c < 0.025);
+    assert_true(fabs(b - c) / c < 0.025);
     free(nee);
     free(bsdf);
     free(mis);

@@ -33,12 +33,23 @@ vec3 sample_emitter_mis(const render_view *v, const surface_hit *h, frame fr, co
     vec3 wo_local = frame_to_local(fr, es.wi);
     vec3 f = bsdf_eval(bc, wi_local, wo_local);
     if (v3_is_zero(f)) return v3s(0.0f);
-    /* The shadow ray leaves the surface on the side of wi and stops short of
-     * the light point by the light's own epsilon. */
+    /* The shadow ray leaves the surface on the side of wi. For a finite
+     * light it aims from the offset origin at the light point and stops a
+     * relative margin short of it: the margin must exceed the error of the
+     * light surface's own intersection, which grows as 1/cos at grazing
+     * angles (an absolute epsilon self-occludes area lights there). */
     vec3 o = spawn_origin(h->p, h->ng, es.wi);
-    float tmax = isinf(es.dist) ? INFINITY : es.dist * (1.0f - 1e-6f) - ray_epsilon(es.p);
+    vec3 dir = es.wi;
+    float tmax = INFINITY;
+    if (!isinf(es.dist)) {
+        vec3 to = v3_sub(es.p, o);
+        float dl = v3_length(to);
+        if (!(dl > 0.0f)) return v3s(0.0f);
+        dir = v3_scale(to, 1.0f / dl);
+        tmax = dl * (1.0f - 1e-4f);
+    }
     c->rays++;
-    if (tmax <= 0.0f || accel_occluded(v->a, o, es.wi, 0.0f, tmax)) return v3s(0.0f);
+    if (accel_occluded(v->a, o, dir, 0.0f, tmax)) return v3s(0.0f);
     float sel = emitter_select_pdf(s);
     float w = 1.0f;
     if (!es.delta) {
