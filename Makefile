@@ -28,7 +28,7 @@ demo: all
 	$(BUILD)/penumbra demo
 
 bench: all
-	$(BUILD)/bench_primal
+	$(BUILD)/bench/bench_primal
 
 asan:
 	$(MAKE) BUILD=build-asan CMAKE_FLAGS="-DPN_ASAN=ON -DCMAKE_BUILD_TYPE=Debug" test
