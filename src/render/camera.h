@@ -56,7 +56,7 @@ static inline void camera_ray(const camera *c, float fx, float fy, vec3 *d, floa
 {
     vec3 dl = v3(-(2.0f * fx * c->inv_w - 1.0f) * c->tan_x, -(2.0f * fy * c->inv_h - 1.0f) * c->tan_y, 1.0f);
     float len = v3_length(dl);
-    *d = v3_normalize(mat4_vector(c->to_world, v3_scale(dl, 1.0f / len)));
+    *d = v3_normalize(mat4_vector(c->to_world, dl));
     /* clip planes are at camera-space depths near and far */
     *tmin = c->near_clip * len;
     *tmax = c->far_clip * len;

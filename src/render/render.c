@@ -54,7 +54,12 @@ static void render_tile(void *user, uint32_t item, int worker)
     int x0 = p->sx0 + tx * TILE, y0 = p->sy0 + ty * TILE;
     int x1 = x0 + TILE < p->sx0 + p->sw ? x0 + TILE : p->sx0 + p->sw;
     int y1 = y0 + TILE < p->sy0 + p->sh ? y0 + TILE : p->sy0 + p->sh;
-    path_counters *c = &p->counters[worker];
+    /* Counters live on the stack during the tile and are added to the
+     * worker's slot once: per-ray writes to a shared array would bounce a
+     * cache line between cores on every ray. */
+    path_counters cl = {0};
+    path_counters *c = &cl;
+    uint64_t samples = 0, nonfinite = 0;
     for (int y = y0; y < y1; ++y)
         for (int x = x0; x < x1; ++x) {
             /* Pixel key over the sampled region, so border pixels get their own streams. */
@@ -66,14 +71,17 @@ static void render_tile(void *user, uint32_t item, int worker)
                 float tmin, tmax;
                 camera_ray(&p->cam, fx, fy, &d, &tmin, &tmax);
                 vec3 L = radiance(p, p->cam.origin, d, tmin, tmax, &r, c);
-                p->samples[worker]++;
+                ++samples;
                 if (!v3_is_finite(L)) {
-                    p->nonfinite[worker]++;
+                    ++nonfinite;
                     continue;
                 }
                 film_block_splat(b, &p->filt, fx, fy, L);
             }
         }
+    p->counters[worker].rays += cl.rays;
+    p->samples[worker] += samples;
+    p->nonfinite[worker] += nonfinite;
     (void)sn;
 }
 
