@@ -111,6 +111,7 @@ typedef struct shape {
     /* derived at commit */
     float area;
     distrib1d area_distrib;    /* over faces (meshes) */
+    float *face_normals_cache; /* 3 * face_count unit geometric normals (meshes), flip_normals applied */
     bool has_derived;
 } shape;
 

@@ -11,17 +11,31 @@ static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], 
 bool mesh_commit(shape *sh)
 {
     distrib1d_free(&sh->area_distrib);
+    free(sh->face_normals_cache);
+    sh->face_normals_cache = NULL;
     sh->area = 0.0f;
     sh->has_derived = true;
     if (sh->face_count == 0) return false;
     float *areas = malloc(sizeof(float) * sh->face_count);
-    if (!areas) return false;
+    sh->face_normals_cache = malloc(sizeof(float) * 3u * sh->face_count);
+    if (!areas || !sh->face_normals_cache) {
+        free(areas);
+        free(sh->face_normals_cache);
+        sh->face_normals_cache = NULL;
+        return false;
+    }
     double total = 0.0;
     for (uint32_t f = 0; f < sh->face_count; ++f) {
         const uint32_t *ix = sh->faces + 3 * f;
         vec3 p0 = vtx(sh->positions, ix[0]), p1 = vtx(sh->positions, ix[1]), p2 = vtx(sh->positions, ix[2]);
-        areas[f] = 0.5f * v3_length(v3_cross(v3_sub(p1, p0), v3_sub(p2, p0)));
+        vec3 c = v3_cross(v3_sub(p1, p0), v3_sub(p2, p0));
+        float l = v3_length(c);
+        areas[f] = 0.5f * l;
         total += (double)areas[f];
+        vec3 n = l > 0.0f ? v3_scale(c, (sh->flip_normals ? -1.0f : 1.0f) / l) : v3s(0.0f);
+        sh->face_normals_cache[3 * f] = n.x;
+        sh->face_normals_cache[3 * f + 1] = n.y;
+        sh->face_normals_cache[3 * f + 2] = n.z;
     }
     sh->area = (float)total;
     bool ok = distrib1d_init(&sh->area_distrib, areas, sh->face_count);
@@ -30,9 +44,10 @@ bool mesh_commit(shape *sh)
 }
 
 /* Geometric normal of face f, with the mesh's orientation (counter-clockwise
- * front) and flip_normals applied. */
+ * front) and flip_normals applied; cached at commit. */
 static vec3 face_normal(const shape *sh, uint32_t f)
 {
+    if (sh->face_normals_cache) return vtx(sh->face_normals_cache, f);
     const uint32_t *ix = sh->faces + 3 * f;
     vec3 p0 = vtx(sh->positions, ix[0]), p1 = vtx(sh->positions, ix[1]), p2 = vtx(sh->positions, ix[2]);
     vec3 n = v3_normalize(v3_cross(v3_sub(p1, p0), v3_sub(p2, p0)));
