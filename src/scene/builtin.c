@@ -63,8 +63,8 @@ static pn_status build_demo(scene *s, uint32_t knot_segments, uint32_t knot_side
     integrator_set_defaults(&s->integrator, INTEGRATOR_PATH);
     s->integrator.max_depth = 4;
     sensor_set_defaults(&s->sensor);
-    s->sensor.width = 320;
-    s->sensor.height = 240;
+    s->sensor.width = 400;
+    s->sensor.height = 300;
     s->sensor.spp = 64;
     s->sensor.fov = 40.0f;
     s->sensor.rfilter = RFILTER_BOX;
@@ -115,8 +115,15 @@ static pn_status build_demo(scene *s, uint32_t knot_segments, uint32_t knot_side
     s->shapes[panel].id = dup_str("emitter");
     emitter_set_defaults(&s->emitters[em], EMITTER_AREA);
     s->emitters[em].shape = panel;
-    s->emitters[em].radiance.value = v3s(4.0f);
+    s->emitters[em].radiance.value = v3s(1.0f);
     s->emitters[em].id = dup_str("emitter-light");
+
+    /* a dim sky so that the knot's front is not black */
+    int32_t sky = scene_add_emitter(s);
+    if (sky < 0) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
+    emitter_set_defaults(&s->emitters[sky], EMITTER_CONSTANT);
+    s->emitters[sky].radiance.value = v3(0.12f, 0.14f, 0.18f);
+    s->emitters[sky].id = dup_str("sky");
     return PN_OK;
 }
 
