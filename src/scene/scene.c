@@ -133,6 +133,7 @@ void scene_clear(scene *s)
         free(sh->faces);
         distrib1d_free(&sh->area_distrib);
         free(sh->face_normals_cache);
+        free(sh->derived_normals);
     }
     for (uint32_t i = 0; i < s->bsdf_count; ++i) free(s->bsdfs[i].id);
     for (uint32_t i = 0; i < s->emitter_count; ++i) {

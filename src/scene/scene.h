@@ -111,7 +111,9 @@ typedef struct shape {
     /* derived at commit */
     float area;
     distrib1d area_distrib;    /* over faces (meshes) */
-    float *face_normals_cache; /* 3 * face_count unit geometric normals (meshes), flip_normals applied */
+    float *face_normals_cache; /* 3 * face_count unit geometric normals (meshes), before flip_normals */
+    float *derived_normals;    /* 3 * vertex_count: computed vertex normals when the mesh stores none and
+                                  face_normals is false (Mitsuba's rule), else NULL */
     bool has_derived;
 } shape;
 

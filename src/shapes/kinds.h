@@ -5,6 +5,7 @@
 #include "shapes/shape.h"
 
 bool mesh_commit(shape *sh);
+bool mesh_compute_vertex_normals(shape *sh);
 bool mesh_sample_area(const shape *sh, vec2 u, shape_sample *out);
 void mesh_fill_hit(const shape *sh, vec3 o, vec3 d, float t, uint32_t prim, vec2 bary, surface_hit *h);
 

@@ -32,7 +32,7 @@ bool mesh_commit(shape *sh)
         float l = v3_length(c);
         areas[f] = 0.5f * l;
         total += (double)areas[f];
-        vec3 n = l > 0.0f ? v3_scale(c, (sh->flip_normals ? -1.0f : 1.0f) / l) : v3s(0.0f);
+        vec3 n = l > 0.0f ? v3_scale(c, 1.0f / l) : v3s(0.0f);
         sh->face_normals_cache[3 * f] = n.x;
         sh->face_normals_cache[3 * f + 1] = n.y;
         sh->face_normals_cache[3 * f + 2] = n.z;
@@ -40,14 +40,56 @@ bool mesh_commit(shape *sh)
     sh->area = (float)total;
     bool ok = distrib1d_init(&sh->area_distrib, areas, sh->face_count);
     free(areas);
+    free(sh->derived_normals);
+    sh->derived_normals = NULL;
+    if (!sh->normals && !sh->face_normals) ok = mesh_compute_vertex_normals(sh) && ok;
     return ok;
 }
 
+/* Angle-weighted vertex normals (Thuermer and Wuethrich 1998), the rule
+ * Mitsuba applies to meshes without stored normals. Computed on the mesh's
+ * own (possibly split) vertices, as Mitsuba does, in double precision. */
+bool mesh_compute_vertex_normals(shape *sh)
+{
+    double *acc = calloc((size_t)sh->vertex_count * 3u, sizeof(double));
+    sh->derived_normals = malloc(sizeof(float) * 3u * sh->vertex_count);
+    if (!acc || !sh->derived_normals) {
+        free(acc);
+        free(sh->derived_normals);
+        sh->derived_normals = NULL;
+        return false;
+    }
+    for (uint32_t f = 0; f < sh->face_count; ++f) {
+        const uint32_t *ix = sh->faces + 3 * f;
+        vec3 p[3] = {vtx(sh->positions, ix[0]), vtx(sh->positions, ix[1]), vtx(sh->positions, ix[2])};
+        vec3 n = v3_normalize(v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0])));
+        if (v3_is_zero(n)) continue;
+        for (int k = 0; k < 3; ++k) {
+            vec3 e1 = v3_normalize(v3_sub(p[(k + 1) % 3], p[k])), e2 = v3_normalize(v3_sub(p[(k + 2) % 3], p[k]));
+            double angle = (double)safe_acosf(v3_dot(e1, e2));
+            double *a = acc + 3u * ix[k];
+            a[0] += angle * (double)n.x;
+            a[1] += angle * (double)n.y;
+            a[2] += angle * (double)n.z;
+        }
+    }
+    for (uint32_t v = 0; v < sh->vertex_count; ++v) {
+        double *a = acc + 3u * v;
+        double l = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+        for (int k = 0; k < 3; ++k) sh->derived_normals[3u * v + (uint32_t)k] = l > 0.0 ? (float)(a[k] / l) : 0.0f;
+    }
+    free(acc);
+    return true;
+}
+
 /* Geometric normal of face f, with the mesh's orientation (counter-clockwise
- * front) and flip_normals applied; cached at commit. */
+ * front) and flip_normals applied; the unflipped normal is cached at commit. */
 static vec3 face_normal(const shape *sh, uint32_t f)
 {
-    if (sh->face_normals_cache) return vtx(sh->face_normals_cache, f);
+    if (sh->face_normals_cache) {
+        vec3 c = vtx(sh->face_normals_cache, f);
+        return sh->flip_normals ? v3_neg(c) : c;
+    }
     const uint32_t *ix = sh->faces + 3 * f;
     vec3 p0 = vtx(sh->positions, ix[0]), p1 = vtx(sh->positions, ix[1]), p2 = vtx(sh->positions, ix[2]);
     vec3 n = v3_normalize(v3_cross(v3_sub(p1, p0), v3_sub(p2, p0)));
@@ -63,9 +105,9 @@ static void interpolate(const shape *sh, uint32_t f, vec2 b, vec3 *p, vec3 *ng, 
     *p = v3_add(v3_add(v3_scale(p0, b0), v3_scale(p1, b.x)), v3_scale(p2, b.y));
     *ng = face_normal(sh, f);
     *ns = *ng;
-    if (sh->normals && !sh->face_normals) {
-        vec3 n = v3_add(v3_add(v3_scale(vtx(sh->normals, ix[0]), b0), v3_scale(vtx(sh->normals, ix[1]), b.x)),
-                        v3_scale(vtx(sh->normals, ix[2]), b.y));
+    const float *vn = sh->face_normals ? NULL : (sh->normals ? sh->normals : sh->derived_normals);
+    if (vn) {
+        vec3 n = v3_add(v3_add(v3_scale(vtx(vn, ix[0]), b0), v3_scale(vtx(vn, ix[1]), b.x)), v3_scale(vtx(vn, ix[2]), b.y));
         n = v3_normalize(n);
         if (sh->flip_normals) n = v3_neg(n);
         if (!v3_is_zero(n)) *ns = n;
