@@ -180,6 +180,65 @@ pn_status pn_image_read(pn_context *ctx, const char *path, uint32_t *width, uint
 /* Releases memory the library allocated for the caller. NULL is ignored. */
 void pn_free(void *ptr);
 
+/* ---- differentiable parameters ------------------------------------------ */
+
+/* Parameters are named as Mitsuba's traverse() names them:
+ *   <shape id>.vertex_positions (3 floats per vertex, world space),
+ *   <shape id>.vertex_normals, <shape id>.vertex_texcoords (where stored),
+ *   <shape id>.center (3), <shape id>.radius (1) for spheres,
+ *   <bsdf id>.reflectance.value, .specular_reflectance.value,
+ *   .specular_transmittance.value (3 each), .alpha.value (1), .eta, .k (3),
+ *   <bsdf id>.<slot>.data for a textured slot (3 floats per texel),
+ *   <emitter id>.radiance.value / .intensity.value / .irradiance.value (3),
+ *   <emitter id>.scale (1) and <emitter id>.data (envmap texels).
+ * Objects without an id are named by kind and index: shape_2, bsdf_0, ... */
+typedef struct pn_param_info {
+    const char *key;    /* lives as long as the scene */
+    uint32_t size;      /* number of floats */
+    const char *kind;   /* "positions", "normals", "texcoords", "point", "scalar", "rgb", "texels" */
+} pn_param_info;
+
+/* Number of differentiable parameters of the scene. */
+uint32_t pn_scene_param_count(const pn_scene *scene);
+/* Describes parameter `index`. */
+pn_status pn_scene_param_info(const pn_scene *scene, uint32_t index, pn_param_info *out);
+/* Finds a parameter by key. PN_ERROR_INVALID_ARGUMENT (message on the
+ * scene's context, listing the keys) when there is none. */
+pn_status pn_scene_param_find(const pn_scene *scene, const char *key, uint32_t *index);
+/* Copies the parameter's current values (size floats) into `values`. */
+pn_status pn_scene_param_get(const pn_scene *scene, uint32_t index, float *values);
+/* Sets the parameter's values (size floats, copied). Non-finite values are
+ * rejected. Call pn_scene_commit before the next render. */
+pn_status pn_scene_param_set(pn_scene *scene, uint32_t index, const float *values);
+
+/* ---- derivatives ---------------------------------------------------------- */
+
+/* Options of derivative renders (zero-initialise). Budgets of 0 take the
+ * scene's integrator values (sppc, sppp, sppi), which default to `spp` of
+ * the options or of the scene's sampler. */
+typedef struct pn_derivative_options {
+    uint32_t spp;        /* default for every budget the scene does not set */
+    uint32_t sppc;       /* continuous term samples per pixel */
+    uint32_t sppp;       /* primary boundary term (later) */
+    uint32_t sppi;       /* indirect boundary term (later) */
+    uint64_t seed;
+    int has_seed;
+} pn_derivative_options;
+
+/* Forward mode: the derivative image dI/dpi . tangent of the continuous term
+ * for parameter `param` moved along `tangent` (size floats), into d_rgb
+ * (width * height * 3). Non-finite derivative samples are dropped and
+ * counted (pn_render_stats.nonfinite). */
+pn_status pn_render_forward(pn_context *ctx, const pn_scene *scene, uint32_t param, const float *tangent,
+                            const pn_derivative_options *options, float *d_rgb);
+
+/* Reverse mode: gradients of the scalar sum(adjoint . I) with respect to
+ * every parameter. `grads[i]` receives parameter i's gradient (size floats,
+ * caller-allocated, overwritten); NULL entries are skipped. `adjoint` holds
+ * width * height * 3 floats. Deterministic for a seed and thread count. */
+pn_status pn_render_backward(pn_context *ctx, const pn_scene *scene, const float *adjoint,
+                             const pn_derivative_options *options, float **grads);
+
 #ifdef __cplusplus
 }
 #endif

@@ -49,4 +49,30 @@ bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_
 /* True when the BSDF has a non-delta component (so emitter sampling helps). */
 bool bsdf_has_smooth(const bsdf_closure *c);
 
+/* ---- derivatives ---------------------------------------------------------
+ * An isotropic BSDF value f(wi, wo)|cos_o| depends on the directions only
+ * through cos_i = wi.z, cos_o = wo.z and cos_io = dot(wi, wo), taken here as
+ * independent coordinates (so a rotating shading frame with fixed world
+ * directions changes cos_i and cos_o, a moving point light changes cos_o
+ * and cos_io). bsdf_eval_d holds the Jacobian of the RGB value: for the
+ * coordinates and alpha, d value_c / d x for each channel c; for the RGB
+ * parameters, d value_c / d param_c (the value's channel c depends on the
+ * parameter's channel c only). It is assigned, not accumulated. */
+typedef struct bsdf_eval_d {
+    vec3 cos_i, cos_o, cos_io;
+    vec3 reflectance, specular_reflectance, specular_transmittance;
+    vec3 alpha;
+    vec3 eta, k;
+} bsdf_eval_d;
+
+/* Returns bsdf_eval(c, wi, wo) and fills *d. */
+vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
+
+/* For a delta sample `rec` drawn by bsdf_sample(c, wi, ...): returns the
+ * lobe's value (rec->weight * rec->pdf, i.e. f|cos| integrated over the
+ * Dirac) and fills *d with its derivatives with respect to cos_i (the
+ * outgoing direction follows the normal, so cos_o and cos_io are functions
+ * of cos_i and folded in; d->cos_o = d->cos_io = 0) and the parameters. */
+vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
+
 #endif

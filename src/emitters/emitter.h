@@ -14,6 +14,9 @@ typedef struct emitter_sample {
     float pdf;     /* solid-angle density at the reference point; 1 for delta emitters */
     bool delta;    /* point and directional emitters */
     vec3 weight;   /* arriving radiance / pdf (point: intensity / dist^2) */
+    /* area emitters: where on the shape the point lies (for derivatives) */
+    uint32_t prim;
+    vec2 bary, uv;
 } emitter_sample;
 
 /* Derived data (the envmap's importance distribution). Returns false if the
@@ -37,5 +40,12 @@ vec3 emitter_eval_area(const scene *s, const emitter *e, const surface_hit *h, v
 /* Radiance arriving from infinity along direction -d for a ray travelling in
  * direction d that escaped the scene (constant and envmap emitters). */
 vec3 emitter_eval_env(const scene *s, const emitter *e, vec3 d);
+
+/* ---- derivatives ---------------------------------------------------------- */
+/* Envmap radiance arriving along -d: its value for a tangent of the
+ * texel data (data_dot, 3 per texel; the scale is applied), and the adjoint
+ * accumulated into d_data. The scale's derivative is the value / scale. */
+vec3 envmap_eval_data_tangent(const scene *s, const emitter *e, vec3 d, const float *data_dot);
+void d_envmap_eval_data(const scene *s, const emitter *e, vec3 d, vec3 adjoint, float *d_data);
 
 #endif

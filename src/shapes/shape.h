@@ -43,4 +43,59 @@ void shape_fill_hit(const shape *sh, int32_t shape_index, vec3 o, vec3 d, float 
  * the tracer's user geometry and by tests. */
 bool sphere_intersect(vec3 center, float radius, vec3 o, vec3 d, float tmin, float tmax, float *t);
 
+/* ---- derivatives (DESIGN.md section 2) ------------------------------------
+ * A hit is the first intersection of the ray o + t d with the moving
+ * surface. Forward mode maps tangents of the ray (o_dot, d_dot) and of the
+ * shape's parameters to tangents of the hit; reverse mode maps adjoints of
+ * the hit back, accumulating (+=) into the ray's adjoints and the shape's
+ * gradient buffers. The ray direction is normally held fixed (d_dot = 0);
+ * it moves only behind delta (mirror/refraction) lobes and toward point
+ * lights. */
+
+/* Tangents of one shape's parameters; NULL pointers and zeros mean static. */
+typedef struct shape_tangent {
+    const float *positions;   /* 3 * vertex_count */
+    const float *normals;     /* 3 * vertex_count: tangents of the vertex normals in use
+                                 (stored ones, or the derived ones: mesh_derived_normals_tangent) */
+    const float *texcoords;   /* 2 * vertex_count */
+    vec3 center;              /* spheres */
+    float radius;
+} shape_tangent;
+
+/* Tangent of a hit. */
+typedef struct hit_tangent {
+    float t;
+    vec3 p, ng, ns;
+    vec2 uv, bary;
+} hit_tangent;
+
+/* Forward mode: h is the hit of o + t d on sh (from shape_fill_hit). */
+void shape_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, vec3 o_dot, vec3 d_dot,
+                       const shape_tangent *st, hit_tangent *out);
+
+/* Adjoint of a hit's outputs. */
+typedef struct hit_adjoint {
+    vec3 p, ng, ns;
+    vec2 uv;
+} hit_adjoint;
+
+/* Gradient buffers of one shape (accumulated); NULL pointers are skipped. */
+typedef struct shape_grad {
+    float *positions;         /* 3 * vertex_count */
+    float *normals;           /* 3 * vertex_count: w.r.t. the vertex normals in use */
+    float *texcoords;         /* 2 * vertex_count */
+    float *center;            /* 3 */
+    float *radius;            /* 1 */
+} shape_grad;
+
+/* Reverse mode of shape_hit_tangent: accumulates into *o_bar, *d_bar and g. */
+void d_shape_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hit_adjoint *adj, vec3 *o_bar,
+                 vec3 *d_bar, const shape_grad *g);
+
+/* Derived (angle-weighted) vertex normals of a mesh without stored normals:
+ * their tangents from position tangents (n_dot: 3 * vertex_count, assigned),
+ * and the reverse map from normal adjoints to position adjoints (+=). */
+void mesh_derived_normals_tangent(const shape *sh, const float *pos_dot, float *n_dot);
+void d_mesh_derived_normals(const shape *sh, const float *n_bar, float *pos_bar);
+
 #endif

@@ -24,4 +24,15 @@ static inline vec3 tparam_eval(const scene *s, const tparam *p, vec2 uv)
     return p->tex == PN_NONE ? p->value : texture_eval(&s->textures[p->tex], uv);
 }
 
+/* ---- derivatives ---------------------------------------------------------- */
+/* texture_eval and its partial derivatives with respect to u and v (zero
+ * for nearest filtering, and across texel seams where the lookup is not
+ * differentiable the one-sided value is used). */
+vec3 texture_eval_duv(const texture *t, vec2 uv, vec3 *d_du, vec3 *d_dv);
+/* The lookup is linear in the texel data: its value for the data tangent
+ * `data_dot` (3 * width * height) at uv (forward mode)... */
+vec3 texture_eval_data_tangent(const texture *t, vec2 uv, const float *data_dot);
+/* ...and the adjoint: accumulates adjoint * weight into d_data (3 floats per texel). */
+void d_texture_eval_data(const texture *t, vec2 uv, vec3 adjoint, float *d_data);
+
 #endif
