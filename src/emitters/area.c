@@ -40,6 +40,9 @@ bool area_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u, e
     out->pdf = pdf;
     out->delta = false;
     out->weight = v3_scale(tparam_eval(s, &e->radiance, ss.uv), 1.0f / pdf);
+    out->prim = ss.prim;
+    out->bary = ss.bary;
+    out->uv = ss.uv;
     return true;
 }
 

@@ -14,6 +14,8 @@ bool constant_sample_direction(const emitter *e, vec3 ref, vec2 u, emitter_sampl
     out->pdf = square_to_uniform_sphere_pdf();
     out->delta = false;
     out->weight = v3_scale(e->radiance.value, 4.0f * PN_PI);
+    out->prim = 0; /* no shape point */
+    out->bary = out->uv = v2(0.0f, 0.0f);
     return true;
 }
 

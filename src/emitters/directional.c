@@ -14,5 +14,7 @@ bool directional_sample_direction(const emitter *e, vec3 ref, emitter_sample *ou
     out->pdf = 1.0f;
     out->delta = true;
     out->weight = e->irradiance;
+    out->prim = 0; /* no shape point */
+    out->bary = out->uv = v2(0.0f, 0.0f);
     return true;
 }

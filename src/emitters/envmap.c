@@ -40,32 +40,56 @@ vec3 envmap_uv_to_direction(vec2 uv)
 /* Row count of the texel grid in v (at least one patch for a one-row image). */
 static uint32_t patch_rows(const texture *t) { return t->height > 1 ? t->height - 1 : 1; }
 
-static vec3 texel(const texture *t, uint32_t x, uint32_t y)
-{
-    const float *p = t->data + 3 * ((size_t)y * t->width + x);
-    return v3(p[0], p[1], p[2]);
-}
+/* The four texels a lookup blends: columns x[0], x[1] with weight fx on
+ * x[1], rows y[0], y[1] with weight fy on y[1]. */
+typedef struct env_footprint {
+    uint32_t x[2], y[2];
+    float fx, fy;
+} env_footprint;
 
-vec3 envmap_lookup(const texture *t, vec2 uv)
+static env_footprint lookup_footprint(const texture *t, vec2 uv)
 {
+    env_footprint fp;
     uint32_t w = t->width, h = t->height;
     /* u: texel i centred at (i + 0.5) / W, periodic */
     float x = uv.x * (float)w - 0.5f;
     x -= floorf(x / (float)w) * (float)w;
     uint32_t x0 = (uint32_t)x;
     if (x0 >= w) x0 = w - 1;
-    float fx = clampf(x - (float)x0, 0.0f, 1.0f);
-    uint32_t x1 = x0 + 1 == w ? 0 : x0 + 1;
+    fp.fx = clampf(x - (float)x0, 0.0f, 1.0f);
+    fp.x[0] = x0;
+    fp.x[1] = x0 + 1 == w ? 0 : x0 + 1;
     /* v: row j at j / (H - 1), clamped (Mitsuba wraps v = 1 to the top row,
      * a measure-zero quirk not copied) */
     float y = clampf(uv.y, 0.0f, 1.0f) * (float)(h - 1);
     uint32_t y0 = (uint32_t)y;
     if (y0 + 1 >= h) y0 = h > 1 ? h - 2 : 0;
-    uint32_t y1 = h > 1 ? y0 + 1 : 0;
-    float fy = clampf(y - (float)y0, 0.0f, 1.0f);
-    vec3 a = v3_lerp(texel(t, x0, y0), texel(t, x1, y0), fx);
-    vec3 b = v3_lerp(texel(t, x0, y1), texel(t, x1, y1), fx);
-    return v3_lerp(a, b, fy);
+    fp.y[0] = y0;
+    fp.y[1] = h > 1 ? y0 + 1 : 0;
+    fp.fy = clampf(y - (float)y0, 0.0f, 1.0f);
+    return fp;
+}
+
+/* Texel (x, y) of an RGB array with t's layout (the image or a tangent of it). */
+static vec3 texel_of(const texture *t, const float *data, uint32_t x, uint32_t y)
+{
+    const float *p = data + 3 * ((size_t)y * t->width + x);
+    return v3(p[0], p[1], p[2]);
+}
+
+static vec3 texel(const texture *t, uint32_t x, uint32_t y) { return texel_of(t, t->data, x, y); }
+
+static vec3 blend(const texture *t, const float *data, const env_footprint *fp)
+{
+    vec3 a = v3_lerp(texel_of(t, data, fp->x[0], fp->y[0]), texel_of(t, data, fp->x[1], fp->y[0]), fp->fx);
+    vec3 b = v3_lerp(texel_of(t, data, fp->x[0], fp->y[1]), texel_of(t, data, fp->x[1], fp->y[1]), fp->fx);
+    return v3_lerp(a, b, fp->fy);
+}
+
+vec3 envmap_lookup(const texture *t, vec2 uv)
+{
+    env_footprint fp = lookup_footprint(t, uv);
+    return blend(t, t->data, &fp);
 }
 
 static const texture *env_texture(const scene *s, const emitter *e)
@@ -127,6 +151,8 @@ bool envmap_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u,
     out->pdf = pdf;
     out->delta = false;
     out->weight = v3_scale(envmap_lookup(t, uv), e->scale / pdf);
+    out->prim = 0;
+    out->bary = out->uv = v2(0.0f, 0.0f);
     return true;
 }
 
@@ -149,4 +175,39 @@ vec3 envmap_eval(const scene *s, const emitter *e, vec3 d)
     if (!t) return v3s(0.0f);
     vec3 v = v3_normalize(mat4_vector(e->to_local, d));
     return v3_scale(envmap_lookup(t, envmap_direction_to_uv(v)), e->scale);
+}
+
+/* ---- derivatives ---------------------------------------------------------- */
+/* L(d) = scale * sum_ab wx_a wy_b T[x_a, y_b], wx = (1 - fx, fx),
+ * wy = (1 - fy, fy), with the footprint fixed by d alone: L is linear in the
+ * texel data T. Its tangent is the same lookup of the tangent data, and its
+ * adjoint adds scale * wx_a wy_b * adjoint to each of the four texels (a
+ * texel met twice, as in a one-column or one-row image, gets both). */
+vec3 envmap_eval_data_tangent(const scene *s, const emitter *e, vec3 d, const float *data_dot)
+{
+    const texture *t = env_texture(s, e);
+    if (!t || !data_dot) return v3s(0.0f);
+    vec3 v = v3_normalize(mat4_vector(e->to_local, d));
+    env_footprint fp = lookup_footprint(t, envmap_direction_to_uv(v));
+    return v3_scale(blend(t, data_dot, &fp), e->scale);
+}
+
+static void accumulate(const texture *t, float *d_data, uint32_t x, uint32_t y, vec3 a, float weight)
+{
+    float *p = d_data + 3 * ((size_t)y * t->width + x);
+    p[0] += a.x * weight;
+    p[1] += a.y * weight;
+    p[2] += a.z * weight;
+}
+
+void d_envmap_eval_data(const scene *s, const emitter *e, vec3 d, vec3 adjoint, float *d_data)
+{
+    const texture *t = env_texture(s, e);
+    if (!t || !d_data) return;
+    vec3 v = v3_normalize(mat4_vector(e->to_local, d));
+    env_footprint fp = lookup_footprint(t, envmap_direction_to_uv(v));
+    vec3 a = v3_scale(adjoint, e->scale);
+    float wx[2] = {1.0f - fp.fx, fp.fx}, wy[2] = {1.0f - fp.fy, fp.fy};
+    for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i) accumulate(t, d_data, fp.x[i], fp.y[j], a, wx[i] * wy[j]);
 }

@@ -16,5 +16,7 @@ bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out)
     out->pdf = 1.0f;
     out->delta = true;
     out->weight = v3_scale(e->intensity, 1.0f / dist2);
+    out->prim = 0; /* no shape point */
+    out->bary = out->uv = v2(0.0f, 0.0f);
     return true;
 }
