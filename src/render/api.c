@@ -1,4 +1,8 @@
 /* pn_render: argument checks, then the primal pass. */
+#include <math.h>
+#include <string.h>
+
+#include "render/derivative.h"
 #include "render/render.h"
 #include "scene/pn_scene.h"
 
@@ -19,4 +23,50 @@ pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options
     v.s = &sc->s;
     v.a = sc->accel;
     return render_primal(ctx, &v, spp, seed, rgb);
+}
+
+/* A budget: the option if given, else the scene's if it set one (>= 0),
+ * else the default spp (option, then the sampler's). */
+static uint32_t budget(uint32_t option, int64_t scene_value, const pn_derivative_options *o, const pn_scene *sc)
+{
+    if (option) return option;
+    if (scene_value >= 0) return (uint32_t)scene_value;
+    if (o && o->spp) return o->spp;
+    return sc->s.sensor.spp;
+}
+
+pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t param, const float *tangent,
+                            const pn_derivative_options *options, float *d_rgb)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!sc || !tangent || !d_rgb)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: scene, tangent and image must not be NULL");
+    if (!sc->accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: the scene is not committed");
+    if (param >= sc->params.count)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: parameter index %u out of range (%u parameters)",
+                        param, sc->params.count);
+    const param *p = &sc->params.items[param];
+    for (uint32_t i = 0; i < p->size; ++i)
+        if (!isfinite(tangent[i]))
+            return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: tangent of '%s' is not finite at %u", p->key, i);
+    uint32_t sppc = budget(options ? options->sppc : 0, sc->s.integrator.sppc, options, sc);
+    uint64_t seed = options && options->has_seed ? options->seed : sc->s.sensor.seed;
+    size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
+    if (sppc == 0) {
+        for (size_t i = 0; i < n; ++i) d_rgb[i] = 0.0f;
+        memset(&ctx->stats, 0, sizeof ctx->stats);
+        return PN_OK;
+    }
+    if (sppc > (1u << 24))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc must be at most %u, got %u", 1u << 24, sppc);
+    fwd_spec f;
+    pn_status st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
+    if (st == PN_OK) {
+        render_view v;
+        v.s = &sc->s;
+        v.a = sc->accel;
+        st = render_forward(ctx, &v, &f, sppc, seed, d_rgb);
+    }
+    fwd_spec_free(&f);
+    return st;
 }

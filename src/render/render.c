@@ -12,11 +12,16 @@
 
 #include "core/parallel.h"
 #include "render/camera.h"
+#include "render/derivative.h"
 #include "render/film.h"
 
 #define TILE 16
 
+typedef enum pass_mode { PASS_PRIMAL, PASS_FORWARD } pass_mode;
+
 typedef struct pass {
+    pass_mode mode;
+    const fwd_spec *fwd;       /* PASS_FORWARD */
     const render_view *v;
     camera cam;
     rfilter filt;
@@ -31,8 +36,27 @@ typedef struct pass {
     uint64_t *samples;       /* per worker */
 } pass;
 
+/* The derivative passes use the path tracer for every integrator kind; the
+ * one-bounce kinds (direct, direct_projective) as path tracing with
+ * max_depth 2, which has the same expectation. */
+static int derivative_max_depth(const integrator *it)
+{
+    switch (it->kind) {
+    case INTEGRATOR_DIRECT:
+    case INTEGRATOR_DIRECT_PROJECTIVE:
+        return it->max_depth >= 0 && it->max_depth < 2 ? it->max_depth : 2;
+    case INTEGRATOR_PATH:
+    case INTEGRATOR_PRB_PROJECTIVE:
+    case INTEGRATOR_KIND_COUNT:
+        break;
+    }
+    return it->max_depth;
+}
+
 static vec3 radiance(const pass *p, vec3 o, vec3 d, float tmin, float tmax, rng *r, path_counters *c)
 {
+    if (p->mode == PASS_FORWARD)
+        return path_li_forward(p->v, p->fwd, derivative_max_depth(&p->v->s->integrator), o, d, tmin, tmax, r, c);
     switch (p->v->s->integrator.kind) {
     case INTEGRATOR_DIRECT:
     case INTEGRATOR_DIRECT_PROJECTIVE:
@@ -85,13 +109,16 @@ static void render_tile(void *user, uint32_t item, int worker)
     (void)sn;
 }
 
-pn_status render_primal(struct pn_context *ctx, const render_view *v, uint32_t spp, uint64_t seed, float *rgb)
+static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mode mode, const fwd_spec *fwd,
+                          uint32_t spp, uint64_t seed, float *rgb)
 {
     const sensor *sn = &v->s->sensor;
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     pass p;
     memset(&p, 0, sizeof p);
+    p.mode = mode;
+    p.fwd = fwd;
     p.v = v;
     p.cam = camera_make(sn);
     p.filt = rfilter_make(sn);
@@ -129,7 +156,7 @@ pn_status render_primal(struct pn_context *ctx, const render_view *v, uint32_t s
             goto done;
         }
     }
-    st = parallel_run(ctx, "render", ntiles, render_tile, &p);
+    st = parallel_run(ctx, mode == PASS_PRIMAL ? "render" : "forward", ntiles, render_tile, &p);
     if (st != PN_OK) goto done;
 
     /* Merge blocks in tile order (fixed summation order), then normalise. */
@@ -175,4 +202,15 @@ done:
     free(p.nonfinite);
     free(p.samples);
     return st;
+}
+
+pn_status render_primal(struct pn_context *ctx, const render_view *v, uint32_t spp, uint64_t seed, float *rgb)
+{
+    return run_pass(ctx, v, PASS_PRIMAL, NULL, spp, seed, rgb);
+}
+
+pn_status render_forward(struct pn_context *ctx, const render_view *v, const fwd_spec *fwd, uint32_t spp,
+                         uint64_t seed, float *rgb)
+{
+    return run_pass(ctx, v, PASS_FORWARD, fwd, spp, seed, rgb);
 }

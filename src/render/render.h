@@ -10,4 +10,10 @@
 pn_status render_primal(struct pn_context *ctx, const render_view *v, uint32_t spp, uint64_t seed,
                         float *rgb);
 
+struct fwd_spec;
+/* The forward-mode derivative image of the continuous term (same film
+ * reconstruction as the primal, weights detached). */
+pn_status render_forward(struct pn_context *ctx, const render_view *v, const struct fwd_spec *fwd, uint32_t spp,
+                         uint64_t seed, float *rgb);
+
 #endif

@@ -1,0 +1,79 @@
+/* The continuous derivative term (DESIGN.md sections 1-2) in forward and
+ * reverse mode. Every path vertex is the first hit of a ray whose origin is
+ * the previous (moving) vertex and whose direction is held fixed; pdfs, MIS
+ * weights and Russian roulette are detached. The only smooth dependence on
+ * the parameters is then through what is evaluated at the moving hits:
+ * shading frames, uv lookups, BSDF and emitter parameters, and the hit
+ * positions' chain. Directions move only behind delta lobes (they follow the
+ * normal) and toward point lights (they follow the vertex). */
+#ifndef PN_RENDER_DERIVATIVE_H
+#define PN_RENDER_DERIVATIVE_H
+
+#include "bsdfs/bsdf.h"
+#include "render/integrator.h"
+#include "scene/params.h"
+
+/* Forward mode: the parameter being moved and its tangent. */
+typedef struct fwd_spec {
+    const param *p;            /* kind, object, size */
+    const float *tangent;      /* p->size floats */
+    shape_tangent *st;         /* per shape; all zero but the moved one */
+    float *normals_dot;        /* derived-normal tangents of the moved mesh (owned) */
+} fwd_spec;
+
+/* Builds the per-shape tangents for moving parameter p along `tangent`. */
+pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float *tangent, errbuf *err);
+void fwd_spec_free(fwd_spec *f);
+
+/* Tangent of the radiance of the `path` integrator along a camera ray
+ * (consumes the random numbers exactly as path_li does, so the samples are
+ * the primal's). */
+vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec3 o, vec3 d, float tmin,
+                     float tmax, rng *r, path_counters *c);
+
+/* Reverse mode: per-worker gradient buffers, one array per parameter of the
+ * table (p->size floats each). */
+typedef struct grad_buffers {
+    float **g;                 /* indexed by parameter */
+    uint32_t count;
+} grad_buffers;
+
+/* Lookup from scene objects to the parameters that cover them (-1 if none). */
+typedef struct param_index {
+    const param_table *tab;
+    int32_t *shape_positions, *shape_normals, *shape_texcoords, *sphere_center, *sphere_radius; /* per shape */
+    int32_t *bsdf_slot[PARAM_KIND_COUNT];  /* per bsdf, for the BSDF kinds */
+    int32_t *emitter_slot[PARAM_KIND_COUNT];
+    int32_t *texture_data;     /* per texture */
+} param_index;
+
+pn_status param_index_build(param_index *ix, const scene *s, const param_table *tab, errbuf *err);
+void param_index_free(param_index *ix);
+
+/* Adds adjoint . d(radiance)/d(pi) for the camera ray to the gradient
+ * buffers (random numbers consumed as path_li does). */
+void path_li_backward(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
+                      float tmax, vec3 adjoint, rng *r, grad_buffers *gb, path_counters *c);
+
+/* Tangents of the textured/untextured BSDF parameters at a hit. */
+typedef struct closure_dot {
+    vec3 reflectance, specular_reflectance, specular_transmittance, eta, k;
+    float alpha;
+} closure_dot;
+
+/* The BSDF value's tangent from its Jacobian and the tangents of its
+ * coordinates (cos_i, cos_o, cos_io) and parameters. */
+static inline vec3 bsdf_value_tangent(const bsdf_eval_d *d, float ci_dot, float co_dot, float cio_dot,
+                                      const closure_dot *cd)
+{
+    vec3 r = v3_add(v3_add(v3_scale(d->cos_i, ci_dot), v3_scale(d->cos_o, co_dot)), v3_scale(d->cos_io, cio_dot));
+    r = v3_add(r, v3_mul(d->reflectance, cd->reflectance));
+    r = v3_add(r, v3_mul(d->specular_reflectance, cd->specular_reflectance));
+    r = v3_add(r, v3_mul(d->specular_transmittance, cd->specular_transmittance));
+    r = v3_add(r, v3_scale(d->alpha, cd->alpha));
+    r = v3_add(r, v3_mul(d->eta, cd->eta));
+    r = v3_add(r, v3_mul(d->k, cd->k));
+    return r;
+}
+
+#endif

@@ -1,0 +1,313 @@
+/* Forward mode of the continuous term: the path tracer of path.c with a
+ * tangent carried along (DESIGN.md section 2). Per vertex: the hit's
+ * tangent from the moving ray origin and the moving primitive; the BSDF
+ * factor's tangent from the rotating shading normal (cos_i, cos_o), uv
+ * lookups and parameters; emission tangents at the moving hit points. pdfs,
+ * MIS weights and Russian roulette are detached, so with a throughput T and
+ * a factor w = f / pdf: (T w)' = T' w + T f' / pdf. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "emitters/emitter.h"
+#include "math/warp.h"
+#include "render/derivative.h"
+#include "textures/texture.h"
+
+pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float *tangent, errbuf *err)
+{
+    memset(f, 0, sizeof *f);
+    f->p = p;
+    f->tangent = tangent;
+    f->st = calloc(s->shape_count ? s->shape_count : 1u, sizeof(shape_tangent));
+    if (!f->st) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for tangents");
+    shape_tangent *st = p->object >= 0 && (uint32_t)p->object < s->shape_count ? &f->st[p->object] : NULL;
+    switch (p->kind) {
+    case PARAM_MESH_POSITIONS: {
+        const shape *sh = &s->shapes[p->object];
+        st->positions = tangent;
+        if (sh->derived_normals) {
+            /* smooth normals computed from the positions move with them */
+            f->normals_dot = malloc(sizeof(float) * 3u * sh->vertex_count);
+            if (!f->normals_dot) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for tangents");
+            mesh_derived_normals_tangent(sh, tangent, f->normals_dot);
+            st->normals = f->normals_dot;
+        }
+        break;
+    }
+    case PARAM_MESH_NORMALS: st->normals = tangent; break;
+    case PARAM_MESH_TEXCOORDS: st->texcoords = tangent; break;
+    case PARAM_SPHERE_CENTER: st->center = v3(tangent[0], tangent[1], tangent[2]); break;
+    case PARAM_SPHERE_RADIUS: st->radius = tangent[0]; break;
+    /* material and emitter parameters are looked up where they are evaluated */
+    case PARAM_BSDF_REFLECTANCE:
+    case PARAM_BSDF_SPECULAR_REFLECTANCE:
+    case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
+    case PARAM_BSDF_ALPHA:
+    case PARAM_BSDF_ETA:
+    case PARAM_BSDF_K:
+    case PARAM_EMITTER_RADIANCE:
+    case PARAM_EMITTER_INTENSITY:
+    case PARAM_EMITTER_IRRADIANCE:
+    case PARAM_EMITTER_SCALE:
+    case PARAM_TEXTURE_DATA:
+    case PARAM_KIND_COUNT:
+        break;
+    }
+    return PN_OK;
+}
+
+void fwd_spec_free(fwd_spec *f)
+{
+    free(f->st);
+    free(f->normals_dot);
+    memset(f, 0, sizeof *f);
+}
+
+static bool is_param(const fwd_spec *f, param_kind k, int32_t obj) { return f->p->kind == k && f->p->object == obj; }
+
+/* The tangent as a colour: scalars are broadcast. */
+static vec3 tan3(const fwd_spec *f)
+{
+    const float *t = f->tangent;
+    return f->p->size >= 3 ? v3(t[0], t[1], t[2]) : v3s(t[0]);
+}
+
+/* Tangent of a possibly textured parameter at a hit moving in uv. */
+static vec3 slot_dot(const scene *s, const fwd_spec *f, const tparam *tp, param_kind k, int32_t obj, vec2 uv,
+                     vec2 uv_dot)
+{
+    if (tp->tex == PN_NONE) return is_param(f, k, obj) ? tan3(f) : v3s(0.0f);
+    const texture *t = &s->textures[tp->tex];
+    vec3 du, dv;
+    texture_eval_duv(t, uv, &du, &dv);
+    vec3 r = v3_add(v3_scale(du, uv_dot.x), v3_scale(dv, uv_dot.y));
+    if (is_param(f, PARAM_TEXTURE_DATA, tp->tex)) r = v3_add(r, texture_eval_data_tangent(t, uv, f->tangent));
+    return r;
+}
+
+static closure_dot closure_tangent(const scene *s, const fwd_spec *f, int32_t bi, vec2 uv, vec2 uv_dot)
+{
+    const bsdf *b = &s->bsdfs[bi];
+    closure_dot cd;
+    memset(&cd, 0, sizeof cd);
+    cd.reflectance = slot_dot(s, f, &b->reflectance, PARAM_BSDF_REFLECTANCE, bi, uv, uv_dot);
+    cd.specular_reflectance = slot_dot(s, f, &b->specular_reflectance, PARAM_BSDF_SPECULAR_REFLECTANCE, bi, uv, uv_dot);
+    cd.specular_transmittance =
+        slot_dot(s, f, &b->specular_transmittance, PARAM_BSDF_SPECULAR_TRANSMITTANCE, bi, uv, uv_dot);
+    cd.alpha = slot_dot(s, f, &b->alpha, PARAM_BSDF_ALPHA, bi, uv, uv_dot).x;
+    if (is_param(f, PARAM_BSDF_ETA, bi)) cd.eta = tan3(f);
+    if (is_param(f, PARAM_BSDF_K, bi)) cd.k = tan3(f);
+    return cd;
+}
+
+/* Tangent of the infinite emitter's radiance for escape direction d (the
+ * direction is fixed). */
+static vec3 env_le_dot(const scene *s, const fwd_spec *f, vec3 d)
+{
+    if (s->env_emitter == PN_NONE) return v3s(0.0f);
+    int32_t ei = s->env_emitter;
+    const emitter *e = &s->emitters[ei];
+    vec3 r = v3s(0.0f);
+    if (e->kind == EMITTER_CONSTANT) {
+        if (is_param(f, PARAM_EMITTER_RADIANCE, ei)) r = tan3(f);
+    } else if (e->kind == EMITTER_ENVMAP) {
+        if (is_param(f, PARAM_EMITTER_SCALE, ei) && e->scale != 0.0f)
+            r = v3_scale(emitter_eval_env(s, e, d), f->tangent[0] / e->scale);
+        if (is_param(f, PARAM_TEXTURE_DATA, e->tex)) r = v3_add(r, envmap_eval_data_tangent(s, e, d, f->tangent));
+    }
+    return r;
+}
+
+static float select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (float)s->emitter_count : 0.0f; }
+
+/* Tangent of the next-event estimate of lighting.c's sample_emitter_mis
+ * (same random numbers), for throughput T with tangent T_dot. */
+static vec3 nee_forward(const render_view *v, const fwd_spec *f, const surface_hit *h, const hit_tangent *ht,
+                        frame fr, const bsdf_closure *bc, const closure_dot *cd, vec3 wi_local, vec3 wi_w,
+                        vec3 wi_w_dot, float ci_dot, vec3 T, vec3 T_dot, rng *r, path_counters *c)
+{
+    const scene *s = v->s;
+    if (s->emitter_count == 0) return v3s(0.0f);
+    float u = rng_next_float(r);
+    vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+    uint32_t idx = (uint32_t)(u * (float)s->emitter_count);
+    if (idx >= s->emitter_count) idx = s->emitter_count - 1;
+    const emitter *e = &s->emitters[idx];
+    emitter_sample es;
+    if (!emitter_sample_direction(s, e, h->p, u2, &es) || !(es.pdf > 0.0f)) return v3s(0.0f);
+    vec3 wo_local = frame_to_local(fr, es.wi);
+    bsdf_eval_d dd;
+    vec3 fv = d_bsdf_eval(bc, wi_local, wo_local, &dd);
+    if (v3_is_zero(fv)) return v3s(0.0f);
+    vec3 o = spawn_origin(h->p, h->ng, es.wi);
+    vec3 dir = es.wi;
+    float tmax = INFINITY;
+    if (!isinf(es.dist)) {
+        vec3 to = v3_sub(es.p, o);
+        float dl = v3_length(to);
+        if (!(dl > 0.0f)) return v3s(0.0f);
+        dir = v3_scale(to, 1.0f / dl);
+        tmax = dl * (1.0f - 1e-4f);
+    }
+    c->rays++;
+    if (accel_occluded(v->a, o, dir, 0.0f, tmax)) return v3s(0.0f);
+    float sel = select_pdf(s);
+    float w = 1.0f;
+    if (!es.delta) w = mis_power(es.pdf * sel, bsdf_pdf(bc, wi_local, wo_local));
+
+    vec3 wo = es.wi, wo_dot = v3s(0.0f), weight_dot = v3s(0.0f);
+    switch (e->kind) {
+    case EMITTER_AREA: {
+        /* the light point is the hit of the fixed direction from the moving vertex */
+        const shape *lsh = &s->shapes[e->shape];
+        surface_hit hl;
+        shape_fill_hit(lsh, e->shape, h->p, es.wi, es.dist, es.prim, es.bary, &hl);
+        hit_tangent htl;
+        shape_hit_tangent(lsh, &hl, h->p, es.wi, ht->p, v3s(0.0f), &f->st[e->shape], &htl);
+        weight_dot = v3_scale(slot_dot(s, f, &e->radiance, PARAM_EMITTER_RADIANCE, (int32_t)idx, hl.uv, htl.uv),
+                              1.0f / es.pdf);
+        break;
+    }
+    case EMITTER_POINT: {
+        /* wo = (p_L - x)/dist moves with x; weight = I / dist^2 */
+        float dist = es.dist;
+        wo_dot = v3_scale(v3_sub(v3_scale(wo, v3_dot(wo, ht->p)), ht->p), 1.0f / dist);
+        vec3 I = e->intensity;
+        weight_dot = v3_scale(I, 2.0f * v3_dot(wo, ht->p) / (dist * dist * dist));
+        if (is_param(f, PARAM_EMITTER_INTENSITY, (int32_t)idx))
+            weight_dot = v3_add(weight_dot, v3_scale(tan3(f), 1.0f / (dist * dist)));
+        break;
+    }
+    case EMITTER_DIRECTIONAL:
+        if (is_param(f, PARAM_EMITTER_IRRADIANCE, (int32_t)idx)) weight_dot = tan3(f);
+        break;
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP:
+        weight_dot = v3_scale(env_le_dot(s, f, es.wi), 1.0f / es.pdf);
+        break;
+    case EMITTER_KIND_COUNT: break;
+    }
+    float co_dot = v3_dot(ht->ns, wo) + v3_dot(h->ns, wo_dot);
+    float cio_dot = v3_dot(wi_w_dot, wo) + v3_dot(wi_w, wo_dot);
+    vec3 f_dot = bsdf_value_tangent(&dd, ci_dot, co_dot, cio_dot, cd);
+    vec3 dC = v3_add(v3_add(v3_mul(v3_mul(T_dot, fv), es.weight), v3_mul(v3_mul(T, f_dot), es.weight)),
+                     v3_mul(v3_mul(T, fv), weight_dot));
+    return v3_scale(dC, w / sel);
+}
+
+/* Tangent of a delta lobe's outgoing direction: mirror reflection about n,
+ * or refraction with relative IOR eta (n_t / n_i, as bsdf_sample_rec.eta). */
+static vec3 delta_direction_dot(vec3 wi, vec3 wi_dot, vec3 n, vec3 n_dot, vec3 wo, float eta)
+{
+    float c = v3_dot(wi, n);
+    float c_dot = v3_dot(wi_dot, n) + v3_dot(wi, n_dot);
+    bool refracted = v3_dot(wo, n) * c < 0.0f;
+    if (!refracted) {
+        /* wo = 2 (wi.n) n - wi */
+        return v3_sub(v3_add(v3_scale(n, 2.0f * c_dot), v3_scale(n_dot, 2.0f * c)), wi_dot);
+    }
+    /* orient the normal to wi's side: wt = -k wi + (k c - ct) n, k = 1/eta,
+     * ct = sqrt(1 - k^2 (1 - c^2)) */
+    if (c < 0.0f) {
+        n = v3_neg(n);
+        n_dot = v3_neg(n_dot);
+        c = -c;
+        c_dot = -c_dot;
+    }
+    float k = 1.0f / eta;
+    float ct = safe_sqrtf(1.0f - k * k * (1.0f - c * c));
+    if (!(ct > 1e-6f)) return v3s(0.0f);
+    float ct_dot = k * k * c * c_dot / ct;
+    return v3_add(v3_add(v3_scale(wi_dot, -k), v3_scale(n, k * c_dot - ct_dot)), v3_scale(n_dot, k * c - ct));
+}
+
+vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec3 o, vec3 d, float tmin,
+                     float tmax, rng *r, path_counters *c)
+{
+    const scene *s = v->s;
+    const integrator *it = &s->integrator;
+    vec3 L_dot = v3s(0.0f), T = v3s(1.0f), T_dot = v3s(0.0f);
+    vec3 o_dot = v3s(0.0f), d_dot = v3s(0.0f);
+    float eta = 1.0f, prev_pdf = 1.0f;
+    bool prev_delta = true;
+    vec3 prev_p = o;
+    if (max_depth < 0) max_depth = INT32_MAX;
+    if (max_depth == 0) return L_dot;
+    for (int depth = 0;; ++depth) {
+        surface_hit h;
+        bool hidden = depth == 0 && it->hide_emitters;
+        if (!trace_ray(v, o, d, tmin, tmax, &h, c)) {
+            if (!hidden && s->env_emitter != PN_NONE) {
+                const emitter *e = &s->emitters[s->env_emitter];
+                vec3 Le = emitter_eval_env(s, e, d);
+                float w = 1.0f;
+                if (!prev_delta) w = mis_power(prev_pdf, emitter_pdf_env(s, e, d) * select_pdf(s));
+                L_dot = v3_add(L_dot, v3_scale(v3_add(v3_mul(T_dot, Le), v3_mul(T, env_le_dot(s, f, d))), w));
+            }
+            break;
+        }
+        const shape *sh = &s->shapes[h.shape];
+        hit_tangent ht;
+        shape_hit_tangent(sh, &h, o, d, o_dot, d_dot, &f->st[h.shape], &ht);
+        if (!hidden && sh->emitter != PN_NONE) {
+            const emitter *e = &s->emitters[sh->emitter];
+            vec3 Le = emitter_eval_area(s, e, &h, v3_neg(d));
+            if (!v3_is_zero(Le)) {
+                float w = 1.0f;
+                if (!prev_delta) w = mis_power(prev_pdf, emitter_pdf_area_hit(s, e, prev_p, &h) * select_pdf(s));
+                vec3 Le_dot = slot_dot(s, f, &e->radiance, PARAM_EMITTER_RADIANCE, sh->emitter, h.uv, ht.uv);
+                L_dot = v3_add(L_dot, v3_scale(v3_add(v3_mul(T_dot, Le), v3_mul(T, Le_dot)), w));
+            }
+        }
+        if (depth + 1 >= max_depth) break;
+
+        bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
+        closure_dot cd = closure_tangent(s, f, sh->bsdf, h.uv, ht.uv);
+        frame fr = frame_from_normal(h.ns);
+        vec3 wi_w = v3_neg(d), wi_w_dot = v3_neg(d_dot);
+        vec3 wi_local = frame_to_local(fr, wi_w);
+        float ci_dot = v3_dot(ht.ns, wi_w) + v3_dot(h.ns, wi_w_dot);
+        if (bsdf_has_smooth(&bc))
+            L_dot = v3_add(L_dot, nee_forward(v, f, &h, &ht, fr, &bc, &cd, wi_local, wi_w, wi_w_dot, ci_dot, T,
+                                              T_dot, r, c));
+
+        float u1 = rng_next_float(r);
+        vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+        bsdf_sample_rec bs;
+        if (!bsdf_sample(&bc, wi_local, u1, u2, &bs)) break;
+        vec3 wo = frame_to_world(fr, bs.wo);
+        if ((v3_dot(wo, h.ng) > 0.0f) != (bs.wo.z > 0.0f) && !bs.delta) break;
+        bsdf_eval_d dd;
+        vec3 w_dot, next_d_dot = v3s(0.0f);
+        if (!bs.delta) {
+            d_bsdf_eval(&bc, wi_local, bs.wo, &dd);
+            float co_dot = v3_dot(ht.ns, wo), cio_dot = v3_dot(wi_w_dot, wo);
+            w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, co_dot, cio_dot, &cd), 1.0f / bs.pdf);
+        } else {
+            d_bsdf_delta(&bc, wi_local, &bs, &dd);
+            w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, 0.0f, 0.0f, &cd), 1.0f / bs.pdf);
+            next_d_dot = delta_direction_dot(wi_w, wi_w_dot, h.ns, ht.ns, wo, bs.eta);
+        }
+        T_dot = v3_add(v3_mul(T_dot, bs.weight), v3_mul(T, w_dot));
+        T = v3_mul(T, bs.weight);
+        eta *= bs.eta;
+        prev_pdf = bs.pdf;
+        prev_delta = bs.delta;
+        prev_p = h.p;
+        o = spawn_origin(h.p, h.ng, wo);
+        o_dot = ht.p;
+        d = wo;
+        d_dot = next_d_dot;
+        tmin = 0.0f;
+        tmax = INFINITY;
+        if (depth + 1 >= it->rr_depth) {
+            float tm = v3_max_comp(T) * eta * eta;
+            float q = fminf(tm, 0.95f);
+            if (!(rng_next_float(r) < q)) break;
+            T = v3_scale(T, 1.0f / q);
+            T_dot = v3_scale(T_dot, 1.0f / q);
+        }
+        if (v3_is_zero(T) && v3_is_zero(T_dot)) break;
+    }
+    return L_dot;
+}
