@@ -35,17 +35,17 @@ static uint32_t budget(uint32_t option, int64_t scene_value, const pn_derivative
     return sc->s.sensor.spp;
 }
 
-pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t param, const float *tangent,
+pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index, const float *tangent,
                             const pn_derivative_options *options, float *d_rgb)
 {
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc || !tangent || !d_rgb)
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: scene, tangent and image must not be NULL");
     if (!sc->accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: the scene is not committed");
-    if (param >= sc->params.count)
+    if (index >= sc->params.count)
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: parameter index %u out of range (%u parameters)",
-                        param, sc->params.count);
-    const param *p = &sc->params.items[param];
+                        index, sc->params.count);
+    const param *p = &sc->params.items[index];
     for (uint32_t i = 0; i < p->size; ++i)
         if (!isfinite(tangent[i]))
             return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: tangent of '%s' is not finite at %u", p->key, i);
