@@ -63,7 +63,9 @@ pn_status scene_commit(pn_context *ctx, struct pn_scene *sc)
     }
     accel_free(sc->accel);
     sc->accel = NULL;
-    return accel_build(ctx->accel_device, s, &sc->accel, err);
+    pn_status st = accel_build(ctx->accel_device, s, &sc->accel, err);
+    if (st != PN_OK) return st;
+    return scene_params_update(sc, err);
 }
 
 static pn_status finish_load(pn_context *ctx, struct pn_scene *sc, pn_status st, pn_scene **out)
@@ -132,6 +134,7 @@ void pn_scene_destroy(pn_scene *sc)
 {
     if (!sc) return;
     accel_free(sc->accel);
+    param_table_free(&sc->params);
     scene_clear(&sc->s);
     free(sc);
 }

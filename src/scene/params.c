@@ -1,0 +1,400 @@
+/* The parameter table: Mitsuba-style keys (as traverse() names them) for the
+ * floats a derivative pass may move, and the public pn_scene_param_* calls.
+ * Entries hold indices into the scene, never pointers, so the table stays
+ * valid when the scene's arrays are rewritten in place; param_data resolves
+ * an entry to its floats on demand. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "scene/params.h"
+#include "scene/pn_scene.h"
+
+/* The public kind names of pn_param_info, per entry kind. */
+static const char *kind_name(param_kind k)
+{
+    switch (k) {
+    case PARAM_MESH_POSITIONS: return "positions";
+    case PARAM_MESH_NORMALS: return "normals";
+    case PARAM_MESH_TEXCOORDS: return "texcoords";
+    case PARAM_SPHERE_CENTER: return "point";
+    case PARAM_SPHERE_RADIUS:
+    case PARAM_BSDF_ALPHA:
+    case PARAM_EMITTER_SCALE: return "scalar";
+    case PARAM_BSDF_REFLECTANCE:
+    case PARAM_BSDF_SPECULAR_REFLECTANCE:
+    case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
+    case PARAM_BSDF_ETA:
+    case PARAM_BSDF_K:
+    case PARAM_EMITTER_RADIANCE:
+    case PARAM_EMITTER_INTENSITY:
+    case PARAM_EMITTER_IRRADIANCE: return "rgb";
+    case PARAM_TEXTURE_DATA: return "texels";
+    case PARAM_KIND_COUNT: break;
+    }
+    return "unknown";
+}
+
+/* ---- building ---------------------------------------------------------- */
+typedef struct builder {
+    param_table t;
+    uint32_t cap;
+    const scene *s;
+    errbuf *err;
+} builder;
+
+static char *dup_str(const char *a, const char *b)
+{
+    size_t la = strlen(a), lb = strlen(b);
+    char *r = malloc(la + lb + 2);
+    if (!r) return NULL;
+    memcpy(r, a, la);
+    r[la] = '.';
+    memcpy(r + la + 1, b, lb + 1);
+    return r;
+}
+
+/* Appends `<base>.<suffix>`; entries of size 0 (empty arrays) are skipped. */
+static pn_status add(builder *b, const char *base, const char *suffix, param_kind kind, int32_t object,
+                     uint64_t size)
+{
+    if (size == 0) return PN_OK;
+    if (size > UINT32_MAX)
+        return pn_error(b->err, PN_ERROR_SCENE, "parameter '%s.%s' has too many floats (%llu)", base, suffix,
+                        (unsigned long long)size);
+    if (b->t.count == b->cap) {
+        uint32_t cap = b->cap ? 2 * b->cap : 16;
+        param *p = realloc(b->t.items, cap * sizeof *p);
+        if (!p) return pn_error(b->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
+        b->t.items = p;
+        b->cap = cap;
+    }
+    param *p = &b->t.items[b->t.count];
+    p->key = dup_str(base, suffix);
+    if (!p->key) return pn_error(b->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
+    p->kind = kind;
+    p->object = object;
+    p->size = (uint32_t)size;
+    b->t.count++;
+    return PN_OK;
+}
+
+/* A slot that may be textured: `<base>.<slot>.value` (`floats` of them) or,
+ * when textured, `<base>.<slot>.data` covering the texture's texels. */
+static pn_status add_tparam(builder *b, const char *base, const char *slot, const tparam *tp, param_kind kind,
+                            int32_t object, uint32_t floats)
+{
+    char suffix[64];
+    if (tp->tex == PN_NONE) {
+        snprintf(suffix, sizeof suffix, "%s.value", slot);
+        return add(b, base, suffix, kind, object, floats);
+    }
+    if (tp->tex < 0 || (uint32_t)tp->tex >= b->s->texture_count)
+        return pn_error(b->err, PN_ERROR_SCENE, "'%s': slot %s refers to a missing texture", base, slot);
+    const texture *t = &b->s->textures[tp->tex];
+    if (!t->data) return PN_OK;
+    snprintf(suffix, sizeof suffix, "%s.data", slot);
+    return add(b, base, suffix, PARAM_TEXTURE_DATA, tp->tex, 3ull * t->width * t->height);
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(const char *const *)a, *(const char *const *)b);
+}
+
+/* Names of one family's objects (shapes, bsdfs or emitters): the id, else
+ * `<prefix>_<i>`, with '_' appended while that collides with some object's
+ * id of the same family (keys of different families never collide: their
+ * suffixes differ). names[i] is malloc'd. */
+static pn_status family_names(const char *prefix, char *const *ids, size_t stride, uint32_t n, char **names,
+                              errbuf *err)
+{
+    const char **sorted = malloc((n ? n : 1) * sizeof *sorted);
+    if (!sorted) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
+    uint32_t m = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+        const char *id = *(char *const *)((const char *)ids + i * stride);
+        if (id) sorted[m++] = id;
+    }
+    qsort(sorted, m, sizeof *sorted, cmp_str);
+    pn_status st = PN_OK;
+    for (uint32_t i = 0; i < n && st == PN_OK; ++i) {
+        const char *id = *(char *const *)((const char *)ids + i * stride);
+        char buf[96];
+        if (id) {
+            names[i] = malloc(strlen(id) + 1);
+            if (names[i]) strcpy(names[i], id);
+        } else {
+            int len = snprintf(buf, sizeof buf - 8, "%s_%u", prefix, i);
+            const char *key = buf;
+            while (bsearch(&key, sorted, m, sizeof *sorted, cmp_str) && len < (int)sizeof buf - 1) {
+                buf[len++] = '_';
+                buf[len] = 0;
+            }
+            names[i] = malloc((size_t)len + 1);
+            if (names[i]) memcpy(names[i], buf, (size_t)len + 1);
+        }
+        if (!names[i]) st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
+    }
+    free(sorted);
+    return st;
+}
+
+static pn_status add_shape(builder *b, const char *name, int32_t i)
+{
+    const shape *sh = &b->s->shapes[i];
+    pn_status st = PN_OK;
+    switch (sh->kind) {
+    case SHAPE_MESH:
+        st = add(b, name, "vertex_positions", PARAM_MESH_POSITIONS, i, 3ull * sh->vertex_count);
+        if (st == PN_OK && sh->normals)
+            st = add(b, name, "vertex_normals", PARAM_MESH_NORMALS, i, 3ull * sh->vertex_count);
+        if (st == PN_OK && sh->texcoords)
+            st = add(b, name, "vertex_texcoords", PARAM_MESH_TEXCOORDS, i, 2ull * sh->vertex_count);
+        break;
+    case SHAPE_SPHERE:
+        st = add(b, name, "center", PARAM_SPHERE_CENTER, i, 3);
+        if (st == PN_OK) st = add(b, name, "radius", PARAM_SPHERE_RADIUS, i, 1);
+        break;
+    case SHAPE_KIND_COUNT: break;
+    }
+    return st;
+}
+
+static pn_status add_bsdf(builder *b, const char *name, int32_t i)
+{
+    const bsdf *bs = &b->s->bsdfs[i];
+    pn_status st = PN_OK;
+    /* which slots each kind reads, in Mitsuba's order and names */
+    bool refl = false, spec = false, trans = false, alpha = false, ior = false;
+    const char *refl_name = "reflectance";
+    switch (bs->kind) {
+    case BSDF_DIFFUSE: refl = true; break;
+    case BSDF_PLASTIC: refl = spec = true; refl_name = "diffuse_reflectance"; break;
+    case BSDF_CONDUCTOR: spec = ior = true; break;
+    case BSDF_ROUGHCONDUCTOR: spec = ior = alpha = true; break;
+    case BSDF_DIELECTRIC: spec = trans = true; break;
+    case BSDF_ROUGHDIELECTRIC: spec = trans = alpha = true; break;
+    case BSDF_KIND_COUNT: break;
+    }
+    if (refl) st = add_tparam(b, name, refl_name, &bs->reflectance, PARAM_BSDF_REFLECTANCE, i, 3);
+    if (st == PN_OK && spec)
+        st = add_tparam(b, name, "specular_reflectance", &bs->specular_reflectance, PARAM_BSDF_SPECULAR_REFLECTANCE,
+                        i, 3);
+    if (st == PN_OK && trans)
+        st = add_tparam(b, name, "specular_transmittance", &bs->specular_transmittance,
+                        PARAM_BSDF_SPECULAR_TRANSMITTANCE, i, 3);
+    if (st == PN_OK && ior) {
+        st = add(b, name, "eta", PARAM_BSDF_ETA, i, 3);
+        if (st == PN_OK) st = add(b, name, "k", PARAM_BSDF_K, i, 3);
+    }
+    if (st == PN_OK && alpha) st = add_tparam(b, name, "alpha", &bs->alpha, PARAM_BSDF_ALPHA, i, 1);
+    return st;
+}
+
+static pn_status add_emitter(builder *b, const char *name, int32_t i)
+{
+    const emitter *e = &b->s->emitters[i];
+    switch (e->kind) {
+    case EMITTER_AREA:
+    case EMITTER_CONSTANT: return add_tparam(b, name, "radiance", &e->radiance, PARAM_EMITTER_RADIANCE, i, 3);
+    case EMITTER_POINT: return add(b, name, "intensity.value", PARAM_EMITTER_INTENSITY, i, 3);
+    case EMITTER_DIRECTIONAL: return add(b, name, "irradiance.value", PARAM_EMITTER_IRRADIANCE, i, 3);
+    case EMITTER_ENVMAP: {
+        pn_status st = add(b, name, "scale", PARAM_EMITTER_SCALE, i, 1);
+        if (st != PN_OK || e->tex < 0 || (uint32_t)e->tex >= b->s->texture_count) return st;
+        const texture *t = &b->s->textures[e->tex];
+        if (!t->data) return PN_OK;
+        return add(b, name, "data", PARAM_TEXTURE_DATA, e->tex, 3ull * t->width * t->height);
+    }
+    case EMITTER_KIND_COUNT: break;
+    }
+    return PN_OK;
+}
+
+/* One family: names, then entries. */
+typedef pn_status (*add_fn)(builder *b, const char *name, int32_t i);
+
+static pn_status add_family(builder *b, const char *prefix, char *const *ids, size_t stride, uint32_t n, add_fn fn)
+{
+    if (n == 0) return PN_OK;
+    char **names = calloc(n, sizeof *names);
+    if (!names) return pn_error(b->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
+    pn_status st = family_names(prefix, ids, stride, n, names, b->err);
+    for (uint32_t i = 0; i < n && st == PN_OK; ++i) st = fn(b, names[i], (int32_t)i);
+    for (uint32_t i = 0; i < n; ++i) free(names[i]);
+    free(names);
+    return st;
+}
+
+pn_status param_table_build(param_table *t, const scene *s, errbuf *err)
+{
+    builder b;
+    memset(&b, 0, sizeof b);
+    b.s = s;
+    b.err = err;
+    pn_status st = PN_OK;
+    if (s->shape_count)
+        st = add_family(&b, "shape", &s->shapes[0].id, sizeof(shape), s->shape_count, add_shape);
+    if (st == PN_OK && s->bsdf_count)
+        st = add_family(&b, "bsdf", &s->bsdfs[0].id, sizeof(bsdf), s->bsdf_count, add_bsdf);
+    if (st == PN_OK && s->emitter_count)
+        st = add_family(&b, "emitter", &s->emitters[0].id, sizeof(emitter), s->emitter_count, add_emitter);
+    if (st != PN_OK) {
+        param_table_free(&b.t);
+        return st;
+    }
+    param_table_free(t);
+    *t = b.t;
+    return PN_OK;
+}
+
+void param_table_free(param_table *t)
+{
+    for (uint32_t i = 0; i < t->count; ++i) free(t->items[i].key);
+    free(t->items);
+    t->items = NULL;
+    t->count = 0;
+}
+
+float *param_data(scene *s, const param *p)
+{
+    switch (p->kind) {
+    case PARAM_MESH_POSITIONS: return s->shapes[p->object].positions;
+    case PARAM_MESH_NORMALS: return s->shapes[p->object].normals;
+    case PARAM_MESH_TEXCOORDS: return s->shapes[p->object].texcoords;
+    case PARAM_SPHERE_CENTER: return &s->shapes[p->object].center.x;
+    case PARAM_SPHERE_RADIUS: return &s->shapes[p->object].radius;
+    case PARAM_BSDF_REFLECTANCE: return &s->bsdfs[p->object].reflectance.value.x;
+    case PARAM_BSDF_SPECULAR_REFLECTANCE: return &s->bsdfs[p->object].specular_reflectance.value.x;
+    case PARAM_BSDF_SPECULAR_TRANSMITTANCE: return &s->bsdfs[p->object].specular_transmittance.value.x;
+    case PARAM_BSDF_ALPHA: return &s->bsdfs[p->object].alpha.value.x;
+    case PARAM_BSDF_ETA: return &s->bsdfs[p->object].eta.x;
+    case PARAM_BSDF_K: return &s->bsdfs[p->object].k.x;
+    case PARAM_EMITTER_RADIANCE: return &s->emitters[p->object].radiance.value.x;
+    case PARAM_EMITTER_INTENSITY: return &s->emitters[p->object].intensity.x;
+    case PARAM_EMITTER_IRRADIANCE: return &s->emitters[p->object].irradiance.x;
+    /* envmap lookups multiply by e->scale (radiance.value only mirrors it at load) */
+    case PARAM_EMITTER_SCALE: return &s->emitters[p->object].scale;
+    case PARAM_TEXTURE_DATA: return s->textures[p->object].data;
+    case PARAM_KIND_COUNT: break;
+    }
+    return NULL;
+}
+
+int32_t param_table_find(const param_table *t, const char *key)
+{
+    for (uint32_t i = 0; i < t->count; ++i)
+        if (strcmp(t->items[i].key, key) == 0) return (int32_t)i;
+    return -1;
+}
+
+/* True when a and b list the same entries, so that a rebuilt table can be
+ * dropped and the keys handed out before stay valid. */
+static bool same_table(const param_table *a, const param_table *b)
+{
+    if (a->count != b->count) return false;
+    for (uint32_t i = 0; i < a->count; ++i) {
+        const param *p = &a->items[i], *q = &b->items[i];
+        if (p->kind != q->kind || p->object != q->object || p->size != q->size || strcmp(p->key, q->key) != 0)
+            return false;
+    }
+    return true;
+}
+
+pn_status scene_params_update(struct pn_scene *sc, errbuf *err)
+{
+    param_table fresh;
+    memset(&fresh, 0, sizeof fresh);
+    pn_status st = param_table_build(&fresh, &sc->s, err);
+    if (st != PN_OK) return st;
+    if (sc->params.items && same_table(&fresh, &sc->params)) {
+        param_table_free(&fresh);
+    } else {
+        param_table_free(&sc->params);
+        sc->params = fresh;
+    }
+    return PN_OK;
+}
+
+/* ---- public API ---------------------------------------------------------- */
+uint32_t pn_scene_param_count(const pn_scene *sc) { return sc ? sc->params.count : 0; }
+
+/* Checks sc and index; the message goes on the scene's context. */
+static pn_status check_index(const pn_scene *sc, uint32_t index, const void *ptr, const char *fn)
+{
+    if (!sc) return PN_ERROR_INVALID_ARGUMENT;
+    if (!ptr) return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "%s: NULL output or values", fn);
+    if (index >= sc->params.count)
+        return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "%s: parameter index %u out of range (the scene has %u)",
+                        fn, index, sc->params.count);
+    return PN_OK;
+}
+
+pn_status pn_scene_param_info(const pn_scene *sc, uint32_t index, pn_param_info *out)
+{
+    pn_status st = check_index(sc, index, out, "pn_scene_param_info");
+    if (st != PN_OK) return st;
+    const param *p = &sc->params.items[index];
+    out->key = p->key;
+    out->size = p->size;
+    out->kind = kind_name(p->kind);
+    return PN_OK;
+}
+
+pn_status pn_scene_param_find(const pn_scene *sc, const char *key, uint32_t *index)
+{
+    if (!sc) return PN_ERROR_INVALID_ARGUMENT;
+    if (!key || !index)
+        return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_param_find: NULL key or index");
+    int32_t i = param_table_find(&sc->params, key);
+    if (i >= 0) {
+        *index = (uint32_t)i;
+        return PN_OK;
+    }
+    /* list the keys, as many as the message holds */
+    errbuf *err = &sc->ctx->err;
+    size_t cap = sizeof err->msg, len;
+    int n = snprintf(err->msg, cap, "no parameter '%s'; the scene has %u:", key, sc->params.count);
+    len = n < 0 ? 0 : (size_t)n < cap ? (size_t)n : cap - 1;
+    for (uint32_t k = 0; k < sc->params.count && len + 1 < cap; ++k) {
+        size_t kl = strlen(sc->params.items[k].key);
+        if (len + kl + 8 >= cap) {
+            snprintf(err->msg + len, cap - len, " ...");
+            break;
+        }
+        n = snprintf(err->msg + len, cap - len, " %s", sc->params.items[k].key);
+        if (n > 0) len += (size_t)n;
+    }
+    if (sc->params.count == 0) snprintf(err->msg + len, cap - len, " (none)");
+    return PN_ERROR_INVALID_ARGUMENT;
+}
+
+pn_status pn_scene_param_get(const pn_scene *sc, uint32_t index, float *values)
+{
+    pn_status st = check_index(sc, index, values, "pn_scene_param_get");
+    if (st != PN_OK) return st;
+    const param *p = &sc->params.items[index];
+    /* param_data takes a mutable scene; this call only reads through it */
+    const float *src = param_data((scene *)(uintptr_t)&sc->s, p);
+    if (!src) return pn_error(&sc->ctx->err, PN_ERROR_INTERNAL, "parameter '%s' has no data", p->key);
+    memcpy(values, src, p->size * sizeof(float));
+    return PN_OK;
+}
+
+pn_status pn_scene_param_set(pn_scene *sc, uint32_t index, const float *values)
+{
+    pn_status st = check_index(sc, index, values, "pn_scene_param_set");
+    if (st != PN_OK) return st;
+    const param *p = &sc->params.items[index];
+    for (uint32_t i = 0; i < p->size; ++i)
+        if (!isfinite(values[i]))
+            return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT,
+                            "pn_scene_param_set: value %u of parameter '%s' is not finite (%g); nothing was changed",
+                            i, p->key, (double)values[i]);
+    float *dst = param_data(&sc->s, p);
+    if (!dst) return pn_error(&sc->ctx->err, PN_ERROR_INTERNAL, "parameter '%s' has no data", p->key);
+    memcpy(dst, values, p->size * sizeof(float));
+    return PN_OK;
+}
