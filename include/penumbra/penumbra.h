@@ -177,6 +177,15 @@ pn_status pn_image_write(pn_context *ctx, const char *path, uint32_t width, uint
  * (release with pn_free). 8-bit formats are decoded from sRGB. */
 pn_status pn_image_read(pn_context *ctx, const char *path, uint32_t *width, uint32_t *height,
                         float **data);
+/* Writes a derivative image (3 floats per pixel) as a PNG with a diverging
+ * colour map: the mean of each pixel's channels goes from blue at -range
+ * through white at 0 to red at +range (interpolated in CIELAB, clamped
+ * beyond the range; NaN pixels are black). range <= 0 or non-finite picks the
+ * largest finite |mean| of the image (1 for an all-zero image), so the map is
+ * symmetric. *range_used (may be NULL) receives the range applied.
+ * Errors: PN_ERROR_INVALID_ARGUMENT, PN_ERROR_IO. */
+pn_status pn_image_write_diverging_png(pn_context *ctx, const char *path, uint32_t width, uint32_t height,
+                                       const float *rgb, float range, float *range_used);
 /* Releases memory the library allocated for the caller. NULL is ignored. */
 void pn_free(void *ptr);
 

@@ -1,5 +1,6 @@
 /* Public context functions and the image entry points of the API. */
 #define _POSIX_C_SOURCE 200809L
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -97,3 +98,24 @@ pn_status pn_image_read(pn_context *ctx, const char *path, uint32_t *width, uint
 }
 
 void pn_free(void *ptr) { free(ptr); }
+
+pn_status pn_image_write_diverging_png(pn_context *ctx, const char *path, uint32_t width, uint32_t height,
+                                       const float *rgb, float range, float *range_used)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!path || !rgb || width == 0 || height == 0)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_image_write_diverging_png: invalid arguments");
+    if (!(range > 0.0f) || !isfinite(range)) {
+        /* the automatic range of image_write_diverging_png, computed here so
+         * that the caller can print it next to the picture */
+        size_t n = (size_t)width * height;
+        range = 0.0f;
+        for (size_t i = 0; i < n; ++i) {
+            float x = (rgb[3 * i] + rgb[3 * i + 1] + rgb[3 * i + 2]) / 3.0f;
+            if (isfinite(x) && fabsf(x) > range) range = fabsf(x);
+        }
+        if (!(range > 0.0f)) range = 1.0f;
+    }
+    if (range_used) *range_used = range;
+    return image_write_diverging_png(path, width, height, rgb, range, &ctx->err);
+}
