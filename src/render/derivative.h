@@ -50,10 +50,25 @@ typedef struct param_index {
 pn_status param_index_build(param_index *ix, const scene *s, const param_table *tab, errbuf *err);
 void param_index_free(param_index *ix);
 
-/* Adds adjoint . d(radiance)/d(pi) for the camera ray to the gradient
- * buffers (random numbers consumed as path_li does). */
-void path_li_backward(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
-                      float tmax, vec3 adjoint, rng *r, grad_buffers *gb, path_counters *c);
+/* One reverse-mode worker's buffers: gradients per parameter, adjoints of
+ * derived vertex normals per shape (converted to positions after the
+ * pass), and the recorded path. */
+struct rvertex;
+typedef struct bwd_worker {
+    grad_buffers gb;
+    float **derived_bar;
+    uint32_t shape_count;
+    struct rvertex *vs;
+} bwd_worker;
+
+pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab, errbuf *err);
+void bwd_worker_free(bwd_worker *w);
+
+/* Adds adjoint . d(radiance)/d(pi) for the camera ray to the worker's
+ * buffers (random numbers consumed as path_li does). Returns false, having
+ * written nothing, when the path carried non-finite values. */
+bool path_li_backward(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
+                      float tmax, vec3 adjoint, rng *r, bwd_worker *w, path_counters *c);
 
 /* Tangents of the textured/untextured BSDF parameters at a hit. */
 typedef struct closure_dot {
