@@ -55,7 +55,9 @@ typedef struct footprint {
  * piecewise constant, so it is 1 (the mirror's reflection happens in
  * wrap_index on the integer texel indices, which swaps the order of the two
  * texels blended and so flips the sign of the value's derivative by itself);
- * the clamp fold is constant outside [-1, 2]. */
+ * the clamp fold is constant outside [-1, 2] (there both texels clamp to the
+ * same border texel, so the value's derivative would vanish anyway; the
+ * zero here says so where the chain is formed). */
 static float reduce_coord_d(float u, tex_wrap wrap)
 {
     switch (wrap) {
