@@ -149,3 +149,59 @@ bool bsdf_has_smooth(const bsdf_closure *c)
     }
     return false;
 }
+
+/* Mirroring maps (cos_i, cos_o, cos_io) to (-cos_i, -cos_o, cos_io), so the
+ * partials in the unmirrored cosines change sign; cos_io's does not. */
+static void unmirror(bsdf_eval_d *d)
+{
+    d->cos_i = v3_neg(d->cos_i);
+    d->cos_o = v3_neg(d->cos_o);
+}
+
+vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
+{
+    memset(d, 0, sizeof *d);
+    bool flip = mirrors_to_upper(c, wi);
+    if (flip) {
+        wi.z = -wi.z;
+        wo.z = -wo.z;
+    }
+    vec3 v = v3s(0.0f);
+    switch (c->kind) {
+    case BSDF_DIFFUSE: v = d_diffuse_eval(c, wi, wo, d); break;
+    case BSDF_ROUGHCONDUCTOR: v = d_roughconductor_eval(c, wi, wo, d); break;
+    case BSDF_ROUGHDIELECTRIC: v = d_roughdielectric_eval(c, wi, wo, d); break;
+    case BSDF_PLASTIC: v = d_plastic_eval(c, wi, wo, d); break;
+    case BSDF_CONDUCTOR:
+    case BSDF_DIELECTRIC:
+    case BSDF_KIND_COUNT:
+        break; /* delta lobes only */
+    }
+    if (flip) unmirror(d);
+    return v;
+}
+
+vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d)
+{
+    memset(d, 0, sizeof *d);
+    if (!rec->delta || !(rec->pdf > 0.0f)) return v3s(0.0f);
+    bool flip = mirrors_to_upper(c, wi);
+    bsdf_sample_rec r = *rec;
+    if (flip) {
+        wi.z = -wi.z;
+        r.wo.z = -r.wo.z;
+    }
+    vec3 v = v3s(0.0f);
+    switch (c->kind) {
+    case BSDF_CONDUCTOR: v = d_conductor_delta(c, wi, &r, d); break;
+    case BSDF_DIELECTRIC: v = d_dielectric_delta(c, wi, &r, d); break;
+    case BSDF_PLASTIC: v = d_plastic_delta(c, wi, &r, d); break;
+    case BSDF_DIFFUSE:
+    case BSDF_ROUGHCONDUCTOR:
+    case BSDF_ROUGHDIELECTRIC:
+    case BSDF_KIND_COUNT:
+        break; /* no delta lobe */
+    }
+    if (flip) unmirror(d);
+    return v;
+}

@@ -9,6 +9,15 @@ vec3 diffuse_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
     return v3_scale(c->reflectance, PN_INV_PI * wo.z);
 }
 
+/* v = R cos_o / pi: dv/dcos_o = R / pi, dv/dR = cos_o / pi; nothing else. */
+vec3 d_diffuse_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
+{
+    if (!(wi.z > 0.0f) || !(wo.z > 0.0f)) return v3s(0.0f);
+    d->cos_o = v3_scale(c->reflectance, PN_INV_PI);
+    d->reflectance = v3s(PN_INV_PI * wo.z);
+    return diffuse_eval(c, wi, wo);
+}
+
 float diffuse_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
 {
     (void)c;

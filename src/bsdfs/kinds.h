@@ -1,7 +1,10 @@
 /* Per-kind BSDF functions behind the dispatch in bsdf.c. They see wi already
  * mirrored to the upper side for twosided opaque materials; the dispatcher
  * zeroes the sample record before calling a kind's sample, so a kind only
- * fills it on success. Internal to src/bsdfs (and the tests). */
+ * fills it on success. Likewise it zeroes the bsdf_eval_d before a kind's
+ * d_ function, which fills only the partials that can be nonzero, and
+ * undoes the mirroring of the cosines' partials. Internal to src/bsdfs (and
+ * the tests). */
 #ifndef PN_BSDFS_KINDS_H
 #define PN_BSDFS_KINDS_H
 
@@ -9,29 +12,36 @@
 
 /* diffuse.c: Lambertian reflection, cosine-weighted sampling. */
 vec3 diffuse_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_diffuse_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
 float diffuse_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 bool diffuse_sample(const bsdf_closure *c, vec3 wi, vec2 u2, bsdf_sample_rec *out);
 
 /* conductor.c: smooth mirror with conductor Fresnel (delta only). */
 bool conductor_sample(const bsdf_closure *c, vec3 wi, bsdf_sample_rec *out);
+vec3 d_conductor_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
 
 /* roughconductor.c: microfacet reflection with conductor Fresnel. */
 vec3 roughconductor_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_roughconductor_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
 float roughconductor_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 bool roughconductor_sample(const bsdf_closure *c, vec3 wi, vec2 u2, bsdf_sample_rec *out);
 
 /* dielectric.c: smooth interface, delta reflection and refraction. */
 bool dielectric_sample(const bsdf_closure *c, vec3 wi, float u1, bsdf_sample_rec *out);
+vec3 d_dielectric_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
 
 /* roughdielectric.c: Walter et al. 2007 rough interface. */
 vec3 roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
 float roughdielectric_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 bool roughdielectric_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
 
 /* plastic.c: smooth dielectric coating over a diffuse base. */
 vec3 plastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_plastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
 float plastic_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 bool plastic_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+vec3 d_plastic_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
 /* Probability that plastic_sample picks the specular lobe for cos_theta_i. */
 float plastic_specular_probability(const bsdf_closure *c, float cos_theta_i);
 

@@ -91,6 +91,45 @@ static inline float microfacet_D(const microfacet *d, vec3 m)
     return r * m.z > 1e-20f ? r : 0.0f;
 }
 
+/* D(m) (returned) and its partials along the unit sphere: *d_z with
+ * respect to cos(theta_m) = m.z (sin^2 = 1 - z^2 moving with it) and *d_alpha.
+ *   GGX: D = 1 / (pi a^2 t^2), t = (1 - z^2)/a^2 + z^2:
+ *        dD/dz = -2 D (dt/dz) / t, dt/dz = 2 z (1 - 1/a^2);
+ *        dD/dalpha = D (2/alpha) (2 sin^2 / (a^2 t) - 1).
+ *   Beckmann: D = exp(-e) / (pi a^2 z^4), e = (1 - z^2) / (z^2 a^2):
+ *        dD/dz = D (2 / (z^3 a^2) - 4 / z); dD/dalpha = D (2/alpha) (e - 1).
+ * Zero wherever the primal cuts D to zero. */
+static inline float d_microfacet_D(const microfacet *d, vec3 m, float *d_z, float *d_alpha)
+{
+    *d_z = *d_alpha = 0.0f;
+    if (!(m.z > 0.0f)) return 0.0f;
+    float al = d->alpha, a2 = al * al;
+    float xy = m.x * m.x + m.y * m.y, z2 = m.z * m.z;
+    float r = 0.0f, dz = 0.0f, da = 0.0f;
+    switch (d->kind) {
+    case MICROFACET_GGX: {
+        float t = xy / a2 + z2;
+        r = 1.0f / (PN_PI * a2 * t * t);
+        dz = -4.0f * r * m.z * (1.0f - 1.0f / a2) / t;
+        da = r * (2.0f / al) * (2.0f * xy / (a2 * t) - 1.0f);
+        break;
+    }
+    case MICROFACET_BECKMANN: {
+        float za = z2 * a2;
+        float e = za > 0.0f ? xy / za : 81.0f;
+        if (e > 80.0f) return 0.0f;
+        r = expf(-e) / (PN_PI * a2 * z2 * z2);
+        dz = r * (2.0f / (za * m.z) - 4.0f / m.z);
+        da = r * (2.0f / al) * (e - 1.0f);
+        break;
+    }
+    }
+    if (!(r * m.z > 1e-20f)) return 0.0f;
+    *d_z = dz;
+    *d_alpha = da;
+    return r;
+}
+
 /* Smith masking G1(v, m); zero when v sees the back of m or v lies on the
  * other side of the macro surface than m faces it from. Exact forms: GGX
  * 2 / (1 + sqrt(1 + a^2 tan^2)); Beckmann 1 / (1 + Lambda(a)) with
@@ -114,10 +153,111 @@ static inline float microfacet_G1(const microfacet *d, vec3 v, vec3 m)
     return 0.0f;
 }
 
+/* G1(v, m) (returned) and its partials with respect to v.z (sin^2 =
+ * 1 - z^2 moving with it; m only enters through the side test) and alpha.
+ *   GGX: G1 = 2 / (1 + r), r = sqrt(1 + s), s = alpha^2 (1 - z^2) / z^2:
+ *        dG1/ds = -G1^2 / (4 r), ds/dz = -2 alpha^2 / z^3, ds/dalpha = 2 s / alpha.
+ *   Beckmann: G1 = 1 / (1 + Lambda(a)), a = |z| / (alpha sqrt(1 - z^2)):
+ *        dLambda/da = -exp(-a^2) / (2 sqrt(pi) a^2), dG1/dLambda = -G1^2,
+ *        da/dz = a / (z (1 - z^2)), da/dalpha = -a / alpha.
+ * Zero where the primal is constant (cut-offs, normal incidence). */
+static inline float d_microfacet_G1(const microfacet *d, vec3 v, vec3 m, float *d_z, float *d_alpha)
+{
+    *d_z = *d_alpha = 0.0f;
+    if (v3_dot(v, m) * v.z <= 0.0f) return 0.0f;
+    float sin2 = v.x * v.x + v.y * v.y;
+    float xy = d->alpha * d->alpha * sin2;
+    if (xy == 0.0f) return 1.0f;
+    float z2 = v.z * v.z;
+    switch (d->kind) {
+    case MICROFACET_GGX: {
+        float s = xy / z2, r = sqrtf(1.0f + s);
+        float g = 2.0f / (1.0f + r);
+        float dg_ds = -g * g / (4.0f * r);
+        *d_z = dg_ds * (-2.0f * d->alpha * d->alpha / (z2 * v.z));
+        *d_alpha = dg_ds * 2.0f * s / d->alpha;
+        return g;
+    }
+    case MICROFACET_BECKMANN: {
+        float a = fabsf(v.z) / sqrtf(xy);
+        if (a >= 4.5f) return 1.0f;
+        float ea = expf(-a * a);
+        float lambda = 0.5f * (ea / (a * 1.77245385f) - erfcf(a));
+        if (!(lambda > 0.0f)) return 1.0f;
+        float g = 1.0f / (1.0f + lambda);
+        float dg_da = g * g * ea / (2.0f * 1.77245385f * a * a); /* -G1^2 dLambda/da */
+        *d_z = dg_da * a / (v.z * sin2);
+        *d_alpha = -dg_da * a / d->alpha;
+        return g;
+    }
+    }
+    return 0.0f;
+}
+
 /* Separable Smith shadowing-masking G(wi, wo, m) = G1(wi, m) G1(wo, m). */
 static inline float microfacet_G(const microfacet *d, vec3 wi, vec3 wo, vec3 m)
 {
     return microfacet_G1(d, wi, m) * microfacet_G1(d, wo, m);
+}
+
+/* The geometric part of a microfacet lobe, g = D(m) G1(wi) G1(wo) W / |cos_i|,
+ * with W = 1/4 for reflection and |wi.m wo.m| / (wi.m + eta wo.m)^2 for
+ * refraction (Walter et al. 2007, eqs. 20-21 times |cos_o|), and its partials
+ * in the coordinates cos_i, cos_o, cos_io and alpha. The half vector is
+ * h = wi + eta wo (eta = 1 for reflection), len = |h|, m = sigma h / len
+ * with sigma = sign(h.z), so that
+ *   |h|^2 = 1 + eta^2 + 2 eta cos_io,          cos_h = sigma (cos_i + eta cos_o) / len,
+ *   wi.m = sigma (1 + eta cos_io) / len,       wo.m = sigma (cos_io + eta) / len,
+ *   dcos_h/dcos_i = sigma / len, dcos_h/dcos_o = sigma eta / len,
+ *   dcos_h/dcos_io = -cos_h eta / len^2,
+ *   d(wi.m)/dcos_io = eta^2 wo.m / len^2,   d(wo.m)/dcos_io = wi.m / len^2,
+ * and wi.m + eta wo.m = sigma len, so for refraction
+ *   dW/dcos_io = (sign(wi.m wo.m) (eta^2 (wo.m)^2 + (wi.m)^2) / den^2 - 2 eta W) / den^2.
+ * The G1 side tests are locally constant. dot_im_cos_io returns
+ * d(wi.m)/dcos_io for the caller's Fresnel term. All zero where g is. */
+typedef struct microfacet_lobe_d {
+    float value;
+    float cos_i, cos_o, cos_io, alpha;
+    float dot_im_cos_io;
+} microfacet_lobe_d;
+
+static inline microfacet_lobe_d d_microfacet_lobe(const microfacet *d, vec3 wi, vec3 wo, vec3 m, float sigma,
+                                                  float len, float eta, bool reflect)
+{
+    microfacet_lobe_d r;
+    r.value = r.cos_i = r.cos_o = r.cos_io = r.alpha = r.dot_im_cos_io = 0.0f;
+    float dD_dz, dD_da, dGi_dz, dGi_da, dGo_dz, dGo_da;
+    float D = d_microfacet_D(d, m, &dD_dz, &dD_da);
+    float Gi = d_microfacet_G1(d, wi, m, &dGi_dz, &dGi_da);
+    float Go = d_microfacet_G1(d, wo, m, &dGo_dz, &dGo_da);
+    float lsq = len * len;
+    if (D == 0.0f || Gi == 0.0f || Go == 0.0f || !(lsq > 0.0f) || wi.z == 0.0f) return r;
+    float im = v3_dot(wi, m), om = v3_dot(wo, m);
+    float W = 0.25f, dW = 0.0f;
+    if (!reflect) {
+        float den = im + eta * om, den2 = den * den;
+        if (!(den2 > 0.0f)) return r;
+        float p = im * om;
+        W = fabsf(p) / den2;
+        float sgn = p > 0.0f ? 1.0f : (p < 0.0f ? -1.0f : 0.0f);
+        dW = (sgn * (eta * eta * om * om + im * im) / den2 - 2.0f * eta * W) / den2;
+    }
+    float inv_ci = 1.0f / fabsf(wi.z), sgn_i = wi.z > 0.0f ? 1.0f : -1.0f;
+    float G = Gi * Go;
+    r.value = D * G * W * inv_ci;
+    float dz_di = sigma / len, dz_do = sigma * eta / len, dz_dio = -m.z * eta / lsq;
+    r.cos_i = (dD_dz * dz_di * G + D * dGi_dz * Go) * W * inv_ci - r.value * sgn_i * inv_ci;
+    r.cos_o = (dD_dz * dz_do * G + D * Gi * dGo_dz) * W * inv_ci;
+    r.cos_io = (dD_dz * dz_dio * W + D * dW) * G * inv_ci;
+    r.alpha = (dD_da * G + D * (dGi_da * Go + Gi * dGo_da)) * W * inv_ci;
+    r.dot_im_cos_io = eta * eta * om / lsq;
+    return r;
+}
+
+/* d(microfacet_make(kind, alpha, ...).alpha) / d alpha: the clamps are flat. */
+static inline float microfacet_alpha_chain(float alpha)
+{
+    return (alpha >= PN_MIN_ALPHA && alpha < 1e4f) ? 1.0f : 0.0f;
 }
 
 /* Density of microfacet_sample producing m, per unit solid angle of m.

@@ -23,6 +23,33 @@ vec3 roughconductor_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
     return v3_scale(v3_mul(c->specular_reflectance, F), D * G / (4.0f * wi.z));
 }
 
+/* v = S F(wi.m) g with g = D G / (4 cos_i) (d_microfacet_lobe has g's
+ * partials; m = (wi + wo)/|wi + wo|, so wi.m = |wi + wo|/2 depends on cos_io
+ * only). Product rule: dv/dx = S (F dg/dx + g dF/d(wi.m) d(wi.m)/dx) for the
+ * coordinates, S F dg/dalpha, S g dF/deta, S g dF/dk, and dv/dS = F g. */
+vec3 d_roughconductor_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
+{
+    if (!(wi.z > 0.0f) || !(wo.z > 0.0f)) return v3s(0.0f);
+    vec3 h = v3_add(wi, wo);
+    float len = v3_length(h);
+    vec3 m = v3_normalize(h);
+    microfacet md = distribution(c);
+    microfacet_lobe_d g = d_microfacet_lobe(&md, wi, wo, m, 1.0f, len, 1.0f, true);
+    if (g.value == 0.0f) return roughconductor_eval(c, wi, wo);
+    vec3 dF_dc, dF_de, dF_dk;
+    vec3 F = d_fresnel_conductor_rgb(v3_dot(wi, m), c->eta, c->k, &dF_dc, &dF_de, &dF_dk);
+    vec3 SF = v3_mul(c->specular_reflectance, F);
+    d->cos_i = v3_scale(SF, g.cos_i);
+    d->cos_o = v3_scale(SF, g.cos_o);
+    d->cos_io = v3_add(v3_scale(SF, g.cos_io),
+                       v3_scale(v3_mul(c->specular_reflectance, dF_dc), g.value * g.dot_im_cos_io));
+    d->alpha = v3_scale(SF, g.alpha * microfacet_alpha_chain(c->alpha));
+    d->specular_reflectance = v3_scale(F, g.value);
+    d->eta = v3_scale(v3_mul(c->specular_reflectance, dF_de), g.value);
+    d->k = v3_scale(v3_mul(c->specular_reflectance, dF_dk), g.value);
+    return roughconductor_eval(c, wi, wo);
+}
+
 float roughconductor_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
 {
     if (!(wi.z > 0.0f) || !(wo.z > 0.0f)) return 0.0f;

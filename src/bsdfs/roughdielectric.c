@@ -24,8 +24,10 @@ static microfacet sampling_distribution(const bsdf_closure *c, float cos_i)
 }
 
 /* The (generalised) half vector of wi, wo on the side of the macro normal,
- * with *reflect and *eta (eta_it for wi's side). False when undefined. */
-static bool half_vector(const bsdf_closure *c, vec3 wi, vec3 wo, bool *reflect, float *eta, vec3 *m)
+ * with *reflect and *eta (eta_it for wi's side); *len = |h| and *sigma =
+ * sign(h.z) before normalising (m = sigma h / len). False when undefined. */
+static bool half_vector_ex(const bsdf_closure *c, vec3 wi, vec3 wo, bool *reflect, float *eta, vec3 *m,
+                           float *len, float *sigma)
 {
     *reflect = wi.z * wo.z > 0.0f;
     *eta = wi.z > 0.0f ? c->eta_rel : 1.0f / c->eta_rel;
@@ -33,10 +35,21 @@ static bool half_vector(const bsdf_closure *c, vec3 wi, vec3 wo, bool *reflect, 
     vec3 h = *reflect ? v3_add(wi, wo) : v3_fma(wi, wo, *eta);
     float l2 = v3_length2(h);
     if (!(l2 > 1e-14f)) return false;
-    h = v3_scale(h, 1.0f / sqrtf(l2));
-    if (h.z < 0.0f) h = v3_neg(h);
+    *len = sqrtf(l2);
+    h = v3_scale(h, 1.0f / *len);
+    *sigma = 1.0f;
+    if (h.z < 0.0f) {
+        h = v3_neg(h);
+        *sigma = -1.0f;
+    }
     *m = h;
     return h.z > 0.0f;
+}
+
+static bool half_vector(const bsdf_closure *c, vec3 wi, vec3 wo, bool *reflect, float *eta, vec3 *m)
+{
+    float len, sigma;
+    return half_vector_ex(c, wi, wo, reflect, eta, m, &len, &sigma);
 }
 
 vec3 roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
@@ -60,6 +73,35 @@ vec3 roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
     float den = dot_im + eta * dot_om;
     float v = (1.0f - F) * D * G * fabsf(dot_im * dot_om) / (fabsf(wi.z) * den * den);
     return v3_scale(c->specular_transmittance, v);
+}
+
+/* Reflection: v = S F(wi.m) g; refraction: v = T (1 - F(wi.m)) g, where g
+ * (d_microfacet_lobe) is D G W / |cos_i| with the generalised half vector of
+ * the side's eta, and F is the dielectric Fresnel at wi.m, whose sign picks
+ * the side (so arriving from below swaps eta). wi.m depends on cos_io only:
+ * dF/dcos_io = dF/d(wi.m) d(wi.m)/dcos_io. dv/dS = F g, dv/dT = (1 - F) g. */
+vec3 d_roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
+{
+    vec3 v = roughdielectric_eval(c, wi, wo);
+    if (wi.z == 0.0f || wo.z == 0.0f || !(c->eta_rel > 0.0f)) return v;
+    bool reflect;
+    float eta, len, sigma;
+    vec3 m;
+    if (!half_vector_ex(c, wi, wo, &reflect, &eta, &m, &len, &sigma)) return v;
+    microfacet md = distribution(c);
+    microfacet_lobe_d g = d_microfacet_lobe(&md, wi, wo, m, sigma, len, reflect ? 1.0f : eta, reflect);
+    if (g.value == 0.0f) return v;
+    float dF;
+    float F = d_fresnel_dielectric(v3_dot(wi, m), c->eta_rel, &dF);
+    float K = reflect ? F : 1.0f - F, dK = (reflect ? dF : -dF) * g.dot_im_cos_io;
+    vec3 s = reflect ? c->specular_reflectance : c->specular_transmittance;
+    d->cos_i = v3_scale(s, K * g.cos_i);
+    d->cos_o = v3_scale(s, K * g.cos_o);
+    d->cos_io = v3_scale(s, K * g.cos_io + dK * g.value);
+    d->alpha = v3_scale(s, K * g.alpha * microfacet_alpha_chain(c->alpha));
+    if (reflect) d->specular_reflectance = v3s(K * g.value);
+    else d->specular_transmittance = v3s(K * g.value);
+    return v;
 }
 
 float roughdielectric_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
