@@ -70,3 +70,32 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     fwd_spec_free(&f);
     return st;
 }
+
+pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *adjoint,
+                             const pn_derivative_options *options, float **grads)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!sc || !adjoint || !grads)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: scene, adjoint and grads must not be NULL");
+    if (!sc->accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: the scene is not committed");
+    size_t npix = (size_t)sc->s.sensor.width * sc->s.sensor.height;
+    for (size_t i = 0; i < npix * 3u; ++i)
+        if (!isfinite(adjoint[i]))
+            return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: the adjoint image is not finite at pixel %zu",
+                            i / 3u);
+    uint32_t sppc = budget(options ? options->sppc : 0, sc->s.integrator.sppc, options, sc);
+    uint64_t seed = options && options->has_seed ? options->seed : sc->s.sensor.seed;
+    if (sppc > (1u << 24))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc must be at most %u, got %u", 1u << 24, sppc);
+    if (sppc == 0) {
+        for (uint32_t k = 0; k < sc->params.count; ++k)
+            if (grads[k])
+                for (uint32_t e = 0; e < sc->params.items[k].size; ++e) grads[k][e] = 0.0f;
+        memset(&ctx->stats, 0, sizeof ctx->stats);
+        return PN_OK;
+    }
+    render_view v;
+    v.s = &sc->s;
+    v.a = sc->accel;
+    return render_backward(ctx, &v, &sc->params, sppc, seed, adjoint, grads);
+}

@@ -214,3 +214,210 @@ pn_status render_forward(struct pn_context *ctx, const render_view *v, const fwd
 {
     return run_pass(ctx, v, PASS_FORWARD, fwd, spp, seed, rgb);
 }
+
+/* ---- reverse mode ---------------------------------------------------- */
+
+typedef struct bwd_job {
+    pass p;
+    const param_index *ix;
+    const float *adjoint;      /* width * height * 3 */
+    const double *wsum;        /* film weight per pixel */
+    bwd_worker *workers;       /* one per item */
+    uint32_t items, ntiles;
+    int max_depth;
+    uint64_t *dropped;         /* per item */
+} bwd_job;
+
+/* The adjoint of one sample: sum over the pixels it splats onto of
+ * adjoint(p) * filter weight / total weight(p). */
+static vec3 sample_adjoint(const bwd_job *j, float fx, float fy)
+{
+    const pass *p = &j->p;
+    const sensor *sn = &p->v->s->sensor;
+    const rfilter *f = &p->filt;
+    int xa, xb, ya, yb;
+    if (f->kind == RFILTER_BOX) {
+        xa = xb = (int)floorf(fx);
+        ya = yb = (int)floorf(fy);
+    } else {
+        xa = (int)ceilf(fx - 0.5f - f->radius);
+        xb = (int)floorf(fx - 0.5f + f->radius);
+        ya = (int)ceilf(fy - 0.5f - f->radius);
+        yb = (int)floorf(fy - 0.5f + f->radius);
+    }
+    vec3 a = v3s(0.0f);
+    for (int y = ya; y <= yb; ++y) {
+        if (y < 0 || y >= (int)sn->height) continue;
+        float wy = f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)y + 0.5f - fy);
+        for (int x = xa; x <= xb; ++x) {
+            if (x < 0 || x >= (int)sn->width) continue;
+            float w = wy * (f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)x + 0.5f - fx));
+            size_t i = (size_t)y * sn->width + (size_t)x;
+            if (!(w > 0.0f) || !(j->wsum[i] > 0.0)) continue;
+            float k = (float)((double)w / j->wsum[i]);
+            a = v3_add(a, v3_scale(v3(j->adjoint[3 * i], j->adjoint[3 * i + 1], j->adjoint[3 * i + 2]), k));
+        }
+    }
+    return a;
+}
+
+/* Item `item` handles tiles item, item + items, ...: each item owns its
+ * buffers, so the sum does not depend on thread timing. */
+static void backward_item(void *user, uint32_t item, int worker)
+{
+    (void)worker;
+    bwd_job *j = (bwd_job *)user;
+    pass *p = &j->p;
+    path_counters c = {0};
+    uint64_t samples = 0, dropped = 0;
+    for (uint32_t t = item; t < j->ntiles; t += j->items) {
+        int tx = (int)t % p->tiles_x, ty = (int)t / p->tiles_x;
+        int x0 = p->sx0 + tx * TILE, y0 = p->sy0 + ty * TILE;
+        int x1 = x0 + TILE < p->sx0 + p->sw ? x0 + TILE : p->sx0 + p->sw;
+        int y1 = y0 + TILE < p->sy0 + p->sh ? y0 + TILE : p->sy0 + p->sh;
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                uint64_t key = (uint64_t)(y - p->sy0) * (uint64_t)p->sw + (uint64_t)(x - p->sx0);
+                for (uint32_t s = 0; s < p->spp; ++s) {
+                    rng r = rng_make(p->seed, key, s, 0);
+                    float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
+                    vec3 a = sample_adjoint(j, fx, fy);
+                    if (v3_is_zero(a)) continue;
+                    vec3 d;
+                    float tmin, tmax;
+                    camera_ray(&p->cam, fx, fy, &d, &tmin, &tmax);
+                    ++samples;
+                    if (!path_li_backward(p->v, j->ix, j->max_depth, p->cam.origin, d, tmin, tmax, a, &r,
+                                          &j->workers[item], &c))
+                        ++dropped;
+                }
+            }
+    }
+    p->counters[item].rays += c.rays;
+    p->samples[item] += samples;
+    j->dropped[item] += dropped;
+}
+
+pn_status render_backward(struct pn_context *ctx, const render_view *v, const param_table *tab, uint32_t spp,
+                          uint64_t seed, const float *adjoint, float **grads)
+{
+    const scene *s = v->s;
+    const sensor *sn = &s->sensor;
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    bwd_job j;
+    memset(&j, 0, sizeof j);
+    pass *p = &j.p;
+    p->mode = PASS_PRIMAL;
+    p->v = v;
+    p->cam = camera_make(sn);
+    p->filt = rfilter_make(sn);
+    p->border = rfilter_border(&p->filt);
+    int sb = sn->sample_border ? p->border : 0;
+    p->sx0 = -sb;
+    p->sy0 = -sb;
+    p->sw = (int)sn->width + 2 * sb;
+    p->sh = (int)sn->height + 2 * sb;
+    p->tiles_x = (p->sw + TILE - 1) / TILE;
+    p->tiles_y = (p->sh + TILE - 1) / TILE;
+    p->spp = spp;
+    p->seed = seed;
+    j.ntiles = (uint32_t)(p->tiles_x * p->tiles_y);
+    j.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
+    j.adjoint = adjoint;
+    j.max_depth = derivative_max_depth(&s->integrator);
+    size_t npix = (size_t)sn->width * sn->height;
+    double *wsum = calloc(npix, sizeof(double));
+    param_index ix;
+    memset(&ix, 0, sizeof ix);
+    j.workers = calloc(j.items, sizeof(bwd_worker));
+    p->counters = calloc(j.items, sizeof(path_counters));
+    p->samples = calloc(j.items, sizeof(uint64_t));
+    j.dropped = calloc(j.items, sizeof(uint64_t));
+    pn_status st = PN_OK;
+    if (!wsum || !j.workers || !p->counters || !p->samples || !j.dropped) {
+        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the backward pass");
+        goto done;
+    }
+    /* the film's weight per pixel: the same sample positions as the primal */
+    for (int y = p->sy0; y < p->sy0 + p->sh; ++y)
+        for (int x = p->sx0; x < p->sx0 + p->sw; ++x) {
+            uint64_t key = (uint64_t)(y - p->sy0) * (uint64_t)p->sw + (uint64_t)(x - p->sx0);
+            for (uint32_t k = 0; k < spp; ++k) {
+                rng r = rng_make(seed, key, k, 0);
+                float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
+                int xa = (int)ceilf(fx - 0.5f - p->filt.radius), xb = (int)floorf(fx - 0.5f + p->filt.radius);
+                int ya = (int)ceilf(fy - 0.5f - p->filt.radius), yb = (int)floorf(fy - 0.5f + p->filt.radius);
+                if (p->filt.kind == RFILTER_BOX) {
+                    xa = xb = (int)floorf(fx);
+                    ya = yb = (int)floorf(fy);
+                }
+                for (int yy = ya; yy <= yb; ++yy) {
+                    if (yy < 0 || yy >= (int)sn->height) continue;
+                    float wy = p->filt.kind == RFILTER_BOX ? 1.0f : rfilter_eval(&p->filt, (float)yy + 0.5f - fy);
+                    for (int xx = xa; xx <= xb; ++xx) {
+                        if (xx < 0 || xx >= (int)sn->width) continue;
+                        float w = wy * (p->filt.kind == RFILTER_BOX ? 1.0f : rfilter_eval(&p->filt, (float)xx + 0.5f - fx));
+                        if (w > 0.0f) wsum[(size_t)yy * sn->width + (size_t)xx] += (double)w;
+                    }
+                }
+            }
+        }
+    j.wsum = wsum;
+    st = param_index_build(&ix, s, tab, &ctx->err);
+    if (st != PN_OK) goto done;
+    j.ix = &ix;
+    for (uint32_t i = 0; i < j.items && st == PN_OK; ++i) st = bwd_worker_init(&j.workers[i], s, tab, &ctx->err);
+    if (st != PN_OK) goto done;
+    st = parallel_run(ctx, "backward", j.items, backward_item, &j);
+    if (st != PN_OK) goto done;
+
+    /* reduce in item order */
+    uint64_t nonfinite = 0;
+    for (uint32_t k = 0; k < tab->count; ++k) {
+        if (!grads[k]) continue;
+        uint32_t n = tab->items[k].size;
+        for (uint32_t e = 0; e < n; ++e) {
+            float acc = 0.0f;
+            for (uint32_t i = 0; i < j.items; ++i) acc += j.workers[i].gb.g[k][e];
+            grads[k][e] = acc;
+        }
+    }
+    /* derived vertex normals -> positions */
+    for (uint32_t si = 0; si < s->shape_count; ++si) {
+        const shape *sh = &s->shapes[si];
+        int32_t pk = ix.shape_positions[si];
+        if (!j.workers[0].derived_bar[si] || pk < 0 || !grads[pk]) continue;
+        float *nb = j.workers[0].derived_bar[si];
+        for (uint32_t i = 1; i < j.items; ++i)
+            for (size_t e = 0; e < (size_t)sh->vertex_count * 3u; ++e) nb[e] += j.workers[i].derived_bar[si][e];
+        d_mesh_derived_normals(sh, nb, grads[pk]);
+    }
+    for (uint32_t k = 0; k < tab->count; ++k) {
+        if (!grads[k]) continue;
+        for (uint32_t e = 0; e < tab->items[k].size; ++e)
+            if (!isfinite(grads[k][e])) {
+                grads[k][e] = 0.0f;
+                ++nonfinite;
+            }
+    }
+    memset(&ctx->stats, 0, sizeof ctx->stats);
+    for (uint32_t i = 0; i < j.items; ++i) {
+        ctx->stats.rays += p->counters[i].rays;
+        ctx->stats.samples += p->samples[i];
+        ctx->stats.nonfinite += j.dropped[i];
+    }
+    ctx->stats.nonfinite += nonfinite;
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    ctx->stats.seconds = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+done:
+    if (j.workers)
+        for (uint32_t i = 0; i < j.items; ++i) bwd_worker_free(&j.workers[i]);
+    free(j.workers);
+    param_index_free(&ix);
+    free(wsum);
+    free(p->counters);
+    free(p->samples);
+    free(j.dropped);
+    return st;
+}
