@@ -94,8 +94,10 @@ void d_shape_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hi
 
 /* Derived (angle-weighted) vertex normals of a mesh without stored normals:
  * their tangents from position tangents (n_dot: 3 * vertex_count, assigned),
- * and the reverse map from normal adjoints to position adjoints (+=). */
-void mesh_derived_normals_tangent(const shape *sh, const float *pos_dot, float *n_dot);
-void d_mesh_derived_normals(const shape *sh, const float *n_bar, float *pos_bar);
+ * and the reverse map from normal adjoints to position adjoints (+=).
+ * Both use O(vertex_count) scratch and return false (outputs untouched) when
+ * it cannot be allocated. */
+bool mesh_derived_normals_tangent(const shape *sh, const float *pos_dot, float *n_dot);
+bool d_mesh_derived_normals(const shape *sh, const float *n_bar, float *pos_bar);
 
 #endif

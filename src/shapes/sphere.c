@@ -1,6 +1,8 @@
 /* Analytic spheres: ray intersection (numerically careful quadratic), uniform
  * area sampling, hit construction. uv follows Mitsuba's sphere: u = azimuth
  * / 2pi, v = polar angle / pi in the sphere's frame (here the world axes). */
+#include <string.h>
+
 #include "math/warp.h"
 #include "shapes/kinds.h"
 
@@ -71,4 +73,81 @@ void sphere_fill_hit(const shape *sh, vec3 o, vec3 d, float t, surface_hit *h)
     h->ng = sh->flip_normals ? v3_neg(l) : l;
     h->ns = h->ng;
     h->uv = sphere_uv(l);
+}
+
+/* ---- derivatives of a hit ------------------------------------------------
+ * The hit p = o + t d lies on |p - c| = r. With l = (p - c)/r, differentiating
+ * |o + t d - c|^2 = r^2 gives r l.(o' + t' d + t d' - c') = r r', so
+ *   t' = (r' - l.y)/(l.d),   y = o' + t d' - c',
+ *   p' = c' + w,   w = y + t' d  (= p' - c'),
+ *   l' = (w - l (l.w))/r   (the derivative of normalising p - c; l.w = r'),
+ *   ng' = ns' = s l'  (s = -1 under flip_normals),
+ *   u' = (l.x l.y' - l.y l.x')/(2 pi rho^2),  v' = -l.z'/(pi rho),  rho^2 = l.x^2 + l.y^2
+ * (d acos(z)/dz = -1/sqrt(1 - z^2) and sqrt(1 - l.z^2) = rho on the unit
+ * sphere; rho is the more accurate form near the poles). A grazing hit
+ * (l.d = 0) has no defined motion and gets zero tangents; at the poles
+ * (rho = 0) uv's tangent is zero. */
+
+/* Unit offset of the hit from the centre, as sphere_fill_hit forms it. */
+static vec3 hit_offset(const shape *sh, const surface_hit *h, vec3 o, vec3 d)
+{
+    return v3_normalize(v3_sub(v3_fma(o, d, h->t), sh->center));
+}
+
+void sphere_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, vec3 o_dot, vec3 d_dot,
+                        const shape_tangent *st, hit_tangent *out)
+{
+    memset(out, 0, sizeof *out);
+    vec3 l = hit_offset(sh, h, o, d);
+    float ld = v3_dot(l, d);
+    if (!(sh->radius > 0.0f) || ld == 0.0f || v3_is_zero(l)) return;
+    vec3 c_dot = st ? st->center : v3s(0.0f);
+    float r_dot = st ? st->radius : 0.0f;
+    float s = sh->flip_normals ? -1.0f : 1.0f;
+    vec3 y = v3_sub(v3_fma(o_dot, d_dot, h->t), c_dot);
+    out->t = (r_dot - v3_dot(l, y)) / ld;
+    vec3 w = v3_fma(y, d, out->t);
+    out->p = v3_add(c_dot, w);
+    vec3 l_dot = v3_scale(v3_fma(w, l, -v3_dot(l, w)), 1.0f / sh->radius);
+    out->ng = out->ns = v3_scale(l_dot, s);
+    float rho2 = l.x * l.x + l.y * l.y;
+    if (rho2 > 0.0f) {
+        out->uv.x = (l.x * l_dot.y - l.y * l_dot.x) / rho2 * PN_INV_2PI;
+        out->uv.y = -l_dot.z / sqrtf(rho2) * PN_INV_PI;
+    }
+}
+
+/* Transpose of sphere_hit_tangent: l's adjoint collects from ng, ns and uv,
+ * passes the (symmetric) projection to w; p' = c' + w and w = y + t' d feed
+ * the adjoint of t' (w_bar.d), which the t' row sends to r (1/(l.d)) and to y
+ * (-l/(l.d)); y = o' + t d' - c' distributes to o, d and c. */
+void d_sphere_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hit_adjoint *adj, vec3 *o_bar,
+                  vec3 *d_bar, const shape_grad *g)
+{
+    vec3 l = hit_offset(sh, h, o, d);
+    float ld = v3_dot(l, d);
+    if (!(sh->radius > 0.0f) || ld == 0.0f || v3_is_zero(l)) return;
+    float s = sh->flip_normals ? -1.0f : 1.0f;
+    vec3 l_bar = v3_scale(v3_add(adj->ng, adj->ns), s);
+    float rho2 = l.x * l.x + l.y * l.y;
+    if (rho2 > 0.0f) {
+        float cu = adj->uv.x * PN_INV_2PI / rho2;
+        l_bar.x -= l.y * cu;
+        l_bar.y += l.x * cu;
+        l_bar.z -= adj->uv.y * PN_INV_PI / sqrtf(rho2);
+    }
+    vec3 w_bar = v3_add(adj->p, v3_scale(v3_fma(l_bar, l, -v3_dot(l, l_bar)), 1.0f / sh->radius));
+    float t_bar = v3_dot(w_bar, d);
+    vec3 y_bar = v3_fma(w_bar, l, -t_bar / ld);
+    if (o_bar) *o_bar = v3_add(*o_bar, y_bar);
+    if (d_bar) *d_bar = v3_fma(*d_bar, y_bar, h->t);
+    if (!g) return;
+    if (g->center) {
+        /* c enters p directly and y with a minus sign */
+        vec3 cb = v3_sub(adj->p, y_bar);
+        g->center[0] += cb.x;
+        g->center[1] += cb.y;
+        g->center[2] += cb.z;
+    }
+    if (g->radius) g->radius[0] += t_bar / ld;
 }
