@@ -541,12 +541,17 @@ pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab,
     memset(w, 0, sizeof *w);
     w->gb.count = tab->count;
     w->gb.g = calloc(tab->count ? tab->count : 1u, sizeof(float *));
+    w->acc = calloc(tab->count ? tab->count : 1u, sizeof(double *));
     w->derived_bar = calloc(s->shape_count ? s->shape_count : 1u, sizeof(float *));
     w->vs = malloc(sizeof(rvertex) * (MAX_RECORDED + 1));
-    if (!w->gb.g || !w->derived_bar || !w->vs) goto oom;
+    if (!w->gb.g || !w->acc || !w->derived_bar || !w->vs) goto oom;
     for (uint32_t i = 0; i < tab->count; ++i) {
         w->gb.g[i] = calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(float));
         if (!w->gb.g[i]) goto oom;
+        if (tab->items[i].size <= PN_SMALL_PARAM) {
+            w->acc[i] = calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(double));
+            if (!w->acc[i]) goto oom;
+        }
     }
     for (uint32_t i = 0; i < s->shape_count; ++i) {
         const shape *sh = &s->shapes[i];
@@ -567,10 +572,24 @@ void bwd_worker_free(bwd_worker *w)
 {
     if (w->gb.g)
         for (uint32_t i = 0; i < w->gb.count; ++i) free(w->gb.g[i]);
+    if (w->acc)
+        for (uint32_t i = 0; i < w->gb.count; ++i) free(w->acc[i]);
     free(w->gb.g);
+    free(w->acc);
     if (w->derived_bar)
         for (uint32_t i = 0; i < w->shape_count; ++i) free(w->derived_bar[i]);
     free(w->derived_bar);
     free(w->vs);
     memset(w, 0, sizeof *w);
+}
+
+void bwd_worker_flush(bwd_worker *w, const param_table *tab)
+{
+    for (uint32_t i = 0; i < tab->count; ++i) {
+        if (!w->acc[i]) continue;
+        for (uint32_t e = 0; e < tab->items[i].size; ++e) {
+            w->acc[i][e] += (double)w->gb.g[i][e];
+            w->gb.g[i][e] = 0.0f;
+        }
+    }
 }

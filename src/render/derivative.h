@@ -56,6 +56,7 @@ void param_index_free(param_index *ix);
 struct rvertex;
 typedef struct bwd_worker {
     grad_buffers gb;
+    double **acc;              /* small parameters: per-tile sums flushed into double precision */
     float **derived_bar;
     uint32_t shape_count;
     struct rvertex *vs;
@@ -63,6 +64,11 @@ typedef struct bwd_worker {
 
 pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab, errbuf *err);
 void bwd_worker_free(bwd_worker *w);
+/* Moves the float sums of small parameters (which every sample touches, so a
+ * float accumulator would lose precision over a render) into doubles. */
+void bwd_worker_flush(bwd_worker *w, const param_table *tab);
+/* Parameters up to this many floats are flushed per tile. */
+#define PN_SMALL_PARAM 64
 
 /* Adds adjoint . d(radiance)/d(pi) for the camera ray to the worker's
  * buffers (random numbers consumed as path_li does). Returns false, having

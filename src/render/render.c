@@ -292,6 +292,7 @@ static void backward_item(void *user, uint32_t item, int worker)
                         ++dropped;
                 }
             }
+        bwd_worker_flush(&j->workers[item], j->ix->tab);
     }
     p->counters[item].rays += c.rays;
     p->samples[item] += samples;
@@ -378,9 +379,10 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
         if (!grads[k]) continue;
         uint32_t n = tab->items[k].size;
         for (uint32_t e = 0; e < n; ++e) {
-            float acc = 0.0f;
-            for (uint32_t i = 0; i < j.items; ++i) acc += j.workers[i].gb.g[k][e];
-            grads[k][e] = acc;
+            double acc = 0.0;
+            for (uint32_t i = 0; i < j.items; ++i)
+                acc += (double)j.workers[i].gb.g[k][e] + (j.workers[i].acc[k] ? j.workers[i].acc[k][e] : 0.0);
+            grads[k][e] = (float)acc;
         }
     }
     /* derived vertex normals -> positions */
