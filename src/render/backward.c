@@ -213,7 +213,7 @@ static float select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (floa
 /* The forward replay of path_li, recording vertices. Returns the count; the
  * escape of the last ray (if any) sets *env_d / *env_E. */
 static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, float tmin, float tmax, rng *r,
-                       path_counters *c, rvertex *vs, bool *escaped, vec3 *env_E)
+                       path_counters *c, rvertex *vs, bool *escaped, vec3 *env_E, float *env_w)
 {
     const scene *s = v->s;
     const integrator *it = &s->integrator;
@@ -224,6 +224,7 @@ static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, floa
     int n = 0;
     *escaped = false;
     *env_E = v3s(0.0f);
+    *env_w = 0.0f;
     if (max_depth < 0) max_depth = INT32_MAX;
     if (max_depth == 0) return 0;
     for (int depth = 0; n < MAX_RECORDED; ++depth) {
@@ -236,6 +237,7 @@ static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, floa
                 vec3 Le = emitter_eval_env(s, e, d);
                 float w = prev_delta ? 1.0f : mis_power(prev_pdf, emitter_pdf_env(s, e, d) * select_pdf(s));
                 *env_E = v3_scale(Le, w);
+                *env_w = w;
                 *escaped = true;
             }
             break;
@@ -387,14 +389,16 @@ static bool backward_path(const render_view *v, const param_index *ix, int max_d
     const scene *s = v->s;
     bool escaped;
     vec3 env_E;
-    int n = record_path(v, max_depth, o, d, tmin, tmax, r, c, vs, &escaped, &env_E);
+    float env_w;
+    int n = record_path(v, max_depth, o, d, tmin, tmax, r, c, vs, &escaped, &env_E, &env_w);
     if (!path_finite(vs, n, env_E)) return false;
     /* A_{n}: what arrives at the last vertex along its continuation */
     vec3 A_next = v3s(0.0f);
     if (escaped) {
         vec3 Tn = n > 0 ? v3_mul(vs[n - 1].T, vs[n - 1].w) : v3s(1.0f);
         vec3 dn = n > 0 ? vs[n - 1].wo : d;
-        env_adjoint(s, ix, gb, dn, v3_mul(abar, Tn));
+        /* E = Le(d) * w with the MIS weight w detached */
+        env_adjoint(s, ix, gb, dn, v3_scale(v3_mul(abar, Tn), env_w));
         A_next = env_E;
     }
     vec3 p_bar_next = v3s(0.0f);   /* adjoint of this vertex's position from the next ray's origin */
