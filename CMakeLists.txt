@@ -43,7 +43,7 @@ target_include_directories(penumbra PRIVATE ${OPENEXR_INCLUDE_DIRS})
 target_link_libraries(penumbra PUBLIC embree PkgConfig::EXPAT OpenEXRCore
   PkgConfig::STB Threads::Threads m)
 
-add_executable(penumbra_cli cli/main.c)
+add_executable(penumbra_cli cli/main.c cli/npy.c cli/tangent.c)
 set_target_properties(penumbra_cli PROPERTIES OUTPUT_NAME penumbra)
 target_compile_options(penumbra_cli PRIVATE ${PN_WARNINGS})
 target_link_libraries(penumbra_cli PRIVATE penumbra)

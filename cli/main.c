@@ -1,16 +1,20 @@
-/* The penumbra command: render, info, compare and demo subcommands. Uses only
- * the public API (penumbra/penumbra.h). Exit status: 0 success, 1 failure of
- * the operation, 2 bad command line. */
+/* The penumbra command: render, info, compare, demo and the derivative
+ * subcommands fd, forward and backward. Uses only the public API
+ * (penumbra/penumbra.h). Exit status: 0 success, 1 failure of the operation,
+ * 2 bad command line. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "npy.h"
 #include "penumbra/penumbra.h"
+#include "tangent.h"
 
 #define MAX_DEFINES 64
 
@@ -239,8 +243,10 @@ static int cmd_render(int argc, char **argv)
 static const char info_help[] =
     "usage: penumbra info SCENE.xml [-D name=value ...]\n"
     "\n"
-    "Loads a scene and lists its sensor, integrator, shapes, BSDFs, emitters\n"
-    "and textures. A scene that fails to load gives its error and exit status 1.\n";
+    "Loads a scene and lists its sensor, integrator, shapes, BSDFs, emitters,\n"
+    "textures and differentiable parameters (key, number of floats, kind), the\n"
+    "keys that --param of fd, forward and backward takes. A scene that fails\n"
+    "to load gives its error and exit status 1.\n";
 
 static int cmd_info(int argc, char **argv)
 {
@@ -272,6 +278,12 @@ static int cmd_info(int argc, char **argv)
                 if (pn_scene_describe(sc, (pn_object_kind)k, i, &d) == PN_OK)
                     printf("  #%-3u %-16s %-16s %s\n", i, d.id[0] ? d.id : "-", d.type, d.detail);
             }
+        }
+        uint32_t np = pn_scene_param_count(sc);
+        printf("parameters (%u)\n", np);
+        for (uint32_t i = 0; i < np; ++i) {
+            pn_param_info p;
+            if (pn_scene_param_info(sc, i, &p) == PN_OK) printf("  %-40s %9u  %s\n", p.key, p.size, p.kind);
         }
     }
     pn_scene_destroy(sc);
@@ -399,16 +411,564 @@ static int cmd_demo(int argc, char **argv)
     return rc;
 }
 
+/* ---- derivative commands: shared pieces -------------------------------------- */
+enum {
+    OPT_PARAM = 1,       /* --param KEY (repeatable for backward) */
+    OPT_TANGENT = 2,     /* --tangent T */
+    OPT_EPS = 4,         /* --eps h */
+    OPT_PNG = 8,         /* --png FILE */
+    OPT_SPPC = 16,       /* --sppc N */
+    OPT_ADJOINT = 32,    /* --adjoint FILE, --loss l2, --target FILE */
+};
+
+typedef struct deriv_opts {
+    const char **params; /* argc entries */
+    size_t param_count;
+    const char *tangent, *png, *adjoint, *loss, *target;
+    double eps;
+    int has_eps;
+    uint32_t sppc;
+    char **rest;         /* arguments left for parse_common */
+    int rest_count;
+} deriv_opts;
+
+static void free_deriv(deriv_opts *d)
+{
+    free(d->params);
+    free(d->rest);
+}
+
+/* Takes the command's own options (those in `allowed`) out of argv; the
+ * rest goes to parse_common. Returns 0 or the exit code. */
+static int split_deriv(const char *cmd, int argc, char **argv, int allowed, deriv_opts *d)
+{
+    memset(d, 0, sizeof *d);
+    d->params = malloc(sizeof *d->params * (size_t)(argc + 1));
+    d->rest = malloc(sizeof *d->rest * (size_t)(argc + 1));
+    if (!d->params || !d->rest) return fprintf(stderr, "penumbra %s: out of memory\n", cmd), 1;
+    static const struct {
+        const char *name;
+        int flag;
+    } opts[] = {{"--param", OPT_PARAM}, {"--tangent", OPT_TANGENT}, {"--eps", OPT_EPS}, {"--png", OPT_PNG},
+                {"--sppc", OPT_SPPC}, {"--adjoint", OPT_ADJOINT}, {"--loss", OPT_ADJOINT}, {"--target", OPT_ADJOINT}};
+    for (int i = 0; i < argc; ++i) {
+        const char *a = argv[i];
+        int k = -1;
+        for (int j = 0; j < (int)(sizeof opts / sizeof opts[0]); ++j)
+            if (!strcmp(a, opts[j].name) && (allowed & opts[j].flag)) k = j;
+        if (k < 0) {
+            /* -D takes its value as the next argument: keep them together so
+             * that a value starting with "--" is not taken for an option */
+            d->rest[d->rest_count++] = argv[i];
+            if ((!strcmp(a, "-D") || !strcmp(a, "-o") || !strcmp(a, "--output") || !strcmp(a, "--spp") ||
+                 !strcmp(a, "--seed") || !strcmp(a, "--threads")) && i + 1 < argc)
+                d->rest[d->rest_count++] = argv[++i];
+            continue;
+        }
+        const char *val = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!val) return usage_error(cmd, "'%s' needs a value", a);
+        ++i;
+        if (!strcmp(a, "--param")) {
+            if (d->param_count && !(allowed & OPT_ADJOINT)) return usage_error(cmd, "%s", "--param given twice");
+            d->params[d->param_count++] = val;
+        } else if (!strcmp(a, "--tangent")) {
+            d->tangent = val;
+        } else if (!strcmp(a, "--png")) {
+            d->png = val;
+        } else if (!strcmp(a, "--adjoint")) {
+            d->adjoint = val;
+        } else if (!strcmp(a, "--loss")) {
+            if (strcmp(val, "l2")) return usage_error(cmd, "unknown --loss '%s' (supported: l2)", val);
+            d->loss = val;
+        } else if (!strcmp(a, "--target")) {
+            d->target = val;
+        } else if (!strcmp(a, "--eps")) {
+            char *end;
+            errno = 0;
+            double h = strtod(val, &end);
+            if (errno || end == val || *end || !isfinite(h) || !(h > 0.0))
+                return usage_error(cmd, "--eps needs a positive finite number, got '%s'", val);
+            d->eps = h;
+            d->has_eps = 1;
+        } else if (!strcmp(a, "--sppc")) {
+            uint64_t v;
+            if (!parse_u64(val, 1, 1u << 24, &v))
+                return usage_error(cmd, "--sppc needs an integer in [1, 16777216], got '%s'", val);
+            d->sppc = (uint32_t)v;
+        }
+    }
+    return 0;
+}
+
+static int wants_help(int argc, char **argv)
+{
+    for (int i = 0; i < argc; ++i)
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) return 1;
+    return 0;
+}
+
+/* Restarts the progress bar for the next render of a command. */
+static void progress_reset(progress_state *ps)
+{
+    ps->start = now_seconds();
+    ps->last_percent = -1;
+}
+
+/* Looks the parameter up; 0, or 1 with the library's message (it lists the keys). */
+static int find_param(pn_context *ctx, pn_scene *sc, const char *key, uint32_t *index, pn_param_info *info)
+{
+    pn_status st = pn_scene_param_find(sc, key, index);
+    if (st == PN_OK) st = pn_scene_param_info(sc, *index, info);
+    return st == PN_OK ? 0 : fail(ctx, st);
+}
+
+/* Reads the tangent for the parameter into a malloc'd array; 0 or the exit code. */
+static int read_tangent(const char *cmd, pn_context *ctx, pn_scene *sc, uint32_t index, const pn_param_info *info,
+                        const char *spec, float **tangent)
+{
+    float *values = malloc(sizeof(float) * info->size);
+    if (!values) return fprintf(stderr, "penumbra %s: out of memory\n", cmd), 1;
+    pn_status st = pn_scene_param_get(sc, index, values);
+    if (st != PN_OK) {
+        free(values);
+        return fail(ctx, st);
+    }
+    char msg[1024];
+    int rc = tangent_parse(spec, info->kind, info->size, values, tangent, msg, sizeof msg);
+    free(values);
+    if (rc == 2) return usage_error(cmd, "%s", msg);
+    if (rc) fprintf(stderr, "penumbra %s: %s\n", cmd, msg);
+    return rc;
+}
+
+/* Writes a derivative image: `out` by its extension, and with `png` the
+ * diverging colour map, whose range is printed. */
+static int write_derivative(pn_context *ctx, const char *out, const char *png, uint32_t w, uint32_t h,
+                            const float *rgb, int quiet)
+{
+    int rc = write_image(ctx, out, w, h, rgb);
+    if (rc || !png) return rc;
+    float range = 0.0f;
+    pn_status st = pn_image_write_diverging_png(ctx, png, w, h, rgb, 0.0f, &range);
+    if (st != PN_OK) return fail(ctx, st);
+    if (!quiet) printf("%s: diverging colour map, blue -%g .. white 0 .. red +%g (mean of RGB)\n", png,
+                       (double)range, (double)range);
+    return 0;
+}
+
+/* ---- fd -------------------------------------------------------------------- */
+static const char fd_help[] =
+    "usage: penumbra fd SCENE.xml --param KEY --tangent T --eps H -o OUT [options]\n"
+    "\n"
+    "Central finite differences of the rendered image along a tangent of one\n"
+    "parameter, with common random numbers: renders at pi + H*T and at\n"
+    "pi - H*T with the same seed and writes (I+ - I-) / (2H). The parameter is\n"
+    "restored afterwards. The reference that derivative images are checked\n"
+    "against ('penumbra forward').\n"
+    "\n"
+    "options:\n"
+    "  --param KEY         the parameter ('penumbra info SCENE' lists them)\n"
+    "  --tangent T         direction in parameter space:\n"
+    "                        translate:x,y,z  every 3-vector of positions or a point moves by (x,y,z)\n"
+    "                        scale:s          positions or a point: (v - c) * s, c the mean of the\n"
+    "                                         vertices (scaling about it; zero for a lone point)\n"
+    "                        r,g,b            rgb, point or texel parameters: every 3-vector gets it\n"
+    "                        NUMBER           every float gets it\n"
+    "                        FILE.npy         exactly size float32/float64 values, any shape\n"
+    "  --eps H             step (required; in the parameter's units, e.g. scene units)\n"
+    "  -o, --output FILE   derivative image: .exr, .npy, .pfm (required)\n"
+    "  --png FILE          also a PNG with a diverging colour map (symmetric range, printed)\n"
+    "  --spp N             samples per pixel of each render (default: the scene's sampler)\n"
+    "  --seed S            the seed both renders share (default: the scene's sampler seed)\n"
+    "  --threads T         worker threads (default: all cores)\n"
+    "  -D name=value       override a <default> of the scene (repeatable)\n"
+    "  -q, --quiet         no progress bar or statistics\n";
+
+/* Sets the parameter to base + step * tangent, commits and renders. */
+static int render_at(pn_context *ctx, pn_scene *sc, uint32_t index, uint32_t size, const float *base,
+                     const float *tangent, double step, float *work, const pn_render_options *ro, float *rgb,
+                     progress_state *ps)
+{
+    for (uint32_t i = 0; i < size; ++i) work[i] = (float)((double)base[i] + step * (double)tangent[i]);
+    pn_status st = pn_scene_param_set(sc, index, work);
+    if (st == PN_OK) st = pn_scene_commit(ctx, sc);
+    progress_reset(ps);
+    if (st == PN_OK) st = pn_render(ctx, sc, ro, rgb);
+    return st == PN_OK ? 0 : fail(ctx, st);
+}
+
+static int cmd_fd(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) return fputs(fd_help, stdout), 0;
+    deriv_opts d;
+    common_opts o;
+    memset(&o, 0, sizeof o);
+    int rc = split_deriv("fd", argc, argv, OPT_PARAM | OPT_TANGENT | OPT_EPS | OPT_PNG, &d);
+    if (!rc) rc = parse_common("fd", d.rest_count, d.rest, &o, 1);
+    if (!rc && !o.scene) rc = usage_error("fd", "%s", "missing SCENE");
+    if (!rc && !d.param_count) rc = usage_error("fd", "%s", "missing --param KEY");
+    if (!rc && !d.tangent) rc = usage_error("fd", "%s", "missing --tangent T");
+    if (!rc && !d.has_eps) rc = usage_error("fd", "%s", "missing --eps H");
+    if (!rc && !o.output) rc = usage_error("fd", "%s", "missing -o OUT");
+    if (rc) return free_deriv(&d), free_opts(&o), rc;
+    progress_state ps;
+    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    if (!ctx) return free_deriv(&d), free_opts(&o), 1;
+    pn_scene *sc = NULL;
+    float *base = NULL, *work = NULL, *tangent = NULL, *plus = NULL, *minus = NULL;
+    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    uint32_t index = 0;
+    pn_param_info pi;
+    if (st != PN_OK) rc = fail(ctx, st);
+    if (!rc) rc = find_param(ctx, sc, d.params[0], &index, &pi);
+    if (!rc) rc = read_tangent("fd", ctx, sc, index, &pi, d.tangent, &tangent);
+    pn_scene_info info;
+    memset(&info, 0, sizeof info);
+    if (!rc) {
+        pn_scene_get_info(sc, &info);
+        size_t n = (size_t)3 * info.width * info.height;
+        base = malloc(sizeof(float) * pi.size);
+        work = malloc(sizeof(float) * pi.size);
+        plus = malloc(sizeof(float) * n);
+        minus = malloc(sizeof(float) * n);
+        if (!base || !work || !plus || !minus) {
+            fprintf(stderr, "penumbra fd: out of memory\n");
+            rc = 1;
+        } else if ((st = pn_scene_param_get(sc, index, base)) != PN_OK) {
+            rc = fail(ctx, st);
+        }
+    }
+    if (!rc) {
+        pn_render_options ro;
+        memset(&ro, 0, sizeof ro);
+        ro.spp = o.spp;
+        ro.seed = o.seed;
+        ro.has_seed = o.has_seed;
+        rc = render_at(ctx, sc, index, pi.size, base, tangent, d.eps, work, &ro, plus, &ps);
+        if (!rc) rc = render_at(ctx, sc, index, pi.size, base, tangent, -d.eps, work, &ro, minus, &ps);
+        /* restore pi (exactly: the saved floats) */
+        if ((st = pn_scene_param_set(sc, index, base)) == PN_OK) st = pn_scene_commit(ctx, sc);
+        if (!rc && st != PN_OK) rc = fail(ctx, st);
+    }
+    if (!rc) {
+        size_t n = (size_t)3 * info.width * info.height;
+        double inv = 1.0 / (2.0 * d.eps);
+        for (size_t i = 0; i < n; ++i) plus[i] = (float)(((double)plus[i] - (double)minus[i]) * inv);
+        rc = write_derivative(ctx, o.output, d.png, info.width, info.height, plus, o.quiet);
+        if (!rc && !o.quiet) print_stats(ctx, "fd (last of 2 renders)");
+    }
+    free(base);
+    free(work);
+    free(tangent);
+    free(plus);
+    free(minus);
+    pn_scene_destroy(sc);
+    pn_context_destroy(ctx);
+    free_deriv(&d);
+    free_opts(&o);
+    return rc;
+}
+
+/* ---- forward --------------------------------------------------------------- */
+static const char forward_help[] =
+    "usage: penumbra forward SCENE.xml --param KEY --tangent T -o OUT [options]\n"
+    "\n"
+    "Forward-mode derivative image dI/dpi . T of one parameter along a tangent\n"
+    "(the continuous term; compare with 'penumbra fd').\n"
+    "\n"
+    "options:\n"
+    "  --param KEY         the parameter ('penumbra info SCENE' lists them)\n"
+    "  --tangent T         direction in parameter space:\n"
+    "                        translate:x,y,z  every 3-vector of positions or a point moves by (x,y,z)\n"
+    "                        scale:s          positions or a point: (v - c) * s, c the mean of the\n"
+    "                                         vertices (scaling about it; zero for a lone point)\n"
+    "                        r,g,b            rgb, point or texel parameters: every 3-vector gets it\n"
+    "                        NUMBER           every float gets it\n"
+    "                        FILE.npy         exactly size float32/float64 values, any shape\n"
+    "  -o, --output FILE   derivative image: .exr, .npy, .pfm (required)\n"
+    "  --png FILE          also a PNG with a diverging colour map (symmetric range, printed)\n"
+    "  --spp N             default sample budget of every term (default: the scene's sampler)\n"
+    "  --sppc N            samples per pixel of the continuous term (default: the integrator's\n"
+    "                      sppc, else --spp)\n"
+    "  --seed S            random seed (default: the scene's sampler seed)\n"
+    "  --threads T         worker threads (default: all cores)\n"
+    "  -D name=value       override a <default> of the scene (repeatable)\n"
+    "  -q, --quiet         no progress bar or statistics\n";
+
+static int cmd_forward(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) return fputs(forward_help, stdout), 0;
+    deriv_opts d;
+    common_opts o;
+    memset(&o, 0, sizeof o);
+    int rc = split_deriv("forward", argc, argv, OPT_PARAM | OPT_TANGENT | OPT_PNG | OPT_SPPC, &d);
+    if (!rc) rc = parse_common("forward", d.rest_count, d.rest, &o, 1);
+    if (!rc && !o.scene) rc = usage_error("forward", "%s", "missing SCENE");
+    if (!rc && !d.param_count) rc = usage_error("forward", "%s", "missing --param KEY");
+    if (!rc && !d.tangent) rc = usage_error("forward", "%s", "missing --tangent T");
+    if (!rc && !o.output) rc = usage_error("forward", "%s", "missing -o OUT");
+    if (rc) return free_deriv(&d), free_opts(&o), rc;
+    progress_state ps;
+    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    if (!ctx) return free_deriv(&d), free_opts(&o), 1;
+    pn_scene *sc = NULL;
+    float *tangent = NULL, *rgb = NULL;
+    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    uint32_t index = 0;
+    pn_param_info pi;
+    if (st != PN_OK) rc = fail(ctx, st);
+    if (!rc) rc = find_param(ctx, sc, d.params[0], &index, &pi);
+    if (!rc) rc = read_tangent("forward", ctx, sc, index, &pi, d.tangent, &tangent);
+    pn_scene_info info;
+    memset(&info, 0, sizeof info);
+    if (!rc) {
+        pn_scene_get_info(sc, &info);
+        rgb = malloc(sizeof(float) * 3u * info.width * info.height);
+        if (!rgb) fprintf(stderr, "penumbra forward: out of memory\n"), rc = 1;
+    }
+    if (!rc) {
+        pn_derivative_options dopt;
+        memset(&dopt, 0, sizeof dopt);
+        dopt.spp = o.spp;
+        dopt.sppc = d.sppc;
+        dopt.seed = o.seed;
+        dopt.has_seed = o.has_seed;
+        progress_reset(&ps);
+        if ((st = pn_render_forward(ctx, sc, index, tangent, &dopt, rgb)) != PN_OK) rc = fail(ctx, st);
+    }
+    if (!rc) {
+        rc = write_derivative(ctx, o.output, d.png, info.width, info.height, rgb, o.quiet);
+        if (!rc && !o.quiet) print_stats(ctx, o.output);
+    }
+    free(tangent);
+    free(rgb);
+    pn_scene_destroy(sc);
+    pn_context_destroy(ctx);
+    free_deriv(&d);
+    free_opts(&o);
+    return rc;
+}
+
+/* ---- backward -------------------------------------------------------------- */
+static const char backward_help[] =
+    "usage: penumbra backward SCENE.xml (--adjoint ADJ | --loss l2 --target REF) -o DIR [options]\n"
+    "\n"
+    "Reverse mode: the gradient of a scalar loss with respect to every\n"
+    "parameter (or the --param ones), written as DIR/KEY.npy (float32; shape\n"
+    "(n/3, 3) for positions, normals, points, colours and texels, (n/2, 2) for\n"
+    "texcoords, (n,) otherwise; '/' in a key becomes '_'). DIR is created if\n"
+    "missing.\n"
+    "\n"
+    "options:\n"
+    "  --adjoint FILE      dloss/dI as an image of the film's size (.exr, .npy, .pfm);\n"
+    "                      the gradient is that of sum(adjoint * I)\n"
+    "  --loss l2           loss = sum((I - target)^2) / (W*H*3), with I rendered first at\n"
+    "  --target FILE         the same --spp and --seed; the loss value is printed\n"
+    "  -o, --output DIR    output folder (required)\n"
+    "  --param KEY         only this parameter's gradient (repeatable; default: all)\n"
+    "  --spp N             samples per pixel (default: the scene's sampler)\n"
+    "  --seed S            random seed (default: the scene's sampler seed)\n"
+    "  --threads T         worker threads (default: all cores)\n"
+    "  -D name=value       override a <default> of the scene (repeatable)\n"
+    "  -q, --quiet         no progress bar or statistics\n";
+
+/* mkdir -p: creates each missing folder of path. 0, or 1 with a message. */
+static int make_dirs(const char *path)
+{
+    size_t n = strlen(path);
+    char *p = malloc(n + 1);
+    if (!p) return 1;
+    memcpy(p, path, n + 1);
+    int rc = 0;
+    for (size_t i = 1; i <= n && !rc; ++i) {
+        if (p[i] != '/' && p[i] != 0) continue;
+        char c = p[i];
+        p[i] = 0;
+        struct stat sb;
+        if (mkdir(p, 0777) != 0 && !(errno == EEXIST && stat(p, &sb) == 0 && S_ISDIR(sb.st_mode))) {
+            fprintf(stderr, "penumbra backward: cannot create folder '%s': %s\n", p,
+                    errno == EEXIST ? "a file of that name exists" : strerror(errno));
+            rc = 1;
+        }
+        p[i] = c;
+    }
+    free(p);
+    return rc;
+}
+
+/* Reads an image that must have the film's size into *out; 0 or 1. */
+static int read_film_image(pn_context *ctx, const char *what, const char *path, const pn_scene_info *info,
+                           float **out)
+{
+    uint32_t w = 0, h = 0;
+    pn_status st = pn_image_read(ctx, path, &w, &h, out);
+    if (st != PN_OK) return fail(ctx, st);
+    if (w != info->width || h != info->height) {
+        fprintf(stderr, "penumbra backward: %s '%s' is %u x %u but the film is %u x %u\n", what, path, w, h,
+                info->width, info->height);
+        pn_free(*out);
+        *out = NULL;
+        return 1;
+    }
+    return 0;
+}
+
+/* Writes one gradient as DIR/KEY.npy and prints its size and norm. */
+static int write_gradient(const char *dir, const pn_param_info *pi, const float *g, int quiet)
+{
+    size_t n = strlen(dir) + strlen(pi->key) + 8;
+    char *path = malloc(n);
+    if (!path) return 1;
+    snprintf(path, n, "%s/%s.npy", dir, pi->key);
+    for (char *c = path + strlen(dir) + 1; *c; ++c)
+        if (*c == '/' || *c == '\\') *c = '_';
+    uint64_t shape[2];
+    int ndim = 1;
+    shape[0] = pi->size;
+    int vec3 = !strcmp(pi->kind, "positions") || !strcmp(pi->kind, "normals") || !strcmp(pi->kind, "point") ||
+               !strcmp(pi->kind, "rgb") || !strcmp(pi->kind, "texels");
+    if (vec3 && pi->size % 3 == 0) {
+        shape[0] = pi->size / 3;
+        shape[1] = 3;
+        ndim = 2;
+    } else if (!strcmp(pi->kind, "texcoords") && pi->size % 2 == 0) {
+        shape[0] = pi->size / 2;
+        shape[1] = 2;
+        ndim = 2;
+    }
+    char msg[1024];
+    int rc = 0;
+    if (npy_write_floats(path, g, shape, ndim, msg, sizeof msg) != 0) {
+        fprintf(stderr, "penumbra backward: %s\n", msg);
+        rc = 1;
+    } else if (!quiet) {
+        double s2 = 0.0;
+        for (uint32_t i = 0; i < pi->size; ++i) s2 += (double)g[i] * (double)g[i];
+        printf("  %-44s %9u  |grad| %.6g\n", path, pi->size, sqrt(s2));
+    }
+    free(path);
+    return rc;
+}
+
+static int cmd_backward(int argc, char **argv)
+{
+    if (wants_help(argc, argv)) return fputs(backward_help, stdout), 0;
+    deriv_opts d;
+    common_opts o;
+    memset(&o, 0, sizeof o);
+    int rc = split_deriv("backward", argc, argv, OPT_PARAM | OPT_ADJOINT, &d);
+    if (!rc) rc = parse_common("backward", d.rest_count, d.rest, &o, 1);
+    if (!rc && !o.scene) rc = usage_error("backward", "%s", "missing SCENE");
+    if (!rc && d.adjoint && (d.loss || d.target))
+        rc = usage_error("backward", "%s", "give either --adjoint or --loss l2 --target, not both");
+    if (!rc && !d.adjoint && !d.loss && !d.target)
+        rc = usage_error("backward", "%s", "missing --adjoint ADJ or --loss l2 --target REF");
+    if (!rc && d.loss && !d.target) rc = usage_error("backward", "%s", "--loss l2 needs --target REF");
+    if (!rc && d.target && !d.loss) rc = usage_error("backward", "%s", "--target needs --loss l2");
+    if (!rc && !o.output) rc = usage_error("backward", "%s", "missing -o DIR");
+    if (rc) return free_deriv(&d), free_opts(&o), rc;
+    progress_state ps;
+    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    if (!ctx) return free_deriv(&d), free_opts(&o), 1;
+    pn_scene *sc = NULL;
+    float *adjoint = NULL, *image = NULL, *target = NULL;
+    float **grads = NULL;
+    uint32_t count = 0;
+    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    if (st != PN_OK) rc = fail(ctx, st);
+    pn_scene_info info;
+    memset(&info, 0, sizeof info);
+    if (!rc) {
+        pn_scene_get_info(sc, &info);
+        count = pn_scene_param_count(sc);
+        grads = calloc(count ? count : 1, sizeof *grads);
+        if (!grads) fprintf(stderr, "penumbra backward: out of memory\n"), rc = 1;
+    }
+    /* the parameters asked for (all by default), with their buffers */
+    for (size_t k = 0; !rc && k < d.param_count; ++k) {
+        uint32_t index;
+        pn_param_info pi;
+        rc = find_param(ctx, sc, d.params[k], &index, &pi);
+        if (!rc && !grads[index] && !(grads[index] = malloc(sizeof(float) * pi.size)))
+            fprintf(stderr, "penumbra backward: out of memory\n"), rc = 1;
+    }
+    for (uint32_t i = 0; !rc && !d.param_count && i < count; ++i) {
+        pn_param_info pi;
+        if ((st = pn_scene_param_info(sc, i, &pi)) != PN_OK) rc = fail(ctx, st);
+        else if (!(grads[i] = malloc(sizeof(float) * pi.size)))
+            fprintf(stderr, "penumbra backward: out of memory\n"), rc = 1;
+    }
+    if (!rc && d.adjoint) rc = read_film_image(ctx, "adjoint image", d.adjoint, &info, &adjoint);
+    if (!rc && d.loss) {
+        /* l2: loss = sum (I - T)^2 / N and dloss/dI = 2 (I - T) / N, N = W H 3 */
+        rc = read_film_image(ctx, "target image", d.target, &info, &target);
+        size_t n = (size_t)3 * info.width * info.height;
+        if (!rc && (!(image = malloc(sizeof(float) * n)) || !(adjoint = malloc(sizeof(float) * n))))
+            fprintf(stderr, "penumbra backward: out of memory\n"), rc = 1;
+        if (!rc) {
+            pn_render_options ro;
+            memset(&ro, 0, sizeof ro);
+            ro.spp = o.spp;
+            ro.seed = o.seed;
+            ro.has_seed = o.has_seed;
+            progress_reset(&ps);
+            if ((st = pn_render(ctx, sc, &ro, image)) != PN_OK) rc = fail(ctx, st);
+        }
+        if (!rc) {
+            double loss = 0.0, inv = 1.0 / (double)n;
+            for (size_t i = 0; i < n; ++i) {
+                double r = (double)image[i] - (double)target[i];
+                loss += r * r;
+                adjoint[i] = (float)(2.0 * r * inv);
+            }
+            loss *= inv;
+            printf("loss (l2, mean over pixels and channels) %.9g\nloss=%.9g\n", loss, loss);
+        }
+    }
+    if (!rc) {
+        pn_derivative_options dopt;
+        memset(&dopt, 0, sizeof dopt);
+        dopt.spp = o.spp;
+        dopt.seed = o.seed;
+        dopt.has_seed = o.has_seed;
+        progress_reset(&ps);
+        if ((st = pn_render_backward(ctx, sc, adjoint, &dopt, grads)) != PN_OK) rc = fail(ctx, st);
+    }
+    if (!rc) rc = make_dirs(o.output);
+    if (!rc && !o.quiet) printf("gradients in %s:\n", o.output);
+    for (uint32_t i = 0; !rc && i < count; ++i) {
+        if (!grads[i]) continue;
+        pn_param_info pi;
+        if ((st = pn_scene_param_info(sc, i, &pi)) != PN_OK) rc = fail(ctx, st);
+        else rc = write_gradient(o.output, &pi, grads[i], o.quiet);
+    }
+    if (!rc && !o.quiet) print_stats(ctx, "backward");
+    for (uint32_t i = 0; grads && i < count; ++i) free(grads[i]);
+    free(grads);
+    pn_free(target);
+    free(image);
+    if (d.adjoint) pn_free(adjoint);
+    else free(adjoint);
+    pn_scene_destroy(sc);
+    pn_context_destroy(ctx);
+    free_deriv(&d);
+    free_opts(&o);
+    return rc;
+}
+
 /* ---- main ------------------------------------------------------------------ */
 static const char main_help[] =
     "usage: penumbra COMMAND [options]\n"
     "\n"
-    "penumbra renders Mitsuba 3 XML scenes (and, in later versions, their\n"
-    "derivatives with respect to geometry and materials).\n"
+    "penumbra renders Mitsuba 3 XML scenes and their derivatives with respect\n"
+    "to geometry, materials and lights.\n"
     "\n"
     "commands:\n"
     "  render    render a scene to an image\n"
-    "  info      list what a scene contains\n"
+    "  forward   derivative image along a tangent of one parameter\n"
+    "  backward  gradients of a loss with respect to the parameters (KEY.npy files)\n"
+    "  fd        finite-difference derivative image (reference for forward)\n"
+    "  info      list what a scene contains and its parameters\n"
     "  compare   error figures between two images\n"
     "  demo      render the built-in demonstration scene\n"
     "  help      this text; 'penumbra COMMAND --help' for a command's options\n"
@@ -426,6 +986,9 @@ int main(int argc, char **argv)
     if (!strcmp(cmd, "info")) return cmd_info(argc - 2, argv + 2);
     if (!strcmp(cmd, "compare")) return cmd_compare(argc - 2, argv + 2);
     if (!strcmp(cmd, "demo")) return cmd_demo(argc - 2, argv + 2);
+    if (!strcmp(cmd, "fd")) return cmd_fd(argc - 2, argv + 2);
+    if (!strcmp(cmd, "forward")) return cmd_forward(argc - 2, argv + 2);
+    if (!strcmp(cmd, "backward")) return cmd_backward(argc - 2, argv + 2);
     if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) return fputs(main_help, stdout), 0;
     if (!strcmp(cmd, "--version")) {
         printf("penumbra %d.%d.%d\n", PN_VERSION_MAJOR, PN_VERSION_MINOR, PN_VERSION_PATCH);

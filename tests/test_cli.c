@@ -2,18 +2,24 @@
  * (malformed XML, missing files, unknown plugins, NaN vertices, degenerate
  * triangles, absurd resolutions and sample counts, bad options) gives a
  * clear message and a non-zero exit, never a crash; render, info and
- * compare work end to end. Each case runs the binary in its own process. */
+ * compare work end to end; fd is checked against exact linearity, and the
+ * derivative commands' argument errors are clear (their numbers are tested
+ * with the renderer's derivative tests). Each case runs the binary in its
+ * own process. */
 #define _POSIX_C_SOURCE 200809L
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmocka.h>
+
+#include "penumbra/penumbra.h"
 
 static char dir_[256];
 static char out_[65536];
@@ -73,13 +79,28 @@ static int teardown(void **state)
 static void help_everywhere(void **state)
 {
     (void)state;
-    const char *cmds[] = {"render", "info", "compare", "demo"};
-    for (int i = 0; i < 4; ++i) {
+    const char *cmds[] = {"render", "info", "compare", "demo", "fd", "forward", "backward"};
+    for (int i = 0; i < 7; ++i) {
         assert_int_equal(run("%s --help", cmds[i]), 0);
         assert_non_null(strstr(out_, "usage: penumbra"));
     }
     assert_int_equal(run("--help"), 0);
     assert_non_null(strstr(out_, "commands:"));
+    /* every option of the derivative commands is documented */
+    static const char *const fd_opts[] = {"--param", "--tangent", "translate:", "scale:", ".npy", "--eps",
+                                          "--output", "--png", "--spp", "--seed", "--threads", "-D", "--quiet"};
+    assert_int_equal(run("fd --help"), 0);
+    for (size_t i = 0; i < sizeof fd_opts / sizeof fd_opts[0]; ++i) assert_non_null(strstr(out_, fd_opts[i]));
+    assert_int_equal(run("forward --help"), 0);
+    for (size_t i = 0; i < sizeof fd_opts / sizeof fd_opts[0]; ++i)
+        if (strcmp(fd_opts[i], "--eps")) assert_non_null(strstr(out_, fd_opts[i]));
+    assert_non_null(strstr(out_, "--sppc"));
+    static const char *const bw_opts[] = {"--adjoint", "--loss l2", "--target", "--output DIR", "--param",
+                                          "--spp", "--seed", "--threads", "-D", "--quiet"};
+    assert_int_equal(run("backward --help"), 0);
+    for (size_t i = 0; i < sizeof bw_opts / sizeof bw_opts[0]; ++i) assert_non_null(strstr(out_, bw_opts[i]));
+    assert_int_equal(run("--help"), 0);
+    assert_non_null(strstr(out_, "backward"));
     assert_int_equal(run("frobnicate"), 2);
     assert_non_null(strstr(out_, "unknown command"));
     assert_int_equal(run(""), 2);
@@ -165,6 +186,199 @@ static void bad_options(void **state)
     assert_non_null(strstr(out_, "missing1.exr"));
 }
 
+
+/* ---- parameters and derivative commands ---------------------------------- */
+
+/* A diffuse plane lit by a point light, seen directly (max_depth 2), and a
+ * sphere with its own BSDF shadowing part of it: every pixel is linear in
+ * the plane's reflectance, and no sampling decision depends on it. */
+#define PLANE_SCENE                                                                                           \
+    "<scene version=\"3.0.0\">\n"                                                                             \
+    "  <default name=\"rho\" value=\"0.5\"/>\n"                                                               \
+    "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"2\"/></integrator>\n"                    \
+    "  <sensor type=\"perspective\">\n"                                                                       \
+    "    <transform name=\"to_world\"><lookat origin=\"0,0,3\" target=\"0,0,0\" up=\"0,1,0\"/></transform>\n" \
+    "    <film type=\"hdrfilm\"><integer name=\"width\" value=\"16\"/><integer name=\"height\" value=\"12\"/></film>\n" \
+    "    <sampler type=\"independent\"><integer name=\"sample_count\" value=\"8\"/></sampler>\n"            \
+    "  </sensor>\n"                                                                                           \
+    "  <emitter type=\"point\" id=\"lamp\"><point name=\"position\" x=\"0.5\" y=\"0.5\" z=\"2\"/>"            \
+    "<rgb name=\"intensity\" value=\"4,4,4\"/></emitter>\n"                                                   \
+    "  <shape type=\"rectangle\" id=\"floor\"><transform name=\"to_world\"><scale value=\"3\"/></transform>\n" \
+    "    <bsdf type=\"diffuse\" id=\"mat\"><rgb name=\"reflectance\" value=\"$rho\"/></bsdf></shape>\n"      \
+    "  <shape type=\"sphere\" id=\"ball\"><point name=\"center\" x=\"0\" y=\"0\" z=\"0.5\"/>"                \
+    "<float name=\"radius\" value=\"0.3\"/><bsdf type=\"diffuse\"/></shape>\n"                               \
+    "</scene>\n"
+
+/* Reads an image of the test folder (16 x 12 expected). */
+static float *read_image(const char *name)
+{
+    pn_context *ctx = NULL;
+    assert_int_equal(pn_context_create(1, &ctx), PN_OK);
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir_, name);
+    uint32_t w = 0, h = 0;
+    float *img = NULL;
+    pn_status st = pn_image_read(ctx, path, &w, &h, &img);
+    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx));
+    assert_int_equal(st, PN_OK);
+    assert_int_equal(w, 16);
+    assert_int_equal(h, 12);
+    pn_context_destroy(ctx);
+    return img;
+}
+
+static void info_lists_parameters(void **state)
+{
+    (void)state;
+    write_file("plane.xml", PLANE_SCENE);
+    assert_int_equal(run("info plane.xml"), 0);
+    /* rectangle: positions, normals, texcoords; sphere: centre, radius; two
+     * diffuse reflectances; the point light's intensity */
+    assert_non_null(strstr(out_, "parameters (8)"));
+    const char *line = strstr(out_, "floor.vertex_positions");
+    assert_non_null(line);
+    assert_true(strncmp(line + strcspn(line, "0123456789"), "12  positions", 13) == 0);
+    assert_non_null(strstr(out_, "ball.radius"));
+    assert_non_null(strstr(out_, "mat.reflectance.value"));
+    assert_non_null(strstr(out_, "bsdf_1.reflectance.value"));
+    assert_non_null(strstr(out_, "lamp.intensity.value"));
+}
+
+static void fd_is_exact_for_linear_parameter(void **state)
+{
+    (void)state;
+    write_file("plane.xml", PLANE_SCENE);
+    const char *fd = "fd plane.xml --param mat.reflectance.value --tangent 1 --seed 3 --threads 2 -q";
+    assert_int_equal(run("%s --eps 0.1 -o fd1.exr --png fd1.png", fd), 0);
+    assert_int_equal(run("%s --eps 0.01 -o fd2.npy", fd), 0);
+    assert_int_equal(run("render plane.xml -D rho=0.6 --seed 3 --threads 2 -q -o a.exr"), 0);
+    assert_int_equal(run("render plane.xml -D rho=0.4 --seed 3 --threads 2 -q -o b.exr"), 0);
+    float *f1 = read_image("fd1.exr"), *f2 = read_image("fd2.npy");
+    float *a = read_image("a.exr"), *b = read_image("b.exr");
+    int lit = 0, dark = 0;
+    for (int i = 0; i < 16 * 12 * 3; ++i) {
+        /* I is rho times a fixed sum (plus what rho does not touch), so the
+         * FD quotient does not depend on h: what separates h = 0.1 from 0.01
+         * is float rounding of I+ and I- (ulps of |I| over 8 samples and
+         * the film sums) divided by the smaller step: up to 2e-5 relative to
+         * the larger of the pixel's derivative and its value in this scene;
+         * 1e-4 leaves room. Pixels rho does not touch are exactly 0 in both. */
+        float scale = fmaxf(fabsf(f1[i]), a[i]);
+        assert_true(fabsf(f1[i] - f2[i]) <= 1e-4f * scale);
+        /* 0.5 +- 0.1 rounds to the same floats as -D rho=0.6 / 0.4, and the
+         * renders share the seed: the same images, so the same quotient up
+         * to the last rounding of the float result */
+        float want = (float)(((double)a[i] - (double)b[i]) / 0.2);
+        assert_true(fabsf(f1[i] - want) <= 1e-6f * fabsf(want));
+        if (f1[i] > 0.0f) ++lit;
+        else if (f1[i] == 0.0f) ++dark;
+    }
+    /* the test means something only if most pixels see the lit plane and
+     * some see what rho does not touch (the sphere, its shadow): exact 0 */
+    assert_true(lit > 16 * 12 * 3 / 2);
+    assert_true(lit + dark == 16 * 12 * 3);
+    assert_true(dark > 0);
+    free(f1);
+    free(f2);
+    free(a);
+    free(b);
+    assert_int_equal(run("%s --eps 0.1 -o fd1.exr --png fd1.png", "fd plane.xml --param mat.reflectance.value --tangent 1 --seed 3"), 0);
+    assert_non_null(strstr(out_, "fd1.png: diverging colour map"));
+}
+
+static void fd_argument_errors(void **state)
+{
+    (void)state;
+    write_file("plane.xml", PLANE_SCENE);
+    const char *base = "fd plane.xml --eps 0.1 -o x.exr -q";
+    assert_int_equal(run("%s --param mat.reflectance.value --tangent abc", base), 2);
+    assert_non_null(strstr(out_, "cannot parse --tangent 'abc'"));
+    assert_int_equal(run("%s --param mat.reflectance.value --tangent 1,2", base), 2);
+    assert_non_null(strstr(out_, "three finite numbers"));
+    assert_int_equal(run("%s --param mat.reflectance.value --tangent translate:1,0,0", base), 2);
+    assert_non_null(strstr(out_, "positions and points"));
+    assert_int_equal(run("%s --param floor.vertex_positions --tangent 1,0,0", base), 2);
+    assert_non_null(strstr(out_, "translate:"));
+    assert_int_equal(run("%s --param ball.center --tangent translate:1,0", base), 2);
+    assert_int_equal(run("%s --param ball.radius --tangent inf", base), 2);
+    assert_int_equal(run("%s --param mat.nothing --tangent 1", base), 1);
+    assert_non_null(strstr(out_, "no parameter 'mat.nothing'"));
+    assert_non_null(strstr(out_, "mat.reflectance.value")); /* the keys are listed */
+    assert_int_equal(run("fd plane.xml --param mat.reflectance.value --tangent 1 -o x.exr"), 2);
+    assert_non_null(strstr(out_, "--eps"));
+    assert_int_equal(run("fd plane.xml --param mat.reflectance.value --tangent 1 --eps 0 -o x.exr"), 2);
+    assert_int_equal(run("fd plane.xml --param mat.reflectance.value --eps 0.1 -o x.exr"), 2);
+    assert_non_null(strstr(out_, "--tangent"));
+    assert_int_equal(run("fd plane.xml --tangent 1 --eps 0.1 -o x.exr"), 2);
+    assert_non_null(strstr(out_, "--param"));
+    /* .npy tangents: any shape with the right count (here 1 x 4 x 3 for 4
+     * vertices), else a message with both counts */
+    pn_context *ctx = NULL;
+    assert_int_equal(pn_context_create(1, &ctx), PN_OK);
+    float t[12] = {0};
+    char path[512];
+    snprintf(path, sizeof path, "%s/t12.npy", dir_);
+    assert_int_equal(pn_image_write(ctx, path, 4, 1, 3, t), PN_OK);
+    snprintf(path, sizeof path, "%s/t6.npy", dir_);
+    assert_int_equal(pn_image_write(ctx, path, 2, 1, 3, t), PN_OK);
+    pn_context_destroy(ctx);
+    assert_int_equal(run("%s --param floor.vertex_positions --tangent t12.npy", base), 0);
+    /* a zero tangent gives a zero image */
+    float *z = read_image("x.exr");
+    for (int i = 0; i < 16 * 12 * 3; ++i) assert_true(z[i] == 0.0f);
+    free(z);
+    assert_int_equal(run("%s --param floor.vertex_positions --tangent t6.npy", base), 2);
+    assert_non_null(strstr(out_, "holds 6 values but the parameter has 12"));
+    assert_int_equal(run("%s --param floor.vertex_positions --tangent missing.npy", base), 1);
+    assert_non_null(strstr(out_, "missing.npy"));
+    write_file("junk.npy", "not an array");
+    assert_int_equal(run("%s --param floor.vertex_positions --tangent junk.npy", base), 1);
+    assert_non_null(strstr(out_, "not a .npy file"));
+    /* a step that makes the scene invalid fails cleanly */
+    assert_int_equal(run("fd plane.xml --param ball.radius --tangent -1 --eps 1 -o x.exr -q"), 1);
+    assert_non_null(strstr(out_, "radius"));
+}
+
+static void forward_backward_argument_errors(void **state)
+{
+    (void)state;
+    write_file("plane.xml", PLANE_SCENE);
+    assert_int_equal(run("forward plane.xml --param mat.reflectance.value -o d.exr"), 2);
+    assert_non_null(strstr(out_, "missing --tangent"));
+    assert_int_equal(run("forward plane.xml --tangent 1 -o d.exr"), 2);
+    assert_non_null(strstr(out_, "missing --param"));
+    assert_int_equal(run("forward plane.xml --param mat.reflectance.value --tangent 1"), 2);
+    assert_non_null(strstr(out_, "-o"));
+    assert_int_equal(run("forward plane.xml --param mat.reflectance.value --tangent x -o d.exr"), 2);
+    assert_int_equal(run("forward plane.xml --param mat.reflectance.value --tangent 1 --sppc 0 -o d.exr"), 2);
+    assert_int_equal(run("forward plane.xml --param nope --tangent 1 -o d.exr"), 1);
+    assert_non_null(strstr(out_, "no parameter 'nope'"));
+
+    assert_int_equal(run("backward plane.xml -o g"), 2);
+    assert_non_null(strstr(out_, "missing --adjoint"));
+    assert_int_equal(run("backward plane.xml --loss l2 -o g"), 2);
+    assert_non_null(strstr(out_, "--target"));
+    assert_int_equal(run("backward plane.xml --target ref.exr -o g"), 2);
+    assert_int_equal(run("backward plane.xml --loss l1 --target ref.exr -o g"), 2);
+    assert_non_null(strstr(out_, "l1"));
+    assert_int_equal(run("backward plane.xml --adjoint a.exr --loss l2 --target a.exr -o g"), 2);
+    assert_non_null(strstr(out_, "not both"));
+    assert_int_equal(run("backward plane.xml --adjoint a.exr"), 2);
+    assert_non_null(strstr(out_, "-o DIR"));
+    /* an adjoint or target of the wrong size names both sizes */
+    write_file("small.xml", SCENE_HEAD("<default name=\"res\" value=\"8\"/><default name=\"spp\" value=\"1\"/>")
+               "<emitter type=\"constant\"/></scene>\n");
+    assert_int_equal(run("render small.xml -o small.exr -q"), 0);
+    assert_int_equal(run("backward plane.xml --adjoint small.exr -o g -q"), 1);
+    assert_non_null(strstr(out_, "adjoint image 'small.exr' is 8 x 8 but the film is 16 x 12"));
+    assert_int_equal(run("backward plane.xml --loss l2 --target small.exr -o g -q"), 1);
+    assert_non_null(strstr(out_, "target image 'small.exr' is 8 x 8"));
+    assert_int_equal(run("backward plane.xml --adjoint missing.exr -o g -q"), 1);
+    assert_non_null(strstr(out_, "missing.exr"));
+    assert_int_equal(run("backward plane.xml --adjoint small.exr --param nope -o g -q"), 1);
+    assert_non_null(strstr(out_, "no parameter 'nope'"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -172,6 +386,10 @@ int main(void)
         cmocka_unit_test(render_info_compare),
         cmocka_unit_test(bad_scenes),
         cmocka_unit_test(bad_options),
+        cmocka_unit_test(info_lists_parameters),
+        cmocka_unit_test(fd_is_exact_for_linear_parameter),
+        cmocka_unit_test(fd_argument_errors),
+        cmocka_unit_test(forward_backward_argument_errors),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
