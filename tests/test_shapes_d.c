@@ -11,7 +11,9 @@
  * sphere_intersect, mesh_compute_vertex_normals) at the base point and at
  * every perturbed point. Differencing the double reference then has an error
  * far below float precision, so the tolerance on the float tangent is set by
- * the tangent's own float rounding, not by the difference quotient. */
+ * the tangent's own float rounding, not by the difference quotient. The
+ * tangents are also compared, at a tolerance set by float rounding of the
+ * difference quotient, with differences of the float primal itself. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -50,12 +52,23 @@ static dv rand_unit(rng *r)
     }
 }
 
-/* Finite-difference step for the double references: their outputs are
- * O(1) with derivatives up to O(10) for the inputs drawn here. Measured
- * against h = 1e-4 and 1e-6, h = 1e-5 changes the differences by < 1e-9,
- * i.e. truncation (h^2) and rounding (1e-16/h) are both far below the
- * float tolerances used below. */
+/* Finite-difference step for the double references: truncation ~h^2 f3/6
+ * (f3 the third derivative) and rounding ~1e-16/h. Measured over h = 1e-4,
+ * 1e-5, 1e-6, 1e-7: the worst tangent-vs-difference errors are the same
+ * (1.3e-6 meshes, 1.5e-6 spheres, 3.3e-7 normals) for h <= 1e-5, i.e. set by
+ * the float tangent, while at 1e-4 the sphere's truncation shows (1.9e-5). */
 #define FD_H 1e-5
+
+/* The same tangents are also compared with central differences of the
+ * float primal itself, whose outputs carry ~1e-7 rounding: the difference
+ * quotient then errs by ~1e-7/h from rounding plus ~h^2 f3/6 from
+ * truncation. Measured worst errors (meshes / spheres / normals) for h =
+ * 3e-4: 5.2e-4 / 1.2e-3 / 5.2e-4, 5e-4: 2.6e-4 / 6.2e-4 / 2.0e-4,
+ * 1e-3: 2.7e-4 / 1.9e-3 / 1.4e-4, 4e-3: 3.7e-3 / 3.2e-2 / 3.2e-5 (the
+ * sphere's uv has the largest third derivatives). FD_HF = 5e-4 and a
+ * tolerance 5x the worst; a wrong term errs by O(0.1..1). */
+#define FD_HF 5e-4
+#define FD_TOL_F 3e-3
 
 /* ---- meshes -----------------------------------------------------------
  * Five vertices, two faces; the second face uses vertices 4, 3, 1 so that a
@@ -186,21 +199,33 @@ static void pack_tangent(const hit_tangent *ht, double *y)
     memcpy(y, out, sizeof out);
 }
 
-/* The float primal at x agrees with the reference (so the reference's
- * differences are the primal's). Outputs are O(1); float rounding of the
- * inputs and of the interpolation and normalisation stays below 2e-6
- * (measured max 6e-7), so 5e-6 separates a real disagreement. */
-static void check_mesh_primal(const mesh_cfg *c, const double *x, const double *yref)
+/* The float primal at x: shape_fill_hit at the reference's t and
+ * barycentrics (the tracer's job, done here by Moller-Trumbore in double). */
+static void primal_mesh_hit(const mesh_cfg *c, const double *x, double *yf)
 {
+    double yref[NY];
+    ref_mesh_hit(c, x, yref);
     fmesh m;
     fmesh_build(&m, c, x);
     surface_hit h;
     shape_fill_hit(&m.sh, 0, to_f(dv_at(x + X_O, 0)), to_f(dv_at(x + X_D, 0)), (float)yref[0], c->prim,
                    v2((float)yref[1], (float)yref[2]), &h);
-    double yf[NY] = {h.t, h.bary.x, h.bary.y, h.p.x, h.p.y, h.p.z, h.ng.x, h.ng.y,
-                     h.ng.z, h.ns.x, h.ns.y, h.ns.z, h.uv.x, h.uv.y};
-    for (int k = 0; k < NY; ++k) assert_true(fabs(yf[k] - yref[k]) < 5e-6 * (1.0 + fabs(yref[k])));
+    double out[NY] = {h.t,    h.bary.x, h.bary.y, h.p.x,  h.p.y,  h.p.z,  h.ng.x,
+                      h.ng.y, h.ng.z,   h.ns.x,   h.ns.y, h.ns.z, h.uv.x, h.uv.y};
+    memcpy(yf, out, sizeof out);
     fmesh_free(&m);
+}
+
+/* The float primal at x agrees with the reference (so the reference's
+ * differences are the primal's). Outputs are O(1); float rounding of the
+ * inputs and of the interpolation and normalisation stays near 1e-7
+ * (measured max 4e-7 relative to 1 + |y|), so 5e-6 separates a real
+ * disagreement. */
+static void check_mesh_primal(const mesh_cfg *c, const double *x, const double *yref)
+{
+    double yf[NY];
+    primal_mesh_hit(c, x, yf);
+    for (int k = 0; k < NY; ++k) assert_true(fabs(yf[k] - yref[k]) < 5e-6 * (1.0 + fabs(yref[k])));
 }
 
 /* A random mesh with a ray that hits face c->prim well inside (every
@@ -282,14 +307,14 @@ static mesh_cfg cfg_for(int trial)
 /* Tangent vs central differences of the reference, 240 random cases over
  * every configuration. Tolerance: the float tangent rounds each of its O(10)
  * operations at 6e-8 relative and the inputs are conditioned as above
- * (1/(d.N) <= ~10); measured worst error 3e-6 relative to (1 + |fd|), so
- * 5e-5 leaves a 10x margin while an error in any term (typically O(0.1..1))
+ * (1/(d.N) <= ~10); measured worst error 1.3e-6 relative to (1 + |fd|), so
+ * 5e-5 leaves a 40x margin while an error in any term (typically O(0.1..1))
  * is caught. */
 static void mesh_tangent_vs_fd(void **state)
 {
     (void)state;
     rng r = rng_make(11, 0, 0, 0);
-    double worst = 0.0;
+    double worst = 0.0, worst_f = 0.0;
     for (int trial = 0; trial < 240; ++trial) {
         mesh_cfg c = cfg_for(trial);
         double x[NX], v[NX], xp[NX], xm[NX], yp[NY], ym[NY], y0[NY], yt[NY];
@@ -316,14 +341,27 @@ static void mesh_tangent_vs_fd(void **state)
                 fail_msg("trial %d (vn %d flip %d tc %d fn %d prim %u) %s: tangent %.8g fd %.8g", trial, c.vn, c.flip,
                          c.has_tc, c.face_normals, c.prim, Y_NAMES[k], yt[k], fd);
         }
+        double yfp[NY], yfm[NY];
+        for (int i = 0; i < NX; ++i) {
+            xp[i] = x[i] + FD_HF * v[i];
+            xm[i] = x[i] - FD_HF * v[i];
+        }
+        primal_mesh_hit(&c, xp, yfp);
+        primal_mesh_hit(&c, xm, yfm);
+        for (int k = 0; k < NY; ++k) {
+            double fd = (yfp[k] - yfm[k]) / (2.0 * FD_HF);
+            double e = fabs(yt[k] - fd) / (1.0 + fabs(fd));
+            if (e > worst_f) worst_f = e;
+            if (e > FD_TOL_F) fail_msg("trial %d %s: tangent %.8g float fd %.8g", trial, Y_NAMES[k], yt[k], fd);
+        }
     }
-    print_message("mesh hit tangent: worst error %.3g\n", worst);
+    print_message("mesh hit tangent: worst error %.3g (float primal fd %.3g)\n", worst, worst_f);
 }
 
 /* <a, J v> through shape_hit_tangent equals <J^T a, v> through d_shape_hit.
  * Both sides are sums of ~50 float products of O(1) terms computed in
  * different orders; relative to the sum of the absolute terms their
- * difference is a few float ulps (measured max 4e-7), so 1e-5 relative. */
+ * difference is a few float ulps (measured max 9e-8), so 1e-5 relative. */
 static void mesh_adjoint_identity(void **state)
 {
     (void)state;
@@ -491,15 +529,23 @@ static void fsphere_build(fsphere *s, bool flip, const double *x)
     shape_fill_hit(&s->sh, 0, s->o, s->d, t, 0, v2(0.0f, 0.0f), &s->h);
 }
 
-/* Float primal vs the double reference: t has a relative error of a few
- * float ulps times the conditioning of the root (|l.d| >= 0.3 here); the
- * rest are O(1) values with errors ~1e-7 (measured max 8e-7), so 5e-6. */
-static void check_sphere_primal(bool flip, const double *x, const double *yref)
+static void primal_sphere_hit(bool flip, const double *x, double *yf)
 {
     fsphere s;
     fsphere_build(&s, flip, x);
-    double yf[S_NY] = {s.h.t,    s.h.p.x,  s.h.p.y,  s.h.p.z,  s.h.ng.x, s.h.ng.y,
-                       s.h.ng.z, s.h.ns.x, s.h.ns.y, s.h.ns.z, s.h.uv.x, s.h.uv.y};
+    double out[S_NY] = {s.h.t,    s.h.p.x,  s.h.p.y,  s.h.p.z,  s.h.ng.x, s.h.ng.y,
+                        s.h.ng.z, s.h.ns.x, s.h.ns.y, s.h.ns.z, s.h.uv.x, s.h.uv.y};
+    memcpy(yf, out, sizeof out);
+}
+
+/* Float primal vs the double reference: t has a relative error of a few
+ * float ulps times the conditioning of the root (|l.d| >= 0.3 here); the
+ * rest are O(1) values with errors ~1e-7 (measured max 7e-7 relative to
+ * 1 + |y|), so 5e-6. */
+static void check_sphere_primal(bool flip, const double *x, const double *yref)
+{
+    double yf[S_NY];
+    primal_sphere_hit(flip, x, yf);
     for (int k = 0; k < S_NY; ++k) assert_true(fabs(yf[k] - yref[k]) < 5e-6 * (1.0 + fabs(yref[k])));
 }
 
@@ -540,13 +586,13 @@ static void sphere_tangent(bool flip, const double *x, const double *v, hit_tang
 }
 
 /* Tangent vs central differences of the reference over 300 cases.
- * Tolerance as for meshes: measured worst 2e-6 relative to (1 + |fd|)
+ * Tolerance as for meshes: measured worst 1.5e-6 relative to (1 + |fd|)
  * (the float t feeds every output), 5e-5 leaves a margin. */
 static void sphere_tangent_vs_fd(void **state)
 {
     (void)state;
     rng r = rng_make(21, 0, 0, 0);
-    double worst = 0.0;
+    double worst = 0.0, worst_f = 0.0;
     for (int trial = 0; trial < 300; ++trial) {
         bool flip = trial % 2 == 1;
         double x[S_NX], v[S_NX], xp[S_NX], xm[S_NX], y0[S_NY], yp[S_NY], ym[S_NY];
@@ -573,11 +619,25 @@ static void sphere_tangent_vs_fd(void **state)
             if (e > worst) worst = e;
             if (e > 5e-5) fail_msg("trial %d %s: tangent %.8g fd %.8g", trial, S_NAMES[k], yt[k], fd);
         }
+        double yfp[S_NY], yfm[S_NY];
+        for (int i = 0; i < S_NX; ++i) {
+            xp[i] = x[i] + FD_HF * v[i];
+            xm[i] = x[i] - FD_HF * v[i];
+        }
+        primal_sphere_hit(flip, xp, yfp);
+        primal_sphere_hit(flip, xm, yfm);
+        for (int k = 0; k < S_NY; ++k) {
+            double fd = (yfp[k] - yfm[k]) / (2.0 * FD_HF);
+            double e = fabs(yt[k] - fd) / (1.0 + fabs(fd));
+            if (e > worst_f) worst_f = e;
+            if (e > FD_TOL_F) fail_msg("trial %d %s: tangent %.8g float fd %.8g", trial, S_NAMES[k], yt[k], fd);
+        }
     }
-    print_message("sphere hit tangent: worst error %.3g\n", worst);
+    print_message("sphere hit tangent: worst error %.3g (float primal fd %.3g)\n", worst, worst_f);
 }
 
-/* Adjoint identity for spheres (tolerance as for meshes). */
+/* Adjoint identity for spheres (tolerance as for meshes; measured max
+ * relative difference 7e-8). */
 static void sphere_adjoint_identity(void **state)
 {
     (void)state;
@@ -697,13 +757,13 @@ static void octa_shape(shape *sh, float *pos, uint32_t *faces, const double *x)
 
 /* Tangent vs central differences of the double reference (itself checked
  * against mesh_compute_vertex_normals to 2e-6: float acos and normalisation
- * at 1e-7, measured max 5e-7), 100 random meshes and tangents. Measured worst
- * tangent error 1e-6 relative to (1 + |fd|); tolerance 2e-5. */
+ * at 1e-7, measured max 2.8e-7), 100 random meshes and tangents. Measured
+ * worst tangent error 3.3e-7 relative to (1 + |fd|); tolerance 1e-5. */
 static void derived_normals_vs_fd(void **state)
 {
     (void)state;
     rng r = rng_make(31, 0, 0, 0);
-    double worst = 0.0;
+    double worst = 0.0, worst_f = 0.0;
     for (int trial = 0; trial < 100; ++trial) {
         double x[18], v[18], xp[18], xm[18], np[18], nm[18], n0[18];
         for (int i = 0; i < 18; ++i) x[i] = OCTA_P[i] + urand(&r, -0.25, 0.25);
@@ -729,15 +789,29 @@ static void derived_normals_vs_fd(void **state)
             double fd = (np[i] - nm[i]) / (2.0 * FD_H);
             double e = fabs((double)nd[i] - fd) / (1.0 + fabs(fd));
             if (e > worst) worst = e;
-            if (e > 2e-5) fail_msg("trial %d component %d: tangent %.8g fd %.8g", trial, i, (double)nd[i], fd);
+            if (e > 1e-5) fail_msg("trial %d component %d: tangent %.8g fd %.8g", trial, i, (double)nd[i], fd);
+        }
+        float fp[18], fm[18];
+        for (int side = 0; side < 2; ++side) {
+            for (int i = 0; i < 18; ++i) xp[i] = x[i] + (side == 0 ? FD_HF : -FD_HF) * v[i];
+            octa_shape(&sh, pos, faces, xp);
+            assert_true(mesh_compute_vertex_normals(&sh));
+            memcpy(side == 0 ? fp : fm, sh.derived_normals, sizeof fp);
+            free(sh.derived_normals);
+        }
+        for (int i = 0; i < 18; ++i) {
+            double fd = ((double)fp[i] - (double)fm[i]) / (2.0 * FD_HF);
+            double e = fabs((double)nd[i] - fd) / (1.0 + fabs(fd));
+            if (e > worst_f) worst_f = e;
+            if (e > FD_TOL_F) fail_msg("trial %d component %d: tangent %.8g float fd %.8g", trial, i, (double)nd[i], fd);
         }
     }
-    print_message("derived normals tangent: worst error %.3g\n", worst);
+    print_message("derived normals tangent: worst error %.3g (float primal fd %.3g)\n", worst, worst_f);
 }
 
 /* <n_bar, N' v> = <d_mesh_derived_normals(n_bar), v>, and the adjoint
  * accumulates: calling it twice doubles the result. Sums of ~20 float
- * products; measured max relative difference 2e-7, tolerance 1e-5. */
+ * products; measured max relative difference 8e-8, tolerance 1e-5. */
 static void derived_normals_adjoint(void **state)
 {
     (void)state;
@@ -775,8 +849,8 @@ static void derived_normals_adjoint(void **state)
  * through the derived normals' tangent (covered per case in
  * mesh_tangent_vs_fd with vn = derived), and in reverse d_shape_hit's normal
  * gradient pushed through d_mesh_derived_normals to positions, which must
- * equal the positions' part of <a, J v>. Tolerance as for the other
- * adjoint identities. */
+ * equal <a, J v> for a tangent that moves only positions. Tolerance as for
+ * the other adjoint identities (measured max 3e-7). */
 static void derived_normals_chain(void **state)
 {
     (void)state;

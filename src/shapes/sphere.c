@@ -100,12 +100,13 @@ void sphere_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, v
     memset(out, 0, sizeof *out);
     vec3 l = hit_offset(sh, h, o, d);
     float ld = v3_dot(l, d);
-    if (!(sh->radius > 0.0f) || ld == 0.0f || v3_is_zero(l)) return;
+    float inv_ld = 1.0f / ld; /* infinite for ld = 0 or a denormal ld */
+    if (!(sh->radius > 0.0f) || !isfinite(inv_ld) || v3_is_zero(l)) return;
     vec3 c_dot = st ? st->center : v3s(0.0f);
     float r_dot = st ? st->radius : 0.0f;
     float s = sh->flip_normals ? -1.0f : 1.0f;
     vec3 y = v3_sub(v3_fma(o_dot, d_dot, h->t), c_dot);
-    out->t = (r_dot - v3_dot(l, y)) / ld;
+    out->t = (r_dot - v3_dot(l, y)) * inv_ld;
     vec3 w = v3_fma(y, d, out->t);
     out->p = v3_add(c_dot, w);
     vec3 l_dot = v3_scale(v3_fma(w, l, -v3_dot(l, w)), 1.0f / sh->radius);
@@ -126,7 +127,8 @@ void d_sphere_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const h
 {
     vec3 l = hit_offset(sh, h, o, d);
     float ld = v3_dot(l, d);
-    if (!(sh->radius > 0.0f) || ld == 0.0f || v3_is_zero(l)) return;
+    float inv_ld = 1.0f / ld; /* infinite for ld = 0 or a denormal ld */
+    if (!(sh->radius > 0.0f) || !isfinite(inv_ld) || v3_is_zero(l)) return;
     float s = sh->flip_normals ? -1.0f : 1.0f;
     vec3 l_bar = v3_scale(v3_add(adj->ng, adj->ns), s);
     float rho2 = l.x * l.x + l.y * l.y;
@@ -138,7 +140,7 @@ void d_sphere_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const h
     }
     vec3 w_bar = v3_add(adj->p, v3_scale(v3_fma(l_bar, l, -v3_dot(l, l_bar)), 1.0f / sh->radius));
     float t_bar = v3_dot(w_bar, d);
-    vec3 y_bar = v3_fma(w_bar, l, -t_bar / ld);
+    vec3 y_bar = v3_fma(w_bar, l, -t_bar * inv_ld);
     if (o_bar) *o_bar = v3_add(*o_bar, y_bar);
     if (d_bar) *d_bar = v3_fma(*d_bar, y_bar, h->t);
     if (!g) return;
@@ -149,5 +151,5 @@ void d_sphere_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const h
         g->center[1] += cb.y;
         g->center[2] += cb.z;
     }
-    if (g->radius) g->radius[0] += t_bar / ld;
+    if (g->radius) g->radius[0] += t_bar * inv_ld;
 }
