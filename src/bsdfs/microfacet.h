@@ -156,10 +156,13 @@ static inline float microfacet_G1(const microfacet *d, vec3 v, vec3 m)
 /* G1(v, m) (returned) and its partials with respect to v.z (sin^2 =
  * 1 - z^2 moving with it; m only enters through the side test) and alpha.
  *   GGX: G1 = 2 / (1 + r), r = sqrt(1 + s), s = alpha^2 (1 - z^2) / z^2:
- *        dG1/ds = -G1^2 / (4 r), ds/dz = -2 alpha^2 / z^3, ds/dalpha = 2 s / alpha.
+ *        dG1/ds = -G1^2 / (4 r), ds/dz = -2 s / (z sin^2), ds/dalpha = 2 s / alpha,
+ *        evaluated as (G1/z) (G1 s/r) / (2 sin^2), which stays finite at
+ *        grazing z (G1 ~ z, s/r ~ 1/z).
  *   Beckmann: G1 = 1 / (1 + Lambda(a)), a = |z| / (alpha sqrt(1 - z^2)):
  *        dLambda/da = -exp(-a^2) / (2 sqrt(pi) a^2), dG1/dLambda = -G1^2,
- *        da/dz = a / (z (1 - z^2)), da/dalpha = -a / alpha.
+ *        da/dz = a / (z sin^2), da/dalpha = -a / alpha; (G1/a)^2 stays
+ *        finite as a -> 0.
  * Zero where the primal is constant (cut-offs, normal incidence). */
 static inline float d_microfacet_G1(const microfacet *d, vec3 v, vec3 m, float *d_z, float *d_alpha)
 {
@@ -173,9 +176,10 @@ static inline float d_microfacet_G1(const microfacet *d, vec3 v, vec3 m, float *
     case MICROFACET_GGX: {
         float s = xy / z2, r = sqrtf(1.0f + s);
         float g = 2.0f / (1.0f + r);
-        float dg_ds = -g * g / (4.0f * r);
-        *d_z = dg_ds * (-2.0f * d->alpha * d->alpha / (z2 * v.z));
-        *d_alpha = dg_ds * 2.0f * s / d->alpha;
+        if (!(g > 0.0f)) return g;
+        float gsr = g * (s / r);
+        *d_z = (g / v.z) * gsr / (2.0f * sin2);
+        *d_alpha = -g * gsr / (2.0f * d->alpha);
         return g;
     }
     case MICROFACET_BECKMANN: {
@@ -183,12 +187,69 @@ static inline float d_microfacet_G1(const microfacet *d, vec3 v, vec3 m, float *
         if (a >= 4.5f) return 1.0f;
         float ea = expf(-a * a);
         float lambda = 0.5f * (ea / (a * 1.77245385f) - erfcf(a));
-        if (!(lambda > 0.0f)) return 1.0f;
-        float g = 1.0f / (1.0f + lambda);
-        float dg_da = g * g * ea / (2.0f * 1.77245385f * a * a); /* -G1^2 dLambda/da */
-        *d_z = dg_da * a / (v.z * sin2);
+        float g = 1.0f / (1.0f + fmaxf(lambda, 0.0f));
+        if (!(lambda > 0.0f)) return g;
+        float ga = g / a;
+        float dg_da = ga * ga * ea / (2.0f * 1.77245385f); /* -G1^2 dLambda/da */
+        *d_z = dg_da * (v.z > 0.0f ? 1.0f : -1.0f) / (sqrtf(xy) * sin2); /* a / z = sign / sqrt(xy) */
         *d_alpha = -dg_da * a / d->alpha;
         return g;
+    }
+    }
+    return 0.0f;
+}
+
+/* G1(v, m) / |v.z| (returned) and its partials in v.z and alpha, for the
+ * 1/|cos_i| of a microfacet BSDF: both factors blow up at grazing z while
+ * their product does not, so it is differentiated as one function.
+ *   GGX: G1/|z| = 2 / (|z| + q), q = sqrt(z^2 + alpha^2 sin^2):
+ *        d/dz = -2 (sign z + z (1 - alpha^2) / q) / (|z| + q)^2,
+ *        d/dalpha = -2 alpha sin^2 / (q (|z| + q)^2).
+ *   Beckmann: G1/|z| = 1/N, N = |z| (1 + Lambda)
+ *        = |z| + alpha sin exp(-a^2) / (2 sqrt(pi)) - |z| erfc(a) / 2
+ *        (with alpha sin a = |z|), so
+ *        dN/dz = sign z (1 - erfc(a)/2) - alpha z exp(-a^2) / (2 sqrt(pi) sin),
+ *        dN/dalpha = sin exp(-a^2) / (2 sqrt(pi)), and d(1/N) = -dN / N^2.
+ * Where the primal's G1 is 1 (cut-offs): 1/|z|, d/dz = -sign z / z^2. */
+static inline float d_microfacet_G1_over_cos(const microfacet *d, vec3 v, vec3 m, float *d_z, float *d_alpha)
+{
+    *d_z = *d_alpha = 0.0f;
+    if (v3_dot(v, m) * v.z <= 0.0f) return 0.0f;
+    float az = fabsf(v.z), sgn = v.z > 0.0f ? 1.0f : -1.0f;
+    float sin2 = v.x * v.x + v.y * v.y;
+    float al = d->alpha;
+    float xy = al * al * sin2;
+    bool one = xy == 0.0f;
+    float a = 0.0f, ea = 0.0f, lambda = 0.0f;
+    if (!one && d->kind == MICROFACET_BECKMANN) {
+        a = az / sqrtf(xy);
+        if (a >= 4.5f) {
+            one = true;
+        } else {
+            ea = expf(-a * a);
+            lambda = 0.5f * (ea / (a * 1.77245385f) - erfcf(a));
+            one = !(lambda > 0.0f);
+        }
+    }
+    if (one) {
+        *d_z = -sgn / (az * az);
+        return 1.0f / az;
+    }
+    switch (d->kind) {
+    case MICROFACET_GGX: {
+        float q = sqrtf(v.z * v.z + xy), n = az + q;
+        *d_z = -2.0f * (sgn + v.z * (1.0f - al * al) / q) / (n * n);
+        *d_alpha = -2.0f * al * sin2 / (q * n * n);
+        return 2.0f / n;
+    }
+    case MICROFACET_BECKMANN: {
+        float sn = sqrtf(sin2);
+        float N = az * (1.0f + lambda);
+        float dN_dz = sgn * (1.0f - 0.5f * erfcf(a)) - al * v.z * ea / (2.0f * 1.77245385f * sn);
+        float dN_da = sn * ea / (2.0f * 1.77245385f);
+        *d_z = -dN_dz / (N * N);
+        *d_alpha = -dN_da / (N * N);
+        return 1.0f / N;
     }
     }
     return 0.0f;
@@ -213,7 +274,8 @@ static inline float microfacet_G(const microfacet *d, vec3 wi, vec3 wo, vec3 m)
  *   d(wi.m)/dcos_io = eta^2 wo.m / len^2,   d(wo.m)/dcos_io = wi.m / len^2,
  * and wi.m + eta wo.m = sigma len, so for refraction
  *   dW/dcos_io = (sign(wi.m wo.m) (eta^2 (wo.m)^2 + (wi.m)^2) / den^2 - 2 eta W) / den^2.
- * The G1 side tests are locally constant. dot_im_cos_io returns
+ * G1(wi) / |cos_i| is one factor (d_microfacet_G1_over_cos), finite at
+ * grazing incidence. The G1 side tests are locally constant. dot_im_cos_io returns
  * d(wi.m)/dcos_io for the caller's Fresnel term. All zero where g is. */
 typedef struct microfacet_lobe_d {
     float value;
@@ -226,12 +288,12 @@ static inline microfacet_lobe_d d_microfacet_lobe(const microfacet *d, vec3 wi, 
 {
     microfacet_lobe_d r;
     r.value = r.cos_i = r.cos_o = r.cos_io = r.alpha = r.dot_im_cos_io = 0.0f;
-    float dD_dz, dD_da, dGi_dz, dGi_da, dGo_dz, dGo_da;
+    float dD_dz, dD_da, dgi_dz, dgi_da, dGo_dz, dGo_da;
     float D = d_microfacet_D(d, m, &dD_dz, &dD_da);
-    float Gi = d_microfacet_G1(d, wi, m, &dGi_dz, &dGi_da);
+    float gi = d_microfacet_G1_over_cos(d, wi, m, &dgi_dz, &dgi_da); /* G1(wi) / |cos_i| */
     float Go = d_microfacet_G1(d, wo, m, &dGo_dz, &dGo_da);
     float lsq = len * len;
-    if (D == 0.0f || Gi == 0.0f || Go == 0.0f || !(lsq > 0.0f) || wi.z == 0.0f) return r;
+    if (D == 0.0f || gi == 0.0f || Go == 0.0f || !(lsq > 0.0f)) return r;
     float im = v3_dot(wi, m), om = v3_dot(wo, m);
     float W = 0.25f, dW = 0.0f;
     if (!reflect) {
@@ -242,14 +304,12 @@ static inline microfacet_lobe_d d_microfacet_lobe(const microfacet *d, vec3 wi, 
         float sgn = p > 0.0f ? 1.0f : (p < 0.0f ? -1.0f : 0.0f);
         dW = (sgn * (eta * eta * om * om + im * im) / den2 - 2.0f * eta * W) / den2;
     }
-    float inv_ci = 1.0f / fabsf(wi.z), sgn_i = wi.z > 0.0f ? 1.0f : -1.0f;
-    float G = Gi * Go;
-    r.value = D * G * W * inv_ci;
+    r.value = D * gi * Go * W;
     float dz_di = sigma / len, dz_do = sigma * eta / len, dz_dio = -m.z * eta / lsq;
-    r.cos_i = (dD_dz * dz_di * G + D * dGi_dz * Go) * W * inv_ci - r.value * sgn_i * inv_ci;
-    r.cos_o = (dD_dz * dz_do * G + D * Gi * dGo_dz) * W * inv_ci;
-    r.cos_io = (dD_dz * dz_dio * W + D * dW) * G * inv_ci;
-    r.alpha = (dD_da * G + D * (dGi_da * Go + Gi * dGo_da)) * W * inv_ci;
+    r.cos_i = (dD_dz * dz_di * gi + D * dgi_dz) * Go * W;
+    r.cos_o = (dD_dz * dz_do * Go + D * dGo_dz) * gi * W;
+    r.cos_io = (dD_dz * dz_dio * W + D * dW) * gi * Go;
+    r.alpha = (dD_da * gi * Go + D * (dgi_da * Go + gi * dGo_da)) * W;
     r.dot_im_cos_io = eta * eta * om / lsq;
     return r;
 }
