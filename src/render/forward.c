@@ -29,7 +29,8 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
             /* smooth normals computed from the positions move with them */
             f->normals_dot = malloc(sizeof(float) * 3u * sh->vertex_count);
             if (!f->normals_dot) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for tangents");
-            mesh_derived_normals_tangent(sh, tangent, f->normals_dot);
+            if (!mesh_derived_normals_tangent(sh, tangent, f->normals_dot))
+                return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for normal tangents");
             st->normals = f->normals_dot;
         }
         break;

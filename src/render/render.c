@@ -393,7 +393,10 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
         float *nb = j.workers[0].derived_bar[si];
         for (uint32_t i = 1; i < j.items; ++i)
             for (size_t e = 0; e < (size_t)sh->vertex_count * 3u; ++e) nb[e] += j.workers[i].derived_bar[si][e];
-        d_mesh_derived_normals(sh, nb, grads[pk]);
+        if (!d_mesh_derived_normals(sh, nb, grads[pk])) {
+            st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory converting normal gradients");
+            goto done;
+        }
     }
     for (uint32_t k = 0; k < tab->count; ++k) {
         if (!grads[k]) continue;
