@@ -1,0 +1,409 @@
+/* The continuous derivative term against central finite differences of the
+ * primal renderer with common random numbers, on scenes that isolate it (no
+ * silhouette, shadow or light edge moves, so the boundary terms vanish), and
+ * reverse mode against forward mode for the same samples:
+ * <adjoint, J t> = <J^T adjoint, t>. Tolerances were set by measuring each
+ * case over several seeds (the spread is given beside each) and leave a
+ * margin of 2-3x. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "penumbra/penumbra.h"
+
+static pn_context *ctx_;
+static char dir_[64];
+
+static double sqr_d(double x) { return x * x; }
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(dir_, sizeof dir_, "/tmp/pn_deriv_XXXXXX");
+    if (!mkdtemp(dir_)) return -1;
+    if (pn_context_create(2, &ctx_) != PN_OK) return -1;
+    /* a smooth texture and a smooth environment map */
+    enum { W = 64, H = 32 };
+    static float tex[W * H * 3];
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            double u = (x + 0.5) / W, v = (y + 0.5) / H, pi2 = 6.283185307179586;
+            float *p = tex + 3 * (y * W + x);
+            p[0] = (float)(0.5 + 0.3 * sin(pi2 * u));
+            p[1] = (float)(0.4 + 0.2 * cos(pi2 * v));
+            p[2] = (float)(0.3 + 0.2 * sin(pi2 * (u + v)));
+        }
+    char path[128];
+    snprintf(path, sizeof path, "%s/tex.exr", dir_);
+    if (pn_image_write(ctx_, path, W, H, 3, tex) != PN_OK) return -1;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            double u = (x + 0.5) / W, v = (y + 0.5) / H, pi2 = 6.283185307179586;
+            float *p = tex + 3 * (y * W + x);
+            p[0] = (float)(1.0 + 0.8 * sin(pi2 * u) * sin(0.5 * pi2 * v));
+            p[1] = (float)(1.0 + 0.5 * cos(pi2 * u));
+            p[2] = (float)(0.8 + 0.6 * cos(0.5 * pi2 * v));
+        }
+    snprintf(path, sizeof path, "%s/env.exr", dir_);
+    return pn_image_write(ctx_, path, W, H, 3, tex) == PN_OK ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    pn_context_destroy(ctx_);
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir_);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+typedef enum tangent_kind { TAN_CONST, TAN_VEC, TAN_SCALE } tangent_kind;
+
+typedef struct check {
+    double sum_rel;     /* |sum(fwd) - sum(fd)| / |sum(fd)| */
+    double block_rmse;  /* relative RMSE of 4x4 block averages */
+    double adj_rel;     /* |<a, J t> - <J^T a, t>| / |<a, J t>| */
+    double fd_sum;
+} check;
+
+/* Loads xml, differentiates parameter `key` along a tangent (TAN_CONST:
+ * every component 1; TAN_VEC: every 3-vector = v; TAN_SCALE: scaling about
+ * the centroid), and compares forward mode with central differences (step
+ * h, same seed) and with reverse mode. */
+static check run_check(const char *xml, const char *key, tangent_kind tk, const float *v, float h, uint32_t spp)
+{
+    check out;
+    memset(&out, 0, sizeof out);
+    pn_scene *sc = NULL;
+    pn_status st = pn_scene_load_string(ctx_, xml, dir_, NULL, 0, &sc);
+    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx_));
+    assert_int_equal(st, PN_OK);
+    uint32_t idx;
+    assert_int_equal(pn_scene_param_find(sc, key, &idx), PN_OK);
+    pn_param_info pi;
+    assert_int_equal(pn_scene_param_info(sc, idx, &pi), PN_OK);
+    pn_scene_info info;
+    pn_scene_get_info(sc, &info);
+    uint32_t w = info.width, hh = info.height;
+    size_t n = (size_t)w * hh * 3u;
+    float *p0 = malloc(sizeof(float) * pi.size), *p = malloc(sizeof(float) * pi.size), *t = malloc(sizeof(float) * pi.size);
+    float *fw = malloc(sizeof(float) * n), *ip = malloc(sizeof(float) * n), *im = malloc(sizeof(float) * n),
+          *adj = malloc(sizeof(float) * n);
+    assert_int_equal(pn_scene_param_get(sc, idx, p0), PN_OK);
+    double c[3] = {0, 0, 0};
+    for (uint32_t i = 0; i < pi.size; ++i) c[i % 3] += 3.0 * (double)p0[i] / (double)pi.size;
+    for (uint32_t i = 0; i < pi.size; ++i) {
+        switch (tk) {
+        case TAN_CONST: t[i] = 1.0f; break;
+        case TAN_VEC: t[i] = v[i % 3]; break;
+        case TAN_SCALE: t[i] = (float)((double)p0[i] - c[i % 3]); break;
+        }
+    }
+    pn_derivative_options o;
+    memset(&o, 0, sizeof o);
+    o.spp = spp;
+    o.has_seed = 1;
+    o.seed = 11;
+    assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, fw), PN_OK);
+    pn_render_stats rs;
+    pn_context_render_stats(ctx_, &rs);
+    assert_int_equal(rs.nonfinite, 0);
+    pn_render_options ro;
+    memset(&ro, 0, sizeof ro);
+    ro.spp = spp;
+    ro.has_seed = 1;
+    ro.seed = 11;
+    for (int sgn = -1; sgn <= 1; sgn += 2) {
+        for (uint32_t i = 0; i < pi.size; ++i) p[i] = p0[i] + (float)sgn * h * t[i];
+        assert_int_equal(pn_scene_param_set(sc, idx, p), PN_OK);
+        assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
+        assert_int_equal(pn_render(ctx_, sc, &ro, sgn < 0 ? im : ip), PN_OK);
+    }
+    assert_int_equal(pn_scene_param_set(sc, idx, p0), PN_OK);
+    assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
+    double sf = 0.0, sd = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+        sf += (double)fw[i];
+        sd += ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+    }
+    out.fd_sum = sd;
+    out.sum_rel = fabs(sf - sd) / fabs(sd);
+    double e2 = 0.0, d2 = 0.0;
+    for (uint32_t by = 0; by + 4 <= hh; by += 4)
+        for (uint32_t bx = 0; bx + 4 <= w; bx += 4)
+            for (int k = 0; k < 3; ++k) {
+                double a = 0.0, b = 0.0;
+                for (uint32_t y = by; y < by + 4; ++y)
+                    for (uint32_t x = bx; x < bx + 4; ++x) {
+                        size_t i = 3u * ((size_t)y * w + x) + (size_t)k;
+                        a += (double)fw[i];
+                        b += ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+                    }
+                e2 += (a - b) * (a - b);
+                d2 += b * b;
+            }
+    out.block_rmse = sqrt(e2 / d2);
+    /* reverse mode with a fixed pseudo-random adjoint, same samples */
+    uint32_t np = pn_scene_param_count(sc);
+    float **g = calloc(np, sizeof(float *));
+    g[idx] = calloc(pi.size, sizeof(float));
+    uint64_t x = 88172645463325252ull;
+    for (size_t i = 0; i < n; ++i) {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        adj[i] = (float)((double)(x >> 11) * 0x1p-53) - 0.3f;
+    }
+    assert_int_equal(pn_render_backward(ctx_, sc, adj, &o, g), PN_OK);
+    double ia = 0.0, ib = 0.0;
+    for (size_t i = 0; i < n; ++i) ia += (double)adj[i] * (double)fw[i];
+    for (uint32_t i = 0; i < pi.size; ++i) ib += (double)g[idx][i] * (double)t[i];
+    out.adj_rel = fabs(ia - ib) / fabs(ia);
+    fprintf(stderr, "  %-28s fd sum %10.5g  sum err %.4f  block rmse %.4f  fwd/bwd %.2e\n", key, sd, out.sum_rel,
+            out.block_rmse, out.adj_rel);
+    free(g[idx]);
+    free(g);
+    free(p0);
+    free(p);
+    free(t);
+    free(fw);
+    free(ip);
+    free(im);
+    free(adj);
+    pn_scene_destroy(sc);
+    return out;
+}
+
+#define CAMERA(fov, origin, target, up, filter)                                                      \
+    "<sensor type='perspective'><float name='fov' value='" fov "'/>"                                  \
+    "<transform name='to_world'><lookat origin='" origin "' target='" target "' up='" up "'/></transform>" \
+    "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"     \
+    "<rfilter type='" filter "'/></film></sensor>"
+
+static const char plane_point[] =
+    "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+        "40", "0,0,3", "0,0,0", "0,1,0", "box")
+    "<emitter type='point' id='light'><point name='position' x='0.3' y='0.2' z='1'/><rgb name='intensity' value='5'/></emitter>"
+    "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+    "<bsdf type='diffuse' id='mat'><rgb name='reflectance' value='0.7'/></bsdf></shape></scene>";
+
+/* The image is linear in the albedo and in the light's intensity: exact up
+ * to float rounding. */
+static void linear_parameters(void **state)
+{
+    (void)state;
+    check c = run_check(plane_point, "mat.reflectance.value", TAN_CONST, NULL, 0.05f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.block_rmse < 1e-4 && c.adj_rel < 1e-5);
+    c = run_check(plane_point, "light.intensity.value", TAN_CONST, NULL, 0.5f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.block_rmse < 1e-4 && c.adj_rel < 1e-5);
+}
+
+/* A plane filling the view moving along its normal under a point light: the
+ * chain of hit velocities, the moving light direction and 1/r^2. Smooth and
+ * nearly noise-free (measured sum error 1e-4). */
+static void plane_along_normal_point_light(void **state)
+{
+    (void)state;
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(plane_point, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+}
+
+/* The same under an area light that encloses the scene (an inward-facing
+ * emissive sphere, so no light edge moves), with a glossy plane and a point
+ * light: sum error measured 0.2-1.8% over seeds at 256 spp. */
+static void plane_along_normal_area_light(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+            "40", "0,0,3", "0,0,0", "0,1,0", "gaussian")
+        "<shape type='sphere'><float name='radius' value='20'/><boolean name='flip_normals' value='true'/>"
+        "<emitter type='area' id='light'><rgb name='radiance' value='1'/></emitter></shape>"
+        "<emitter type='point' id='pl'><point name='position' x='0.3' y='0.2' z='1'/><rgb name='intensity' value='3'/></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='roughconductor' id='mat'><string name='distribution' value='ggx'/><float name='alpha' value='0.3'/></bsdf></shape></scene>";
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 256);
+    assert_true(c.sum_rel < 0.04 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+    c = run_check(xml, "light.radiance.value", TAN_CONST, NULL, 0.1f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+}
+
+/* Roughness of a rough conductor lit by a large area light (alpha moves no
+ * boundary): measured sum error 0.05-0.4% at 1024 spp. */
+static void roughconductor_alpha(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+            "40", "0,0,3", "0,0,0", "0,1,0", "gaussian")
+        "<shape type='rectangle'><transform name='to_world'><scale value='30'/><rotate x='1' angle='180'/>"
+        "<translate z='6'/></transform><emitter type='area'><rgb name='radiance' value='2'/></emitter></shape>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='roughconductor' id='mat'><string name='distribution' value='ggx'/><float name='alpha' value='0.3'/></bsdf></shape></scene>";
+    check c = run_check(xml, "mat.alpha.value", TAN_CONST, NULL, 0.005f, 1024);
+    assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+}
+
+/* A textured plane sliding within its plane under a constant environment:
+ * the derivative is the texture's gradient at the moving uv (measured sum
+ * error 5e-4); and the texels themselves (linear). */
+static void textured_plane_sliding(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='constant'><rgb name='radiance' value='1'/></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='1.2'/></transform>"
+        "<bsdf type='diffuse' id='mat'><texture type='bitmap' name='reflectance'>"
+        "<string name='filename' value='tex.exr'/></texture></bsdf></shape></scene>";
+    const float dir[3] = {1.0f, 0.5f, 0.0f};
+    check c = run_check(xml, "plane.vertex_positions", TAN_VEC, dir, 0.01f, 64);
+    assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.03 && c.adj_rel < 1e-5);
+    c = run_check(xml, "mat.reflectance.data", TAN_CONST, NULL, 0.01f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+}
+
+/* A glossy sphere filling the view under an environment map, moving
+ * sideways: rotating shading frames and the hit chain; sum error measured
+ * 0.4% at 4096 spp, 1-2% at 1024. And the envmap's texels (linear). */
+static void sphere_under_envmap(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+            "20", "0,0,4", "0,0,0", "0,1,0", "box")
+        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
+        "<shape type='sphere' id='ball'><float name='radius' value='2'/>"
+        "<bsdf type='roughconductor' id='mat'><string name='distribution' value='ggx'/><float name='alpha' value='0.2'/></bsdf></shape></scene>";
+    const float dir[3] = {1.0f, 0.0f, 0.0f};
+    check c = run_check(xml, "ball.center", TAN_VEC, dir, 0.003f, 1024);
+    assert_true(c.sum_rel < 0.05 && c.block_rmse < 0.2 && c.adj_rel < 1e-4);
+    c = run_check(xml, "env.data", TAN_CONST, NULL, 0.01f, 64);
+    assert_true(c.sum_rel < 1e-3 && c.adj_rel < 1e-5);
+}
+
+/* A sphere seen only through a near-mirror (GGX alpha 0.02) plane that fills
+ * the view, lit by a point light, scaled about its centre: its reflection
+ * fills the mirror, so only shading changes. */
+static void sphere_through_near_mirror(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+            "20", "0,0,1", "0,0,0", "0,1,0", "box")
+        "<emitter type='point'><point name='position' x='0.6' y='0' z='1.1'/><rgb name='intensity' value='4'/></emitter>"
+        "<shape type='sphere' id='ball'><point name='center' x='0' y='0' z='3'/><float name='radius' value='1.5'/>"
+        "<bsdf type='diffuse'/></shape>"
+        "<shape type='rectangle' id='mirror'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='roughconductor'><string name='distribution' value='ggx'/><float name='alpha' value='0.02'/></bsdf></shape></scene>";
+    check c = run_check(xml, "ball.radius", TAN_CONST, NULL, 0.01f, 256);
+    assert_true(c.sum_rel < 0.03 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+}
+
+/* The gradient of an L2 loss against finite differences of the loss: with
+ * the adjoint 2 (I - T) / N, backward gives d loss / d rho. */
+static void l2_loss_gradient(void **state)
+{
+    (void)state;
+    pn_scene *sc = NULL;
+    assert_int_equal(pn_scene_load_string(ctx_, plane_point, dir_, NULL, 0, &sc), PN_OK);
+    uint32_t idx;
+    assert_int_equal(pn_scene_param_find(sc, "mat.reflectance.value", &idx), PN_OK);
+    size_t n = 32 * 32 * 3;
+    float *img = malloc(n * sizeof(float)), *target = malloc(n * sizeof(float)), *adj = malloc(n * sizeof(float));
+    pn_render_options ro;
+    memset(&ro, 0, sizeof ro);
+    ro.spp = 16;
+    ro.has_seed = 1;
+    ro.seed = 3;
+    float rho[3] = {0.7f, 0.7f, 0.7f}, tgt[3] = {0.4f, 0.5f, 0.9f};
+    assert_int_equal(pn_scene_param_set(sc, idx, tgt), PN_OK);
+    assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
+    assert_int_equal(pn_render(ctx_, sc, &ro, target), PN_OK);
+    double loss[2];
+    for (int k = 0; k < 2; ++k) {
+        float r[3];
+        for (int c = 0; c < 3; ++c) r[c] = rho[c] + (k ? -1.0f : 1.0f) * 0.01f;
+        pn_scene_param_set(sc, idx, r);
+        pn_scene_commit(ctx_, sc);
+        pn_render(ctx_, sc, &ro, img);
+        double l = 0.0;
+        for (size_t i = 0; i < n; ++i) l += sqr_d((double)img[i] - (double)target[i]);
+        loss[k] = l / (double)n;
+    }
+    pn_scene_param_set(sc, idx, rho);
+    pn_scene_commit(ctx_, sc);
+    pn_render(ctx_, sc, &ro, img);
+    for (size_t i = 0; i < n; ++i) adj[i] = 2.0f * (img[i] - target[i]) / (float)n;
+    float **g = calloc(pn_scene_param_count(sc), sizeof(float *));
+    float grad[3];
+    g[idx] = grad;
+    pn_derivative_options o;
+    memset(&o, 0, sizeof o);
+    o.spp = 16;
+    o.has_seed = 1;
+    o.seed = 3;
+    assert_int_equal(pn_render_backward(ctx_, sc, adj, &o, g), PN_OK);
+    double fd = (loss[0] - loss[1]) / 0.02, sum = (double)grad[0] + (double)grad[1] + (double)grad[2];
+    /* the loss is quadratic in rho, so the central difference is exact */
+    assert_true(fabs(sum - fd) < 1e-4 * fabs(fd) + 1e-9);
+    free(g);
+    free(img);
+    free(target);
+    free(adj);
+    pn_scene_destroy(sc);
+}
+
+/* Backward is bit-identical for a seed and thread count. */
+static void backward_deterministic(void **state)
+{
+    (void)state;
+    pn_scene *sc = NULL;
+    assert_int_equal(pn_scene_load_string(ctx_, plane_point, dir_, NULL, 0, &sc), PN_OK);
+    uint32_t idx;
+    assert_int_equal(pn_scene_param_find(sc, "plane.vertex_positions", &idx), PN_OK);
+    size_t n = 32 * 32 * 3;
+    float *adj = malloc(n * sizeof(float));
+    for (size_t i = 0; i < n; ++i) adj[i] = (float)(i % 7) * 0.1f - 0.2f;
+    float a[12], b[12];
+    float **g = calloc(pn_scene_param_count(sc), sizeof(float *));
+    pn_derivative_options o;
+    memset(&o, 0, sizeof o);
+    o.spp = 8;
+    g[idx] = a;
+    assert_int_equal(pn_render_backward(ctx_, sc, adj, &o, g), PN_OK);
+    g[idx] = b;
+    assert_int_equal(pn_render_backward(ctx_, sc, adj, &o, g), PN_OK);
+    assert_memory_equal(a, b, sizeof a);
+    assert_true(a[2] != 0.0f);
+    free(g);
+    free(adj);
+    pn_scene_destroy(sc);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(linear_parameters),
+        cmocka_unit_test(plane_along_normal_point_light),
+        cmocka_unit_test(plane_along_normal_area_light),
+        cmocka_unit_test(roughconductor_alpha),
+        cmocka_unit_test(textured_plane_sliding),
+        cmocka_unit_test(sphere_under_envmap),
+        cmocka_unit_test(sphere_through_near_mirror),
+        cmocka_unit_test(l2_loss_gradient),
+        cmocka_unit_test(backward_deterministic),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
