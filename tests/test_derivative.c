@@ -218,8 +218,10 @@ static void plane_along_normal_point_light(void **state)
 }
 
 /* The same under an area light that encloses the scene (an inward-facing
- * emissive sphere, so no light edge moves), with a glossy plane and a point
- * light: sum error measured 0.2-1.8% over seeds at 256 spp. */
+ * emissive sphere, so no light edge moves; black, so that no light bounces
+ * back from it: otherwise the plane's edges would cast moving shadows on it,
+ * a boundary term), with a glossy plane and a point light: sum error
+ * measured 1e-4 over seeds. */
 static void plane_along_normal_area_light(void **state)
 {
     (void)state;
@@ -227,13 +229,13 @@ static void plane_along_normal_area_light(void **state)
         "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
             "40", "0,0,3", "0,0,0", "0,1,0", "gaussian")
         "<shape type='sphere'><float name='radius' value='20'/><boolean name='flip_normals' value='true'/>"
-        "<emitter type='area' id='light'><rgb name='radiance' value='1'/></emitter></shape>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf><emitter type='area' id='light'><rgb name='radiance' value='1'/></emitter></shape>"
         "<emitter type='point' id='pl'><point name='position' x='0.3' y='0.2' z='1'/><rgb name='intensity' value='3'/></emitter>"
         "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
         "<bsdf type='roughconductor' id='mat'><string name='distribution' value='ggx'/><float name='alpha' value='0.3'/></bsdf></shape></scene>";
     const float up[3] = {0.0f, 0.0f, 1.0f};
     check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 256);
-    assert_true(c.sum_rel < 0.04 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+    assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-4);
     c = run_check(xml, "light.radiance.value", TAN_CONST, NULL, 0.1f, 16);
     assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
 }
