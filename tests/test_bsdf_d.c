@@ -259,7 +259,8 @@ static bool stencil_ok(coords g, double h)
 }
 
 /* Rough dielectric: the microfacet Fresnel term has a square-root kink at the
- * critical angle; keep the stencil's cos_t^2 away from zero. */
+ * critical angle; keep cos_t^2 at the centre 0.03 from zero (a stencil step
+ * moves it by O(h) <= ~4e-3). */
 static bool away_from_tir(const bsdf_closure *c, vec3 wi, vec3 wo)
 {
     if (c->kind != BSDF_ROUGHDIELECTRIC) return true;
@@ -272,6 +273,23 @@ static bool away_from_tir(const bsdf_closure *c, vec3 wi, vec3 wo)
     float eta_ti = wi.z > 0.0f ? 1.0f / c->eta_rel : c->eta_rel;
     float ct2 = 1.0f - (1.0f - x * x) * eta_ti * eta_ti;
     return fabsf(ct2) > 0.03f;
+}
+
+/* Whether the non-delta value of `kind` depends on parameter p at all (the
+ * partial of a parameter it does not read must be exactly zero). */
+static bool eval_uses(bsdf_kind kind, int p)
+{
+    switch (kind) {
+    case BSDF_DIFFUSE: return p == P_REFL;
+    case BSDF_ROUGHCONDUCTOR: return p == P_SPEC_R || p == P_ALPHA || p == P_ETA || p == P_K;
+    case BSDF_ROUGHDIELECTRIC: return p == P_SPEC_R || p == P_SPEC_T || p == P_ALPHA;
+    case BSDF_PLASTIC: return p == P_REFL; /* specular_reflectance: delta lobe only */
+    case BSDF_CONDUCTOR:
+    case BSDF_DIELECTRIC:
+    case BSDF_KIND_COUNT:
+        return false;
+    }
+    return false;
 }
 
 typedef struct eval_counts {
@@ -308,6 +326,8 @@ static void check_eval_config(const bsdf_closure *c, vec3 wi0, vec3 wo0, eval_co
         return;
     }
     ++n->nonzero_configs;
+    for (int p = 0; p < P_COUNT; ++p)
+        if (!eval_uses(c->kind, p)) assert_true(v3_is_zero(d_param(&d, p)));
     /* Noise floor of the Richardson estimate (4 fd(h/2) - fd(h)) / 3: with an
      * error e in each of its four evaluations it is off by up to 3 e / h.
      * e has two parts: float rounding inside the primal, ~1e-6 of the
@@ -361,7 +381,7 @@ static void test_eval_fd(void **state)
         rng r = rng_make(0x5eed0001u, (uint64_t)kind, 0, 0);
         eval_counts n;
         memset(&n, 0, sizeof n);
-        for (int it = 0; it < 6000; ++it) {
+        for (int it = 0; it < 24000; ++it) {
             bsdf_closure c = random_closure(kind, &r);
             vec3 wi = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
             vec3 wo = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
@@ -392,10 +412,235 @@ static void test_eval_fd(void **state)
     }
 }
 
+/* ---- d_bsdf_delta -------------------------------------------------------- */
+
+typedef struct delta_case {
+    bsdf_kind kind;
+    float u1;     /* fixed lobe choice */
+    bool reflect; /* the lobe it must pick */
+    const char *name;
+} delta_case;
+
+/* u1 = 0 picks reflection wherever F > 0; u1 just below 1 picks refraction
+ * wherever F < u1 (checked per stencil point). */
+static const delta_case delta_cases[] = {
+    {BSDF_CONDUCTOR, 0.5f, true, "conductor"},
+    {BSDF_DIELECTRIC, 0.0f, true, "dielectric reflection"},
+    {BSDF_DIELECTRIC, 0.99999994f, false, "dielectric refraction"},
+    {BSDF_PLASTIC, 0.0f, true, "plastic specular"},
+};
+
+static vec3 wi_of(double ci) { return v3((float)sqrt(1.0 - ci * ci), 0.0f, (float)ci); }
+
+/* weight * pdf of the delta sample drawn at wi_of(ci) with the case's u1;
+ * false when no sample or the other lobe comes out */
+static bool delta_value(const bsdf_closure *c, const delta_case *dc, double ci, dvec *out, double *vmax)
+{
+    if (!(fabs(ci) < 1.0)) return false;
+    vec3 wi = wi_of(ci);
+    bsdf_sample_rec rec;
+    if (!bsdf_sample(c, wi, dc->u1, v2(0.5f, 0.5f), &rec) || !rec.delta) return false;
+    if ((rec.wo.z * wi.z > 0.0f) != dc->reflect) return false;
+    vec3 v = v3_scale(rec.weight, rec.pdf);
+    *out = dv_of(v);
+    *vmax = fmax(*vmax, vmax_abs(v));
+    return true;
+}
+
+static void test_delta_fd(void **state)
+{
+    (void)state;
+    for (size_t ci_ = 0; ci_ < sizeof delta_cases / sizeof delta_cases[0]; ++ci_) {
+        const delta_case *dc = &delta_cases[ci_];
+        rng r = rng_make(0x5eed0002u, (uint64_t)ci_, 0, 0);
+        stats sc, sp;
+        memset(&sc, 0, sizeof sc);
+        memset(&sp, 0, sizeof sp);
+        long configs = 0, no_lobe = 0;
+        const double h = 1e-3; /* the values are smooth in cos_i on the scale 0.1 */
+        for (int it = 0; it < 12000; ++it) {
+            bsdf_closure c = random_closure(dc->kind, &r);
+            double ci = urand(&r, -1.0, 1.0);
+            double m = 4.0 * h + 1e-3;
+            if (fabs(ci) < m || fabs(ci) > 1.0 - m) continue;
+            if (dc->kind == BSDF_DIELECTRIC) {
+                /* Fresnel's square-root kink at the critical angle */
+                double eta_ti = ci > 0.0 ? 1.0 / (double)c.eta_rel : (double)c.eta_rel;
+                if (fabs(1.0 - (1.0 - ci * ci) * eta_ti * eta_ti) < 0.03) continue;
+            }
+            vec3 wi = wi_of(ci);
+            bsdf_sample_rec rec;
+            if (!bsdf_sample(&c, wi, dc->u1, v2(0.5f, 0.5f), &rec) || !rec.delta ||
+                (rec.wo.z * wi.z > 0.0f) != dc->reflect) {
+                ++no_lobe;
+                continue;
+            }
+            ++configs;
+            bsdf_eval_d d;
+            vec3 v = d_bsdf_delta(&c, wi, &rec, &d);
+            vec3 ref = v3_scale(rec.weight, rec.pdf);
+            assert_true(v.x == ref.x && v.y == ref.y && v.z == ref.z);
+            /* the outgoing direction is a function of cos_i */
+            assert_true(v3_is_zero(d.cos_o) && v3_is_zero(d.cos_io));
+            dvec p1, m1, p2, m2;
+            double vmax = vmax_abs(v);
+            if (!delta_value(&c, dc, ci + h, &p1, &vmax) || !delta_value(&c, dc, ci - h, &m1, &vmax) ||
+                !delta_value(&c, dc, ci + 0.5 * h, &p2, &vmax) || !delta_value(&c, dc, ci - 0.5 * h, &m2, &vmax)) {
+                ++sc.kinks;
+                continue;
+            }
+            dvec f1 = central(p1, m1, h), f2 = central(p2, m2, 0.5 * h);
+            double gmax = fmax(fabs(f2.v[0]), fmax(fabs(f2.v[1]), fabs(f2.v[2])));
+            /* the floor of check_eval_config (only wi is rebuilt here) */
+            compare(&sc, "delta d/dcos_i", &c, d.cos_i, f1, f2, 2e-3, 3.0 * (1e-6 * vmax + 1.5e-7 * gmax) / h);
+            for (int p = 0; p < P_COUNT; ++p) {
+                double hp = param_step(&c, p), pmax = vmax_abs(v);
+                bsdf_closure cp1 = param_add(c, p, hp), cm1 = param_add(c, p, -hp);
+                bsdf_closure cp2 = param_add(c, p, 0.5 * hp), cm2 = param_add(c, p, -0.5 * hp);
+                if (!delta_value(&cp1, dc, ci, &p1, &pmax) || !delta_value(&cm1, dc, ci, &m1, &pmax) ||
+                    !delta_value(&cp2, dc, ci, &p2, &pmax) || !delta_value(&cm2, dc, ci, &m2, &pmax)) {
+                    ++sp.kinks;
+                    continue;
+                }
+                compare(&sp, param_name[p], &c, d_param(&d, p), central(p1, m1, hp), central(p2, m2, 0.5 * hp),
+                        2e-3, 3e-6 * pmax / hp);
+            }
+        }
+        char name[64];
+        snprintf(name, sizeof name, "delta %s cos_i", dc->name);
+        report(name, &sc);
+        snprintf(name, sizeof name, "delta %s params", dc->name);
+        report(name, &sp);
+        print_message("  configs %ld, no such lobe %ld\n", configs, no_lobe);
+        assert_int_equal(sc.failed, 0);
+        assert_int_equal(sp.failed, 0);
+        assert_true(configs > 1000);
+        assert_true(sc.kinks * 50 < sc.checked);
+        assert_true(sp.kinks * 50 < sp.checked);
+    }
+}
+
+/* ---- symmetry, degenerate inputs ------------------------------------------ */
+
+static void check_d_finite(const bsdf_eval_d *d)
+{
+    const float *p = (const float *)d;
+    for (size_t i = 0; i < sizeof *d / sizeof(float); ++i) assert_true(isfinite(p[i]));
+}
+
+/* Twosided opaque kinds: the partials at (wi, wo) seen from below are those
+ * from above with cos_i, cos_o negated (the mirroring is exact in float). */
+static void test_twosided_mirror(void **state)
+{
+    (void)state;
+    rng r = rng_make(0x5eed0003u, 0, 0, 0);
+    const bsdf_kind kinds[] = {BSDF_DIFFUSE, BSDF_ROUGHCONDUCTOR, BSDF_PLASTIC};
+    int nonzero = 0;
+    for (int it = 0; it < 600; ++it) {
+        bsdf_closure c = random_closure(kinds[it % 3], &r);
+        c.twosided = true;
+        vec3 wi = square_to_cosine_hemisphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        bsdf_sample_rec rec;
+        if (!bsdf_sample(&c, wi, rng_next_float(&r), v2(rng_next_float(&r), rng_next_float(&r)), &rec) || rec.delta)
+            continue;
+        vec3 wo = rec.wo;
+        bsdf_eval_d up, down;
+        vec3 vu = d_bsdf_eval(&c, wi, wo, &up);
+        vec3 vd = d_bsdf_eval(&c, v3(wi.x, wi.y, -wi.z), v3(wo.x, wo.y, -wo.z), &down);
+        assert_memory_equal(&vu, &vd, sizeof vu);
+        nonzero += !v3_is_zero(vu);
+        vec3 ni = v3_neg(down.cos_i), no = v3_neg(down.cos_o);
+        assert_memory_equal(&up.cos_i, &ni, sizeof ni);
+        assert_memory_equal(&up.cos_o, &no, sizeof no);
+        assert_memory_equal(&up.cos_io, &down.cos_io, sizeof up.cos_io);
+        for (int p = 0; p < P_COUNT; ++p) {
+            vec3 a = d_param(&up, p), b = d_param(&down, p);
+            assert_memory_equal(&a, &b, sizeof a);
+        }
+    }
+    assert_true(nonzero > 300);
+}
+
+/* Grazing and axis-aligned directions, wo = +-wi, mirror and refraction
+ * directions (where D peaks at alpha = 1e-4), index-matched dielectrics,
+ * perfect-mirror conductor channels: every output finite, the value the
+ * primal's. */
+static void test_degenerate(void **state)
+{
+    (void)state;
+    const vec3 wis[] = {v3(0.0f, 0.0f, 1.0f), v3(1.0f, 0.0f, 0.0f), v3(1.0f, 0.0f, 1e-7f), v3(1.0f, 0.0f, 1e-30f),
+                        v3(0.6f, 0.0f, 0.8f), v3(0.6f, 0.0f, -0.8f), v3(1.0f, 0.0f, -1e-7f), v3(0.0f, 0.0f, -1.0f),
+                        v3(0.9999f, 0.0f, 0.0141418f)};
+    const float alphas[] = {1e-4f, 0.3f, 1.0f, 1e-5f};
+    const float etas[] = {1.5f, 1.0f / 1.5f, 1.0f};
+    long evaluated = 0;
+    for (int kind = 0; kind < BSDF_KIND_COUNT; ++kind)
+        for (int ai = 0; ai < 4; ++ai)
+            for (int ei = 0; ei < 3; ++ei)
+                for (int flags = 0; flags < 8; ++flags) {
+                    bsdf_closure c;
+                    memset(&c, 0, sizeof c);
+                    c.kind = (bsdf_kind)kind;
+                    c.twosided = (flags & 1) != 0;
+                    c.distribution = (flags & 2) ? MICROFACET_BECKMANN : MICROFACET_GGX;
+                    c.sample_visible = (flags & 4) != 0;
+                    c.alpha = alphas[ai];
+                    c.eta_rel = etas[ei];
+                    c.reflectance = v3(0.0f, 0.5f, 1.0f);
+                    c.specular_reflectance = v3s(1.0f);
+                    c.specular_transmittance = v3s(1.0f);
+                    c.nonlinear = ei == 0;
+                    c.eta = v3(0.0f, 0.2f, 1.5f); /* channel 0 a perfect mirror */
+                    c.k = v3(0.0f, 3.0f, 0.0f);   /* channel 2 without absorption */
+                    for (size_t i = 0; i < sizeof wis / sizeof wis[0]; ++i) {
+                        vec3 wi = wis[i];
+                        fresnel_dielectric_result fr = fresnel_dielectric(wi.z, c.eta_rel);
+                        const vec3 wos[] = {wi,
+                                            v3_neg(wi),
+                                            v3(-wi.x, -wi.y, wi.z),
+                                            v3(-fr.eta_ti * wi.x, -fr.eta_ti * wi.y, fr.cos_t),
+                                            v3(0.0f, 0.0f, 1.0f),
+                                            v3(0.0f, 0.0f, -1.0f),
+                                            v3(0.0f, 1.0f, 0.0f),
+                                            v3(-1.0f, 0.0f, 1e-7f),
+                                            v3(-1.0f, 0.0f, -1e-7f)};
+                        for (size_t o = 0; o < sizeof wos / sizeof wos[0]; ++o) {
+                            bsdf_eval_d d;
+                            vec3 v = d_bsdf_eval(&c, wi, wos[o], &d);
+                            vec3 ref = bsdf_eval(&c, wi, wos[o]);
+                            assert_memory_equal(&v, &ref, sizeof v);
+                            if (v3_is_finite(ref)) check_d_finite(&d);
+                            /* below the minimum roughness the primal clamps alpha: flat */
+                            if (c.alpha < PN_MIN_ALPHA) assert_true(v3_is_zero(d.alpha));
+                            ++evaluated;
+                        }
+                        for (int u = 0; u < 3; ++u) {
+                            const float u1s[] = {0.0f, 0.5f, 0.99999994f};
+                            bsdf_sample_rec rec;
+                            if (!bsdf_sample(&c, wi, u1s[u], v2(0.3f, 0.7f), &rec)) continue;
+                            bsdf_eval_d d;
+                            vec3 v = d_bsdf_delta(&c, wi, &rec, &d);
+                            check_d_finite(&d);
+                            assert_true(v3_is_finite(v));
+                            if (!rec.delta) {
+                                /* no delta lobe sampled: nothing to differentiate */
+                                assert_true(v3_is_zero(v));
+                                const float *p = (const float *)&d;
+                                for (size_t k = 0; k < sizeof d / sizeof(float); ++k) assert_true(p[k] == 0.0f);
+                            }
+                        }
+                    }
+                }
+    assert_true(evaluated > 10000);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_eval_fd),
+        cmocka_unit_test(test_delta_fd),
+        cmocka_unit_test(test_twosided_mirror),
+        cmocka_unit_test(test_degenerate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

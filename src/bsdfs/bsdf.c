@@ -158,6 +158,31 @@ static void unmirror(bsdf_eval_d *d)
     d->cos_o = v3_neg(d->cos_o);
 }
 
+/* A partial beyond float range is dropped (set to zero) rather than returned
+ * as inf or NaN, as the splatting would drop it. This happens only at
+ * near-Dirac peaks whose value is itself extreme: an index-matched rough
+ * dielectric (eta_rel = 1) at alpha ~ 1e-4 seen along the pass-through
+ * direction, where the primal reaches 1e18 and d/dcos_io ~1e41. */
+static void drop_non_finite3(vec3 *v)
+{
+    if (!isfinite(v->x)) v->x = 0.0f;
+    if (!isfinite(v->y)) v->y = 0.0f;
+    if (!isfinite(v->z)) v->z = 0.0f;
+}
+
+static void drop_non_finite(bsdf_eval_d *d)
+{
+    drop_non_finite3(&d->cos_i);
+    drop_non_finite3(&d->cos_o);
+    drop_non_finite3(&d->cos_io);
+    drop_non_finite3(&d->reflectance);
+    drop_non_finite3(&d->specular_reflectance);
+    drop_non_finite3(&d->specular_transmittance);
+    drop_non_finite3(&d->alpha);
+    drop_non_finite3(&d->eta);
+    drop_non_finite3(&d->k);
+}
+
 vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
 {
     memset(d, 0, sizeof *d);
@@ -178,6 +203,7 @@ vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
         break; /* delta lobes only */
     }
     if (flip) unmirror(d);
+    drop_non_finite(d);
     return v;
 }
 
@@ -203,5 +229,6 @@ vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bs
         break; /* no delta lobe */
     }
     if (flip) unmirror(d);
+    drop_non_finite(d);
     return v;
 }

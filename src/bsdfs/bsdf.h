@@ -65,7 +65,9 @@ typedef struct bsdf_eval_d {
     vec3 eta, k;
 } bsdf_eval_d;
 
-/* Returns bsdf_eval(c, wi, wo) and fills *d. */
+/* Returns bsdf_eval(c, wi, wo) and fills *d. Partials that would overflow
+ * float (only at near-Dirac peaks of alpha ~ 1e-4 lobes whose value itself
+ * reaches ~1e18) come back as 0, never inf or NaN. */
 vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
 
 /* For a delta sample `rec` drawn by bsdf_sample(c, wi, ...): returns the
