@@ -65,7 +65,7 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-typedef enum tangent_kind { TAN_CONST, TAN_VEC, TAN_SCALE } tangent_kind;
+typedef enum tangent_kind { TAN_CONST, TAN_VEC, TAN_SCALE, TAN_ROT_Y } tangent_kind;
 
 typedef struct check {
     double sum_rel;     /* |sum(fwd) - sum(fd)| / |sum(fd)| */
@@ -105,6 +105,7 @@ static check run_check(const char *xml, const char *key, tangent_kind tk, const 
         case TAN_CONST: t[i] = 1.0f; break;
         case TAN_VEC: t[i] = v[i % 3]; break;
         case TAN_SCALE: t[i] = (float)((double)p0[i] - c[i % 3]); break;
+        case TAN_ROT_Y: t[i] = i % 3 == 0 ? p0[i + 2] : (i % 3 == 1 ? 0.0f : -p0[i - 2]); break;
         }
     }
     pn_derivative_options o;
@@ -295,6 +296,28 @@ static void sphere_under_envmap(void **state)
     assert_true(c.sum_rel < 1e-3 && c.adj_rel < 1e-5);
 }
 
+/* A smooth-normal mesh sphere (an icosphere without stored normals, so
+ * the angle-weighted vertex normals move with it; planar uv) with a diffuse
+ * texture, filling the view, rotating about y under an environment map:
+ * measured sum error 0.1-0.6% at 1024 spp, block RMSE 3.4%. */
+static void mesh_sphere_rotating_under_envmap(void **state)
+{
+    (void)state;
+    char xml[2048];
+    snprintf(xml, sizeof xml,
+             "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+                 "20", "0,0,4", "0,0,0", "0,1,0", "box")
+             "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
+             "<shape type='obj' id='ball'><string name='filename' value='%s/derivative/icosphere_uv.obj'/>"
+             "<transform name='to_world'><scale value='2'/></transform>"
+             "<bsdf type='diffuse'><texture type='bitmap' name='reflectance'><string name='filename' value='tex.exr'/>"
+             "</texture></bsdf></shape></scene>",
+             PN_TEST_DATA);
+    /* tangent of a rotation about y: omega x p = (z, 0, -x), built by the check */
+    check c = run_check(xml, "ball.vertex_positions", TAN_ROT_Y, NULL, 0.002f, 1024);
+    assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+}
+
 /* A sphere seen only through a near-mirror (GGX alpha 0.02) plane that fills
  * the view, lit by a point light, scaled about its centre: its reflection
  * fills the mirror, so only shading changes. */
@@ -403,6 +426,7 @@ int main(void)
         cmocka_unit_test(roughconductor_alpha),
         cmocka_unit_test(textured_plane_sliding),
         cmocka_unit_test(sphere_under_envmap),
+        cmocka_unit_test(mesh_sphere_rotating_under_envmap),
         cmocka_unit_test(sphere_through_near_mirror),
         cmocka_unit_test(l2_loss_gradient),
         cmocka_unit_test(backward_deterministic),
