@@ -29,6 +29,7 @@ demo: all
 
 bench: all
 	$(BUILD)/bench/bench_primal
+	$(BUILD)/bench/bench_derivative
 
 asan:
 	$(MAKE) BUILD=build-asan CMAKE_FLAGS="-DPN_ASAN=ON -DCMAKE_BUILD_TYPE=Debug" test
