@@ -336,6 +336,35 @@ static void sphere_through_near_mirror(void **state)
     assert_true(c.sum_rel < 0.03 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
 }
 
+/* Delta lobes: the outgoing direction follows the moving normal. A sphere
+ * seen through a perfect mirror (measured 5e-4 and 1e-4), and a glass
+ * sphere filling the view in front of an environment map moving sideways,
+ * where the escaping directions move through the lookup (measured 3e-4). */
+static void delta_lobes(void **state)
+{
+    (void)state;
+    static const char mirror[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+            "20", "0,0,1", "0,0,0", "0,1,0", "box")
+        "<emitter type='point'><point name='position' x='0.6' y='0' z='1.1'/><rgb name='intensity' value='4'/></emitter>"
+        "<shape type='sphere' id='ball'><point name='center' x='0' y='0' z='3'/><float name='radius' value='1.5'/>"
+        "<bsdf type='diffuse'/></shape>"
+        "<shape type='rectangle' id='mirror'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='conductor'/></shape></scene>";
+    const float dir[3] = {1.0f, 0.0f, 0.0f};
+    check c = run_check(mirror, "ball.radius", TAN_CONST, NULL, 0.01f, 64);
+    assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-4);
+    c = run_check(mirror, "ball.center", TAN_VEC, dir, 0.01f, 64);
+    assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-4);
+    static const char glass[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='4'/></integrator>" CAMERA(
+            "20", "0,0,4", "0,0,0", "0,1,0", "box")
+        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
+        "<shape type='sphere' id='ball'><float name='radius' value='2'/><bsdf type='dielectric'/></shape></scene>";
+    c = run_check(glass, "ball.center", TAN_VEC, dir, 0.003f, 256);
+    assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.15 && c.adj_rel < 1e-3);
+}
+
 /* The gradient of an L2 loss against finite differences of the loss: with
  * the adjoint 2 (I - T) / N, backward gives d loss / d rho. */
 static void l2_loss_gradient(void **state)
@@ -428,6 +457,7 @@ int main(void)
         cmocka_unit_test(sphere_under_envmap),
         cmocka_unit_test(mesh_sphere_rotating_under_envmap),
         cmocka_unit_test(sphere_through_near_mirror),
+        cmocka_unit_test(delta_lobes),
         cmocka_unit_test(l2_loss_gradient),
         cmocka_unit_test(backward_deterministic),
     };

@@ -47,5 +47,9 @@ vec3 emitter_eval_env(const scene *s, const emitter *e, vec3 d);
  * accumulated into d_data. The scale's derivative is the value / scale. */
 vec3 envmap_eval_data_tangent(const scene *s, const emitter *e, vec3 d, const float *data_dot);
 void d_envmap_eval_data(const scene *s, const emitter *e, vec3 d, vec3 adjoint, float *d_data);
+/* Envmap radiance's tangent for a moving (unit) direction d with tangent
+ * d_dot, and the adjoint onto the direction (returned). */
+vec3 envmap_eval_dir_tangent(const scene *s, const emitter *e, vec3 d, vec3 d_dot);
+vec3 d_envmap_eval_dir(const scene *s, const emitter *e, vec3 d, vec3 adjoint);
 
 #endif

@@ -211,3 +211,48 @@ void d_envmap_eval_data(const scene *s, const emitter *e, vec3 d, vec3 adjoint, 
     for (int j = 0; j < 2; ++j)
         for (int i = 0; i < 2; ++i) accumulate(t, d_data, fp.x[i], fp.y[j], a, wx[i] * wy[j]);
 }
+
+/* Direction derivatives (behind delta lobes the escaping direction moves).
+ * With v = to_local d (unit), u = atan2(v.x, -v.z) / (2 pi) and
+ * w = acos(v.y) / pi:
+ *   du/dv = (-v.z, 0, v.x) / (2 pi (v.x^2 + v.z^2)),
+ *   dw/dv = (0, -1 / (pi sqrt(1 - v.y^2)), 0),
+ * and the bilinear lookup's partials are W * (difference across columns)
+ * and (H - 1) * (difference across rows), each blended by the other
+ * weight. Zero at the poles, where u is undefined. */
+static bool env_partials(const scene *s, const emitter *e, vec3 d, vec3 *dL_du, vec3 *dL_dw, vec3 *du_dd, vec3 *dw_dd)
+{
+    const texture *t = env_texture(s, e);
+    if (!t) return false;
+    vec3 v = v3_normalize(mat4_vector(e->to_local, d));
+    float r2 = v.x * v.x + v.z * v.z;
+    if (!(r2 > 1e-12f)) return false;
+    env_footprint fp = lookup_footprint(t, envmap_direction_to_uv(v));
+    vec3 t00 = texel(t, fp.x[0], fp.y[0]), t10 = texel(t, fp.x[1], fp.y[0]);
+    vec3 t01 = texel(t, fp.x[0], fp.y[1]), t11 = texel(t, fp.x[1], fp.y[1]);
+    *dL_du = v3_scale(v3_add(v3_scale(v3_sub(t10, t00), 1.0f - fp.fy), v3_scale(v3_sub(t11, t01), fp.fy)),
+                      (float)t->width * e->scale);
+    *dL_dw = t->height > 1 ? v3_scale(v3_add(v3_scale(v3_sub(t01, t00), 1.0f - fp.fx), v3_scale(v3_sub(t11, t10), fp.fx)),
+                                      (float)(t->height - 1) * e->scale)
+                           : v3s(0.0f);
+    /* chain through v = to_local d (d unit, so its normalisation is dropped) */
+    vec3 du_dv = v3_scale(v3(-v.z, 0.0f, v.x), PN_INV_2PI / r2);
+    vec3 dw_dv = v3(0.0f, -PN_INV_PI / sqrtf(r2), 0.0f);
+    *du_dd = mat4_normal_inv(e->to_local, du_dv); /* transpose of to_local applied */
+    *dw_dd = mat4_normal_inv(e->to_local, dw_dv);
+    return true;
+}
+
+vec3 envmap_eval_dir_tangent(const scene *s, const emitter *e, vec3 d, vec3 d_dot)
+{
+    vec3 a, b, du, dw;
+    if (!env_partials(s, e, d, &a, &b, &du, &dw)) return v3s(0.0f);
+    return v3_add(v3_scale(a, v3_dot(du, d_dot)), v3_scale(b, v3_dot(dw, d_dot)));
+}
+
+vec3 d_envmap_eval_dir(const scene *s, const emitter *e, vec3 d, vec3 adjoint)
+{
+    vec3 a, b, du, dw;
+    if (!env_partials(s, e, d, &a, &b, &du, &dw)) return v3s(0.0f);
+    return v3_add(v3_scale(du, v3_dot(adjoint, a)), v3_scale(dw, v3_dot(adjoint, b)));
+}

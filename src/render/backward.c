@@ -403,6 +403,12 @@ static bool backward_path(const render_view *v, const param_index *ix, int max_d
     }
     vec3 p_bar_next = v3s(0.0f);   /* adjoint of this vertex's position from the next ray's origin */
     vec3 wo_bar_next = v3s(0.0f);  /* adjoint of the outgoing direction (delta lobes only) */
+    if (escaped && n > 0 && vs[n - 1].bs.delta && s->env_emitter != PN_NONE &&
+        s->emitters[s->env_emitter].kind == EMITTER_ENVMAP) {
+        /* the escape direction follows the last (delta) vertex's normal */
+        vec3 Tn = v3_mul(vs[n - 1].T, vs[n - 1].w);
+        wo_bar_next = d_envmap_eval_dir(s, &s->emitters[s->env_emitter], vs[n - 1].wo, v3_scale(v3_mul(abar, Tn), env_w));
+    }
     for (int i = n - 1; i >= 0; --i) {
         rvertex *x = &vs[i];
         const surface_hit *h = &x->h;

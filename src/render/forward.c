@@ -243,7 +243,11 @@ vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec
                 vec3 Le = emitter_eval_env(s, e, d);
                 float w = 1.0f;
                 if (!prev_delta) w = mis_power(prev_pdf, emitter_pdf_env(s, e, d) * select_pdf(s));
-                L_dot = v3_add(L_dot, v3_scale(v3_add(v3_mul(T_dot, Le), v3_mul(T, env_le_dot(s, f, d))), w));
+                vec3 Le_dot = env_le_dot(s, f, d);
+                /* behind delta lobes the escape direction moves */
+                if (e->kind == EMITTER_ENVMAP && !v3_is_zero(d_dot))
+                    Le_dot = v3_add(Le_dot, envmap_eval_dir_tangent(s, e, d, d_dot));
+                L_dot = v3_add(L_dot, v3_scale(v3_add(v3_mul(T_dot, Le), v3_mul(T, Le_dot)), w));
             }
             break;
         }
