@@ -426,6 +426,64 @@ static void test_area_sample_reports_shape_point(void **state)
     scene_clear(&s);
 }
 
+/* ---- envmap direction tangent and adjoint -------------------------------- */
+/* The radiance's tangent for a moving direction against central differences
+ * of envmap_eval along a great circle (d(e) = normalize(d + e v), v ⟂ d),
+ * away from texel-centre lines and the poles where the bilinear lookup has
+ * kinks; and the adjoint identity. h = 1e-3 rad moves the lookup by about
+ * 0.01 texel on a 12x6 map; the float lookup's rounding (~1e-6 relative)
+ * over 2h gives ~1e-3 absolute noise, hence the tolerance 5e-3 (1 + |d|). */
+static void test_envmap_direction_derivative(void **state)
+{
+    (void)state;
+    rng r = rng_make(76, 0, 0, 0);
+    scene s;
+    memset(&s, 0, sizeof s);
+    int32_t ti = scene_add_texture(&s);
+    texture *t = &s.textures[ti];
+    t->width = 12;
+    t->height = 6;
+    t->uv_scale[0] = t->uv_scale[1] = 1.0f;
+    t->data = random_array(&r, 3u * 12u * 6u, 0.0f, 2.0f);
+    int32_t k = scene_add_emitter(&s);
+    emitter *e = &s.emitters[k];
+    emitter_set_defaults(e, EMITTER_ENVMAP);
+    e->tex = ti;
+    e->scale = 1.3f;
+    e->to_world = rotation(v3_normalize(v3(0.3f, 1.0f, -0.5f)), 0.9f);
+    assert_true(mat4_inverse(e->to_world, &e->to_local));
+    assert_true(emitter_commit(&s, e));
+    int checked = 0;
+    for (int it = 0; it < 400; ++it) {
+        vec3 d = v3_normalize(v3(rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f)));
+        vec3 v = v3(rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f));
+        v = v3_normalize(v3_sub(v, v3_scale(d, v3_dot(v, d))));
+        /* skip lookups near kinks: texel-centre columns/rows, poles */
+        vec3 l = v3_normalize(mat4_vector(e->to_local, d));
+        vec2 uv = envmap_direction_to_uv(l);
+        float fx = uv.x * 12.0f - 0.5f, fy = uv.y * 5.0f;
+        if (fabsf(fx - roundf(fx)) < 0.05f || fabsf(fy - roundf(fy)) < 0.05f || fabsf(l.y) > 0.95f) continue;
+        const float h = 1e-3f;
+        vec3 dp = v3_normalize(v3_fma(d, v, h)), dm = v3_normalize(v3_fma(d, v, -h));
+        vec3 fd = v3_scale(v3_sub(envmap_eval(&s, e, dp), envmap_eval(&s, e, dm)), 0.5f / h);
+        vec3 an = envmap_eval_dir_tangent(&s, e, d, v);
+        for (int c = 0; c < 3; ++c)
+            if (!(fabsf(v3_get(fd, c) - v3_get(an, c)) < 5e-3f * (1.0f + fabsf(v3_get(an, c)))))
+                fail_msg("direction derivative: fd %g analytic %g (channel %d, uv %g %g)", (double)v3_get(fd, c),
+                         (double)v3_get(an, c), c, (double)uv.x, (double)uv.y);
+        vec3 a = v3(rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f));
+        vec3 db = d_envmap_eval_dir(&s, e, d, a);
+        float lhs = v3_dot(a, an), rhs = v3_dot(db, v);
+        /* relative to the magnitudes summed (terms may cancel) */
+        float mag = fabsf(a.x * an.x) + fabsf(a.y * an.y) + fabsf(a.z * an.z) + fabsf(db.x * v.x) + fabsf(db.y * v.y) +
+                    fabsf(db.z * v.z);
+        if (!(fabsf(lhs - rhs) <= 1e-5f * mag + 1e-7f)) fail_msg("adjoint identity: %g vs %g (mag %g)", (double)lhs, (double)rhs, (double)mag);
+        ++checked;
+    }
+    assert_true(checked > 100);
+    scene_clear(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -434,6 +492,7 @@ int main(void)
         cmocka_unit_test(test_duv_nearest_is_zero),
         cmocka_unit_test(test_texture_data_tangent_and_adjoint),
         cmocka_unit_test(test_envmap_data_tangent_and_adjoint),
+        cmocka_unit_test(test_envmap_direction_derivative),
         cmocka_unit_test(test_area_sample_reports_shape_point),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
