@@ -41,6 +41,13 @@ bool trace_ray(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, sur
 
 /* Radiance of the `path` integrator along a camera ray. */
 vec3 path_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng *r, path_counters *c);
+/* The path tracer for a ray that continues a path: `depth0` segments were
+ * used before this ray (its first hit is vertex depth0 of max_depth's
+ * count), emission at the first hit gets MIS weight 1 and is skipped when
+ * `hide`, and when `first` is given it is taken as the first hit without
+ * tracing (the boundary terms build it on the silhouette primitive). */
+vec3 path_li_ex(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, const surface_hit *first, int depth0,
+                bool hide, rng *r, path_counters *c);
 /* Radiance of the `direct` integrator along a camera ray. */
 vec3 direct_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng *r, path_counters *c);
 

@@ -7,6 +7,12 @@
 
 vec3 path_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng *r, path_counters *c)
 {
+    return path_li_ex(v, o, d, tmin, tmax, NULL, 0, v->s->integrator.hide_emitters, r, c);
+}
+
+vec3 path_li_ex(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, const surface_hit *first, int depth0,
+                bool hide, rng *r, path_counters *c)
+{
     const scene *s = v->s;
     const integrator *it = &s->integrator;
     vec3 L = v3s(0.0f), thr = v3s(1.0f);
@@ -14,15 +20,17 @@ vec3 path_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng *
     bool prev_delta = true;
     vec3 prev_p = o;
     int max_depth = it->max_depth < 0 ? INT32_MAX : it->max_depth;
-    if (max_depth == 0) return L;
-    for (int depth = 0;; ++depth) {
+    if (max_depth <= depth0) return L;
+    for (int depth = depth0;; ++depth) {
         surface_hit h;
-        if (!trace_ray(v, o, d, tmin, tmax, &h, c)) {
-            if (!(depth == 0 && it->hide_emitters))
-                L = v3_add(L, v3_mul(thr, env_mis(v, d, prev_delta, prev_pdf, 1.0f, 1.0f)));
+        bool hidden = depth == depth0 && hide;
+        if (depth == depth0 && first) {
+            h = *first;
+        } else if (!trace_ray(v, o, d, tmin, tmax, &h, c)) {
+            if (!hidden) L = v3_add(L, v3_mul(thr, env_mis(v, d, prev_delta, prev_pdf, 1.0f, 1.0f)));
             break;
         }
-        if (!(depth == 0 && it->hide_emitters))
+        if (!hidden)
             L = v3_add(L, v3_mul(thr, emission_mis(v, &h, prev_p, d, prev_delta, prev_pdf, 1.0f, 1.0f)));
         if (depth + 1 >= max_depth) break;
 
