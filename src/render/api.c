@@ -2,6 +2,7 @@
 #include <math.h>
 #include <string.h>
 
+#include "render/boundary.h"
 #include "render/derivative.h"
 #include "render/render.h"
 #include "scene/pn_scene.h"
@@ -52,20 +53,41 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     uint32_t sppc = budget(options ? options->sppc : 0, sc->s.integrator.sppc, options, sc);
     uint64_t seed = options && options->has_seed ? options->seed : sc->s.sensor.seed;
     size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
-    if (sppc == 0) {
-        for (size_t i = 0; i < n; ++i) d_rgb[i] = 0.0f;
-        memset(&ctx->stats, 0, sizeof ctx->stats);
-        return PN_OK;
-    }
     if (sppc > (1u << 24))
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc must be at most %u, got %u", 1u << 24, sppc);
+    uint32_t sppp = budget(options ? options->sppp : 0, sc->s.integrator.sppp, options, sc);
+    uint32_t sppi = budget(options ? options->sppi : 0, sc->s.integrator.sppi, options, sc);
+    if (sppp > (1u << 24) || sppi > (1u << 24))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppp and sppi must be at most %u", 1u << 24);
     fwd_spec f;
     pn_status st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
+    render_view v;
+    v.s = &sc->s;
+    v.a = sc->accel;
     if (st == PN_OK) {
-        render_view v;
-        v.s = &sc->s;
-        v.a = sc->accel;
-        st = render_forward(ctx, &v, &f, sppc, seed, d_rgb);
+        if (sppc > 0) {
+            st = render_forward(ctx, &v, &f, sppc, seed, d_rgb);
+        } else {
+            for (size_t i = 0; i < n; ++i) d_rgb[i] = 0.0f;
+            memset(&ctx->stats, 0, sizeof ctx->stats);
+        }
+    }
+    if (st == PN_OK && (sppp > 0 || sppi > 0)) {
+        boundary_space bs;
+        st = boundary_space_build(&bs, &sc->s, &ctx->err);
+        if (st == PN_OK) {
+            boundary_job job;
+            memset(&job, 0, sizeof job);
+            job.v = &v;
+            job.bs = &bs;
+            job.sppp = sppp;
+            job.sppi = sppi;
+            job.seed = seed;
+            job.fwd = &f;
+            job.d_rgb = d_rgb;
+            st = render_boundary(ctx, &job);
+            boundary_space_free(&bs);
+        }
     }
     fwd_spec_free(&f);
     return st;
@@ -87,15 +109,45 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     uint64_t seed = options && options->has_seed ? options->seed : sc->s.sensor.seed;
     if (sppc > (1u << 24))
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc must be at most %u, got %u", 1u << 24, sppc);
-    if (sppc == 0) {
+    uint32_t sppp = budget(options ? options->sppp : 0, sc->s.integrator.sppp, options, sc);
+    uint32_t sppi = budget(options ? options->sppi : 0, sc->s.integrator.sppi, options, sc);
+    if (sppp > (1u << 24) || sppi > (1u << 24))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppp and sppi must be at most %u", 1u << 24);
+    render_view v;
+    v.s = &sc->s;
+    v.a = sc->accel;
+    pn_status st = PN_OK;
+    if (sppc > 0) {
+        st = render_backward(ctx, &v, &sc->params, sppc, seed, adjoint, grads);
+    } else {
         for (uint32_t k = 0; k < sc->params.count; ++k)
             if (grads[k])
                 for (uint32_t e = 0; e < sc->params.items[k].size; ++e) grads[k][e] = 0.0f;
         memset(&ctx->stats, 0, sizeof ctx->stats);
-        return PN_OK;
     }
-    render_view v;
-    v.s = &sc->s;
-    v.a = sc->accel;
-    return render_backward(ctx, &v, &sc->params, sppc, seed, adjoint, grads);
+    if (st == PN_OK && (sppp > 0 || sppi > 0)) {
+        boundary_space bs;
+        param_index ix;
+        memset(&ix, 0, sizeof ix);
+        st = boundary_space_build(&bs, &sc->s, &ctx->err);
+        if (st == PN_OK) {
+            st = param_index_build(&ix, &sc->s, &sc->params, &ctx->err);
+            if (st == PN_OK) {
+                boundary_job job;
+                memset(&job, 0, sizeof job);
+                job.v = &v;
+                job.bs = &bs;
+                job.sppp = sppp;
+                job.sppi = sppi;
+                job.seed = seed;
+                job.adjoint = adjoint;
+                job.ix = &ix;
+                job.grads = grads;
+                st = render_boundary(ctx, &job);
+                param_index_free(&ix);
+            }
+            boundary_space_free(&bs);
+        }
+    }
+    return st;
 }

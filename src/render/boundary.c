@@ -1,0 +1,544 @@
+/* Boundary terms (DESIGN.md section 3). For one boundary sample (x_b, d)
+ * with boundary normal n_b (away from the occluder) the contribution is
+ *     Delta L * W * geom * v / pdf,   Delta L = L_fg - L_bg,
+ *     v = n_b . (xdot_b - xdot_a),
+ * splatted at the pixel where the sensor side sees it.
+ * - Primary: x_a is the (static) camera; silhouettes seen from its centre
+ *   are sampled by the angle they subtend, and the film-space Jacobian
+ *   J = |det[dpi/dt, dpi/dn_b]| turns the 1-D integral along the edge into
+ *   one over the image's boundary curves.
+ * - Indirect: (x_b, d) from the boundary sample space; the sensor side is
+ *   traced along -d to x_a and connected to the camera directly; W is the
+ *   camera's importance at x_a in ray measure: K(x_a) f(x_a; w_c, d) with
+ *   K = W H / (4 tan_x tan_y) |n_a . w_c| / (r^2 cos^3 theta) the film-to-
+ *   surface change of variables of a pixel, f without the cosine of d
+ *   (the ray measure has it).
+ * Background radiance is traced from x_b (offset along +n_b) along +d;
+ * foreground radiance is estimated on the silhouette primitive at x_b
+ * itself (never by tracing toward it), its shading normal bent just past
+ * perpendicular when it faces away. Both respect max_depth counted along
+ * the whole path; emission at their first vertex has MIS weight 1. */
+#include "render/boundary.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "bsdfs/bsdf.h"
+#include "core/parallel.h"
+#include "math/warp.h"
+#include "render/camera.h"
+#include "render/film.h"
+
+typedef struct sil_item {
+    uint32_t bshape, edge; /* edge == UINT32_MAX: a sphere's contour */
+} sil_item;
+
+typedef struct bpass {
+    const boundary_job *job;
+    const scene *s;
+    camera cam;
+    vec3 forward;            /* camera axis in world space */
+    rfilter filt;
+    float filt_norm;         /* 1 / (integral of the 1-D filter)^2 */
+    uint32_t W, H;
+    sil_item *sil;
+    uint32_t sil_count;
+    distrib1d sil_distrib;
+    uint32_t items;
+    uint64_t np, ni;         /* sample counts of the two terms */
+    float **img;             /* forward: per item */
+    bwd_worker *workers;     /* reverse: per item */
+    uint64_t *nonfinite;
+    path_counters *counters;
+} bpass;
+
+static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
+
+static float boundary_eps(const scene *s, vec3 x) { return 10.0f * ray_epsilon(x) + 1e-6f * s->scene_radius; }
+
+/* ---- film splatting --------------------------------------------------- */
+
+static float filter_integral(const rfilter *f)
+{
+    double acc = 0.0;
+    const int n = 4096;
+    for (int i = 0; i < n; ++i) {
+        float x = -f->radius + 2.0f * f->radius * ((float)i + 0.5f) / (float)n;
+        acc += (double)rfilter_eval(f, x);
+    }
+    return (float)(acc * 2.0 * (double)f->radius / n);
+}
+
+/* Pixels reached by a splat at (fx, fy) and their normalised weights; calls
+ * back through a small fixed-size list. */
+typedef struct footprint {
+    int n;
+    int x[64], y[64];
+    float w[64];
+} footprint;
+
+static void splat_footprint(const bpass *p, float fx, float fy, footprint *fp)
+{
+    fp->n = 0;
+    const rfilter *f = &p->filt;
+    int xa, xb, ya, yb;
+    if (f->kind == RFILTER_BOX) {
+        xa = xb = (int)floorf(fx);
+        ya = yb = (int)floorf(fy);
+    } else {
+        xa = (int)ceilf(fx - 0.5f - f->radius);
+        xb = (int)floorf(fx - 0.5f + f->radius);
+        ya = (int)ceilf(fy - 0.5f - f->radius);
+        yb = (int)floorf(fy - 0.5f + f->radius);
+    }
+    for (int y = ya; y <= yb; ++y) {
+        if (y < 0 || y >= (int)p->H) continue;
+        float wy = f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)y + 0.5f - fy);
+        for (int x = xa; x <= xb && fp->n < 64; ++x) {
+            if (x < 0 || x >= (int)p->W) continue;
+            float w = wy * (f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)x + 0.5f - fx));
+            if (!(w > 0.0f)) continue;
+            fp->x[fp->n] = x;
+            fp->y[fp->n] = y;
+            fp->w[fp->n] = w * p->filt_norm;
+            fp->n++;
+        }
+    }
+}
+
+/* ---- geometry of mesh silhouettes --------------------------------------- */
+
+/* Barycentrics (of the 2nd and 3rd vertex) of a point x in the plane of face f. */
+static vec2 face_bary(const shape *sh, uint32_t f, vec3 x)
+{
+    const uint32_t *ix = sh->faces + 3 * f;
+    vec3 p0 = vtx(sh->positions, ix[0]), e1 = v3_sub(vtx(sh->positions, ix[1]), p0), e2 = v3_sub(vtx(sh->positions, ix[2]), p0);
+    vec3 q = v3_sub(x, p0);
+    float d11 = v3_dot(e1, e1), d12 = v3_dot(e1, e2), d22 = v3_dot(e2, e2), q1 = v3_dot(q, e1), q2 = v3_dot(q, e2);
+    float det = d11 * d22 - d12 * d12;
+    if (!(fabsf(det) > 0.0f)) return v2(0.0f, 0.0f);
+    return v2((d22 * q1 - d12 * q2) / det, (d11 * q2 - d12 * q1) / det);
+}
+
+/* In-plane direction from edge (a, b) into face f, perpendicular to the edge. */
+static vec3 into_face(const shape *sh, uint32_t f, vec3 pa, vec3 t)
+{
+    const uint32_t *ix = sh->faces + 3 * f;
+    vec3 c = v3_scale(v3_add(v3_add(vtx(sh->positions, ix[0]), vtx(sh->positions, ix[1])), vtx(sh->positions, ix[2])),
+                      1.0f / 3.0f);
+    vec3 q = v3_sub(c, pa);
+    return v3_normalize(v3_sub(q, v3_scale(t, v3_dot(q, t))));
+}
+
+/* Boundary normal and sensor-side face of edge e seen along d at x_b: false
+ * when the edge is not a silhouette for d or the configuration is
+ * degenerate. */
+static bool edge_frame(const shape *sh, const bedge *e, vec3 xb, vec3 d, vec3 *nb, uint32_t *face, vec2 *bary)
+{
+    vec3 pa = vtx(sh->positions, e->a), pb = vtx(sh->positions, e->b);
+    vec3 t = v3_normalize(v3_sub(pb, pa));
+    bool open = e->f1 == UINT32_MAX;
+    if (!open && !(v3_dot(d, e->n0) * v3_dot(d, e->n1) < 0.0f)) return false;
+    vec3 n = v3_cross(d, t);
+    float l = v3_length(n);
+    if (!(l > 1e-6f)) return false;
+    n = v3_scale(n, 1.0f / l);
+    /* faces lie on the occluder's side: n_b points away from them */
+    uint32_t ref = e->f0;
+    vec3 in = into_face(sh, ref, pa, t);
+    if (!open && fabsf(v3_dot(in, n)) < 1e-4f) in = into_face(sh, e->f1, pa, t);
+    float side = v3_dot(in, n);
+    if (fabsf(side) < 1e-6f) return false;
+    *nb = side > 0.0f ? v3_neg(n) : n;
+    *face = open || v3_dot(e->n0, d) < 0.0f ? e->f0 : e->f1;
+    *bary = face_bary(sh, *face, xb);
+    return true;
+}
+
+/* The foreground hit: the silhouette primitive at x_b, seen along d, with
+ * the shading normal bent just past perpendicular if it faces away. */
+static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
+{
+    const shape *sh = &s->shapes[b->shape];
+    vec3 o = v3_sub(b->xb, b->d);
+    shape_fill_hit(sh, b->shape, o, b->d, 1.0f, sh->kind == SHAPE_MESH ? b->face : 0, b->bary, h);
+    if (sh->kind == SHAPE_MESH) h->p = b->xb;
+    vec3 wi = v3_neg(b->d);
+    float c = v3_dot(h->ns, wi);
+    if (c < 1e-3f) h->ns = v3_normalize(v3_fma(h->ns, wi, 1e-3f - c));
+    if (v3_dot(h->ng, wi) < 0.0f) h->ng = v3_neg(h->ng);
+}
+
+/* Velocity of x_b (forward mode). */
+static vec3 xb_velocity(const bpass *p, const bsample *b)
+{
+    const fwd_spec *f = p->job->fwd;
+    const shape_tangent *st = &f->st[b->shape];
+    const shape *sh = &p->s->shapes[b->shape];
+    if (sh->kind == SHAPE_SPHERE) return v3_fma(st->center, v3_normalize(v3_sub(b->xb, sh->center)), st->radius);
+    if (!st->positions) return v3s(0.0f);
+    const bedge *e = &p->job->bs->shapes[b->bshape].edges[b->edge];
+    return v3_add(v3_scale(vtx(st->positions, e->a), 1.0f - b->s), v3_scale(vtx(st->positions, e->b), b->s));
+}
+
+/* Reverse of xb_velocity: g = c * n_b onto what moves x_b. */
+static void xb_adjoint(const bpass *p, bwd_worker *w, const bsample *b, vec3 g)
+{
+    const param_index *ix = p->job->ix;
+    const shape *sh = &p->s->shapes[b->shape];
+    if (sh->kind == SHAPE_SPHERE) {
+        int32_t kc = ix->sphere_center[b->shape], kr = ix->sphere_radius[b->shape];
+        if (kc >= 0) {
+            w->gb.g[kc][0] += g.x;
+            w->gb.g[kc][1] += g.y;
+            w->gb.g[kc][2] += g.z;
+        }
+        if (kr >= 0) w->gb.g[kr][0] += v3_dot(g, v3_normalize(v3_sub(b->xb, sh->center)));
+        return;
+    }
+    int32_t kp = ix->shape_positions[b->shape];
+    if (kp < 0) return;
+    const bedge *e = &p->job->bs->shapes[b->bshape].edges[b->edge];
+    float *gp = w->gb.g[kp];
+    for (int k = 0; k < 3; ++k) {
+        gp[3 * e->a + (uint32_t)k] += (1.0f - b->s) * v3_get(g, k);
+        gp[3 * e->b + (uint32_t)k] += b->s * v3_get(g, k);
+    }
+}
+
+/* ---- the primary term ----------------------------------------------------- */
+
+static pn_status build_silhouettes(bpass *p, errbuf *err)
+{
+    const boundary_space *bs = p->job->bs;
+    const scene *s = p->s;
+    vec3 c = p->cam.origin;
+    uint32_t cap = 0;
+    for (uint32_t i = 0; i < bs->count; ++i) cap += bs->shapes[i].kind == SHAPE_MESH ? bs->shapes[i].edge_count : 1u;
+    p->sil = malloc(sizeof(sil_item) * (cap ? cap : 1u));
+    float *w = malloc(sizeof(float) * (cap ? cap : 1u));
+    if (!p->sil || !w) {
+        free(w);
+        return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for silhouettes");
+    }
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < bs->count; ++i) {
+        const bshape *b = &bs->shapes[i];
+        const shape *sh = &s->shapes[b->shape];
+        if (b->kind == SHAPE_SPHERE) {
+            float D = v3_length(v3_sub(sh->center, c));
+            if (!(D > sh->radius)) continue; /* camera inside: no contour */
+            float rp = sh->radius * sqrtf(1.0f - sqrf(sh->radius / D));
+            p->sil[n].bshape = i;
+            p->sil[n].edge = UINT32_MAX;
+            w[n++] = 2.0f * PN_PI * rp / sqrtf(D * D - sh->radius * sh->radius);
+            continue;
+        }
+        for (uint32_t k = 0; k < b->edge_count; ++k) {
+            const bedge *e = &b->edges[k];
+            vec3 pa = vtx(sh->positions, e->a), pb = vtx(sh->positions, e->b);
+            vec3 q = v3_sub(pa, c);
+            bool sil = e->f1 == UINT32_MAX || v3_dot(e->n0, q) * v3_dot(e->n1, q) < 0.0f;
+            if (!sil) continue;
+            float ang = safe_acosf(v3_dot(v3_normalize(q), v3_normalize(v3_sub(pb, c))));
+            if (!(ang > 0.0f)) continue;
+            p->sil[n].bshape = i;
+            p->sil[n].edge = k;
+            w[n++] = ang;
+        }
+    }
+    p->sil_count = n;
+    bool ok = n == 0 || distrib1d_init(&p->sil_distrib, w, n);
+    free(w);
+    if (!ok) p->sil_count = 0;
+    return PN_OK;
+}
+
+/* |det[dpi/dt, dpi/dn]| of the film projection at x. */
+static float film_jacobian(const bpass *p, vec3 x, vec3 t, vec3 n)
+{
+    vec3 X = mat4_point(p->cam.to_local, x), tc = mat4_vector(p->cam.to_local, t), nc = mat4_vector(p->cam.to_local, n);
+    float kx = -(float)p->W / (2.0f * p->cam.tan_x), ky = -(float)p->H / (2.0f * p->cam.tan_y);
+    float z2 = X.z * X.z;
+    float a = kx * (tc.x * X.z - X.x * tc.z) / z2, b = kx * (nc.x * X.z - X.x * nc.z) / z2;
+    float c = ky * (tc.y * X.z - X.y * tc.z) / z2, d = ky * (nc.y * X.z - X.y * nc.z) / z2;
+    return fabsf(a * d - b * c);
+}
+
+/* One primary sample: fills b (x_b, d, n_b, ...) and returns the value
+ * Delta L * J / pdf (per unit normal velocity); false for a zero sample. */
+static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b, vec3 *value, float *fx, float *fy)
+{
+    const scene *s = p->s;
+    if (p->sil_count == 0) return false;
+    float u0 = rng_next_float(r), u1 = rng_next_float(r), ur;
+    uint32_t k = distrib1d_sample(&p->sil_distrib, u0, &ur);
+    const sil_item *it = &p->sil[k];
+    const bshape *bsh = &p->job->bs->shapes[it->bshape];
+    const shape *sh = &s->shapes[bsh->shape];
+    vec3 cam = p->cam.origin;
+    memset(b, 0, sizeof *b);
+    b->shape = bsh->shape;
+    b->bshape = it->bshape;
+    float pdf_len, Jt;
+    vec3 t;
+    if (it->edge == UINT32_MAX) {
+        vec3 wv = v3_sub(sh->center, cam);
+        float D = v3_length(wv);
+        wv = v3_scale(wv, 1.0f / D);
+        float r2 = sh->radius * sh->radius / D;
+        vec3 cc = v3_fma(sh->center, wv, -r2);
+        float rp = sh->radius * sqrtf(1.0f - sqrf(sh->radius / D));
+        frame fr = frame_from_normal(wv);
+        float psi = 2.0f * PN_PI * u1;
+        vec3 radial = v3_add(v3_scale(fr.s, cosf(psi)), v3_scale(fr.t, sinf(psi)));
+        b->xb = v3_fma(cc, radial, rp);
+        t = v3_sub(v3_scale(fr.t, cosf(psi)), v3_scale(fr.s, sinf(psi)));
+        b->d = v3_normalize(v3_sub(b->xb, cam));
+        b->nb = v3_normalize(v3_sub(b->xb, sh->center));
+        pdf_len = p->sil_distrib.pmf[k] / (2.0f * PN_PI * rp);
+    } else {
+        const bedge *e = &bsh->edges[it->edge];
+        vec3 pa = vtx(sh->positions, e->a), pb = vtx(sh->positions, e->b);
+        b->edge = it->edge;
+        b->s = u1;
+        b->xb = v3_lerp(pa, pb, u1);
+        t = v3_normalize(v3_sub(pb, pa));
+        b->d = v3_normalize(v3_sub(b->xb, cam));
+        if (!edge_frame(sh, e, b->xb, b->d, &b->nb, &b->face, &b->bary)) return false;
+        pdf_len = p->sil_distrib.pmf[k] / e->length;
+    }
+    (void)ur;
+    if (!camera_project(&p->cam, b->xb, fx, fy)) return false;
+    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
+    /* visible from the camera: nothing in front of the background side of x_b */
+    float eps = boundary_eps(s, b->xb);
+    vec3 target = v3_fma(b->xb, b->nb, eps);
+    vec3 to = v3_sub(target, cam);
+    float dist = v3_length(to);
+    c->rays++;
+    if (accel_occluded(p->job->v->a, cam, v3_scale(to, 1.0f / dist), p->cam.near_clip, dist * (1.0f - 1e-5f))) return false;
+    Jt = film_jacobian(p, b->xb, t, b->nb);
+    if (!(Jt > 0.0f) || !(pdf_len > 0.0f)) return false;
+    bool hide = s->integrator.hide_emitters;
+    vec3 Lbg = path_li_ex(p->job->v, target, b->d, 0.0f, INFINITY, NULL, 0, hide, r, c);
+    surface_hit hf;
+    foreground_hit(s, b, &hf);
+    vec3 Lfg = path_li_ex(p->job->v, cam, b->d, 0.0f, INFINITY, &hf, 0, hide, r, c);
+    b->valid = true;
+    *value = v3_scale(v3_sub(Lfg, Lbg), Jt / pdf_len);
+    return true;
+}
+
+/* ---- the indirect term ---------------------------------------------------- */
+
+typedef struct sensor_vertex {
+    surface_hit h;           /* x_a as the first hit of the camera ray toward it */
+    vec3 dc;                 /* camera ray direction */
+} sensor_vertex;
+
+static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b, sensor_vertex *sv, vec3 *value,
+                            float *fx, float *fy)
+{
+    const scene *s = p->s;
+    const render_view *v = p->job->v;
+    float u0 = rng_next_float(r), u1 = rng_next_float(r), u2 = rng_next_float(r);
+    boundary_sample_eval(p->job->bs, s, u0, u1, u2, BDIR_LUNE, b);
+    if (!b->valid || !(b->pdf > 0.0f)) return false;
+    b->valid = false;
+    float eps = boundary_eps(s, b->xb);
+    vec3 o = v3_fma(b->xb, b->nb, eps);
+    surface_hit ha;
+    if (!trace_ray(v, o, v3_neg(b->d), 0.0f, INFINITY, &ha, c)) return false;
+    /* connect x_a to the camera */
+    vec3 cam = p->cam.origin;
+    vec3 wc = v3_sub(cam, ha.p);
+    float dist = v3_length(wc);
+    if (!(dist > 0.0f)) return false;
+    wc = v3_scale(wc, 1.0f / dist);
+    if (!camera_project(&p->cam, ha.p, fx, fy)) return false;
+    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
+    float cos_cam = -v3_dot(wc, p->forward);
+    if (!(cos_cam > 0.0f) || dist * cos_cam < p->cam.near_clip) return false;
+    float cos_a = fabsf(v3_dot(ha.ng, wc)), cos_d = fabsf(v3_dot(ha.ng, b->d));
+    if (!(cos_a > 0.0f) || !(cos_d > 1e-6f)) return false;
+    const shape *sha = &s->shapes[ha.shape];
+    bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sha->bsdf], ha.uv);
+    if (!bsdf_has_smooth(&bc)) return false;
+    frame fr = frame_from_normal(ha.ns);
+    vec3 fe = bsdf_eval(&bc, frame_to_local(fr, wc), frame_to_local(fr, b->d));
+    if (v3_is_zero(fe)) return false;
+    c->rays++;
+    if (accel_occluded(v->a, spawn_origin(ha.p, ha.ng, wc), wc, 0.0f, dist * (1.0f - 1e-4f))) return false;
+    float K = (float)p->W * (float)p->H / (4.0f * p->cam.tan_x * p->cam.tan_y) * cos_a /
+              (dist * dist * cos_cam * cos_cam * cos_cam);
+    vec3 W = v3_scale(fe, K / cos_d);
+    vec3 Lbg = path_li_ex(v, o, b->d, 0.0f, INFINITY, NULL, 1, false, r, c);
+    surface_hit hf;
+    foreground_hit(s, b, &hf);
+    vec3 Lfg = path_li_ex(v, ha.p, b->d, 0.0f, INFINITY, &hf, 1, false, r, c);
+    *value = v3_scale(v3_mul(v3_sub(Lfg, Lbg), W), b->geom / b->pdf);
+    /* x_a as the camera ray's hit, for its velocity in the chain */
+    sv->h = ha;
+    sv->h.t = dist;
+    sv->dc = v3_neg(wc);
+    b->valid = true;
+    return true;
+}
+
+/* ---- the passes ------------------------------------------------------------ */
+
+
+static void boundary_item(void *user, uint32_t item, int worker)
+{
+    (void)worker;
+    bpass *p = (bpass *)user;
+    const boundary_job *job = p->job;
+    const scene *s = p->s;
+    path_counters c = {0};
+    uint64_t nonfinite = 0;
+    for (int term = 0; term < 2; ++term) {
+        uint64_t n = term == 0 ? p->np : p->ni;
+        float inv_n = n ? 1.0f / (float)n : 0.0f;
+        uint64_t flush = 0;
+        for (uint64_t k = item; k < n; k += p->items) {
+            rng r = rng_make(job->seed, k, 0, term == 0 ? 2u : 3u);
+            bsample b;
+            sensor_vertex sv;
+            vec3 value;
+            float fx, fy;
+            bool ok = term == 0 ? primary_sample(p, &r, &c, &b, &value, &fx, &fy)
+                                : indirect_sample(p, &r, &c, &b, &sv, &value, &fx, &fy);
+            if (!ok) continue;
+            if (!v3_is_finite(value)) {
+                ++nonfinite;
+                continue;
+            }
+            value = v3_scale(value, inv_n);
+            footprint fp;
+            splat_footprint(p, fx, fy, &fp);
+            if (job->fwd) {
+                vec3 vel = xb_velocity(p, &b);
+                if (term == 1) {
+                    /* x_a moves with its primitive along the fixed camera ray */
+                    hit_tangent ht;
+                    shape_hit_tangent(&s->shapes[sv.h.shape], &sv.h, p->cam.origin, sv.dc, v3s(0.0f), v3s(0.0f),
+                                      &job->fwd->st[sv.h.shape], &ht);
+                    vel = v3_sub(vel, ht.p);
+                }
+                float vn = v3_dot(b.nb, vel);
+                if (vn == 0.0f) continue;
+                float *img = p->img[item];
+                for (int q = 0; q < fp.n; ++q) {
+                    float *px = img + 3 * ((size_t)fp.y[q] * p->W + (size_t)fp.x[q]);
+                    px[0] += value.x * vn * fp.w[q];
+                    px[1] += value.y * vn * fp.w[q];
+                    px[2] += value.z * vn * fp.w[q];
+                }
+            } else {
+                vec3 a = v3s(0.0f);
+                for (int q = 0; q < fp.n; ++q) {
+                    const float *ad = job->adjoint + 3 * ((size_t)fp.y[q] * p->W + (size_t)fp.x[q]);
+                    a = v3_add(a, v3_scale(v3(ad[0], ad[1], ad[2]), fp.w[q]));
+                }
+                float cs = v3_dot(a, value);
+                if (cs == 0.0f) continue;
+                bwd_worker *w = &p->workers[item];
+                xb_adjoint(p, w, &b, v3_scale(b.nb, cs));
+                if (term == 1) {
+                    const param_index *ix = job->ix;
+                    int32_t sa = sv.h.shape;
+                    shape_grad g;
+                    memset(&g, 0, sizeof g);
+                    g.positions = ix->shape_positions[sa] >= 0 ? w->gb.g[ix->shape_positions[sa]] : NULL;
+                    g.center = ix->sphere_center[sa] >= 0 ? w->gb.g[ix->sphere_center[sa]] : NULL;
+                    g.radius = ix->sphere_radius[sa] >= 0 ? w->gb.g[ix->sphere_radius[sa]] : NULL;
+                    hit_adjoint ha;
+                    memset(&ha, 0, sizeof ha);
+                    ha.p = v3_scale(b.nb, -cs);
+                    d_shape_hit(&s->shapes[sa], &sv.h, p->cam.origin, sv.dc, &ha, NULL, NULL, &g);
+                }
+                if (++flush % 256 == 0) bwd_worker_flush(w, job->ix->tab);
+            }
+        }
+        if (!job->fwd) bwd_worker_flush(&p->workers[item], job->ix->tab);
+    }
+    p->counters[item].rays += c.rays;
+    p->nonfinite[item] += nonfinite;
+}
+
+pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
+{
+    const scene *s = job->v->s;
+    const sensor *sn = &s->sensor;
+    bpass p;
+    memset(&p, 0, sizeof p);
+    p.job = job;
+    p.s = s;
+    p.cam = camera_make(sn);
+    p.forward = v3_normalize(mat4_vector(p.cam.to_world, v3(0.0f, 0.0f, 1.0f)));
+    p.filt = rfilter_make(sn);
+    float fi = filter_integral(&p.filt);
+    p.filt_norm = fi > 0.0f ? 1.0f / (fi * fi) : 0.0f;
+    p.W = sn->width;
+    p.H = sn->height;
+    p.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
+    uint64_t npix = (uint64_t)p.W * p.H;
+    p.np = job->bs->count ? (uint64_t)job->sppp * npix : 0;
+    p.ni = job->bs->count && (s->integrator.max_depth < 0 || s->integrator.max_depth >= 2) ? (uint64_t)job->sppi * npix : 0;
+    if (p.np == 0 && p.ni == 0) return PN_OK;
+    pn_status st = build_silhouettes(&p, &ctx->err);
+    p.nonfinite = calloc(p.items, sizeof(uint64_t));
+    p.counters = calloc(p.items, sizeof(path_counters));
+    if (job->fwd) {
+        p.img = calloc(p.items, sizeof(float *));
+        if (p.img)
+            for (uint32_t i = 0; i < p.items; ++i) p.img[i] = calloc((size_t)npix * 3u, sizeof(float));
+    } else {
+        p.workers = calloc(p.items, sizeof(bwd_worker));
+        if (p.workers)
+            for (uint32_t i = 0; i < p.items && st == PN_OK; ++i)
+                st = bwd_worker_init(&p.workers[i], s, job->ix->tab, &ctx->err);
+    }
+    bool ok = p.nonfinite && p.counters && (job->fwd ? p.img != NULL : p.workers != NULL);
+    if (ok && job->fwd)
+        for (uint32_t i = 0; i < p.items; ++i) ok = ok && p.img[i];
+    if (st == PN_OK && !ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the boundary terms");
+    if (st == PN_OK) st = parallel_run(ctx, "boundary", p.items, boundary_item, &p);
+    if (st == PN_OK) {
+        if (job->fwd) {
+            for (size_t e = 0; e < (size_t)npix * 3u; ++e) {
+                double acc = 0.0;
+                for (uint32_t i = 0; i < p.items; ++i) acc += (double)p.img[i][e];
+                job->d_rgb[e] += (float)acc;
+            }
+        } else {
+            const param_table *tab = job->ix->tab;
+            for (uint32_t k = 0; k < tab->count; ++k) {
+                if (!job->grads[k]) continue;
+                for (uint32_t e = 0; e < tab->items[k].size; ++e) {
+                    double acc = 0.0;
+                    for (uint32_t i = 0; i < p.items; ++i)
+                        acc += (double)p.workers[i].gb.g[k][e] + (p.workers[i].acc[k] ? p.workers[i].acc[k][e] : 0.0);
+                    job->grads[k][e] += (float)acc;
+                }
+            }
+        }
+        for (uint32_t i = 0; i < p.items; ++i) {
+            ctx->stats.nonfinite += p.nonfinite[i];
+            ctx->stats.rays += p.counters[i].rays;
+        }
+        ctx->stats.samples += p.np + p.ni;
+    }
+    if (p.img)
+        for (uint32_t i = 0; i < p.items; ++i) free(p.img[i]);
+    free(p.img);
+    if (p.workers)
+        for (uint32_t i = 0; i < p.items; ++i) bwd_worker_free(&p.workers[i]);
+    free(p.workers);
+    free(p.nonfinite);
+    free(p.counters);
+    free(p.sil);
+    if (p.sil_count) distrib1d_free(&p.sil_distrib);
+    return st;
+}

@@ -1,0 +1,32 @@
+/* The boundary terms of the derivative (DESIGN.md section 3): the primary
+ * term (silhouettes seen directly by the camera, budget sppp) and the
+ * indirect term (silhouettes seen after a bounce: shadows, reflections;
+ * budget sppi), in forward mode (added to a derivative image) and reverse
+ * mode (added to gradient buffers). */
+#ifndef PN_RENDER_BOUNDARY_H
+#define PN_RENDER_BOUNDARY_H
+
+#include "core/context.h"
+#include "render/boundary_space.h"
+#include "render/derivative.h"
+
+typedef struct boundary_job {
+    const render_view *v;
+    const boundary_space *bs;
+    uint32_t sppp, sppi;       /* samples per pixel of each term (times the pixel count in all) */
+    uint64_t seed;
+    /* forward mode: fwd != NULL, d_rgb receives += the terms' image */
+    const fwd_spec *fwd;
+    float *d_rgb;
+    /* reverse mode: adjoint != NULL, grads receive += the terms' gradient */
+    const float *adjoint;
+    const param_index *ix;
+    float **grads;
+} boundary_job;
+
+/* Runs both terms (those with a non-zero budget). Deterministic for a seed
+ * and thread count. Non-finite sample values are dropped and added to
+ * ctx->stats.nonfinite. */
+pn_status render_boundary(struct pn_context *ctx, const boundary_job *job);
+
+#endif
