@@ -23,6 +23,8 @@ typedef struct bedge {
     vec3 n0, n1;            /* unit face normals of f0, f1 (n1 = 0 for open boundaries) */
     float length;
     float lune;             /* solid angle of the silhouette directions (4 alpha; 4 pi when open) */
+    uint8_t corner0[2];     /* corner slots (0..2) of a and b in face f0 */
+    uint8_t corner1[2];     /* the same in f1 (0 when open) */
 } bedge;
 
 typedef struct bshape {
