@@ -417,7 +417,7 @@ enum {
     OPT_TANGENT = 2,     /* --tangent T */
     OPT_EPS = 4,         /* --eps h */
     OPT_PNG = 8,         /* --png FILE */
-    OPT_SPPC = 16,       /* --sppc N */
+    OPT_SPPC = 16,       /* --sppc N, --sppp N, --sppi N */
     OPT_ADJOINT = 32,    /* --adjoint FILE, --loss l2, --target FILE */
 };
 
@@ -427,7 +427,7 @@ typedef struct deriv_opts {
     const char *tangent, *png, *adjoint, *loss, *target;
     double eps;
     int has_eps;
-    uint32_t sppc;
+    uint32_t sppc, sppp, sppi;
     char **rest;         /* arguments left for parse_common */
     int rest_count;
 } deriv_opts;
@@ -450,7 +450,7 @@ static int split_deriv(const char *cmd, int argc, char **argv, int allowed, deri
         const char *name;
         int flag;
     } opts[] = {{"--param", OPT_PARAM}, {"--tangent", OPT_TANGENT}, {"--eps", OPT_EPS}, {"--png", OPT_PNG},
-                {"--sppc", OPT_SPPC}, {"--adjoint", OPT_ADJOINT}, {"--loss", OPT_ADJOINT}, {"--target", OPT_ADJOINT}};
+                {"--sppc", OPT_SPPC}, {"--sppp", OPT_SPPC}, {"--sppi", OPT_SPPC}, {"--adjoint", OPT_ADJOINT}, {"--loss", OPT_ADJOINT}, {"--target", OPT_ADJOINT}};
     for (int i = 0; i < argc; ++i) {
         const char *a = argv[i];
         int k = -1;
@@ -490,11 +490,14 @@ static int split_deriv(const char *cmd, int argc, char **argv, int allowed, deri
                 return usage_error(cmd, "--eps needs a positive finite number, got '%s'", val);
             d->eps = h;
             d->has_eps = 1;
-        } else if (!strcmp(a, "--sppc")) {
+        } else if (!strcmp(a, "--sppc") || !strcmp(a, "--sppp") || !strcmp(a, "--sppi")) {
             uint64_t v;
-            if (!parse_u64(val, 1, 1u << 24, &v))
-                return usage_error(cmd, "--sppc needs an integer in [1, 16777216], got '%s'", val);
-            d->sppc = (uint32_t)v;
+            if (!parse_u64(val, 0, 1u << 24, &v))
+                return usage_error(cmd, "budgets need an integer in [0, 16777216] (0: term off), got '%s'", val);
+            uint32_t b = v == 0 ? PN_SPP_OFF : (uint32_t)v;
+            if (!strcmp(a, "--sppc")) d->sppc = b;
+            else if (!strcmp(a, "--sppp")) d->sppp = b;
+            else d->sppi = b;
         }
     }
     return 0;
@@ -689,7 +692,11 @@ static const char forward_help[] =
     "  --png FILE          also a PNG with a diverging colour map (symmetric range, printed)\n"
     "  --spp N             default sample budget of every term (default: the scene's sampler)\n"
     "  --sppc N            samples per pixel of the continuous term (default: the integrator's\n"
-    "                      sppc, else --spp)\n"
+    "                      sppc, else --spp; 0 switches the term off)\n"
+    "  --sppp N            samples per pixel of the primary boundary term (silhouettes seen\n"
+    "                      by the camera), as --sppc\n"
+    "  --sppi N            samples per pixel of the indirect boundary term (shadows,\n"
+    "                      reflections), as --sppc\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
     "  -D name=value       override a <default> of the scene (repeatable)\n"
@@ -731,6 +738,8 @@ static int cmd_forward(int argc, char **argv)
         memset(&dopt, 0, sizeof dopt);
         dopt.spp = o.spp;
         dopt.sppc = d.sppc;
+        dopt.sppp = d.sppp;
+        dopt.sppi = d.sppi;
         dopt.seed = o.seed;
         dopt.has_seed = o.has_seed;
         progress_reset(&ps);
@@ -767,6 +776,9 @@ static const char backward_help[] =
     "  -o, --output DIR    output folder (required)\n"
     "  --param KEY         only this parameter's gradient (repeatable; default: all)\n"
     "  --spp N             samples per pixel (default: the scene's sampler)\n"
+    "  --sppc N, --sppp N, --sppi N\n"
+    "                      budgets of the continuous, primary and indirect terms (default:\n"
+    "                      the integrator's, else --spp; 0 switches a term off)\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
     "  -D name=value       override a <default> of the scene (repeatable)\n"
@@ -856,7 +868,7 @@ static int cmd_backward(int argc, char **argv)
     deriv_opts d;
     common_opts o;
     memset(&o, 0, sizeof o);
-    int rc = split_deriv("backward", argc, argv, OPT_PARAM | OPT_ADJOINT, &d);
+    int rc = split_deriv("backward", argc, argv, OPT_PARAM | OPT_ADJOINT | OPT_SPPC, &d);
     if (!rc) rc = parse_common("backward", d.rest_count, d.rest, &o, 1);
     if (!rc && !o.scene) rc = usage_error("backward", "%s", "missing SCENE");
     if (!rc && d.adjoint && (d.loss || d.target))
@@ -929,6 +941,9 @@ static int cmd_backward(int argc, char **argv)
         pn_derivative_options dopt;
         memset(&dopt, 0, sizeof dopt);
         dopt.spp = o.spp;
+        dopt.sppc = d.sppc;
+        dopt.sppp = d.sppp;
+        dopt.sppi = d.sppi;
         dopt.seed = o.seed;
         dopt.has_seed = o.has_seed;
         progress_reset(&ps);

@@ -350,7 +350,7 @@ static void forward_backward_argument_errors(void **state)
     assert_int_equal(run("forward plane.xml --param mat.reflectance.value --tangent 1"), 2);
     assert_non_null(strstr(out_, "-o"));
     assert_int_equal(run("forward plane.xml --param mat.reflectance.value --tangent x -o d.exr"), 2);
-    assert_int_equal(run("forward plane.xml --param mat.reflectance.value --tangent 1 --sppc 0 -o d.exr"), 2);
+    assert_int_equal(run("forward plane.xml --param mat.reflectance.value --tangent 1 --sppc -1 -o d.exr"), 2);
     assert_int_equal(run("forward plane.xml --param nope --tangent 1 -o d.exr"), 1);
     assert_non_null(strstr(out_, "no parameter 'nope'"));
 

@@ -224,18 +224,20 @@ pn_status pn_scene_param_set(pn_scene *scene, uint32_t index, const float *value
 
 /* Options of derivative renders (zero-initialise). Budgets of 0 take the
  * scene's integrator values (sppc, sppp, sppi), which default to `spp` of
- * the options or of the scene's sampler. */
+ * the options or of the scene's sampler; PN_SPP_OFF switches a term off. */
+#define PN_SPP_OFF 0xFFFFFFFFu
 typedef struct pn_derivative_options {
     uint32_t spp;        /* default for every budget the scene does not set */
     uint32_t sppc;       /* continuous term samples per pixel */
-    uint32_t sppp;       /* primary boundary term (later) */
-    uint32_t sppi;       /* indirect boundary term (later) */
+    uint32_t sppp;       /* primary boundary term: silhouettes seen by the camera */
+    uint32_t sppi;       /* indirect boundary term: shadows, reflections */
     uint64_t seed;
     int has_seed;
 } pn_derivative_options;
 
-/* Forward mode: the derivative image dI/dpi . tangent of the continuous term
- * for parameter `param` moved along `tangent` (size floats), into d_rgb
+/* Forward mode: the derivative image dI/dpi . tangent (the continuous term
+ * plus the primary and indirect boundary terms, DESIGN.md section 1) for
+ * parameter `param` moved along `tangent` (size floats), into d_rgb
  * (width * height * 3). Non-finite derivative samples are dropped and
  * counted (pn_render_stats.nonfinite). */
 pn_status pn_render_forward(pn_context *ctx, const pn_scene *scene, uint32_t param, const float *tangent,

@@ -30,6 +30,7 @@ pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options
  * else the default spp (option, then the sampler's). */
 static uint32_t budget(uint32_t option, int64_t scene_value, const pn_derivative_options *o, const pn_scene *sc)
 {
+    if (option == PN_SPP_OFF) return 0;
     if (option) return option;
     if (scene_value >= 0) return (uint32_t)scene_value;
     if (o && o->spp) return o->spp;
