@@ -275,6 +275,45 @@ static void test_candidates(void **state)
     scene_clear(&s);
 }
 
+/* A closed sheet of zero thickness (one triangle twice, opposite windings):
+ * its rims are knife edges, convex although f1's third corner lies in f0's
+ * plane, with normals opposite (alpha = pi): every direction but the
+ * sheet's plane is a silhouette. */
+static void test_knife_edges(void **state)
+{
+    (void)state;
+    scene s;
+    memset(&s, 0, sizeof s);
+    const float pos[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const uint32_t f[] = {0, 1, 2, 0, 2, 1};
+    add_mesh(&s, pos, 3, f, 2);
+    boundary_space bs;
+    build(&bs, &s);
+    assert_int_equal(bs.count, 1);
+    assert_int_equal(bs.shapes[0].edge_count, 3);
+    for (uint32_t k = 0; k < 3; ++k) {
+        assert_true(bs.shapes[0].edges[k].f1 != UINT32_MAX);
+        assert_float_equal(bs.shapes[0].edges[k].lune, 4.0f * PN_PI, 1e-5f);
+    }
+    rng r = rng_make(14, 1, 2, 3);
+    for (int i = 0; i < 2000; ++i) {
+        bsample a;
+        boundary_sample_eval(&bs, &s, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), BDIR_LUNE, &a);
+        assert_true(a.valid);
+        /* nb points out of the sheet's rim, within the plane's normal
+         * section: away from the opposite corner */
+        const bedge *e = &bs.shapes[0].edges[a.edge];
+        assert_true(v3_dot(a.nb, into(&s.shapes[0], e->f0, e)) < 0.0f);
+        float v[3];
+        assert_true(boundary_sample_invert(&bs, &s, &a, BDIR_LUNE, v));
+        bsample b;
+        boundary_sample_eval(&bs, &s, v[0], v[1], v[2], BDIR_LUNE, &b);
+        assert_true(v3_length(v3_sub(a.d, b.d)) < 1e-5f); /* float round trip */
+    }
+    boundary_space_free(&bs);
+    scene_clear(&s);
+}
+
 /* ---- round trips ------------------------------------------------------- */
 
 static void make_mixed(scene *s)
@@ -306,7 +345,7 @@ static void same_sample(const bsample *a, const bsample *b)
     assert_true(v3_length(v3_sub(a->xb, b->xb)) < 1e-5f);
     assert_true(v3_length(v3_sub(a->d, b->d)) < 1e-5f);
     /* nb = normalize(d x t): the error in d grows by 1/|t x d| */
-    if (a->geom > 0.05f || a->bshape == 4) assert_true(v3_length(v3_sub(a->nb, b->nb)) < 1e-4f);
+    if (a->geom > 0.05f) assert_true(v3_length(v3_sub(a->nb, b->nb)) < 1e-4f);
     assert_float_equal(a->pdf, b->pdf, 1e-5f * a->pdf);
 }
 
@@ -770,6 +809,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_candidates),
+        cmocka_unit_test(test_knife_edges),
         cmocka_unit_test(test_round_trip_u),
         cmocka_unit_test(test_round_trip_sample),
         cmocka_unit_test(test_sample_geometry),

@@ -157,7 +157,9 @@ static pn_status build_mesh(bshape *bsh, const shape *sh, errbuf *err)
             }
             vec3 e1, e2;
             lune_frame(e.n0, e.n1, g.t, &e1, &e2);
-            float alpha = atan2f(v3_dot(e.n1, e2), v3_dot(e.n1, e1));
+            /* e2 leans toward n1, so the sine is >= 0 up to rounding (which
+             * must not turn a knife edge's alpha = pi into -pi) */
+            float alpha = atan2f(fabsf(v3_dot(e.n1, e2)), v3_dot(e.n1, e1));
             if (!(alpha > 0.0f)) continue;
             e.lune = 4.0f * alpha;
             break;
