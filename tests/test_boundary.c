@@ -1,0 +1,253 @@
+/* The full derivative C + P + B (continuous, primary and indirect boundary
+ * terms) against central finite differences of the primal renderer with
+ * common random numbers, on scenes that isolate one boundary case each, and
+ * reverse mode against forward mode for the same samples. Metrics: the
+ * relative RMSE of 4x4-pixel block sums (bar 0.1) and the error of the image
+ * sum relative to the sum of |FD| (bar 0.05; translations make the plain sum
+ * nearly cancel). Budgets were set by measurement: the values measured are
+ * given beside each case. Meshes are smooth-shaded: a flat-shaded crease
+ * between two visible faces is a discontinuity of shading that the boundary
+ * terms (visibility silhouettes, DESIGN.md section 3) do not cover. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "penumbra/penumbra.h"
+
+static pn_context *ctx_;
+
+static int setup(void **state)
+{
+    (void)state;
+    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    pn_context_destroy(ctx_);
+    return 0;
+}
+
+typedef struct motion {
+    const char *key;
+    float v[3];          /* every 3-vector of the parameter moves by v */
+} motion;
+
+typedef struct result {
+    double block_rmse, sum_err, adj_rel;
+} result;
+
+/* Forward (sum over the moving parameters) against FD moving all of them
+ * together, and backward against forward. */
+static result check(const char *xml, const motion *m, int nm, uint32_t sppc, uint32_t sppp, uint32_t sppi,
+                    uint32_t fd_spp, float h)
+{
+    result out;
+    pn_scene *sc = NULL;
+    pn_status st = pn_scene_load_string(ctx_, xml, PN_TEST_DATA, NULL, 0, &sc);
+    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx_));
+    assert_int_equal(st, PN_OK);
+    pn_scene_info info;
+    pn_scene_get_info(sc, &info);
+    uint32_t W = info.width, H = info.height;
+    size_t n = (size_t)W * H * 3u;
+    double *fw = calloc(n, sizeof(double));
+    float *img = malloc(n * sizeof(float)), *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float));
+    float *adj = malloc(n * sizeof(float));
+    uint32_t idx[4];
+    float *p0[4], *t[4];
+    uint32_t size[4];
+    pn_derivative_options o;
+    memset(&o, 0, sizeof o);
+    o.sppc = sppc ? sppc : PN_SPP_OFF;
+    o.sppp = sppp ? sppp : PN_SPP_OFF;
+    o.sppi = sppi ? sppi : PN_SPP_OFF;
+    o.has_seed = 1;
+    o.seed = 5;
+    for (int k = 0; k < nm; ++k) {
+        assert_int_equal(pn_scene_param_find(sc, m[k].key, &idx[k]), PN_OK);
+        pn_param_info pi;
+        pn_scene_param_info(sc, idx[k], &pi);
+        size[k] = pi.size;
+        p0[k] = malloc(sizeof(float) * pi.size);
+        t[k] = malloc(sizeof(float) * pi.size);
+        pn_scene_param_get(sc, idx[k], p0[k]);
+        for (uint32_t i = 0; i < pi.size; ++i) t[k][i] = m[k].v[i % 3];
+        assert_int_equal(pn_render_forward(ctx_, sc, idx[k], t[k], &o, img), PN_OK);
+        pn_render_stats rs;
+        pn_context_render_stats(ctx_, &rs);
+        assert_int_equal(rs.nonfinite, 0);
+        for (size_t i = 0; i < n; ++i) fw[i] += (double)img[i];
+    }
+    pn_render_options ro;
+    memset(&ro, 0, sizeof ro);
+    ro.spp = fd_spp;
+    ro.has_seed = 1;
+    ro.seed = 9;
+    for (int sgn = -1; sgn <= 1; sgn += 2) {
+        for (int k = 0; k < nm; ++k) {
+            float *p = malloc(sizeof(float) * size[k]);
+            for (uint32_t i = 0; i < size[k]; ++i) p[i] = p0[k][i] + (float)sgn * h * t[k][i];
+            assert_int_equal(pn_scene_param_set(sc, idx[k], p), PN_OK);
+            free(p);
+        }
+        assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
+        assert_int_equal(pn_render(ctx_, sc, &ro, sgn < 0 ? im : ip), PN_OK);
+    }
+    for (int k = 0; k < nm; ++k) pn_scene_param_set(sc, idx[k], p0[k]);
+    pn_scene_commit(ctx_, sc);
+    double e2 = 0.0, d2 = 0.0, sf = 0.0, sd = 0.0, sa = 0.0;
+    for (uint32_t by = 0; by + 4 <= H; by += 4)
+        for (uint32_t bx = 0; bx + 4 <= W; bx += 4)
+            for (int c = 0; c < 3; ++c) {
+                double a = 0.0, b = 0.0;
+                for (uint32_t y = by; y < by + 4; ++y)
+                    for (uint32_t x = bx; x < bx + 4; ++x) {
+                        size_t i = 3u * ((size_t)y * W + x) + (size_t)c;
+                        double fd = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+                        a += fw[i];
+                        b += fd;
+                        sf += fw[i];
+                        sd += fd;
+                        sa += fabs(fd);
+                    }
+                e2 += (a - b) * (a - b);
+                d2 += b * b;
+            }
+    out.block_rmse = sqrt(e2 / d2);
+    out.sum_err = fabs(sf - sd) / sa;
+    /* backward vs forward for the first parameter, same samples */
+    uint64_t x = 88172645463325252ull;
+    for (size_t i = 0; i < n; ++i) {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        adj[i] = (float)((double)(x >> 11) * 0x1p-53) - 0.3f;
+    }
+    assert_int_equal(pn_render_forward(ctx_, sc, idx[0], t[0], &o, img), PN_OK);
+    float **g = calloc(pn_scene_param_count(sc), sizeof(float *));
+    g[idx[0]] = calloc(size[0], sizeof(float));
+    assert_int_equal(pn_render_backward(ctx_, sc, adj, &o, g), PN_OK);
+    double ia = 0.0, ib = 0.0;
+    for (size_t i = 0; i < n; ++i) ia += (double)adj[i] * (double)img[i];
+    for (uint32_t i = 0; i < size[0]; ++i) ib += (double)g[idx[0]][i] * (double)t[0][i];
+    out.adj_rel = fabs(ia - ib) / fabs(ia);
+    fprintf(stderr, "  %-24s block rmse %.4f  sum err %.4f  fwd/bwd %.2e\n", m[0].key, out.block_rmse, out.sum_err,
+            out.adj_rel);
+    free(g[idx[0]]);
+    free(g);
+    for (int k = 0; k < nm; ++k) {
+        free(p0[k]);
+        free(t[k]);
+    }
+    free(fw);
+    free(img);
+    free(ip);
+    free(im);
+    free(adj);
+    pn_scene_destroy(sc);
+    return out;
+}
+
+#define CAMERA(fov, origin)                                                                                  \
+    "<sensor type='perspective'><float name='fov' value='" fov "'/>"                                          \
+    "<transform name='to_world'><lookat origin='" origin "' target='0,0,0' up='0,1,0'/></transform>"          \
+    "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"             \
+    "<rfilter type='box'/></film></sensor>"
+
+#define SMALL_LIGHT                                                                                          \
+    "<shape type='rectangle'><transform name='to_world'><scale value='0.3'/><rotate x='1' angle='180'/>"     \
+    "<translate x='0.6' z='3'/></transform><emitter type='area'><rgb name='radiance' value='20'/></emitter></shape>"
+
+#define PLANE "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='3'/></transform><bsdf type='diffuse'/></shape>"
+
+/* Primary silhouettes: a smooth mesh translating over a constant
+ * background (measured block RMSE 0.051). */
+static void primary_mesh(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "40", "0,0,4")
+        "<emitter type='constant'><rgb name='radiance' value='1'/></emitter>"
+        "<shape type='obj' id='ball'><string name='filename' value='boundary/icosphere.obj'/>"
+        "<transform name='to_world'><scale value='0.6'/></transform>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0.2'/></bsdf></shape></scene>";
+    motion m = {"ball.vertex_positions", {1.0f, 0.0f, 0.0f}};
+    result r = check(xml, &m, 1, 64, 64, 64, 1024, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
+/* Shadows: an analytic sphere and a mesh sphere moving between a small area
+ * light and a diffuse plane (measured 0.044 and 0.076). */
+static void shadow_occluders(void **state)
+{
+    (void)state;
+    static const char sphere[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    motion m = {"ball.center", {1.0f, 0.0f, 0.0f}};
+    result r = check(sphere, &m, 1, 256, 256, 4096, 4096, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+    static const char mesh[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='obj' id='ball'><string name='filename' value='boundary/icosphere.obj'/>"
+        "<transform name='to_world'><scale value='0.25'/><translate x='0.3' z='1.2'/></transform>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    motion mm = {"ball.vertex_positions", {1.0f, 0.0f, 0.0f}};
+    r = check(mesh, &mm, 1, 256, 256, 1024, 2048, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
+/* An emissive occluder, so that L_fg is not zero: its shadow on the plane
+ * and its own silhouette (measured 0.039). */
+static void emissive_occluder(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
+        "<bsdf type='diffuse'/><emitter type='area'><rgb name='radiance' value='3'/></emitter></shape>" PLANE "</scene>";
+    motion m = {"ball.center", {1.0f, 0.0f, 0.0f}};
+    result r = check(xml, &m, 1, 256, 256, 1024, 2048, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
+/* Occluder and receiver moving together toward the light: the shadow's
+ * edges move relative to the receiver, and so do the light's own edges as
+ * seen from it (measured 0.060). */
+static void occluder_and_receiver_together(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    motion m[2] = {{"ball.center", {0.0f, 0.0f, 1.0f}}, {"plane.vertex_positions", {0.0f, 0.0f, 1.0f}}};
+    result r = check(xml, m, 2, 256, 256, 8192, 4096, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(primary_mesh),
+        cmocka_unit_test(shadow_occluders),
+        cmocka_unit_test(emissive_occluder),
+        cmocka_unit_test(occluder_and_receiver_together),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
