@@ -28,6 +28,7 @@
 #include "math/warp.h"
 #include "render/camera.h"
 #include "render/film.h"
+#include "render/guiding.h"
 
 typedef struct sil_item {
     uint32_t bshape, edge; /* edge == UINT32_MAX: a sphere's contour */
@@ -50,6 +51,7 @@ typedef struct bpass {
     bwd_worker *workers;     /* reverse: per item */
     uint64_t *nonfinite;
     path_counters *counters;
+    const guide_grid *grid;  /* indirect guiding, or NULL (unguided lune sampling) */
 } bpass;
 
 static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
@@ -337,13 +339,13 @@ typedef struct sensor_vertex {
     vec3 dc;                 /* camera ray direction */
 } sensor_vertex;
 
-static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b, sensor_vertex *sv, vec3 *value,
-                            float *fx, float *fy)
+/* The indirect sample at u (mode: how u encodes the direction). */
+static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng *r, path_counters *c, bsample *b,
+                          sensor_vertex *sv, vec3 *value, float *fx, float *fy)
 {
     const scene *s = p->s;
     const render_view *v = p->job->v;
-    float u0 = rng_next_float(r), u1 = rng_next_float(r), u2 = rng_next_float(r);
-    boundary_sample_eval(p->job->bs, s, u0, u1, u2, BDIR_LUNE, b);
+    boundary_sample_eval(p->job->bs, s, u[0], u[1], u[2], mode, b);
     if (!b->valid || !(b->pdf > 0.0f)) return false;
     b->valid = false;
     float eps = boundary_eps(s, b->xb);
@@ -384,6 +386,39 @@ static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b
     sv->dc = v3_neg(wc);
     b->valid = true;
     return true;
+}
+
+/* One indirect sample: unguided (lune directions) or guided by the grid
+ * (uniform sphere directions, u drawn from q and the value divided by q). */
+static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b, sensor_vertex *sv, vec3 *value,
+                            float *fx, float *fy)
+{
+    float u[3];
+    float r0 = rng_next_float(r), r1 = rng_next_float(r), r2 = rng_next_float(r);
+    if (!p->grid) {
+        u[0] = r0;
+        u[1] = r1;
+        u[2] = r2;
+        return indirect_eval(p, u, BDIR_LUNE, r, c, b, sv, value, fx, fy);
+    }
+    float q = guide_grid_sample(p->grid, r0, r1, r2, u);
+    if (!(q > 0.0f) || !indirect_eval(p, u, BDIR_SPHERE, r, c, b, sv, value, fx, fy)) return false;
+    *value = v3_scale(*value, 1.0f / q);
+    return true;
+}
+
+/* The guiding target: max over channels of |Delta L W geom / p| at u, no
+ * motion term, so one structure serves every parameter. */
+static float indirect_target(void *user, const float u[3], uint64_t key, int worker)
+{
+    bpass *p = (bpass *)user;
+    rng r = rng_make(p->job->seed, key, 0, 5);
+    bsample b;
+    sensor_vertex sv;
+    vec3 value;
+    float fx, fy;
+    if (!indirect_eval(p, u, BDIR_SPHERE, &r, &p->counters[worker], &b, &sv, &value, &fx, &fy)) return 0.0f;
+    return fmaxf(fabsf(value.x), fmaxf(fabsf(value.y), fabsf(value.z)));
 }
 
 /* ---- the passes ------------------------------------------------------------ */
@@ -504,6 +539,34 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     if (ok && job->fwd)
         for (uint32_t i = 0; i < p.items; ++i) ok = ok && p.img[i];
     if (st == PN_OK && !ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the boundary terms");
+    guide_grid grid;
+    memset(&grid, 0, sizeof grid);
+    const integrator *it = &s->integrator;
+    bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
+    if (st == PN_OK && strcmp(it->guiding, "octree") == 0 && p.ni > 0)
+        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED, "guiding 'octree' is not implemented yet: use 'none' or 'grid'");
+    if (st == PN_OK && guided && it->guiding_proj)
+        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
+                      "projective initialisation of the guiding grid is not implemented yet: set guiding_proj to false");
+    if (st == PN_OK && guided) {
+        /* The paper's grid is 10000 x 100 x 100 (x: the shapes' 1-D
+         * coordinate); by default scale it with the budget: about one cell
+         * per four indirect samples, at that aspect ratio, within
+         * [100 x 4 x 4, 10000 x 100 x 100]. */
+        uint32_t res[3] = {it->grid_res[0], it->grid_res[1], it->grid_res[2]};
+        if (!res[0] || !res[1] || !res[2]) {
+            double cells = (double)p.ni / 4.0;
+            double k = cbrt(cells / 100.0);
+            if (k < 4.0) k = 4.0;
+            if (k > 100.0) k = 100.0;
+            if (!res[0]) res[0] = (uint32_t)(100.0 * k);
+            if (!res[1]) res[1] = (uint32_t)k;
+            if (!res[2]) res[2] = (uint32_t)k;
+        }
+        st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, it->guiding_mix, job->seed ^ 0x6772696475ull,
+                              indirect_target, &p);
+        if (st == PN_OK) p.grid = &grid;
+    }
     if (st == PN_OK) st = parallel_run(ctx, "boundary", p.items, boundary_item, &p);
     if (st == PN_OK) {
         if (job->fwd) {
@@ -540,5 +603,6 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     free(p.counters);
     free(p.sil);
     if (p.sil_count) distrib1d_free(&p.sil_distrib);
+    if (p.grid) guide_grid_free(&grid);
     return st;
 }

@@ -1785,6 +1785,22 @@ static pn_status parse_integrator(loader *ld, const xml_node *n)
         if ((st = get_int(ld, &ps, "guiding_rounds", 1, 1 << 16, &v)) != PN_OK) goto done;
         it->guiding_rounds = (int)v;
         if ((st = get_bool(ld, &ps, "guiding_proj", &it->guiding_proj)) != PN_OK) goto done;
+        /* penumbra's grid guiding settings */
+        static const char *const res_names[3] = {"grid_res_x", "grid_res_y", "grid_res_z"};
+        for (int i = 0; i < 3; ++i) {
+            v = 0;
+            if ((st = get_int(ld, &ps, res_names[i], 0, 1 << 20, &v)) != PN_OK) goto done;
+            it->grid_res[i] = (uint32_t)v;
+        }
+        v = it->grid_spc;
+        if ((st = get_int(ld, &ps, "grid_spc", 1, 1 << 16, &v)) != PN_OK) goto done;
+        it->grid_spc = (uint32_t)v;
+        if ((st = get_float(ld, &ps, "guiding_mix", &it->guiding_mix)) != PN_OK) goto done;
+        if (!(it->guiding_mix > 0.0f && it->guiding_mix <= 1.0f)) {
+            st = failf(ld, find_prop(&ps, "guiding_mix")->node, PN_ERROR_SCENE,
+                       "guiding_mix must be in (0, 1]: a guided density needs a uniform part");
+            goto done;
+        }
         const char *guiding = NULL, *seed = NULL;
         if ((st = get_string(ld, &ps, "guiding", &guiding)) != PN_OK ||
             (st = get_string(ld, &ps, "project_seed", &seed)) != PN_OK)

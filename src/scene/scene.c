@@ -115,9 +115,13 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     it->emitter_samples = 1;
     it->bsdf_samples = 1;
     it->sppc = it->sppp = it->sppi = -1;
-    memcpy(it->guiding, "octree", 7);
+    /* "octree" (Mitsuba's default) arrives with projective sampling; until
+     * then the unguided estimator is the default */
+    memcpy(it->guiding, "none", 5);
     it->guiding_proj = true;
     it->proj_seed_spp = -1;
+    it->grid_spc = 1;
+    it->guiding_mix = 0.05f;
     it->guiding_rounds = 1;
     memcpy(it->project_seed, "both", 5);
 }

@@ -162,6 +162,9 @@ typedef struct integrator {
     int64_t proj_seed_spp;
     int guiding_rounds;        /* sampling rounds that build the guiding structure */
     char project_seed[8];      /* "both", "bsdf", "emitter": seed rays for projection */
+    uint32_t grid_res[3];      /* guiding grid resolution (0: chosen from the budget) */
+    uint32_t grid_spc;         /* samples per grid cell of the uniform initialisation */
+    float guiding_mix;         /* probability of a uniform boundary sample under guiding */
 } integrator;
 
 /* ---- the scene -------------------------------------------------------- */
