@@ -467,7 +467,20 @@ static void test_emitters_and_integrators(void **state)
     assert_int_equal(s.integrator.max_depth, 2);
     assert_int_equal(s.integrator.sppi, 0);
     assert_int_equal(s.integrator.sppc, -1); /* not set */
-    assert_string_equal(s.integrator.guiding, "octree");
+    assert_string_equal(s.integrator.guiding, "none"); /* penumbra's default until octree guiding lands */
+    scene_clear(&s);
+
+    load_ok("<scene version=\"3.0.0\"><integrator type=\"prb_projective\">"
+            "<string name=\"guiding\" value=\"grid\"/><boolean name=\"guiding_proj\" value=\"false\"/>"
+            "<integer name=\"grid_res_x\" value=\"200\"/><integer name=\"grid_spc\" value=\"4\"/>"
+            "<float name=\"guiding_mix\" value=\"0.2\"/></integrator></scene>",
+            &s);
+    assert_string_equal(s.integrator.guiding, "grid");
+    assert_false(s.integrator.guiding_proj);
+    assert_int_equal(s.integrator.grid_res[0], 200);
+    assert_int_equal(s.integrator.grid_res[1], 0);
+    assert_int_equal(s.integrator.grid_spc, 4);
+    assert_float_equal(s.integrator.guiding_mix, 0.2f, 0.0f);
     scene_clear(&s);
 }
 
