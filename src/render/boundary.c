@@ -171,6 +171,18 @@ static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
     if (v3_dot(h->ng, wi) < 0.0f) h->ng = v3_neg(h->ng);
 }
 
+/* True when the offset start point x_b + eps n_b lies on the same side of
+ * every other surface as x_b: no other shape crosses the short segment back
+ * to x_b. An edge lying on another surface (a wall standing on a floor)
+ * would otherwise start its rays beneath that surface. */
+static bool offset_clear(const render_view *v, const bsample *b, vec3 o, float eps, path_counters *c)
+{
+    ray_hit rh;
+    c->rays++;
+    if (!accel_intersect(v->a, o, v3_neg(b->nb), 0.0f, eps * 1.01f, &rh)) return true;
+    return rh.shape == b->shape;
+}
+
 /* Velocity of x_b (forward mode). */
 static vec3 xb_velocity(const bpass *p, const bsample *b)
 {
@@ -316,6 +328,7 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
     /* visible from the camera: nothing in front of the background side of x_b */
     float eps = boundary_eps(s, b->xb);
     vec3 target = v3_fma(b->xb, b->nb, eps);
+    if (!offset_clear(p->job->v, b, target, eps, c)) return false;
     vec3 to = v3_sub(target, cam);
     float dist = v3_length(to);
     c->rays++;
@@ -350,6 +363,7 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
     b->valid = false;
     float eps = boundary_eps(s, b->xb);
     vec3 o = v3_fma(b->xb, b->nb, eps);
+    if (!offset_clear(v, b, o, eps, c)) return false;
     surface_hit ha;
     if (!trace_ray(v, o, v3_neg(b->d), 0.0f, INFINITY, &ha, c)) return false;
     /* connect x_a to the camera */
