@@ -241,6 +241,29 @@ static void occluder_and_receiver_together(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* A self-shadowing right angle: a wall standing on a floor, moving along
+ * its normal toward a small area light. Its bottom edge lies on the floor
+ * (rays must not start beneath it), it casts a shadow that starts at the
+ * contact, and its lit face brightens as the light's edges sweep (measured
+ * 0.079). */
+static void right_angle(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>"
+        "<sensor type='perspective'><float name='fov' value='40'/><transform name='to_world'>"
+        "<lookat origin='2.5,-2.5,3' target='0,0,0.3' up='0,0,1'/></transform>"
+        "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/><rfilter type='box'/></film></sensor>"
+        "<shape type='rectangle'><transform name='to_world'><scale value='0.3'/><rotate y='1' angle='-120'/>"
+        "<translate x='2' y='0.3' z='1.5'/></transform><emitter type='area'><rgb name='radiance' value='30'/></emitter></shape>"
+        "<shape type='rectangle' id='floor'><transform name='to_world'><scale value='2'/></transform><bsdf type='diffuse'/></shape>"
+        "<shape type='rectangle' id='wall'><transform name='to_world'><scale x='1' y='0.6' z='1'/><rotate y='1' angle='90'/>"
+        "<translate z='1'/></transform><bsdf type='twosided'><bsdf type='diffuse'/></bsdf></shape></scene>";
+    motion m = {"wall.vertex_positions", {1.0f, 0.0f, 0.0f}};
+    result r = check(xml, &m, 1, 256, 256, 8192, 8192, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -248,6 +271,7 @@ int main(void)
         cmocka_unit_test(shadow_occluders),
         cmocka_unit_test(emissive_occluder),
         cmocka_unit_test(occluder_and_receiver_together),
+        cmocka_unit_test(right_angle),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -171,15 +171,25 @@ static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
     if (v3_dot(h->ng, wi) < 0.0f) h->ng = v3_neg(h->ng);
 }
 
-/* True when the offset start point x_b + eps n_b lies on the same side of
- * every other surface as x_b: no other shape crosses the short segment back
- * to x_b. An edge lying on another surface (a wall standing on a floor)
- * would otherwise start its rays beneath that surface. */
+/* Where the rays of a boundary sample start: off the occluder along +n_b
+ * (onto the background side of the plane through the edge and d) and back
+ * along -d (toward the sensor side, which sees x_b from free space). The
+ * step back matters for an edge lying on another surface (a wall standing
+ * on a floor): n_b may point into that surface, and the background there is
+ * the surface itself, met right after x_b. */
+static vec3 boundary_origin(const bsample *b, float eps) { return v3_fma(v3_fma(b->xb, b->nb, eps), b->d, -2.0f * eps); }
+
+/* True when nothing but (numerically) the occluder lies between the free
+ * space just before x_b on the sensor side and the start point o. */
 static bool offset_clear(const render_view *v, const bsample *b, vec3 o, float eps, path_counters *c)
 {
+    vec3 p1 = v3_fma(b->xb, b->d, -3.0f * eps);
+    vec3 seg = v3_sub(o, p1);
+    float len = v3_length(seg);
+    if (!(len > 0.0f)) return false;
     ray_hit rh;
     c->rays++;
-    if (!accel_intersect(v->a, o, v3_neg(b->nb), 0.0f, eps * 1.01f, &rh)) return true;
+    if (!accel_intersect(v->a, p1, v3_scale(seg, 1.0f / len), 0.0f, len * 0.999f, &rh)) return true;
     return rh.shape == b->shape;
 }
 
@@ -327,7 +337,7 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
     if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
     /* visible from the camera: nothing in front of the background side of x_b */
     float eps = boundary_eps(s, b->xb);
-    vec3 target = v3_fma(b->xb, b->nb, eps);
+    vec3 target = boundary_origin(b, eps);
     if (!offset_clear(p->job->v, b, target, eps, c)) return false;
     vec3 to = v3_sub(target, cam);
     float dist = v3_length(to);
@@ -362,7 +372,7 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
     if (!b->valid || !(b->pdf > 0.0f)) return false;
     b->valid = false;
     float eps = boundary_eps(s, b->xb);
-    vec3 o = v3_fma(b->xb, b->nb, eps);
+    vec3 o = boundary_origin(b, eps);
     if (!offset_clear(v, b, o, eps, c)) return false;
     surface_hit ha;
     if (!trace_ray(v, o, v3_neg(b->d), 0.0f, INFINITY, &ha, c)) return false;
