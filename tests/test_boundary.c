@@ -264,6 +264,102 @@ static void right_angle(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* Guiding never changes the expectation: the indirect term of the shadow
+ * scene, unguided (lune directions) and guided by the uniform grid
+ * (mixed with 5% uniform), over 8 seeds each; the means of the left and
+ * right halves of the image (the shadow's two edges) must agree within 4
+ * standard errors of their difference. */
+static void guided_and_unguided_agree(void **state)
+{
+    (void)state;
+    static const char unguided[] =
+        "<scene version='3.0.0'><integrator type='prb_projective'><integer name='max_depth' value='2'/>"
+        "<string name='guiding' value='none'/></integrator>" CAMERA("30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    static const char guided[] =
+        "<scene version='3.0.0'><integrator type='prb_projective'><integer name='max_depth' value='2'/>"
+        "<string name='guiding' value='grid'/><boolean name='guiding_proj' value='false'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    const char *xmls[2] = {unguided, guided};
+    double mean[2][2], se[2][2];
+    enum { SEEDS = 8 };
+    float *img = malloc(32 * 32 * 3 * sizeof(float));
+    for (int g = 0; g < 2; ++g) {
+        pn_scene *sc = NULL;
+        assert_int_equal(pn_scene_load_string(ctx_, xmls[g], NULL, NULL, 0, &sc), PN_OK);
+        uint32_t idx;
+        assert_int_equal(pn_scene_param_find(sc, "ball.center", &idx), PN_OK);
+        float t[3] = {1.0f, 0.0f, 0.0f};
+        double acc[2][SEEDS];
+        for (int k = 0; k < SEEDS; ++k) {
+            pn_derivative_options o;
+            memset(&o, 0, sizeof o);
+            o.sppc = PN_SPP_OFF;
+            o.sppp = PN_SPP_OFF;
+            o.sppi = 512;
+            o.has_seed = 1;
+            o.seed = (uint64_t)(100 + k);
+            assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_OK);
+            acc[0][k] = acc[1][k] = 0.0;
+            for (int y = 0; y < 32; ++y)
+                for (int x = 0; x < 32; ++x)
+                    for (int c = 0; c < 3; ++c) acc[x >= 16][k] += (double)img[3 * (y * 32 + x) + c];
+        }
+        for (int h = 0; h < 2; ++h) {
+            double m = 0.0, v = 0.0;
+            for (int k = 0; k < SEEDS; ++k) m += acc[h][k] / SEEDS;
+            for (int k = 0; k < SEEDS; ++k) v += (acc[h][k] - m) * (acc[h][k] - m) / (SEEDS - 1);
+            mean[g][h] = m;
+            se[g][h] = sqrt(v / SEEDS);
+        }
+        pn_scene_destroy(sc);
+    }
+    for (int h = 0; h < 2; ++h) {
+        fprintf(stderr, "  half %d: unguided %.2f +- %.2f, guided %.2f +- %.2f\n", h, mean[0][h], se[0][h], mean[1][h], se[1][h]);
+        assert_true(fabs(mean[0][h] - mean[1][h]) < 4.0 * sqrt(se[0][h] * se[0][h] + se[1][h] * se[1][h]));
+    }
+    /* and the term is not trivially zero */
+    assert_true(fabs(mean[0][0]) > 4.0 * se[0][0]);
+    free(img);
+}
+
+/* Degenerate configurations give zero-weight samples, never NaN: a cube
+ * seen exactly edge-on (faces parallel to the view rays, the camera looking
+ * straight along an edge), with every term on. */
+static void degenerate_views(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>"
+        "<sensor type='perspective'><float name='fov' value='40'/><transform name='to_world'>"
+        "<lookat origin='1,1,5' target='1,1,0' up='0,1,0'/></transform>"
+        "<film type='hdrfilm'><integer name='width' value='16'/><integer name='height' value='16'/><rfilter type='gaussian'/></film></sensor>"
+        "<emitter type='constant'/>" SMALL_LIGHT
+        "<shape type='cube' id='box'><bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    pn_scene *sc = NULL;
+    assert_int_equal(pn_scene_load_string(ctx_, xml, NULL, NULL, 0, &sc), PN_OK);
+    uint32_t idx;
+    assert_int_equal(pn_scene_param_find(sc, "box.vertex_positions", &idx), PN_OK);
+    pn_param_info pi;
+    pn_scene_param_info(sc, idx, &pi);
+    float *t = malloc(sizeof(float) * pi.size), *img = malloc(16 * 16 * 3 * sizeof(float));
+    for (uint32_t i = 0; i < pi.size; ++i) t[i] = i % 3 == 0 ? 1.0f : 0.0f;
+    pn_derivative_options o;
+    memset(&o, 0, sizeof o);
+    o.spp = 64;
+    assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_OK);
+    pn_render_stats rs;
+    pn_context_render_stats(ctx_, &rs);
+    assert_int_equal(rs.nonfinite, 0);
+    for (int i = 0; i < 16 * 16 * 3; ++i) assert_true(isfinite(img[i]));
+    free(t);
+    free(img);
+    pn_scene_destroy(sc);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -272,6 +368,8 @@ int main(void)
         cmocka_unit_test(emissive_occluder),
         cmocka_unit_test(occluder_and_receiver_together),
         cmocka_unit_test(right_angle),
+        cmocka_unit_test(guided_and_unguided_agree),
+        cmocka_unit_test(degenerate_views),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
