@@ -1,0 +1,190 @@
+/* Boundary-term noise at equal time: the paper's test setup (a shape in
+ * front of a uniform area emitter, seen reflected in a rough conductor
+ * plane, GGX alpha 0.005) with two meshes (the torus knot of the demo and
+ * an icosphere), derivative with respect to the shape's horizontal
+ * translation. For guiding `none` and the uniform `grid`, the full forward
+ * derivative image at equal total time (grid construction included) is
+ * compared with a high-spp central-difference reference (common random
+ * numbers): MAE and RMSE. Prints a table and writes PNG panels
+ * (reference, each method, each error) with the diverging colour map.
+ *
+ * usage: bench_boundary [--res W] [--ref-spp N] [--sppi N] [--out DIR] */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "core/image.h"
+#include "scene/mesh_io.h"
+#include "scene/pn_scene.h"
+
+static double now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* The demo scene at a given resolution, with the knot replaced by an
+ * icosphere when `ico` is given (a path to its OBJ). */
+static struct pn_scene *make_scene(pn_context *ctx, uint32_t w, const char *ico)
+{
+    struct pn_scene *sc = calloc(1, sizeof *sc);
+    sc->ctx = ctx;
+    if (scene_build_builtin(&sc->s, "demo", &ctx->err) != PN_OK) return NULL;
+    sc->s.sensor.width = w;
+    sc->s.sensor.height = w * 3 / 4;
+    if (ico) {
+        shape *k = &sc->s.shapes[0];
+        free(k->positions);
+        free(k->normals);
+        free(k->texcoords);
+        free(k->faces);
+        k->positions = k->normals = k->texcoords = NULL;
+        k->faces = NULL;
+        if (mesh_read_obj(ico, k, &ctx->err) != PN_OK) return NULL;
+        mat4 m = mat4_identity();
+        m.m[0][0] = m.m[1][1] = m.m[2][2] = 0.55f;
+        m.m[1][3] = 0.9f;
+        m.m[2][3] = -0.6f;
+        mesh_transform(k, m);
+    }
+    if (scene_commit(ctx, sc) != PN_OK) return NULL;
+    return sc;
+}
+
+typedef struct method {
+    const char *name;
+    const char *guiding;
+} method;
+
+static void metrics(const float *a, const double *ref, size_t n, double *mae, double *rmse)
+{
+    double s1 = 0.0, s2 = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+        double d = (double)a[i] - ref[i];
+        s1 += fabs(d);
+        s2 += d * d;
+    }
+    *mae = s1 / (double)n;
+    *rmse = sqrt(s2 / (double)n);
+}
+
+static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index, const float *t, uint32_t sppi,
+                           uint32_t sppc, float *img)
+{
+    pn_derivative_options o;
+    memset(&o, 0, sizeof o);
+    o.sppc = sppc;
+    o.sppp = sppc;
+    o.sppi = sppi;
+    o.has_seed = 1;
+    o.seed = 3;
+    double t0 = now();
+    if (pn_render_forward(ctx, sc, index, t, &o, img) != PN_OK) {
+        fprintf(stderr, "bench_boundary: %s\n", pn_context_message(ctx));
+        return -1.0;
+    }
+    return now() - t0;
+}
+
+int main(int argc, char **argv)
+{
+    uint32_t res = 160, ref_spp = 512, sppi = 256;
+    const char *out = ".";
+    const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
+    for (int i = 1; i + 1 < argc; i += 2) {
+        if (!strcmp(argv[i], "--res")) res = (uint32_t)atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--ref-spp")) ref_spp = (uint32_t)atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--sppi")) sppi = (uint32_t)atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--out")) out = argv[i + 1];
+    }
+    pn_context *ctx = NULL;
+    if (pn_context_create(0, &ctx) != PN_OK) return 1;
+    const char *scenes[2] = {"knot", "icosphere"};
+    const method methods[2] = {{"none", "none"}, {"uniform grid", "grid"}};
+    printf("bench_boundary: %ux%u, reference: central differences at %u spp; methods at equal time (unguided sppi %u)\n",
+           res, res * 3 / 4, ref_spp, sppi);
+    printf("%-10s %-13s %6s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "MAE", "RMSE");
+    for (int k = 0; k < 2; ++k) {
+        struct pn_scene *sc = make_scene(ctx, res, k ? ico : NULL);
+        if (!sc) {
+            fprintf(stderr, "bench_boundary: %s\n", pn_context_message(ctx));
+            return 1;
+        }
+        uint32_t idx;
+        if (pn_scene_param_find(sc, "knot.vertex_positions", &idx) != PN_OK) return 1;
+        pn_param_info pi;
+        pn_scene_param_info(sc, idx, &pi);
+        float *t = malloc(sizeof(float) * pi.size), *p0 = malloc(sizeof(float) * pi.size), *p = malloc(sizeof(float) * pi.size);
+        for (uint32_t i = 0; i < pi.size; ++i) t[i] = i % 3 == 0 ? 1.0f : 0.0f;
+        pn_scene_param_get(sc, idx, p0);
+        size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
+        float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float)), *img = malloc(n * sizeof(float));
+        double *ref = malloc(n * sizeof(double));
+        pn_render_options ro;
+        memset(&ro, 0, sizeof ro);
+        ro.spp = ref_spp;
+        ro.has_seed = 1;
+        ro.seed = 1;
+        const float h = 0.005f;
+        for (int sg = -1; sg <= 1; sg += 2) {
+            for (uint32_t i = 0; i < pi.size; ++i) p[i] = p0[i] + (float)sg * h * t[i];
+            pn_scene_param_set(sc, idx, p);
+            pn_scene_commit(ctx, sc);
+            pn_render(ctx, sc, &ro, sg < 0 ? im : ip);
+        }
+        pn_scene_param_set(sc, idx, p0);
+        pn_scene_commit(ctx, sc);
+        float *reff = malloc(n * sizeof(float));
+        for (size_t i = 0; i < n; ++i) {
+            ref[i] = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+            reff[i] = (float)ref[i];
+        }
+        char path[512];
+        errbuf err;
+        float range = 0.0f;
+        for (size_t i = 0; i < n; ++i) range = fmaxf(range, fabsf(reff[i]));
+        range *= 0.5f;
+        snprintf(path, sizeof path, "%s/boundary_%s_reference.png", out, scenes[k]);
+        image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, reff, range, &err);
+        double t_budget = -1.0;
+        for (int mi = 0; mi < 2; ++mi) {
+            snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
+            sc->s.integrator.guiding_proj = false;
+            uint32_t s_i = sppi;
+            double tt = forward_time(ctx, sc, idx, t, s_i, 16, img);
+            if (mi == 0) {
+                t_budget = tt;
+            } else {
+                /* equal time: rescale the budget (construction included) and rerun, a few times */
+                for (int it = 0; it < 3 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
+                    s_i = (uint32_t)fmax(1.0, floor((double)s_i * t_budget / tt));
+                    tt = forward_time(ctx, sc, idx, t, s_i, 16, img);
+                }
+            }
+            double mae, rmse;
+            metrics(img, ref, n, &mae, &rmse);
+            printf("%-10s %-13s %6u %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name, s_i, tt, mae, rmse);
+            snprintf(path, sizeof path, "%s/boundary_%s_%s.png", out, scenes[k], methods[mi].guiding);
+            image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
+            for (size_t i = 0; i < n; ++i) img[i] -= reff[i];
+            snprintf(path, sizeof path, "%s/boundary_%s_%s_error.png", out, scenes[k], methods[mi].guiding);
+            image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
+            fflush(stdout);
+        }
+        free(t);
+        free(p0);
+        free(p);
+        free(ip);
+        free(im);
+        free(img);
+        free(ref);
+        free(reff);
+        pn_scene_destroy(sc);
+    }
+    pn_context_destroy(ctx);
+    return 0;
+}
