@@ -29,6 +29,8 @@
 #include "render/camera.h"
 #include "render/film.h"
 #include "render/guiding.h"
+#include "render/projection.h"
+#include "emitters/emitter.h"
 
 typedef struct sil_item {
     uint32_t bshape, edge; /* edge == UINT32_MAX: a sphere's contour */
@@ -52,6 +54,7 @@ typedef struct bpass {
     uint64_t *nonfinite;
     path_counters *counters;
     const guide_grid *grid;  /* indirect guiding, or NULL (unguided lune sampling) */
+    const projector *proj;   /* projective initialisation */
 } bpass;
 
 static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
@@ -445,6 +448,84 @@ static float indirect_target(void *user, const float u[3], uint64_t key, int wor
     return fmaxf(fabsf(value.x), fmaxf(fabsf(value.y), fabsf(value.z)));
 }
 
+/* ---- projective seeds ------------------------------------------------------ */
+
+typedef struct seed_cand {
+    vec3 xa, w;
+    surface_hit h;
+} seed_cand;
+
+/* Seed k for the projective initialisation: a camera path; at each vertex
+ * the ray toward an emitter sample (kept even when occluded: occluded
+ * shadow rays point at occluders) and the BSDF-sampled ray are candidate
+ * segments; one is kept by reservoir sampling, projected onto a nearby
+ * silhouette, and the integrand evaluated there. */
+static bool projective_seed(void *user, uint64_t k, int worker, float u[3], float *value)
+{
+    bpass *p = (bpass *)user;
+    const scene *s = p->s;
+    const render_view *v = p->job->v;
+    path_counters *c = &p->counters[worker];
+    rng r = rng_make(p->job->seed, k, 0, 6);
+    vec3 d;
+    float tmin, tmax;
+    camera_ray(&p->cam, rng_next_float(&r) * (float)p->W, rng_next_float(&r) * (float)p->H, &d, &tmin, &tmax);
+    vec3 o = p->cam.origin;
+    int max_depth = s->integrator.max_depth < 0 ? 8 : s->integrator.max_depth;
+    const char *mode = s->integrator.project_seed;
+    bool use_nee = strcmp(mode, "bsdf") != 0, use_bsdf = strcmp(mode, "emitter") != 0;
+    seed_cand chosen;
+    int n = 0;
+    for (int depth = 0; depth + 1 < max_depth; ++depth) {
+        surface_hit h;
+        if (!trace_ray(v, o, d, tmin, tmax, &h, c)) break;
+        const shape *sh = &s->shapes[h.shape];
+        bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
+        frame fr = frame_from_normal(h.ns);
+        vec3 wi_local = frame_to_local(fr, v3_neg(d));
+        if (use_nee && bsdf_has_smooth(&bc) && s->emitter_count > 0) {
+            uint32_t ei = (uint32_t)(rng_next_float(&r) * (float)s->emitter_count);
+            if (ei >= s->emitter_count) ei = s->emitter_count - 1;
+            const emitter *e = &s->emitters[ei];
+            emitter_sample es;
+            vec2 u2 = v2(rng_next_float(&r), rng_next_float(&r));
+            if (emitter_sample_direction(s, e, h.p, u2, &es)) {
+                seed_cand cand;
+                cand.xa = h.p;
+                cand.w = es.wi;
+                bool have = trace_ray(v, spawn_origin(h.p, h.ng, es.wi), es.wi, 0.0f,
+                                      isinf(es.dist) ? INFINITY : es.dist * (1.0f - 1e-4f), &cand.h, c);
+                if (!have && e->kind == EMITTER_AREA) {
+                    /* unoccluded: the light itself, whose edges bound its solid angle */
+                    shape_fill_hit(&s->shapes[e->shape], e->shape, h.p, es.wi, es.dist, es.prim, es.bary, &cand.h);
+                    have = true;
+                }
+                if (have && rng_next_float(&r) * (float)(++n) < 1.0f) chosen = cand;
+            }
+        }
+        bsdf_sample_rec bs;
+        float u1 = rng_next_float(&r);
+        vec2 u2 = v2(rng_next_float(&r), rng_next_float(&r));
+        if (!bsdf_sample(&bc, wi_local, u1, u2, &bs)) break;
+        vec3 wo = frame_to_world(fr, bs.wo);
+        o = spawn_origin(h.p, h.ng, wo);
+        if (use_bsdf) {
+            seed_cand cand;
+            cand.xa = h.p;
+            cand.w = wo;
+            if (trace_ray(v, o, wo, 0.0f, INFINITY, &cand.h, c) && rng_next_float(&r) * (float)(++n) < 1.0f) chosen = cand;
+        }
+        d = wo;
+        tmin = 0.0f;
+        tmax = INFINITY;
+    }
+    if (n == 0) return false;
+    bsample b;
+    if (!project_seed(p->proj, chosen.xa, chosen.w, &chosen.h, &r, &b, u)) return false;
+    *value = indirect_target(p, u, k ^ 0x70726f6au, worker);
+    return true;
+}
+
 /* ---- the passes ------------------------------------------------------------ */
 
 
@@ -569,9 +650,8 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
     if (st == PN_OK && strcmp(it->guiding, "octree") == 0 && p.ni > 0)
         st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED, "guiding 'octree' is not implemented yet: use 'none' or 'grid'");
-    if (st == PN_OK && guided && it->guiding_proj)
-        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
-                      "projective initialisation of the guiding grid is not implemented yet: set guiding_proj to false");
+    projector pj;
+    memset(&pj, 0, sizeof pj);
     if (st == PN_OK && guided) {
         /* The paper's grid is 10000 x 100 x 100 (x: the shapes' 1-D
          * coordinate); by default scale it with the budget: about one cell
@@ -587,8 +667,18 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
             if (!res[1]) res[1] = (uint32_t)k;
             if (!res[2]) res[2] = (uint32_t)k;
         }
-        st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, it->guiding_mix, job->seed ^ 0x6772696475ull,
-                              indirect_target, &p);
+        if (it->guiding_proj) {
+            st = projector_build(&pj, job->bs, s, &ctx->err);
+            if (st == PN_OK) {
+                p.proj = &pj;
+                uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
+                st = guide_grid_build_projective(ctx, &grid, res[0], res[1], res[2], seeds, it->guiding_mix,
+                                                 projective_seed, &p);
+            }
+        } else {
+            st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, it->guiding_mix,
+                                  job->seed ^ 0x6772696475ull, indirect_target, &p);
+        }
         if (st == PN_OK) p.grid = &grid;
     }
     if (st == PN_OK) st = parallel_run(ctx, "boundary", p.items, boundary_item, &p);
@@ -628,5 +718,6 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     free(p.sil);
     if (p.sil_count) distrib1d_free(&p.sil_distrib);
     if (p.grid) guide_grid_free(&grid);
+    if (p.proj) projector_free(&pj);
     return st;
 }

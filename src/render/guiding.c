@@ -62,6 +62,90 @@ pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, u
     return st;
 }
 
+typedef struct proj_job {
+    guide_grid *g;
+    double **sum;            /* per item */
+    uint32_t **cnt;          /* per item */
+    uint32_t items;
+    uint64_t count, ncells;
+    guide_seed f;
+    void *user;
+} proj_job;
+
+static uint32_t cell_of(const guide_grid *g, const float u[3])
+{
+    uint32_t ix = (uint32_t)(u[0] * (float)g->nx), iy = (uint32_t)(u[1] * (float)g->ny), iz = (uint32_t)(u[2] * (float)g->nz);
+    if (ix >= g->nx) ix = g->nx - 1;
+    if (iy >= g->ny) iy = g->ny - 1;
+    if (iz >= g->nz) iz = g->nz - 1;
+    return (ix * g->ny + iy) * g->nz + iz;
+}
+
+static void proj_item(void *user, uint32_t item, int worker)
+{
+    proj_job *j = (proj_job *)user;
+    for (uint64_t k = item; k < j->count; k += j->items) {
+        float u[3], v;
+        if (!j->f(j->user, k, worker, u, &v) || !isfinite(v) || !(v > 0.0f)) continue;
+        uint32_t c = cell_of(j->g, u);
+        j->sum[item][c] += (double)v;
+        j->cnt[item][c] += 1u;
+    }
+}
+
+pn_status guide_grid_build_projective(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz,
+                                      uint64_t count, float mix, guide_seed f, void *user)
+{
+    memset(g, 0, sizeof *g);
+    g->nx = nx ? nx : 1;
+    g->ny = ny ? ny : 1;
+    g->nz = nz ? nz : 1;
+    g->mix = clampf(mix, 0.0f, 1.0f);
+    uint64_t n = (uint64_t)g->nx * g->ny * g->nz;
+    if (n > (1u << 26)) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "guiding grid of %llu cells is too large",
+                                        (unsigned long long)n);
+    proj_job j;
+    memset(&j, 0, sizeof j);
+    j.g = g;
+    j.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
+    j.count = count;
+    j.ncells = n;
+    j.f = f;
+    j.user = user;
+    j.sum = calloc(j.items, sizeof(double *));
+    j.cnt = calloc(j.items, sizeof(uint32_t *));
+    float *mass = malloc(sizeof(float) * (size_t)n);
+    pn_status st = PN_OK;
+    bool ok = j.sum && j.cnt && mass;
+    for (uint32_t i = 0; ok && i < j.items; ++i) {
+        j.sum[i] = calloc((size_t)n, sizeof(double));
+        j.cnt[i] = calloc((size_t)n, sizeof(uint32_t));
+        ok = j.sum[i] && j.cnt[i];
+    }
+    if (!ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the guiding grid");
+    if (st == PN_OK) st = parallel_run(ctx, "projection", j.items, proj_item, &j);
+    if (st == PN_OK) {
+        for (uint64_t c = 0; c < n; ++c) {
+            double sm = 0.0;
+            uint64_t cn = 0;
+            for (uint32_t i = 0; i < j.items; ++i) {
+                sm += j.sum[i][c];
+                cn += j.cnt[i][c];
+            }
+            mass[c] = cn ? (float)(sm / (double)cn) : 0.0f;
+        }
+        g->empty = !distrib1d_init(&g->cells, mass, (uint32_t)n);
+    }
+    for (uint32_t i = 0; i < j.items; ++i) {
+        if (j.sum) free(j.sum[i]);
+        if (j.cnt) free(j.cnt[i]);
+    }
+    free(j.sum);
+    free(j.cnt);
+    free(mass);
+    return st;
+}
+
 void guide_grid_free(guide_grid *g)
 {
     if (!g->empty) distrib1d_free(&g->cells);
