@@ -2,7 +2,8 @@
  * front of a uniform area emitter, seen reflected in a rough conductor
  * plane, GGX alpha 0.005) with two meshes (the torus knot of the demo and
  * an icosphere), derivative with respect to the shape's horizontal
- * translation. For guiding `none` and the uniform `grid`, the full forward
+ * translation. For guiding `none`, the uniform `grid` and the projective
+ * grid (guiding_proj), the full forward
  * derivative image at equal total time (grid construction included) is
  * compared with a high-spp central-difference reference (common random
  * numbers): MAE and RMSE. Prints a table and writes PNG panels
@@ -58,6 +59,8 @@ static struct pn_scene *make_scene(pn_context *ctx, uint32_t w, const char *ico)
 typedef struct method {
     const char *name;
     const char *guiding;
+    bool proj;
+    const char *tag;
 } method;
 
 static void metrics(const float *a, const double *ref, size_t n, double *mae, double *rmse)
@@ -104,7 +107,9 @@ int main(int argc, char **argv)
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
     const char *scenes[2] = {"knot", "icosphere"};
-    const method methods[2] = {{"none", "none"}, {"uniform grid", "grid"}};
+    const method methods[3] = {{"none", "none", false, "none"},
+                               {"uniform grid", "grid", false, "grid"},
+                               {"projective grid", "grid", true, "projgrid"}};
     printf("bench_boundary: %ux%u, reference: central differences at %u spp; methods at equal time (unguided sppi %u)\n",
            res, res * 3 / 4, ref_spp, sppi);
     printf("%-10s %-13s %6s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "MAE", "RMSE");
@@ -151,9 +156,9 @@ int main(int argc, char **argv)
         snprintf(path, sizeof path, "%s/boundary_%s_reference.png", out, scenes[k]);
         image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, reff, range, &err);
         double t_budget = -1.0;
-        for (int mi = 0; mi < 2; ++mi) {
+        for (int mi = 0; mi < 3; ++mi) {
             snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
-            sc->s.integrator.guiding_proj = false;
+            sc->s.integrator.guiding_proj = methods[mi].proj;
             uint32_t s_i = sppi;
             double tt = forward_time(ctx, sc, idx, t, s_i, 16, img);
             if (mi == 0) {
@@ -168,10 +173,10 @@ int main(int argc, char **argv)
             double mae, rmse;
             metrics(img, ref, n, &mae, &rmse);
             printf("%-10s %-13s %6u %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name, s_i, tt, mae, rmse);
-            snprintf(path, sizeof path, "%s/boundary_%s_%s.png", out, scenes[k], methods[mi].guiding);
+            snprintf(path, sizeof path, "%s/boundary_%s_%s.png", out, scenes[k], methods[mi].tag);
             image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
             for (size_t i = 0; i < n; ++i) img[i] -= reff[i];
-            snprintf(path, sizeof path, "%s/boundary_%s_%s_error.png", out, scenes[k], methods[mi].guiding);
+            snprintf(path, sizeof path, "%s/boundary_%s_%s_error.png", out, scenes[k], methods[mi].tag);
             image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
             fflush(stdout);
         }

@@ -187,7 +187,8 @@ static void primary_mesh(void **state)
 }
 
 /* Shadows: an analytic sphere and a mesh sphere moving between a small area
- * light and a diffuse plane (measured 0.044 and 0.076). */
+ * light and a diffuse plane (measured 0.018 and 0.026 with the default
+ * projective grid, 0.044 and 0.076 unguided). */
 static void shadow_occluders(void **state)
 {
     (void)state;
@@ -211,7 +212,7 @@ static void shadow_occluders(void **state)
 }
 
 /* An emissive occluder, so that L_fg is not zero: its shadow on the plane
- * and its own silhouette (measured 0.039). */
+ * and its own silhouette (measured 0.042). */
 static void emissive_occluder(void **state)
 {
     (void)state;
@@ -227,7 +228,7 @@ static void emissive_occluder(void **state)
 
 /* Occluder and receiver moving together toward the light: the shadow's
  * edges move relative to the receiver, and so do the light's own edges as
- * seen from it (measured 0.060). */
+ * seen from it (measured 0.018; 0.060 unguided). */
 static void occluder_and_receiver_together(void **state)
 {
     (void)state;
@@ -245,7 +246,7 @@ static void occluder_and_receiver_together(void **state)
  * its normal toward a small area light. Its bottom edge lies on the floor
  * (rays must not start beneath it), it casts a shadow that starts at the
  * contact, and its lit face brightens as the light's edges sweep (measured
- * 0.079). */
+ * 0.027; 0.079 unguided). */
 static void right_angle(void **state)
 {
     (void)state;
@@ -265,10 +266,11 @@ static void right_angle(void **state)
 }
 
 /* Guiding never changes the expectation: the indirect term of the shadow
- * scene, unguided (lune directions) and guided by the uniform grid
- * (mixed with 5% uniform), over 8 seeds each; the means of the left and
- * right halves of the image (the shadow's two edges) must agree within 4
- * standard errors of their difference. */
+ * scene, unguided (lune directions), guided by the uniform grid and by the
+ * projective grid (both mixed with 5% uniform), over 8 seeds each; the
+ * means of the left and right halves of the image (the shadow's two edges)
+ * must agree with the unguided ones within 4 standard errors of their
+ * difference. */
 static void guided_and_unguided_agree(void **state)
 {
     (void)state;
@@ -283,11 +285,17 @@ static void guided_and_unguided_agree(void **state)
             "30", "0,-0.01,4") SMALL_LIGHT
         "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
         "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
-    const char *xmls[2] = {unguided, guided};
-    double mean[2][2], se[2][2];
+    static const char projective[] =
+        "<scene version='3.0.0'><integrator type='prb_projective'><integer name='max_depth' value='2'/>"
+        "<string name='guiding' value='grid'/><boolean name='guiding_proj' value='true'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    const char *xmls[3] = {unguided, guided, projective};
+    double mean[3][2], se[3][2];
     enum { SEEDS = 8 };
     float *img = malloc(32 * 32 * 3 * sizeof(float));
-    for (int g = 0; g < 2; ++g) {
+    for (int g = 0; g < 3; ++g) {
         pn_scene *sc = NULL;
         assert_int_equal(pn_scene_load_string(ctx_, xmls[g], NULL, NULL, 0, &sc), PN_OK);
         uint32_t idx;
@@ -318,8 +326,10 @@ static void guided_and_unguided_agree(void **state)
         pn_scene_destroy(sc);
     }
     for (int h = 0; h < 2; ++h) {
-        fprintf(stderr, "  half %d: unguided %.2f +- %.2f, guided %.2f +- %.2f\n", h, mean[0][h], se[0][h], mean[1][h], se[1][h]);
-        assert_true(fabs(mean[0][h] - mean[1][h]) < 4.0 * sqrt(se[0][h] * se[0][h] + se[1][h] * se[1][h]));
+        fprintf(stderr, "  half %d: unguided %.2f +- %.2f, grid %.2f +- %.2f, projective grid %.2f +- %.2f\n", h,
+                mean[0][h], se[0][h], mean[1][h], se[1][h], mean[2][h], se[2][h]);
+        for (int g = 1; g < 3; ++g)
+            assert_true(fabs(mean[0][h] - mean[g][h]) < 4.0 * sqrt(se[0][h] * se[0][h] + se[g][h] * se[g][h]));
     }
     /* and the term is not trivially zero */
     assert_true(fabs(mean[0][0]) > 4.0 * se[0][0]);
