@@ -142,6 +142,39 @@ static int progress_bar(void *user, const char *phase, double fraction)
     return 0;
 }
 
+/* Restarts the progress bar for the next render of a command. */
+static void progress_reset(progress_state *ps)
+{
+    ps->start = now_seconds();
+    ps->last_percent = -1;
+}
+
+static int cmp_float(const void *x, const void *y)
+{
+    float a = *(const float *)x, b = *(const float *)y;
+    return (a > b) - (a < b);
+}
+
+/* The colour range of a derivative PNG: the 99.5th percentile of the
+ * pixels' |mean of RGB| (a few extreme pixels, as boundary terms produce,
+ * would otherwise wash the picture out); the largest value if that is 0. */
+static float robust_range(const float *rgb, uint32_t w, uint32_t h)
+{
+    size_t n = (size_t)w * h;
+    float *a = malloc(sizeof(float) * (n ? n : 1u));
+    if (!a) return 0.0f;
+    float mx = 0.0f;
+    for (size_t i = 0; i < n; ++i) {
+        a[i] = fabsf((rgb[3 * i] + rgb[3 * i + 1] + rgb[3 * i + 2]) / 3.0f);
+        if (!isfinite(a[i])) a[i] = 0.0f;
+        if (a[i] > mx) mx = a[i];
+    }
+    qsort(a, n, sizeof(float), cmp_float);
+    float r = n ? a[(size_t)((double)(n - 1) * 0.995)] : 0.0f;
+    free(a);
+    return r > 0.0f ? r : mx;
+}
+
 static pn_context *make_context(int threads, int quiet, progress_state *ps)
 {
     pn_context *ctx = NULL;
@@ -348,20 +381,32 @@ static int cmd_compare(int argc, char **argv)
 
 /* ---- demo ------------------------------------------------------------------ */
 static const char demo_help[] =
-    "usage: penumbra demo [--spp N] [--threads T] [--prefix P]\n"
+    "usage: penumbra demo [--spp N] [--threads T] [--prefix P] [--no-derivative]\n"
     "\n"
     "Renders the built-in scene (a torus knot in front of a uniform area\n"
     "emitter, seen reflected in a rough conductor plane with GGX alpha 0.005)\n"
-    "and writes P.exr and P.png (default prefix: demo).\n";
+    "and writes P.exr and P.png (default prefix: demo); then its derivative\n"
+    "with respect to the knot's horizontal translation (continuous, primary\n"
+    "and indirect terms, the indirect one guided by the projective grid) as\n"
+    "P_dknot.exr and P_dknot.png (diverging colour map, range printed), and\n"
+    "prints how long each phase took.\n"
+    "\n"
+    "options:\n"
+    "  --spp N             samples per pixel of the primal image (default 64)\n"
+    "  --seed S, --threads T, -q   as for render\n"
+    "  --prefix P          output file prefix\n"
+    "  --no-derivative     the primal image only\n";
 
 static int cmd_demo(int argc, char **argv)
 {
     const char *prefix = "demo";
-    int rest = 0;
+    int rest = 0, derivative = 1;
     char *args[64];
     for (int i = 0; i < argc; ++i) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) return fputs(demo_help, stdout), 0;
-        if (!strcmp(argv[i], "--prefix")) {
+        if (!strcmp(argv[i], "--no-derivative")) {
+            derivative = 0;
+        } else if (!strcmp(argv[i], "--prefix")) {
             if (i + 1 >= argc) return usage_error("demo", "%s", "--prefix needs a value");
             prefix = argv[++i];
         } else if (rest < 64) {
@@ -401,6 +446,49 @@ static int cmd_demo(int argc, char **argv)
                 snprintf(path, sizeof path, "%s.png", prefix);
                 rc = write_image(ctx, path, info.width, info.height, rgb);
                 if (!rc) printf("wrote %s.exr and %s.png (%u x %u)\n", prefix, prefix, info.width, info.height);
+            }
+            uint32_t idx;
+            if (!rc && derivative && pn_scene_param_find(sc, "knot.vertex_positions", &idx) == PN_OK) {
+                pn_render_stats primal;
+                pn_context_render_stats(ctx, &primal);
+                pn_param_info pi;
+                pn_scene_param_info(sc, idx, &pi);
+                float *t = malloc(sizeof(float) * pi.size);
+                if (!t) {
+                    rc = 1;
+                } else {
+                    for (uint32_t i = 0; i < pi.size; ++i) t[i] = i % 3 == 0 ? 1.0f : 0.0f;
+                    pn_derivative_options dopt;
+                    memset(&dopt, 0, sizeof dopt);
+                    dopt.sppc = 16;
+                    dopt.sppp = 16;
+                    dopt.sppi = 64;
+                    dopt.seed = o.seed;
+                    dopt.has_seed = o.has_seed;
+                    progress_reset(&ps);
+                    if ((st = pn_render_forward(ctx, sc, idx, t, &dopt, rgb)) != PN_OK) {
+                        rc = fail(ctx, st);
+                    } else {
+                        pn_render_stats ds;
+                        pn_context_render_stats(ctx, &ds);
+                        snprintf(path, sizeof path, "%s_dknot.exr", prefix);
+                        rc = write_image(ctx, path, info.width, info.height, rgb);
+                        float range = 0.0f;
+                        snprintf(path, sizeof path, "%s_dknot.png", prefix);
+                        if (!rc && (st = pn_image_write_diverging_png(ctx, path, info.width, info.height, rgb,
+                                                                       robust_range(rgb, info.width, info.height), &range)) != PN_OK)
+                            rc = fail(ctx, st);
+                        if (!rc) {
+                            printf("wrote %s_dknot.exr and %s_dknot.png: d(image)/d(knot translation along x), "
+                                   "colour range +-%g\n", prefix, prefix, (double)range);
+                            printf("phases: primal %.2f s; derivative %.2f s (guiding construction %.2f s, "
+                                   "sppc 16, sppp 16, sppi 64)\n", primal.seconds, ds.seconds, ds.guiding_seconds);
+                            if (ds.nonfinite)
+                                printf("%llu non-finite derivative samples dropped\n", (unsigned long long)ds.nonfinite);
+                        }
+                    }
+                    free(t);
+                }
             }
         }
         free(rgb);
@@ -510,13 +598,6 @@ static int wants_help(int argc, char **argv)
     return 0;
 }
 
-/* Restarts the progress bar for the next render of a command. */
-static void progress_reset(progress_state *ps)
-{
-    ps->start = now_seconds();
-    ps->last_percent = -1;
-}
-
 /* Looks the parameter up; 0, or 1 with the library's message (it lists the keys). */
 static int find_param(pn_context *ctx, pn_scene *sc, const char *key, uint32_t *index, pn_param_info *info)
 {
@@ -552,7 +633,7 @@ static int write_derivative(pn_context *ctx, const char *out, const char *png, u
     int rc = write_image(ctx, out, w, h, rgb);
     if (rc || !png) return rc;
     float range = 0.0f;
-    pn_status st = pn_image_write_diverging_png(ctx, png, w, h, rgb, 0.0f, &range);
+    pn_status st = pn_image_write_diverging_png(ctx, png, w, h, rgb, robust_range(rgb, w, h), &range);
     if (st != PN_OK) return fail(ctx, st);
     if (!quiet) printf("%s: diverging colour map, blue -%g .. white 0 .. red +%g (mean of RGB)\n", png,
                        (double)range, (double)range);

@@ -1,6 +1,8 @@
 /* pn_render: argument checks, then the primal pass. */
+#define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <string.h>
+#include <time.h>
 
 #include "render/boundary.h"
 #include "render/derivative.h"
@@ -24,6 +26,13 @@ pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options
     v.s = &sc->s;
     v.a = sc->accel;
     return render_primal(ctx, &v, spp, seed, rgb);
+}
+
+static double wall_now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
 /* A budget: the option if given, else the scene's if it set one (>= 0),
@@ -60,6 +69,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     uint32_t sppi = budget(options ? options->sppi : 0, sc->s.integrator.sppi, options, sc);
     if (sppp > (1u << 24) || sppi > (1u << 24))
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppp and sppi must be at most %u", 1u << 24);
+    double t0 = wall_now();
     fwd_spec f;
     pn_status st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
     render_view v;
@@ -91,6 +101,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
         }
     }
     fwd_spec_free(&f);
+    ctx->stats.seconds = wall_now() - t0;
     return st;
 }
 
@@ -114,6 +125,7 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     uint32_t sppi = budget(options ? options->sppi : 0, sc->s.integrator.sppi, options, sc);
     if (sppp > (1u << 24) || sppi > (1u << 24))
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppp and sppi must be at most %u", 1u << 24);
+    double t0 = wall_now();
     render_view v;
     v.s = &sc->s;
     v.a = sc->accel;
@@ -150,5 +162,6 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
             boundary_space_free(&bs);
         }
     }
+    ctx->stats.seconds = wall_now() - t0;
     return st;
 }

@@ -18,10 +18,12 @@
  * itself (never by tracing toward it), its shading normal bent just past
  * perpendicular when it faces away. Both respect max_depth counted along
  * the whole path; emission at their first vertex has MIS weight 1. */
+#define _POSIX_C_SOURCE 200809L
 #include "render/boundary.h"
 
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "bsdfs/bsdf.h"
 #include "core/parallel.h"
@@ -652,6 +654,12 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
         st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED, "guiding 'octree' is not implemented yet: use 'none' or 'grid'");
     projector pj;
     memset(&pj, 0, sizeof pj);
+    double tg0 = 0.0;
+    if (guided) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        tg0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    }
     if (st == PN_OK && guided) {
         /* The paper's grid is 10000 x 100 x 100 (x: the shapes' 1-D
          * coordinate); by default scale it with the budget: about one cell
@@ -680,6 +688,9 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
                                   job->seed ^ 0x6772696475ull, indirect_target, &p);
         }
         if (st == PN_OK) p.grid = &grid;
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - tg0;
     }
     if (st == PN_OK) st = parallel_run(ctx, "boundary", p.items, boundary_item, &p);
     if (st == PN_OK) {
