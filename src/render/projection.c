@@ -60,7 +60,7 @@ pn_status projector_build(projector *p, const boundary_space *bs, const scene *s
     memset(p, 0, sizeof *p);
     p->bs = bs;
     p->s = s;
-    p->walk_steps = 30;
+    p->walk_steps = 60;
     p->meshes = calloc(bs->count ? bs->count : 1u, sizeof(proj_mesh));
     p->bshape_of = malloc(sizeof(int32_t) * (s->shape_count ? s->shape_count : 1u));
     if (!p->meshes || !p->bshape_of) {
@@ -164,22 +164,24 @@ static bool project_mesh(const projector *p, uint32_t bi, const shape *sh, vec3 
             out->d = v3_normalize(v3_sub(out->xb, xa));
             return finish(p, out, u);
         }
-        /* step across an edge, favouring neighbours that face away from x_a */
-        float wsum = 0.0f, wk[3] = {0.0f, 0.0f, 0.0f};
-        for (int k = 0; k < 3; ++k) {
-            uint32_t g = m->adj[3 * (size_t)f + (size_t)k];
+        /* step across an edge toward the silhouette: mostly to the
+         * neighbour that is closest to edge-on as seen from x_a (greedy
+         * descent of |cos|), sometimes to a random one so that the walk
+         * does not stall in a local minimum */
+        int k = -1, kr = -1, nn = 0;
+        float best = INFINITY;
+        for (int q = 0; q < 3; ++q) {
+            uint32_t g = m->adj[3 * (size_t)f + (size_t)q];
             if (g == UINT32_MAX) continue;
-            float c = facing(sh, g, xa);
-            wk[k] = 0.05f + fmaxf(0.0f, front ? 1.0f - c : 1.0f + c);
-            wsum += wk[k];
+            float cg = fabsf(facing(sh, g, xa));
+            if (cg < best) {
+                best = cg;
+                k = q;
+            }
+            if (rng_next_float(r) * (float)(++nn) < 1.0f) kr = q;
         }
-        if (!(wsum > 0.0f)) return false;
-        float x = rng_next_float(r) * wsum;
-        int k = 0;
-        while (k < 2 && (x >= wk[k] || wk[k] == 0.0f)) {
-            x -= wk[k];
-            ++k;
-        }
+        if (k < 0) return false;
+        if (rng_next_float(r) < 0.2f) k = kr;
         uint32_t g = m->adj[3 * (size_t)f + (size_t)k];
         if (g == UINT32_MAX) return false;
         f = g;

@@ -21,7 +21,7 @@ typedef struct projector {
     const scene *s;
     proj_mesh *meshes;       /* per boundary-space shape (unused for spheres) */
     int32_t *bshape_of;      /* scene shape -> boundary-space shape, or -1 */
-    int walk_steps;          /* steps of the walk before giving up (the paper: 30) */
+    int walk_steps;          /* steps of the walk before giving up (the paper walks 30, twice) */
 } projector;
 
 pn_status projector_build(projector *p, const boundary_space *bs, const scene *s, errbuf *err);
@@ -29,9 +29,9 @@ void projector_free(projector *p);
 
 /* Projects the seed x_a -> w whose ray hit h onto a silhouette of h's shape
  * as seen from x_a: spheres in closed form (the contour point in the plane
- * of the view axis and w), meshes by a walk across faces toward ones that
- * face away from x_a, landing at a uniform point of the first silhouette
- * edge met. On success *out is a valid sample (BDIR_SPHERE encoding) and
+ * of the view axis and w), meshes by a walk across faces toward ones seen
+ * edge-on from x_a (greedy with random steps), landing at a uniform point
+ * of the first silhouette edge met. On success *out is a valid sample (BDIR_SPHERE encoding) and
  * u its coordinates. */
 bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng *r, bsample *out, float u[3]);
 

@@ -1,0 +1,224 @@
+/* Guiding and projection: a guiding grid's density integrates to one and
+ * matches its sampling (chi-square), the uniform mixture keeps every cell
+ * reachable, and projections from random seeds land on silhouettes as seen
+ * from the seed's origin (n_b . d = 0, edge validity) on spheres and meshes
+ * of varied smoothness. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "math/rng.h"
+#include "math/warp.h"
+#include "render/guiding.h"
+#include "render/projection.h"
+#include "scene/pn_scene.h"
+
+static pn_context *ctx_;
+
+static int setup(void **state)
+{
+    (void)state;
+    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    pn_context_destroy(ctx_);
+    return 0;
+}
+
+/* A bump around (0.3, 0.6, 0.5) and a small constant floor in one corner. */
+static float bump(void *user, const float u[3], uint64_t key, int worker)
+{
+    (void)user;
+    (void)key;
+    (void)worker;
+    float dx = u[0] - 0.3f, dy = u[1] - 0.6f, dz = u[2] - 0.5f;
+    float v = expf(-(dx * dx + dy * dy + dz * dz) / 0.02f);
+    if (u[0] > 0.9f && u[1] < 0.1f) v += 0.5f;
+    return v;
+}
+
+/* Upper regularised incomplete gamma Q(a, x) by series / continued fraction. */
+static double gamma_q(double a, double x)
+{
+    if (x <= 0.0) return 1.0;
+    double gln = lgamma(a);
+    if (x < a + 1.0) {
+        double sum = 1.0 / a, del = sum, ap = a;
+        for (int n = 0; n < 1000; ++n) {
+            ap += 1.0;
+            del *= x / ap;
+            sum += del;
+            if (fabs(del) < fabs(sum) * 1e-12) break;
+        }
+        return 1.0 - sum * exp(-x + a * log(x) - gln);
+    }
+    double b = x + 1.0 - a, c = 1e300, d = 1.0 / b, h = d;
+    for (int i = 1; i < 1000; ++i) {
+        double an = -i * (i - a);
+        b += 2.0;
+        d = an * d + b;
+        if (fabs(d) < 1e-300) d = 1e-300;
+        c = b + an / c;
+        if (fabs(c) < 1e-300) c = 1e-300;
+        d = 1.0 / d;
+        double del = d * c;
+        h *= del;
+        if (fabs(del - 1.0) < 1e-12) break;
+    }
+    return exp(-x + a * log(x) - gln) * h;
+}
+
+static void grid_density(void **state)
+{
+    (void)state;
+    guide_grid g;
+    assert_int_equal(guide_grid_build(ctx_, &g, 20, 10, 10, 2, 0.05f, 7, bump, NULL), PN_OK);
+    assert_false(g.empty);
+    /* the density integrates to one: sum over cells of q * cell volume */
+    double integral = 0.0;
+    for (uint32_t i = 0; i < 20; ++i)
+        for (uint32_t j = 0; j < 10; ++j)
+            for (uint32_t k = 0; k < 10; ++k) {
+                float u[3] = {((float)i + 0.5f) / 20.0f, ((float)j + 0.5f) / 10.0f, ((float)k + 0.5f) / 10.0f};
+                double q = (double)guide_grid_pdf(&g, u);
+                assert_true(q >= 0.05 * 0.999); /* the uniform part: nothing unreachable */
+                integral += q / 2000.0;
+            }
+    assert_true(fabs(integral - 1.0) < 1e-4);
+    /* sampling matches the density: chi-square over the 2000 cells from
+     * 4e5 samples (expected counts from q; cells below 5 pooled), and every
+     * sample reports q at its own point */
+    enum { N = 400000 };
+    static uint32_t hist[2000];
+    memset(hist, 0, sizeof hist);
+    rng r = rng_make(11, 0, 0, 0);
+    for (int s = 0; s < N; ++s) {
+        float u[3];
+        float q = guide_grid_sample(&g, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), u);
+        assert_true(fabsf(q - guide_grid_pdf(&g, u)) <= 1e-5f * q);
+        uint32_t i = (uint32_t)(u[0] * 20.0f), j = (uint32_t)(u[1] * 10.0f), k = (uint32_t)(u[2] * 10.0f);
+        hist[(i * 10 + j) * 10 + k]++;
+    }
+    double chi2 = 0.0, pool_o = 0.0, pool_e = 0.0;
+    int dof = -1;
+    for (uint32_t c = 0; c < 2000; ++c) {
+        uint32_t i = c / 100, j = (c / 10) % 10, k = c % 10;
+        float u[3] = {((float)i + 0.5f) / 20.0f, ((float)j + 0.5f) / 10.0f, ((float)k + 0.5f) / 10.0f};
+        double e = (double)guide_grid_pdf(&g, u) / 2000.0 * N;
+        if (e < 5.0) {
+            pool_o += hist[c];
+            pool_e += e;
+            continue;
+        }
+        chi2 += (hist[c] - e) * (hist[c] - e) / e;
+        ++dof;
+    }
+    if (pool_e > 0.0) {
+        chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
+        ++dof;
+    }
+    double p = gamma_q(0.5 * dof, 0.5 * chi2);
+    fprintf(stderr, "  grid chi2 %.1f dof %d p %.3f\n", chi2, dof, p);
+    assert_true(p > 1e-4);
+    guide_grid_free(&g);
+}
+
+static struct pn_scene *load(const char *xml)
+{
+    pn_scene *sc = NULL;
+    pn_status st = pn_scene_load_string(ctx_, xml, PN_TEST_DATA, NULL, 0, &sc);
+    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx_));
+    assert_int_equal(st, PN_OK);
+    return sc;
+}
+
+/* Projects seeds from random origins toward random points of the shape
+ * and checks that every successful projection is a valid boundary sample
+ * on a silhouette as seen from the origin; returns the success rate. */
+static double check_projections(struct pn_scene *sc, int32_t target_shape, float radius, int n)
+{
+    boundary_space bs;
+    errbuf err;
+    assert_int_equal(boundary_space_build(&bs, &sc->s, &err), PN_OK);
+    projector pj;
+    assert_int_equal(projector_build(&pj, &bs, &sc->s, &err), PN_OK);
+    rng r = rng_make(5, 0, 0, 0);
+    int ok = 0, tried = 0;
+    for (int k = 0; k < n; ++k) {
+        vec3 xa = v3_scale(square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r))), 3.0f * radius);
+        vec3 target = v3_scale(square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r))), 0.5f * radius);
+        vec3 w = v3_normalize(v3_sub(target, xa));
+        ray_hit rh;
+        if (!accel_intersect(sc->accel, xa, w, 0.0f, INFINITY, &rh) || rh.shape != target_shape) continue;
+        surface_hit h;
+        shape_fill_hit(&sc->s.shapes[rh.shape], rh.shape, xa, w, rh.t, rh.prim, rh.bary, &h);
+        ++tried;
+        bsample b;
+        float u[3];
+        if (!project_seed(&pj, xa, w, &h, &r, &b, u)) continue;
+        ++ok;
+        assert_true(b.valid && b.pdf > 0.0f && b.shape == target_shape);
+        /* d runs from the origin through x_b */
+        vec3 dd = v3_normalize(v3_sub(b.xb, xa));
+        assert_true(v3_dot(dd, b.d) > 1.0f - 1e-4f);
+        assert_true(fabsf(v3_dot(b.nb, b.d)) < 1e-4f);
+        const shape *sh = &sc->s.shapes[target_shape];
+        if (sh->kind == SHAPE_SPHERE) {
+            /* on the contour: the normal is perpendicular to the view ray */
+            vec3 nrm = v3_normalize(v3_sub(b.xb, sh->center));
+            assert_true(fabsf(v3_dot(nrm, dd)) < 1e-3f);
+        } else {
+            const bedge *e = &bs.shapes[b.bshape].edges[b.edge];
+            if (e->f1 != UINT32_MAX) assert_true(v3_dot(e->n0, dd) * v3_dot(e->n1, dd) < 0.0f);
+        }
+    }
+    projector_free(&pj);
+    boundary_space_free(&bs);
+    assert_true(tried > n / 4);
+    return (double)ok / (double)tried;
+}
+
+static void projections_land_on_silhouettes(void **state)
+{
+    (void)state;
+    struct pn_scene *sc = load("<scene version='3.0.0'><shape type='sphere'><float name='radius' value='0.7'/></shape></scene>");
+    double rate = check_projections(sc, 0, 0.7f, 2000);
+    fprintf(stderr, "  sphere: %.3f of seeds projected\n", rate);
+    assert_true(rate > 0.99);
+    pn_scene_destroy(sc);
+    /* a smooth mesh (fine tessellation), a coarse one and a flat-faced cube */
+    sc = load("<scene version='3.0.0'><shape type='obj'><string name='filename' value='boundary/icosphere.obj'/></shape></scene>");
+    rate = check_projections(sc, 0, 1.0f, 2000);
+    fprintf(stderr, "  icosphere: %.3f of seeds projected\n", rate);
+    assert_true(rate > 0.9);
+    pn_scene_destroy(sc);
+    sc = load("<scene version='3.0.0'><shape type='cube'/></scene>");
+    rate = check_projections(sc, 0, 1.0f, 2000);
+    fprintf(stderr, "  cube: %.3f of seeds projected\n", rate);
+    assert_true(rate > 0.9);
+    pn_scene_destroy(sc);
+    sc = load("<scene version='3.0.0'><shape type='obj'><string name='filename' value='derivative/icosphere_uv.obj'/>"
+              "<transform name='to_world'><scale x='1' y='0.4' z='0.8'/><rotate x='1' angle='30'/></transform></shape></scene>");
+    rate = check_projections(sc, 0, 1.0f, 2000);
+    fprintf(stderr, "  squashed icosphere: %.3f of seeds projected\n", rate);
+    assert_true(rate > 0.9);
+    pn_scene_destroy(sc);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(grid_density),
+        cmocka_unit_test(projections_land_on_silhouettes),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
