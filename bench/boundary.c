@@ -9,7 +9,7 @@
  * numbers): MAE and RMSE. Prints a table and writes PNG panels
  * (reference, each method, each error) with the diverging colour map.
  *
- * usage: bench_boundary [--res W] [--ref-spp N] [--sppi N] [--out DIR] */
+ * usage: bench_boundary [--res W] [--ref-spp N] [--sppi N] [--seed S] [--out DIR] */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -75,6 +75,8 @@ static void metrics(const float *a, const double *ref, size_t n, double *mae, do
     *rmse = sqrt(s2 / (double)n);
 }
 
+static uint64_t bench_seed = 3;
+
 static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index, const float *t, uint32_t sppi,
                            uint32_t sppc, float *img)
 {
@@ -84,7 +86,7 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
     o.sppp = sppc;
     o.sppi = sppi;
     o.has_seed = 1;
-    o.seed = 3;
+    o.seed = bench_seed;
     double t0 = now();
     if (pn_render_forward(ctx, sc, index, t, &o, img) != PN_OK) {
         fprintf(stderr, "bench_boundary: %s\n", pn_context_message(ctx));
@@ -103,6 +105,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--ref-spp")) ref_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--sppi")) sppi = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--out")) out = argv[i + 1];
+        else if (!strcmp(argv[i], "--seed")) bench_seed = (uint64_t)atoll(argv[i + 1]);
     }
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
