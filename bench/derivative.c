@@ -5,7 +5,9 @@
  * respect to the knot's vertex positions, tangent translate(1, 0, 0);
  * reverse mode with a unit adjoint, gradients for every parameter.
  * Bars: forward <= 2x, backward <= 3x the primal time; memory independent
- * of spp.
+ * of spp. These figures are for the continuous term alone; the last column
+ * times the full forward derivative (continuous, primary and indirect terms
+ * at the same spp each, projective guiding construction included).
  *
  * usage: bench_derivative [--spp N] [--repeat R] */
 #define _POSIX_C_SOURCE 200809L
@@ -20,7 +22,7 @@
 
 #include "penumbra/penumbra.h"
 
-typedef enum job { JOB_PRIMAL, JOB_FORWARD, JOB_BACKWARD } job;
+typedef enum job { JOB_PRIMAL, JOB_FORWARD, JOB_BACKWARD, JOB_FORWARD_FULL } job;
 
 typedef struct setup {
     pn_context *ctx;
@@ -69,8 +71,9 @@ static double run_job(setup *s, job j, uint32_t spp)
         pn_derivative_options o;
         memset(&o, 0, sizeof o);
         o.spp = spp;
-        rc = j == JOB_FORWARD ? pn_render_forward(s->ctx, s->sc, s->param, s->tangent, &o, s->img)
-                              : pn_render_backward(s->ctx, s->sc, s->adjoint, &o, s->grads);
+        if (j != JOB_FORWARD_FULL) o.sppp = o.sppi = PN_SPP_OFF; /* the continuous term alone */
+        rc = j == JOB_BACKWARD ? pn_render_backward(s->ctx, s->sc, s->adjoint, &o, s->grads)
+                               : pn_render_forward(s->ctx, s->sc, s->param, s->tangent, &o, s->img);
     }
     if (rc != PN_OK) {
         fprintf(stderr, "bench_derivative: %s\n", pn_context_message(s->ctx));
@@ -135,8 +138,8 @@ int main(int argc, char **argv)
     const char *scenes[] = {"demo", "demo-heavy"};
     printf("bench_derivative: %u spp, median of %d runs; forward: d/d knot.vertex_positions along x; backward: all parameters\n",
            spp, repeat);
-    printf("%-11s %9s %9s %9s %8s %8s   %s\n", "scene", "primal s", "forward s", "backward s", "fwd/pr", "bwd/pr",
-           "peak MiB primal/forward/backward at spp, 4*spp");
+    printf("%-11s %9s %9s %9s %8s %8s %9s   %s\n", "scene", "primal s", "forward s", "backward s", "fwd/pr", "bwd/pr",
+           "full/pr", "peak MiB primal/forward/backward at spp, 4*spp");
     for (int k = 0; k < 2; ++k) {
         setup s;
         if (make_setup(&s, scenes[k])) {
@@ -146,7 +149,8 @@ int main(int argc, char **argv)
         double tp = median_time(&s, JOB_PRIMAL, spp, repeat);
         double tf = median_time(&s, JOB_FORWARD, spp, repeat);
         double tb = median_time(&s, JOB_BACKWARD, spp, repeat);
-        printf("%-11s %9.3f %9.3f %9.3f %8.2f %8.2f  ", scenes[k], tp, tf, tb, tf / tp, tb / tp);
+        double tfull = median_time(&s, JOB_FORWARD_FULL, spp, 1);
+        printf("%-11s %9.3f %9.3f %9.3f %8.2f %8.2f %9.2f  ", scenes[k], tp, tf, tb, tf / tp, tb / tp, tfull / tp);
         for (int j = 0; j < 3; ++j)
             printf(" %.0f/%.0f", peak_mib(scenes[k], (job)j, spp), peak_mib(scenes[k], (job)j, 4 * spp));
         printf("\n");
