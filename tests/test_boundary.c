@@ -226,6 +226,25 @@ static void emissive_occluder(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* A receiver moving along its normal under a static occluder: the static
+ * occluder's silhouette moves relative to the receiver (v = n_b . -xdot_a),
+ * and the light's edges bound a solid angle that grows as the receiver
+ * approaches (measured 0.034 with the projective grid; 0.28 unguided at
+ * this budget). */
+static void receiver_under_static_occluder(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='obj' id='ball'><string name='filename' value='boundary/icosphere.obj'/>"
+        "<transform name='to_world'><scale value='0.25'/><translate x='0.3' z='1.2'/></transform>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    motion m = {"plane.vertex_positions", {0.0f, 0.0f, 1.0f}};
+    result r = check(xml, &m, 1, 256, 256, 2048, 4096, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 /* Occluder and receiver moving together toward the light: the shadow's
  * edges move relative to the receiver, and so do the light's own edges as
  * seen from it (measured 0.018; 0.060 unguided). */
@@ -376,6 +395,7 @@ int main(void)
         cmocka_unit_test(primary_mesh),
         cmocka_unit_test(shadow_occluders),
         cmocka_unit_test(emissive_occluder),
+        cmocka_unit_test(receiver_under_static_occluder),
         cmocka_unit_test(occluder_and_receiver_together),
         cmocka_unit_test(right_angle),
         cmocka_unit_test(guided_and_unguided_agree),
