@@ -16,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 
@@ -285,6 +286,47 @@ static void near_mirror_reflection(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* Spot (UV seams: split vertices that the welded topology joins back) under
+ * an environment map, translating: silhouettes and self-shadowing, and no
+ * spurious contributions along the seams (measured 0.076 against FD at
+ * 8192 spp, whose own noise against FD at 4096 spp is 0.052). Skipped
+ * without the shared data folder. */
+static void spot_under_envmap(void **state)
+{
+    (void)state;
+    FILE *f = fopen(PN_SHARED_DATA "/meshes/spot_triangulated.obj", "rb");
+    if (!f) skip();
+    fclose(f);
+    /* a smooth environment: two lobes of different colours */
+    enum { W = 64, H = 32 };
+    static float env[W * H * 3];
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            double u = (x + 0.5) / W, v = (y + 0.5) / H, pi2 = 6.283185307179586;
+            float *p = env + 3 * (y * W + x);
+            p[0] = (float)(1.0 + 0.8 * sin(pi2 * u) * sin(0.5 * pi2 * v));
+            p[1] = (float)(1.0 + 0.5 * cos(pi2 * u));
+            p[2] = (float)(0.8 + 0.6 * cos(0.5 * pi2 * v));
+        }
+    char path[256], xml[2048];
+    snprintf(path, sizeof path, "/tmp/pn_boundary_env_%d.exr", (int)getpid());
+    assert_int_equal(pn_image_write(ctx_, path, W, H, 3, env), PN_OK);
+    snprintf(xml, sizeof xml,
+             "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>"
+             "<sensor type='perspective'><float name='fov' value='35'/><transform name='to_world'>"
+             "<lookat origin='2.2,0.6,2.2' target='0,0.1,0' up='0,1,0'/></transform>"
+             "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"
+             "<rfilter type='box'/></film></sensor>"
+             "<emitter type='envmap'><string name='filename' value='%s'/></emitter>"
+             "<shape type='obj' id='spot'><string name='filename' value='%s/meshes/spot_triangulated.obj'/>"
+             "<bsdf type='diffuse'/></shape></scene>",
+             path, PN_SHARED_DATA);
+    motion m = {"spot.vertex_positions", {1.0f, 0.0f, 0.0f}};
+    result r = check(xml, &m, 1, 512, 256, 8192, 8192, 0.003f);
+    remove(path);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 /* A self-shadowing right angle: a wall standing on a floor, moving along
  * its normal toward a small area light. Its bottom edge lies on the floor
  * (rays must not start beneath it), it casts a shadow that starts at the
@@ -423,6 +465,7 @@ int main(void)
         cmocka_unit_test(occluder_and_receiver_together),
         cmocka_unit_test(right_angle),
         cmocka_unit_test(near_mirror_reflection),
+        cmocka_unit_test(spot_under_envmap),
         cmocka_unit_test(guided_and_unguided_agree),
         cmocka_unit_test(degenerate_views),
     };
