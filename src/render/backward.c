@@ -260,44 +260,14 @@ static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, floa
         bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h->uv);
         frame fr = frame_from_normal(h->ns);
         vec3 wi_local = frame_to_local(fr, v3_neg(d));
-        if (bsdf_has_smooth(&bc) && s->emitter_count > 0) {
-            /* the same steps as lighting.c's sample_emitter_mis */
-            float u = rng_next_float(r);
-            vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
-            uint32_t idx = (uint32_t)(u * (float)s->emitter_count);
-            if (idx >= s->emitter_count) idx = s->emitter_count - 1;
-            const emitter *e = &s->emitters[idx];
-            emitter_sample es;
-            if (emitter_sample_direction(s, e, h->p, u2, &es) && es.pdf > 0.0f) {
-                vec3 wo_local = frame_to_local(fr, es.wi);
-                vec3 fv = bsdf_eval(&bc, wi_local, wo_local);
-                if (!v3_is_zero(fv)) {
-                    vec3 so = spawn_origin(h->p, h->ng, es.wi);
-                    vec3 dir = es.wi;
-                    float tm = INFINITY;
-                    bool ok = true;
-                    if (!isinf(es.dist)) {
-                        vec3 to = v3_sub(es.p, so);
-                        float dl = v3_length(to);
-                        ok = dl > 0.0f;
-                        if (ok) {
-                            dir = v3_scale(to, 1.0f / dl);
-                            tm = dl * (1.0f - 1e-4f);
-                        }
-                    }
-                    c->rays++;
-                    if (ok && !accel_occluded(v->a, so, dir, 0.0f, tm)) {
-                        float sel = select_pdf(s);
-                        float w = es.delta ? 1.0f : mis_power(es.pdf * sel, bsdf_pdf(&bc, wi_local, wo_local));
-                        x->nee = true;
-                        x->nee_emitter = idx;
-                        x->es = es;
-                        x->nee_f = fv;
-                        x->nee_scale = w / sel;
-                        x->N = v3_scale(v3_mul(fv, es.weight), w / sel);
-                    }
-                }
-            }
+        nee_rec nr;
+        if (bsdf_has_smooth(&bc) && nee_sample(v, h, fr, &bc, wi_local, r, 1.0f, 1.0f, c, &nr)) {
+            x->nee = true;
+            x->nee_emitter = nr.emitter;
+            x->es = nr.es;
+            x->nee_f = nr.f;
+            x->nee_scale = nr.mis_over_sel;
+            x->N = v3_scale(v3_mul(nr.f, nr.es.weight), nr.mis_over_sel);
         }
         float u1 = rng_next_float(r);
         vec2 u2 = v2(rng_next_float(r), rng_next_float(r));

@@ -128,34 +128,14 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const surface_h
                         vec3 wi_w_dot, float ci_dot, vec3 T, vec3 T_dot, rng *r, path_counters *c)
 {
     const scene *s = v->s;
-    if (s->emitter_count == 0) return v3s(0.0f);
-    float u = rng_next_float(r);
-    vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
-    uint32_t idx = (uint32_t)(u * (float)s->emitter_count);
-    if (idx >= s->emitter_count) idx = s->emitter_count - 1;
+    nee_rec n;
+    if (!nee_sample(v, h, fr, bc, wi_local, r, 1.0f, 1.0f, c, &n)) return v3s(0.0f);
+    uint32_t idx = n.emitter;
     const emitter *e = &s->emitters[idx];
-    emitter_sample es;
-    if (!emitter_sample_direction(s, e, h->p, u2, &es) || !(es.pdf > 0.0f)) return v3s(0.0f);
-    vec3 wo_local = frame_to_local(fr, es.wi);
+    const emitter_sample es = n.es;
     bsdf_eval_d dd;
-    vec3 fv = d_bsdf_eval(bc, wi_local, wo_local, &dd);
-    if (v3_is_zero(fv)) return v3s(0.0f);
-    vec3 o = spawn_origin(h->p, h->ng, es.wi);
-    vec3 dir = es.wi;
-    float tmax = INFINITY;
-    if (!isinf(es.dist)) {
-        vec3 to = v3_sub(es.p, o);
-        float dl = v3_length(to);
-        if (!(dl > 0.0f)) return v3s(0.0f);
-        dir = v3_scale(to, 1.0f / dl);
-        tmax = dl * (1.0f - 1e-4f);
-    }
-    c->rays++;
-    if (accel_occluded(v->a, o, dir, 0.0f, tmax)) return v3s(0.0f);
-    float sel = select_pdf(s);
-    float w = 1.0f;
-    if (!es.delta) w = mis_power(es.pdf * sel, bsdf_pdf(bc, wi_local, wo_local));
-
+    vec3 fv = d_bsdf_eval(bc, wi_local, n.wo_local, &dd);
+    float w = n.mis_over_sel;
     vec3 wo = es.wi, wo_dot = v3s(0.0f), weight_dot = v3s(0.0f);
     switch (e->kind) {
     case EMITTER_AREA: {
@@ -193,7 +173,7 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const surface_h
     vec3 f_dot = bsdf_value_tangent(&dd, ci_dot, co_dot, cio_dot, cd);
     vec3 dC = v3_add(v3_add(v3_mul(v3_mul(T_dot, fv), es.weight), v3_mul(v3_mul(T, f_dot), es.weight)),
                      v3_mul(v3_mul(T, fv), weight_dot));
-    return v3_scale(dC, w / sel);
+    return v3_scale(dC, w);
 }
 
 /* Tangent of a delta lobe's outgoing direction: mirror reflection about n,

@@ -5,6 +5,7 @@
 #define PN_RENDER_INTEGRATOR_H
 
 #include "accel/accel.h"
+#include "emitters/emitter.h"
 #include "math/rng.h"
 #include "scene/scene.h"
 #include "shapes/shape.h"
@@ -50,6 +51,21 @@ vec3 path_li_ex(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, co
                 bool hide, rng *r, path_counters *c);
 /* Radiance of the `direct` integrator along a camera ray. */
 vec3 direct_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng *r, path_counters *c);
+
+/* One next-event sample at a surface point: an emitter chosen uniformly, a
+ * direction toward it, the BSDF value and the shadow ray. The primal and
+ * the derivative passes all draw it here, so that they consume the random
+ * numbers identically. True when it contributes (unoccluded, f != 0). */
+typedef struct nee_rec {
+    uint32_t emitter;
+    emitter_sample es;
+    vec3 wo_local;
+    vec3 f;                    /* bsdf_eval(wi, wo) */
+    float mis_over_sel;        /* MIS weight / emitter selection probability */
+} nee_rec;
+struct bsdf_closure;
+bool nee_sample(const render_view *v, const surface_hit *h, frame fr, const struct bsdf_closure *bc, vec3 wi_local,
+                rng *r, float light_count, float bsdf_count, path_counters *c, nee_rec *out);
 
 /* Next-event estimation at a surface point: one emitter chosen uniformly,
  * one sample on it, shadow ray, MIS (power heuristic) against BSDF sampling

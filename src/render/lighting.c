@@ -18,45 +18,55 @@ bool trace_ray(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, sur
 
 static float emitter_select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (float)s->emitter_count : 0.0f; }
 
-vec3 sample_emitter_mis(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc,
-                        vec3 wi_local, rng *r, float light_count, float bsdf_count, path_counters *c)
+bool nee_sample(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc, vec3 wi_local, rng *r,
+                float light_count, float bsdf_count, path_counters *c, nee_rec *out)
 {
     const scene *s = v->s;
-    if (s->emitter_count == 0) return v3s(0.0f);
+    if (s->emitter_count == 0) return false;
     float u = rng_next_float(r);
     vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
     uint32_t idx = (uint32_t)(u * (float)s->emitter_count);
     if (idx >= s->emitter_count) idx = s->emitter_count - 1;
     const emitter *e = &s->emitters[idx];
-    emitter_sample es;
-    if (!emitter_sample_direction(s, e, h->p, u2, &es) || !(es.pdf > 0.0f)) return v3s(0.0f);
-    vec3 wo_local = frame_to_local(fr, es.wi);
-    vec3 f = bsdf_eval(bc, wi_local, wo_local);
-    if (v3_is_zero(f)) return v3s(0.0f);
+    emitter_sample *es = &out->es;
+    if (!emitter_sample_direction(s, e, h->p, u2, es) || !(es->pdf > 0.0f)) return false;
+    out->emitter = idx;
+    out->wo_local = frame_to_local(fr, es->wi);
+    out->f = bsdf_eval(bc, wi_local, out->wo_local);
+    if (v3_is_zero(out->f)) return false;
     /* The shadow ray leaves the surface on the side of wi. For a finite
      * light it aims from the offset origin at the light point and stops a
      * relative margin short of it: the margin must exceed the error of the
      * light surface's own intersection, which grows as 1/cos at grazing
      * angles (an absolute epsilon self-occludes area lights there). */
-    vec3 o = spawn_origin(h->p, h->ng, es.wi);
-    vec3 dir = es.wi;
+    vec3 o = spawn_origin(h->p, h->ng, es->wi);
+    vec3 dir = es->wi;
     float tmax = INFINITY;
-    if (!isinf(es.dist)) {
-        vec3 to = v3_sub(es.p, o);
+    if (!isinf(es->dist)) {
+        vec3 to = v3_sub(es->p, o);
         float dl = v3_length(to);
-        if (!(dl > 0.0f)) return v3s(0.0f);
+        if (!(dl > 0.0f)) return false;
         dir = v3_scale(to, 1.0f / dl);
         tmax = dl * (1.0f - 1e-4f);
     }
     c->rays++;
-    if (accel_occluded(v->a, o, dir, 0.0f, tmax)) return v3s(0.0f);
+    if (accel_occluded(v->a, o, dir, 0.0f, tmax)) return false;
     float sel = emitter_select_pdf(s);
     float w = 1.0f;
-    if (!es.delta) {
-        float pb = bsdf_pdf(bc, wi_local, wo_local);
-        w = mis_power(es.pdf * sel * light_count, pb * bsdf_count);
+    if (!es->delta) {
+        float pb = bsdf_pdf(bc, wi_local, out->wo_local);
+        w = mis_power(es->pdf * sel * light_count, pb * bsdf_count);
     }
-    return v3_scale(v3_mul(f, es.weight), w / sel);
+    out->mis_over_sel = w / sel;
+    return true;
+}
+
+vec3 sample_emitter_mis(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc,
+                        vec3 wi_local, rng *r, float light_count, float bsdf_count, path_counters *c)
+{
+    nee_rec n;
+    if (!nee_sample(v, h, fr, bc, wi_local, r, light_count, bsdf_count, c, &n)) return v3s(0.0f);
+    return v3_scale(v3_mul(n.f, n.es.weight), n.mis_over_sel);
 }
 
 vec3 emission_mis(const render_view *v, const surface_hit *h, vec3 ref, vec3 d, bool prev_delta,
