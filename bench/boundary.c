@@ -2,8 +2,8 @@
  * front of a uniform area emitter, seen reflected in a rough conductor
  * plane, GGX alpha 0.005) with two meshes (the torus knot of the demo and
  * an icosphere), derivative with respect to the shape's horizontal
- * translation. For guiding `none`, the uniform `grid` and the projective
- * grid (guiding_proj), the full forward
+ * translation. For guiding `none`, the uniform `grid`, the projective grid
+ * and the projective octree (guiding_proj), the full forward
  * derivative image at equal total time (grid construction included) is
  * compared with a high-spp central-difference reference (common random
  * numbers): MAE and RMSE. Prints a table and writes PNG panels
@@ -110,9 +110,10 @@ int main(int argc, char **argv)
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
     const char *scenes[2] = {"knot", "icosphere"};
-    const method methods[3] = {{"none", "none", false, "none"},
+    const method methods[4] = {{"none", "none", false, "none"},
                                {"uniform grid", "grid", false, "grid"},
-                               {"projective grid", "grid", true, "projgrid"}};
+                               {"projective grid", "grid", true, "projgrid"},
+                               {"proj. octree", "octree", true, "octree"}};
     printf("bench_boundary: %ux%u, reference: central differences at %u spp; methods at equal time (unguided sppi %u)\n",
            res, res * 3 / 4, ref_spp, sppi);
     printf("%-10s %-13s %6s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "MAE", "RMSE");
@@ -159,7 +160,7 @@ int main(int argc, char **argv)
         snprintf(path, sizeof path, "%s/boundary_%s_reference.png", out, scenes[k]);
         image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, reff, range, &err);
         double t_budget = -1.0;
-        for (int mi = 0; mi < 3; ++mi) {
+        for (int mi = 0; mi < 4; ++mi) {
             snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
             sc->s.integrator.guiding_proj = methods[mi].proj;
             uint32_t s_i = sppi;

@@ -132,6 +132,80 @@ static void grid_density(void **state)
     guide_grid_free(&g);
 }
 
+/* The octree: built around clustered points, its density integrates to one
+ * (a Monte Carlo mean of q over uniform u, within 4 standard errors) and
+ * its sampling matches it (chi-square over leaves, expected counts
+ * (1 - mix) P_leaf + mix V_leaf). */
+static void octree_density(void **state)
+{
+    (void)state;
+    enum { NP = 3000 };
+    static float pts[3 * NP];
+    rng r = rng_make(21, 0, 0, 0);
+    for (int i = 0; i < NP; ++i) {
+        /* half near the bump, half uniform */
+        for (int k = 0; k < 3; ++k) {
+            float c = k == 0 ? 0.3f : (k == 1 ? 0.6f : 0.5f);
+            pts[3 * i + k] = i % 2 ? rng_next_float(&r) : clampf(c + 0.1f * (rng_next_float(&r) - 0.5f), 0.0f, 0.999f);
+        }
+    }
+    guide_octree o;
+    bool truncated = false;
+    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
+    assert_false(o.empty);
+    double mean = 0.0, m2 = 0.0;
+    enum { M = 200000 };
+    for (int i = 0; i < M; ++i) {
+        float u[3] = {rng_next_float(&r), rng_next_float(&r), rng_next_float(&r)};
+        double q = (double)guide_octree_pdf(&o, u);
+        assert_true(q >= 0.05 * 0.999);
+        mean += q / M;
+        m2 += q * q / M;
+    }
+    double se = sqrt((m2 - mean * mean) / M);
+    fprintf(stderr, "  octree: %u leaves, integral %.4f +- %.4f\n", o.leaf_count, mean, se);
+    assert_true(fabs(mean - 1.0) < 4.0 * se + 1e-3);
+    uint32_t *hist = calloc(o.leaf_count, sizeof(uint32_t));
+    enum { N = 400000 };
+    for (int i = 0; i < N; ++i) {
+        float u[3];
+        float q = guide_octree_sample(&o, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), u);
+        assert_true(fabsf(q - guide_octree_pdf(&o, u)) <= 1e-5f * q);
+        /* find the leaf by its bounds */
+        for (uint32_t l = 0; l < o.leaf_count; ++l) {
+            const oct_node *n = &o.nodes[o.leaf_node[l]];
+            if (u[0] >= n->lo[0] && u[0] < n->hi[0] && u[1] >= n->lo[1] && u[1] < n->hi[1] && u[2] >= n->lo[2] &&
+                u[2] < n->hi[2]) {
+                hist[l]++;
+                break;
+            }
+        }
+    }
+    double chi2 = 0.0, po = 0.0, pe = 0.0;
+    int dof = -1;
+    for (uint32_t l = 0; l < o.leaf_count; ++l) {
+        const oct_node *n = &o.nodes[o.leaf_node[l]];
+        double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
+        double e = N * (0.95 * (double)o.leaves.pmf[l] + 0.05 * vol);
+        if (e < 5.0) {
+            po += hist[l];
+            pe += e;
+            continue;
+        }
+        chi2 += (hist[l] - e) * (hist[l] - e) / e;
+        ++dof;
+    }
+    if (pe > 0.0) {
+        chi2 += (po - pe) * (po - pe) / pe;
+        ++dof;
+    }
+    double p = gamma_q(0.5 * dof, 0.5 * chi2);
+    fprintf(stderr, "  octree chi2 %.1f dof %d p %.3f\n", chi2, dof, p);
+    assert_true(p > 1e-4);
+    free(hist);
+    guide_octree_free(&o);
+}
+
 static struct pn_scene *load(const char *xml)
 {
     pn_scene *sc = NULL;
@@ -218,6 +292,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(grid_density),
+        cmocka_unit_test(octree_density),
         cmocka_unit_test(projections_land_on_silhouettes),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -57,6 +57,7 @@ typedef struct bpass {
     path_counters *counters;
     const guide_grid *grid;  /* indirect guiding, or NULL (unguided lune sampling) */
     const projector *proj;   /* projective initialisation */
+    const guide_octree *oct; /* indirect guiding by the octree, or NULL */
 } bpass;
 
 static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
@@ -424,6 +425,12 @@ static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b
 {
     float u[3];
     float r0 = rng_next_float(r), r1 = rng_next_float(r), r2 = rng_next_float(r);
+    if (p->oct) {
+        float q = guide_octree_sample(p->oct, r0, r1, r2, u);
+        if (!(q > 0.0f) || !indirect_eval(p, u, BDIR_SPHERE, r, c, b, sv, value, fx, fy)) return false;
+        *value = v3_scale(*value, 1.0f / q);
+        return true;
+    }
     if (!p->grid) {
         u[0] = r0;
         u[1] = r1;
@@ -462,9 +469,8 @@ typedef struct seed_cand {
  * shadow rays point at occluders) and the BSDF-sampled ray are candidate
  * segments; one is kept by reservoir sampling, projected onto a nearby
  * silhouette, and the integrand evaluated there. */
-static bool projective_seed(void *user, uint64_t k, int worker, float u[3], float *value)
+static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
 {
-    bpass *p = (bpass *)user;
     const scene *s = p->s;
     const render_view *v = p->job->v;
     path_counters *c = &p->counters[worker];
@@ -523,9 +529,84 @@ static bool projective_seed(void *user, uint64_t k, int worker, float u[3], floa
     }
     if (n == 0) return false;
     bsample b;
-    if (!project_seed(p->proj, chosen.xa, chosen.w, &chosen.h, &r, &b, u)) return false;
+    return project_seed(p->proj, chosen.xa, chosen.w, &chosen.h, &r, &b, u);
+}
+
+/* A projected sample and the integrand there (projective grid). */
+static bool projective_seed(void *user, uint64_t k, int worker, float u[3], float *value)
+{
+    bpass *p = (bpass *)user;
+    if (!projective_point(p, k, worker, u)) return false;
     *value = indirect_target(p, u, k ^ 0x70726f6au, worker);
     return true;
+}
+
+/* Projected sample positions for the octree, gathered per item and
+ * concatenated in item order (deterministic). */
+typedef struct point_job {
+    bpass *p;
+    uint64_t count;
+    uint32_t items;
+    float **pts;
+    uint64_t *n, *cap;
+} point_job;
+
+static void point_item(void *user, uint32_t item, int worker)
+{
+    point_job *j = (point_job *)user;
+    for (uint64_t k = item; k < j->count; k += j->items) {
+        float u[3];
+        if (!projective_point(j->p, k, worker, u)) continue;
+        if (j->n[item] == j->cap[item]) {
+            uint64_t cap = j->cap[item] ? 2 * j->cap[item] : 4096;
+            float *q = realloc(j->pts[item], sizeof(float) * 3u * (size_t)cap);
+            if (!q) return;
+            j->pts[item] = q;
+            j->cap[item] = cap;
+        }
+        memcpy(j->pts[item] + 3 * (size_t)j->n[item], u, sizeof u);
+        j->n[item]++;
+    }
+}
+
+static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, guide_octree *oct)
+{
+    point_job j;
+    j.p = p;
+    j.count = seeds;
+    j.items = p->items;
+    j.pts = calloc(j.items, sizeof(float *));
+    j.n = calloc(j.items, sizeof(uint64_t));
+    j.cap = calloc(j.items, sizeof(uint64_t));
+    pn_status st = (j.pts && j.n && j.cap) ? parallel_run(ctx, "projection", j.items, point_item, &j)
+                                          : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    uint64_t total = 0;
+    for (uint32_t i = 0; st == PN_OK && i < j.items; ++i) total += j.n[i];
+    float *all = st == PN_OK ? malloc(sizeof(float) * 3u * (size_t)(total ? total : 1u)) : NULL;
+    if (st == PN_OK && !all) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    if (st == PN_OK) {
+        uint64_t at = 0;
+        for (uint32_t i = 0; i < j.items; ++i) {
+            if (j.n[i]) memcpy(all + 3 * (size_t)at, j.pts[i], sizeof(float) * 3u * (size_t)j.n[i]);
+            at += j.n[i];
+        }
+        /* the paper's octree: 100 root slabs along u.x, split to <= 1
+         * projected sample after at least 3 levels, at most 9; leaf masses
+         * from uniform samples. The leaf budget scales with the indirect
+         * budget (about one leaf per 8 samples, at least the 3-level tree),
+         * and 8 samples per leaf keep the construction near the cost of
+         * the rendering. */
+        uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(100.0 * 512.0 * 2.0, (double)p->ni / 8.0));
+        bool truncated = false;
+        st = guide_octree_build(ctx, oct, all, total, 100, 3, 9, max_leaves, 32, p->s->integrator.guiding_mix,
+                                p->job->seed ^ 0x6f6374ull, indirect_target, p, &truncated);
+    }
+    free(all);
+    for (uint32_t i = 0; j.pts && i < j.items; ++i) free(j.pts[i]);
+    free(j.pts);
+    free(j.n);
+    free(j.cap);
+    return st;
 }
 
 /* ---- the passes ------------------------------------------------------------ */
@@ -648,10 +729,29 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     if (st == PN_OK && !ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the boundary terms");
     guide_grid grid;
     memset(&grid, 0, sizeof grid);
+    projector pj_oct;
+    memset(&pj_oct, 0, sizeof pj_oct);
     const integrator *it = &s->integrator;
     bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
-    if (st == PN_OK && strcmp(it->guiding, "octree") == 0 && p.ni > 0)
-        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED, "guiding 'octree' is not implemented yet: use 'none' or 'grid'");
+    bool octree = strcmp(it->guiding, "octree") == 0 && p.ni > 0;
+    if (st == PN_OK && octree && !it->guiding_proj)
+        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED, "the octree is built from projected samples: guiding_proj must be true");
+    guide_octree oct;
+    memset(&oct, 0, sizeof oct);
+    if (st == PN_OK && octree) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        double t0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+        st = projector_build(&pj_oct, job->bs, s, &ctx->err);
+        if (st == PN_OK) {
+            p.proj = &pj_oct;
+            uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
+            st = build_octree(ctx, &p, seeds, &oct);
+            if (st == PN_OK) p.oct = &oct;
+        }
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
+    }
     projector pj;
     memset(&pj, 0, sizeof pj);
     double tg0 = 0.0;
@@ -729,6 +829,8 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     free(p.sil);
     if (p.sil_count) distrib1d_free(&p.sil_distrib);
     if (p.grid) guide_grid_free(&grid);
-    if (p.proj) projector_free(&pj);
+    if (pj.meshes) projector_free(&pj);
+    if (p.oct) guide_octree_free(&oct);
+    if (pj_oct.meshes) projector_free(&pj_oct);
     return st;
 }

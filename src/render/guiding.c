@@ -182,3 +182,253 @@ float guide_grid_pdf(const guide_grid *g, const float u[3])
     float n = (float)g->nx * (float)g->ny * (float)g->nz;
     return (1.0f - g->mix) * g->cells.pmf[c] * n + g->mix;
 }
+
+/* ---- octree ------------------------------------------------------------- */
+
+typedef struct oct_build {
+    oct_node *nodes;
+    uint32_t count, cap;
+    uint32_t leaves;
+    uint32_t max_leaves;
+    bool truncated;
+} oct_build;
+
+static int32_t oct_push(oct_build *b, const float lo[3], const float hi[3])
+{
+    if (b->count == b->cap) {
+        uint32_t cap = b->cap ? 2 * b->cap : 1024;
+        oct_node *n = realloc(b->nodes, sizeof(oct_node) * cap);
+        if (!n) return -1;
+        b->nodes = n;
+        b->cap = cap;
+    }
+    oct_node *n = &b->nodes[b->count];
+    for (int k = 0; k < 3; ++k) {
+        n->lo[k] = lo[k];
+        n->hi[k] = hi[k];
+    }
+    n->child = -1;
+    n->leaf = -1;
+    return (int32_t)b->count++;
+}
+
+/* Splits node `ni` holding points idx[0..n) (indices into pts), recursively. */
+static bool oct_split(oct_build *b, int32_t ni, const float *pts, uint32_t *idx, uint32_t n, int depth, int min_depth,
+                      int max_depth, uint32_t *scratch)
+{
+    bool split = depth < max_depth && (depth < min_depth || n > 1);
+    /* each split turns one leaf into eight */
+    if (split && b->leaves + 7 > b->max_leaves) {
+        split = false;
+        b->truncated = true;
+    }
+    if (!split) return true;
+    b->leaves += 7;
+    float lo[3], hi[3], mid[3];
+    for (int k = 0; k < 3; ++k) {
+        lo[k] = b->nodes[ni].lo[k];
+        hi[k] = b->nodes[ni].hi[k];
+        mid[k] = 0.5f * (lo[k] + hi[k]);
+    }
+    int32_t first = -1;
+    for (int c = 0; c < 8; ++c) {
+        float clo[3], chi[3];
+        for (int k = 0; k < 3; ++k) {
+            bool up = (c >> k) & 1;
+            clo[k] = up ? mid[k] : lo[k];
+            chi[k] = up ? hi[k] : mid[k];
+        }
+        int32_t id = oct_push(b, clo, chi);
+        if (id < 0) return false;
+        if (c == 0) first = id;
+    }
+    b->nodes[ni].child = first;
+    /* partition the points by child (stable, through scratch) */
+    uint32_t counts[8] = {0}, offs[8];
+    for (uint32_t i = 0; i < n; ++i) {
+        const float *p = pts + 3 * (size_t)idx[i];
+        int c = (p[0] >= mid[0]) | ((p[1] >= mid[1]) << 1) | ((p[2] >= mid[2]) << 2);
+        counts[c]++;
+    }
+    uint32_t acc = 0;
+    for (int c = 0; c < 8; ++c) {
+        offs[c] = acc;
+        acc += counts[c];
+    }
+    uint32_t pos[8];
+    memcpy(pos, offs, sizeof pos);
+    for (uint32_t i = 0; i < n; ++i) {
+        const float *p = pts + 3 * (size_t)idx[i];
+        int c = (p[0] >= mid[0]) | ((p[1] >= mid[1]) << 1) | ((p[2] >= mid[2]) << 2);
+        scratch[pos[c]++] = idx[i];
+    }
+    memcpy(idx, scratch, sizeof(uint32_t) * n);
+    for (int c = 0; c < 8; ++c)
+        if (!oct_split(b, first + c, pts, idx + offs[c], counts[c], depth + 1, min_depth, max_depth, scratch + offs[c]))
+            return false;
+    return true;
+}
+
+typedef struct leaf_job {
+    guide_octree *o;
+    float *mass;
+    uint32_t spp, items;
+    uint64_t seed;
+    guide_integrand f;
+    void *user;
+} leaf_job;
+
+static void leaf_item(void *user, uint32_t item, int worker)
+{
+    leaf_job *j = (leaf_job *)user;
+    const guide_octree *o = j->o;
+    for (uint32_t l = item; l < o->leaf_count; l += j->items) {
+        const oct_node *n = &o->nodes[o->leaf_node[l]];
+        double acc = 0.0;
+        for (uint32_t k = 0; k < j->spp; ++k) {
+            rng r = rng_make(j->seed, l, k, 7);
+            float u[3];
+            for (int q = 0; q < 3; ++q) u[q] = n->lo[q] + (n->hi[q] - n->lo[q]) * rng_next_float(&r);
+            float v = j->f(j->user, u, ((uint64_t)l << 20) + k, worker);
+            if (isfinite(v) && v > 0.0f) acc += (double)v;
+        }
+        double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
+        j->mass[l] = (float)(acc / (double)j->spp * vol);
+    }
+}
+
+pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
+                             uint32_t root_slabs, int min_depth, int max_depth, uint32_t max_leaves, uint32_t leaf_spp,
+                             float mix, uint64_t seed, guide_integrand f, void *user, bool *truncated)
+{
+    memset(o, 0, sizeof *o);
+    o->mix = clampf(mix, 0.0f, 1.0f);
+    o->root_slabs = root_slabs ? root_slabs : 1;
+    if (point_count > UINT32_MAX) point_count = UINT32_MAX;
+    uint32_t np = (uint32_t)point_count;
+    oct_build b;
+    memset(&b, 0, sizeof b);
+    b.max_leaves = max_leaves > o->root_slabs ? max_leaves : o->root_slabs;
+    b.leaves = o->root_slabs;
+    uint32_t *idx = malloc(sizeof(uint32_t) * (np ? np : 1u)), *scratch = malloc(sizeof(uint32_t) * (np ? np : 1u));
+    uint32_t *slab_count = calloc(o->root_slabs, sizeof(uint32_t));
+    pn_status st = PN_OK;
+    if (!idx || !scratch || !slab_count) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+    for (uint32_t s = 0; st == PN_OK && s < o->root_slabs; ++s) {
+        float lo[3] = {(float)s / (float)o->root_slabs, 0.0f, 0.0f}, hi[3] = {(float)(s + 1) / (float)o->root_slabs, 1.0f, 1.0f};
+        if (oct_push(&b, lo, hi) < 0) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+    }
+    if (st == PN_OK) {
+        /* bucket the points by slab */
+        for (uint32_t i = 0; i < np; ++i) {
+            uint32_t s = (uint32_t)(points[3 * (size_t)i] * (float)o->root_slabs);
+            slab_count[s < o->root_slabs ? s : o->root_slabs - 1]++;
+        }
+        uint32_t *off = calloc(o->root_slabs + 1u, sizeof(uint32_t));
+        if (!off) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+        for (uint32_t s = 0; st == PN_OK && s < o->root_slabs; ++s) off[s + 1] = off[s] + slab_count[s];
+        if (st == PN_OK) {
+            uint32_t *fillp = calloc(o->root_slabs, sizeof(uint32_t));
+            for (uint32_t i = 0; fillp && i < np; ++i) {
+                uint32_t s = (uint32_t)(points[3 * (size_t)i] * (float)o->root_slabs);
+                if (s >= o->root_slabs) s = o->root_slabs - 1;
+                idx[off[s] + fillp[s]++] = i;
+            }
+            if (!fillp) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+            free(fillp);
+            for (uint32_t s = 0; st == PN_OK && s < o->root_slabs; ++s)
+                if (!oct_split(&b, (int32_t)s, points, idx + off[s], slab_count[s], 0, min_depth, max_depth, scratch + off[s]))
+                    st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+        }
+        free(off);
+    }
+    free(idx);
+    free(scratch);
+    free(slab_count);
+    o->nodes = b.nodes;
+    o->node_count = b.count;
+    if (truncated) *truncated = b.truncated;
+    if (st != PN_OK) {
+        guide_octree_free(o);
+        return st;
+    }
+    /* number the leaves, estimate their masses */
+    uint32_t nl = 0;
+    for (uint32_t i = 0; i < o->node_count; ++i)
+        if (o->nodes[i].child < 0) ++nl;
+    o->leaf_node = malloc(sizeof(uint32_t) * (nl ? nl : 1u));
+    float *mass = calloc(nl ? nl : 1u, sizeof(float));
+    if (!o->leaf_node || !mass) {
+        free(mass);
+        guide_octree_free(o);
+        return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+    }
+    for (uint32_t i = 0; i < o->node_count; ++i)
+        if (o->nodes[i].child < 0) {
+            o->nodes[i].leaf = (int32_t)o->leaf_count;
+            o->leaf_node[o->leaf_count++] = i;
+        }
+    leaf_job j;
+    j.o = o;
+    j.mass = mass;
+    j.spp = leaf_spp ? leaf_spp : 1;
+    j.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
+    j.seed = seed;
+    j.f = f;
+    j.user = user;
+    st = parallel_run(ctx, "guiding", j.items, leaf_item, &j);
+    if (st == PN_OK) o->empty = !distrib1d_init(&o->leaves, mass, o->leaf_count);
+    free(mass);
+    if (st != PN_OK) guide_octree_free(o);
+    return st;
+}
+
+void guide_octree_free(guide_octree *o)
+{
+    if (!o->empty && o->leaves.cdf) distrib1d_free(&o->leaves);
+    free(o->nodes);
+    free(o->leaf_node);
+    memset(o, 0, sizeof *o);
+}
+
+static const oct_node *oct_find(const guide_octree *o, const float u[3])
+{
+    uint32_t s = (uint32_t)(u[0] * (float)o->root_slabs);
+    if (s >= o->root_slabs) s = o->root_slabs - 1;
+    const oct_node *n = &o->nodes[s];
+    while (n->child >= 0) {
+        int c = 0;
+        for (int k = 0; k < 3; ++k)
+            if (u[k] >= 0.5f * (n->lo[k] + n->hi[k])) c |= 1 << k;
+        n = &o->nodes[n->child + c];
+    }
+    return n;
+}
+
+float guide_octree_pdf(const guide_octree *o, const float u[3])
+{
+    if (o->empty) return 1.0f;
+    const oct_node *n = oct_find(o, u);
+    float vol = (n->hi[0] - n->lo[0]) * (n->hi[1] - n->lo[1]) * (n->hi[2] - n->lo[2]);
+    return (1.0f - o->mix) * o->leaves.pmf[n->leaf] / vol + o->mix;
+}
+
+float guide_octree_sample(const guide_octree *o, float r0, float r1, float r2, float u[3])
+{
+    if (o->empty || r0 < o->mix) {
+        float a = o->empty ? r0 : r0 / o->mix;
+        u[0] = a < 1.0f ? a : 0x1.fffffep-1f;
+        u[1] = r1;
+        u[2] = r2;
+    } else {
+        float rr;
+        uint32_t l = distrib1d_sample(&o->leaves, (r0 - o->mix) / (1.0f - o->mix), &rr);
+        const oct_node *n = &o->nodes[o->leaf_node[l]];
+        float t[3] = {rr, r1, r2};
+        for (int k = 0; k < 3; ++k) {
+            u[k] = n->lo[k] + (n->hi[k] - n->lo[k]) * t[k];
+            if (u[k] >= n->hi[k]) u[k] = nextafterf(n->hi[k], n->lo[k]);
+        }
+    }
+    return guide_octree_pdf(o, u);
+}

@@ -42,4 +42,35 @@ float guide_grid_sample(const guide_grid *g, float r0, float r1, float r2, float
 /* q(u). */
 float guide_grid_pdf(const guide_grid *g, const float u[3]);
 
+/* An adaptive octree (Zhang, Roussel, Jakob 2023, section 5.3): root_slabs
+ * slabs along u.x, each box split 8-ways while it holds more than one
+ * projected sample (and always down to min_depth), up to max_depth; each
+ * leaf's mass is the mean integrand of `leaf_spp` uniform samples in it
+ * times its volume; sampled by mass, uniformly inside. When the leaf count
+ * would exceed max_leaves the split stops early (a coarser tree) and
+ * *truncated is set. */
+typedef struct oct_node {
+    float lo[3], hi[3];
+    int32_t child;           /* index of the first of 8 children, or -1 for a leaf */
+    int32_t leaf;            /* leaf index, or -1 */
+} oct_node;
+
+typedef struct guide_octree {
+    oct_node *nodes;
+    uint32_t node_count;
+    uint32_t root_slabs;     /* nodes 0 .. root_slabs-1 are the roots */
+    uint32_t *leaf_node;     /* leaf -> node */
+    uint32_t leaf_count;
+    distrib1d leaves;        /* by mass */
+    bool empty;
+    float mix;
+} guide_octree;
+
+pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
+                             uint32_t root_slabs, int min_depth, int max_depth, uint32_t max_leaves, uint32_t leaf_spp,
+                             float mix, uint64_t seed, guide_integrand f, void *user, bool *truncated);
+void guide_octree_free(guide_octree *o);
+float guide_octree_sample(const guide_octree *o, float r0, float r1, float r2, float u[3]);
+float guide_octree_pdf(const guide_octree *o, const float u[3]);
+
 #endif
