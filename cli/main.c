@@ -211,6 +211,9 @@ static void print_stats(pn_context *ctx, const char *what)
     fprintf(stderr, "%s: %.2f s, %llu samples, %.2f M rays/s", what, rs.seconds, (unsigned long long)rs.samples,
             rs.seconds > 0.0 ? (double)rs.rays / rs.seconds * 1e-6 : 0.0);
     if (rs.nonfinite) fprintf(stderr, ", %llu non-finite samples dropped", (unsigned long long)rs.nonfinite);
+    if (rs.guiding_seconds > 0.0) fprintf(stderr, ", guiding built in %.2f s", rs.guiding_seconds);
+    if (rs.guiding_truncated)
+        fprintf(stderr, "\nwarning: the guiding octree reached its leaf budget and is coarser than asked");
     fputc('\n', stderr);
 }
 

@@ -158,6 +158,7 @@ pn_status pn_render(pn_context *ctx, const pn_scene *scene, const pn_render_opti
 typedef struct pn_render_stats {
     double seconds;          /* wall-clock time of the render (every term and phase) */
     double guiding_seconds;  /* of which building the boundary term's guiding structure */
+    int guiding_truncated;   /* non-zero when the octree hit its leaf budget and stayed coarser */
     uint64_t samples;        /* camera samples traced */
     uint64_t rays;           /* rays cast (closest-hit and shadow) */
     uint64_t nonfinite;      /* samples dropped because they were NaN or infinite */

@@ -600,6 +600,7 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
         bool truncated = false;
         st = guide_octree_build(ctx, oct, all, total, 100, 3, 9, max_leaves, 32, p->s->integrator.guiding_mix,
                                 p->job->seed ^ 0x6f6374ull, indirect_target, p, &truncated);
+        if (truncated) ctx->stats.guiding_truncated = 1;
     }
     free(all);
     for (uint32_t i = 0; j.pts && i < j.items; ++i) free(j.pts[i]);
