@@ -301,8 +301,8 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
 {
     const scene *s = p->s;
     if (p->sil_count == 0) return false;
-    float u0 = rng_next_float(r), u1 = rng_next_float(r), ur;
-    uint32_t k = distrib1d_sample(&p->sil_distrib, u0, &ur);
+    float u0 = rng_next_float(r), u1 = rng_next_float(r);
+    uint32_t k = distrib1d_sample(&p->sil_distrib, u0, NULL);
     const sil_item *it = &p->sil[k];
     const bshape *bsh = &p->job->bs->shapes[it->bshape];
     const shape *sh = &s->shapes[bsh->shape];
@@ -338,7 +338,6 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
         if (!edge_frame(sh, e, b->xb, b->d, &b->nb, &b->face, &b->bary)) return false;
         pdf_len = p->sil_distrib.pmf[k] / e->length;
     }
-    (void)ur;
     if (!camera_project(&p->cam, b->xb, fx, fy)) return false;
     if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
     /* visible from the camera: nothing in front of the background side of x_b */
