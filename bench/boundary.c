@@ -1,7 +1,8 @@
 /* Boundary-term noise at equal time: the paper's test setup (a shape in
  * front of a uniform area emitter, seen reflected in a rough conductor
- * plane, GGX alpha 0.005) with two meshes (the torus knot of the demo and
- * an icosphere), derivative with respect to the shape's horizontal
+ * plane, GGX alpha 0.005) with three meshes of increasing complexity (an
+ * icosphere, the torus knot of the demo, and Spot from ../shared/data when
+ * it is there), derivative with respect to the shape's horizontal
  * translation. For guiding `none`, the uniform `grid`, the projective grid
  * and the projective octree (guiding_proj), the full forward
  * derivative image at equal total time (grid construction included) is
@@ -28,9 +29,9 @@ static double now(void)
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-/* The demo scene at a given resolution, with the knot replaced by an
- * icosphere when `ico` is given (a path to its OBJ). */
-static struct pn_scene *make_scene(pn_context *ctx, uint32_t w, const char *ico)
+/* The demo scene at a given resolution, with the knot replaced by the mesh
+ * `ico` (an OBJ path, scaled by `size`) when it is given. */
+static struct pn_scene *make_scene(pn_context *ctx, uint32_t w, const char *ico, float size)
 {
     struct pn_scene *sc = calloc(1, sizeof *sc);
     sc->ctx = ctx;
@@ -47,7 +48,7 @@ static struct pn_scene *make_scene(pn_context *ctx, uint32_t w, const char *ico)
         k->faces = NULL;
         if (mesh_read_obj(ico, k, &ctx->err) != PN_OK) return NULL;
         mat4 m = mat4_identity();
-        m.m[0][0] = m.m[1][1] = m.m[2][2] = 0.55f;
+        m.m[0][0] = m.m[1][1] = m.m[2][2] = size;
         m.m[1][3] = 0.9f;
         m.m[2][3] = -0.6f;
         mesh_transform(k, m);
@@ -60,6 +61,7 @@ typedef struct method {
     const char *name;
     const char *guiding;
     bool proj;
+    uint32_t spc;            /* uniform grid: samples per cell */
     const char *tag;
 } method;
 
@@ -109,16 +111,21 @@ int main(int argc, char **argv)
     }
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
-    const char *scenes[2] = {"knot", "icosphere"};
-    const method methods[4] = {{"none", "none", false, "none"},
-                               {"uniform grid", "grid", false, "grid"},
-                               {"projective grid", "grid", true, "projgrid"},
-                               {"proj. octree", "octree", true, "octree"}};
+    const char *scenes[3] = {"knot", "icosphere", "spot"};
+    const char *spot = PN_BENCH_DATA "/../../../shared/data/meshes/spot_triangulated.obj";
+    FILE *sf = fopen(spot, "rb");
+    int nscenes = sf ? 3 : 2;
+    if (sf) fclose(sf);
+    const method methods[5] = {{"none", "none", false, 1, "none"},
+                               {"uniform grid/5", "grid", false, 5, "grid5"},
+                               {"uniform grid/64", "grid", false, 64, "grid64"},
+                               {"projective grid", "grid", true, 1, "projgrid"},
+                               {"proj. octree", "octree", true, 1, "octree"}};
     printf("bench_boundary: %ux%u, reference: central differences at %u spp; methods at equal time (unguided sppi %u)\n",
            res, res * 3 / 4, ref_spp, sppi);
     printf("%-10s %-13s %6s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "MAE", "RMSE");
-    for (int k = 0; k < 2; ++k) {
-        struct pn_scene *sc = make_scene(ctx, res, k ? ico : NULL);
+    for (int k = 0; k < nscenes; ++k) {
+        struct pn_scene *sc = make_scene(ctx, res, k == 1 ? ico : (k == 2 ? spot : NULL), k == 2 ? 0.9f : 0.55f);
         if (!sc) {
             fprintf(stderr, "bench_boundary: %s\n", pn_context_message(ctx));
             return 1;
@@ -160,9 +167,10 @@ int main(int argc, char **argv)
         snprintf(path, sizeof path, "%s/boundary_%s_reference.png", out, scenes[k]);
         image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, reff, range, &err);
         double t_budget = -1.0;
-        for (int mi = 0; mi < 4; ++mi) {
+        for (int mi = 0; mi < 5; ++mi) {
             snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
             sc->s.integrator.guiding_proj = methods[mi].proj;
+            sc->s.integrator.grid_spc = methods[mi].spc;
             uint32_t s_i = sppi;
             double tt = forward_time(ctx, sc, idx, t, s_i, 16, img);
             if (mi == 0) {
