@@ -46,6 +46,40 @@ static uint32_t budget(uint32_t option, int64_t scene_value, const pn_derivative
     return sc->s.sensor.spp;
 }
 
+/* The budgets and seed of a derivative render, checked. */
+typedef struct budgets {
+    uint32_t sppc, sppp, sppi;
+    uint64_t seed;
+} budgets;
+
+static pn_status resolve_budgets(pn_context *ctx, const pn_scene *sc, const pn_derivative_options *o, budgets *b)
+{
+    b->sppc = budget(o ? o->sppc : 0, sc->s.integrator.sppc, o, sc);
+    b->sppp = budget(o ? o->sppp : 0, sc->s.integrator.sppp, o, sc);
+    b->sppi = budget(o ? o->sppi : 0, sc->s.integrator.sppi, o, sc);
+    b->seed = o && o->has_seed ? o->seed : sc->s.sensor.seed;
+    if (b->sppc > (1u << 24) || b->sppp > (1u << 24) || b->sppi > (1u << 24))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc, sppp and sppi must be at most %u", 1u << 24);
+    return PN_OK;
+}
+
+/* The boundary terms with `job`'s mode fields set (fwd or adjoint): builds
+ * the boundary sample space for this render and runs both terms. */
+static pn_status run_boundary(pn_context *ctx, const pn_scene *sc, const budgets *b, boundary_job *job)
+{
+    if (b->sppp == 0 && b->sppi == 0) return PN_OK;
+    boundary_space bs;
+    pn_status st = boundary_space_build(&bs, &sc->s, &ctx->err);
+    if (st != PN_OK) return st;
+    job->bs = &bs;
+    job->sppp = b->sppp;
+    job->sppi = b->sppi;
+    job->seed = b->seed;
+    st = render_boundary(ctx, job);
+    boundary_space_free(&bs);
+    return st;
+}
+
 pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index, const float *tangent,
                             const pn_derivative_options *options, float *d_rgb)
 {
@@ -60,45 +94,31 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     for (uint32_t i = 0; i < p->size; ++i)
         if (!isfinite(tangent[i]))
             return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: tangent of '%s' is not finite at %u", p->key, i);
-    uint32_t sppc = budget(options ? options->sppc : 0, sc->s.integrator.sppc, options, sc);
-    uint64_t seed = options && options->has_seed ? options->seed : sc->s.sensor.seed;
+    budgets b;
+    pn_status st = resolve_budgets(ctx, sc, options, &b);
+    if (st != PN_OK) return st;
     size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
-    if (sppc > (1u << 24))
-        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc must be at most %u, got %u", 1u << 24, sppc);
-    uint32_t sppp = budget(options ? options->sppp : 0, sc->s.integrator.sppp, options, sc);
-    uint32_t sppi = budget(options ? options->sppi : 0, sc->s.integrator.sppi, options, sc);
-    if (sppp > (1u << 24) || sppi > (1u << 24))
-        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppp and sppi must be at most %u", 1u << 24);
     double t0 = wall_now();
     fwd_spec f;
-    pn_status st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
+    st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
     render_view v;
     v.s = &sc->s;
     v.a = sc->accel;
     if (st == PN_OK) {
-        if (sppc > 0) {
-            st = render_forward(ctx, &v, &f, sppc, seed, d_rgb);
+        if (b.sppc > 0) {
+            st = render_forward(ctx, &v, &f, b.sppc, b.seed, d_rgb);
         } else {
             for (size_t i = 0; i < n; ++i) d_rgb[i] = 0.0f;
             memset(&ctx->stats, 0, sizeof ctx->stats);
         }
     }
-    if (st == PN_OK && (sppp > 0 || sppi > 0)) {
-        boundary_space bs;
-        st = boundary_space_build(&bs, &sc->s, &ctx->err);
-        if (st == PN_OK) {
-            boundary_job job;
-            memset(&job, 0, sizeof job);
-            job.v = &v;
-            job.bs = &bs;
-            job.sppp = sppp;
-            job.sppi = sppi;
-            job.seed = seed;
-            job.fwd = &f;
-            job.d_rgb = d_rgb;
-            st = render_boundary(ctx, &job);
-            boundary_space_free(&bs);
-        }
+    if (st == PN_OK) {
+        boundary_job job;
+        memset(&job, 0, sizeof job);
+        job.v = &v;
+        job.fwd = &f;
+        job.d_rgb = d_rgb;
+        st = run_boundary(ctx, sc, &b, &job);
     }
     fwd_spec_free(&f);
     ctx->stats.seconds = wall_now() - t0;
@@ -117,49 +137,33 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
         if (!isfinite(adjoint[i]))
             return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: the adjoint image is not finite at pixel %zu",
                             i / 3u);
-    uint32_t sppc = budget(options ? options->sppc : 0, sc->s.integrator.sppc, options, sc);
-    uint64_t seed = options && options->has_seed ? options->seed : sc->s.sensor.seed;
-    if (sppc > (1u << 24))
-        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc must be at most %u, got %u", 1u << 24, sppc);
-    uint32_t sppp = budget(options ? options->sppp : 0, sc->s.integrator.sppp, options, sc);
-    uint32_t sppi = budget(options ? options->sppi : 0, sc->s.integrator.sppi, options, sc);
-    if (sppp > (1u << 24) || sppi > (1u << 24))
-        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppp and sppi must be at most %u", 1u << 24);
+    budgets b;
+    pn_status st = resolve_budgets(ctx, sc, options, &b);
+    if (st != PN_OK) return st;
     double t0 = wall_now();
     render_view v;
     v.s = &sc->s;
     v.a = sc->accel;
-    pn_status st = PN_OK;
-    if (sppc > 0) {
-        st = render_backward(ctx, &v, &sc->params, sppc, seed, adjoint, grads);
+    if (b.sppc > 0) {
+        st = render_backward(ctx, &v, &sc->params, b.sppc, b.seed, adjoint, grads);
     } else {
         for (uint32_t k = 0; k < sc->params.count; ++k)
             if (grads[k])
                 for (uint32_t e = 0; e < sc->params.items[k].size; ++e) grads[k][e] = 0.0f;
         memset(&ctx->stats, 0, sizeof ctx->stats);
     }
-    if (st == PN_OK && (sppp > 0 || sppi > 0)) {
-        boundary_space bs;
+    if (st == PN_OK && (b.sppp > 0 || b.sppi > 0)) {
         param_index ix;
-        memset(&ix, 0, sizeof ix);
-        st = boundary_space_build(&bs, &sc->s, &ctx->err);
+        st = param_index_build(&ix, &sc->s, &sc->params, &ctx->err);
         if (st == PN_OK) {
-            st = param_index_build(&ix, &sc->s, &sc->params, &ctx->err);
-            if (st == PN_OK) {
-                boundary_job job;
-                memset(&job, 0, sizeof job);
-                job.v = &v;
-                job.bs = &bs;
-                job.sppp = sppp;
-                job.sppi = sppi;
-                job.seed = seed;
-                job.adjoint = adjoint;
-                job.ix = &ix;
-                job.grads = grads;
-                st = render_boundary(ctx, &job);
-                param_index_free(&ix);
-            }
-            boundary_space_free(&bs);
+            boundary_job job;
+            memset(&job, 0, sizeof job);
+            job.v = &v;
+            job.adjoint = adjoint;
+            job.ix = &ix;
+            job.grads = grads;
+            st = run_boundary(ctx, sc, &b, &job);
+            param_index_free(&ix);
         }
     }
     ctx->stats.seconds = wall_now() - t0;
