@@ -1801,9 +1801,13 @@ static pn_status parse_integrator(loader *ld, const xml_node *n)
                        "guiding_mix must be in (0, 1]: a guided density needs a uniform part");
             goto done;
         }
-        const char *guiding = NULL, *seed = NULL;
+        v = it->proj_walk_steps;
+        if ((st = get_int(ld, &ps, "proj_walk_steps", 1, 10000, &v)) != PN_OK) goto done;
+        it->proj_walk_steps = (int)v;
+        const char *guiding = NULL, *seed = NULL, *pmode = NULL;
         if ((st = get_string(ld, &ps, "guiding", &guiding)) != PN_OK ||
-            (st = get_string(ld, &ps, "project_seed", &seed)) != PN_OK)
+            (st = get_string(ld, &ps, "project_seed", &seed)) != PN_OK ||
+            (st = get_string(ld, &ps, "proj_mode", &pmode)) != PN_OK)
             goto done;
         if (guiding) {
             if (strcmp(guiding, "none") != 0 && strcmp(guiding, "grid") != 0 && strcmp(guiding, "octree") != 0) {
@@ -1820,6 +1824,14 @@ static pn_status parse_integrator(loader *ld, const xml_node *n)
                 goto done;
             }
             snprintf(it->project_seed, sizeof it->project_seed, "%s", seed);
+        }
+        if (pmode) {
+            if (strcmp(pmode, "walk") != 0 && strcmp(pmode, "jump") != 0 && strcmp(pmode, "hybrid") != 0) {
+                st = failf(ld, find_prop(&ps, "proj_mode")->node, PN_ERROR_SCENE,
+                           "invalid proj_mode '%s' (walk, jump, hybrid)", pmode);
+                goto done;
+            }
+            snprintf(it->proj_mode, sizeof it->proj_mode, "%s", pmode);
         }
         break;
     }

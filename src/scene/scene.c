@@ -124,6 +124,8 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     it->guiding_mix = 0.05f;
     it->guiding_rounds = 1;
     memcpy(it->project_seed, "both", 5);
+    memcpy(it->proj_mode, "hybrid", 7);
+    it->proj_walk_steps = 30;
 }
 
 void scene_clear(scene *s)
