@@ -62,7 +62,7 @@ static result check(const char *xml, const motion *m, int nm, uint32_t sppc, uin
     size_t n = (size_t)W * H * 3u;
     double *fw = calloc(n, sizeof(double));
     float *img = malloc(n * sizeof(float)), *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float));
-    float *adj = malloc(n * sizeof(float));
+    float *adj = malloc(n * sizeof(float)), *img0 = malloc(n * sizeof(float));
     uint32_t idx[4];
     float *p0[4], *t[4];
     uint32_t size[4];
@@ -83,6 +83,7 @@ static result check(const char *xml, const motion *m, int nm, uint32_t sppc, uin
         pn_scene_param_get(sc, idx[k], p0[k]);
         for (uint32_t i = 0; i < pi.size; ++i) t[k][i] = m[k].v[i % 3];
         assert_int_equal(pn_render_forward(ctx_, sc, idx[k], t[k], &o, img), PN_OK);
+        if (k == 0) memcpy(img0, img, n * sizeof(float));
         pn_render_stats rs;
         pn_context_render_stats(ctx_, &rs);
         assert_int_equal(rs.nonfinite, 0);
@@ -133,12 +134,12 @@ static result check(const char *xml, const motion *m, int nm, uint32_t sppc, uin
         x ^= x << 17;
         adj[i] = (float)((double)(x >> 11) * 0x1p-53) - 0.3f;
     }
-    assert_int_equal(pn_render_forward(ctx_, sc, idx[0], t[0], &o, img), PN_OK);
+    /* the first parameter's forward image from above: same seed and scene */
     float **g = calloc(pn_scene_param_count(sc), sizeof(float *));
     g[idx[0]] = calloc(size[0], sizeof(float));
     assert_int_equal(pn_render_backward(ctx_, sc, adj, &o, g), PN_OK);
     double ia = 0.0, ib = 0.0;
-    for (size_t i = 0; i < n; ++i) ia += (double)adj[i] * (double)img[i];
+    for (size_t i = 0; i < n; ++i) ia += (double)adj[i] * (double)img0[i];
     for (uint32_t i = 0; i < size[0]; ++i) ib += (double)g[idx[0]][i] * (double)t[0][i];
     out.adj_rel = fabs(ia - ib) / fabs(ia);
     fprintf(stderr, "  %-24s block rmse %.4f  sum err %.4f  fwd/bwd %.2e\n", m[0].key, out.block_rmse, out.sum_err,
@@ -154,6 +155,7 @@ static result check(const char *xml, const motion *m, int nm, uint32_t sppc, uin
     free(ip);
     free(im);
     free(adj);
+    free(img0);
     pn_scene_destroy(sc);
     return out;
 }
@@ -455,6 +457,39 @@ static void degenerate_views(void **state)
     pn_scene_destroy(sc);
 }
 
+/* A boundary seen only after two bounces: the camera sees nothing but a
+ * diffuse wall, lit by the light and by the floor, on which a black
+ * sphere's shadow moves. The shadow's edge reaches the image through
+ * camera -> wall -> floor -> edge, so the indirect term needs the
+ * sensor-side walk (a direct camera connection from the floor falls
+ * outside the frustum; without the walk the term is zero here). The
+ * integrand is sparse, so the unguided budget is large (small floor and
+ * wall: their open edges are boundary samples that rarely matter). The
+ * reference's own noise (FD at 8192 spp vs 32768) is 0.067; at 32768
+ * indirect spp the forward image measured 0.124-0.135, sum error 0.024-0.029,
+ * and at this budget 0.076, sum error 0.032. */
+static void boundary_after_two_bounces(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='prb_projective'><integer name='max_depth' value='3'/>"
+        "<string name='guiding' value='none'/></integrator>"
+        "<sensor type='perspective'><float name='fov' value='30'/><transform name='to_world'>"
+        "<lookat origin='-0.5,0,2' target='-1.5,0,0.8' up='0,0,1'/></transform>"
+        "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"
+        "<rfilter type='box'/></film></sensor>"
+        "<shape type='rectangle'><transform name='to_world'><scale value='0.8'/><rotate x='1' angle='180'/>"
+        "<translate x='0.6' z='3'/></transform><emitter type='area'><rgb name='radiance' value='4'/></emitter></shape>"
+        "<shape type='sphere' id='ball'><point name='center' x='0' y='0' z='1.2'/><float name='radius' value='0.35'/>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf></shape>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='1.5'/></transform><bsdf type='diffuse'/></shape>"
+        "<shape type='rectangle' id='wall'><transform name='to_world'><rotate y='1' angle='90'/>"
+        "<scale x='1' y='1' z='1'/><translate x='-1.5' z='1.5'/></transform><bsdf type='diffuse'/></shape></scene>";
+    motion m = {"ball.center", {1.0f, 0.0f, 0.0f}};
+    result r = check(xml, &m, 1, 64, 64, 65536, 32768, 0.01f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -465,9 +500,12 @@ int main(void)
         cmocka_unit_test(occluder_and_receiver_together),
         cmocka_unit_test(right_angle),
         cmocka_unit_test(near_mirror_reflection),
+        cmocka_unit_test(boundary_after_two_bounces),
         cmocka_unit_test(spot_under_envmap),
         cmocka_unit_test(guided_and_unguided_agree),
         cmocka_unit_test(degenerate_views),
     };
+    /* PN_TEST_FILTER=<name pattern> runs a subset while debugging */
+    if (getenv("PN_TEST_FILTER")) cmocka_set_test_filter(getenv("PN_TEST_FILTER"));
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -166,9 +166,8 @@ static void env_adjoint(const scene *s, const param_index *ix, grad_buffers *gb,
     }
 }
 
-/* Gradient buffers of a shape's parameters, for d_shape_hit. */
-static shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb, float *const *derived_bar,
-                                int32_t si)
+shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb, float *const *derived_bar,
+                         int32_t si)
 {
     shape_grad g;
     memset(&g, 0, sizeof g);
@@ -307,9 +306,7 @@ static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, floa
     return n;
 }
 
-/* Transpose of forward.c's delta_direction_dot: adjoint wo_bar of the
- * outgoing direction onto wi and n. */
-static void d_delta_direction(vec3 wi, vec3 n, vec3 wo, float eta, vec3 wo_bar, vec3 *wi_bar, vec3 *n_bar)
+void d_delta_direction(vec3 wi, vec3 n, vec3 wo, float eta, vec3 wo_bar, vec3 *wi_bar, vec3 *n_bar)
 {
     float c = v3_dot(wi, n);
     bool refracted = v3_dot(wo, n) * c < 0.0f;
@@ -572,4 +569,19 @@ void bwd_worker_flush(bwd_worker *w, const param_table *tab)
             w->gb.g[i][e] = 0.0f;
         }
     }
+}
+
+bool bwd_derived_to_positions(const scene *s, const param_index *ix, bwd_worker *ws, uint32_t n, float *const *grads)
+{
+    for (uint32_t si = 0; si < s->shape_count; ++si) {
+        const shape *sh = &s->shapes[si];
+        int32_t pk = ix->shape_positions[si];
+        if (n == 0 || !ws[0].derived_bar[si] || pk < 0 || !grads[pk]) continue;
+        float *nb = ws[0].derived_bar[si];
+        for (uint32_t i = 1; i < n; ++i)
+            for (size_t e = 0; e < (size_t)sh->vertex_count * 3u; ++e) nb[e] += ws[i].derived_bar[si][e];
+        if (!d_mesh_derived_normals(sh, nb, grads[pk])) return false;
+        for (uint32_t i = 0; i < n; ++i) memset(ws[i].derived_bar[si], 0, sizeof(float) * (size_t)sh->vertex_count * 3u);
+    }
+    return true;
 }

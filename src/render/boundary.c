@@ -58,6 +58,7 @@ typedef struct bpass {
     const guide_grid *grid;  /* indirect guiding, or NULL (unguided lune sampling) */
     const projector *proj;   /* projective initialisation */
     const guide_octree *oct; /* indirect guiding by the octree, or NULL */
+    bool walk;               /* sensor-side random walk (prb_projective, path) */
 } bpass;
 
 static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
@@ -362,12 +363,122 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
 
 /* ---- the indirect term ---------------------------------------------------- */
 
+/* The sensor side of an indirect sample, as the chain of section 2 sees
+ * it: link 0 is the camera ray to the connected vertex, each further link
+ * the fixed-direction ray from the previous vertex to the next, the last
+ * one hitting x_a. A link's `delta` says that the direction leaving its
+ * hit toward the next link was a Dirac lobe (it then follows the normal,
+ * with relative IOR eta along the chain). */
+#define SENSOR_WALK_MAX 6 /* vertices of a sensor-side walk, x_a included */
+#define SENSOR_WALKS 4    /* walks per boundary sample (they share its Delta L) */
+
+typedef struct sensor_link {
+    surface_hit h;
+    vec3 o, d;
+    float eta;
+    bool delta;
+} sensor_link;
+
 typedef struct sensor_vertex {
-    surface_hit h;           /* x_a as the first hit of the camera ray toward it */
-    vec3 dc;                 /* camera ray direction */
+    sensor_link l[SENSOR_WALK_MAX];
+    int n;
 } sensor_vertex;
 
-/* The indirect sample at u (mode: how u encodes the direction). */
+typedef struct walk_vertex {
+    surface_hit h;
+    vec3 wl;                 /* toward the light side: +d at x_a, else toward the previous vertex */
+    vec3 wn;                 /* sampled toward the camera side */
+    bsdf_sample_rec bs;
+} walk_vertex;
+
+/* Importance arriving at walk vertex x from the camera in the ray measure
+ * of its light-side direction: W = K f(w_c, w_l) |n_s.w_l| / |n_g.w_l|,
+ * with K = W H / (4 tan_x tan_y) |n_g.w_c| / (r^2 cos^3 theta) the
+ * film-to-surface change of variables of a pixel. False when the camera
+ * does not see x. */
+static bool camera_connect(const bpass *p, const surface_hit *h, const bsdf_closure *bc, frame fr, vec3 wl_local,
+                           float cos_l, path_counters *c, vec3 *W, float *fx, float *fy)
+{
+    vec3 cam = p->cam.origin;
+    vec3 wc = v3_sub(cam, h->p);
+    float dist = v3_length(wc);
+    if (!(dist > 0.0f)) return false;
+    wc = v3_scale(wc, 1.0f / dist);
+    if (!camera_project(&p->cam, h->p, fx, fy)) return false;
+    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
+    float cos_cam = -v3_dot(wc, p->forward);
+    if (!(cos_cam > 0.0f) || dist * cos_cam < p->cam.near_clip) return false;
+    float cos_a = fabsf(v3_dot(h->ng, wc));
+    if (!(cos_a > 0.0f)) return false;
+    vec3 fe = bsdf_eval(bc, frame_to_local(fr, wc), wl_local);
+    if (v3_is_zero(fe)) return false;
+    c->rays++;
+    if (accel_occluded(p->job->v->a, spawn_origin(h->p, h->ng, wc), wc, 0.0f, dist * (1.0f - 1e-4f))) return false;
+    float K = (float)p->W * (float)p->H / (4.0f * p->cam.tan_x * p->cam.tan_y) * cos_a /
+              (dist * dist * cos_cam * cos_cam * cos_cam);
+    *W = v3_scale(fe, K / cos_l);
+    return true;
+}
+
+/* Builds the chain of the walk vertices wv[0..m] seen from the camera
+ * through wv[m]: each hit rebuilt for the ray of its own link. */
+static bool build_chain(const bpass *p, const walk_vertex *wv, int m0, sensor_vertex *sv)
+{
+    const scene *s = p->s;
+    sv->n = m0 + 1;
+    for (int k = 0; k <= m0; ++k) {
+        int m = m0 - k;
+        sensor_link *l = &sv->l[k];
+        l->o = k == 0 ? p->cam.origin : wv[m + 1].h.p;
+        vec3 seg = v3_sub(wv[m].h.p, l->o);
+        float t = v3_length(seg);
+        if (!(t > 0.0f)) return false;
+        l->d = v3_scale(seg, 1.0f / t);
+        shape_fill_hit(&s->shapes[wv[m].h.shape], wv[m].h.shape, l->o, l->d, t, wv[m].h.prim, wv[m].h.bary, &l->h);
+        /* the connected vertex's direction toward the next is held fixed,
+         * and x_a's own (d) is not part of the chain */
+        l->delta = k > 0 && m > 0 && wv[m].bs.delta;
+        l->eta = l->delta ? 1.0f / wv[m].bs.eta : 1.0f;
+    }
+    return true;
+}
+
+/* Weighted reservoir over candidate camera connections. */
+typedef struct reservoir {
+    float wsum, w;
+    vec3 W;
+    int m;
+    float fx, fy;
+} reservoir;
+
+static void reservoir_add(reservoir *rs, const bpass *p, const walk_vertex *wv, int m, vec3 W, float fx, float fy,
+                          rng *r, sensor_vertex *sv)
+{
+    float w = v3_max_comp(v3(fabsf(W.x), fabsf(W.y), fabsf(W.z)));
+    if (!(w > 0.0f) || !isfinite(w)) return;
+    rs->wsum += w;
+    if (!(rng_next_float(r) * rs->wsum < w)) return;
+    if (!build_chain(p, wv, m, sv)) return;
+    rs->w = w;
+    rs->W = W;
+    rs->m = m;
+    rs->fx = fx;
+    rs->fy = fy;
+}
+
+/* The indirect sample at u (mode: how u encodes the direction). The sensor
+ * side is x_a, the first hit along -d, connected directly to the camera,
+ * and for prb_projective also SENSOR_WALKS short random walks from it
+ * toward the camera (BSDF sampling in importance transport: the weight of
+ * a step from light side w_l to w is f(w, w_l) |n_s.w_l| |n_g.w| /
+ * (|n_s.w| |n_g.w_l| pdf), with f(w, w_l) = f(w_l, w) eta^2 across a
+ * refraction). Every walk vertex with a smooth lobe is a candidate camera
+ * connection (its importance divided by the number of walks); one
+ * candidate is kept by weighted reservoir sampling on its importance and
+ * scaled by (sum of weights) / (its weight), which keeps the sum over all
+ * connections in expectation (uniform weights would give the count of
+ * valid connections). Delta vertices only pass a walk on. The whole path
+ * respects max_depth. */
 static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng *r, path_counters *c, bsample *b,
                           sensor_vertex *sv, vec3 *value, float *fx, float *fy)
 {
@@ -379,42 +490,103 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
     float eps = boundary_eps(s, b->xb);
     vec3 o = boundary_origin(b, eps);
     if (!offset_clear(v, b, o, eps, c)) return false;
-    surface_hit ha;
-    if (!trace_ray(v, o, v3_neg(b->d), 0.0f, INFINITY, &ha, c)) return false;
-    /* connect x_a to the camera */
-    vec3 cam = p->cam.origin;
-    vec3 wc = v3_sub(cam, ha.p);
-    float dist = v3_length(wc);
-    if (!(dist > 0.0f)) return false;
-    wc = v3_scale(wc, 1.0f / dist);
-    if (!camera_project(&p->cam, ha.p, fx, fy)) return false;
-    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
-    float cos_cam = -v3_dot(wc, p->forward);
-    if (!(cos_cam > 0.0f) || dist * cos_cam < p->cam.near_clip) return false;
-    float cos_a = fabsf(v3_dot(ha.ng, wc)), cos_d = fabsf(v3_dot(ha.ng, b->d));
-    if (!(cos_a > 0.0f) || !(cos_d > 1e-6f)) return false;
-    const shape *sha = &s->shapes[ha.shape];
-    bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sha->bsdf], ha.uv);
-    if (!bsdf_has_smooth(&bc)) return false;
-    frame fr = frame_from_normal(ha.ns);
-    vec3 fe = bsdf_eval(&bc, frame_to_local(fr, wc), frame_to_local(fr, b->d));
-    if (v3_is_zero(fe)) return false;
-    c->rays++;
-    if (accel_occluded(v->a, spawn_origin(ha.p, ha.ng, wc), wc, 0.0f, dist * (1.0f - 1e-4f))) return false;
-    float K = (float)p->W * (float)p->H / (4.0f * p->cam.tan_x * p->cam.tan_y) * cos_a /
-              (dist * dist * cos_cam * cos_cam * cos_cam);
-    vec3 W = v3_scale(fe, K / cos_d);
-    vec3 Lbg = path_li_ex(v, o, b->d, 0.0f, INFINITY, NULL, 1, false, r, c);
+    walk_vertex wv[SENSOR_WALK_MAX];
+    if (!trace_ray(v, o, v3_neg(b->d), 0.0f, INFINITY, &wv[0].h, c)) return false;
+    wv[0].wl = b->d;
+    /* vertex m of a walk is at depth m (the camera connection's hit is
+     * depth 0) and the boundary segment's far end at depth m + 1 */
+    int walk = p->walk ? SENSOR_WALK_MAX : 1;
+    int md = s->integrator.max_depth;
+    if (md >= 0 && walk > md - 1) walk = md - 1;
+    reservoir rs = {0.0f, 0.0f, {0.0f, 0.0f, 0.0f}, -1, 0.0f, 0.0f};
+    const float inv_walks = 1.0f / (float)SENSOR_WALKS;
+    for (int j = 0; j < (walk > 1 ? SENSOR_WALKS : 1); ++j) {
+        vec3 beta = v3s(1.0f);
+        for (int m = 0; m < walk; ++m) {
+            walk_vertex *x = &wv[m];
+            const shape *sh = &s->shapes[x->h.shape];
+            bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], x->h.uv);
+            frame fr = frame_from_normal(x->h.ns);
+            vec3 wl_local = frame_to_local(fr, x->wl);
+            float cos_l = fabsf(v3_dot(x->h.ng, x->wl));
+            if (!(cos_l > 1e-6f)) break;
+            vec3 Wm;
+            float mx, my;
+            /* x_a's direct connection is the same for every walk: once */
+            if ((m > 0 || j == 0) && bsdf_has_smooth(&bc) &&
+                camera_connect(p, &x->h, &bc, fr, wl_local, cos_l, c, &Wm, &mx, &my))
+                reservoir_add(&rs, p, wv, m, v3_scale(v3_mul(Wm, beta), m > 0 ? inv_walks : 1.0f), mx, my, r, sv);
+            if (m + 1 >= walk) break;
+            float u1 = rng_next_float(r);
+            vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+            if (!bsdf_sample(&bc, wl_local, u1, u2, &x->bs)) break;
+            vec3 wn = frame_to_world(fr, x->bs.wo);
+            float cos_n = fabsf(v3_dot(x->h.ng, wn));
+            if (!x->bs.delta && (v3_dot(wn, x->h.ng) > 0.0f) != (x->bs.wo.z > 0.0f)) break;
+            if (!(fabsf(x->bs.wo.z) > 1e-6f) || !(cos_n > 1e-6f)) break;
+            float k = x->bs.eta * x->bs.eta * fabsf(wl_local.z) * cos_n / (fabsf(x->bs.wo.z) * cos_l);
+            beta = v3_mul(beta, v3_scale(x->bs.weight, k));
+            if (v3_is_zero(beta) || !v3_is_finite(beta)) break;
+            x->wn = wn;
+            if (!trace_ray(v, spawn_origin(x->h.p, x->h.ng, wn), wn, 0.0f, INFINITY, &wv[m + 1].h, c)) break;
+            wv[m + 1].wl = v3_neg(wn);
+        }
+    }
+    if (rs.m < 0) return false;
+    *fx = rs.fx;
+    *fy = rs.fy;
+    vec3 W = v3_scale(rs.W, rs.wsum / rs.w);
+    vec3 Lbg = path_li_ex(v, o, b->d, 0.0f, INFINITY, NULL, 1 + rs.m, false, r, c);
     surface_hit hf;
     foreground_hit(s, b, &hf);
-    vec3 Lfg = path_li_ex(v, ha.p, b->d, 0.0f, INFINITY, &hf, 1, false, r, c);
+    vec3 Lfg = path_li_ex(v, wv[0].h.p, b->d, 0.0f, INFINITY, &hf, 1 + rs.m, false, r, c);
     *value = v3_scale(v3_mul(v3_sub(Lfg, Lbg), W), b->geom / b->pdf);
-    /* x_a as the camera ray's hit, for its velocity in the chain */
-    sv->h = ha;
-    sv->h.t = dist;
-    sv->dc = v3_neg(wc);
     b->valid = true;
     return true;
+}
+
+/* Velocity of x_a along the chain (forward mode): every link's origin moves
+ * with the previous hit; directions are fixed except behind delta lobes. */
+static vec3 xa_velocity(const bpass *p, const sensor_vertex *sv)
+{
+    const scene *s = p->s;
+    vec3 o_dot = v3s(0.0f), d_dot = v3s(0.0f);
+    hit_tangent ht;
+    memset(&ht, 0, sizeof ht);
+    for (int k = 0; k < sv->n; ++k) {
+        const sensor_link *l = &sv->l[k];
+        shape_hit_tangent(&s->shapes[l->h.shape], &l->h, l->o, l->d, o_dot, d_dot, &p->job->fwd->st[l->h.shape], &ht);
+        if (k + 1 < sv->n)
+            d_dot = l->delta ? delta_direction_dot(v3_neg(l->d), v3_neg(d_dot), l->h.ns, ht.ns, sv->l[k + 1].d, l->eta)
+                             : v3s(0.0f);
+        o_dot = ht.p;
+    }
+    return ht.p;
+}
+
+/* Reverse of xa_velocity: the adjoint g of x_a's position, back along the
+ * chain to every primitive that moves a link's hit. */
+static void xa_adjoint(const bpass *p, bwd_worker *w, const sensor_vertex *sv, vec3 g)
+{
+    const scene *s = p->s;
+    vec3 p_bar = g, d_bar = v3s(0.0f); /* adjoints of the current hit and of the direction leaving it */
+    for (int k = sv->n - 1; k >= 0; --k) {
+        const sensor_link *l = &sv->l[k];
+        hit_adjoint ha;
+        memset(&ha, 0, sizeof ha);
+        ha.p = p_bar;
+        vec3 dk_bar = v3s(0.0f);
+        if (l->delta && k + 1 < sv->n) {
+            vec3 wi_bar = v3s(0.0f);
+            d_delta_direction(v3_neg(l->d), l->h.ns, sv->l[k + 1].d, l->eta, d_bar, &wi_bar, &ha.ns);
+            dk_bar = v3_neg(wi_bar);
+        }
+        shape_grad sg = shape_buffers(s, p->job->ix, &w->gb, w->derived_bar, l->h.shape);
+        vec3 o_bar = v3s(0.0f);
+        d_shape_hit(&s->shapes[l->h.shape], &l->h, l->o, l->d, &ha, &o_bar, &dk_bar, &sg);
+        p_bar = o_bar;
+        d_bar = dk_bar;
+    }
 }
 
 /* One indirect sample: unguided (lune directions) or guided by the grid
@@ -611,13 +783,11 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
 
 /* ---- the passes ------------------------------------------------------------ */
 
-
 static void boundary_item(void *user, uint32_t item, int worker)
 {
     (void)worker;
     bpass *p = (bpass *)user;
     const boundary_job *job = p->job;
-    const scene *s = p->s;
     path_counters c = {0};
     uint64_t nonfinite = 0;
     for (int term = 0; term < 2; ++term) {
@@ -642,13 +812,7 @@ static void boundary_item(void *user, uint32_t item, int worker)
             splat_footprint(p, fx, fy, &fp);
             if (job->fwd) {
                 vec3 vel = xb_velocity(p, &b);
-                if (term == 1) {
-                    /* x_a moves with its primitive along the fixed camera ray */
-                    hit_tangent ht;
-                    shape_hit_tangent(&s->shapes[sv.h.shape], &sv.h, p->cam.origin, sv.dc, v3s(0.0f), v3s(0.0f),
-                                      &job->fwd->st[sv.h.shape], &ht);
-                    vel = v3_sub(vel, ht.p);
-                }
+                if (term == 1) vel = v3_sub(vel, xa_velocity(p, &sv));
                 float vn = v3_dot(b.nb, vel);
                 if (vn == 0.0f) continue;
                 float *img = p->img[item];
@@ -668,19 +832,7 @@ static void boundary_item(void *user, uint32_t item, int worker)
                 if (cs == 0.0f) continue;
                 bwd_worker *w = &p->workers[item];
                 xb_adjoint(p, w, &b, v3_scale(b.nb, cs));
-                if (term == 1) {
-                    const param_index *ix = job->ix;
-                    int32_t sa = sv.h.shape;
-                    shape_grad g;
-                    memset(&g, 0, sizeof g);
-                    g.positions = ix->shape_positions[sa] >= 0 ? w->gb.g[ix->shape_positions[sa]] : NULL;
-                    g.center = ix->sphere_center[sa] >= 0 ? w->gb.g[ix->sphere_center[sa]] : NULL;
-                    g.radius = ix->sphere_radius[sa] >= 0 ? w->gb.g[ix->sphere_radius[sa]] : NULL;
-                    hit_adjoint ha;
-                    memset(&ha, 0, sizeof ha);
-                    ha.p = v3_scale(b.nb, -cs);
-                    d_shape_hit(&s->shapes[sa], &sv.h, p->cam.origin, sv.dc, &ha, NULL, NULL, &g);
-                }
+                if (term == 1) xa_adjoint(p, w, &sv, v3_scale(b.nb, -cs));
                 if (++flush % 256 == 0) bwd_worker_flush(w, job->ix->tab);
             }
         }
@@ -703,6 +855,7 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     p.filt = rfilter_make(sn);
     float fi = filter_integral(&p.filt);
     p.filt_norm = fi > 0.0f ? 1.0f / (fi * fi) : 0.0f;
+    p.walk = s->integrator.kind != INTEGRATOR_DIRECT_PROJECTIVE && s->integrator.kind != INTEGRATOR_DIRECT;
     p.W = sn->width;
     p.H = sn->height;
     p.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
@@ -802,6 +955,8 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
             }
         } else {
             const param_table *tab = job->ix->tab;
+            if (!bwd_derived_to_positions(s, job->ix, p.workers, p.items, job->grads))
+                st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory converting normal gradients");
             for (uint32_t k = 0; k < tab->count; ++k) {
                 if (!job->grads[k]) continue;
                 for (uint32_t e = 0; e < tab->items[k].size; ++e) {

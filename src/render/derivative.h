@@ -67,6 +67,10 @@ void bwd_worker_free(bwd_worker *w);
 /* Moves the float sums of small parameters (which every sample touches, so a
  * float accumulator would lose precision over a render) into doubles. */
 void bwd_worker_flush(bwd_worker *w, const param_table *tab);
+/* Adds the derived-vertex-normal adjoints gathered by workers ws[0..n) to
+ * the position gradients grads[k] (those present), and clears them.
+ * Returns false when scratch memory could not be allocated. */
+bool bwd_derived_to_positions(const scene *s, const param_index *ix, bwd_worker *ws, uint32_t n, float *const *grads);
 /* Parameters up to this many floats are flushed per tile. */
 #define PN_SMALL_PARAM 64
 
@@ -75,6 +79,18 @@ void bwd_worker_flush(bwd_worker *w, const param_table *tab);
  * written nothing, when the path carried non-finite values. */
 bool path_li_backward(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
                       float tmax, vec3 adjoint, rng *r, bwd_worker *w, path_counters *c);
+
+/* Gradient buffers of shape si's parameters for d_shape_hit (derived vertex
+ * normals go to derived_bar[si], converted to positions after the pass). */
+shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb, float *const *derived_bar,
+                         int32_t si);
+
+/* Tangent of a delta lobe's outgoing direction wo (mirror reflection of wi
+ * about n, or refraction with relative IOR eta = n_t / n_i as in
+ * bsdf_sample_rec.eta) from the tangents of wi and n. */
+vec3 delta_direction_dot(vec3 wi, vec3 wi_dot, vec3 n, vec3 n_dot, vec3 wo, float eta);
+/* Its transpose: the adjoint wo_bar onto *wi_bar and *n_bar (accumulated). */
+void d_delta_direction(vec3 wi, vec3 n, vec3 wo, float eta, vec3 wo_bar, vec3 *wi_bar, vec3 *n_bar);
 
 /* Tangents of the textured/untextured BSDF parameters at a hit. */
 typedef struct closure_dot {

@@ -176,9 +176,7 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const surface_h
     return v3_scale(dC, w);
 }
 
-/* Tangent of a delta lobe's outgoing direction: mirror reflection about n,
- * or refraction with relative IOR eta (n_t / n_i, as bsdf_sample_rec.eta). */
-static vec3 delta_direction_dot(vec3 wi, vec3 wi_dot, vec3 n, vec3 n_dot, vec3 wo, float eta)
+vec3 delta_direction_dot(vec3 wi, vec3 wi_dot, vec3 n, vec3 n_dot, vec3 wo, float eta)
 {
     float c = v3_dot(wi, n);
     float c_dot = v3_dot(wi_dot, n) + v3_dot(wi, n_dot);

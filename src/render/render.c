@@ -385,18 +385,9 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
             grads[k][e] = (float)acc;
         }
     }
-    /* derived vertex normals -> positions */
-    for (uint32_t si = 0; si < s->shape_count; ++si) {
-        const shape *sh = &s->shapes[si];
-        int32_t pk = ix.shape_positions[si];
-        if (!j.workers[0].derived_bar[si] || pk < 0 || !grads[pk]) continue;
-        float *nb = j.workers[0].derived_bar[si];
-        for (uint32_t i = 1; i < j.items; ++i)
-            for (size_t e = 0; e < (size_t)sh->vertex_count * 3u; ++e) nb[e] += j.workers[i].derived_bar[si][e];
-        if (!d_mesh_derived_normals(sh, nb, grads[pk])) {
-            st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory converting normal gradients");
-            goto done;
-        }
+    if (!bwd_derived_to_positions(s, &ix, j.workers, j.items, grads)) {
+        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory converting normal gradients");
+        goto done;
     }
     for (uint32_t k = 0; k < tab->count; ++k) {
         if (!grads[k]) continue;
