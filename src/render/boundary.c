@@ -589,28 +589,48 @@ static void xa_adjoint(const bpass *p, bwd_worker *w, const sensor_vertex *sv, v
     }
 }
 
-/* One indirect sample: unguided (lune directions) or guided by the grid
- * (uniform sphere directions, u drawn from q and the value divided by q). */
+/* One indirect sample: unguided (lune directions), or guided by the grid
+ * or the octree over uniform sphere directions, mixed with the unguided
+ * lune strategy with probability guiding_mix. The guided densities are
+ * built without a uniform part; the sample is weighted by the mixture
+ * density in the boundary measure, (1 - a) q(u_sphere) p_sphere + a p_lune
+ * (one-sample MIS with the balance heuristic). A region the guide missed is
+ * thus covered by the lune strategy, whose directions are all valid ones
+ * (the uniform sphere wastes most of them on edges of smooth meshes), which
+ * bounds the weight of such samples far tighter. */
 static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b, sensor_vertex *sv, vec3 *value,
                             float *fx, float *fy)
 {
     float u[3];
     float r0 = rng_next_float(r), r1 = rng_next_float(r), r2 = rng_next_float(r);
-    if (p->oct) {
-        float q = guide_octree_sample(p->oct, r0, r1, r2, u);
-        if (!(q > 0.0f) || !indirect_eval(p, u, BDIR_SPHERE, r, c, b, sv, value, fx, fy)) return false;
-        *value = v3_scale(*value, 1.0f / q);
-        return true;
-    }
-    if (!p->grid) {
+    if (!p->grid && !p->oct) {
         u[0] = r0;
         u[1] = r1;
         u[2] = r2;
         return indirect_eval(p, u, BDIR_LUNE, r, c, b, sv, value, fx, fy);
     }
-    float q = guide_grid_sample(p->grid, r0, r1, r2, u);
-    if (!(q > 0.0f) || !indirect_eval(p, u, BDIR_SPHERE, r, c, b, sv, value, fx, fy)) return false;
-    *value = v3_scale(*value, 1.0f / q);
+    float a = p->s->integrator.guiding_mix;
+    bool lune = rng_next_float(r) < a;
+    float q = 0.0f;
+    if (lune) {
+        u[0] = r0;
+        u[1] = r1;
+        u[2] = r2;
+    } else {
+        q = p->oct ? guide_octree_sample(p->oct, r0, r1, r2, u) : guide_grid_sample(p->grid, r0, r1, r2, u);
+        if (!(q > 0.0f)) return false;
+    }
+    if (!indirect_eval(p, u, lune ? BDIR_LUNE : BDIR_SPHERE, r, c, b, sv, value, fx, fy)) return false;
+    const boundary_space *bs = p->job->bs;
+    if (lune) {
+        float us[3];
+        if (boundary_sample_invert(bs, p->s, b, BDIR_SPHERE, us))
+            q = p->oct ? guide_octree_pdf(p->oct, us) : guide_grid_pdf(p->grid, us);
+    }
+    float ps = boundary_sample_pdf(bs, p->s, b, BDIR_SPHERE), pl = boundary_sample_pdf(bs, p->s, b, BDIR_LUNE);
+    float pm = (1.0f - a) * q * ps + a * pl;
+    if (!(pm > 0.0f)) return false;
+    *value = v3_scale(*value, b->pdf / pm);
     return true;
 }
 
@@ -764,12 +784,11 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
         /* the paper's octree: 100 root slabs along u.x, split to <= 1
          * projected sample after at least 3 levels, at most 9; leaf masses
          * from uniform samples. The leaf budget scales with the indirect
-         * budget (about one leaf per 8 samples, at least the 3-level tree),
-         * and 8 samples per leaf keep the construction near the cost of
-         * the rendering. */
+         * budget (about one leaf per 8 samples, at least the 3-level tree);
+         * octree_leaf_spp uniform samples estimate each leaf's mass. */
         uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(100.0 * 512.0 * 2.0, (double)p->ni / 8.0));
         bool truncated = false;
-        st = guide_octree_build(ctx, oct, all, total, 100, 3, 9, max_leaves, 32, p->s->integrator.guiding_mix,
+        st = guide_octree_build(ctx, oct, all, total, 100, 3, 9, max_leaves, p->s->integrator.octree_leaf_spp, 0.0f,
                                 p->job->seed ^ 0x6f6374ull, indirect_target, p, &truncated);
         if (truncated) ctx->stats.guiding_truncated = 1;
     }
@@ -933,11 +952,11 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
             if (st == PN_OK) {
                 p.proj = &pj;
                 uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
-                st = guide_grid_build_projective(ctx, &grid, res[0], res[1], res[2], seeds, it->guiding_mix,
+                st = guide_grid_build_projective(ctx, &grid, res[0], res[1], res[2], seeds, 0.0f,
                                                  projective_seed, &p);
             }
         } else {
-            st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, it->guiding_mix,
+            st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, 0.0f,
                                   job->seed ^ 0x6772696475ull, indirect_target, &p);
         }
         if (st == PN_OK) p.grid = &grid;
