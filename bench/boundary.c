@@ -10,7 +10,8 @@
  * numbers): MAE and RMSE. Prints a table and writes PNG panels
  * (reference, each method, each error) with the diverging colour map.
  *
- * usage: bench_boundary [--res W] [--ref-spp N] [--sppi N] [--seed S] [--out DIR] */
+ * usage: bench_boundary [--res W] [--ref-spp N] [--sppi N] [--seed S] [--leaf-spp N] [--out DIR]
+ *   --leaf-spp: uniform samples per octree leaf (the integrator's octree_leaf_spp) */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -79,8 +80,10 @@ static void metrics(const float *a, const double *ref, size_t n, double *mae, do
 
 static uint64_t bench_seed = 3;
 
+/* Time of one forward derivative (construction included); *build gets
+ * the guiding construction's share. */
 static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index, const float *t, uint32_t sppi,
-                           uint32_t sppc, float *img)
+                           uint32_t sppc, float *img, double *build)
 {
     pn_derivative_options o;
     memset(&o, 0, sizeof o);
@@ -94,12 +97,16 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
         fprintf(stderr, "bench_boundary: %s\n", pn_context_message(ctx));
         return -1.0;
     }
-    return now() - t0;
+    double dt = now() - t0;
+    pn_render_stats rs;
+    pn_context_render_stats(ctx, &rs);
+    *build = rs.guiding_seconds;
+    return dt;
 }
 
 int main(int argc, char **argv)
 {
-    uint32_t res = 160, ref_spp = 512, sppi = 256;
+    uint32_t res = 160, ref_spp = 512, sppi = 256, leaf_spp = 0;
     const char *out = ".";
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
     for (int i = 1; i + 1 < argc; i += 2) {
@@ -108,6 +115,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--sppi")) sppi = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--out")) out = argv[i + 1];
         else if (!strcmp(argv[i], "--seed")) bench_seed = (uint64_t)atoll(argv[i + 1]);
+        else if (!strcmp(argv[i], "--leaf-spp")) leaf_spp = (uint32_t)atoi(argv[i + 1]);
     }
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
@@ -123,7 +131,7 @@ int main(int argc, char **argv)
                                {"proj. octree", "octree", true, 1, "octree"}};
     printf("bench_boundary: %ux%u, reference: central differences at %u spp; methods at equal time (unguided sppi %u)\n",
            res, res * 3 / 4, ref_spp, sppi);
-    printf("%-10s %-13s %6s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "MAE", "RMSE");
+    printf("%-10s %-15s %6s %9s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "build s", "MAE", "RMSE");
     for (int k = 0; k < nscenes; ++k) {
         struct pn_scene *sc = make_scene(ctx, res, k == 1 ? ico : (k == 2 ? spot : NULL), k == 2 ? 0.9f : 0.55f);
         if (!sc) {
@@ -171,20 +179,22 @@ int main(int argc, char **argv)
             snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
             sc->s.integrator.guiding_proj = methods[mi].proj;
             sc->s.integrator.grid_spc = methods[mi].spc;
+            if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;
             uint32_t s_i = sppi;
-            double tt = forward_time(ctx, sc, idx, t, s_i, 16, img);
+            double tb = 0.0;
+            double tt = forward_time(ctx, sc, idx, t, s_i, 16, img, &tb);
             if (mi == 0) {
                 t_budget = tt;
             } else {
                 /* equal time: rescale the budget (construction included) and rerun, a few times */
                 for (int it = 0; it < 3 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
                     s_i = (uint32_t)fmax(1.0, floor((double)s_i * t_budget / tt));
-                    tt = forward_time(ctx, sc, idx, t, s_i, 16, img);
+                    tt = forward_time(ctx, sc, idx, t, s_i, 16, img, &tb);
                 }
             }
             double mae, rmse;
             metrics(img, ref, n, &mae, &rmse);
-            printf("%-10s %-13s %6u %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name, s_i, tt, mae, rmse);
+            printf("%-10s %-15s %6u %9.2f %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name, s_i, tt, tb, mae, rmse);
             snprintf(path, sizeof path, "%s/boundary_%s_%s.png", out, scenes[k], methods[mi].tag);
             image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
             for (size_t i = 0; i < n; ++i) img[i] -= reff[i];

@@ -1804,6 +1804,9 @@ static pn_status parse_integrator(loader *ld, const xml_node *n)
         v = it->proj_walk_steps;
         if ((st = get_int(ld, &ps, "proj_walk_steps", 1, 10000, &v)) != PN_OK) goto done;
         it->proj_walk_steps = (int)v;
+        v = it->octree_leaf_spp;
+        if ((st = get_int(ld, &ps, "octree_leaf_spp", 1, 4096, &v)) != PN_OK) goto done;
+        it->octree_leaf_spp = (uint32_t)v;
         const char *guiding = NULL, *seed = NULL, *pmode = NULL;
         if ((st = get_string(ld, &ps, "guiding", &guiding)) != PN_OK ||
             (st = get_string(ld, &ps, "project_seed", &seed)) != PN_OK ||

@@ -126,6 +126,7 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     memcpy(it->project_seed, "both", 5);
     memcpy(it->proj_mode, "hybrid", 7);
     it->proj_walk_steps = 30;
+    it->octree_leaf_spp = 32;
 }
 
 void scene_clear(scene *s)

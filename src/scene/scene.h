@@ -165,6 +165,7 @@ typedef struct integrator {
     uint32_t grid_res[3];      /* guiding grid resolution (0: chosen from the budget) */
     uint32_t grid_spc;         /* samples per grid cell of the uniform initialisation */
     float guiding_mix;         /* probability of a uniform boundary sample under guiding */
+    uint32_t octree_leaf_spp;  /* uniform samples estimating each octree leaf's mass */
     char proj_mode[8];         /* "walk", "jump", "hybrid": how seeds are projected onto mesh silhouettes */
     int proj_walk_steps;       /* steps of each mesh walk (1..10000) */
 } integrator;
