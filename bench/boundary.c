@@ -4,13 +4,17 @@
  * icosphere, the torus knot of the demo, and Spot from ../shared/data when
  * it is there), derivative with respect to the shape's horizontal
  * translation. For guiding `none`, the uniform `grid`, the projective grid
- * and the projective octree (guiding_proj), the full forward
- * derivative image at equal total time (grid construction included) is
+ * and the projective octree (guiding_proj), the indirect term's forward
+ * derivative image at equal total time (construction included) is
  * compared with a high-spp central-difference reference (common random
  * numbers): MAE and RMSE. Prints a table and writes PNG panels
  * (reference, each method, each error) with the diverging colour map.
  *
- * usage: bench_boundary [--res W] [--ref-spp N] [--sppi N] [--seed S] [--leaf-spp N] [--out DIR]
+ * Only the indirect term is compared (guiding touches nothing else): the
+ * reference is the FD image minus the continuous and primary terms at
+ * --cp-spp, and each method renders the indirect term alone.
+ *
+ * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--leaf-spp N] [--out DIR]
  *   --leaf-spp: uniform samples per octree leaf (the integrator's octree_leaf_spp) */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -87,9 +91,9 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
 {
     pn_derivative_options o;
     memset(&o, 0, sizeof o);
-    o.sppc = sppc;
-    o.sppp = sppc;
-    o.sppi = sppi;
+    o.sppc = sppc ? sppc : PN_SPP_OFF;
+    o.sppp = sppc ? sppc : PN_SPP_OFF;
+    o.sppi = sppi ? sppi : PN_SPP_OFF;
     o.has_seed = 1;
     o.seed = bench_seed;
     double t0 = now();
@@ -106,7 +110,7 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
 
 int main(int argc, char **argv)
 {
-    uint32_t res = 160, ref_spp = 512, sppi = 256, leaf_spp = 0;
+    uint32_t res = 160, ref_spp = 2048, sppi = 256, leaf_spp = 0, cp_spp = 256;
     const char *out = ".";
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
     for (int i = 1; i + 1 < argc; i += 2) {
@@ -116,6 +120,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--out")) out = argv[i + 1];
         else if (!strcmp(argv[i], "--seed")) bench_seed = (uint64_t)atoll(argv[i + 1]);
         else if (!strcmp(argv[i], "--leaf-spp")) leaf_spp = (uint32_t)atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--cp-spp")) cp_spp = (uint32_t)atoi(argv[i + 1]);
     }
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
@@ -129,8 +134,9 @@ int main(int argc, char **argv)
                                {"uniform grid/64", "grid", false, 64, "grid64"},
                                {"projective grid", "grid", true, 1, "projgrid"},
                                {"proj. octree", "octree", true, 1, "octree"}};
-    printf("bench_boundary: %ux%u, reference: central differences at %u spp; methods at equal time (unguided sppi %u)\n",
-           res, res * 3 / 4, ref_spp, sppi);
+    printf("bench_boundary: %ux%u, indirect term only; reference: central differences at %u spp minus the continuous "
+           "and primary terms at %u spp; methods at equal time (unguided sppi %u)\n",
+           res, res * 3 / 4, ref_spp, cp_spp, sppi);
     printf("%-10s %-15s %6s %9s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "build s", "MAE", "RMSE");
     for (int k = 0; k < nscenes; ++k) {
         struct pn_scene *sc = make_scene(ctx, res, k == 1 ? ico : (k == 2 ? spot : NULL), k == 2 ? 0.9f : 0.55f);
@@ -162,9 +168,13 @@ int main(int argc, char **argv)
         }
         pn_scene_param_set(sc, idx, p0);
         pn_scene_commit(ctx, sc);
+        /* the indirect term's reference: FD minus the continuous and
+         * primary terms (which guiding does not touch) at cp_spp */
+        double tb0 = 0.0;
+        if (forward_time(ctx, sc, idx, t, 0, cp_spp, img, &tb0) < 0.0) return 1;
         float *reff = malloc(n * sizeof(float));
         for (size_t i = 0; i < n; ++i) {
-            ref[i] = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+            ref[i] = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h) - (double)img[i];
             reff[i] = (float)ref[i];
         }
         char path[512];
@@ -182,14 +192,14 @@ int main(int argc, char **argv)
             if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;
             uint32_t s_i = sppi;
             double tb = 0.0;
-            double tt = forward_time(ctx, sc, idx, t, s_i, 16, img, &tb);
+            double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
             if (mi == 0) {
                 t_budget = tt;
             } else {
                 /* equal time: rescale the budget (construction included) and rerun, a few times */
                 for (int it = 0; it < 3 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
                     s_i = (uint32_t)fmax(1.0, floor((double)s_i * t_budget / tt));
-                    tt = forward_time(ctx, sc, idx, t, s_i, 16, img, &tb);
+                    tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
                 }
             }
             double mae, rmse;

@@ -214,6 +214,10 @@ static void print_stats(pn_context *ctx, const char *what)
     if (rs.guiding_seconds > 0.0) fprintf(stderr, ", guiding built in %.2f s", rs.guiding_seconds);
     if (rs.guiding_truncated)
         fprintf(stderr, "\nwarning: the guiding octree reached its leaf budget and is coarser than asked");
+    if (rs.boundary_gaps & PN_GAP_FLAT_CREASES)
+        fprintf(stderr, "\nwarning: shading creases of meshes with face_normals=true are not differentiated");
+    if (rs.boundary_gaps & PN_GAP_POINT_SHADOWS)
+        fprintf(stderr, "\nwarning: shadow edges of point and directional lights have no boundary term (use a small area light)");
     fputc('\n', stderr);
 }
 
@@ -761,7 +765,7 @@ static const char forward_help[] =
     "usage: penumbra forward SCENE.xml --param KEY --tangent T -o OUT [options]\n"
     "\n"
     "Forward-mode derivative image dI/dpi . T of one parameter along a tangent\n"
-    "(the continuous term; compare with 'penumbra fd').\n"
+    "(continuous, primary and indirect boundary terms; compare with 'penumbra fd').\n"
     "\n"
     "options:\n"
     "  --param KEY         the parameter ('penumbra info SCENE' lists them)\n"

@@ -72,6 +72,7 @@ typedef struct check {
     double block_rmse;  /* relative RMSE of 4x4 block averages */
     double adj_rel;     /* |<a, J t> - <J^T a, t>| / |<a, J t>| */
     double fd_sum;
+    unsigned gaps;      /* pn_render_stats.boundary_gaps of the forward render */
 } check;
 
 /* Loads xml, differentiates parameter `key` along a tangent (TAN_CONST:
@@ -117,6 +118,7 @@ static check run_check(const char *xml, const char *key, tangent_kind tk, const 
     pn_render_stats rs;
     pn_context_render_stats(ctx_, &rs);
     assert_int_equal(rs.nonfinite, 0);
+    out.gaps = rs.boundary_gaps;
     pn_render_options ro;
     memset(&ro, 0, sizeof ro);
     ro.spp = spp;
@@ -216,6 +218,9 @@ static void plane_along_normal_point_light(void **state)
     const float up[3] = {0.0f, 0.0f, 1.0f};
     check c = run_check(plane_point, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
     assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+    /* a point light's shadow edges have no boundary term: the render says so */
+    assert_true(c.gaps & PN_GAP_POINT_SHADOWS);
+    assert_false(c.gaps & PN_GAP_FLAT_CREASES);
 }
 
 /* The same under an area light that encloses the scene (an inward-facing

@@ -162,7 +162,15 @@ typedef struct pn_render_stats {
     uint64_t samples;        /* camera samples traced */
     uint64_t rays;           /* rays cast (closest-hit and shadow) */
     uint64_t nonfinite;      /* samples dropped because they were NaN or infinite */
+    /* Discontinuities a derivative render could not account for (bits of
+     * PN_GAP_*): its boundary terms miss their contribution. */
+    unsigned boundary_gaps;
 } pn_render_stats;
+
+/* pn_render_stats.boundary_gaps: shading creases of meshes with face normals
+ * (face_normals=true), and the shadow edges of point and directional lights. */
+#define PN_GAP_FLAT_CREASES 1u
+#define PN_GAP_POINT_SHADOWS 2u
 
 /* Copies the statistics of the last successful render on `ctx`. */
 void pn_context_render_stats(const pn_context *ctx, pn_render_stats *out);
