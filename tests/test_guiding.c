@@ -151,7 +151,7 @@ static void octree_density(void **state)
     }
     guide_octree o;
     bool truncated = false;
-    assert_int_equal(guide_octree_build(ctx_, &o, pts, NULL, NP, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
+    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
     assert_false(o.empty);
     double mean = 0.0, m2 = 0.0;
     enum { M = 200000 };

@@ -732,8 +732,8 @@ static bool projective_seed(void *user, uint64_t k, int worker, float u[3], floa
     return true;
 }
 
-/* Projected samples for the octree (u and the integrand there, four floats
- * each), gathered per item and concatenated in item order (deterministic). */
+/* Projected sample positions for the octree, gathered per item and
+ * concatenated in item order (deterministic). */
 typedef struct point_job {
     bpass *p;
     uint64_t count;
@@ -746,16 +746,16 @@ static void point_item(void *user, uint32_t item, int worker)
 {
     point_job *j = (point_job *)user;
     for (uint64_t k = item; k < j->count; k += j->items) {
-        float u[4];
-        if (!projective_seed(j->p, k, worker, u, &u[3])) continue;
+        float u[3];
+        if (!projective_point(j->p, k, worker, u)) continue;
         if (j->n[item] == j->cap[item]) {
             uint64_t cap = j->cap[item] ? 2 * j->cap[item] : 4096;
-            float *q = realloc(j->pts[item], sizeof(float) * 4u * (size_t)cap);
+            float *q = realloc(j->pts[item], sizeof(float) * 3u * (size_t)cap);
             if (!q) return;
             j->pts[item] = q;
             j->cap[item] = cap;
         }
-        memcpy(j->pts[item] + 4 * (size_t)j->n[item], u, sizeof u);
+        memcpy(j->pts[item] + 3 * (size_t)j->n[item], u, sizeof u);
         j->n[item]++;
     }
 }
@@ -774,29 +774,25 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
     uint64_t total = 0;
     for (uint32_t i = 0; st == PN_OK && i < j.items; ++i) total += j.n[i];
     float *all = st == PN_OK ? malloc(sizeof(float) * 3u * (size_t)(total ? total : 1u)) : NULL;
-    float *vals = st == PN_OK ? malloc(sizeof(float) * (size_t)(total ? total : 1u)) : NULL;
-    if (st == PN_OK && (!all || !vals)) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    if (st == PN_OK && !all) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     if (st == PN_OK) {
         uint64_t at = 0;
-        for (uint32_t i = 0; i < j.items; ++i)
-            for (uint64_t q = 0; q < j.n[i]; ++q, ++at) {
-                memcpy(all + 3 * (size_t)at, j.pts[i] + 4 * (size_t)q, sizeof(float) * 3u);
-                vals[at] = j.pts[i][4 * (size_t)q + 3];
-            }
+        for (uint32_t i = 0; i < j.items; ++i) {
+            if (j.n[i]) memcpy(all + 3 * (size_t)at, j.pts[i], sizeof(float) * 3u * (size_t)j.n[i]);
+            at += j.n[i];
+        }
         /* the paper's octree: 100 root slabs along u.x, split to <= 1
          * projected sample after at least 3 levels, at most 9; leaf masses
          * from uniform samples. The leaf budget scales with the indirect
          * budget (about one leaf per 8 samples, at least the 3-level tree);
-         * each leaf's mass is the mean integrand of octree_leaf_spp uniform
-         * samples in it and of the projected samples that fell in it. */
+         * octree_leaf_spp uniform samples estimate each leaf's mass. */
         uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(100.0 * 512.0 * 2.0, (double)p->ni / 8.0));
         bool truncated = false;
-        st = guide_octree_build(ctx, oct, all, vals, total, 100, 3, 9, max_leaves, p->s->integrator.octree_leaf_spp, 0.0f,
+        st = guide_octree_build(ctx, oct, all, total, 100, 3, 9, max_leaves, p->s->integrator.octree_leaf_spp, 0.0f,
                                 p->job->seed ^ 0x6f6374ull, indirect_target, p, &truncated);
         if (truncated) ctx->stats.guiding_truncated = 1;
     }
     free(all);
-    free(vals);
     for (uint32_t i = 0; j.pts && i < j.items; ++i) free(j.pts[i]);
     free(j.pts);
     free(j.n);

@@ -272,8 +272,6 @@ static bool oct_split(oct_build *b, int32_t ni, const float *pts, uint32_t *idx,
 typedef struct leaf_job {
     guide_octree *o;
     float *mass;
-    const double *point_sum;     /* per leaf: sum and count of the projected samples' integrand, or NULL */
-    const uint32_t *point_count;
     uint32_t spp, items;
     uint64_t seed;
     guide_integrand f;
@@ -294,20 +292,12 @@ static void leaf_item(void *user, uint32_t item, int worker)
             float v = j->f(j->user, u, ((uint64_t)l << 20) + k, worker);
             if (isfinite(v) && v > 0.0f) acc += (double)v;
         }
-        double cnt = (double)j->spp;
-        if (j->point_sum) {
-            acc += j->point_sum[l];
-            cnt += (double)j->point_count[l];
-        }
         double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
-        j->mass[l] = (float)(acc / cnt * vol);
+        j->mass[l] = (float)(acc / (double)j->spp * vol);
     }
 }
 
-static const oct_node *oct_find(const guide_octree *o, const float u[3]);
-
-pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, const float *point_values,
-                             uint64_t point_count,
+pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
                              uint32_t root_slabs, int min_depth, int max_depth, uint32_t max_leaves, uint32_t leaf_spp,
                              float mix, uint64_t seed, guide_integrand f, void *user, bool *truncated)
 {
@@ -378,28 +368,9 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
             o->nodes[i].leaf = (int32_t)o->leaf_count;
             o->leaf_node[o->leaf_count++] = i;
         }
-    /* the projected samples' own integrand values, summed per leaf in point order */
-    double *psum = point_values ? calloc(nl ? nl : 1u, sizeof(double)) : NULL;
-    uint32_t *pcnt = point_values ? calloc(nl ? nl : 1u, sizeof(uint32_t)) : NULL;
-    if (point_values && (!psum || !pcnt)) {
-        free(psum);
-        free(pcnt);
-        free(mass);
-        guide_octree_free(o);
-        return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
-    }
-    for (uint32_t i = 0; point_values && i < np; ++i) {
-        float v = point_values[i];
-        if (!(isfinite(v) && v > 0.0f)) v = 0.0f;
-        int32_t l = oct_find(o, points + 3 * (size_t)i)->leaf;
-        psum[l] += (double)v;
-        pcnt[l]++;
-    }
     leaf_job j;
     j.o = o;
     j.mass = mass;
-    j.point_sum = psum;
-    j.point_count = pcnt;
     j.spp = leaf_spp ? leaf_spp : 1;
     j.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
     j.seed = seed;
@@ -408,8 +379,6 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     st = parallel_run(ctx, "guiding", j.items, leaf_item, &j);
     if (st == PN_OK) o->empty = !distrib1d_init(&o->leaves, mass, o->leaf_count);
     free(mass);
-    free(psum);
-    free(pcnt);
     if (st != PN_OK) guide_octree_free(o);
     return st;
 }

@@ -46,8 +46,7 @@ float guide_grid_pdf(const guide_grid *g, const float u[3]);
  * slabs along u.x, each box split 8-ways while it holds more than one
  * projected sample (and always down to min_depth), up to max_depth; each
  * leaf's mass is the mean integrand of `leaf_spp` uniform samples in it
- * and of the projected samples in it (`point_values`, the integrand at each
- * point, or NULL: uniform samples only) times its volume; sampled by mass, uniformly inside. When the leaf count
+ * times its volume; sampled by mass, uniformly inside. When the leaf count
  * would exceed max_leaves the split stops early (a coarser tree) and
  * *truncated is set. */
 typedef struct oct_node {
@@ -67,8 +66,7 @@ typedef struct guide_octree {
     float mix;
 } guide_octree;
 
-pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, const float *point_values,
-                             uint64_t point_count,
+pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
                              uint32_t root_slabs, int min_depth, int max_depth, uint32_t max_leaves, uint32_t leaf_spp,
                              float mix, uint64_t seed, guide_integrand f, void *user, bool *truncated);
 void guide_octree_free(guide_octree *o);
