@@ -8,7 +8,9 @@
  *   J = |det[dpi/dt, dpi/dn_b]| turns the 1-D integral along the edge into
  *   one over the image's boundary curves.
  * - Indirect: (x_b, d) from the boundary sample space; the sensor side is
- *   traced along -d to x_a and connected to the camera directly; W is the
+ *   traced along -d to x_a and connected to the camera directly, and for
+ *   prb_projective also through short random walks from x_a (one
+ *   connection kept by reservoir sampling, see indirect_eval); W is the
  *   camera's importance at x_a in ray measure: K(x_a) f(x_a; w_c, d) with
  *   K = W H / (4 tan_x tan_y) |n_a . w_c| / (r^2 cos^3 theta) the film-to-
  *   surface change of variables of a pixel, f without the cosine of d

@@ -95,6 +95,67 @@ static vec3 into_face(const shape *sh, uint32_t f, const uint8_t slot[2], const 
 
 /* ---- build ---------------------------------------------------------------- */
 
+/* Spreads the low 10 bits of v to every third bit (Morton code). */
+static uint32_t spread3(uint32_t v)
+{
+    v &= 0x3ffu;
+    v = (v | (v << 16)) & 0x030000ffu;
+    v = (v | (v << 8)) & 0x0300f00fu;
+    v = (v | (v << 4)) & 0x030c30c3u;
+    v = (v | (v << 2)) & 0x09249249u;
+    return v;
+}
+
+typedef struct edge_key {
+    uint32_t code, index;
+} edge_key;
+
+static int edge_key_cmp(const void *pa, const void *pb)
+{
+    const edge_key *a = (const edge_key *)pa, *b = (const edge_key *)pb;
+    if (a->code != b->code) return a->code < b->code ? -1 : 1;
+    return a->index < b->index ? -1 : (a->index > b->index);
+}
+
+/* Orders edges[0..n) along a Morton curve of their midpoints, so that
+ * neighbouring u.x (and so neighbouring cells of a guiding grid or octree)
+ * are neighbouring edges in space. False when scratch memory ran out (the
+ * order is then left as it was). */
+static bool sort_edges_spatially(bedge *edges, uint32_t n, const shape *sh)
+{
+    edge_key *keys = malloc(sizeof *keys * (n ? n : 1u));
+    bedge *tmp = malloc(sizeof *tmp * (n ? n : 1u));
+    if (!keys || !tmp) {
+        free(keys);
+        free(tmp);
+        return false;
+    }
+    vec3 lo = v3s(INFINITY), hi = v3s(-INFINITY);
+    for (uint32_t i = 0; i < n; ++i) {
+        vec3 m = v3_scale(v3_add(vpos(sh, edges[i].a), vpos(sh, edges[i].b)), 0.5f);
+        lo = v3_min(lo, m);
+        hi = v3_max(hi, m);
+    }
+    vec3 ext = v3_sub(hi, lo);
+    for (uint32_t i = 0; i < n; ++i) {
+        vec3 m = v3_scale(v3_add(vpos(sh, edges[i].a), vpos(sh, edges[i].b)), 0.5f);
+        uint32_t q[3];
+        for (int k = 0; k < 3; ++k) {
+            float e = v3_get(ext, k);
+            float t = e > 0.0f ? (v3_get(m, k) - v3_get(lo, k)) / e : 0.0f;
+            q[k] = (uint32_t)clampf(t * 1023.0f, 0.0f, 1023.0f);
+        }
+        keys[i].code = spread3(q[0]) | (spread3(q[1]) << 1) | (spread3(q[2]) << 2);
+        keys[i].index = i;
+    }
+    qsort(keys, n, sizeof *keys, edge_key_cmp);
+    for (uint32_t i = 0; i < n; ++i) tmp[i] = edges[keys[i].index];
+    memcpy(edges, tmp, sizeof *tmp * n);
+    free(keys);
+    free(tmp);
+    return true;
+}
+
 /* Candidate edges of one mesh. Leaves bsh->edge_count = 0 when it has none. */
 static pn_status build_mesh(bshape *bsh, const shape *sh, errbuf *err)
 {
@@ -176,6 +237,12 @@ static pn_status build_mesh(bshape *bsh, const shape *sh, errbuf *err)
         free(lengths);
         return PN_OK;
     }
+    if (!sort_edges_spatially(edges, n, sh)) {
+        free(edges);
+        free(lengths);
+        return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
+    }
+    for (uint32_t i = 0; i < n; ++i) lengths[i] = edges[i].length;
     bool ok = distrib1d_init(&bsh->edge_distrib, lengths, n);
     free(lengths);
     if (!ok) {
