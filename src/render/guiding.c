@@ -35,17 +35,28 @@ static void build_item(void *user, uint32_t item, int worker)
     }
 }
 
-pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz, uint32_t spc,
-                           float mix, uint64_t seed, guide_integrand f, void *user)
+/* The grid's shape and mixture; *cells its cell count, at most max_cells. */
+static pn_status grid_init(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz, float mix,
+                           uint64_t max_cells, uint64_t *cells)
 {
     memset(g, 0, sizeof *g);
     g->nx = nx ? nx : 1;
     g->ny = ny ? ny : 1;
     g->nz = nz ? nz : 1;
     g->mix = clampf(mix, 0.0f, 1.0f);
-    uint64_t n = (uint64_t)g->nx * g->ny * g->nz;
-    if (n > (1u << 28)) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "guiding grid of %llu cells is too large",
-                                        (unsigned long long)n);
+    *cells = (uint64_t)g->nx * g->ny * g->nz;
+    if (*cells > max_cells)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "guiding grid of %llu cells is too large",
+                        (unsigned long long)*cells);
+    return PN_OK;
+}
+
+pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz, uint32_t spc,
+                           float mix, uint64_t seed, guide_integrand f, void *user)
+{
+    uint64_t n;
+    pn_status st0 = grid_init(ctx, g, nx, ny, nz, mix, 1ull << 28, &n);
+    if (st0 != PN_OK) return st0;
     build_job j;
     j.g = g;
     j.mass = calloc((size_t)n, sizeof(float));
@@ -96,14 +107,9 @@ static void proj_item(void *user, uint32_t item, int worker)
 pn_status guide_grid_build_projective(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz,
                                       uint64_t count, float mix, guide_seed f, void *user)
 {
-    memset(g, 0, sizeof *g);
-    g->nx = nx ? nx : 1;
-    g->ny = ny ? ny : 1;
-    g->nz = nz ? nz : 1;
-    g->mix = clampf(mix, 0.0f, 1.0f);
-    uint64_t n = (uint64_t)g->nx * g->ny * g->nz;
-    if (n > (1u << 26)) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "guiding grid of %llu cells is too large",
-                                        (unsigned long long)n);
+    uint64_t n;
+    pn_status st0 = grid_init(ctx, g, nx, ny, nz, mix, 1ull << 26, &n);
+    if (st0 != PN_OK) return st0;
     proj_job j;
     memset(&j, 0, sizeof j);
     j.g = g;
