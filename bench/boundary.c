@@ -14,8 +14,13 @@
  * reference is the FD image minus the continuous and primary terms at
  * --cp-spp, and each method renders the indirect term alone.
  *
- * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--leaf-spp N] [--out DIR]
- *   --leaf-spp: uniform samples per octree leaf (the integrator's octree_leaf_spp) */
+ * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--leaf-spp N] [--mix A] [--scene NAME]
+ *                       [--methods LIST] [--out DIR]
+ *   --leaf-spp: uniform samples per octree leaf (the integrator's octree_leaf_spp)
+ *   --mix: the integrator's guiding_mix (probability of the unguided strategy)
+ *   --scene NAME: only this scene (knot, icosphere or spot)
+ *   --methods LIST: only these methods, comma-separated tags (none, grid5, grid64, projgrid, octree); `none`
+ *     always runs first, as it sets the time budget */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -84,6 +89,20 @@ static void metrics(const float *a, const double *ref, size_t n, double *mae, do
 
 static uint64_t bench_seed = 3;
 
+/* Whether the comma-separated `list` names `tag`. */
+static bool has_tag(const char *list, const char *tag)
+{
+    size_t n = strlen(tag);
+    for (const char *p = list; *p;) {
+        const char *e = strchr(p, ',');
+        size_t len = e ? (size_t)(e - p) : strlen(p);
+        if (len == n && !strncmp(p, tag, n)) return true;
+        if (!e) break;
+        p = e + 1;
+    }
+    return false;
+}
+
 /* Time of one forward derivative (construction included); *build gets
  * the guiding construction's share. */
 static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index, const float *t, uint32_t sppi,
@@ -110,8 +129,9 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
 
 int main(int argc, char **argv)
 {
+    float mix = 0.0f;
     uint32_t res = 160, ref_spp = 2048, sppi = 256, leaf_spp = 0, cp_spp = 256;
-    const char *out = ".";
+    const char *out = ".", *only_scene = NULL, *only_methods = NULL;
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!strcmp(argv[i], "--res")) res = (uint32_t)atoi(argv[i + 1]);
@@ -121,6 +141,9 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--seed")) bench_seed = (uint64_t)atoll(argv[i + 1]);
         else if (!strcmp(argv[i], "--leaf-spp")) leaf_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--cp-spp")) cp_spp = (uint32_t)atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--scene")) only_scene = argv[i + 1];
+        else if (!strcmp(argv[i], "--mix")) mix = (float)atof(argv[i + 1]);
+        else if (!strcmp(argv[i], "--methods")) only_methods = argv[i + 1];
     }
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
@@ -139,6 +162,7 @@ int main(int argc, char **argv)
            res, res * 3 / 4, ref_spp, cp_spp, sppi);
     printf("%-10s %-15s %6s %9s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "build s", "MAE", "RMSE");
     for (int k = 0; k < nscenes; ++k) {
+        if (only_scene && strcmp(only_scene, scenes[k]) != 0) continue;
         struct pn_scene *sc = make_scene(ctx, res, k == 1 ? ico : (k == 2 ? spot : NULL), k == 2 ? 0.9f : 0.55f);
         if (!sc) {
             fprintf(stderr, "bench_boundary: %s\n", pn_context_message(ctx));
@@ -186,10 +210,12 @@ int main(int argc, char **argv)
         image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, reff, range, &err);
         double t_budget = -1.0;
         for (int mi = 0; mi < 5; ++mi) {
+            if (mi > 0 && only_methods && !has_tag(only_methods, methods[mi].tag)) continue;
             snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
             sc->s.integrator.guiding_proj = methods[mi].proj;
             sc->s.integrator.grid_spc = methods[mi].spc;
             if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;
+            if (mix > 0.0f) sc->s.integrator.guiding_mix = mix;
             uint32_t s_i = sppi;
             double tb = 0.0;
             double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);

@@ -206,6 +206,40 @@ static void octree_density(void **state)
     guide_octree_free(&o);
 }
 
+/* A leaf budget too small for the points: the tree comes out uniformly
+ * coarser. Points spread evenly over all slabs must refine every slab to
+ * the same depth (give or take the last, partial level), and the budget
+ * holds; refining slab by slab would leave the last slabs unsplit. */
+static void octree_truncates_evenly(void **state)
+{
+    (void)state;
+    enum { NP = 20000, SLABS = 10 };
+    static float pts[3 * NP];
+    rng r = rng_make(22, 0, 0, 0);
+    for (int i = 0; i < 3 * NP; ++i) pts[i] = rng_next_float(&r);
+    guide_octree o;
+    bool truncated = false;
+    const uint32_t budget = 3000;
+    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, SLABS, 1, 8, budget, 4, 0.05f, 3, bump, NULL, &truncated), PN_OK);
+    assert_true(truncated);
+    assert_true(o.leaf_count <= budget);
+    /* per slab, the shallowest and deepest leaf (volume ratio 8 per level) */
+    for (uint32_t sl = 0; sl < SLABS; ++sl) {
+        double vmin = 1.0, vmax = 0.0;
+        for (uint32_t l = 0; l < o.leaf_count; ++l) {
+            const oct_node *n = &o.nodes[o.leaf_node[l]];
+            if ((uint32_t)(0.5f * (n->lo[0] + n->hi[0]) * SLABS) != sl) continue;
+            double v = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
+            vmin = fmin(vmin, v);
+            vmax = fmax(vmax, v);
+        }
+        /* 3000 leaves over 10 slabs: every slab reaches depth 2 (64 leaves) */
+        assert_true(vmax <= 1.0 / SLABS / 64.0 * 1.0001);
+        assert_true(vmax / vmin <= 8.0 * 1.0001);
+    }
+    guide_octree_free(&o);
+}
+
 static struct pn_scene *load(const char *xml)
 {
     pn_scene *sc = NULL;
@@ -293,6 +327,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(grid_density),
         cmocka_unit_test(octree_density),
+        cmocka_unit_test(octree_truncates_evenly),
         cmocka_unit_test(projections_land_on_silhouettes),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

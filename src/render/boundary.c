@@ -749,7 +749,10 @@ static void point_item(void *user, uint32_t item, int worker)
     point_job *j = (point_job *)user;
     for (uint64_t k = item; k < j->count; k += j->items) {
         float u[3];
-        if (!projective_point(j->p, k, worker, u)) continue;
+        /* only points where the integrand is non-zero refine the tree: in
+         * glossy scenes most projected directions fall outside the lobe,
+         * and leaves spent around them would starve the support */
+        if (!projective_point(j->p, k, worker, u) || !(indirect_target(j->p, u, k ^ 0x70726f6au, worker) > 0.0f)) continue;
         if (j->n[item] == j->cap[item]) {
             uint64_t cap = j->cap[item] ? 2 * j->cap[item] : 4096;
             float *q = realloc(j->pts[item], sizeof(float) * 3u * (size_t)cap);
@@ -786,7 +789,8 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
         /* the paper's octree: 100 root slabs along u.x, split to <= 1
          * projected sample after at least 3 levels, at most 9; leaf masses
          * from uniform samples. The leaf budget scales with the indirect
-         * budget (about one leaf per 8 samples, at least the 3-level tree);
+         * budget (about one leaf per 8 samples, at least the 3-level tree;
+         * beyond it the tree is refined breadth-first, busiest nodes first);
          * octree_leaf_spp uniform samples estimate each leaf's mass. */
         uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(100.0 * 512.0 * 2.0, (double)p->ni / 8.0));
         bool truncated = false;

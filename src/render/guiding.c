@@ -218,22 +218,29 @@ static int32_t oct_push(oct_build *b, const float lo[3], const float hi[3])
     return (int32_t)b->count++;
 }
 
-/* Splits node `ni` holding points idx[0..n) (indices into pts), recursively. */
-static bool oct_split(oct_build *b, int32_t ni, const float *pts, uint32_t *idx, uint32_t n, int depth, int min_depth,
-                      int max_depth, uint32_t *scratch)
+/* A node of the level being split, with its points idx[off .. off+n). */
+typedef struct oct_open {
+    int32_t node;
+    uint32_t off, n;
+} oct_open;
+
+/* More points first, then by node index (a deterministic total order). */
+static int open_by_points(const void *pa, const void *pb)
 {
-    bool split = depth < max_depth && (depth < min_depth || n > 1);
-    /* each split turns one leaf into eight */
-    if (split && b->leaves + 7 > b->max_leaves) {
-        split = false;
-        b->truncated = true;
-    }
-    if (!split) return true;
-    b->leaves += 7;
+    const oct_open *a = (const oct_open *)pa, *b = (const oct_open *)pb;
+    if (a->n != b->n) return a->n > b->n ? -1 : 1;
+    return (a->node > b->node) - (a->node < b->node);
+}
+
+/* Splits node o.node 8-ways, partitioning its points (through scratch)
+ * and appending the children to `next`. */
+static bool oct_split_node(oct_build *b, oct_open o, const float *pts, uint32_t *idx, uint32_t *scratch, oct_open *next,
+                           uint32_t *next_n)
+{
     float lo[3], hi[3], mid[3];
     for (int k = 0; k < 3; ++k) {
-        lo[k] = b->nodes[ni].lo[k];
-        hi[k] = b->nodes[ni].hi[k];
+        lo[k] = b->nodes[o.node].lo[k];
+        hi[k] = b->nodes[o.node].hi[k];
         mid[k] = 0.5f * (lo[k] + hi[k]);
     }
     int32_t first = -1;
@@ -248,31 +255,60 @@ static bool oct_split(oct_build *b, int32_t ni, const float *pts, uint32_t *idx,
         if (id < 0) return false;
         if (c == 0) first = id;
     }
-    b->nodes[ni].child = first;
-    /* partition the points by child (stable, through scratch) */
-    uint32_t counts[8] = {0}, offs[8];
-    for (uint32_t i = 0; i < n; ++i) {
-        const float *p = pts + 3 * (size_t)idx[i];
-        int c = (p[0] >= mid[0]) | ((p[1] >= mid[1]) << 1) | ((p[2] >= mid[2]) << 2);
-        counts[c]++;
+    b->nodes[o.node].child = first;
+    b->leaves += 7;
+    uint32_t counts[8] = {0}, pos[8];
+    uint32_t *ix = idx + o.off;
+    for (uint32_t i = 0; i < o.n; ++i) {
+        const float *p = pts + 3 * (size_t)ix[i];
+        counts[(p[0] >= mid[0]) | ((p[1] >= mid[1]) << 1) | ((p[2] >= mid[2]) << 2)]++;
     }
     uint32_t acc = 0;
     for (int c = 0; c < 8; ++c) {
-        offs[c] = acc;
+        pos[c] = acc;
+        next[(*next_n)++] = (oct_open){first + c, o.off + acc, counts[c]};
         acc += counts[c];
     }
-    uint32_t pos[8];
-    memcpy(pos, offs, sizeof pos);
-    for (uint32_t i = 0; i < n; ++i) {
-        const float *p = pts + 3 * (size_t)idx[i];
-        int c = (p[0] >= mid[0]) | ((p[1] >= mid[1]) << 1) | ((p[2] >= mid[2]) << 2);
-        scratch[pos[c]++] = idx[i];
+    for (uint32_t i = 0; i < o.n; ++i) {
+        const float *p = pts + 3 * (size_t)ix[i];
+        scratch[pos[(p[0] >= mid[0]) | ((p[1] >= mid[1]) << 1) | ((p[2] >= mid[2]) << 2)]++] = ix[i];
     }
-    memcpy(idx, scratch, sizeof(uint32_t) * n);
-    for (int c = 0; c < 8; ++c)
-        if (!oct_split(b, first + c, pts, idx + offs[c], counts[c], depth + 1, min_depth, max_depth, scratch + offs[c]))
-            return false;
+    memcpy(ix, scratch, sizeof(uint32_t) * o.n);
     return true;
+}
+
+/* Refines the tree level by level: at depth d every node is split that is
+ * above min_depth or holds more than one point, up to max_depth. When a
+ * level's splits would exceed the leaf budget, the nodes holding the most
+ * points are split first and refinement stops there (*truncated): the
+ * tree is uniformly coarser instead of refined in some slabs only. `cur`
+ * holds the roots on entry. */
+static bool oct_refine(oct_build *b, oct_open *cur, uint32_t cur_n, const float *pts, uint32_t *idx, uint32_t *scratch,
+                       int min_depth, int max_depth)
+{
+    bool ok = true;
+    for (int depth = 0; ok && depth < max_depth && cur_n > 0; ++depth) {
+        uint32_t want = 0;
+        for (uint32_t i = 0; i < cur_n; ++i)
+            if (depth < min_depth || cur[i].n > 1) cur[want++] = cur[i];
+        if (want == 0) break;
+        uint64_t room = b->max_leaves > b->leaves ? (b->max_leaves - b->leaves) / 7u : 0u;
+        if (want > room) {
+            qsort(cur, want, sizeof *cur, open_by_points);
+            want = (uint32_t)room;
+            b->truncated = true;
+        }
+        oct_open *next = malloc(sizeof(oct_open) * 8u * (size_t)(want ? want : 1u));
+        uint32_t next_n = 0;
+        ok = next != NULL;
+        for (uint32_t i = 0; ok && i < want; ++i) ok = oct_split_node(b, cur[i], pts, idx, scratch, next, &next_n);
+        free(cur);
+        cur = next;
+        cur_n = next_n;
+        if (b->truncated) break;
+    }
+    free(cur);
+    return ok;
 }
 
 typedef struct leaf_job {
@@ -342,9 +378,11 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
             }
             if (!fillp) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
             free(fillp);
-            for (uint32_t s = 0; st == PN_OK && s < o->root_slabs; ++s)
-                if (!oct_split(&b, (int32_t)s, points, idx + off[s], slab_count[s], 0, min_depth, max_depth, scratch + off[s]))
-                    st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+            oct_open *roots = st == PN_OK ? malloc(sizeof(oct_open) * o->root_slabs) : NULL;
+            if (st == PN_OK && !roots) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+            for (uint32_t s = 0; roots && s < o->root_slabs; ++s) roots[s] = (oct_open){(int32_t)s, off[s], slab_count[s]};
+            if (roots && !oct_refine(&b, roots, o->root_slabs, points, idx, scratch, min_depth, max_depth))
+                st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
         }
         free(off);
     }

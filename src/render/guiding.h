@@ -46,9 +46,11 @@ float guide_grid_pdf(const guide_grid *g, const float u[3]);
  * slabs along u.x, each box split 8-ways while it holds more than one
  * projected sample (and always down to min_depth), up to max_depth; each
  * leaf's mass is the mean integrand of `leaf_spp` uniform samples in it
- * times its volume; sampled by mass, uniformly inside. When the leaf count
- * would exceed max_leaves the split stops early (a coarser tree) and
- * *truncated is set. */
+ * times its volume; sampled by mass, uniformly inside. The tree is refined
+ * level by level; when a level's splits would exceed max_leaves, the nodes
+ * holding the most points are split while the budget lasts and refinement
+ * stops there (a uniformly coarser tree, not one refined in some slabs
+ * only), and *truncated is set. */
 typedef struct oct_node {
     float lo[3], hi[3];
     int32_t child;           /* index of the first of 8 children, or -1 for a leaf */
