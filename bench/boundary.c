@@ -14,8 +14,11 @@
  * reference is the FD image minus the continuous and primary terms at
  * --cp-spp, and each method renders the indirect term alone.
  *
- * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--leaf-spp N] [--mix A] [--scene NAME]
- *                       [--methods LIST] [--out DIR]
+ * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]
+ *                       [--leaf-spp N] [--mix A] [--scene NAME] [--methods LIST] [--out DIR]
+ *   --seed S, --seeds N: the render seeds S .. S+N-1 (N <= 16); per seed a row, then medians and the
+ *     guiding bars' ratios (projective grid's MAE gain over the uniform grids, octree's RMSE gain over
+ *     the projective grid) per scene
  *   --leaf-spp: uniform samples per octree leaf (the integrator's octree_leaf_spp)
  *   --mix: the integrator's guiding_mix (probability of the unguided strategy)
  *   --scene NAME: only this scene (knot, icosphere or spot)
@@ -89,6 +92,19 @@ static void metrics(const float *a, const double *ref, size_t n, double *mae, do
 
 static uint64_t bench_seed = 3;
 
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* The median of v[0..n) (v is reordered). */
+static double median(double *v, uint32_t n)
+{
+    qsort(v, n, sizeof *v, cmp_double);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
 /* Whether the comma-separated `list` names `tag`. */
 static bool has_tag(const char *list, const char *tag)
 {
@@ -130,6 +146,8 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
 int main(int argc, char **argv)
 {
     float mix = 0.0f;
+    uint64_t first_seed = 3;
+    uint32_t nseeds = 1;
     uint32_t res = 160, ref_spp = 2048, sppi = 256, leaf_spp = 0, cp_spp = 256;
     const char *out = ".", *only_scene = NULL, *only_methods = NULL;
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
@@ -138,13 +156,16 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--ref-spp")) ref_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--sppi")) sppi = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--out")) out = argv[i + 1];
-        else if (!strcmp(argv[i], "--seed")) bench_seed = (uint64_t)atoll(argv[i + 1]);
+        else if (!strcmp(argv[i], "--seed")) first_seed = (uint64_t)atoll(argv[i + 1]);
+        else if (!strcmp(argv[i], "--seeds")) nseeds = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--leaf-spp")) leaf_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--cp-spp")) cp_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--scene")) only_scene = argv[i + 1];
         else if (!strcmp(argv[i], "--mix")) mix = (float)atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--methods")) only_methods = argv[i + 1];
     }
+    if (nseeds < 1) nseeds = 1;
+    if (nseeds > 16) nseeds = 16;
     pn_context *ctx = NULL;
     if (pn_context_create(0, &ctx) != PN_OK) return 1;
     const char *scenes[3] = {"knot", "icosphere", "spot"};
@@ -160,7 +181,9 @@ int main(int argc, char **argv)
     printf("bench_boundary: %ux%u, indirect term only; reference: central differences at %u spp minus the continuous "
            "and primary terms at %u spp; methods at equal time (unguided sppi %u)\n",
            res, res * 3 / 4, ref_spp, cp_spp, sppi);
-    printf("%-10s %-15s %6s %9s %9s %11s %11s\n", "scene", "method", "sppi", "time s", "build s", "MAE", "RMSE");
+    printf("%-10s %-15s %4s %6s %9s %9s %11s %11s\n", "scene", "method", "seed", "sppi", "time s", "build s", "MAE", "RMSE");
+    static char summary[32][160];
+    int summary_n = 0;
     for (int k = 0; k < nscenes; ++k) {
         if (only_scene && strcmp(only_scene, scenes[k]) != 0) continue;
         struct pn_scene *sc = make_scene(ctx, res, k == 1 ? ico : (k == 2 ? spot : NULL), k == 2 ? 0.9f : 0.55f);
@@ -208,35 +231,65 @@ int main(int argc, char **argv)
         range *= 0.5f;
         snprintf(path, sizeof path, "%s/boundary_%s_reference.png", out, scenes[k]);
         image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, reff, range, &err);
-        double t_budget = -1.0;
+        enum { MAX_SEEDS = 16 };
+        double r_mae[5][MAX_SEEDS], r_rmse[5][MAX_SEEDS], r_build[5][MAX_SEEDS];
+        for (uint32_t si = 0; si < nseeds; ++si) {
+            bench_seed = first_seed + si;
+            double t_budget = -1.0;
+            for (int mi = 0; mi < 5; ++mi) {
+                if (mi > 0 && only_methods && !has_tag(only_methods, methods[mi].tag)) continue;
+                snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
+                sc->s.integrator.guiding_proj = methods[mi].proj;
+                sc->s.integrator.grid_spc = methods[mi].spc;
+                if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;
+                if (mix > 0.0f) sc->s.integrator.guiding_mix = mix;
+                uint32_t s_i = sppi;
+                double tb = 0.0;
+                double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
+                if (mi == 0) {
+                    t_budget = tt;
+                } else {
+                    /* equal time: rescale the budget (construction included) and rerun, a few times */
+                    for (int it = 0; it < 3 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
+                        s_i = (uint32_t)fmax(1.0, floor((double)s_i * t_budget / tt));
+                        tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
+                    }
+                }
+                double mae, rmse;
+                metrics(img, ref, n, &mae, &rmse);
+                r_mae[mi][si] = mae;
+                r_rmse[mi][si] = rmse;
+                r_build[mi][si] = tb;
+                printf("%-10s %-15s %4llu %6u %9.2f %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name,
+                       (unsigned long long)bench_seed, s_i, tt, tb, mae, rmse);
+                if (si == 0) {
+                    snprintf(path, sizeof path, "%s/boundary_%s_%s.png", out, scenes[k], methods[mi].tag);
+                    image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
+                    for (size_t i = 0; i < n; ++i) img[i] -= reff[i];
+                    snprintf(path, sizeof path, "%s/boundary_%s_%s_error.png", out, scenes[k], methods[mi].tag);
+                    image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
+                }
+                fflush(stdout);
+            }
+        }
+        /* medians over the seeds, and the guiding bars' ratios */
+        double med_mae[5] = {0}, med_rmse[5] = {0};
         for (int mi = 0; mi < 5; ++mi) {
             if (mi > 0 && only_methods && !has_tag(only_methods, methods[mi].tag)) continue;
-            snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
-            sc->s.integrator.guiding_proj = methods[mi].proj;
-            sc->s.integrator.grid_spc = methods[mi].spc;
-            if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;
-            if (mix > 0.0f) sc->s.integrator.guiding_mix = mix;
-            uint32_t s_i = sppi;
-            double tb = 0.0;
-            double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
-            if (mi == 0) {
-                t_budget = tt;
-            } else {
-                /* equal time: rescale the budget (construction included) and rerun, a few times */
-                for (int it = 0; it < 3 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
-                    s_i = (uint32_t)fmax(1.0, floor((double)s_i * t_budget / tt));
-                    tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
-                }
-            }
-            double mae, rmse;
-            metrics(img, ref, n, &mae, &rmse);
-            printf("%-10s %-15s %6u %9.2f %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name, s_i, tt, tb, mae, rmse);
-            snprintf(path, sizeof path, "%s/boundary_%s_%s.png", out, scenes[k], methods[mi].tag);
-            image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
-            for (size_t i = 0; i < n; ++i) img[i] -= reff[i];
-            snprintf(path, sizeof path, "%s/boundary_%s_%s_error.png", out, scenes[k], methods[mi].tag);
-            image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
-            fflush(stdout);
+            med_mae[mi] = median(r_mae[mi], nseeds);
+            med_rmse[mi] = median(r_rmse[mi], nseeds);
+            char line[160];
+            snprintf(line, sizeof line, "%-10s %-15s %4s %6s %9s %9.2f %11.5g %11.5g", scenes[k], methods[mi].name, "med",
+                     "", "", median(r_build[mi], nseeds), med_mae[mi], med_rmse[mi]);
+            snprintf(summary[summary_n++], sizeof summary[0], "%s", line);
+        }
+        if (med_mae[1] > 0.0 && med_mae[2] > 0.0 && med_mae[3] > 0.0 && med_rmse[4] > 0.0) {
+            char line[160];
+            snprintf(line, sizeof line,
+                     "%-10s projective grid MAE gain: %.2fx over uniform grid/5, %.2fx over /64; octree RMSE gain over "
+                     "projective grid: %.2fx",
+                     scenes[k], med_mae[1] / med_mae[3], med_mae[2] / med_mae[3], med_rmse[3] / med_rmse[4]);
+            snprintf(summary[summary_n++], sizeof summary[0], "%s", line);
         }
         free(t);
         free(p0);
@@ -248,6 +301,9 @@ int main(int argc, char **argv)
         free(reff);
         pn_scene_destroy(sc);
     }
+    printf("\nmedians over %u seed(s) from %llu (build s: median construction time)\n", nseeds,
+           (unsigned long long)first_seed);
+    for (int i = 0; i < summary_n; ++i) printf("%s\n", summary[i]);
     pn_context_destroy(ctx);
     return 0;
 }
