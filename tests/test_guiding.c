@@ -186,7 +186,8 @@ static void octree_density(void **state)
     for (uint32_t l = 0; l < o.leaf_count; ++l) {
         const oct_node *n = &o.nodes[o.leaf_node[l]];
         double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
-        double e = N * (0.95 * (double)o.leaves.pmf[l] + 0.05 * vol);
+        float c[3] = {0.5f * (n->lo[0] + n->hi[0]), 0.5f * (n->lo[1] + n->hi[1]), 0.5f * (n->lo[2] + n->hi[2])};
+        double e = N * (double)guide_octree_pdf(&o, c) * vol; /* the density is constant over a leaf */
         if (e < 5.0) {
             po += hist[l];
             pe += e;

@@ -50,7 +50,8 @@ float guide_grid_pdf(const guide_grid *g, const float u[3]);
  * level by level; when a level's splits would exceed max_leaves, the nodes
  * holding the most points are split while the budget lasts and refinement
  * stops there (a uniformly coarser tree, not one refined in some slabs
- * only), and *truncated is set. */
+ * only), and *truncated is set. The coarse level (see below) is part of the
+ * density. */
 typedef struct oct_node {
     float lo[3], hi[3];
     int32_t child;           /* index of the first of 8 children, or -1 for a leaf */
@@ -66,6 +67,19 @@ typedef struct guide_octree {
     distrib1d leaves;        /* by mass */
     bool empty;
     float mix;
+    /* the coarse level: the partition of the tree at depth OCT_BLOCK_DEPTH
+     * (shallower leaves are their own blocks), each block with the summed
+     * mass of its leaves, sampled with probability `coarse` (OCT_COARSE)
+     * and uniformly inside. Leaves are fitted tightly around the projected
+     * samples, so the support next to them often lies in leaves whose few
+     * uniform samples all missed it; their block keeps a share of density
+     * there, bounding the weights of such samples far below what the
+     * unguided strategy alone would give. */
+    uint32_t *leaf_block;    /* leaf -> block */
+    uint32_t *block_node;    /* block -> node */
+    uint32_t block_count;
+    distrib1d blocks;
+    float coarse;
 } guide_octree;
 
 pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
