@@ -355,7 +355,7 @@ static bool oct_coarse_init(guide_octree *o, int depth, float coarse)
     o->coarse = 0.0f;
     if (o->empty || !(coarse > 0.0f)) return true;
     uint8_t *dep = calloc(o->node_count, 1);
-    uint32_t *blk = malloc(sizeof(uint32_t) * o->node_count);
+    uint32_t *blk = calloc(o->node_count, sizeof(uint32_t));
     o->leaf_block = malloc(sizeof(uint32_t) * o->leaf_count);
     o->block_node = malloc(sizeof(uint32_t) * o->node_count);
     float *m = NULL;
