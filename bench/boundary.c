@@ -31,16 +31,10 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_util.h"
 #include "core/image.h"
 #include "scene/mesh_io.h"
 #include "scene/pn_scene.h"
-
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
 
 /* The demo scene at a given resolution, with the knot replaced by the mesh
  * `ico` (an OBJ path, scaled by `size`) when it is given. */
@@ -92,18 +86,6 @@ static void metrics(const float *a, const double *ref, size_t n, double *mae, do
 
 static uint64_t bench_seed = 3;
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-/* The median of v[0..n) (v is reordered). */
-static double median(double *v, uint32_t n)
-{
-    qsort(v, n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 /* Whether the comma-separated `list` names `tag`. */
 static bool has_tag(const char *list, const char *tag)
@@ -131,12 +113,12 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
     o.sppi = sppi ? sppi : PN_SPP_OFF;
     o.has_seed = 1;
     o.seed = bench_seed;
-    double t0 = now();
+    double t0 = bench_now();
     if (pn_render_forward(ctx, sc, index, t, &o, img) != PN_OK) {
         fprintf(stderr, "bench_boundary: %s\n", pn_context_message(ctx));
         return -1.0;
     }
-    double dt = now() - t0;
+    double dt = bench_now() - t0;
     pn_render_stats rs;
     pn_context_render_stats(ctx, &rs);
     *build = rs.guiding_seconds;
@@ -276,11 +258,11 @@ int main(int argc, char **argv)
         double med_mae[5] = {0}, med_rmse[5] = {0};
         for (int mi = 0; mi < 5; ++mi) {
             if (mi > 0 && only_methods && !has_tag(only_methods, methods[mi].tag)) continue;
-            med_mae[mi] = median(r_mae[mi], nseeds);
-            med_rmse[mi] = median(r_rmse[mi], nseeds);
+            med_mae[mi] = bench_median(r_mae[mi], nseeds);
+            med_rmse[mi] = bench_median(r_rmse[mi], nseeds);
             char line[160];
             snprintf(line, sizeof line, "%-10s %-15s %4s %6s %9s %9.2f %11.5g %11.5g", scenes[k], methods[mi].name, "med",
-                     "", "", median(r_build[mi], nseeds), med_mae[mi], med_rmse[mi]);
+                     "", "", bench_median(r_build[mi], nseeds), med_mae[mi], med_rmse[mi]);
             snprintf(summary[summary_n++], sizeof summary[0], "%s", line);
         }
         if (med_mae[1] > 0.0 && med_mae[2] > 0.0 && med_mae[3] > 0.0 && med_rmse[4] > 0.0) {

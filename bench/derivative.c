@@ -20,6 +20,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "bench_util.h"
 #include "penumbra/penumbra.h"
 
 typedef enum job { JOB_PRIMAL, JOB_FORWARD, JOB_BACKWARD, JOB_FORWARD_FULL } job;
@@ -111,18 +112,11 @@ static double peak_mib(const char *scene, job j, uint32_t spp)
     return kb < 0 ? -1.0 : (double)kb / 1024.0;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 static double median_time(setup *s, job j, uint32_t spp, int repeat)
 {
     double t[16];
     for (int k = 0; k < repeat; ++k) t[k] = run_job(s, j, spp);
-    qsort(t, (size_t)repeat, sizeof(double), cmp_double);
-    return t[repeat / 2];
+    return bench_median(t, (size_t)repeat);
 }
 
 int main(int argc, char **argv)

@@ -13,18 +13,12 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_util.h"
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/camera.h"
 #include "render/integrator.h"
 #include "scene/pn_scene.h"
-
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
 
 typedef struct ray_set {
     vec3 *o, *d;
@@ -80,7 +74,7 @@ static double raw_rays_per_second(const struct pn_scene *sc, const ray_set *rs, 
     pthread_t th[64];
     raw_job jobs[64];
     if (threads > 64) threads = 64;
-    double t0 = now();
+    double t0 = bench_now();
     for (int i = 0; i < threads; ++i) {
         jobs[i].a = sc->accel;
         jobs[i].rs = rs;
@@ -90,24 +84,18 @@ static double raw_rays_per_second(const struct pn_scene *sc, const ray_set *rs, 
         pthread_create(&th[i], NULL, raw_worker, &jobs[i]);
     }
     for (int i = 0; i < threads; ++i) pthread_join(th[i], NULL);
-    return (double)rs->n / (now() - t0);
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
+    return (double)rs->n / (bench_now() - t0);
 }
 
 static int bench_scene(pn_context *ctx, const char *name, uint32_t spp, int repeat)
 {
     pn_scene *sc = NULL;
-    double tl = now();
+    double tl = bench_now();
     if (pn_scene_load_builtin(ctx, name, &sc) != PN_OK) {
         fprintf(stderr, "bench_primal: %s\n", pn_context_message(ctx));
         return 1;
     }
-    tl = now() - tl;
+    tl = bench_now() - tl;
     pn_scene_info info;
     pn_scene_get_info(sc, &info);
     float *rgb = malloc(sizeof(float) * 3u * info.width * info.height);
@@ -127,13 +115,9 @@ static int bench_scene(pn_context *ctx, const char *name, uint32_t spp, int repe
         raw[k] = raw_rays_per_second(sc, &rs, pn_context_threads(ctx));
         ratio[k] = rps[k] / raw[k];
     }
-    qsort(sps, (size_t)repeat, sizeof(double), cmp_double);
-    qsort(rps, (size_t)repeat, sizeof(double), cmp_double);
-    qsort(raw, (size_t)repeat, sizeof(double), cmp_double);
-    qsort(ratio, (size_t)repeat, sizeof(double), cmp_double);
-    int m = repeat / 2;
     printf("%-11s %9llu tris  load+build %5.2f s  %8.3f Msamples/s  %7.3f Mrays/s  raw Embree %7.3f Mrays/s  ratio %.3f\n",
-           name, (unsigned long long)info.triangle_count, tl, sps[m] * 1e-6, rps[m] * 1e-6, raw[m] * 1e-6, ratio[m]);
+           name, (unsigned long long)info.triangle_count, tl, bench_median(sps, (size_t)repeat) * 1e-6, bench_median(rps, (size_t)repeat) * 1e-6,
+           bench_median(raw, (size_t)repeat) * 1e-6, bench_median(ratio, (size_t)repeat));
     free(rs.o);
     free(rs.d);
     free(rgb);
