@@ -15,7 +15,8 @@
  * --cp-spp, and each method renders the indirect term alone.
  *
  * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]
- *                       [--leaf-spp N] [--mix A] [--scene NAME] [--methods LIST] [--out DIR]
+ *                       [--leaf-spp N] [--mix A] [--scene NAME] [--methods LIST]
+ *                       [--ref-check 1] [--equal-spp 1] [--out DIR]
  *   --seed S, --seeds N: the render seeds S .. S+N-1 (N <= 16); per seed a row, then medians and the
  *     guiding bars' ratios (projective grid's MAE gain over the uniform grids, octree's RMSE gain over
  *     the projective grid) per scene
@@ -23,7 +24,10 @@
  *   --mix: the integrator's guiding_mix (probability of the unguided strategy)
  *   --scene NAME: only this scene (knot, icosphere or spot)
  *   --methods LIST: only these methods, comma-separated tags (none, grid5, grid64, projgrid, octree); `none`
- *     always runs first, as it sets the time budget */
+ *     always runs first, as it sets the time budget
+ *   --ref-check 1: also render a second reference from other seeds and print the reference's own noise (the
+ *     error between the two over sqrt 2), the floor under every method's error
+ *   --equal-spp 1: every method at the same indirect spp instead of equal time (the guides' quality alone) */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -86,6 +90,8 @@ static void metrics(const float *a, const double *ref, size_t n, double *mae, do
 
 static uint64_t bench_seed = 3;
 
+static const float FD_STEP = 0.005f;
+
 
 /* Whether the comma-separated `list` names `tag`. */
 static bool has_tag(const char *list, const char *tag)
@@ -125,10 +131,34 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
     return dt;
 }
 
+/* Central differences of the primal image along `t` at the parameter
+ * value p0 (step 0.005, common random numbers: one seed for both sides):
+ * `ip` gets the image at p0 + h t, `im` at p0 - h t. Leaves the scene at p0. */
+static void fd_image(pn_context *ctx, struct pn_scene *sc, uint32_t idx, const float *p0, const float *t, uint32_t size,
+                     uint32_t spp, uint64_t seed, float *ip, float *im)
+{
+    float *p = malloc(sizeof(float) * size);
+    pn_render_options ro;
+    memset(&ro, 0, sizeof ro);
+    ro.spp = spp;
+    ro.has_seed = 1;
+    ro.seed = seed;
+    for (int sg = -1; sg <= 1; sg += 2) {
+        for (uint32_t i = 0; i < size; ++i) p[i] = p0[i] + (float)sg * FD_STEP * t[i];
+        pn_scene_param_set(sc, idx, p);
+        pn_scene_commit(ctx, sc);
+        pn_render(ctx, sc, &ro, sg < 0 ? im : ip);
+    }
+    pn_scene_param_set(sc, idx, p0);
+    pn_scene_commit(ctx, sc);
+    free(p);
+}
+
 int main(int argc, char **argv)
 {
     float mix = 0.0f;
     uint64_t first_seed = 3;
+    bool ref_check = false, equal_spp = false;
     uint32_t nseeds = 1;
     uint32_t res = 160, ref_spp = 2048, sppi = 256, leaf_spp = 0, cp_spp = 256;
     const char *out = ".", *only_scene = NULL, *only_methods = NULL;
@@ -145,6 +175,8 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--scene")) only_scene = argv[i + 1];
         else if (!strcmp(argv[i], "--mix")) mix = (float)atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--methods")) only_methods = argv[i + 1];
+        else if (!strcmp(argv[i], "--ref-check")) ref_check = atoi(argv[i + 1]) != 0;
+        else if (!strcmp(argv[i], "--equal-spp")) equal_spp = atoi(argv[i + 1]) != 0;
     }
     if (nseeds < 1) nseeds = 1;
     if (nseeds > 16) nseeds = 16;
@@ -177,34 +209,39 @@ int main(int argc, char **argv)
         if (pn_scene_param_find(sc, "knot.vertex_positions", &idx) != PN_OK) return 1;
         pn_param_info pi;
         pn_scene_param_info(sc, idx, &pi);
-        float *t = malloc(sizeof(float) * pi.size), *p0 = malloc(sizeof(float) * pi.size), *p = malloc(sizeof(float) * pi.size);
+        float *t = malloc(sizeof(float) * pi.size), *p0 = malloc(sizeof(float) * pi.size);
         for (uint32_t i = 0; i < pi.size; ++i) t[i] = i % 3 == 0 ? 1.0f : 0.0f;
         pn_scene_param_get(sc, idx, p0);
         size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
         float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float)), *img = malloc(n * sizeof(float));
         double *ref = malloc(n * sizeof(double));
-        pn_render_options ro;
-        memset(&ro, 0, sizeof ro);
-        ro.spp = ref_spp;
-        ro.has_seed = 1;
-        ro.seed = 1;
-        const float h = 0.005f;
-        for (int sg = -1; sg <= 1; sg += 2) {
-            for (uint32_t i = 0; i < pi.size; ++i) p[i] = p0[i] + (float)sg * h * t[i];
-            pn_scene_param_set(sc, idx, p);
-            pn_scene_commit(ctx, sc);
-            pn_render(ctx, sc, &ro, sg < 0 ? im : ip);
-        }
-        pn_scene_param_set(sc, idx, p0);
-        pn_scene_commit(ctx, sc);
+        fd_image(ctx, sc, idx, p0, t, pi.size, ref_spp, 1, ip, im);
         /* the indirect term's reference: FD minus the continuous and
          * primary terms (which guiding does not touch) at cp_spp */
         double tb0 = 0.0;
         if (forward_time(ctx, sc, idx, t, 0, cp_spp, img, &tb0) < 0.0) return 1;
         float *reff = malloc(n * sizeof(float));
         for (size_t i = 0; i < n; ++i) {
-            ref[i] = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h) - (double)img[i];
+            ref[i] = ((double)ip[i] - (double)im[i]) / (2.0 * (double)FD_STEP) - (double)img[i];
             reff[i] = (float)ref[i];
+        }
+        if (ref_check) {
+            /* the reference's own noise: a second one from another seed (and the continuous and primary terms
+             * from another seed too); the error between two independent references over sqrt 2 */
+            double tb1 = 0.0;
+            float *img2 = malloc(n * sizeof(float));
+            uint64_t keep = bench_seed;
+            bench_seed = keep + 1000;
+            fd_image(ctx, sc, idx, p0, t, pi.size, ref_spp, 2, ip, im);
+            if (forward_time(ctx, sc, idx, t, 0, cp_spp, img2, &tb1) < 0.0) return 1;
+            bench_seed = keep;
+            for (size_t i = 0; i < n; ++i)
+                img2[i] = (float)(((double)ip[i] - (double)im[i]) / (2.0 * (double)FD_STEP) - (double)img2[i]);
+            double mae, rmse;
+            metrics(img2, ref, n, &mae, &rmse);
+            printf("%-10s reference noise (two references, seeds 1 and 2, error over sqrt 2): MAE %.5g RMSE %.5g\n",
+                   scenes[k], mae / sqrt(2.0), rmse / sqrt(2.0));
+            free(img2);
         }
         char path[512];
         errbuf err;
@@ -228,8 +265,8 @@ int main(int argc, char **argv)
                 uint32_t s_i = sppi;
                 double tb = 0.0;
                 double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
-                if (mi == 0) {
-                    t_budget = tt;
+                if (mi == 0 || equal_spp) {
+                    if (mi == 0) t_budget = tt;
                 } else {
                     /* equal time: rescale the budget (construction included) and rerun, a few times */
                     for (int it = 0; it < 3 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
@@ -275,7 +312,6 @@ int main(int argc, char **argv)
         }
         free(t);
         free(p0);
-        free(p);
         free(ip);
         free(im);
         free(img);
