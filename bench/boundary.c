@@ -160,7 +160,7 @@ int main(int argc, char **argv)
     uint64_t first_seed = 3;
     bool ref_check = false, equal_spp = false;
     uint32_t nseeds = 1;
-    uint32_t res = 160, ref_spp = 2048, sppi = 256, leaf_spp = 0, cp_spp = 256;
+    uint32_t res = 160, ref_spp = 8192, sppi = 256, leaf_spp = 0, cp_spp = 1024;
     const char *out = ".", *only_scene = NULL, *only_methods = NULL;
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
     for (int i = 1; i + 1 < argc; i += 2) {
@@ -219,6 +219,7 @@ int main(int argc, char **argv)
         /* the indirect term's reference: FD minus the continuous and
          * primary terms (which guiding does not touch) at cp_spp */
         double tb0 = 0.0;
+        bench_seed = first_seed; /* every scene's reference the same, whichever scenes run */
         if (forward_time(ctx, sc, idx, t, 0, cp_spp, img, &tb0) < 0.0) return 1;
         float *reff = malloc(n * sizeof(float));
         for (size_t i = 0; i < n; ++i) {
@@ -269,7 +270,9 @@ int main(int argc, char **argv)
                     if (mi == 0) t_budget = tt;
                 } else {
                     /* equal time: rescale the budget (construction included) and rerun, a few times */
-                    for (int it = 0; it < 3 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
+                    for (int it = 0; it < 8 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
+                        fprintf(stderr, "  %s %s seed %llu: sppi %u took %.2f s of %.2f\n", scenes[k], methods[mi].tag,
+                                (unsigned long long)bench_seed, s_i, tt, t_budget);
                         s_i = (uint32_t)fmax(1.0, floor((double)s_i * t_budget / tt));
                         tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
                     }
