@@ -214,6 +214,7 @@ int main(int argc, char **argv)
         pn_scene_param_get(sc, idx, p0);
         size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
         float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float)), *img = malloc(n * sizeof(float));
+        float *best = malloc(n * sizeof(float));
         double *ref = malloc(n * sizeof(double));
         fd_image(ctx, sc, idx, p0, t, pi.size, ref_spp, 1, ip, im);
         /* the indirect term's reference: FD minus the continuous and
@@ -269,13 +270,28 @@ int main(int argc, char **argv)
                 if (mi == 0 || equal_spp) {
                     if (mi == 0) t_budget = tt;
                 } else {
-                    /* equal time: rescale the budget (construction included) and rerun, a few times */
+                    /* equal time: rescale the budget (construction included) and rerun, up to 8 times
+                     * (the time is neither linear in sppi nor steady on a shared machine); the run
+                     * closest to the budget is the one reported */
+                    uint32_t s_best = s_i;
+                    double tt_best = tt, tb_best = tb;
+                    memcpy(best, img, n * sizeof(float));
                     for (int it = 0; it < 8 && tt > 0.0 && fabs(tt - t_budget) > 0.05 * t_budget; ++it) {
                         fprintf(stderr, "  %s %s seed %llu: sppi %u took %.2f s of %.2f\n", scenes[k], methods[mi].tag,
                                 (unsigned long long)bench_seed, s_i, tt, t_budget);
                         s_i = (uint32_t)fmax(1.0, floor((double)s_i * t_budget / tt));
                         tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
+                        if (fabs(tt - t_budget) < fabs(tt_best - t_budget)) {
+                            s_best = s_i;
+                            tt_best = tt;
+                            tb_best = tb;
+                            memcpy(best, img, n * sizeof(float));
+                        }
                     }
+                    s_i = s_best;
+                    tt = tt_best;
+                    tb = tb_best;
+                    memcpy(img, best, n * sizeof(float));
                 }
                 double mae, rmse;
                 metrics(img, ref, n, &mae, &rmse);
@@ -318,6 +334,7 @@ int main(int argc, char **argv)
         free(ip);
         free(im);
         free(img);
+        free(best);
         free(ref);
         free(reff);
         pn_scene_destroy(sc);
