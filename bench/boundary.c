@@ -193,8 +193,8 @@ int main(int argc, char **argv)
                                {"projective grid", "grid", true, 1, "projgrid"},
                                {"proj. octree", "octree", true, 1, "octree"}};
     printf("bench_boundary: %ux%u, indirect term only; reference: central differences at %u spp minus the continuous "
-           "and primary terms at %u spp; methods at equal time (unguided sppi %u)\n",
-           res, res * 3 / 4, ref_spp, cp_spp, sppi);
+           "and primary terms at %u spp; methods at equal %s (unguided sppi %u)\n",
+           res, res * 3 / 4, ref_spp, cp_spp, equal_spp ? "spp" : "time", sppi);
     printf("%-10s %-15s %4s %6s %9s %9s %11s %11s\n", "scene", "method", "seed", "sppi", "time s", "build s", "MAE", "RMSE");
     static char summary[32][160];
     int summary_n = 0;
