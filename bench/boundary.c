@@ -267,9 +267,9 @@ int main(int argc, char **argv)
                 uint32_t s_i = sppi;
                 double tb = 0.0;
                 double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
-                if (mi == 0 || equal_spp) {
-                    if (mi == 0) t_budget = tt;
-                } else {
+                if (mi == 0) {
+                    t_budget = tt;
+                } else if (!equal_spp) {
                     /* equal time: rescale the budget (construction included) and rerun, up to 8 times
                      * (the time is neither linear in sppi nor steady on a shared machine); the run
                      * closest to the budget is the one reported */
