@@ -16,7 +16,7 @@
  *
  * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]
  *                       [--leaf-spp N] [--mix A] [--scene NAME] [--methods LIST]
- *                       [--ref-check 1] [--equal-spp 1] [--out DIR]
+ *                       [--ref-check 1] [--equal-spp 1] [--ref-cache DIR] [--out DIR]
  *   --seed S, --seeds N: the render seeds S .. S+N-1 (N <= 16); per seed a row, then medians and the
  *     guiding bars' ratios (projective grid's MAE gain over the uniform grids, octree's RMSE gain over
  *     the projective grid) per scene
@@ -27,7 +27,9 @@
  *     always runs first, as it sets the time budget
  *   --ref-check 1: also render a second reference from other seeds and print the reference's own noise (the
  *     error between the two over sqrt 2), the floor under every method's error
- *   --equal-spp 1: every method at the same indirect spp instead of equal time (the guides' quality alone) */
+ *   --equal-spp 1: every method at the same indirect spp instead of equal time (the guides' quality alone)
+ *   --ref-cache DIR: keep each scene's reference as a float EXR in DIR, named by scene, resolution, the two
+ *     reference spp and the first seed, and read it from there when it exists (a reference takes minutes) */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -161,7 +163,7 @@ int main(int argc, char **argv)
     bool ref_check = false, equal_spp = false;
     uint32_t nseeds = 1;
     uint32_t res = 160, ref_spp = 8192, sppi = 256, leaf_spp = 0, cp_spp = 1024;
-    const char *out = ".", *only_scene = NULL, *only_methods = NULL;
+    const char *out = ".", *only_scene = NULL, *only_methods = NULL, *ref_cache = NULL;
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!strcmp(argv[i], "--res")) res = (uint32_t)atoi(argv[i + 1]);
@@ -177,6 +179,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--methods")) only_methods = argv[i + 1];
         else if (!strcmp(argv[i], "--ref-check")) ref_check = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--equal-spp")) equal_spp = atoi(argv[i + 1]) != 0;
+        else if (!strcmp(argv[i], "--ref-cache")) ref_cache = argv[i + 1];
     }
     if (nseeds < 1) nseeds = 1;
     if (nseeds > 16) nseeds = 16;
@@ -216,17 +219,33 @@ int main(int argc, char **argv)
         float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float)), *img = malloc(n * sizeof(float));
         float *best = malloc(n * sizeof(float));
         double *ref = malloc(n * sizeof(double));
-        fd_image(ctx, sc, idx, p0, t, pi.size, ref_spp, 1, ip, im);
         /* the indirect term's reference: FD minus the continuous and
          * primary terms (which guiding does not touch) at cp_spp */
-        double tb0 = 0.0;
         bench_seed = first_seed; /* every scene's reference the same, whichever scenes run */
-        if (forward_time(ctx, sc, idx, t, 0, cp_spp, img, &tb0) < 0.0) return 1;
         float *reff = malloc(n * sizeof(float));
-        for (size_t i = 0; i < n; ++i) {
-            ref[i] = ((double)ip[i] - (double)im[i]) / (2.0 * (double)FD_STEP) - (double)img[i];
-            reff[i] = (float)ref[i];
+        char cache[512] = "";
+        if (ref_cache)
+            snprintf(cache, sizeof cache, "%s/boundary_ref_%s_%u_%u_%u_%llu.exr", ref_cache, scenes[k], res, ref_spp,
+                     cp_spp, (unsigned long long)first_seed);
+        image cached = {0};
+        errbuf cerr;
+        if (ref_cache && image_read(cache, true, &cached, &cerr) == PN_OK && cached.channels == 3 &&
+            (size_t)cached.width * cached.height * 3u == n) {
+            memcpy(reff, cached.data, n * sizeof(float));
+            fprintf(stderr, "bench_boundary: reference read from %s\n", cache);
+        } else {
+            fd_image(ctx, sc, idx, p0, t, pi.size, ref_spp, 1, ip, im);
+            double tb0 = 0.0;
+            if (forward_time(ctx, sc, idx, t, 0, cp_spp, img, &tb0) < 0.0) return 1;
+            for (size_t i = 0; i < n; ++i)
+                reff[i] = (float)(((double)ip[i] - (double)im[i]) / (2.0 * (double)FD_STEP) - (double)img[i]);
+            if (ref_cache) {
+                image w = {sc->s.sensor.width, sc->s.sensor.height, 3, reff};
+                if (image_write(cache, &w, &cerr) != PN_OK) fprintf(stderr, "bench_boundary: %s\n", cerr.msg);
+            }
         }
+        image_free(&cached);
+        for (size_t i = 0; i < n; ++i) ref[i] = (double)reff[i];
         if (ref_check) {
             /* the reference's own noise: a second one from another seed (and the continuous and primary terms
              * from another seed too); the error between two independent references over sqrt 2 */
