@@ -207,6 +207,95 @@ static void octree_density(void **state)
     guide_octree_free(&o);
 }
 
+/* The octree mixed with a grid (the octree's default guide): the mixture
+ * integrates to one, every sample reports q at its own point, and sampling
+ * matches the density: chi-square over the grid's 2000 cells, the expected
+ * count of a cell being N (share P_grid(cell) + (1 - share) sum over
+ * leaves of q_octree(leaf) |leaf and cell|), both densities constant over
+ * their own boxes. */
+static void mixture_density(void **state)
+{
+    (void)state;
+    enum { NP = 3000 };
+    static float pts[3 * NP];
+    rng r = rng_make(23, 0, 0, 0);
+    for (int i = 0; i < 3 * NP; ++i) pts[i] = clampf(0.4f + 0.2f * (rng_next_float(&r) - 0.5f), 0.0f, 0.999f);
+    guide_octree o;
+    guide_grid g;
+    bool truncated = false;
+    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
+    assert_int_equal(guide_grid_build(ctx_, &g, 20, 10, 10, 2, 0.0f, 7, bump, NULL), PN_OK);
+    guide_mixture m = {&o, &g, 0.3f};
+    double mean = 0.0, m2 = 0.0;
+    enum { M = 200000 };
+    for (int i = 0; i < M; ++i) {
+        float u[3] = {rng_next_float(&r), rng_next_float(&r), rng_next_float(&r)};
+        double q = (double)guide_mixture_pdf(&m, u);
+        mean += q / M;
+        m2 += q * q / M;
+    }
+    double se = sqrt((m2 - mean * mean) / M);
+    fprintf(stderr, "  mixture: integral %.4f +- %.4f\n", mean, se);
+    assert_true(fabs(mean - 1.0) < 4.0 * se + 1e-3);
+    enum { N = 400000 };
+    static uint32_t hist[2000];
+    memset(hist, 0, sizeof hist);
+    for (int i = 0; i < N; ++i) {
+        float u[3];
+        float q = guide_mixture_sample(&m, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r),
+                                       rng_next_float(&r), u);
+        assert_true(fabsf(q - guide_mixture_pdf(&m, u)) <= 1e-5f * q);
+        uint32_t a = (uint32_t)(u[0] * 20.0f), b = (uint32_t)(u[1] * 10.0f), c = (uint32_t)(u[2] * 10.0f);
+        hist[(a * 10 + b) * 10 + c]++;
+    }
+    static double e[2000];
+    for (uint32_t c = 0; c < 2000; ++c) {
+        float u[3] = {((float)(c / 100) + 0.5f) / 20.0f, ((float)((c / 10) % 10) + 0.5f) / 10.0f,
+                      ((float)(c % 10) + 0.5f) / 10.0f};
+        e[c] = N * 0.3 * (double)guide_grid_pdf(&g, u) / 2000.0;
+    }
+    for (uint32_t l = 0; l < o.leaf_count; ++l) {
+        const oct_node *n = &o.nodes[o.leaf_node[l]];
+        float ctr[3] = {0.5f * (n->lo[0] + n->hi[0]), 0.5f * (n->lo[1] + n->hi[1]), 0.5f * (n->lo[2] + n->hi[2])};
+        double ql = (double)guide_octree_pdf(&o, ctr);
+        static const double size[3] = {1.0 / 20.0, 1.0 / 10.0, 1.0 / 10.0};
+        int lo[3], hi[3];
+        for (int k = 0; k < 3; ++k) {
+            lo[k] = (int)floor((double)n->lo[k] / size[k]);
+            hi[k] = (int)ceil((double)n->hi[k] / size[k]);
+        }
+        for (int a = lo[0]; a < hi[0]; ++a)
+            for (int b = lo[1]; b < hi[1]; ++b)
+                for (int c = lo[2]; c < hi[2]; ++c) {
+                    int cell[3] = {a, b, c};
+                    double ov = 1.0;
+                    for (int k = 0; k < 3; ++k)
+                        ov *= fmax(0.0, fmin((double)n->hi[k], (cell[k] + 1) * size[k]) - fmax((double)n->lo[k], cell[k] * size[k]));
+                    e[(a * 10 + b) * 10 + c] += N * 0.7 * ql * ov;
+                }
+    }
+    double chi2 = 0.0, po = 0.0, pe = 0.0;
+    int dof = -1;
+    for (uint32_t c = 0; c < 2000; ++c) {
+        if (e[c] < 5.0) {
+            po += hist[c];
+            pe += e[c];
+            continue;
+        }
+        chi2 += (hist[c] - e[c]) * (hist[c] - e[c]) / e[c];
+        ++dof;
+    }
+    if (pe > 0.0) {
+        chi2 += (po - pe) * (po - pe) / pe;
+        ++dof;
+    }
+    double p = gamma_q(0.5 * dof, 0.5 * chi2);
+    fprintf(stderr, "  mixture chi2 %.1f dof %d p %.3f\n", chi2, dof, p);
+    assert_true(p > 1e-4);
+    guide_grid_free(&g);
+    guide_octree_free(&o);
+}
+
 /* A leaf budget too small for the points: the tree comes out uniformly
  * coarser. Points spread evenly over all slabs must refine every slab to
  * the same depth (give or take the last, partial level), and the budget
@@ -329,6 +418,7 @@ int main(void)
         cmocka_unit_test(grid_density),
         cmocka_unit_test(octree_density),
         cmocka_unit_test(octree_truncates_evenly),
+        cmocka_unit_test(mixture_density),
         cmocka_unit_test(projections_land_on_silhouettes),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

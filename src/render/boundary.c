@@ -57,9 +57,8 @@ typedef struct bpass {
     bwd_worker *workers;     /* reverse: per item */
     uint64_t *nonfinite;
     path_counters *counters;
-    const guide_grid *grid;  /* indirect guiding, or NULL (unguided lune sampling) */
     const projector *proj;   /* projective initialisation */
-    const guide_octree *oct; /* indirect guiding by the octree, or NULL */
+    guide_mixture guide;     /* indirect guiding; both pointers NULL: unguided lune sampling */
     bool walk;               /* sensor-side random walk (prb_projective, path) */
 } bpass;
 
@@ -605,7 +604,7 @@ static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b
 {
     float u[3];
     float r0 = rng_next_float(r), r1 = rng_next_float(r), r2 = rng_next_float(r);
-    if (!p->grid && !p->oct) {
+    if (!p->guide.grid && !p->guide.oct) {
         u[0] = r0;
         u[1] = r1;
         u[2] = r2;
@@ -619,7 +618,8 @@ static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b
         u[1] = r1;
         u[2] = r2;
     } else {
-        q = p->oct ? guide_octree_sample(p->oct, r0, r1, r2, u) : guide_grid_sample(p->grid, r0, r1, r2, u);
+        float rs = p->guide.grid && p->guide.oct ? rng_next_float(r) : 0.0f;
+        q = guide_mixture_sample(&p->guide, rs, r0, r1, r2, u);
         if (!(q > 0.0f)) return false;
     }
     if (!indirect_eval(p, u, lune ? BDIR_LUNE : BDIR_SPHERE, r, c, b, sv, value, fx, fy)) return false;
@@ -627,7 +627,7 @@ static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b
     if (lune) {
         float us[3];
         if (boundary_sample_invert(bs, p->s, b, BDIR_SPHERE, us))
-            q = p->oct ? guide_octree_pdf(p->oct, us) : guide_grid_pdf(p->grid, us);
+            q = guide_mixture_pdf(&p->guide, us);
     }
     float ps = boundary_sample_pdf(bs, p->s, b, BDIR_SPHERE), pl = boundary_sample_pdf(bs, p->s, b, BDIR_LUNE);
     float pm = (1.0f - a) * q * ps + a * pl;
@@ -734,13 +734,30 @@ static bool projective_seed(void *user, uint64_t k, int worker, float u[3], floa
     return true;
 }
 
+/* The guiding grid's resolution: the integrator's grid_res_*, or where
+ * unset, scaled with the budget. The paper's grid is 10000 x 100 x 100 (x:
+ * the shapes' 1-D coordinate); ours has about one cell per four indirect
+ * samples at that aspect ratio, within [100 x 4 x 4, 10000 x 100 x 100]. */
+static void grid_resolution(const bpass *p, uint32_t res[3])
+{
+    const integrator *it = &p->s->integrator;
+    for (int k = 0; k < 3; ++k) res[k] = it->grid_res[k];
+    if (res[0] && res[1] && res[2]) return;
+    double k = cbrt((double)p->ni / 4.0 / 100.0);
+    if (k < 4.0) k = 4.0;
+    if (k > 100.0) k = 100.0;
+    if (!res[0]) res[0] = (uint32_t)(100.0 * k);
+    if (!res[1]) res[1] = (uint32_t)k;
+    if (!res[2]) res[2] = (uint32_t)k;
+}
+
 /* Projected sample positions for the octree, gathered per item and
  * concatenated in item order (deterministic). */
 typedef struct point_job {
     bpass *p;
     uint64_t count;
     uint32_t items;
-    float **pts;
+    float **pts;             /* per item: x, y, z, value */
     uint64_t *n, *cap;
 } point_job;
 
@@ -748,24 +765,38 @@ static void point_item(void *user, uint32_t item, int worker)
 {
     point_job *j = (point_job *)user;
     for (uint64_t k = item; k < j->count; k += j->items) {
-        float u[3];
+        float u[4];
         /* only points where the integrand is non-zero refine the tree: in
          * glossy scenes most projected directions fall outside the lobe,
          * and leaves spent around them would starve the support */
-        if (!projective_point(j->p, k, worker, u) || !(indirect_target(j->p, u, k ^ 0x70726f6au, worker) > 0.0f)) continue;
+        if (!projective_point(j->p, k, worker, u)) continue;
+        u[3] = indirect_target(j->p, u, k ^ 0x70726f6au, worker);
+        if (!(u[3] > 0.0f)) continue;
         if (j->n[item] == j->cap[item]) {
             uint64_t cap = j->cap[item] ? 2 * j->cap[item] : 4096;
-            float *q = realloc(j->pts[item], sizeof(float) * 3u * (size_t)cap);
+            float *q = realloc(j->pts[item], sizeof(float) * 4u * (size_t)cap);
             if (!q) return;
             j->pts[item] = q;
             j->cap[item] = cap;
         }
-        memcpy(j->pts[item] + 3 * (size_t)j->n[item], u, sizeof u);
+        memcpy(j->pts[item] + 4 * (size_t)j->n[item], u, sizeof u);
         j->n[item]++;
     }
 }
 
-static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, guide_octree *oct)
+/* The stored projected samples (x, y, z, value) as seeds of a grid. */
+static bool stored_seed(void *user, uint64_t k, int worker, float u[3], float *value)
+{
+    (void)worker;
+    const float *q = (const float *)user + 4 * (size_t)k;
+    memcpy(u, q, sizeof(float) * 3u);
+    *value = q[3];
+    return true;
+}
+
+/* The octree from `seeds` projected samples; with `grid`, also the
+ * projective grid of the same samples. */
+static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, guide_octree *oct, guide_grid *grid)
 {
     point_job j;
     j.p = p;
@@ -778,14 +809,21 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
                                           : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     uint64_t total = 0;
     for (uint32_t i = 0; st == PN_OK && i < j.items; ++i) total += j.n[i];
+    float *all4 = st == PN_OK ? malloc(sizeof(float) * 4u * (size_t)(total ? total : 1u)) : NULL;
     float *all = st == PN_OK ? malloc(sizeof(float) * 3u * (size_t)(total ? total : 1u)) : NULL;
-    if (st == PN_OK && !all) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    if (st == PN_OK && (!all || !all4)) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     if (st == PN_OK) {
         uint64_t at = 0;
+        double vsum = 0.0;
         for (uint32_t i = 0; i < j.items; ++i) {
-            if (j.n[i]) memcpy(all + 3 * (size_t)at, j.pts[i], sizeof(float) * 3u * (size_t)j.n[i]);
+            if (j.n[i]) memcpy(all4 + 4 * (size_t)at, j.pts[i], sizeof(float) * 4u * (size_t)j.n[i]);
             at += j.n[i];
         }
+        for (uint64_t q = 0; q < total; ++q) vsum += (double)all4[4 * q + 3];
+        double thresh = total ? (double)p->s->integrator.octree_point_threshold * vsum / (double)total : 0.0;
+        uint64_t kept = 0;
+        for (uint64_t q = 0; q < total; ++q)
+            if ((double)all4[4 * q + 3] > thresh) memcpy(all + 3 * (size_t)kept++, all4 + 4 * q, sizeof(float) * 3u);
         /* the paper's octree: 100 root slabs along u.x, split to <= 1
          * projected sample after at least 3 levels, at most 9; leaf masses
          * from uniform samples. The leaf budget scales with the indirect
@@ -794,11 +832,18 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
          * octree_leaf_spp uniform samples estimate each leaf's mass. */
         uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(100.0 * 512.0 * 2.0, (double)p->ni / 8.0));
         bool truncated = false;
-        st = guide_octree_build(ctx, oct, all, total, 100, 3, 9, max_leaves, p->s->integrator.octree_leaf_spp, 0.0f,
+        st = guide_octree_build(ctx, oct, all, kept, 100, 3, 9, max_leaves, p->s->integrator.octree_leaf_spp, 0.0f,
                                 p->job->seed ^ 0x6f6374ull, indirect_target, p, &truncated);
         if (truncated) ctx->stats.guiding_truncated = 1;
+        if (st == PN_OK && grid) {
+            uint32_t res[3];
+            grid_resolution(p, res);
+            st = guide_grid_build_projective(ctx, grid, res[0], res[1], res[2], total, 0.0f, stored_seed, all4);
+            if (st != PN_OK) guide_octree_free(oct);
+        }
     }
     free(all);
+    free(all4);
     for (uint32_t i = 0; j.pts && i < j.items; ++i) free(j.pts[i]);
     free(j.pts);
     free(j.n);
@@ -929,8 +974,13 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
         if (st == PN_OK) {
             p.proj = &pj_oct;
             uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
-            st = build_octree(ctx, &p, seeds, &oct);
-            if (st == PN_OK) p.oct = &oct;
+            float share = it->octree_grid_share;
+            st = build_octree(ctx, &p, seeds, &oct, share > 0.0f ? &grid : NULL);
+            if (st == PN_OK) {
+                p.guide.oct = &oct;
+                if (share > 0.0f) p.guide.grid = &grid;
+                p.guide.grid_share = share;
+            }
         }
         clock_gettime(CLOCK_MONOTONIC, &ts);
         ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
@@ -948,16 +998,8 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
          * coordinate); by default scale it with the budget: about one cell
          * per four indirect samples, at that aspect ratio, within
          * [100 x 4 x 4, 10000 x 100 x 100]. */
-        uint32_t res[3] = {it->grid_res[0], it->grid_res[1], it->grid_res[2]};
-        if (!res[0] || !res[1] || !res[2]) {
-            double cells = (double)p.ni / 4.0;
-            double k = cbrt(cells / 100.0);
-            if (k < 4.0) k = 4.0;
-            if (k > 100.0) k = 100.0;
-            if (!res[0]) res[0] = (uint32_t)(100.0 * k);
-            if (!res[1]) res[1] = (uint32_t)k;
-            if (!res[2]) res[2] = (uint32_t)k;
-        }
+        uint32_t res[3];
+        grid_resolution(&p, res);
         if (it->guiding_proj) {
             st = projector_build(&pj, job->bs, s, &ctx->err);
             if (st == PN_OK) {
@@ -970,7 +1012,7 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
             st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, 0.0f,
                                   job->seed ^ 0x6772696475ull, indirect_target, &p);
         }
-        if (st == PN_OK) p.grid = &grid;
+        if (st == PN_OK) p.guide.grid = &grid;
         struct timespec ts;
         clock_gettime(CLOCK_MONOTONIC, &ts);
         ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - tg0;
@@ -1013,9 +1055,9 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     free(p.counters);
     free(p.sil);
     if (p.sil_count) distrib1d_free(&p.sil_distrib);
-    if (p.grid) guide_grid_free(&grid);
+    if (p.guide.grid) guide_grid_free(&grid);
     if (pj.meshes) projector_free(&pj);
-    if (p.oct) guide_octree_free(&oct);
+    if (p.guide.oct) guide_octree_free(&oct);
     if (pj_oct.meshes) projector_free(&pj_oct);
     return st;
 }

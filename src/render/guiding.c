@@ -339,59 +339,6 @@ static void leaf_item(void *user, uint32_t item, int worker)
     }
 }
 
-/* The octree's coarse level (see guide_octree): blocks at depth 5 (a slab
- * split 32 x 32 x 32, about the projective grid's cells at the default
- * budget), sampled with 20 % of the guided samples. Measured with
- * bench_boundary --seeds 3 (medians of the octree's RMSE, without / with):
- * knot 2.38 / 1.80, icosphere 2.34 / 0.57, Spot 2.31 / 4.29 (Spot's seeds 4
- * and 5 spike either way); on the icosphere alone, depth 4 gave 0.50 and
- * depth 5 0.36. */
-#define OCT_BLOCK_DEPTH 5
-#define OCT_COARSE 0.2f
-
-/* The octree's coarse level at `depth` (see guide_octree). */
-static bool oct_coarse_init(guide_octree *o, int depth, float coarse)
-{
-    o->coarse = 0.0f;
-    if (o->empty || !(coarse > 0.0f)) return true;
-    uint8_t *dep = calloc(o->node_count, 1);
-    uint32_t *blk = calloc(o->node_count, sizeof(uint32_t));
-    o->leaf_block = malloc(sizeof(uint32_t) * o->leaf_count);
-    o->block_node = malloc(sizeof(uint32_t) * o->node_count);
-    float *m = NULL;
-    bool ok = dep && blk && o->leaf_block && o->block_node;
-    if (ok) {
-        /* parents precede their children in the node array */
-        o->block_count = 0;
-        for (uint32_t i = 0; i < o->node_count; ++i) {
-            const oct_node *n = &o->nodes[i];
-            if (dep[i] == depth || (dep[i] < depth && n->child < 0)) {
-                blk[i] = o->block_count;
-                o->block_node[o->block_count++] = i;
-            }
-            if (n->child >= 0)
-                for (int c = 0; c < 8; ++c) {
-                    dep[n->child + c] = (uint8_t)(dep[i] + 1);
-                    blk[n->child + c] = blk[i];
-                }
-        }
-        m = calloc(o->block_count, sizeof(float));
-        ok = m != NULL;
-    }
-    if (ok) {
-        for (uint32_t l = 0; l < o->leaf_count; ++l) {
-            o->leaf_block[l] = blk[o->leaf_node[l]];
-            m[o->leaf_block[l]] += o->leaves.pmf[l];
-        }
-        ok = distrib1d_init(&o->blocks, m, o->block_count);
-    }
-    if (ok) o->coarse = clampf(coarse, 0.0f, 1.0f);
-    free(dep);
-    free(blk);
-    free(m);
-    return ok;
-}
-
 pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
                              uint32_t root_slabs, int min_depth, int max_depth, uint32_t max_leaves, uint32_t leaf_spp,
                              float mix, uint64_t seed, guide_integrand f, void *user, bool *truncated)
@@ -475,8 +422,6 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     j.user = user;
     st = parallel_run(ctx, "guiding", j.items, leaf_item, &j);
     if (st == PN_OK) o->empty = !distrib1d_init(&o->leaves, mass, o->leaf_count);
-    if (st == PN_OK && !oct_coarse_init(o, OCT_BLOCK_DEPTH, OCT_COARSE))
-        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
     free(mass);
     if (st != PN_OK) guide_octree_free(o);
     return st;
@@ -485,9 +430,6 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
 void guide_octree_free(guide_octree *o)
 {
     if (!o->empty && o->leaves.cdf) distrib1d_free(&o->leaves);
-    if (o->coarse > 0.0f) distrib1d_free(&o->blocks);
-    free(o->leaf_block);
-    free(o->block_node);
     free(o->nodes);
     free(o->leaf_node);
     memset(o, 0, sizeof *o);
@@ -513,12 +455,6 @@ float guide_octree_pdf(const guide_octree *o, const float u[3])
     const oct_node *n = oct_find(o, u);
     float vol = (n->hi[0] - n->lo[0]) * (n->hi[1] - n->lo[1]) * (n->hi[2] - n->lo[2]);
     float q = o->leaves.pmf[n->leaf] / vol;
-    if (o->coarse > 0.0f) {
-        uint32_t bk = o->leaf_block[n->leaf];
-        const oct_node *bn = &o->nodes[o->block_node[bk]];
-        float bv = (bn->hi[0] - bn->lo[0]) * (bn->hi[1] - bn->lo[1]) * (bn->hi[2] - bn->lo[2]);
-        q = (1.0f - o->coarse) * q + o->coarse * o->blocks.pmf[bk] / bv;
-    }
     return (1.0f - o->mix) * q + o->mix;
 }
 
@@ -540,16 +476,28 @@ float guide_octree_sample(const guide_octree *o, float r0, float r1, float r2, f
         u[2] = r2;
         return guide_octree_pdf(o, u);
     }
-    float rr, r = (r0 - o->mix) / (1.0f - o->mix);
-    const oct_node *n;
-    if (r < o->coarse) {
-        uint32_t bk = distrib1d_sample(&o->blocks, r / o->coarse, &rr);
-        n = &o->nodes[o->block_node[bk]];
-    } else {
-        uint32_t l = distrib1d_sample(&o->leaves, o->coarse > 0.0f ? (r - o->coarse) / (1.0f - o->coarse) : r, &rr);
-        n = &o->nodes[o->leaf_node[l]];
-    }
+    float rr;
+    uint32_t l = distrib1d_sample(&o->leaves, (r0 - o->mix) / (1.0f - o->mix), &rr);
+    const oct_node *n = &o->nodes[o->leaf_node[l]];
     float t[3] = {rr, r1, r2};
     oct_point(n, t, u);
     return guide_octree_pdf(o, u);
+}
+
+/* ---- mixture -------------------------------------------------------------- */
+
+float guide_mixture_pdf(const guide_mixture *m, const float u[3])
+{
+    if (!m->oct) return guide_grid_pdf(m->grid, u);
+    if (!m->grid) return guide_octree_pdf(m->oct, u);
+    return (1.0f - m->grid_share) * guide_octree_pdf(m->oct, u) + m->grid_share * guide_grid_pdf(m->grid, u);
+}
+
+float guide_mixture_sample(const guide_mixture *m, float rs, float r0, float r1, float r2, float u[3])
+{
+    if (!m->oct) return guide_grid_sample(m->grid, r0, r1, r2, u);
+    if (!m->grid) return guide_octree_sample(m->oct, r0, r1, r2, u);
+    if (rs < m->grid_share) guide_grid_sample(m->grid, r0, r1, r2, u);
+    else guide_octree_sample(m->oct, r0, r1, r2, u);
+    return guide_mixture_pdf(m, u);
 }

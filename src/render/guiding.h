@@ -50,8 +50,7 @@ float guide_grid_pdf(const guide_grid *g, const float u[3]);
  * level by level; when a level's splits would exceed max_leaves, the nodes
  * holding the most points are split while the budget lasts and refinement
  * stops there (a uniformly coarser tree, not one refined in some slabs
- * only), and *truncated is set. The coarse level (see below) is part of the
- * density. */
+ * only), and *truncated is set. */
 typedef struct oct_node {
     float lo[3], hi[3];
     int32_t child;           /* index of the first of 8 children, or -1 for a leaf */
@@ -67,19 +66,6 @@ typedef struct guide_octree {
     distrib1d leaves;        /* by mass */
     bool empty;
     float mix;
-    /* the coarse level: the partition of the tree at depth OCT_BLOCK_DEPTH
-     * (shallower leaves are their own blocks), each block with the summed
-     * mass of its leaves, sampled with probability `coarse` (OCT_COARSE)
-     * and uniformly inside. Leaves are fitted tightly around the projected
-     * samples, so the support next to them often lies in leaves whose few
-     * uniform samples all missed it; their block keeps a share of density
-     * there, bounding the weights of such samples far below what the
-     * unguided strategy alone would give. */
-    uint32_t *leaf_block;    /* leaf -> block */
-    uint32_t *block_node;    /* block -> node */
-    uint32_t block_count;
-    distrib1d blocks;
-    float coarse;
 } guide_octree;
 
 pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
@@ -88,5 +74,23 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
 void guide_octree_free(guide_octree *o);
 float guide_octree_sample(const guide_octree *o, float r0, float r1, float r2, float u[3]);
 float guide_octree_pdf(const guide_octree *o, const float u[3]);
+
+/* The guided density of the indirect term: the octree, the grid, or both
+ * mixed, q = (1 - grid_share) q_octree + grid_share q_grid (the octree's
+ * leaves are fitted tightly around its projected samples, and the support
+ * next to them often lies in leaves whose few uniform samples all missed
+ * it; a projective grid of the same samples keeps density there). The
+ * pointer not used is NULL; at least one is set. */
+typedef struct guide_mixture {
+    const guide_octree *oct;
+    const guide_grid *grid;
+    float grid_share;        /* in (0, 1), with both */
+} guide_mixture;
+
+/* q(u). */
+float guide_mixture_pdf(const guide_mixture *m, const float u[3]);
+/* Draws u from q with three uniform numbers; rs picks the structure (only
+ * read when both are set). Returns q(u). */
+float guide_mixture_sample(const guide_mixture *m, float rs, float r0, float r1, float r2, float u[3]);
 
 #endif

@@ -1807,6 +1807,18 @@ static pn_status parse_integrator(loader *ld, const xml_node *n)
         v = it->octree_leaf_spp;
         if ((st = get_int(ld, &ps, "octree_leaf_spp", 1, 4096, &v)) != PN_OK) goto done;
         it->octree_leaf_spp = (uint32_t)v;
+        if ((st = get_float(ld, &ps, "octree_point_threshold", &it->octree_point_threshold)) != PN_OK) goto done;
+        if (!(it->octree_point_threshold >= 0.0f && isfinite(it->octree_point_threshold))) {
+            st = failf(ld, find_prop(&ps, "octree_point_threshold")->node, PN_ERROR_SCENE,
+                       "octree_point_threshold must be a finite number >= 0");
+            goto done;
+        }
+        if ((st = get_float(ld, &ps, "octree_grid_share", &it->octree_grid_share)) != PN_OK) goto done;
+        if (!(it->octree_grid_share >= 0.0f && it->octree_grid_share < 1.0f)) {
+            st = failf(ld, find_prop(&ps, "octree_grid_share")->node, PN_ERROR_SCENE,
+                       "octree_grid_share must be in [0, 1): the octree needs a share of the samples");
+            goto done;
+        }
         const char *guiding = NULL, *seed = NULL, *pmode = NULL;
         if ((st = get_string(ld, &ps, "guiding", &guiding)) != PN_OK ||
             (st = get_string(ld, &ps, "project_seed", &seed)) != PN_OK ||

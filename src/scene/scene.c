@@ -127,6 +127,8 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     memcpy(it->proj_mode, "hybrid", 7);
     it->proj_walk_steps = 30;
     it->octree_leaf_spp = 32;
+    it->octree_point_threshold = 0.1f;
+    it->octree_grid_share = 0.3f;
 }
 
 void scene_clear(scene *s)

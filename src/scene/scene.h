@@ -166,6 +166,8 @@ typedef struct integrator {
     uint32_t grid_spc;         /* samples per grid cell of the uniform initialisation */
     float guiding_mix;         /* probability of a uniform boundary sample under guiding */
     uint32_t octree_leaf_spp;  /* uniform samples estimating each octree leaf's mass */
+    float octree_point_threshold; /* projected samples refine the octree where their value exceeds this times the mean */
+    float octree_grid_share;   /* share of the octree's guided samples drawn from a projective grid of its samples */
     char proj_mode[8];         /* "walk", "jump", "hybrid": how seeds are projected onto mesh silhouettes */
     int proj_walk_steps;       /* steps of each mesh walk (1..10000) */
 } integrator;
