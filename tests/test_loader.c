@@ -482,6 +482,16 @@ static void test_emitters_and_integrators(void **state)
     assert_int_equal(s.integrator.grid_res[1], 0);
     assert_int_equal(s.integrator.grid_spc, 4);
     assert_float_equal(s.integrator.guiding_mix, 0.2f, 0.0f);
+    assert_float_equal(s.integrator.octree_point_threshold, 0.1f, 0.0f); /* defaults */
+    assert_float_equal(s.integrator.octree_grid_share, 0.3f, 0.0f);
+    scene_clear(&s);
+
+    load_ok("<scene version=\"3.0.0\"><integrator type=\"prb_projective\">"
+            "<string name=\"guiding\" value=\"octree\"/><float name=\"octree_point_threshold\" value=\"0\"/>"
+            "<float name=\"octree_grid_share\" value=\"0.5\"/></integrator></scene>",
+            &s);
+    assert_float_equal(s.integrator.octree_point_threshold, 0.0f, 0.0f);
+    assert_float_equal(s.integrator.octree_grid_share, 0.5f, 0.0f);
     scene_clear(&s);
 }
 
@@ -491,6 +501,10 @@ static void test_emitters_and_integrators(void **state)
 static void test_error_positions(void **state)
 {
     (void)state;
+    expect_error(HEAD "<integrator type=\"prb_projective\">\n<float name=\"octree_grid_share\" value=\"1\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "octree_grid_share must be in [0, 1)");
+    expect_error(HEAD "<integrator type=\"prb_projective\">\n<float name=\"octree_point_threshold\" value=\"-1\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "octree_point_threshold must be");
     /* line 3 is where expat finds the mismatched </scene> */
     expect_error(HEAD "  <shape type=\"sphere\">\n</scene>\n", PN_ERROR_PARSE, "<string>:3:", "mismatched tag");
     expect_error(HEAD "    <bsdf type=\"foo\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:5:", "'foo'");
