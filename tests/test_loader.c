@@ -467,7 +467,7 @@ static void test_emitters_and_integrators(void **state)
     assert_int_equal(s.integrator.max_depth, 2);
     assert_int_equal(s.integrator.sppi, 0);
     assert_int_equal(s.integrator.sppc, -1); /* not set */
-    assert_string_equal(s.integrator.guiding, "grid"); /* projective grid: penumbra's default until the octree lands */
+    assert_string_equal(s.integrator.guiding, "octree"); /* the projective octree, as in Mitsuba */
     assert_true(s.integrator.guiding_proj);
     scene_clear(&s);
 

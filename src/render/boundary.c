@@ -969,7 +969,9 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
     bool octree = strcmp(it->guiding, "octree") == 0 && p.ni > 0;
     if (st == PN_OK && octree && !it->guiding_proj)
-        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED, "the octree is built from projected samples: guiding_proj must be true");
+        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
+                      "the octree is built from projected samples: guiding_proj must be true "
+                      "(the uniform grid is guiding=grid with guiding_proj=false)");
     guide_octree oct;
     memset(&oct, 0, sizeof oct);
     if (st == PN_OK && octree) {

@@ -115,9 +115,9 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     it->emitter_samples = 1;
     it->bsdf_samples = 1;
     it->sppc = it->sppp = it->sppi = -1;
-    /* Mitsuba's default is the projective octree; until penumbra has the
-     * octree, the projective grid is the default */
-    memcpy(it->guiding, "grid", 5);
+    /* the projective octree, as in Mitsuba (bench/boundary: the best guide
+     * at equal time on every benchmark scene) */
+    memcpy(it->guiding, "octree", 7);
     it->guiding_proj = true;
     it->proj_seed_spp = -1;
     it->grid_spc = 1;
