@@ -827,16 +827,19 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
         /* the paper's octree: 100 root slabs along u.x, split to <= 1
          * projected sample after at least 3 levels, at most 9; leaf masses
          * from octree_leaf_spp uniform samples. The leaf budget scales with
-         * the indirect budget (about one leaf per 8 samples, at least twice
-         * the minimum tree; beyond it the tree is refined breadth-first,
-         * busiest nodes first). Below about 800 k indirect samples the
+         * the indirect budget (one leaf per 32 samples, at least twice the
+         * minimum tree; beyond it the tree is refined breadth-first, busiest
+         * nodes first): on bench_boundary, with the point threshold, the
+         * tree stays within it and one leaf per 8 samples measured the same,
+         * while on diffuse scenes, where most points pass the threshold, the
+         * budget binds and sets the construction's cost. Below about 800 k indirect samples the
          * minimum depth drops a level per factor 8 (at most one minimum-tree
          * leaf per 16 samples), or the 51200 leaves of the 3-level tree
          * would cost a small render many times its own samples. */
         int min_depth = 3;
         while (min_depth > 0 && 100.0 * (double)(1u << (3 * min_depth)) > (double)p->ni / 16.0) --min_depth;
         double min_leaves = 100.0 * (double)(1u << (3 * min_depth));
-        uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(2.0 * min_leaves, (double)p->ni / 8.0));
+        uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(2.0 * min_leaves, (double)p->ni / 32.0));
         bool truncated = false;
         st = guide_octree_build(ctx, oct, all, kept, 100, min_depth, 9, max_leaves, p->s->integrator.octree_leaf_spp, 0.0f,
                                 p->job->seed ^ 0x6f6374ull, indirect_target, p, &truncated);
