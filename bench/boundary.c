@@ -15,13 +15,14 @@
  * --cp-spp, and each method renders the indirect term alone.
  *
  * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]
- *                       [--leaf-spp N] [--mix A] [--scene NAME] [--methods LIST]
+ *                       [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--scene NAME] [--methods LIST]
  *                       [--ref-check 1] [--equal-spp 1] [--ref-cache DIR] [--out DIR]
  *   --seed S, --seeds N: the render seeds S .. S+N-1 (N <= 16); per seed a row, then medians and the
  *     guiding bars' ratios (projective grid's MAE gain over the uniform grids, octree's RMSE gain over
  *     the projective grid) per scene
  *   --leaf-spp: uniform samples per octree leaf (the integrator's octree_leaf_spp)
  *   --mix: the integrator's guiding_mix (probability of the unguided strategy)
+ *   --grid-share, --point-threshold: the integrator's octree_grid_share and octree_point_threshold
  *   --scene NAME: only this scene (knot, icosphere or spot)
  *   --methods LIST: only these methods, comma-separated tags (none, grid5, grid64, projgrid, octree); `none`
  *     always runs first, as it sets the time budget
@@ -158,7 +159,7 @@ static void fd_image(pn_context *ctx, struct pn_scene *sc, uint32_t idx, const f
 
 int main(int argc, char **argv)
 {
-    float mix = 0.0f;
+    float mix = 0.0f, grid_share = -1.0f, point_threshold = -1.0f;
     uint64_t first_seed = 3;
     bool ref_check = false, equal_spp = false;
     uint32_t nseeds = 1;
@@ -176,6 +177,8 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--cp-spp")) cp_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--scene")) only_scene = argv[i + 1];
         else if (!strcmp(argv[i], "--mix")) mix = (float)atof(argv[i + 1]);
+        else if (!strcmp(argv[i], "--grid-share")) grid_share = (float)atof(argv[i + 1]);
+        else if (!strcmp(argv[i], "--point-threshold")) point_threshold = (float)atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--methods")) only_methods = argv[i + 1];
         else if (!strcmp(argv[i], "--ref-check")) ref_check = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--equal-spp")) equal_spp = atoi(argv[i + 1]) != 0;
@@ -283,6 +286,8 @@ int main(int argc, char **argv)
                 sc->s.integrator.grid_spc = methods[mi].spc;
                 if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;
                 if (mix > 0.0f) sc->s.integrator.guiding_mix = mix;
+                if (grid_share >= 0.0f && grid_share < 1.0f) sc->s.integrator.octree_grid_share = grid_share;
+                if (point_threshold >= 0.0f) sc->s.integrator.octree_point_threshold = point_threshold;
                 uint32_t s_i = sppi;
                 double tb = 0.0;
                 double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);
