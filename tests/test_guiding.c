@@ -77,6 +77,30 @@ static double gamma_q(double a, double x)
     return exp(-x + a * log(x) - gln) * h;
 }
 
+/* Pearson's chi-square of observed counts against expected ones (bins
+ * expected below 5 pooled into one); prints it and returns its p-value. */
+static double chi2_pvalue(const char *name, const uint32_t *obs, const double *expect, uint32_t n)
+{
+    double chi2 = 0.0, po = 0.0, pe = 0.0;
+    int dof = -1;
+    for (uint32_t c = 0; c < n; ++c) {
+        if (expect[c] < 5.0) {
+            po += obs[c];
+            pe += expect[c];
+            continue;
+        }
+        chi2 += (obs[c] - expect[c]) * (obs[c] - expect[c]) / expect[c];
+        ++dof;
+    }
+    if (pe > 0.0) {
+        chi2 += (po - pe) * (po - pe) / pe;
+        ++dof;
+    }
+    double p = gamma_q(0.5 * dof, 0.5 * chi2);
+    fprintf(stderr, "  %s chi2 %.1f dof %d p %.3f\n", name, chi2, dof, p);
+    return p;
+}
+
 static void grid_density(void **state)
 {
     (void)state;
@@ -108,26 +132,13 @@ static void grid_density(void **state)
         uint32_t i = (uint32_t)(u[0] * 20.0f), j = (uint32_t)(u[1] * 10.0f), k = (uint32_t)(u[2] * 10.0f);
         hist[(i * 10 + j) * 10 + k]++;
     }
-    double chi2 = 0.0, pool_o = 0.0, pool_e = 0.0;
-    int dof = -1;
+    static double e[2000];
     for (uint32_t c = 0; c < 2000; ++c) {
         uint32_t i = c / 100, j = (c / 10) % 10, k = c % 10;
         float u[3] = {((float)i + 0.5f) / 20.0f, ((float)j + 0.5f) / 10.0f, ((float)k + 0.5f) / 10.0f};
-        double e = (double)guide_grid_pdf(&g, u) / 2000.0 * N;
-        if (e < 5.0) {
-            pool_o += hist[c];
-            pool_e += e;
-            continue;
-        }
-        chi2 += (hist[c] - e) * (hist[c] - e) / e;
-        ++dof;
+        e[c] = (double)guide_grid_pdf(&g, u) / 2000.0 * N;
     }
-    if (pool_e > 0.0) {
-        chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
-        ++dof;
-    }
-    double p = gamma_q(0.5 * dof, 0.5 * chi2);
-    fprintf(stderr, "  grid chi2 %.1f dof %d p %.3f\n", chi2, dof, p);
+    double p = chi2_pvalue("grid", hist, e, 2000);
     assert_true(p > 1e-4);
     guide_grid_free(&g);
 }
@@ -181,27 +192,15 @@ static void octree_density(void **state)
             }
         }
     }
-    double chi2 = 0.0, po = 0.0, pe = 0.0;
-    int dof = -1;
+    double *e = malloc(sizeof(double) * o.leaf_count);
     for (uint32_t l = 0; l < o.leaf_count; ++l) {
         const oct_node *n = &o.nodes[o.leaf_node[l]];
         double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
         float c[3] = {0.5f * (n->lo[0] + n->hi[0]), 0.5f * (n->lo[1] + n->hi[1]), 0.5f * (n->lo[2] + n->hi[2])};
-        double e = N * (double)guide_octree_pdf(&o, c) * vol; /* the density is constant over a leaf */
-        if (e < 5.0) {
-            po += hist[l];
-            pe += e;
-            continue;
-        }
-        chi2 += (hist[l] - e) * (hist[l] - e) / e;
-        ++dof;
+        e[l] = N * (double)guide_octree_pdf(&o, c) * vol; /* the density is constant over a leaf */
     }
-    if (pe > 0.0) {
-        chi2 += (po - pe) * (po - pe) / pe;
-        ++dof;
-    }
-    double p = gamma_q(0.5 * dof, 0.5 * chi2);
-    fprintf(stderr, "  octree chi2 %.1f dof %d p %.3f\n", chi2, dof, p);
+    double p = chi2_pvalue("octree", hist, e, o.leaf_count);
+    free(e);
     assert_true(p > 1e-4);
     free(hist);
     guide_octree_free(&o);
@@ -274,23 +273,7 @@ static void mixture_density(void **state)
                     e[(a * 10 + b) * 10 + c] += N * 0.7 * ql * ov;
                 }
     }
-    double chi2 = 0.0, po = 0.0, pe = 0.0;
-    int dof = -1;
-    for (uint32_t c = 0; c < 2000; ++c) {
-        if (e[c] < 5.0) {
-            po += hist[c];
-            pe += e[c];
-            continue;
-        }
-        chi2 += (hist[c] - e[c]) * (hist[c] - e[c]) / e[c];
-        ++dof;
-    }
-    if (pe > 0.0) {
-        chi2 += (po - pe) * (po - pe) / pe;
-        ++dof;
-    }
-    double p = gamma_q(0.5 * dof, 0.5 * chi2);
-    fprintf(stderr, "  mixture chi2 %.1f dof %d p %.3f\n", chi2, dof, p);
+    double p = chi2_pvalue("mixture", hist, e, 2000);
     assert_true(p > 1e-4);
     guide_grid_free(&g);
     guide_octree_free(&o);
