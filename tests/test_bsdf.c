@@ -7,6 +7,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "chi2.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -75,38 +77,6 @@ static vec2 rng2(rng *r)
 
 /* ---- regularised incomplete gamma, for chi-square p-values -------------- */
 
-/* Q(a, x) = Gamma(a, x) / Gamma(a): the series of P for x < a + 1, else the
- * continued fraction for Q evaluated with the modified Lentz method
- * (Numerical Recipes 6.2). */
-static double gamma_q(double a, double x)
-{
-    if (x <= 0.0) return 1.0;
-    double lg = lgamma(a);
-    if (x < a + 1.0) {
-        double term = 1.0 / a, sum = term;
-        for (int n = 1; n < 10000; ++n) {
-            term *= x / (a + n);
-            sum += term;
-            if (fabs(term) < fabs(sum) * 1e-15) break;
-        }
-        return 1.0 - sum * exp(-x + a * log(x) - lg);
-    }
-    const double tiny = 1e-300;
-    double b = x + 1.0 - a, c = 1.0 / tiny, d = 1.0 / b, h = d;
-    for (int i = 1; i < 10000; ++i) {
-        double an = -i * (i - a);
-        b += 2.0;
-        d = an * d + b;
-        if (fabs(d) < tiny) d = tiny;
-        c = b + an / c;
-        if (fabs(c) < tiny) c = tiny;
-        d = 1.0 / d;
-        double del = d * c;
-        h *= del;
-        if (fabs(del - 1.0) < 1e-15) break;
-    }
-    return exp(-x + a * log(x) - lg) * h;
-}
 
 static void test_gamma_q(void **state)
 {

@@ -11,43 +11,13 @@
 
 #include <cmocka.h>
 
+#include "chi2.h"
 #include "emitters/emitter.h"
 #include "emitters/kinds.h"
 #include "math/rng.h"
 
 #define PI_D 3.14159265358979323846
 
-/* ---- chi-square p-value: regularized upper incomplete gamma Q(a, x) ---- */
-static double gamma_q(double a, double x)
-{
-    if (x <= 0.0) return 1.0;
-    double lg = lgamma(a);
-    if (x < a + 1.0) {
-        /* series for P(a, x) */
-        double term = 1.0 / a, sum = term;
-        for (int n = 1; n < 10000; ++n) {
-            term *= x / (a + n);
-            sum += term;
-            if (fabs(term) < fabs(sum) * 1e-15) break;
-        }
-        return 1.0 - sum * exp(-x + a * log(x) - lg);
-    }
-    /* continued fraction for Q(a, x) (modified Lentz) */
-    double b = x + 1.0 - a, c = 1e300, d = 1.0 / b, h = d;
-    for (int i = 1; i < 10000; ++i) {
-        double an = -i * (i - a);
-        b += 2.0;
-        d = an * d + b;
-        if (fabs(d) < 1e-300) d = 1e-300;
-        c = b + an / c;
-        if (fabs(c) < 1e-300) c = 1e-300;
-        d = 1.0 / d;
-        double del = d * c;
-        h *= del;
-        if (fabs(del - 1.0) < 1e-15) break;
-    }
-    return exp(-x + a * log(x) - lg) * h;
-}
 
 static void test_gamma_q_known_values(void **state)
 {
@@ -347,28 +317,10 @@ static double chi2_run(const pdf_ctx *q, pdf_fn pdf, const chi2_setup *cs, doubl
     expc[nb] = fmax(0.0, 1.0 - total) * cs->n;
     expc[nb + 1] = 0.0; /* setups put cos_lo below the emitter's extent */
 
-    /* pool bins expecting fewer than 5 samples (the chi-square approximation
-     * needs that many) */
-    double stat = 0.0, pool_o = 0.0, pool_e = 0.0;
-    int used = 0;
-    for (int i = 0; i < nb + 2; ++i) {
-        if (expc[i] < 5.0) {
-            pool_o += obs[i];
-            pool_e += expc[i];
-            continue;
-        }
-        stat += (obs[i] - expc[i]) * (obs[i] - expc[i]) / expc[i];
-        ++used;
-    }
-    if (pool_e > 0.0) {
-        stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
-        ++used;
-    } else if (pool_o > 0.0) {
-        stat = INFINITY; /* samples where the pdf says none can be */
-    }
+    int dof;
+    double stat = chi2_pooled(obs, expc, (size_t)nb + 2, &dof);
     free(obs);
     free(expc);
-    int dof = used - 1;
     double p = gamma_q(0.5 * dof, 0.5 * stat);
     print_message("  chi2 = %.1f, dof = %d, p = %.4f, pdf mismatches = %u\n", stat, dof, p, pdf_mismatch);
     return p;

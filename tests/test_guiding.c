@@ -13,6 +13,8 @@
 
 #include <cmocka.h>
 
+#include "chi2.h"
+
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/guiding.h"
@@ -46,56 +48,16 @@ static float bump(void *user, const float u[3], uint64_t key, int worker)
     return v;
 }
 
-/* Upper regularised incomplete gamma Q(a, x) by series / continued fraction. */
-static double gamma_q(double a, double x)
-{
-    if (x <= 0.0) return 1.0;
-    double gln = lgamma(a);
-    if (x < a + 1.0) {
-        double sum = 1.0 / a, del = sum, ap = a;
-        for (int n = 0; n < 1000; ++n) {
-            ap += 1.0;
-            del *= x / ap;
-            sum += del;
-            if (fabs(del) < fabs(sum) * 1e-12) break;
-        }
-        return 1.0 - sum * exp(-x + a * log(x) - gln);
-    }
-    double b = x + 1.0 - a, c = 1e300, d = 1.0 / b, h = d;
-    for (int i = 1; i < 1000; ++i) {
-        double an = -i * (i - a);
-        b += 2.0;
-        d = an * d + b;
-        if (fabs(d) < 1e-300) d = 1e-300;
-        c = b + an / c;
-        if (fabs(c) < 1e-300) c = 1e-300;
-        d = 1.0 / d;
-        double del = d * c;
-        h *= del;
-        if (fabs(del - 1.0) < 1e-12) break;
-    }
-    return exp(-x + a * log(x) - gln) * h;
-}
 
-/* Pearson's chi-square of observed counts against expected ones (bins
- * expected below 5 pooled into one); prints it and returns its p-value. */
+/* Pearson's chi-square of observed counts against expected ones (pooled,
+ * see chi2.h); prints it and returns its p-value. */
 static double chi2_pvalue(const char *name, const uint32_t *obs, const double *expect, uint32_t n)
 {
-    double chi2 = 0.0, po = 0.0, pe = 0.0;
-    int dof = -1;
-    for (uint32_t c = 0; c < n; ++c) {
-        if (expect[c] < 5.0) {
-            po += obs[c];
-            pe += expect[c];
-            continue;
-        }
-        chi2 += (obs[c] - expect[c]) * (obs[c] - expect[c]) / expect[c];
-        ++dof;
-    }
-    if (pe > 0.0) {
-        chi2 += (po - pe) * (po - pe) / pe;
-        ++dof;
-    }
+    double *o = malloc(sizeof(double) * n);
+    for (uint32_t c = 0; c < n; ++c) o[c] = obs[c];
+    int dof;
+    double chi2 = chi2_pooled(o, expect, n, &dof);
+    free(o);
     double p = gamma_q(0.5 * dof, 0.5 * chi2);
     fprintf(stderr, "  %s chi2 %.1f dof %d p %.3f\n", name, chi2, dof, p);
     return p;
