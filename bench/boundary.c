@@ -157,8 +157,29 @@ static void fd_image(pn_context *ctx, struct pn_scene *sc, uint32_t idx, const f
     free(p);
 }
 
+static const char USAGE[] =
+    "usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]\n"
+    "                      [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--scene NAME]\n"
+    "                      [--methods LIST] [--ref-check 1] [--equal-spp 1] [--ref-cache DIR] [--out DIR]\n"
+    "The indirect boundary term of the paper's test setup (icosphere, torus knot, Spot) at equal time for\n"
+    "guiding none, uniform grid (5 and 64 per cell), projective grid and projective octree, against a\n"
+    "central-difference reference: MAE, RMSE, construction time; PNG panels in --out (default .).\n"
+    "  --res W            film width (height 3/4 of it; default 160)\n"
+    "  --ref-spp N        the reference's spp (8192); --cp-spp N its continuous and primary terms' (1024)\n"
+    "  --sppi N           the unguided run's indirect spp, which sets the time budget (256)\n"
+    "  --seed S --seeds N render seeds S .. S+N-1 (3, 1; N <= 16), then medians and the bars' ratios\n"
+    "  --leaf-spp N --mix A --grid-share S --point-threshold T\n"
+    "                     the integrator's octree_leaf_spp, guiding_mix, octree_grid_share, octree_point_threshold\n"
+    "  --scene NAME       knot, icosphere or spot only\n"
+    "  --methods LIST     comma-separated: none, grid5, grid64, projgrid, octree (none always runs)\n"
+    "  --ref-check 1      also print the reference's own noise (a second reference)\n"
+    "  --equal-spp 1      every method at --sppi instead of equal time\n"
+    "  --ref-cache DIR    keep and reuse the references as EXR files in DIR\n";
+
 int main(int argc, char **argv)
 {
+    int a = bench_args(argc, argv, USAGE);
+    if (a >= 0) return a;
     float mix = 0.0f, grid_share = -1.0f, point_threshold = -1.0f;
     uint64_t first_seed = 3;
     bool ref_check = false, equal_spp = false;
@@ -183,6 +204,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--ref-check")) ref_check = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--equal-spp")) equal_spp = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--ref-cache")) ref_cache = argv[i + 1];
+        else return bench_unknown(argv[0], argv[i], USAGE);
     }
     if (nseeds < 1) nseeds = 1;
     if (nseeds > 16) nseeds = 16;

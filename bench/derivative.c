@@ -119,13 +119,22 @@ static double median_time(setup *s, job j, uint32_t spp, int repeat)
     return bench_median(t, (size_t)repeat);
 }
 
+static const char USAGE[] =
+    "usage: bench_derivative [--spp N] [--repeat R]\n"
+    "Forward and reverse continuous-term renders against the primal at equal spp (default 16), peak memory\n"
+    "at two spp, and the full forward derivative (all terms, guiding included), on the demo scene and its\n"
+    "~1M-triangle variant; medians of R runs (3).\n";
+
 int main(int argc, char **argv)
 {
+    int a = bench_args(argc, argv, USAGE);
+    if (a >= 0) return a;
     uint32_t spp = 16;
     int repeat = 3;
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!strcmp(argv[i], "--spp")) spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--repeat")) repeat = atoi(argv[i + 1]);
+        else return bench_unknown(argv[0], argv[i], USAGE);
     }
     if (repeat < 1) repeat = 1;
     if (repeat > 16) repeat = 16;

@@ -125,14 +125,23 @@ static int bench_scene(pn_context *ctx, const char *name, uint32_t spp, int repe
     return 0;
 }
 
+static const char USAGE[] =
+    "usage: bench_primal [--spp N] [--threads T] [--repeat R]\n"
+    "Path tracer throughput (samples/s, rays/s) on the demo scene and a ~1M-triangle variant against raw\n"
+    "Embree closest-hit throughput on comparable rays, same threads; medians of R runs (default 16 spp,\n"
+    "all cores, 3 runs).\n";
+
 int main(int argc, char **argv)
 {
+    int a = bench_args(argc, argv, USAGE);
+    if (a >= 0) return a;
     uint32_t spp = 16;
     int threads = 0, repeat = 3;
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!strcmp(argv[i], "--spp")) spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--threads")) threads = atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--repeat")) repeat = atoi(argv[i + 1]);
+        else return bench_unknown(argv[0], argv[i], USAGE);
     }
     if (repeat < 1) repeat = 1;
     pn_context *ctx = NULL;

@@ -124,7 +124,7 @@ static void octree_density(void **state)
     }
     guide_octree o;
     bool truncated = false;
-    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
+    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, NULL, 0, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
     assert_false(o.empty);
     double mean = 0.0, m2 = 0.0;
     enum { M = 200000 };
@@ -168,6 +168,107 @@ static void octree_density(void **state)
     guide_octree_free(&o);
 }
 
+/* The bump plus a thin sheet |u.y - 0.9| < 1e-4 of value 50, which a
+ * leaf's few uniform samples almost never hit. */
+static float bump_sheet(void *user, const float u[3], uint64_t key, int worker)
+{
+    float v = bump(user, u, key, worker);
+    if (fabsf(u[1] - 0.9f) < 1e-4f) v += 50.0f;
+    return v;
+}
+
+/* The octree's mass floor: projected samples on a thin sheet that the
+ * leaves' uniform samples miss give their leaves mass, their mean value
+ * times the volume over leaf_spp + 1 (without them those leaves have only
+ * the bump's faint tail); the density still integrates to one and matches
+ * its sampling. */
+static void octree_mass_floor(void **state)
+{
+    (void)state;
+    enum { NP = 2000, NS = 40 };
+    static float pts[3 * NP], samples[4 * (NP + NS)];
+    rng r = rng_make(23, 0, 0, 0);
+    for (int i = 0; i < NP; ++i) {
+        for (int k = 0; k < 3; ++k) {
+            float c = k == 0 ? 0.3f : (k == 1 ? 0.6f : 0.5f);
+            pts[3 * i + k] = clampf(c + 0.2f * (rng_next_float(&r) - 0.5f), 0.0f, 0.999f);
+            samples[4 * i + k] = pts[3 * i + k];
+        }
+        samples[4 * i + 3] = bump_sheet(NULL, pts + 3 * i, 0, 0);
+    }
+    float sheet[NS][3];
+    for (int i = 0; i < NS; ++i) {
+        float *sm = samples + 4 * (NP + i);
+        sm[0] = sheet[i][0] = 0.05f + 0.9f * rng_next_float(&r);
+        sm[1] = sheet[i][1] = 0.9f;
+        sm[2] = sheet[i][2] = rng_next_float(&r);
+        sm[3] = bump_sheet(NULL, sm, 0, 0);
+        assert_true(sm[3] >= 50.0f);
+    }
+    const float mix = 0.05f;
+    guide_octree plain, floored;
+    bool truncated = false;
+    assert_int_equal(guide_octree_build(ctx_, &plain, pts, NP, NULL, 0, 10, 1, 6, 20000, 16, mix, 3, bump_sheet, NULL,
+                                        &truncated),
+                     PN_OK);
+    assert_int_equal(guide_octree_build(ctx_, &floored, pts, NP, samples, NP + NS, 10, 1, 6, 20000, 16, mix, 3,
+                                        bump_sheet, NULL, &truncated),
+                     PN_OK);
+    /* on the sheet, the bump's tail alone (exp(-4.5) of its peak) without
+     * the floor; with it, the sheet's value 50 over 17 times the volume of
+     * each leaf the sheet crosses: those leaves then hold most of the mass,
+     * so the sheet's density rises several-fold on average and nowhere
+     * falls */
+    double lo = INFINITY, sum_p = 0.0, sum_f = 0.0;
+    for (int i = 0; i < NS; ++i) {
+        float qp = guide_octree_pdf(&plain, sheet[i]), qf = guide_octree_pdf(&floored, sheet[i]);
+        lo = fmin(lo, (double)qf / (double)qp);
+        sum_p += (double)qp / NS;
+        sum_f += (double)qf / NS;
+    }
+    fprintf(stderr, "  octree floor: density on the sheet %.3g without the floor, %.3g with it (least ratio %.3g)\n",
+            sum_p, sum_f, lo);
+    assert_true(lo > 1.0);
+    assert_true(sum_f > 3.0 * sum_p);
+    /* still a density, sampled as it says */
+    double mean = 0.0, m2 = 0.0;
+    enum { M = 200000 };
+    for (int i = 0; i < M; ++i) {
+        float u[3] = {rng_next_float(&r), rng_next_float(&r), rng_next_float(&r)};
+        double q = (double)guide_octree_pdf(&floored, u);
+        mean += q / M;
+        m2 += q * q / M;
+    }
+    double se = sqrt((m2 - mean * mean) / M);
+    assert_true(fabs(mean - 1.0) < 4.0 * se + 1e-3);
+    uint32_t *hist = calloc(floored.leaf_count, sizeof(uint32_t));
+    enum { N = 200000 };
+    for (int i = 0; i < N; ++i) {
+        float u[3];
+        guide_octree_sample(&floored, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), u);
+        for (uint32_t l = 0; l < floored.leaf_count; ++l) {
+            const oct_node *n = &floored.nodes[floored.leaf_node[l]];
+            if (u[0] >= n->lo[0] && u[0] < n->hi[0] && u[1] >= n->lo[1] && u[1] < n->hi[1] && u[2] >= n->lo[2] &&
+                u[2] < n->hi[2]) {
+                hist[l]++;
+                break;
+            }
+        }
+    }
+    double *e = malloc(sizeof(double) * floored.leaf_count);
+    for (uint32_t l = 0; l < floored.leaf_count; ++l) {
+        const oct_node *n = &floored.nodes[floored.leaf_node[l]];
+        double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
+        float c[3] = {0.5f * (n->lo[0] + n->hi[0]), 0.5f * (n->lo[1] + n->hi[1]), 0.5f * (n->lo[2] + n->hi[2])};
+        e[l] = N * (double)guide_octree_pdf(&floored, c) * vol;
+    }
+    assert_true(chi2_pvalue("octree floor", hist, e, floored.leaf_count) > 1e-4);
+    free(e);
+    free(hist);
+    guide_octree_free(&plain);
+    guide_octree_free(&floored);
+}
+
 /* The octree mixed with a grid (the octree's default guide): the mixture
  * integrates to one, every sample reports q at its own point, and sampling
  * matches the density: chi-square over the grid's 2000 cells, the expected
@@ -184,7 +285,7 @@ static void mixture_density(void **state)
     guide_octree o;
     guide_grid g;
     bool truncated = false;
-    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
+    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, NULL, 0, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
     assert_int_equal(guide_grid_build(ctx_, &g, 20, 10, 10, 2, 0.0f, 7, bump, NULL), PN_OK);
     guide_mixture m = {&o, &g, 0.3f};
     double mean = 0.0, m2 = 0.0;
@@ -255,7 +356,7 @@ static void octree_truncates_evenly(void **state)
     guide_octree o;
     bool truncated = false;
     const uint32_t budget = 3000;
-    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, SLABS, 1, 8, budget, 4, 0.05f, 3, bump, NULL, &truncated), PN_OK);
+    assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, NULL, 0, SLABS, 1, 8, budget, 4, 0.05f, 3, bump, NULL, &truncated), PN_OK);
     assert_true(truncated);
     assert_true(o.leaf_count <= budget);
     /* per slab, the shallowest and deepest leaf (volume ratio 8 per level) */
@@ -363,6 +464,7 @@ int main(void)
         cmocka_unit_test(grid_density),
         cmocka_unit_test(octree_density),
         cmocka_unit_test(octree_truncates_evenly),
+        cmocka_unit_test(octree_mass_floor),
         cmocka_unit_test(mixture_density),
         cmocka_unit_test(projections_land_on_silhouettes),
     };

@@ -829,7 +829,13 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
             if ((double)all4[4 * q + 3] > thresh) memcpy(all + 3 * (size_t)kept++, all4 + 4 * q, sizeof(float) * 3u);
         /* the paper's octree: 100 root slabs along u.x, split to <= 1
          * projected sample after at least 3 levels, at most 9; leaf masses
-         * from octree_leaf_spp uniform samples. The leaf budget scales with
+         * from octree_leaf_spp uniform samples, floored in the leaves that
+         * hold projected samples by their values (guide_octree_build; on
+         * bench_boundary at 64 spp, seeds 3-10, the median MAE and RMSE
+         * stay within noise while the worst seeds' spikes shrink, the RMS
+         * over seeds of the RMSE knot 30.8 -> 3.4, icosphere 0.54 -> 0.32,
+         * Spot 6.6 -> 6.6, in 4-17 % less time: the floored leaves' samples
+         * are cheaper). The leaf budget scales with
          * the indirect budget (one leaf per 32 samples, at least twice the
          * minimum tree; beyond it the tree is refined breadth-first, busiest
          * nodes first): on bench_boundary, with the point threshold, the
@@ -844,8 +850,9 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
         double min_leaves = 100.0 * (double)(1u << (3 * min_depth));
         uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(2.0 * min_leaves, (double)p->ni / 32.0));
         bool truncated = false;
-        st = guide_octree_build(ctx, oct, all, kept, 100, min_depth, 9, max_leaves, p->s->integrator.octree_leaf_spp, 0.0f,
-                                p->job->seed ^ 0x6f6374ull, indirect_target, p, &truncated);
+        st = guide_octree_build(ctx, oct, all, kept, all4, total, 100, min_depth, 9, max_leaves,
+                                p->s->integrator.octree_leaf_spp, 0.0f, p->job->seed ^ 0x6f6374ull, indirect_target, p,
+                                &truncated);
         if (truncated) ctx->stats.guiding_truncated = 1;
         if (st == PN_OK && grid) {
             uint32_t res[3];

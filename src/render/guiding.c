@@ -311,6 +311,20 @@ static bool oct_refine(oct_build *b, oct_open *cur, uint32_t cur_n, const float 
     return ok;
 }
 
+static const oct_node *oct_find(const guide_octree *o, const float u[3])
+{
+    uint32_t s = (uint32_t)(u[0] * (float)o->root_slabs);
+    if (s >= o->root_slabs) s = o->root_slabs - 1;
+    const oct_node *n = &o->nodes[s];
+    while (n->child >= 0) {
+        int c = 0;
+        for (int k = 0; k < 3; ++k)
+            if (u[k] >= 0.5f * (n->lo[k] + n->hi[k])) c |= 1 << k;
+        n = &o->nodes[n->child + c];
+    }
+    return n;
+}
+
 typedef struct leaf_job {
     guide_octree *o;
     float *mass;
@@ -339,9 +353,51 @@ static void leaf_item(void *user, uint32_t item, int worker)
     }
 }
 
+/* Raises the masses of the leaves that hold projected samples to at least
+ * their samples' mean value times the leaf's volume over spp + 1, as if one
+ * more of the leaf's spp uniform samples had been taken and had hit at that
+ * value. A leaf around a thin sliver of support often has all its uniform
+ * samples miss it (its mass then 0 or far too small, and a sample that does
+ * land there an outlier of the estimator), where the projected samples,
+ * which lie on the support, did find it. (A floor calibrated instead on the
+ * leaves where both estimates exist, the median ratio of the two, is about
+ * 6 to 20 times stronger on bench_boundary and measured worse; the ratio
+ * of their sums is set by the very leaves the floor is for.) `samples` are
+ * (u, value) records; non-positive and non-finite values are skipped. */
+static bool oct_floor_masses(const guide_octree *o, float *mass, uint32_t spp, const float *samples, uint64_t count)
+{
+    double *sum = calloc(o->leaf_count ? o->leaf_count : 1u, sizeof(double));
+    uint32_t *cnt = calloc(o->leaf_count ? o->leaf_count : 1u, sizeof(uint32_t));
+    if (!sum || !cnt) {
+        free(sum);
+        free(cnt);
+        return false;
+    }
+    for (uint64_t i = 0; i < count; ++i) {
+        const float *s = samples + 4 * (size_t)i;
+        if (!(s[3] > 0.0f) || !isfinite(s[3])) continue;
+        float u[3] = {clampf(s[0], 0.0f, 0x1.fffffep-1f), clampf(s[1], 0.0f, 0x1.fffffep-1f),
+                      clampf(s[2], 0.0f, 0x1.fffffep-1f)};
+        int32_t l = oct_find(o, u)->leaf;
+        sum[l] += (double)s[3];
+        cnt[l]++;
+    }
+    for (uint32_t l = 0; l < o->leaf_count; ++l) {
+        if (!cnt[l]) continue;
+        const oct_node *n = &o->nodes[o->leaf_node[l]];
+        double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
+        float fl = (float)(vol * sum[l] / (double)cnt[l] / (double)(spp + 1u));
+        if (fl > mass[l] && isfinite(fl)) mass[l] = fl;
+    }
+    free(sum);
+    free(cnt);
+    return true;
+}
+
 pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
-                             uint32_t root_slabs, int min_depth, int max_depth, uint32_t max_leaves, uint32_t leaf_spp,
-                             float mix, uint64_t seed, guide_integrand f, void *user, bool *truncated)
+                             const float *samples, uint64_t sample_count, uint32_t root_slabs, int min_depth,
+                             int max_depth, uint32_t max_leaves, uint32_t leaf_spp, float mix, uint64_t seed,
+                             guide_integrand f, void *user, bool *truncated)
 {
     memset(o, 0, sizeof *o);
     o->mix = clampf(mix, 0.0f, 1.0f);
@@ -421,6 +477,8 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     j.f = f;
     j.user = user;
     st = parallel_run(ctx, "guiding", j.items, leaf_item, &j);
+    if (st == PN_OK && samples && !oct_floor_masses(o, mass, j.spp, samples, sample_count))
+        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
     if (st == PN_OK) o->empty = !distrib1d_init(&o->leaves, mass, o->leaf_count);
     free(mass);
     if (st != PN_OK) guide_octree_free(o);
@@ -433,20 +491,6 @@ void guide_octree_free(guide_octree *o)
     free(o->nodes);
     free(o->leaf_node);
     memset(o, 0, sizeof *o);
-}
-
-static const oct_node *oct_find(const guide_octree *o, const float u[3])
-{
-    uint32_t s = (uint32_t)(u[0] * (float)o->root_slabs);
-    if (s >= o->root_slabs) s = o->root_slabs - 1;
-    const oct_node *n = &o->nodes[s];
-    while (n->child >= 0) {
-        int c = 0;
-        for (int k = 0; k < 3; ++k)
-            if (u[k] >= 0.5f * (n->lo[k] + n->hi[k])) c |= 1 << k;
-        n = &o->nodes[n->child + c];
-    }
-    return n;
 }
 
 float guide_octree_pdf(const guide_octree *o, const float u[3])

@@ -44,9 +44,15 @@ float guide_grid_pdf(const guide_grid *g, const float u[3]);
 
 /* An adaptive octree (Zhang, Roussel, Jakob 2023, section 5.3): root_slabs
  * slabs along u.x, each box split 8-ways while it holds more than one
- * projected sample (and always down to min_depth), up to max_depth; each
+ * of the `points` (and always down to min_depth), up to max_depth; each
  * leaf's mass is the mean integrand of `leaf_spp` uniform samples in it
- * times its volume; sampled by mass, uniformly inside. The tree is refined
+ * times its volume, raised, in a leaf that holds some of the `samples`
+ * ((u, value) records: the projected samples with their integrand; may be
+ * NULL), to at least their mean value times its volume over leaf_spp + 1
+ * (as if one more uniform sample had hit at that value: uniform samples
+ * miss thin support that projected samples found, and without the floor
+ * such a leaf's mass is 0 or far too small and a sample landing there an
+ * outlier); sampled by mass, uniformly inside. The tree is refined
  * level by level; when a level's splits would exceed max_leaves, the nodes
  * holding the most points are split while the budget lasts and refinement
  * stops there (a uniformly coarser tree, not one refined in some slabs
@@ -69,8 +75,9 @@ typedef struct guide_octree {
 } guide_octree;
 
 pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const float *points, uint64_t point_count,
-                             uint32_t root_slabs, int min_depth, int max_depth, uint32_t max_leaves, uint32_t leaf_spp,
-                             float mix, uint64_t seed, guide_integrand f, void *user, bool *truncated);
+                             const float *samples, uint64_t sample_count, uint32_t root_slabs, int min_depth,
+                             int max_depth, uint32_t max_leaves, uint32_t leaf_spp, float mix, uint64_t seed,
+                             guide_integrand f, void *user, bool *truncated);
 void guide_octree_free(guide_octree *o);
 float guide_octree_sample(const guide_octree *o, float r0, float r1, float r2, float u[3]);
 float guide_octree_pdf(const guide_octree *o, const float u[3]);
