@@ -1,6 +1,7 @@
-/* Guiding and projection: a guiding grid's density integrates to one and
- * matches its sampling (chi-square), the uniform mixture keeps every cell
- * reachable, and projections from random seeds land on silhouettes as seen
+/* Guiding and projection: a guiding grid's, an octree's and their
+ * mixture's densities integrate to one and match their sampling
+ * (chi-square), the octree's mass floor raises leaves around support its
+ * uniform samples missed, the uniform mixture keeps every cell reachable, and projections from random seeds land on silhouettes as seen
  * from the seed's origin (n_b . d = 0, edge validity) on spheres and meshes
  * of varied smoothness. */
 #include <math.h>
@@ -105,10 +106,56 @@ static void grid_density(void **state)
     guide_grid_free(&g);
 }
 
-/* The octree: built around clustered points, its density integrates to one
- * (a Monte Carlo mean of q over uniform u, within 4 standard errors) and
- * its sampling matches it (chi-square over leaves, expected counts
- * (1 - mix) P_leaf + mix V_leaf). */
+/* Checks an octree's density: it integrates to one (a Monte Carlo mean of
+ * q over uniform u, within 4 standard errors), is at least its uniform
+ * mixture `mix` everywhere, every sample reports q at its own point, and
+ * sampling matches it (chi-square over leaves, the expected count of a
+ * leaf N q(leaf) V_leaf: the density is constant over a leaf). */
+static void check_octree(const char *name, const guide_octree *o, float mix, rng *r)
+{
+    double mean = 0.0, m2 = 0.0;
+    enum { M = 200000 };
+    for (int i = 0; i < M; ++i) {
+        float u[3] = {rng_next_float(r), rng_next_float(r), rng_next_float(r)};
+        double q = (double)guide_octree_pdf(o, u);
+        assert_true(q >= (double)mix * 0.999);
+        mean += q / M;
+        m2 += q * q / M;
+    }
+    double se = sqrt((m2 - mean * mean) / M);
+    fprintf(stderr, "  %s: %u leaves, integral %.4f +- %.4f\n", name, o->leaf_count, mean, se);
+    assert_true(fabs(mean - 1.0) < 4.0 * se + 1e-3);
+    uint32_t *hist = calloc(o->leaf_count, sizeof(uint32_t));
+    enum { N = 400000 };
+    for (int i = 0; i < N; ++i) {
+        float u[3];
+        float q = guide_octree_sample(o, rng_next_float(r), rng_next_float(r), rng_next_float(r), u);
+        assert_true(fabsf(q - guide_octree_pdf(o, u)) <= 1e-5f * q);
+        /* find the leaf by its bounds */
+        for (uint32_t l = 0; l < o->leaf_count; ++l) {
+            const oct_node *n = &o->nodes[o->leaf_node[l]];
+            if (u[0] >= n->lo[0] && u[0] < n->hi[0] && u[1] >= n->lo[1] && u[1] < n->hi[1] && u[2] >= n->lo[2] &&
+                u[2] < n->hi[2]) {
+                hist[l]++;
+                break;
+            }
+        }
+    }
+    double *e = malloc(sizeof(double) * o->leaf_count);
+    for (uint32_t l = 0; l < o->leaf_count; ++l) {
+        const oct_node *n = &o->nodes[o->leaf_node[l]];
+        double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
+        float c[3] = {0.5f * (n->lo[0] + n->hi[0]), 0.5f * (n->lo[1] + n->hi[1]), 0.5f * (n->lo[2] + n->hi[2])};
+        e[l] = N * (double)guide_octree_pdf(o, c) * vol;
+    }
+    double p = chi2_pvalue(name, hist, e, o->leaf_count);
+    free(e);
+    free(hist);
+    assert_true(p > 1e-4);
+}
+
+/* The octree built around clustered points (half near the bump, half
+ * uniform): a density that its sampling matches (check_octree). */
 static void octree_density(void **state)
 {
     (void)state;
@@ -126,45 +173,7 @@ static void octree_density(void **state)
     bool truncated = false;
     assert_int_equal(guide_octree_build(ctx_, &o, pts, NP, NULL, 0, 10, 1, 6, 20000, 16, 0.05f, 3, bump, NULL, &truncated), PN_OK);
     assert_false(o.empty);
-    double mean = 0.0, m2 = 0.0;
-    enum { M = 200000 };
-    for (int i = 0; i < M; ++i) {
-        float u[3] = {rng_next_float(&r), rng_next_float(&r), rng_next_float(&r)};
-        double q = (double)guide_octree_pdf(&o, u);
-        assert_true(q >= 0.05 * 0.999);
-        mean += q / M;
-        m2 += q * q / M;
-    }
-    double se = sqrt((m2 - mean * mean) / M);
-    fprintf(stderr, "  octree: %u leaves, integral %.4f +- %.4f\n", o.leaf_count, mean, se);
-    assert_true(fabs(mean - 1.0) < 4.0 * se + 1e-3);
-    uint32_t *hist = calloc(o.leaf_count, sizeof(uint32_t));
-    enum { N = 400000 };
-    for (int i = 0; i < N; ++i) {
-        float u[3];
-        float q = guide_octree_sample(&o, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), u);
-        assert_true(fabsf(q - guide_octree_pdf(&o, u)) <= 1e-5f * q);
-        /* find the leaf by its bounds */
-        for (uint32_t l = 0; l < o.leaf_count; ++l) {
-            const oct_node *n = &o.nodes[o.leaf_node[l]];
-            if (u[0] >= n->lo[0] && u[0] < n->hi[0] && u[1] >= n->lo[1] && u[1] < n->hi[1] && u[2] >= n->lo[2] &&
-                u[2] < n->hi[2]) {
-                hist[l]++;
-                break;
-            }
-        }
-    }
-    double *e = malloc(sizeof(double) * o.leaf_count);
-    for (uint32_t l = 0; l < o.leaf_count; ++l) {
-        const oct_node *n = &o.nodes[o.leaf_node[l]];
-        double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
-        float c[3] = {0.5f * (n->lo[0] + n->hi[0]), 0.5f * (n->lo[1] + n->hi[1]), 0.5f * (n->lo[2] + n->hi[2])};
-        e[l] = N * (double)guide_octree_pdf(&o, c) * vol; /* the density is constant over a leaf */
-    }
-    double p = chi2_pvalue("octree", hist, e, o.leaf_count);
-    free(e);
-    assert_true(p > 1e-4);
-    free(hist);
+    check_octree("octree", &o, 0.05f, &r);
     guide_octree_free(&o);
 }
 
@@ -231,40 +240,7 @@ static void octree_mass_floor(void **state)
     assert_true(lo > 1.0);
     assert_true(sum_f > 3.0 * sum_p);
     /* still a density, sampled as it says */
-    double mean = 0.0, m2 = 0.0;
-    enum { M = 200000 };
-    for (int i = 0; i < M; ++i) {
-        float u[3] = {rng_next_float(&r), rng_next_float(&r), rng_next_float(&r)};
-        double q = (double)guide_octree_pdf(&floored, u);
-        mean += q / M;
-        m2 += q * q / M;
-    }
-    double se = sqrt((m2 - mean * mean) / M);
-    assert_true(fabs(mean - 1.0) < 4.0 * se + 1e-3);
-    uint32_t *hist = calloc(floored.leaf_count, sizeof(uint32_t));
-    enum { N = 200000 };
-    for (int i = 0; i < N; ++i) {
-        float u[3];
-        guide_octree_sample(&floored, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), u);
-        for (uint32_t l = 0; l < floored.leaf_count; ++l) {
-            const oct_node *n = &floored.nodes[floored.leaf_node[l]];
-            if (u[0] >= n->lo[0] && u[0] < n->hi[0] && u[1] >= n->lo[1] && u[1] < n->hi[1] && u[2] >= n->lo[2] &&
-                u[2] < n->hi[2]) {
-                hist[l]++;
-                break;
-            }
-        }
-    }
-    double *e = malloc(sizeof(double) * floored.leaf_count);
-    for (uint32_t l = 0; l < floored.leaf_count; ++l) {
-        const oct_node *n = &floored.nodes[floored.leaf_node[l]];
-        double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
-        float c[3] = {0.5f * (n->lo[0] + n->hi[0]), 0.5f * (n->lo[1] + n->hi[1]), 0.5f * (n->lo[2] + n->hi[2])};
-        e[l] = N * (double)guide_octree_pdf(&floored, c) * vol;
-    }
-    assert_true(chi2_pvalue("octree floor", hist, e, floored.leaf_count) > 1e-4);
-    free(e);
-    free(hist);
+    check_octree("octree floor", &floored, mix, &r);
     guide_octree_free(&plain);
     guide_octree_free(&floored);
 }
