@@ -1,9 +1,10 @@
 /* Guiding and projection: a guiding grid's, an octree's and their
  * mixture's densities integrate to one and match their sampling
  * (chi-square), the octree's mass floor raises leaves around support its
- * uniform samples missed, the uniform mixture keeps every cell reachable, and projections from random seeds land on silhouettes as seen
- * from the seed's origin (n_b . d = 0, edge validity) on spheres and meshes
- * of varied smoothness. */
+ * uniform samples missed, the uniform mixture keeps every cell reachable,
+ * and projections from random seeds land on silhouettes as seen from the
+ * seed's origin (n_b . d = 0, edge validity) on spheres and meshes of
+ * varied smoothness. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
