@@ -14,23 +14,7 @@
  * reference is the FD image minus the continuous and primary terms at
  * --cp-spp, and each method renders the indirect term alone.
  *
- * usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]
- *                       [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--scene NAME] [--methods LIST]
- *                       [--ref-check 1] [--equal-spp 1] [--ref-cache DIR] [--out DIR]
- *   --seed S, --seeds N: the render seeds S .. S+N-1 (N <= 16); per seed a row, then medians and the
- *     guiding bars' ratios (projective grid's MAE gain over the uniform grids, octree's RMSE gain over
- *     the projective grid) per scene
- *   --leaf-spp: uniform samples per octree leaf (the integrator's octree_leaf_spp)
- *   --mix: the integrator's guiding_mix (probability of the unguided strategy)
- *   --grid-share, --point-threshold: the integrator's octree_grid_share and octree_point_threshold
- *   --scene NAME: only this scene (knot, icosphere or spot)
- *   --methods LIST: only these methods, comma-separated tags (none, grid5, grid64, projgrid, octree); `none`
- *     always runs first, as it sets the time budget
- *   --ref-check 1: also render a second reference from other seeds and print the reference's own noise (the
- *     error between the two over sqrt 2), the floor under every method's error
- *   --equal-spp 1: every method at the same indirect spp instead of equal time (the guides' quality alone)
- *   --ref-cache DIR: keep each scene's reference as a float EXR in DIR, named by scene, resolution, the two
- *     reference spp and the first seed, and read it from there when it exists (a reference takes minutes) */
+ * Options: USAGE below (`bench_boundary --help`). */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -167,14 +151,19 @@ static const char USAGE[] =
     "  --res W            film width (height 3/4 of it; default 160)\n"
     "  --ref-spp N        the reference's spp (8192); --cp-spp N its continuous and primary terms' (1024)\n"
     "  --sppi N           the unguided run's indirect spp, which sets the time budget (256)\n"
-    "  --seed S --seeds N render seeds S .. S+N-1 (3, 1; N <= 16), then medians and the bars' ratios\n"
+    "  --seed S --seeds N render seeds S .. S+N-1 (3, 1; N <= 16): a row per seed, then medians and the\n"
+    "                     bars' ratios (projective grid's MAE gain over the uniform grids, octree's RMSE gain\n"
+    "                     over the projective grid)\n"
     "  --leaf-spp N --mix A --grid-share S --point-threshold T\n"
     "                     the integrator's octree_leaf_spp, guiding_mix, octree_grid_share, octree_point_threshold\n"
     "  --scene NAME       knot, icosphere or spot only\n"
     "  --methods LIST     comma-separated: none, grid5, grid64, projgrid, octree (none always runs)\n"
-    "  --ref-check 1      also print the reference's own noise (a second reference)\n"
+    "  --ref-check 1      also print the reference's own noise: the error between it and a second one from\n"
+    "                     other seeds, over sqrt 2 (the floor under every method's error)\n"
     "  --equal-spp 1      every method at --sppi instead of equal time\n"
-    "  --ref-cache DIR    keep and reuse the references as EXR files in DIR\n";
+    "  --ref-cache DIR    keep each scene's reference as a float EXR in DIR, named by scene, resolution, the two\n"
+    "                     reference spp and the first seed, and read it from there when it exists (minutes each)\n"
+    "  --out DIR          where the PNG panels go (.)\n";
 
 int main(int argc, char **argv)
 {

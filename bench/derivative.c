@@ -9,7 +9,7 @@
  * times the full forward derivative (continuous, primary and indirect terms
  * at the same spp each, projective guiding construction included).
  *
- * usage: bench_derivative [--spp N] [--repeat R] */
+ * Options: `bench_derivative --help`. */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <stdlib.h>

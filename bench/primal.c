@@ -5,7 +5,7 @@
  * bulk of a path tracer's rays). Prints the ratio integrator/raw; the
  * project's bar is >= 0.5.
  *
- * usage: bench_primal [--spp N] [--threads T] [--repeat R] */
+ * Options: `bench_primal --help`. */
 #define _POSIX_C_SOURCE 200809L
 #include <pthread.h>
 #include <stdio.h>

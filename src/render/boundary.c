@@ -829,22 +829,18 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
             if ((double)all4[4 * q + 3] > thresh) memcpy(all + 3 * (size_t)kept++, all4 + 4 * q, sizeof(float) * 3u);
         /* the paper's octree: 100 root slabs along u.x, split to <= 1
          * projected sample after at least 3 levels, at most 9; leaf masses
-         * from octree_leaf_spp uniform samples, floored in the leaves that
-         * hold projected samples by their values (guide_octree_build; on
-         * bench_boundary at 64 spp, seeds 3-10, the median MAE and RMSE
-         * stay within noise while the worst seeds' spikes shrink, the RMS
-         * over seeds of the RMSE knot 30.8 -> 3.4, icosphere 0.54 -> 0.32,
-         * Spot 6.6 -> 6.6, in 4-17 % less time: the floored leaves' samples
-         * are cheaper). The leaf budget scales with
-         * the indirect budget (one leaf per 32 samples, at least twice the
-         * minimum tree; beyond it the tree is refined breadth-first, busiest
-         * nodes first): on bench_boundary, with the point threshold, the
-         * tree stays within it and one leaf per 8 samples measured the same,
-         * while on diffuse scenes, where most points pass the threshold, the
-         * budget binds and sets the construction's cost. Below about 800 k indirect samples the
-         * minimum depth drops a level per factor 8 (at most one minimum-tree
-         * leaf per 16 samples), or the 51200 leaves of the 3-level tree
-         * would cost a small render many times its own samples. */
+         * from octree_leaf_spp uniform samples, floored by the projected
+         * samples' values in the leaves that hold some (guide_octree_build;
+         * README, bench/boundary). The leaf budget scales with the indirect
+         * budget: one leaf per 32 samples, at least twice the minimum tree;
+         * beyond it the tree is refined breadth-first, busiest nodes first.
+         * With the point threshold the benchmark's trees stay within it (one
+         * leaf per 8 samples measured the same); on diffuse scenes, where
+         * most points pass the threshold, it binds and sets the
+         * construction's cost. Below about 800 k indirect samples the minimum
+         * depth drops a level per factor 8 (at most one minimum-tree leaf per
+         * 16 samples), or the 51200 leaves of the 3-level tree would cost a
+         * small render many times its own samples. */
         int min_depth = 3;
         while (min_depth > 0 && 100.0 * (double)(1u << (3 * min_depth)) > (double)p->ni / 16.0) --min_depth;
         double min_leaves = 100.0 * (double)(1u << (3 * min_depth));
