@@ -453,6 +453,33 @@ static void guided_and_unguided_agree(void **state)
     check_means_agree(paper, "ball.vertex_positions", 32, 24, 2048, 6u);
 }
 
+/* Guiding never changes the expectation, even for a small shadowed feature
+ * that the construction nearly misses: a speck (an icosphere of radius
+ * 0.03) moving between the light and the plane beside a static sphere whose
+ * larger shadow holds almost all of the guide's mass, with one projection
+ * seed per pixel (about 1 in 300 of them lands on the speck). Its shadow is
+ * sampled mostly through the guides' uniform share (guiding_mix), and the
+ * guided means must still agree with the unguided one (measured: left half
+ * unguided 2.34 +- 0.11, uniform grid 1.46 +- 0.46, projective grid 1.62 +-
+ * 0.53, octree 1.82 +- 0.47; with guiding_mix 1e-4 instead of 0.05 the
+ * projective grid misses the speck, 0.05 +- 0.05, the octree gives 1.51 +-
+ * 0.23, and the check fails). */
+static void small_feature_nearly_missed(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><default name='guiding' value='none'/><default name='proj' value='false'/>"
+        "<integrator type='prb_projective'><integer name='max_depth' value='2'/>"
+        "<string name='guiding' value='$guiding'/><boolean name='guiding_proj' value='$proj'/>"
+        "<integer name='proj_seed_spp' value='1'/></integrator>" CAMERA("30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='sphere'><point name='center' x='0.3' y='0.35' z='1.2'/><float name='radius' value='0.2'/>"
+        "<bsdf type='diffuse'/></shape>"
+        "<shape type='obj' id='speck'><string name='filename' value='boundary/icosphere.obj'/>"
+        "<transform name='to_world'><scale value='0.03'/><translate x='0.24' y='-0.36' z='1.2'/></transform>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    check_means_agree(xml, "speck.vertex_positions", 32, 32, 2048, 7u);
+}
+
 /* Degenerate configurations give zero-weight samples, never NaN: a cube
  * seen exactly edge-on (faces parallel to the view rays, the camera looking
  * straight along an edge), with every term on. */
@@ -533,6 +560,7 @@ int main(void)
         cmocka_unit_test(boundary_after_two_bounces),
         cmocka_unit_test(spot_under_envmap),
         cmocka_unit_test(guided_and_unguided_agree),
+        cmocka_unit_test(small_feature_nearly_missed),
         cmocka_unit_test(degenerate_views),
     };
     /* PN_TEST_FILTER=<name pattern> runs a subset while debugging */

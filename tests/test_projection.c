@@ -3,7 +3,9 @@
  * must be a valid boundary sample on a silhouette edge as seen from the
  * seed's origin; the success rates per mode are measured on meshes of
  * varied smoothness and compared; one Jump step moves a seed toward the
- * smooth silhouette; the integrator properties that pick the mode parse. */
+ * smooth silhouette; the integrator properties that pick the mode parse;
+ * near-specular seeds are projected from the mirror image of their previous
+ * vertex. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -361,6 +363,52 @@ static void jump_moves_toward_silhouette(void **state)
     pn_scene_destroy(sc);
 }
 
+/* The mirror viewpoint of a near-specular seed (proj_mirror_viewpoint):
+ * for random tangent planes, previous vertices and segments within
+ * PROJ_MIRROR_ANGLE of the mirror direction, the viewpoint is the previous
+ * vertex's image (as far from the plane, on the other side), and the line
+ * from it to any point along the segment crosses the plane where the
+ * reflection law holds; a segment further from the mirror direction, or
+ * transmitted, keeps its own origin. */
+static void mirror_viewpoint(void **state)
+{
+    (void)state;
+    rng r = rng_make(7, 0, 0, 0);
+    for (int k = 0; k < 1000; ++k) {
+        vec3 n = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        vec3 xa = v3(rng_next_float(&r), rng_next_float(&r), rng_next_float(&r));
+        vec3 wi = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        if (fabsf(v3_dot(wi, n)) < 0.05f) continue;
+        vec3 prev = v3_fma(xa, wi, 0.5f + 2.0f * rng_next_float(&r));
+        vec3 m = v3_reflect(wi, n);
+        frame f = frame_from_normal(m);
+        float a = PROJ_MIRROR_ANGLE * rng_next_float(&r) * 0.99f, phi = 6.2831853f * rng_next_float(&r);
+        vec3 w = frame_to_world(f, v3(sinf(a) * cosf(phi), sinf(a) * sinf(phi), cosf(a)));
+        vec3 view;
+        assert_true(proj_mirror_viewpoint(prev, xa, n, wi, w, &view));
+        assert_float_equal(v3_dot(v3_sub(view, xa), n), -v3_dot(v3_sub(prev, xa), n), 1e-5f);
+        vec3 along = v3_sub(v3_sub(view, xa), v3_scale(n, v3_dot(v3_sub(view, xa), n)));
+        vec3 along_prev = v3_sub(v3_sub(prev, xa), v3_scale(n, v3_dot(v3_sub(prev, xa), n)));
+        assert_true(v3_length(v3_sub(along, along_prev)) < 1e-5f);
+        /* the reflection law where the line from the image to xb crosses the plane */
+        vec3 xb = v3_fma(xa, w, 0.3f + rng_next_float(&r));
+        vec3 dv = v3_normalize(v3_sub(xb, view));
+        float t = v3_dot(v3_sub(xa, view), n) / v3_dot(dv, n);
+        vec3 y = v3_fma(view, dv, t);
+        vec3 to_prev = v3_normalize(v3_sub(prev, y)), to_xb = v3_normalize(v3_sub(xb, y));
+        assert_true(v3_length(v3_sub(v3_reflect(to_prev, n), to_xb)) < 1e-4f);
+        /* the same with the normal flipped */
+        vec3 view2;
+        assert_true(proj_mirror_viewpoint(prev, xa, v3_neg(n), wi, w, &view2));
+        assert_true(v3_length(v3_sub(view, view2)) < 1e-5f);
+        /* off the mirror direction, and through the surface: no change */
+        float b = PROJ_MIRROR_ANGLE * 1.5f;
+        vec3 off = frame_to_world(f, v3(sinf(b) * cosf(phi), sinf(b) * sinf(phi), cosf(b)));
+        assert_false(proj_mirror_viewpoint(prev, xa, n, wi, off, &view2));
+        assert_false(proj_mirror_viewpoint(prev, xa, n, wi, v3_neg(wi), &view2));
+    }
+}
+
 /* proj_mode and proj_walk_steps reach the projector; bad values are scene
  * errors that name the value. */
 static void integrator_properties(void **state)
@@ -414,6 +462,7 @@ int main(void)
         cmocka_unit_test(modes_land_on_silhouettes),
         cmocka_unit_test(jump_moves_toward_silhouette),
         cmocka_unit_test(integrator_properties),
+        cmocka_unit_test(mirror_viewpoint),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -661,7 +661,9 @@ typedef struct seed_cand {
  * the ray toward an emitter sample (kept even when occluded: occluded
  * shadow rays point at occluders) and the BSDF-sampled ray are candidate
  * segments; one is kept by reservoir sampling, projected onto a nearby
- * silhouette, and the integrand evaluated there. */
+ * silhouette (as seen from x_a, or for a BSDF ray close to the mirror
+ * direction, from the previous vertex's mirror image:
+ * proj_mirror_viewpoint), and the integrand evaluated there. */
 static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
 {
     const scene *s = p->s;
@@ -677,6 +679,7 @@ static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
     bool use_nee = strcmp(mode, "bsdf") != 0, use_bsdf = strcmp(mode, "emitter") != 0;
     seed_cand chosen;
     int n = 0;
+    vec3 prev = o; /* the path's previous vertex */
     for (int depth = 0; depth + 1 < max_depth; ++depth) {
         surface_hit h;
         if (!trace_ray(v, o, d, tmin, tmax, &h, c)) break;
@@ -714,8 +717,18 @@ static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
             seed_cand cand;
             cand.xa = h.p;
             cand.w = wo;
-            if (trace_ray(v, o, wo, 0.0f, INFINITY, &cand.h, c) && rng_next_float(&r) * (float)(++n) < 1.0f) chosen = cand;
+            if (trace_ray(v, o, wo, 0.0f, INFINITY, &cand.h, c) && rng_next_float(&r) * (float)(++n) < 1.0f) {
+                /* seen in a near-mirror: from the previous vertex's image */
+                vec3 img;
+                if (proj_mirror_viewpoint(prev, h.p, h.ns, v3_neg(d), wo, &img) &&
+                    v3_length(v3_sub(cand.h.p, img)) > 0.0f) {
+                    cand.xa = img;
+                    cand.w = v3_normalize(v3_sub(cand.h.p, img));
+                }
+                chosen = cand;
+            }
         }
+        prev = h.p;
         d = wo;
         tmin = 0.0f;
         tmax = INFINITY;

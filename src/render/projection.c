@@ -377,3 +377,10 @@ bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng
     }
     return false;
 }
+
+bool proj_mirror_viewpoint(vec3 prev, vec3 xa, vec3 n, vec3 wi, vec3 w, vec3 *view)
+{
+    if (!(v3_dot(v3_reflect(wi, n), w) >= cosf(PROJ_MIRROR_ANGLE))) return false;
+    *view = v3_sub(prev, v3_scale(n, 2.0f * v3_dot(v3_sub(prev, xa), n)));
+    return true;
+}

@@ -49,6 +49,26 @@ void projector_free(projector *p);
  * coordinates. */
 bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng *r, bsample *out, float u[3]);
 
+/* Segments leaving a receiver within this angle (radians) of the mirror
+ * direction are projected from the mirror image of the previous vertex
+ * (proj_viewpoint). bench_boundary at 64 spp, seeds 3-6: 0.03, 0.1 and 0.3
+ * within noise of each other on its three scenes. */
+#define PROJ_MIRROR_ANGLE 0.1f
+
+/* Where a BSDF-sampled seed segment x_a -> w (w leaving x_a, whose
+ * shading normal is n; wi the unit direction from x_a toward the path's
+ * previous vertex prev) is better projected from: when w is within
+ * PROJ_MIRROR_ANGLE of wi's mirror direction, writes prev's image in x_a's
+ * tangent plane to *view and returns true; otherwise the viewpoint stays
+ * x_a (false). Projected from x_a, a segment seen in a near-specular
+ * receiver turns out of the receiver's lobe (behind a near-mirror the
+ * integrand vanishes a few thousandths of a radian away from the mirror
+ * direction) and its integrand value is zero; projected from the image, it
+ * meets the silhouette as the mirror shows it, and the line from the image
+ * to the silhouette point crosses the receiver where the reflection law
+ * holds (exactly for a planar receiver). */
+bool proj_mirror_viewpoint(vec3 prev, vec3 xa, vec3 n, vec3 wi, vec3 w, vec3 *view);
+
 /* Jump on mesh sh (boundary-space shape bi of p): from the point of face f
  * at barycentrics bary (of its 2nd and 3rd vertices), `steps` Newton steps
  * toward the smooth silhouette g(p) = n(p) . (p - x_a) = 0 of the
