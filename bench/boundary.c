@@ -143,8 +143,8 @@ static void fd_image(pn_context *ctx, struct pn_scene *sc, uint32_t idx, const f
 
 static const char USAGE[] =
     "usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]\n"
-    "                      [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--scene NAME]\n"
-    "                      [--methods LIST] [--ref-check 1] [--equal-spp 1] [--ref-cache DIR] [--out DIR]\n"
+    "                      [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--seed-spp N]\n"
+    "                      [--scene NAME] [--methods LIST] [--ref-check 1] [--equal-spp 1] [--ref-cache DIR] [--out DIR]\n"
     "The indirect boundary term of the paper's test setup (icosphere, torus knot, Spot) at equal time for\n"
     "guiding none, uniform grid (5 and 64 per cell), projective grid and projective octree, against a\n"
     "central-difference reference: MAE, RMSE, construction time; PNG panels in --out (default .).\n"
@@ -156,6 +156,8 @@ static const char USAGE[] =
     "                     over the projective grid)\n"
     "  --leaf-spp N --mix A --grid-share S --point-threshold T\n"
     "                     the integrator's octree_leaf_spp, guiding_mix, octree_grid_share, octree_point_threshold\n"
+    "  --seed-spp N       the integrator's proj_seed_spp: projection seeds per pixel (default a quarter of the\n"
+    "                     indirect samples)\n"
     "  --scene NAME       knot, icosphere or spot only\n"
     "  --methods LIST     comma-separated: none, grid5, grid64, projgrid, octree (none always runs)\n"
     "  --ref-check 1      also print the reference's own noise: the error between it and a second one from\n"
@@ -173,7 +175,7 @@ int main(int argc, char **argv)
     uint64_t first_seed = 3;
     bool ref_check = false, equal_spp = false;
     uint32_t nseeds = 1;
-    uint32_t res = 160, ref_spp = 8192, sppi = 256, leaf_spp = 0, cp_spp = 1024;
+    uint32_t res = 160, ref_spp = 8192, sppi = 256, leaf_spp = 0, cp_spp = 1024, seed_spp = 0;
     const char *out = ".", *only_scene = NULL, *only_methods = NULL, *ref_cache = NULL;
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
     for (int i = 1; i + 1 < argc; i += 2) {
@@ -184,6 +186,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--seed")) first_seed = (uint64_t)atoll(argv[i + 1]);
         else if (!strcmp(argv[i], "--seeds")) nseeds = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--leaf-spp")) leaf_spp = (uint32_t)atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--seed-spp")) seed_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--cp-spp")) cp_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--scene")) only_scene = argv[i + 1];
         else if (!strcmp(argv[i], "--mix")) mix = (float)atof(argv[i + 1]);
@@ -297,6 +300,7 @@ int main(int argc, char **argv)
                 sc->s.integrator.grid_spc = methods[mi].spc;
                 if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;
                 if (mix > 0.0f) sc->s.integrator.guiding_mix = mix;
+                if (seed_spp) sc->s.integrator.proj_seed_spp = (int64_t)seed_spp;
                 if (grid_share >= 0.0f && grid_share < 1.0f) sc->s.integrator.octree_grid_share = grid_share;
                 if (point_threshold >= 0.0f) sc->s.integrator.octree_point_threshold = point_threshold;
                 uint32_t s_i = sppi;
