@@ -141,10 +141,20 @@ static void fd_image(pn_context *ctx, struct pn_scene *sc, uint32_t idx, const f
     free(p);
 }
 
+/* One PNG panel; a panel that cannot be written (a missing --out folder)
+ * is reported, and the benchmark goes on. */
+static void write_panel(const char *path, uint32_t w, uint32_t h, const float *img, float range)
+{
+    errbuf err;
+    if (image_write_diverging_png(path, w, h, img, range, &err) != PN_OK)
+        fprintf(stderr, "bench_boundary: %s\n", err.msg);
+}
+
 static const char USAGE[] =
     "usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]\n"
     "                      [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--seed-spp N]\n"
-    "                      [--scene NAME] [--methods LIST] [--ref-check 1] [--equal-spp 1] [--ref-cache DIR] [--out DIR]\n"
+    "                      [--scene NAME] [--methods LIST] [--ref-check 1] [--pairs 1] [--equal-spp 1]\n"
+    "                      [--ref-cache DIR] [--out DIR]\n"
     "The indirect boundary term of the paper's test setup (icosphere, torus knot, Spot) at equal time for\n"
     "guiding none, uniform grid (5 and 64 per cell), projective grid and projective octree, against a\n"
     "central-difference reference: MAE, RMSE, construction time; PNG panels in --out (default .).\n"
@@ -162,6 +172,9 @@ static const char USAGE[] =
     "  --methods LIST     comma-separated: none, grid5, grid64, projgrid, octree (none always runs)\n"
     "  --ref-check 1      also print the reference's own noise: the error between it and a second one from\n"
     "                     other seeds, over sqrt 2 (the floor under every method's error)\n"
+    "  --pairs 1          also each method's error without the reference: the difference between the images\n"
+    "                     of seeds S and S+1, S+2 and S+3, ... over sqrt 2 (an unbiased estimator's own noise;\n"
+    "                     the reference's finite-difference bias does not enter), with its medians and ratios\n"
     "  --equal-spp 1      every method at --sppi instead of equal time\n"
     "  --ref-cache DIR    keep each scene's reference as a float EXR in DIR, named by scene, resolution, the two\n"
     "                     reference spp and the first seed, and read it from there when it exists (minutes each)\n"
@@ -173,7 +186,7 @@ int main(int argc, char **argv)
     if (a >= 0) return a;
     float mix = 0.0f, grid_share = -1.0f, point_threshold = -1.0f;
     uint64_t first_seed = 3;
-    bool ref_check = false, equal_spp = false;
+    bool ref_check = false, equal_spp = false, pairs = false;
     uint32_t nseeds = 1;
     uint32_t res = 160, ref_spp = 8192, sppi = 256, leaf_spp = 0, cp_spp = 1024, seed_spp = 0;
     const char *out = ".", *only_scene = NULL, *only_methods = NULL, *ref_cache = NULL;
@@ -195,6 +208,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--methods")) only_methods = argv[i + 1];
         else if (!strcmp(argv[i], "--ref-check")) ref_check = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--equal-spp")) equal_spp = atoi(argv[i + 1]) != 0;
+        else if (!strcmp(argv[i], "--pairs")) pairs = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--ref-cache")) ref_cache = argv[i + 1];
         else return bench_unknown(argv[0], argv[i], USAGE);
     }
@@ -216,7 +230,7 @@ int main(int argc, char **argv)
            "and primary terms at %u spp; methods at equal %s (unguided sppi %u)\n",
            res, res * 3 / 4, ref_spp, cp_spp, equal_spp ? "spp" : "time", sppi);
     printf("%-10s %-15s %4s %6s %9s %9s %11s %11s\n", "scene", "method", "seed", "sppi", "time s", "build s", "MAE", "RMSE");
-    static char summary[32][160];
+    static char summary[64][160];
     int summary_n = 0;
     for (int k = 0; k < nscenes; ++k) {
         if (only_scene && strcmp(only_scene, scenes[k]) != 0) continue;
@@ -282,14 +296,15 @@ int main(int argc, char **argv)
             free(img2);
         }
         char path[512];
-        errbuf err;
         float range = 0.0f;
         for (size_t i = 0; i < n; ++i) range = fmaxf(range, fabsf(reff[i]));
         range *= 0.5f;
         snprintf(path, sizeof path, "%s/boundary_%s_reference.png", out, scenes[k]);
-        image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, reff, range, &err);
+        write_panel(path, sc->s.sensor.width, sc->s.sensor.height, reff, range);
         enum { MAX_SEEDS = 16 };
         double r_mae[5][MAX_SEEDS], r_rmse[5][MAX_SEEDS], r_build[5][MAX_SEEDS];
+        double p_mae[5][MAX_SEEDS / 2], p_rmse[5][MAX_SEEDS / 2];
+        float *first_of_pair[5] = {NULL};
         for (uint32_t si = 0; si < nseeds; ++si) {
             bench_seed = first_seed + si;
             double t_budget = -1.0;
@@ -339,12 +354,28 @@ int main(int argc, char **argv)
                 r_build[mi][si] = tb;
                 printf("%-10s %-15s %4llu %6u %9.2f %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name,
                        (unsigned long long)bench_seed, s_i, tt, tb, mae, rmse);
+                if (pairs && si % 2 == 0) {
+                    if (!first_of_pair[mi]) first_of_pair[mi] = malloc(n * sizeof(float));
+                    if (first_of_pair[mi]) memcpy(first_of_pair[mi], img, n * sizeof(float));
+                } else if (pairs && first_of_pair[mi]) {
+                    double sa = 0.0, sq = 0.0;
+                    for (size_t i = 0; i < n; ++i) {
+                        double dd = (double)img[i] - (double)first_of_pair[mi][i];
+                        sa += fabs(dd);
+                        sq += dd * dd;
+                    }
+                    p_mae[mi][si / 2] = sa / (double)n / sqrt(2.0);
+                    p_rmse[mi][si / 2] = sqrt(sq / (double)n / 2.0);
+                    printf("%-10s %-15s %4s %6s %9s %9s %11.5g %11.5g  (seeds %llu, %llu: no reference)\n", scenes[k],
+                           methods[mi].name, "pair", "", "", "", p_mae[mi][si / 2], p_rmse[mi][si / 2],
+                           (unsigned long long)bench_seed - 1, (unsigned long long)bench_seed);
+                }
                 if (si == 0) {
                     snprintf(path, sizeof path, "%s/boundary_%s_%s.png", out, scenes[k], methods[mi].tag);
-                    image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
+                    write_panel(path, sc->s.sensor.width, sc->s.sensor.height, img, range);
                     for (size_t i = 0; i < n; ++i) img[i] -= reff[i];
                     snprintf(path, sizeof path, "%s/boundary_%s_%s_error.png", out, scenes[k], methods[mi].tag);
-                    image_write_diverging_png(path, sc->s.sensor.width, sc->s.sensor.height, img, range, &err);
+                    write_panel(path, sc->s.sensor.width, sc->s.sensor.height, img, range);
                 }
                 fflush(stdout);
             }
@@ -368,6 +399,26 @@ int main(int argc, char **argv)
                      scenes[k], med_mae[1] / med_mae[3], med_mae[2] / med_mae[3], med_rmse[3] / med_rmse[4]);
             snprintf(summary[summary_n++], sizeof summary[0], "%s", line);
         }
+        uint32_t npairs = nseeds / 2;
+        if (pairs && npairs > 0) {
+            double pm_mae[5] = {0}, pm_rmse[5] = {0};
+            for (int mi = 0; mi < 5; ++mi) {
+                if (mi > 0 && only_methods && !has_tag(only_methods, methods[mi].tag)) continue;
+                pm_mae[mi] = bench_median(p_mae[mi], npairs);
+                pm_rmse[mi] = bench_median(p_rmse[mi], npairs);
+                snprintf(summary[summary_n++], sizeof summary[0], "%-10s %-15s %4s %6s %9s %9s %11.5g %11.5g", scenes[k],
+                         methods[mi].name, "pmed", "", "", "", pm_mae[mi], pm_rmse[mi]);
+            }
+            if (pm_mae[1] > 0.0 && pm_mae[3] > 0.0)
+                snprintf(summary[summary_n++], sizeof summary[0],
+                         "%-10s no reference: projective grid MAE gain over uniform grid/5: %.2fx", scenes[k],
+                         pm_mae[1] / pm_mae[3]);
+            if (pm_rmse[3] > 0.0 && pm_rmse[4] > 0.0)
+                snprintf(summary[summary_n++], sizeof summary[0],
+                         "%-10s no reference: octree RMSE gain over projective grid: %.2fx (MAE %.2fx)", scenes[k],
+                         pm_rmse[3] / pm_rmse[4], pm_mae[3] / pm_mae[4]);
+        }
+        for (int mi = 0; mi < 5; ++mi) free(first_of_pair[mi]);
         free(t);
         free(p0);
         free(ip);

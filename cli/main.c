@@ -394,7 +394,7 @@ static const char demo_help[] =
     "emitter, seen reflected in a rough conductor plane with GGX alpha 0.005)\n"
     "and writes P.exr and P.png (default prefix: demo); then its derivative\n"
     "with respect to the knot's horizontal translation (continuous, primary\n"
-    "and indirect terms, the indirect one guided by the projective grid) as\n"
+    "and indirect terms, the indirect one guided by the projective octree) as\n"
     "P_dknot.exr and P_dknot.png (diverging colour map, range printed), and\n"
     "prints how long each phase took.\n"
     "\n"
