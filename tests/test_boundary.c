@@ -419,6 +419,14 @@ static void check_means_agree(const char *xml, const char *key, uint32_t W, uint
     free(img);
 }
 
+/* A scene's opening for check_means_agree: prb_projective with the guiding
+ * method set by the defines guiding and proj, max_depth, and further
+ * integrator properties. */
+#define GUIDED_SCENE(max_depth, props)                                                                       \
+    "<scene version='3.0.0'><default name='guiding' value='none'/><default name='proj' value='false'/>"      \
+    "<integrator type='prb_projective'><integer name='max_depth' value='" max_depth "'/>"                    \
+    "<string name='guiding' value='$guiding'/><boolean name='guiding_proj' value='$proj'/>" props "</integrator>"
+
 /* Guiding never changes the expectation: on the shadow scene the uniform
  * grid, the projective grid and the octree agree with unguided sampling
  * over seeds, and on the paper's test setup (an icosphere reflected in a
@@ -430,17 +438,12 @@ static void guided_and_unguided_agree(void **state)
 {
     (void)state;
     static const char shadow[] =
-        "<scene version='3.0.0'><default name='guiding' value='none'/><default name='proj' value='false'/>"
-        "<integrator type='prb_projective'><integer name='max_depth' value='2'/>"
-        "<string name='guiding' value='$guiding'/><boolean name='guiding_proj' value='$proj'/></integrator>" CAMERA(
-            "30", "0,-0.01,4") SMALL_LIGHT
+        GUIDED_SCENE("2", "") CAMERA("30", "0,-0.01,4") SMALL_LIGHT
         "<shape type='sphere' id='ball'><point name='center' x='0.3' y='0' z='1.2'/><float name='radius' value='0.25'/>"
         "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
     check_means_agree(shadow, "ball.center", 32, 32, 512, 7u);
     static const char paper[] =
-        "<scene version='3.0.0'><default name='guiding' value='none'/><default name='proj' value='false'/>"
-        "<integrator type='prb_projective'><integer name='max_depth' value='3'/>"
-        "<string name='guiding' value='$guiding'/><boolean name='guiding_proj' value='$proj'/></integrator>"
+        GUIDED_SCENE("3", "")
         "<sensor type='perspective'><float name='fov' value='40'/><transform name='to_world'>"
         "<lookat origin='0,1.6,4.5' target='0,0.45,-0.6' up='0,1,0'/></transform>"
         "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='24'/><rfilter type='box'/></film></sensor>"
@@ -457,7 +460,8 @@ static void guided_and_unguided_agree(void **state)
  * that the construction nearly misses: a speck (an icosphere of radius
  * 0.03) moving between the light and the plane beside a static sphere whose
  * larger shadow holds almost all of the guide's mass, with one projection
- * seed per pixel (about 1 in 300 of them lands on the speck). Its shadow is
+ * seed per pixel (the speck's faint shadow spans a few of the 32 x 32
+ * pixels, so a few seeds at most reach it). Its shadow is
  * sampled mostly through the guides' uniform share (guiding_mix), and the
  * guided means must still agree with the unguided one (measured: left half
  * unguided 2.34 +- 0.11, uniform grid 1.46 +- 0.46, projective grid 1.62 +-
@@ -468,10 +472,7 @@ static void small_feature_nearly_missed(void **state)
 {
     (void)state;
     static const char xml[] =
-        "<scene version='3.0.0'><default name='guiding' value='none'/><default name='proj' value='false'/>"
-        "<integrator type='prb_projective'><integer name='max_depth' value='2'/>"
-        "<string name='guiding' value='$guiding'/><boolean name='guiding_proj' value='$proj'/>"
-        "<integer name='proj_seed_spp' value='1'/></integrator>" CAMERA("30", "0,-0.01,4") SMALL_LIGHT
+        GUIDED_SCENE("2", "<integer name='proj_seed_spp' value='1'/>") CAMERA("30", "0,-0.01,4") SMALL_LIGHT
         "<shape type='sphere'><point name='center' x='0.3' y='0.35' z='1.2'/><float name='radius' value='0.2'/>"
         "<bsdf type='diffuse'/></shape>"
         "<shape type='obj' id='speck'><string name='filename' value='boundary/icosphere.obj'/>"
