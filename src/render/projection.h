@@ -51,7 +51,7 @@ bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng
 
 /* Segments leaving a receiver within this angle (radians) of the mirror
  * direction are projected from the mirror image of the previous vertex
- * (proj_viewpoint). bench_boundary at 64 spp, seeds 3-6: 0.03, 0.1 and 0.3
+ * (proj_mirror_viewpoint). bench_boundary at 64 spp, seeds 3-6: 0.03, 0.1 and 0.3
  * within noise of each other on its three scenes. */
 #define PROJ_MIRROR_ANGLE 0.1f
 
