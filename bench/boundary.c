@@ -304,7 +304,7 @@ int main(int argc, char **argv)
         enum { MAX_SEEDS = 16 };
         double r_mae[5][MAX_SEEDS], r_rmse[5][MAX_SEEDS], r_build[5][MAX_SEEDS];
         double p_mae[5][MAX_SEEDS / 2], p_rmse[5][MAX_SEEDS / 2];
-        float *first_of_pair[5] = {NULL};
+        double *first_of_pair[5] = {NULL}; /* the first seed's image of each pair */
         for (uint32_t si = 0; si < nseeds; ++si) {
             bench_seed = first_seed + si;
             double t_budget = -1.0;
@@ -355,17 +355,14 @@ int main(int argc, char **argv)
                 printf("%-10s %-15s %4llu %6u %9.2f %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name,
                        (unsigned long long)bench_seed, s_i, tt, tb, mae, rmse);
                 if (pairs && si % 2 == 0) {
-                    if (!first_of_pair[mi]) first_of_pair[mi] = malloc(n * sizeof(float));
-                    if (first_of_pair[mi]) memcpy(first_of_pair[mi], img, n * sizeof(float));
+                    if (!first_of_pair[mi]) first_of_pair[mi] = malloc(n * sizeof(double));
+                    if (first_of_pair[mi])
+                        for (size_t i = 0; i < n; ++i) first_of_pair[mi][i] = (double)img[i];
                 } else if (pairs && first_of_pair[mi]) {
-                    double sa = 0.0, sq = 0.0;
-                    for (size_t i = 0; i < n; ++i) {
-                        double dd = (double)img[i] - (double)first_of_pair[mi][i];
-                        sa += fabs(dd);
-                        sq += dd * dd;
-                    }
-                    p_mae[mi][si / 2] = sa / (double)n / sqrt(2.0);
-                    p_rmse[mi][si / 2] = sqrt(sq / (double)n / 2.0);
+                    double pm, pr;
+                    metrics(img, first_of_pair[mi], n, &pm, &pr);
+                    p_mae[mi][si / 2] = pm / sqrt(2.0);
+                    p_rmse[mi][si / 2] = pr / sqrt(2.0);
                     printf("%-10s %-15s %4s %6s %9s %9s %11.5g %11.5g  (seeds %llu, %llu: no reference)\n", scenes[k],
                            methods[mi].name, "pair", "", "", "", p_mae[mi][si / 2], p_rmse[mi][si / 2],
                            (unsigned long long)bench_seed - 1, (unsigned long long)bench_seed);
