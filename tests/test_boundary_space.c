@@ -209,9 +209,10 @@ static void check_edges_consistent(const scene *s, const bshape *b)
         if (e->f1 != UINT32_MAX) {
             vec3 n1 = winding_normal(sh, e->f1);
             assert_true(v3_length(v3_sub(n1, e->n1)) < 1e-6f);
-            /* lune = 4 * angle between the normals; acos is well conditioned
-             * away from 0 and pi, so 1e-5 covers float rounding */
-            float alpha = acosf(v3_dot(n0, n1));
+            /* lune = 4 * angle between the normals, from atan2 (acos is ill
+             * conditioned near 0, where nearly coplanar edges are); 1e-5
+             * covers float rounding */
+            float alpha = atan2f(v3_length(v3_cross(n0, n1)), v3_dot(n0, n1));
             assert_float_equal(e->lune, 4.0f * alpha, 1e-5f);
         } else {
             assert_float_equal(e->lune, 4.0f * PN_PI, 1e-6f);
@@ -271,6 +272,50 @@ static void test_candidates(void **state)
         assert_float_equal(bs.cdf[k + 1] - bs.cdf[k], (float)(w[k] / sum), 1e-6f);
     }
     assert_float_equal(bs.cdf[6], 1.0f, 0.0f);
+    boundary_space_free(&bs);
+    scene_clear(&s);
+}
+
+/* Coplanar means coplanar up to rounding, not a small dihedral angle: a quad
+ * folded along its diagonal by 1e-3 rad (the twist of a tube mesh's quads)
+ * keeps the diagonal, a silhouette for viewers within 1e-3 rad of edge-on
+ * (where outlines are), with lune 4 x 1e-3; the same quad flat, rotated and
+ * moved far from the origin so that its corners are rounded, leaves it out. */
+static void test_nearly_coplanar(void **state)
+{
+    (void)state;
+    const float fold = 1e-3f;
+    /* triangles (0, 1, 2) and (0, 2, 3) share the diagonal 0-2 along x = y;
+     * corner 3 is lifted so that the second face turns by `fold` about it */
+    const float d = 1.0f / sqrtf(2.0f); /* corner 1 / 3 distance from the diagonal */
+    const float folded[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, d * sinf(fold)};
+    const uint32_t f[] = {0, 1, 2, 0, 2, 3};
+    scene s;
+    memset(&s, 0, sizeof s);
+    add_mesh(&s, folded, 4, f, 2);
+    float flat[12];
+    const float base[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    frame fr = frame_from_normal(v3_normalize(v3(0.3f, 0.8f, 0.52f)));
+    for (int k = 0; k < 4; ++k) {
+        vec3 p = v3_fma(v3_fma(v3(37.3f, -21.9f, 14.1f), fr.s, base[3 * k]), fr.t, base[3 * k + 1]);
+        flat[3 * k] = p.x;
+        flat[3 * k + 1] = p.y;
+        flat[3 * k + 2] = p.z;
+    }
+    add_mesh(&s, flat, 4, f, 2);
+    boundary_space bs;
+    build(&bs, &s);
+    assert_int_equal(bs.shapes[0].edge_count, 5);
+    int diagonals = 0;
+    for (uint32_t i = 0; i < 5; ++i) {
+        const bedge *e = &bs.shapes[0].edges[i];
+        if (e->f1 == UINT32_MAX) continue;
+        ++diagonals;
+        assert_float_equal(e->lune, 4.0f * fold, 1e-4f * 4.0f * fold + 2e-6f);
+    }
+    assert_int_equal(diagonals, 1);
+    assert_int_equal(bs.shapes[1].edge_count, 4);
+    check_edges_consistent(&s, &bs.shapes[0]);
     boundary_space_free(&bs);
     scene_clear(&s);
 }
@@ -809,6 +854,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_candidates),
+        cmocka_unit_test(test_nearly_coplanar),
         cmocka_unit_test(test_knife_edges),
         cmocka_unit_test(test_round_trip_u),
         cmocka_unit_test(test_round_trip_sample),

@@ -14,8 +14,12 @@
 
 #define NO_FACE UINT32_MAX
 #define ONE_MINUS_EPS 0x1.fffffep-1f
-/* Faces whose unit normals agree to this are coplanar: no silhouette. */
-#define COPLANAR_DOT (1.0f - 1e-6f)
+/* Faces are coplanar (no silhouette) when the far corner of one lies within
+ * this relative distance of the other's plane: rounding of float positions,
+ * not a small dihedral angle. A slightly folded quad's diagonal (tube and
+ * torus meshes: dihedral angles of 1e-3) is a silhouette wherever the
+ * viewer is near edge-on, which is where outlines are. */
+#define COPLANAR_REL 1e-6f
 /* Below this |t x d| (or |nb . e|) the boundary normal is not defined. */
 #define DEGENERATE_SIN 1e-6f
 
@@ -206,14 +210,16 @@ static pn_status build_mesh(bshape *bsh, const shape *sh, errbuf *err)
             e.n1 = face_normal(sh, e.f1);
             if (v3_is_zero(e.n1)) continue;
             float c = v3_dot(e.n0, e.n1);
-            if (c >= COPLANAR_DOT) continue;
+            /* the height of f1's third corner over f0's plane */
+            vec3 q = v3_sub(vpos(sh, corner(sh, e.f1, (uint32_t)(3 - e.corner1[0] - e.corner1[1]))), g.pa);
+            float h = v3_dot(q, e.n0);
+            bool flat = fabsf(h) <= COPLANAR_REL * v3_length(q);
+            if (flat && c > 0.0f) continue;
             if (closed) {
                 /* convex iff f1's third corner lies below f0's plane; a
                  * zero-thickness fold (normals opposite, corner in the
                  * plane) is a knife edge and convex too */
-                vec3 q = v3_sub(vpos(sh, corner(sh, e.f1, (uint32_t)(3 - e.corner1[0] - e.corner1[1]))), g.pa);
-                float h = v3_dot(q, e.n0);
-                bool knife = fabsf(h) <= 1e-6f * v3_length(q) && c < 0.0f;
+                bool knife = flat && c < 0.0f;
                 if (!(h < 0.0f) && !knife) continue;
             }
             vec3 e1, e2;
