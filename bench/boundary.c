@@ -77,7 +77,8 @@ static void metrics(const float *a, const double *ref, size_t n, double *mae, do
 
 static uint64_t bench_seed = 3;
 
-static const float FD_STEP = 0.005f;
+/* the reference's central-difference step (--fd-step) */
+static float fd_step = 0.0025f;
 
 
 /* Whether the comma-separated `list` names `tag`. */
@@ -119,7 +120,7 @@ static double forward_time(pn_context *ctx, struct pn_scene *sc, uint32_t index,
 }
 
 /* Central differences of the primal image along `t` at the parameter
- * value p0 (step 0.005, common random numbers: one seed for both sides):
+ * value p0 (step fd_step, common random numbers: one seed for both sides):
  * `ip` gets the image at p0 + h t, `im` at p0 - h t. Leaves the scene at p0. */
 static void fd_image(pn_context *ctx, struct pn_scene *sc, uint32_t idx, const float *p0, const float *t, uint32_t size,
                      uint32_t spp, uint64_t seed, float *ip, float *im)
@@ -131,7 +132,7 @@ static void fd_image(pn_context *ctx, struct pn_scene *sc, uint32_t idx, const f
     ro.has_seed = 1;
     ro.seed = seed;
     for (int sg = -1; sg <= 1; sg += 2) {
-        for (uint32_t i = 0; i < size; ++i) p[i] = p0[i] + (float)sg * FD_STEP * t[i];
+        for (uint32_t i = 0; i < size; ++i) p[i] = p0[i] + (float)sg * fd_step * t[i];
         pn_scene_param_set(sc, idx, p);
         pn_scene_commit(ctx, sc);
         pn_render(ctx, sc, &ro, sg < 0 ? im : ip);
@@ -154,12 +155,16 @@ static const char USAGE[] =
     "usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]\n"
     "                      [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--seed-spp N]\n"
     "                      [--scene NAME] [--methods LIST] [--ref-check 1] [--pairs 1] [--equal-spp 1]\n"
-    "                      [--ref-cache DIR] [--out DIR]\n"
+    "                      [--fd-step H] [--ref-cache DIR] [--out DIR] [--exr DIR]\n"
     "The indirect boundary term of the paper's test setup (icosphere, torus knot, Spot) at equal time for\n"
     "guiding none, uniform grid (5 and 64 per cell), projective grid and projective octree, against a\n"
     "central-difference reference: MAE, RMSE, construction time; PNG panels in --out (default .).\n"
     "  --res W            film width (height 3/4 of it; default 160)\n"
-    "  --ref-spp N        the reference's spp (8192); --cp-spp N its continuous and primary terms' (1024)\n"
+    "  --ref-spp N        the reference's spp (16384); --cp-spp N its continuous and primary terms' (1024)\n"
+    "  --fd-step H        the reference's central-difference step in world units (0.0025, about a sixth of a\n"
+    "                     pixel at the shapes): a silhouette within H of a pixel's border spreads its derivative\n"
+    "                     over both pixels, so a larger step has more bias there; the noise grows as\n"
+    "                     1 / sqrt(H spp)\n"
     "  --sppi N           the unguided run's indirect spp, which sets the time budget (256)\n"
     "  --seed S --seeds N render seeds S .. S+N-1 (3, 1; N <= 16): a row per seed, then medians and the\n"
     "                     bars' ratios (projective grid's MAE gain over the uniform grids, octree's RMSE gain\n"
@@ -176,9 +181,12 @@ static const char USAGE[] =
     "                     of seeds S and S+1, S+2 and S+3, ... over sqrt 2 (an unbiased estimator's own noise;\n"
     "                     the reference's finite-difference bias does not enter), with its medians and ratios\n"
     "  --equal-spp 1      every method at --sppi instead of equal time\n"
-    "  --ref-cache DIR    keep each scene's reference as a float EXR in DIR, named by scene, resolution, the two\n"
-    "                     reference spp and the first seed, and read it from there when it exists (minutes each)\n"
-    "  --out DIR          where the PNG panels go (.)\n";
+    "  --ref-cache DIR    keep each scene's finite-difference image as a float EXR in DIR, named by scene,\n"
+    "                     resolution, spp, step and first seed, and read it from there when\n"
+    "                     it exists (minutes each); the continuous and primary terms are rendered every run\n"
+    "  --out DIR          where the PNG panels go (.)\n"
+    "  --exr DIR          also write every run's image (each method and seed) as a float EXR in DIR, named\n"
+    "                     boundary_SCENE_METHOD_SEED.exr, and the reference as boundary_SCENE_reference.exr\n";
 
 int main(int argc, char **argv)
 {
@@ -188,14 +196,15 @@ int main(int argc, char **argv)
     uint64_t first_seed = 3;
     bool ref_check = false, equal_spp = false, pairs = false;
     uint32_t nseeds = 1;
-    uint32_t res = 160, ref_spp = 8192, sppi = 256, leaf_spp = 0, cp_spp = 1024, seed_spp = 0;
-    const char *out = ".", *only_scene = NULL, *only_methods = NULL, *ref_cache = NULL;
+    uint32_t res = 160, ref_spp = 16384, sppi = 256, leaf_spp = 0, cp_spp = 1024, seed_spp = 0;
+    const char *out = ".", *exr_dir = NULL, *only_scene = NULL, *only_methods = NULL, *ref_cache = NULL;
     const char *ico = PN_BENCH_DATA "/boundary/icosphere.obj";
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!strcmp(argv[i], "--res")) res = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--ref-spp")) ref_spp = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--sppi")) sppi = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--out")) out = argv[i + 1];
+        else if (!strcmp(argv[i], "--exr")) exr_dir = argv[i + 1];
         else if (!strcmp(argv[i], "--seed")) first_seed = (uint64_t)atoll(argv[i + 1]);
         else if (!strcmp(argv[i], "--seeds")) nseeds = (uint32_t)atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--leaf-spp")) leaf_spp = (uint32_t)atoi(argv[i + 1]);
@@ -210,7 +219,12 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--equal-spp")) equal_spp = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--pairs")) pairs = atoi(argv[i + 1]) != 0;
         else if (!strcmp(argv[i], "--ref-cache")) ref_cache = argv[i + 1];
+        else if (!strcmp(argv[i], "--fd-step")) fd_step = (float)atof(argv[i + 1]);
         else return bench_unknown(argv[0], argv[i], USAGE);
+    }
+    if (!(fd_step > 0.0f && fd_step < 1.0f)) {
+        fprintf(stderr, "bench_boundary: --fd-step must lie in (0, 1)\n");
+        return 2;
     }
     if (nseeds < 1) nseeds = 1;
     if (nseeds > 16) nseeds = 16;
@@ -226,9 +240,9 @@ int main(int argc, char **argv)
                                {"uniform grid/64", "grid", false, 64, "grid64"},
                                {"projective grid", "grid", true, 1, "projgrid"},
                                {"proj. octree", "octree", true, 1, "octree"}};
-    printf("bench_boundary: %ux%u, indirect term only; reference: central differences at %u spp minus the continuous "
-           "and primary terms at %u spp; methods at equal %s (unguided sppi %u)\n",
-           res, res * 3 / 4, ref_spp, cp_spp, equal_spp ? "spp" : "time", sppi);
+    printf("bench_boundary: %ux%u, indirect term only; reference: central differences (step %g) at %u spp minus the "
+           "continuous and primary terms at %u spp; methods at equal %s (unguided sppi %u)\n",
+           res, res * 3 / 4, (double)fd_step, ref_spp, cp_spp, equal_spp ? "spp" : "time", sppi);
     printf("%-10s %-15s %4s %6s %9s %9s %11s %11s\n", "scene", "method", "seed", "sppi", "time s", "build s", "MAE", "RMSE");
     static char summary[64][160];
     int summary_n = 0;
@@ -251,32 +265,42 @@ int main(int argc, char **argv)
         float *best = malloc(n * sizeof(float));
         double *ref = malloc(n * sizeof(double));
         /* the indirect term's reference: FD minus the continuous and
-         * primary terms (which guiding does not touch) at cp_spp */
+         * primary terms (which guiding does not touch) at cp_spp; the cache
+         * keeps the FD image only (it depends on the primal renderer alone),
+         * so that a change to a derivative term never leaves it stale */
         bench_seed = first_seed; /* every scene's reference the same, whichever scenes run */
         float *reff = malloc(n * sizeof(float));
         char cache[512] = "";
-        if (ref_cache)
-            snprintf(cache, sizeof cache, "%s/boundary_ref_%s_%u_%u_%u_%llu.exr", ref_cache, scenes[k], res, ref_spp,
-                     cp_spp, (unsigned long long)first_seed);
+        if (ref_cache) {
+            snprintf(cache, sizeof cache, "%s/boundary_fd_%s_%u_%u_h%g_%llu.exr", ref_cache, scenes[k], res, ref_spp,
+                     (double)fd_step, (unsigned long long)first_seed);
+        }
         image cached = {0};
         errbuf cerr;
         if (ref_cache && image_read(cache, true, &cached, &cerr) == PN_OK && cached.channels == 3 &&
             (size_t)cached.width * cached.height * 3u == n) {
             memcpy(reff, cached.data, n * sizeof(float));
-            fprintf(stderr, "bench_boundary: reference read from %s\n", cache);
+            fprintf(stderr, "bench_boundary: finite differences read from %s\n", cache);
         } else {
             fd_image(ctx, sc, idx, p0, t, pi.size, ref_spp, 1, ip, im);
-            double tb0 = 0.0;
-            if (forward_time(ctx, sc, idx, t, 0, cp_spp, img, &tb0) < 0.0) return 1;
             for (size_t i = 0; i < n; ++i)
-                reff[i] = (float)(((double)ip[i] - (double)im[i]) / (2.0 * (double)FD_STEP) - (double)img[i]);
+                reff[i] = (float)(((double)ip[i] - (double)im[i]) / (2.0 * (double)fd_step));
             if (ref_cache) {
                 image w = {sc->s.sensor.width, sc->s.sensor.height, 3, reff};
                 if (image_write(cache, &w, &cerr) != PN_OK) fprintf(stderr, "bench_boundary: %s\n", cerr.msg);
             }
         }
+        double tb0 = 0.0;
+        if (forward_time(ctx, sc, idx, t, 0, cp_spp, img, &tb0) < 0.0) return 1;
+        for (size_t i = 0; i < n; ++i) reff[i] -= img[i];
         image_free(&cached);
         for (size_t i = 0; i < n; ++i) ref[i] = (double)reff[i];
+        if (exr_dir) {
+            char rpath[512];
+            image w = {sc->s.sensor.width, sc->s.sensor.height, 3, reff};
+            snprintf(rpath, sizeof rpath, "%s/boundary_%s_reference.exr", exr_dir, scenes[k]);
+            if (image_write(rpath, &w, &cerr) != PN_OK) fprintf(stderr, "bench_boundary: %s\n", cerr.msg);
+        }
         if (ref_check) {
             /* the reference's own noise: a second one from another seed (and the continuous and primary terms
              * from another seed too); the error between two independent references over sqrt 2 */
@@ -288,7 +312,7 @@ int main(int argc, char **argv)
             if (forward_time(ctx, sc, idx, t, 0, cp_spp, img2, &tb1) < 0.0) return 1;
             bench_seed = keep;
             for (size_t i = 0; i < n; ++i)
-                img2[i] = (float)(((double)ip[i] - (double)im[i]) / (2.0 * (double)FD_STEP) - (double)img2[i]);
+                img2[i] = (float)(((double)ip[i] - (double)im[i]) / (2.0 * (double)fd_step) - (double)img2[i]);
             double mae, rmse;
             metrics(img2, ref, n, &mae, &rmse);
             printf("%-10s reference noise (two references, seeds 1 and 2, error over sqrt 2): MAE %.5g RMSE %.5g\n",
@@ -354,6 +378,13 @@ int main(int argc, char **argv)
                 r_build[mi][si] = tb;
                 printf("%-10s %-15s %4llu %6u %9.2f %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name,
                        (unsigned long long)bench_seed, s_i, tt, tb, mae, rmse);
+                if (exr_dir) {
+                    errbuf werr;
+                    image w = {sc->s.sensor.width, sc->s.sensor.height, 3, img};
+                    snprintf(path, sizeof path, "%s/boundary_%s_%s_%llu.exr", exr_dir, scenes[k], methods[mi].tag,
+                             (unsigned long long)bench_seed);
+                    if (image_write(path, &w, &werr) != PN_OK) fprintf(stderr, "bench_boundary: %s\n", werr.msg);
+                }
                 if (pairs && si % 2 == 0) {
                     if (!first_of_pair[mi]) first_of_pair[mi] = malloc(n * sizeof(double));
                     if (first_of_pair[mi])
