@@ -189,6 +189,29 @@ static void primary_mesh(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* Two sheets a hair apart, as a smooth mesh folds near edge-on: square A,
+ * and behind it by 2e-4 a smaller square B whose left and right edges lie
+ * 1e-4 (a thousandth of a pixel) inside A's, both moving right. B is hidden:
+ * only A's edges count. The earlier visibility test, toward the background
+ * ray's start a boundary epsilon (1.5e-4 here) beside x_b, stepped over A's
+ * edge and counted B's edges as visible too: twice the derivative. */
+static void sheets_a_hair_apart(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "40", "0,0,4")
+        "<emitter type='constant'><rgb name='radiance' value='1'/></emitter>"
+        "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.5'/></transform>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0.2'/></bsdf></shape>"
+        "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.4999' y='0.45' z='1'/>"
+        "<translate z='-2e-4'/></transform>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0.2'/></bsdf></shape></scene>";
+    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
+    result r = check(xml, m, 2, 16, 256, 16, 1024, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 /* Shadows: an analytic sphere and a mesh sphere moving between a small area
  * light and a diffuse plane (measured 0.018 and 0.026 with the default
  * projective grid, 0.044 and 0.076 unguided). */
@@ -552,6 +575,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(primary_mesh),
+        cmocka_unit_test(sheets_a_hair_apart),
         cmocka_unit_test(shadow_occluders),
         cmocka_unit_test(emissive_occluder),
         cmocka_unit_test(receiver_under_static_occluder),

@@ -297,6 +297,33 @@ static float film_jacobian(const bpass *p, vec3 x, vec3 t, vec3 n)
     return fabsf(a * d - b * c);
 }
 
+/* The primary visibility ray stops short of x_b by this fraction of its
+ * distance from the camera (1e-5: about 2e-3 pixel at the benchmark's 40
+ * degrees and 160 pixels, far above the rounding of a ray-triangle test). */
+#define PRIMARY_OFFSET 1e-5f
+
+/* Nothing between the camera and x_b but the silhouette's own primitive:
+ * the faces of the edge (they lie on one side of the plane through the edge
+ * and d, so the ray along d meets them only at x_b, but where a face is
+ * nearly edge-on the hit's distance is ill-conditioned), or the sphere the
+ * ray is tangent to. Other faces of the same mesh count: a fold's sheet in
+ * front of an inner silhouette hides it. */
+static bool primary_visible(const bpass *p, const bsample *b, float dist, path_counters *c)
+{
+    const shape *sh = &p->s->shapes[b->shape];
+    const bedge *e = sh->kind == SHAPE_MESH ? &p->job->bs->shapes[b->bshape].edges[b->edge] : NULL;
+    float tmin = p->cam.near_clip, tmax = dist * (1.0f - PRIMARY_OFFSET);
+    for (int k = 0; k < 8 && tmin < tmax; ++k) {
+        ray_hit rh;
+        c->rays++;
+        if (!accel_intersect(p->job->v->a, p->cam.origin, b->d, tmin, tmax, &rh)) return true;
+        bool own = rh.shape == (int32_t)b->shape && (!e || rh.prim == e->f0 || rh.prim == e->f1);
+        if (!own) return false;
+        tmin = nextafterf(rh.t, INFINITY);
+    }
+    return tmin >= tmax;
+}
+
 /* One primary sample: fills b (x_b, d, n_b, ...) and returns the value
  * Delta L * J / pdf (per unit normal velocity); false for a zero sample. */
 static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b, vec3 *value, float *fx, float *fy)
@@ -342,14 +369,19 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
     }
     if (!camera_project(&p->cam, b->xb, fx, fy)) return false;
     if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
-    /* visible from the camera: nothing in front of the background side of x_b */
+    /* Visible: nothing on the way from the camera to x_b itself (the
+     * edge's own faces are met at x_b, not before). Seen from the camera, a
+     * tessellated smooth surface near edge-on folds into several silhouette
+     * edges a fraction of a pixel and 1e-4 of depth apart, and a sheet in
+     * front hides the inner ones; the earlier test, from the camera to the
+     * background ray's start beside x_b, stepped over such a sheet and
+     * counted every fold as an outline. The background ray still starts
+     * beside x_b: an inner fold edge with a sheet close behind it sees past
+     * that sheet (README, bench/boundary). */
+    float dist = v3_length(v3_sub(b->xb, cam));
+    if (!primary_visible(p, b, dist, c)) return false;
     float eps = boundary_eps(s, b->xb);
     vec3 target = boundary_origin(b, eps);
-    if (!offset_clear(p->job->v, b, target, eps, c)) return false;
-    vec3 to = v3_sub(target, cam);
-    float dist = v3_length(to);
-    c->rays++;
-    if (accel_occluded(p->job->v->a, cam, v3_scale(to, 1.0f / dist), p->cam.near_clip, dist * (1.0f - 1e-5f))) return false;
     Jt = film_jacobian(p, b->xb, t, b->nb);
     if (!(Jt > 0.0f) || !(pdf_len > 0.0f)) return false;
     bool hide = s->integrator.hide_emitters;
