@@ -151,6 +151,15 @@ static void write_panel(const char *path, uint32_t w, uint32_t h, const float *i
         fprintf(stderr, "bench_boundary: %s\n", err.msg);
 }
 
+/* A float EXR for analysis elsewhere (--exr); a failure is reported, and
+ * the benchmark goes on. */
+static void write_exr(const char *path, uint32_t w, uint32_t h, float *img)
+{
+    errbuf err;
+    image im = {w, h, 3, img};
+    if (image_write(path, &im, &err) != PN_OK) fprintf(stderr, "bench_boundary: %s\n", err.msg);
+}
+
 static const char USAGE[] =
     "usage: bench_boundary [--res W] [--ref-spp N] [--cp-spp N] [--sppi N] [--seed S] [--seeds N]\n"
     "                      [--leaf-spp N] [--mix A] [--grid-share S] [--point-threshold T] [--seed-spp N]\n"
@@ -271,10 +280,9 @@ int main(int argc, char **argv)
         bench_seed = first_seed; /* every scene's reference the same, whichever scenes run */
         float *reff = malloc(n * sizeof(float));
         char cache[512] = "";
-        if (ref_cache) {
+        if (ref_cache)
             snprintf(cache, sizeof cache, "%s/boundary_fd_%s_%u_%u_h%g_%llu.exr", ref_cache, scenes[k], res, ref_spp,
                      (double)fd_step, (unsigned long long)first_seed);
-        }
         image cached = {0};
         errbuf cerr;
         if (ref_cache && image_read(cache, true, &cached, &cerr) == PN_OK && cached.channels == 3 &&
@@ -297,9 +305,8 @@ int main(int argc, char **argv)
         for (size_t i = 0; i < n; ++i) ref[i] = (double)reff[i];
         if (exr_dir) {
             char rpath[512];
-            image w = {sc->s.sensor.width, sc->s.sensor.height, 3, reff};
             snprintf(rpath, sizeof rpath, "%s/boundary_%s_reference.exr", exr_dir, scenes[k]);
-            if (image_write(rpath, &w, &cerr) != PN_OK) fprintf(stderr, "bench_boundary: %s\n", cerr.msg);
+            write_exr(rpath, sc->s.sensor.width, sc->s.sensor.height, reff);
         }
         if (ref_check) {
             /* the reference's own noise: a second one from another seed (and the continuous and primary terms
@@ -379,11 +386,9 @@ int main(int argc, char **argv)
                 printf("%-10s %-15s %4llu %6u %9.2f %9.2f %11.5g %11.5g\n", scenes[k], methods[mi].name,
                        (unsigned long long)bench_seed, s_i, tt, tb, mae, rmse);
                 if (exr_dir) {
-                    errbuf werr;
-                    image w = {sc->s.sensor.width, sc->s.sensor.height, 3, img};
                     snprintf(path, sizeof path, "%s/boundary_%s_%s_%llu.exr", exr_dir, scenes[k], methods[mi].tag,
                              (unsigned long long)bench_seed);
-                    if (image_write(path, &w, &werr) != PN_OK) fprintf(stderr, "bench_boundary: %s\n", werr.msg);
+                    write_exr(path, sc->s.sensor.width, sc->s.sensor.height, img);
                 }
                 if (pairs && si % 2 == 0) {
                     if (!first_of_pair[mi]) first_of_pair[mi] = malloc(n * sizeof(double));
