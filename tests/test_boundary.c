@@ -212,6 +212,33 @@ static void sheets_a_hair_apart(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* Two glowing sheets a hair apart with a gap: square A (radiance 2), and
+ * behind it by 2e-4 a rectangle B (radiance 0.5) whose left edge lies 1e-4
+ * (a thousandth of a pixel) to the right of A's right edge, both moving
+ * right. Behind A's right edge and in front of B's left edge is the gap,
+ * dark: the combined outline moves rigidly, so finite differences see
+ * 2 - 0.5 along it at any step. A background ray started a boundary epsilon
+ * (1.5e-4 here) beside x_b and 2 epsilon toward the camera starts beside
+ * B's left edge in front of A and sees A (and beside A's edge, B): twice
+ * the derivative there. */
+static void sheets_with_a_gap(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "40", "0,0,4")
+        "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.5'/></transform>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
+        "<emitter type='area'><rgb name='radiance' value='2'/></emitter></shape>"
+        "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.49995' y='0.45' z='1'/>"
+        "<translate x='1.00005' z='-2e-4'/></transform>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
+        "<emitter type='area'><rgb name='radiance' value='0.5'/></emitter></shape></scene>";
+    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
+    result r = check(xml, m, 2, 16, 256, 16, 1024, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 /* Shadows: an analytic sphere and a mesh sphere moving between a small area
  * light and a diffuse plane (measured 0.018 and 0.026 with the default
  * projective grid, 0.044 and 0.076 unguided). */
@@ -576,6 +603,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(primary_mesh),
         cmocka_unit_test(sheets_a_hair_apart),
+        cmocka_unit_test(sheets_with_a_gap),
         cmocka_unit_test(shadow_occluders),
         cmocka_unit_test(emissive_occluder),
         cmocka_unit_test(receiver_under_static_occluder),

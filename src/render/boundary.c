@@ -298,8 +298,10 @@ static float film_jacobian(const bpass *p, vec3 x, vec3 t, vec3 n)
 }
 
 /* The primary visibility ray stops short of x_b by this fraction of its
- * distance from the camera (1e-5: about 2e-3 pixel at the benchmark's 40
- * degrees and 160 pixels, far above the rounding of a ray-triangle test). */
+ * distance from the camera, and the background ray passes x_b this far
+ * (times the distance) on the background side (1e-5: about 2e-3 pixel at
+ * the benchmark's 40 degrees and 160 pixels, far above the rounding of a
+ * ray-triangle test). */
 #define PRIMARY_OFFSET 1e-5f
 
 /* Nothing between the camera and x_b but the silhouette's own primitive:
@@ -373,19 +375,21 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
      * edge's own faces are met at x_b, not before). Seen from the camera, a
      * tessellated smooth surface near edge-on folds into several silhouette
      * edges a fraction of a pixel and 1e-4 of depth apart, and a sheet in
-     * front hides the inner ones; the earlier test, from the camera to the
-     * background ray's start beside x_b, stepped over such a sheet and
-     * counted every fold as an outline. The background ray still starts
-     * beside x_b: an inner fold edge with a sheet close behind it sees past
-     * that sheet (README, bench/boundary). */
+     * front hides the inner ones. The background is what the camera sees
+     * just beside x_b on the background side: the camera ray through
+     * x_b + PRIMARY_OFFSET dist n_b. (A ray along d started a boundary
+     * epsilon beside x_b and toward the camera, as the indirect term's
+     * are, steps over the fold's other sheets there: into the sheet in front
+     * of a gap between two, tests sheets_a_hair_apart, sheets_with_a_gap.)
+     * An edge lying on a surface (a wall standing on a floor) sees that
+     * surface just beyond x_b, which is its background. */
     float dist = v3_length(v3_sub(b->xb, cam));
     if (!primary_visible(p, b, dist, c)) return false;
-    float eps = boundary_eps(s, b->xb);
-    vec3 target = boundary_origin(b, eps);
     Jt = film_jacobian(p, b->xb, t, b->nb);
     if (!(Jt > 0.0f) || !(pdf_len > 0.0f)) return false;
     bool hide = s->integrator.hide_emitters;
-    vec3 Lbg = path_li_ex(p->job->v, target, b->d, 0.0f, INFINITY, NULL, 0, hide, r, c);
+    vec3 dbg = v3_normalize(v3_sub(v3_fma(b->xb, b->nb, PRIMARY_OFFSET * dist), cam));
+    vec3 Lbg = path_li_ex(p->job->v, cam, dbg, 0.0f, INFINITY, NULL, 0, hide, r, c);
     surface_hit hf;
     foreground_hit(s, b, &hf);
     vec3 Lfg = path_li_ex(p->job->v, cam, b->d, 0.0f, INFINITY, &hf, 0, hide, r, c);
