@@ -239,6 +239,29 @@ static void sheets_with_a_gap(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* The same two sheets seen from the shadow's side: between a small light
+ * and a plane, square A and, 2e-4 nearer the light, a smaller rectangle B
+ * whose left and right edges lie 1e-4 inside A's, both moving right. From
+ * the plane B's edges are hidden behind A: only A's edges cast the shadow's
+ * outline. The sensor-side ray, when it started beside x_b toward the
+ * plane, passed outside A and counted B's edges as well (measured 0.77;
+ * 0.081 after, 0.032 at 32768 indirect and 65536 FD spp, the rest the
+ * FD step's spread at an edge 0.07 pixel from a border). */
+static void sheets_casting_a_shadow(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.25'/><translate x='0.3' z='1.2'/>"
+        "</transform><bsdf type='diffuse'/></shape>"
+        "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.2499' y='0.2' z='1'/>"
+        "<translate x='0.3' z='1.2002'/></transform><bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
+    result r = check(xml, m, 2, 256, 256, 4096, 4096, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 /* Shadows: an analytic sphere and a mesh sphere moving between a small area
  * light and a diffuse plane (measured 0.018 and 0.026 with the default
  * projective grid, 0.044 and 0.076 unguided). */
@@ -604,6 +627,7 @@ int main(void)
         cmocka_unit_test(primary_mesh),
         cmocka_unit_test(sheets_a_hair_apart),
         cmocka_unit_test(sheets_with_a_gap),
+        cmocka_unit_test(sheets_casting_a_shadow),
         cmocka_unit_test(shadow_occluders),
         cmocka_unit_test(emissive_occluder),
         cmocka_unit_test(receiver_under_static_occluder),

@@ -503,6 +503,35 @@ static void reservoir_add(reservoir *rs, const bpass *p, const walk_vertex *wv, 
     rs->fy = fy;
 }
 
+/* x_a: the first surface along -d from x_b other than the silhouette's own
+ * faces (or the sphere it is tangent to), as primary_visible sees x_b from
+ * the camera. The ray starts a ray epsilon beyond x_b along +d, so that a
+ * surface through x_b (the floor under a wall's bottom edge: the shadow's
+ * contact) is met, not stepped over. A ray along -d from the background
+ * ray's start, a boundary epsilon beside x_b and toward the sensor side,
+ * passes in front of the sheet that hides an inner fold edge from x_a, and
+ * counts the fold (test sheets_casting_a_shadow). */
+static bool sensor_hit(const bpass *p, const bsample *b, path_counters *c, surface_hit *h)
+{
+    const scene *s = p->s;
+    const shape *sh = &s->shapes[b->shape];
+    const bedge *e = sh->kind == SHAPE_MESH ? &p->job->bs->shapes[b->bshape].edges[b->edge] : NULL;
+    vec3 o = v3_fma(b->xb, b->d, ray_epsilon(b->xb)), w = v3_neg(b->d);
+    float tmin = 0.0f;
+    for (int k = 0; k < 8; ++k) {
+        ray_hit rh;
+        c->rays++;
+        if (!accel_intersect(p->job->v->a, o, w, tmin, INFINITY, &rh)) return false;
+        bool own = rh.shape == (int32_t)b->shape && (!e || rh.prim == e->f0 || rh.prim == e->f1);
+        if (!own) {
+            shape_fill_hit(&s->shapes[rh.shape], rh.shape, o, w, rh.t, rh.prim, rh.bary, h);
+            return true;
+        }
+        tmin = nextafterf(rh.t, INFINITY);
+    }
+    return false;
+}
+
 /* The indirect sample at u (mode: how u encodes the direction). The sensor
  * side is x_a, the first hit along -d, connected directly to the camera,
  * and for prb_projective also SENSOR_WALKS short random walks from it
@@ -528,7 +557,7 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
     vec3 o = boundary_origin(b, eps);
     if (!offset_clear(v, b, o, eps, c)) return false;
     walk_vertex wv[SENSOR_WALK_MAX];
-    if (!trace_ray(v, o, v3_neg(b->d), 0.0f, INFINITY, &wv[0].h, c)) return false;
+    if (!sensor_hit(p, b, c, &wv[0].h)) return false;
     wv[0].wl = b->d;
     /* vertex m of a walk is at depth m (the camera connection's hit is
      * depth 0) and the boundary segment's far end at depth m + 1 */
