@@ -179,7 +179,7 @@ static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
     if (v3_dot(h->ng, wi) < 0.0f) h->ng = v3_neg(h->ng);
 }
 
-/* Where the rays of a boundary sample start: off the occluder along +n_b
+/* Where the indirect term's background ray starts: off the occluder along +n_b
  * (onto the background side of the plane through the edge and d) and back
  * along -d (toward the sensor side, which sees x_b from free space). The
  * step back matters for an edge lying on another surface (a wall standing
