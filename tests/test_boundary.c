@@ -361,6 +361,33 @@ static void near_mirror_reflection(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* The two glowing sheets of sheets_with_a_gap standing on the near-mirror
+ * floor, seen directly and in the floor: the indirect term's background
+ * ray, when it started a boundary epsilon beside x_b and 2 epsilon toward
+ * the sensor side, saw the sheet in front of the gap instead of the gap
+ * (measured 0.27). */
+static void sheets_with_a_gap_in_a_mirror(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>"
+        "<sensor type='perspective'><float name='fov' value='40'/><transform name='to_world'>"
+        "<lookat origin='0,1.6,4.5' target='0,0.45,-0.6' up='0,1,0'/></transform>"
+        "<film type='hdrfilm'><integer name='width' value='48'/><integer name='height' value='32'/><rfilter type='box'/></film></sensor>"
+        "<shape type='rectangle' id='floor'><transform name='to_world'><rotate x='1' angle='-90'/><scale x='4' y='1' z='4'/>"
+        "</transform><bsdf type='roughconductor'><string name='distribution' value='ggx'/><float name='alpha' value='0.005'/></bsdf></shape>"
+        "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.5'/><translate y='0.9' z='-0.6'/></transform>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
+        "<emitter type='area'><rgb name='radiance' value='2'/></emitter></shape>"
+        "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.49995' y='0.45' z='1'/>"
+        "<translate x='1.00005' y='0.9' z='-0.6002'/></transform>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
+        "<emitter type='area'><rgb name='radiance' value='0.5'/></emitter></shape></scene>";
+    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
+    result r = check(xml, m, 2, 16, 256, 1024, 1024, 0.005f);
+    assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
+}
+
 /* Spot (UV seams: split vertices that the welded topology joins back) under
  * an environment map, translating: silhouettes and self-shadowing, and no
  * spurious contributions along the seams (measured 0.076 against FD at
@@ -634,6 +661,7 @@ int main(void)
         cmocka_unit_test(occluder_and_receiver_together),
         cmocka_unit_test(right_angle),
         cmocka_unit_test(near_mirror_reflection),
+        cmocka_unit_test(sheets_with_a_gap_in_a_mirror),
         cmocka_unit_test(boundary_after_two_bounces),
         cmocka_unit_test(spot_under_envmap),
         cmocka_unit_test(guided_and_unguided_agree),

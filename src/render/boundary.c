@@ -179,25 +179,28 @@ static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
     if (v3_dot(h->ng, wi) < 0.0f) h->ng = v3_neg(h->ng);
 }
 
-/* Where the indirect term's background ray starts: off the occluder along +n_b
- * (onto the background side of the plane through the edge and d) and back
- * along -d (toward the sensor side, which sees x_b from free space). The
- * step back matters for an edge lying on another surface (a wall standing
- * on a floor): n_b may point into that surface, and the background there is
- * the surface itself, met right after x_b. */
-static vec3 boundary_origin(const bsample *b, float eps) { return v3_fma(v3_fma(b->xb, b->nb, eps), b->d, -2.0f * eps); }
-
-/* True when nothing but (numerically) the occluder lies between the free
- * space just before x_b on the sensor side and the start point o. */
-static bool offset_clear(const render_view *v, const bsample *b, vec3 o, float eps, path_counters *c)
+/* Where the indirect term's background ray starts: on the sensor-side ray
+ * between x_a and x_b, s = min(2 eps, L / 2) before x_b (L the distance
+ * from x_a), and a ray epsilon off it along +n_b, onto the background side
+ * of the plane through the edge and d, where the edge's own faces are not
+ * (the primary term's camera ray just beside x_b, seen from x_a). False
+ * when something other than the occluder lies across that ray epsilon: an
+ * edge lying on another surface (a wall's bottom edge on a floor) with n_b
+ * pointing into it. Started a boundary epsilon beside x_b and 2 epsilon
+ * toward the sensor side, as it was, the ray saw the sheet in front of a
+ * gap between two sheets (test sheets_with_a_gap_in_a_mirror), and a
+ * smaller offset with the same step back started beneath a receiver lying
+ * within 2 epsilon of x_b (sheets_casting_a_shadow: B's shadow on A's rim). */
+static bool background_origin(const render_view *v, const bsample *b, vec3 xa, float eps, path_counters *c, vec3 *o)
 {
-    vec3 p1 = v3_fma(b->xb, b->d, -3.0f * eps);
-    vec3 seg = v3_sub(o, p1);
-    float len = v3_length(seg);
-    if (!(len > 0.0f)) return false;
+    float L = v3_dot(v3_sub(b->xb, xa), b->d);
+    if (!(L > 0.0f)) return false;
+    vec3 p1 = v3_fma(b->xb, b->d, -fminf(2.0f * eps, 0.5f * L));
+    float lat = ray_epsilon(b->xb);
+    *o = v3_fma(p1, b->nb, lat);
     ray_hit rh;
     c->rays++;
-    if (!accel_intersect(v->a, p1, v3_scale(seg, 1.0f / len), 0.0f, len * 0.999f, &rh)) return true;
+    if (!accel_intersect(v->a, p1, b->nb, 0.0f, lat, &rh)) return true;
     return rh.shape == b->shape;
 }
 
@@ -554,10 +557,9 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
     if (!b->valid || !(b->pdf > 0.0f)) return false;
     b->valid = false;
     float eps = boundary_eps(s, b->xb);
-    vec3 o = boundary_origin(b, eps);
-    if (!offset_clear(v, b, o, eps, c)) return false;
     walk_vertex wv[SENSOR_WALK_MAX];
-    if (!sensor_hit(p, b, c, &wv[0].h)) return false;
+    vec3 o;
+    if (!sensor_hit(p, b, c, &wv[0].h) || !background_origin(v, b, wv[0].h.p, eps, c, &o)) return false;
     wv[0].wl = b->d;
     /* vertex m of a walk is at depth m (the camera connection's hit is
      * depth 0) and the boundary segment's far end at depth m + 1 */
