@@ -381,9 +381,9 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
      * front hides the inner ones. The background is what the camera sees
      * just beside x_b on the background side: the camera ray through
      * x_b + PRIMARY_OFFSET dist n_b. (A ray along d started a boundary
-     * epsilon beside x_b and toward the camera, as the indirect term's
-     * are, steps over the fold's other sheets there: into the sheet in front
-     * of a gap between two, tests sheets_a_hair_apart, sheets_with_a_gap.)
+     * epsilon beside x_b and toward the camera, as it was, steps over the
+     * fold's other sheets there: into the sheet in front of a gap between
+     * two, tests sheets_a_hair_apart, sheets_with_a_gap.)
      * An edge lying on a surface (a wall standing on a floor) sees that
      * surface just beyond x_b, which is its background. */
     float dist = v3_length(v3_sub(b->xb, cam));
@@ -510,10 +510,10 @@ static void reservoir_add(reservoir *rs, const bpass *p, const walk_vertex *wv, 
  * faces (or the sphere it is tangent to), as primary_visible sees x_b from
  * the camera. The ray starts a ray epsilon beyond x_b along +d, so that a
  * surface through x_b (the floor under a wall's bottom edge: the shadow's
- * contact) is met, not stepped over. A ray along -d from the background
- * ray's start, a boundary epsilon beside x_b and toward the sensor side,
- * passes in front of the sheet that hides an inner fold edge from x_a, and
- * counts the fold (test sheets_casting_a_shadow). */
+ * contact) is met, not stepped over. A ray along -d started a boundary
+ * epsilon beside x_b and toward the sensor side (as it was) passes in front
+ * of the sheet that hides an inner fold edge from x_a, and counts the fold
+ * (test sheets_casting_a_shadow). */
 static bool sensor_hit(const bpass *p, const bsample *b, path_counters *c, surface_hit *h)
 {
     const scene *s = p->s;
