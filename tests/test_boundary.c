@@ -189,6 +189,22 @@ static void primary_mesh(void **state)
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
+/* Two glowing sheets with a gap (sheets_with_a_gap): square A of radiance
+ * 2 translated by (0, Y, ZA), and rectangle B of radiance 0.5 whose left
+ * edge lies 1e-4 right of A's right edge, at depth ZB (2e-4 behind A). */
+#define GLOWING_SHEETS(Y, ZA, ZB)                                                                            \
+    "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.5'/>"                       \
+    "<translate y='" Y "' z='" ZA "'/></transform><bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>" \
+    "<emitter type='area'><rgb name='radiance' value='2'/></emitter></shape>"                              \
+    "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.49995' y='0.45' z='1'/>"         \
+    "<translate x='1.00005' y='" Y "' z='" ZB "'/></transform>"                                              \
+    "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"                                       \
+    "<emitter type='area'><rgb name='radiance' value='0.5'/></emitter></shape>"
+
+/* both sheets of a two-sheet test translate along x */
+static const motion sheets_move[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}},
+                                      {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
+
 /* Two sheets a hair apart, as a smooth mesh folds near edge-on: square A,
  * and behind it by 2e-4 a smaller square B whose left and right edges lie
  * 1e-4 (a thousandth of a pixel) inside A's, both moving right. B is hidden:
@@ -207,8 +223,7 @@ static void sheets_a_hair_apart(void **state)
         "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.4999' y='0.45' z='1'/>"
         "<translate z='-2e-4'/></transform>"
         "<bsdf type='diffuse'><rgb name='reflectance' value='0.2'/></bsdf></shape></scene>";
-    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
-    result r = check(xml, m, 2, 16, 256, 16, 1024, 0.005f);
+    result r = check(xml, sheets_move, 2, 16, 256, 16, 1024, 0.005f);
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
@@ -227,15 +242,8 @@ static void sheets_with_a_gap(void **state)
     static const char xml[] =
         "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
             "40", "0,0,4")
-        "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.5'/></transform>"
-        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
-        "<emitter type='area'><rgb name='radiance' value='2'/></emitter></shape>"
-        "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.49995' y='0.45' z='1'/>"
-        "<translate x='1.00005' z='-2e-4'/></transform>"
-        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
-        "<emitter type='area'><rgb name='radiance' value='0.5'/></emitter></shape></scene>";
-    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
-    result r = check(xml, m, 2, 16, 256, 16, 1024, 0.005f);
+        GLOWING_SHEETS("0", "0", "-2e-4") "</scene>";
+    result r = check(xml, sheets_move, 2, 16, 256, 16, 1024, 0.005f);
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
@@ -257,8 +265,7 @@ static void sheets_casting_a_shadow(void **state)
         "</transform><bsdf type='diffuse'/></shape>"
         "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.2499' y='0.2' z='1'/>"
         "<translate x='0.3' z='1.2002'/></transform><bsdf type='diffuse'/></shape>" PLANE "</scene>";
-    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
-    result r = check(xml, m, 2, 256, 256, 4096, 4096, 0.005f);
+    result r = check(xml, sheets_move, 2, 256, 256, 4096, 4096, 0.005f);
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
@@ -376,15 +383,8 @@ static void sheets_with_a_gap_in_a_mirror(void **state)
         "<film type='hdrfilm'><integer name='width' value='48'/><integer name='height' value='32'/><rfilter type='box'/></film></sensor>"
         "<shape type='rectangle' id='floor'><transform name='to_world'><rotate x='1' angle='-90'/><scale x='4' y='1' z='4'/>"
         "</transform><bsdf type='roughconductor'><string name='distribution' value='ggx'/><float name='alpha' value='0.005'/></bsdf></shape>"
-        "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.5'/><translate y='0.9' z='-0.6'/></transform>"
-        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
-        "<emitter type='area'><rgb name='radiance' value='2'/></emitter></shape>"
-        "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.49995' y='0.45' z='1'/>"
-        "<translate x='1.00005' y='0.9' z='-0.6002'/></transform>"
-        "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"
-        "<emitter type='area'><rgb name='radiance' value='0.5'/></emitter></shape></scene>";
-    motion m[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}}, {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
-    result r = check(xml, m, 2, 16, 256, 1024, 1024, 0.005f);
+        GLOWING_SHEETS("0.9", "-0.6", "-0.6002") "</scene>";
+    result r = check(xml, sheets_move, 2, 16, 256, 1024, 1024, 0.005f);
     assert_true(r.block_rmse < 0.1 && r.sum_err < 0.05 && r.adj_rel < 1e-3);
 }
 
