@@ -307,26 +307,34 @@ static float film_jacobian(const bpass *p, vec3 x, vec3 t, vec3 n)
  * ray-triangle test). */
 #define PRIMARY_OFFSET 1e-5f
 
-/* Nothing between the camera and x_b but the silhouette's own primitive:
- * the faces of the edge (they lie on one side of the plane through the edge
- * and d, so the ray along d meets them only at x_b, but where a face is
- * nearly edge-on the hit's distance is ill-conditioned), or the sphere the
- * ray is tangent to. Other faces of the same mesh count: a fold's sheet in
- * front of an inner silhouette hides it. */
-static bool primary_visible(const bpass *p, const bsample *b, float dist, path_counters *c)
+/* The first hit along o + t w, t in [tmin, tmax), that is not the
+ * silhouette's own primitive: the faces of the edge (they lie on one side
+ * of the plane through the edge and d, so a ray along d meets them only at
+ * x_b, but where a face is nearly edge-on the hit's distance is
+ * ill-conditioned), or the sphere the ray is tangent to. Other faces of the
+ * same mesh count: a fold's sheet in front of an inner silhouette hides it.
+ * 1 with the hit in *rh, 0 when there is none, -1 when eight own hits in a
+ * row left the question open. */
+static int foreign_hit(const bpass *p, const bsample *b, vec3 o, vec3 w, float tmin, float tmax, path_counters *c,
+                       ray_hit *rh)
 {
     const shape *sh = &p->s->shapes[b->shape];
     const bedge *e = sh->kind == SHAPE_MESH ? &p->job->bs->shapes[b->bshape].edges[b->edge] : NULL;
-    float tmin = p->cam.near_clip, tmax = dist * (1.0f - PRIMARY_OFFSET);
     for (int k = 0; k < 8 && tmin < tmax; ++k) {
-        ray_hit rh;
         c->rays++;
-        if (!accel_intersect(p->job->v->a, p->cam.origin, b->d, tmin, tmax, &rh)) return true;
-        bool own = rh.shape == (int32_t)b->shape && (!e || rh.prim == e->f0 || rh.prim == e->f1);
-        if (!own) return false;
-        tmin = nextafterf(rh.t, INFINITY);
+        if (!accel_intersect(p->job->v->a, o, w, tmin, tmax, rh)) return 0;
+        bool own = rh->shape == (int32_t)b->shape && (!e || rh->prim == e->f0 || rh->prim == e->f1);
+        if (!own) return 1;
+        tmin = nextafterf(rh->t, INFINITY);
     }
-    return tmin >= tmax;
+    return tmin >= tmax ? 0 : -1;
+}
+
+/* Nothing between the camera and x_b but the silhouette's own primitive. */
+static bool primary_visible(const bpass *p, const bsample *b, float dist, path_counters *c)
+{
+    ray_hit rh;
+    return foreign_hit(p, b, p->cam.origin, b->d, p->cam.near_clip, dist * (1.0f - PRIMARY_OFFSET), c, &rh) == 0;
 }
 
 /* One primary sample: fills b (x_b, d, n_b, ...) and returns the value
@@ -516,23 +524,11 @@ static void reservoir_add(reservoir *rs, const bpass *p, const walk_vertex *wv, 
  * (test sheets_casting_a_shadow). */
 static bool sensor_hit(const bpass *p, const bsample *b, path_counters *c, surface_hit *h)
 {
-    const scene *s = p->s;
-    const shape *sh = &s->shapes[b->shape];
-    const bedge *e = sh->kind == SHAPE_MESH ? &p->job->bs->shapes[b->bshape].edges[b->edge] : NULL;
     vec3 o = v3_fma(b->xb, b->d, ray_epsilon(b->xb)), w = v3_neg(b->d);
-    float tmin = 0.0f;
-    for (int k = 0; k < 8; ++k) {
-        ray_hit rh;
-        c->rays++;
-        if (!accel_intersect(p->job->v->a, o, w, tmin, INFINITY, &rh)) return false;
-        bool own = rh.shape == (int32_t)b->shape && (!e || rh.prim == e->f0 || rh.prim == e->f1);
-        if (!own) {
-            shape_fill_hit(&s->shapes[rh.shape], rh.shape, o, w, rh.t, rh.prim, rh.bary, h);
-            return true;
-        }
-        tmin = nextafterf(rh.t, INFINITY);
-    }
-    return false;
+    ray_hit rh;
+    if (foreign_hit(p, b, o, w, 0.0f, INFINITY, c, &rh) != 1) return false;
+    shape_fill_hit(&p->s->shapes[rh.shape], rh.shape, o, w, rh.t, rh.prim, rh.bary, h);
+    return true;
 }
 
 /* The indirect sample at u (mode: how u encodes the direction). The sensor
