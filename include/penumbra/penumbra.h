@@ -16,7 +16,8 @@
  *   has no global state). A render uses the context's worker threads itself.
  * - Images are linear RGB, float32, row-major with the top row first,
  *   3 floats per pixel (width * height * 3 in all).
- * - Determinism: a render with a given seed and sample count is bit-identical
+ * - Determinism: a render (primal, forward or reverse, every term and
+ *   guiding method) with a given seed and sample counts is bit-identical
  *   whatever the thread count.
  */
 #ifndef PENUMBRA_H
@@ -256,7 +257,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *scene, uint32_t par
 /* Reverse mode: gradients of the scalar sum(adjoint . I) with respect to
  * every parameter. `grads[i]` receives parameter i's gradient (size floats,
  * caller-allocated, overwritten); NULL entries are skipped. `adjoint` holds
- * width * height * 3 floats. Deterministic for a seed and thread count. */
+ * width * height * 3 floats. Deterministic for a seed whatever the thread count. */
 pn_status pn_render_backward(pn_context *ctx, const pn_scene *scene, const float *adjoint,
                              const pn_derivative_options *options, float **grads);
 

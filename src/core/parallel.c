@@ -17,6 +17,7 @@ typedef struct job {
     pthread_mutex_t lock; /* guards done and the progress callback */
     uint32_t done;
     uint32_t report_every;
+    double f0, f1;        /* fractions reported before the first and after the last item */
 } job;
 
 typedef struct worker_arg {
@@ -37,7 +38,8 @@ static void *worker_main(void *p)
             pthread_mutex_lock(&j->lock);
             uint32_t d = ++j->done;
             if (d % j->report_every == 0 || d == j->count) {
-                if (j->ctx->progress(j->ctx->progress_user, j->phase, (double)d / (double)j->count))
+                double t = (double)d / (double)j->count;
+                if (j->ctx->progress(j->ctx->progress_user, j->phase, j->f0 + (j->f1 - j->f0) * t))
                     atomic_store(&j->cancelled, 1);
             }
             pthread_mutex_unlock(&j->lock);
@@ -49,6 +51,12 @@ static void *worker_main(void *p)
 pn_status parallel_run(struct pn_context *ctx, const char *phase, uint32_t count, parallel_body body,
                        void *user)
 {
+    return parallel_run_part(ctx, phase, count, body, user, 0.0, 1.0);
+}
+
+pn_status parallel_run_part(struct pn_context *ctx, const char *phase, uint32_t count, parallel_body body,
+                            void *user, double f0, double f1)
+{
     job j;
     j.ctx = ctx;
     j.phase = phase;
@@ -59,8 +67,10 @@ pn_status parallel_run(struct pn_context *ctx, const char *phase, uint32_t count
     atomic_init(&j.cancelled, 0);
     j.done = 0;
     j.report_every = count / 200u + 1u;
+    j.f0 = f0;
+    j.f1 = f1;
     pthread_mutex_init(&j.lock, NULL);
-    if (ctx->progress && ctx->progress(ctx->progress_user, phase, 0.0)) {
+    if (ctx->progress && ctx->progress(ctx->progress_user, phase, f0)) {
         pthread_mutex_destroy(&j.lock);
         return pn_error(&ctx->err, PN_ERROR_CANCELLED, "%s cancelled", phase);
     }

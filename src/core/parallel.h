@@ -20,4 +20,9 @@ typedef void (*parallel_body)(void *user, uint32_t item, int worker);
 pn_status parallel_run(struct pn_context *ctx, const char *phase, uint32_t count, parallel_body body,
                        void *user);
 
+/* As parallel_run for one part of a longer phase: the fractions reported
+ * run from f0 (before the first item) to f1 (after the last). */
+pn_status parallel_run_part(struct pn_context *ctx, const char *phase, uint32_t count, parallel_body body,
+                            void *user, double f0, double f1);
+
 #endif

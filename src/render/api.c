@@ -6,6 +6,7 @@
 
 #include "render/boundary.h"
 #include "render/derivative.h"
+#include "render/gradient.h"
 #include "render/render.h"
 #include "scene/pn_scene.h"
 
@@ -115,6 +116,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     if (st == PN_OK) {
         boundary_job job;
         memset(&job, 0, sizeof job);
+        job.mode = PASS_FORWARD;
         job.v = &v;
         job.fwd = &f;
         job.d_rgb = d_rgb;
@@ -144,28 +146,30 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     render_view v;
     v.s = &sc->s;
     v.a = sc->accel;
-    if (b.sppc > 0) {
-        st = render_backward(ctx, &v, &sc->params, b.sppc, b.seed, adjoint, grads);
-    } else {
-        for (uint32_t k = 0; k < sc->params.count; ++k)
-            if (grads[k])
-                for (uint32_t e = 0; e < sc->params.items[k].size; ++e) grads[k][e] = 0.0f;
-        memset(&ctx->stats, 0, sizeof ctx->stats);
+    param_index ix;
+    st = param_index_build(&ix, &sc->s, &sc->params, &ctx->err);
+    if (st != PN_OK) return st;
+    grad_total total;
+    st = grad_total_init(&total, &sc->s, &ix, grads, &ctx->err);
+    if (st == PN_OK) {
+        if (b.sppc > 0)
+            st = render_backward(ctx, &v, &ix, b.sppc, b.seed, adjoint, &total);
+        else
+            memset(&ctx->stats, 0, sizeof ctx->stats);
     }
     if (st == PN_OK && (b.sppp > 0 || b.sppi > 0)) {
-        param_index ix;
-        st = param_index_build(&ix, &sc->s, &sc->params, &ctx->err);
-        if (st == PN_OK) {
-            boundary_job job;
-            memset(&job, 0, sizeof job);
-            job.v = &v;
-            job.adjoint = adjoint;
-            job.ix = &ix;
-            job.grads = grads;
-            st = run_boundary(ctx, sc, &b, &job);
-            param_index_free(&ix);
-        }
+        boundary_job job;
+        memset(&job, 0, sizeof job);
+        job.mode = PASS_REVERSE;
+        job.v = &v;
+        job.adjoint = adjoint;
+        job.ix = &ix;
+        job.total = &total;
+        st = run_boundary(ctx, sc, &b, &job);
     }
+    if (st == PN_OK) st = grad_total_write(&total, &sc->s, &ix, grads, &ctx->stats.nonfinite, &ctx->err);
+    grad_total_free(&total);
+    param_index_free(&ix);
     ctx->stats.seconds = wall_now() - t0;
     return st;
 }

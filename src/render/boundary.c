@@ -32,6 +32,7 @@
 #include "math/warp.h"
 #include "render/camera.h"
 #include "render/film.h"
+#include "render/gradient.h"
 #include "render/guiding.h"
 #include "render/projection.h"
 #include "emitters/emitter.h"
@@ -51,12 +52,14 @@ typedef struct bpass {
     sil_item *sil;
     uint32_t sil_count;
     distrib1d sil_distrib;
-    uint32_t items;
+    uint32_t threads;        /* workers: counters are per worker */
+    uint32_t slices, slots;  /* the samples' slices and the buffers they are rendered into (render/pass.h) */
     uint64_t np, ni;         /* sample counts of the two terms */
-    float **img;             /* forward: per item */
-    bwd_worker *workers;     /* reverse: per item */
-    uint64_t *nonfinite;
-    path_counters *counters;
+    float **img;             /* forward: per slot */
+    double *img_total;       /* forward: the merged image */
+    bwd_worker *workers;     /* reverse: per slot */
+    uint64_t *nonfinite;     /* per worker */
+    path_counters *counters; /* per worker */
     const projector *proj;   /* projective initialisation */
     guide_mixture guide;     /* indirect guiding; both pointers NULL: unguided lune sampling */
     bool walk;               /* sensor-side random walk (prb_projective, path) */
@@ -77,43 +80,6 @@ static float filter_integral(const rfilter *f)
         acc += (double)rfilter_eval(f, x);
     }
     return (float)(acc * 2.0 * (double)f->radius / n);
-}
-
-/* Pixels reached by a splat at (fx, fy) and their normalised weights; calls
- * back through a small fixed-size list. */
-typedef struct footprint {
-    int n;
-    int x[64], y[64];
-    float w[64];
-} footprint;
-
-static void splat_footprint(const bpass *p, float fx, float fy, footprint *fp)
-{
-    fp->n = 0;
-    const rfilter *f = &p->filt;
-    int xa, xb, ya, yb;
-    if (f->kind == RFILTER_BOX) {
-        xa = xb = (int)floorf(fx);
-        ya = yb = (int)floorf(fy);
-    } else {
-        xa = (int)ceilf(fx - 0.5f - f->radius);
-        xb = (int)floorf(fx - 0.5f + f->radius);
-        ya = (int)ceilf(fy - 0.5f - f->radius);
-        yb = (int)floorf(fy - 0.5f + f->radius);
-    }
-    for (int y = ya; y <= yb; ++y) {
-        if (y < 0 || y >= (int)p->H) continue;
-        float wy = f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)y + 0.5f - fy);
-        for (int x = xa; x <= xb && fp->n < 64; ++x) {
-            if (x < 0 || x >= (int)p->W) continue;
-            float w = wy * (f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)x + 0.5f - fx));
-            if (!(w > 0.0f)) continue;
-            fp->x[fp->n] = x;
-            fp->y[fp->n] = y;
-            fp->w[fp->n] = w * p->filt_norm;
-            fp->n++;
-        }
-    }
 }
 
 /* ---- geometry of mesh silhouettes --------------------------------------- */
@@ -827,20 +793,24 @@ static void grid_resolution(const bpass *p, uint32_t res[3])
     if (!res[2]) res[2] = (uint32_t)k;
 }
 
-/* Projected sample positions for the octree, gathered per item and
- * concatenated in item order (deterministic). */
+/* Projected sample positions for the octree, gathered per slice of the
+ * seeds and concatenated in slice order: in seed order, whatever the
+ * thread count. */
 typedef struct point_job {
     bpass *p;
     uint64_t count;
-    uint32_t items;
-    float **pts;             /* per item: x, y, z, value */
+    uint32_t slices;
+    float **pts;             /* per slice: x, y, z, value */
     uint64_t *n, *cap;
+    bool oom;                /* a slice could not grow its list */
 } point_job;
 
 static void point_item(void *user, uint32_t item, int worker)
 {
     point_job *j = (point_job *)user;
-    for (uint64_t k = item; k < j->count; k += j->items) {
+    uint64_t lo, hi;
+    pass_slice_range(j->count, j->slices, item, &lo, &hi);
+    for (uint64_t k = lo; k < hi; ++k) {
         float u[4];
         /* only points where the integrand is non-zero refine the tree: in
          * glossy scenes most projected directions fall outside the lobe,
@@ -851,7 +821,10 @@ static void point_item(void *user, uint32_t item, int worker)
         if (j->n[item] == j->cap[item]) {
             uint64_t cap = j->cap[item] ? 2 * j->cap[item] : 4096;
             float *q = realloc(j->pts[item], sizeof(float) * 4u * (size_t)cap);
-            if (!q) return;
+            if (!q) {
+                j->oom = true;
+                return;
+            }
             j->pts[item] = q;
             j->cap[item] = cap;
         }
@@ -870,72 +843,87 @@ static bool stored_seed(void *user, uint64_t k, int worker, float u[3], float *v
     return true;
 }
 
+/* The octree's shape: the paper's 100 root slabs along u.x, split to <= 1
+ * projected sample after at least min_depth levels (3), at most 9; leaf
+ * masses from octree_leaf_spp uniform samples, floored by the projected
+ * samples' values in the leaves that hold some (guide_octree_build). The
+ * leaf budget scales with the indirect budget: one leaf per 32 samples, at
+ * least twice the minimum tree; beyond it the tree is refined
+ * breadth-first, busiest nodes first. Below about 800 k indirect samples
+ * the minimum depth drops a level per factor 8 (at most one minimum-tree
+ * leaf per 16 samples), or the 51200 leaves of the 3-level tree would cost
+ * a small render many times its own samples. */
+static void octree_budget(const bpass *p, int *min_depth, uint32_t *max_leaves)
+{
+    int md = 3;
+    while (md > 0 && 100.0 * (double)(1u << (3 * md)) > (double)p->ni / 16.0) --md;
+    double min_leaves = 100.0 * (double)(1u << (3 * md));
+    *min_depth = md;
+    *max_leaves = (uint32_t)fmin(4.0e6, fmax(2.0 * min_leaves, (double)p->ni / 32.0));
+}
+
+/* The octree (and with `grid` the projective grid) from the gathered
+ * samples all4 (x, y, z, value; total of them). The tree is refined around
+ * the samples above octree_point_threshold times their mean value (where
+ * the integrand is large); the grid takes them all. */
+static pn_status octree_from_points(struct pn_context *ctx, bpass *p, const float *all4, uint64_t total,
+                                    guide_octree *oct, guide_grid *grid)
+{
+    float *all = malloc(sizeof(float) * 3u * (size_t)(total ? total : 1u));
+    if (!all) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    double vsum = 0.0;
+    for (uint64_t q = 0; q < total; ++q) vsum += (double)all4[4 * q + 3];
+    double thresh = total ? (double)p->s->integrator.octree_point_threshold * vsum / (double)total : 0.0;
+    uint64_t kept = 0;
+    for (uint64_t q = 0; q < total; ++q)
+        if ((double)all4[4 * q + 3] > thresh) memcpy(all + 3 * (size_t)kept++, all4 + 4 * q, sizeof(float) * 3u);
+    int min_depth;
+    uint32_t max_leaves;
+    octree_budget(p, &min_depth, &max_leaves);
+    bool truncated = false;
+    pn_status st = guide_octree_build(ctx, oct, all, kept, all4, total, 100, min_depth, 9, max_leaves,
+                                      p->s->integrator.octree_leaf_spp, 0.0f, p->job->seed ^ 0x6f6374ull,
+                                      indirect_target, p, &truncated);
+    if (truncated) ctx->stats.guiding_truncated = 1;
+    if (st == PN_OK && grid) {
+        uint32_t res[3];
+        grid_resolution(p, res);
+        st = guide_grid_build_projective(ctx, grid, res[0], res[1], res[2], total, 0.0f, stored_seed, (void *)all4);
+        if (st != PN_OK) guide_octree_free(oct);
+    }
+    free(all);
+    return st;
+}
+
 /* The octree from `seeds` projected samples; with `grid`, also the
  * projective grid of the same samples. */
 static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, guide_octree *oct, guide_grid *grid)
 {
     point_job j;
+    memset(&j, 0, sizeof j);
     j.p = p;
     j.count = seeds;
-    j.items = p->items;
-    j.pts = calloc(j.items, sizeof(float *));
-    j.n = calloc(j.items, sizeof(uint64_t));
-    j.cap = calloc(j.items, sizeof(uint64_t));
-    pn_status st = (j.pts && j.n && j.cap) ? parallel_run(ctx, "projection", j.items, point_item, &j)
+    j.slices = pass_slice_count(seeds);
+    j.pts = calloc(j.slices, sizeof(float *));
+    j.n = calloc(j.slices, sizeof(uint64_t));
+    j.cap = calloc(j.slices, sizeof(uint64_t));
+    pn_status st = (j.pts && j.n && j.cap) ? parallel_run(ctx, "projection", j.slices, point_item, &j)
                                           : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    if (st == PN_OK && j.oom) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projected samples");
     uint64_t total = 0;
-    for (uint32_t i = 0; st == PN_OK && i < j.items; ++i) total += j.n[i];
+    for (uint32_t i = 0; st == PN_OK && i < j.slices; ++i) total += j.n[i];
     float *all4 = st == PN_OK ? malloc(sizeof(float) * 4u * (size_t)(total ? total : 1u)) : NULL;
-    float *all = st == PN_OK ? malloc(sizeof(float) * 3u * (size_t)(total ? total : 1u)) : NULL;
-    if (st == PN_OK && (!all || !all4)) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    if (st == PN_OK && !all4) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     if (st == PN_OK) {
         uint64_t at = 0;
-        double vsum = 0.0;
-        for (uint32_t i = 0; i < j.items; ++i) {
+        for (uint32_t i = 0; i < j.slices; ++i) {
             if (j.n[i]) memcpy(all4 + 4 * (size_t)at, j.pts[i], sizeof(float) * 4u * (size_t)j.n[i]);
             at += j.n[i];
         }
-        /* the tree is refined around the points above octree_point_threshold
-         * times the mean value: on the benchmark scenes about 2 % of them,
-         * where the integrand is large; the grid takes them all */
-        for (uint64_t q = 0; q < total; ++q) vsum += (double)all4[4 * q + 3];
-        double thresh = total ? (double)p->s->integrator.octree_point_threshold * vsum / (double)total : 0.0;
-        uint64_t kept = 0;
-        for (uint64_t q = 0; q < total; ++q)
-            if ((double)all4[4 * q + 3] > thresh) memcpy(all + 3 * (size_t)kept++, all4 + 4 * q, sizeof(float) * 3u);
-        /* the paper's octree: 100 root slabs along u.x, split to <= 1
-         * projected sample after at least 3 levels, at most 9; leaf masses
-         * from octree_leaf_spp uniform samples, floored by the projected
-         * samples' values in the leaves that hold some (guide_octree_build;
-         * README, bench/boundary). The leaf budget scales with the indirect
-         * budget: one leaf per 32 samples, at least twice the minimum tree;
-         * beyond it the tree is refined breadth-first, busiest nodes first.
-         * With the point threshold the benchmark's trees stay within it (one
-         * leaf per 8 samples measured the same); on diffuse scenes, where
-         * most points pass the threshold, it binds and sets the
-         * construction's cost. Below about 800 k indirect samples the minimum
-         * depth drops a level per factor 8 (at most one minimum-tree leaf per
-         * 16 samples), or the 51200 leaves of the 3-level tree would cost a
-         * small render many times its own samples. */
-        int min_depth = 3;
-        while (min_depth > 0 && 100.0 * (double)(1u << (3 * min_depth)) > (double)p->ni / 16.0) --min_depth;
-        double min_leaves = 100.0 * (double)(1u << (3 * min_depth));
-        uint32_t max_leaves = (uint32_t)fmin(4.0e6, fmax(2.0 * min_leaves, (double)p->ni / 32.0));
-        bool truncated = false;
-        st = guide_octree_build(ctx, oct, all, kept, all4, total, 100, min_depth, 9, max_leaves,
-                                p->s->integrator.octree_leaf_spp, 0.0f, p->job->seed ^ 0x6f6374ull, indirect_target, p,
-                                &truncated);
-        if (truncated) ctx->stats.guiding_truncated = 1;
-        if (st == PN_OK && grid) {
-            uint32_t res[3];
-            grid_resolution(p, res);
-            st = guide_grid_build_projective(ctx, grid, res[0], res[1], res[2], total, 0.0f, stored_seed, all4);
-            if (st != PN_OK) guide_octree_free(oct);
-        }
+        st = octree_from_points(ctx, p, all4, total, oct, grid);
     }
-    free(all);
     free(all4);
-    for (uint32_t i = 0; j.pts && i < j.items; ++i) free(j.pts[i]);
+    for (uint32_t i = 0; j.pts && i < j.slices; ++i) free(j.pts[i]);
     free(j.pts);
     free(j.n);
     free(j.cap);
@@ -944,213 +932,268 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
 
 /* ---- the passes ------------------------------------------------------------ */
 
-static void boundary_item(void *user, uint32_t item, int worker)
+/* Splats one sample's value at (fx, fy): forward mode adds value * v_n to
+ * the slot's image, reverse mode scatters the adjoint's share along n_b to
+ * the parameters that move x_b and (indirect term) x_a. */
+static void splat_sample(bpass *p, uint32_t slot, int term, const bsample *b, const sensor_vertex *sv, vec3 value,
+                         float fx, float fy, uint64_t *flush)
 {
-    (void)worker;
+    const boundary_job *job = p->job;
+    footprint fp;
+    film_footprint(&p->filt, fx, fy, &fp);
+    if (job->mode == PASS_FORWARD) {
+        vec3 vel = xb_velocity(p, b);
+        if (term == 1) vel = v3_sub(vel, xa_velocity(p, sv));
+        float vn = v3_dot(b->nb, vel);
+        if (vn == 0.0f) return;
+        float *img = p->img[slot];
+        for (int jy = 0; jy < fp.ny; ++jy) {
+            int y = fp.y0 + jy;
+            if (y < 0 || y >= (int)p->H) continue;
+            for (int jx = 0; jx < fp.nx; ++jx) {
+                int x = fp.x0 + jx;
+                float w = fp.wy[jy] * fp.wx[jx];
+                if (x < 0 || x >= (int)p->W || !(w > 0.0f)) continue;
+                w *= p->filt_norm;
+                float *px = img + 3 * ((size_t)y * p->W + (size_t)x);
+                px[0] += value.x * vn * w;
+                px[1] += value.y * vn * w;
+                px[2] += value.z * vn * w;
+            }
+        }
+        return;
+    }
+    vec3 a = v3s(0.0f);
+    for (int jy = 0; jy < fp.ny; ++jy) {
+        int y = fp.y0 + jy;
+        if (y < 0 || y >= (int)p->H) continue;
+        for (int jx = 0; jx < fp.nx; ++jx) {
+            int x = fp.x0 + jx;
+            float w = fp.wy[jy] * fp.wx[jx];
+            if (x < 0 || x >= (int)p->W || !(w > 0.0f)) continue;
+            const float *ad = job->adjoint + 3 * ((size_t)y * p->W + (size_t)x);
+            a = v3_add(a, v3_scale(v3(ad[0], ad[1], ad[2]), w * p->filt_norm));
+        }
+    }
+    float cs = v3_dot(a, value);
+    if (cs == 0.0f) return;
+    bwd_worker *w = &p->workers[slot];
+    xb_adjoint(p, w, b, v3_scale(b->nb, cs));
+    if (term == 1) xa_adjoint(p, w, sv, v3_scale(b->nb, -cs));
+    if (++*flush % 256 == 0) bwd_worker_flush(w, job->ix->tab);
+}
+
+/* Slice `slice` of the samples of both terms (primary samples 0 .. np-1,
+ * then indirect samples; each keyed by its own index) into `slot`. */
+static void boundary_slice(void *user, uint32_t slice, uint32_t slot, int worker)
+{
     bpass *p = (bpass *)user;
     const boundary_job *job = p->job;
     path_counters c = {0};
-    uint64_t nonfinite = 0;
-    for (int term = 0; term < 2; ++term) {
-        uint64_t n = term == 0 ? p->np : p->ni;
-        float inv_n = n ? 1.0f / (float)n : 0.0f;
-        uint64_t flush = 0;
-        for (uint64_t k = item; k < n; k += p->items) {
-            rng r = rng_make(job->seed, k, 0, term == 0 ? 2u : 3u);
-            bsample b;
-            sensor_vertex sv;
-            vec3 value;
-            float fx, fy;
-            bool ok = term == 0 ? primary_sample(p, &r, &c, &b, &value, &fx, &fy)
-                                : indirect_sample(p, &r, &c, &b, &sv, &value, &fx, &fy);
-            if (!ok) continue;
-            if (!v3_is_finite(value)) {
-                ++nonfinite;
-                continue;
-            }
-            value = v3_scale(value, inv_n);
-            footprint fp;
-            splat_footprint(p, fx, fy, &fp);
-            if (job->fwd) {
-                vec3 vel = xb_velocity(p, &b);
-                if (term == 1) vel = v3_sub(vel, xa_velocity(p, &sv));
-                float vn = v3_dot(b.nb, vel);
-                if (vn == 0.0f) continue;
-                float *img = p->img[item];
-                for (int q = 0; q < fp.n; ++q) {
-                    float *px = img + 3 * ((size_t)fp.y[q] * p->W + (size_t)fp.x[q]);
-                    px[0] += value.x * vn * fp.w[q];
-                    px[1] += value.y * vn * fp.w[q];
-                    px[2] += value.z * vn * fp.w[q];
-                }
-            } else {
-                vec3 a = v3s(0.0f);
-                for (int q = 0; q < fp.n; ++q) {
-                    const float *ad = job->adjoint + 3 * ((size_t)fp.y[q] * p->W + (size_t)fp.x[q]);
-                    a = v3_add(a, v3_scale(v3(ad[0], ad[1], ad[2]), fp.w[q]));
-                }
-                float cs = v3_dot(a, value);
-                if (cs == 0.0f) continue;
-                bwd_worker *w = &p->workers[item];
-                xb_adjoint(p, w, &b, v3_scale(b.nb, cs));
-                if (term == 1) xa_adjoint(p, w, &sv, v3_scale(b.nb, -cs));
-                if (++flush % 256 == 0) bwd_worker_flush(w, job->ix->tab);
-            }
+    uint64_t nonfinite = 0, flush = 0, lo, hi;
+    pass_slice_range(p->np + p->ni, p->slices, slice, &lo, &hi);
+    for (uint64_t q = lo; q < hi; ++q) {
+        int term = q < p->np ? 0 : 1;
+        uint64_t k = term == 0 ? q : q - p->np;
+        rng r = rng_make(job->seed, k, 0, term == 0 ? 2u : 3u);
+        bsample b;
+        sensor_vertex sv;
+        vec3 value;
+        float fx, fy;
+        bool ok = term == 0 ? primary_sample(p, &r, &c, &b, &value, &fx, &fy)
+                            : indirect_sample(p, &r, &c, &b, &sv, &value, &fx, &fy);
+        if (!ok) continue;
+        if (!v3_is_finite(value)) {
+            ++nonfinite;
+            continue;
         }
-        if (!job->fwd) bwd_worker_flush(&p->workers[item], job->ix->tab);
+        value = v3_scale(value, 1.0f / (float)(term == 0 ? p->np : p->ni));
+        splat_sample(p, slot, term, &b, &sv, value, fx, fy, &flush);
     }
-    p->counters[item].rays += c.rays;
-    p->nonfinite[item] += nonfinite;
+    if (job->mode == PASS_REVERSE) bwd_worker_flush(&p->workers[slot], job->ix->tab);
+    p->counters[worker].rays += c.rays;
+    p->nonfinite[worker] += nonfinite;
+}
+
+/* Adds the slot's buffers to the totals (in slice order) and clears them. */
+static bool boundary_merge(void *user, uint32_t slice, uint32_t slot)
+{
+    (void)slice;
+    bpass *p = (bpass *)user;
+    if (p->job->mode == PASS_REVERSE) {
+        grad_total_add(p->job->total, p->s, &p->workers[slot]);
+        return true;
+    }
+    float *img = p->img[slot];
+    for (size_t e = 0; e < (size_t)p->W * p->H * 3u; ++e) {
+        p->img_total[e] += (double)img[e];
+        img[e] = 0.0f;
+    }
+    return true;
+}
+
+/* The pass's film geometry and sample counts. */
+static void bpass_init(bpass *p, const boundary_job *job, int threads)
+{
+    const scene *s = job->v->s;
+    const sensor *sn = &s->sensor;
+    memset(p, 0, sizeof *p);
+    p->job = job;
+    p->s = s;
+    p->cam = camera_make(sn);
+    p->forward = v3_normalize(mat4_vector(p->cam.to_world, v3(0.0f, 0.0f, 1.0f)));
+    p->filt = rfilter_make(sn);
+    float fi = filter_integral(&p->filt);
+    p->filt_norm = fi > 0.0f ? 1.0f / (fi * fi) : 0.0f;
+    p->walk = s->integrator.kind != INTEGRATOR_DIRECT_PROJECTIVE && s->integrator.kind != INTEGRATOR_DIRECT;
+    p->W = sn->width;
+    p->H = sn->height;
+    p->threads = (uint32_t)(threads > 0 ? threads : 1);
+    uint64_t npix = (uint64_t)p->W * p->H;
+    p->np = job->bs->count ? (uint64_t)job->sppp * npix : 0;
+    p->ni = job->bs->count && (s->integrator.max_depth < 0 || s->integrator.max_depth >= 2) ? (uint64_t)job->sppi * npix
+                                                                                            : 0;
+}
+
+/* Per-worker counters and per-slot images (forward) or gradient buffers
+ * (reverse) for p->slots slots. */
+static pn_status bpass_alloc(struct pn_context *ctx, bpass *p)
+{
+    const boundary_job *job = p->job;
+    size_t npix = (size_t)p->W * p->H;
+    p->nonfinite = calloc(p->threads, sizeof(uint64_t));
+    p->counters = calloc(p->threads, sizeof(path_counters));
+    bool ok = p->nonfinite && p->counters;
+    if (ok && job->mode == PASS_FORWARD) {
+        p->img_total = calloc(npix * 3u, sizeof(double));
+        p->img = calloc(p->slots, sizeof(float *));
+        ok = p->img_total && p->img;
+        for (uint32_t i = 0; ok && i < p->slots; ++i) ok = (p->img[i] = calloc(npix * 3u, sizeof(float))) != NULL;
+    } else if (ok) {
+        p->workers = calloc(p->slots, sizeof(bwd_worker));
+        ok = p->workers != NULL;
+        for (uint32_t i = 0; ok && i < p->slots; ++i)
+            if (bwd_worker_init(&p->workers[i], p->s, job->ix->tab, &ctx->err) != PN_OK) return PN_ERROR_OUT_OF_MEMORY;
+    }
+    return ok ? PN_OK : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the boundary terms");
+}
+
+static void bpass_free(bpass *p)
+{
+    if (p->img)
+        for (uint32_t i = 0; i < p->slots; ++i) free(p->img[i]);
+    free(p->img);
+    free(p->img_total);
+    if (p->workers)
+        for (uint32_t i = 0; i < p->slots; ++i) bwd_worker_free(&p->workers[i]);
+    free(p->workers);
+    free(p->nonfinite);
+    free(p->counters);
+    free(p->sil);
+    if (p->sil_count) distrib1d_free(&p->sil_distrib);
+}
+
+static double now_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Guiding structures of the indirect term, kept while the pass runs. */
+typedef struct bguides {
+    guide_grid grid;
+    guide_octree oct;
+    projector pj;
+} bguides;
+
+/* Builds the indirect term's guide (integrator.guiding) into g and p->guide. */
+static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
+{
+    const boundary_job *job = p->job;
+    const integrator *it = &p->s->integrator;
+    bool grid = strcmp(it->guiding, "grid") == 0 && p->ni > 0;
+    bool octree = strcmp(it->guiding, "octree") == 0 && p->ni > 0;
+    if (!grid && !octree) return PN_OK;
+    if (octree && !it->guiding_proj)
+        return pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
+                        "the octree is built from projected samples: guiding_proj must be true "
+                        "(the uniform grid is guiding=grid with guiding_proj=false)");
+    double t0 = now_seconds();
+    uint64_t npix = (uint64_t)p->W * p->H;
+    uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
+    pn_status st = PN_OK;
+    if (it->guiding_proj) {
+        st = projector_build(&g->pj, job->bs, p->s, &ctx->err);
+        if (st == PN_OK) p->proj = &g->pj;
+    }
+    if (st == PN_OK && octree) {
+        float share = it->octree_grid_share;
+        st = build_octree(ctx, p, seeds, &g->oct, share > 0.0f ? &g->grid : NULL);
+        if (st == PN_OK) {
+            p->guide.oct = &g->oct;
+            if (share > 0.0f) p->guide.grid = &g->grid;
+            p->guide.grid_share = share;
+        }
+    } else if (st == PN_OK) {
+        uint32_t res[3];
+        grid_resolution(p, res);
+        if (it->guiding_proj)
+            st = guide_grid_build_projective(ctx, &g->grid, res[0], res[1], res[2], seeds, 0.0f, projective_seed, p);
+        else
+            st = guide_grid_build(ctx, &g->grid, res[0], res[1], res[2], it->grid_spc, 0.0f,
+                                  job->seed ^ 0x6772696475ull, indirect_target, p);
+        if (st == PN_OK) p->guide.grid = &g->grid;
+    }
+    ctx->stats.guiding_seconds += now_seconds() - t0;
+    return st;
+}
+
+static void free_guides(bpass *p, bguides *g)
+{
+    if (p->guide.grid) guide_grid_free(&g->grid);
+    if (p->guide.oct) guide_octree_free(&g->oct);
+    if (p->proj) projector_free(&g->pj);
+}
+
+/* The discontinuities the boundary terms cannot account for. */
+static unsigned boundary_gaps(const bpass *p)
+{
+    const scene *s = p->s;
+    unsigned gaps = 0;
+    for (uint32_t i = 0; i < s->shape_count; ++i)
+        if (s->shapes[i].kind == SHAPE_MESH && s->shapes[i].face_normals) gaps |= PN_GAP_FLAT_CREASES;
+    for (uint32_t i = 0; p->ni > 0 && i < s->emitter_count; ++i)
+        if (s->emitters[i].kind == EMITTER_POINT || s->emitters[i].kind == EMITTER_DIRECTIONAL)
+            gaps |= PN_GAP_POINT_SHADOWS;
+    return gaps;
 }
 
 pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
 {
-    const scene *s = job->v->s;
-    const sensor *sn = &s->sensor;
     bpass p;
-    memset(&p, 0, sizeof p);
-    p.job = job;
-    p.s = s;
-    p.cam = camera_make(sn);
-    p.forward = v3_normalize(mat4_vector(p.cam.to_world, v3(0.0f, 0.0f, 1.0f)));
-    p.filt = rfilter_make(sn);
-    float fi = filter_integral(&p.filt);
-    p.filt_norm = fi > 0.0f ? 1.0f / (fi * fi) : 0.0f;
-    p.walk = s->integrator.kind != INTEGRATOR_DIRECT_PROJECTIVE && s->integrator.kind != INTEGRATOR_DIRECT;
-    p.W = sn->width;
-    p.H = sn->height;
-    p.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
-    uint64_t npix = (uint64_t)p.W * p.H;
-    p.np = job->bs->count ? (uint64_t)job->sppp * npix : 0;
-    p.ni = job->bs->count && (s->integrator.max_depth < 0 || s->integrator.max_depth >= 2) ? (uint64_t)job->sppi * npix : 0;
+    bpass_init(&p, job, ctx->threads);
     if (p.np == 0 && p.ni == 0) return PN_OK;
-    for (uint32_t i = 0; i < s->shape_count; ++i)
-        if (s->shapes[i].kind == SHAPE_MESH && s->shapes[i].face_normals) ctx->stats.boundary_gaps |= PN_GAP_FLAT_CREASES;
-    for (uint32_t i = 0; p.ni > 0 && i < s->emitter_count; ++i)
-        if (s->emitters[i].kind == EMITTER_POINT || s->emitters[i].kind == EMITTER_DIRECTIONAL)
-            ctx->stats.boundary_gaps |= PN_GAP_POINT_SHADOWS;
+    ctx->stats.boundary_gaps |= boundary_gaps(&p);
+    p.slices = pass_slice_count(p.np + p.ni);
+    p.slots = pass_slot_count(ctx, p.slices);
     pn_status st = build_silhouettes(&p, &ctx->err);
-    p.nonfinite = calloc(p.items, sizeof(uint64_t));
-    p.counters = calloc(p.items, sizeof(path_counters));
-    if (job->fwd) {
-        p.img = calloc(p.items, sizeof(float *));
-        if (p.img)
-            for (uint32_t i = 0; i < p.items; ++i) p.img[i] = calloc((size_t)npix * 3u, sizeof(float));
-    } else {
-        p.workers = calloc(p.items, sizeof(bwd_worker));
-        if (p.workers)
-            for (uint32_t i = 0; i < p.items && st == PN_OK; ++i)
-                st = bwd_worker_init(&p.workers[i], s, job->ix->tab, &ctx->err);
-    }
-    bool ok = p.nonfinite && p.counters && (job->fwd ? p.img != NULL : p.workers != NULL);
-    if (ok && job->fwd)
-        for (uint32_t i = 0; i < p.items; ++i) ok = ok && p.img[i];
-    if (st == PN_OK && !ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the boundary terms");
-    guide_grid grid;
-    memset(&grid, 0, sizeof grid);
-    projector pj_oct;
-    memset(&pj_oct, 0, sizeof pj_oct);
-    const integrator *it = &s->integrator;
-    bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
-    bool octree = strcmp(it->guiding, "octree") == 0 && p.ni > 0;
-    if (st == PN_OK && octree && !it->guiding_proj)
-        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
-                      "the octree is built from projected samples: guiding_proj must be true "
-                      "(the uniform grid is guiding=grid with guiding_proj=false)");
-    guide_octree oct;
-    memset(&oct, 0, sizeof oct);
-    if (st == PN_OK && octree) {
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        double t0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-        st = projector_build(&pj_oct, job->bs, s, &ctx->err);
-        if (st == PN_OK) {
-            p.proj = &pj_oct;
-            uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
-            float share = it->octree_grid_share;
-            st = build_octree(ctx, &p, seeds, &oct, share > 0.0f ? &grid : NULL);
-            if (st == PN_OK) {
-                p.guide.oct = &oct;
-                if (share > 0.0f) p.guide.grid = &grid;
-                p.guide.grid_share = share;
-            }
-        }
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
-    }
-    projector pj;
-    memset(&pj, 0, sizeof pj);
-    double tg0 = 0.0;
-    if (guided) {
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        tg0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-    }
-    if (st == PN_OK && guided) {
-        /* The paper's grid is 10000 x 100 x 100 (x: the shapes' 1-D
-         * coordinate); by default scale it with the budget: about one cell
-         * per four indirect samples, at that aspect ratio, within
-         * [100 x 4 x 4, 10000 x 100 x 100]. */
-        uint32_t res[3];
-        grid_resolution(&p, res);
-        if (it->guiding_proj) {
-            st = projector_build(&pj, job->bs, s, &ctx->err);
-            if (st == PN_OK) {
-                p.proj = &pj;
-                uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
-                st = guide_grid_build_projective(ctx, &grid, res[0], res[1], res[2], seeds, 0.0f,
-                                                 projective_seed, &p);
-            }
-        } else {
-            st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, 0.0f,
-                                  job->seed ^ 0x6772696475ull, indirect_target, &p);
-        }
-        if (st == PN_OK) p.guide.grid = &grid;
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - tg0;
-    }
-    if (st == PN_OK) st = parallel_run(ctx, "boundary", p.items, boundary_item, &p);
+    if (st == PN_OK) st = bpass_alloc(ctx, &p);
+    bguides g;
+    memset(&g, 0, sizeof g);
+    if (st == PN_OK) st = build_guides(ctx, &p, &g);
+    if (st == PN_OK)
+        st = pass_run_slices(ctx, "boundary", p.slices, boundary_slice, boundary_merge, &p);
     if (st == PN_OK) {
-        if (job->fwd) {
-            for (size_t e = 0; e < (size_t)npix * 3u; ++e) {
-                double acc = 0.0;
-                for (uint32_t i = 0; i < p.items; ++i) acc += (double)p.img[i][e];
-                job->d_rgb[e] += (float)acc;
-            }
-        } else {
-            const param_table *tab = job->ix->tab;
-            if (!bwd_derived_to_positions(s, job->ix, p.workers, p.items, job->grads))
-                st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory converting normal gradients");
-            for (uint32_t k = 0; k < tab->count; ++k) {
-                if (!job->grads[k]) continue;
-                for (uint32_t e = 0; e < tab->items[k].size; ++e) {
-                    double acc = 0.0;
-                    for (uint32_t i = 0; i < p.items; ++i)
-                        acc += (double)p.workers[i].gb.g[k][e] + (p.workers[i].acc[k] ? p.workers[i].acc[k][e] : 0.0);
-                    job->grads[k][e] += (float)acc;
-                }
-            }
-        }
-        for (uint32_t i = 0; i < p.items; ++i) {
+        if (job->mode == PASS_FORWARD)
+            for (size_t e = 0; e < (size_t)p.W * p.H * 3u; ++e) job->d_rgb[e] += (float)p.img_total[e];
+        for (uint32_t i = 0; i < p.threads; ++i) {
             ctx->stats.nonfinite += p.nonfinite[i];
             ctx->stats.rays += p.counters[i].rays;
         }
         ctx->stats.samples += p.np + p.ni;
     }
-    if (p.img)
-        for (uint32_t i = 0; i < p.items; ++i) free(p.img[i]);
-    free(p.img);
-    if (p.workers)
-        for (uint32_t i = 0; i < p.items; ++i) bwd_worker_free(&p.workers[i]);
-    free(p.workers);
-    free(p.nonfinite);
-    free(p.counters);
-    free(p.sil);
-    if (p.sil_count) distrib1d_free(&p.sil_distrib);
-    if (p.guide.grid) guide_grid_free(&grid);
-    if (pj.meshes) projector_free(&pj);
-    if (p.guide.oct) guide_octree_free(&oct);
-    if (pj_oct.meshes) projector_free(&pj_oct);
+    free_guides(&p, &g);
+    bpass_free(&p);
     return st;
 }

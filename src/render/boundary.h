@@ -9,24 +9,29 @@
 #include "core/context.h"
 #include "render/boundary_space.h"
 #include "render/derivative.h"
+#include "render/pass.h"
+
+struct grad_total;
 
 typedef struct boundary_job {
+    pass_mode mode;            /* PASS_FORWARD or PASS_REVERSE */
     const render_view *v;
     const boundary_space *bs;
     uint32_t sppp, sppi;       /* samples per pixel of each term (times the pixel count in all) */
     uint64_t seed;
-    /* forward mode: fwd != NULL, d_rgb receives += the terms' image */
+    /* PASS_FORWARD: the tangent; d_rgb receives += the terms' image */
     const fwd_spec *fwd;
     float *d_rgb;
-    /* reverse mode: adjoint != NULL, grads receive += the terms' gradient */
+    /* PASS_REVERSE: the adjoint image; total receives += the terms' gradient */
     const float *adjoint;
     const param_index *ix;
-    float **grads;
+    struct grad_total *total;
 } boundary_job;
 
 /* Runs both terms (those with a non-zero budget). Deterministic for a seed
- * and thread count. Non-finite sample values are dropped and added to
- * ctx->stats.nonfinite. */
+ * whatever the thread count: samples are keyed by their index and cut into
+ * slices merged in slice order (render/pass.h). Non-finite sample values
+ * are dropped and added to ctx->stats.nonfinite. */
 pn_status render_boundary(struct pn_context *ctx, const boundary_job *job);
 
 #endif

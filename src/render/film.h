@@ -23,33 +23,50 @@ typedef struct film_block {
     float *data;
 } film_block;
 
-/* Adds L at film position (fx, fy) to the block, for image size (W, H). */
-static inline void film_block_splat(film_block *b, const rfilter *f, float fx, float fy, vec3 L)
+/* The pixels a sample at film position (fx, fy) reaches and its filter
+ * weight in each: the filter is separable, so the footprint is the columns
+ * [x0, x0 + nx) and rows [y0, y0 + ny) with weights wx, wy (the box filter:
+ * the sample's own pixel, weight 1). A pixel's weight is wx * wy and may be
+ * zero at the filter's edge; pixels may lie outside the image. Every pass
+ * (film splats, boundary splats, adjoint lookups) reads it from here. */
+typedef struct footprint {
+    int x0, y0, nx, ny;
+    float wx[16], wy[16];
+} footprint;
+
+static inline void film_footprint(const rfilter *f, float fx, float fy, footprint *fp)
 {
     if (f->kind == RFILTER_BOX) {
-        int x = (int)floorf(fx) - b->x0, y = (int)floorf(fy) - b->y0;
-        if (x < 0 || y < 0 || x >= b->w || y >= b->h) return;
-        float *p = b->data + 4 * ((size_t)y * (size_t)b->w + (size_t)x);
-        p[0] += L.x;
-        p[1] += L.y;
-        p[2] += L.z;
-        p[3] += 1.0f;
+        fp->x0 = (int)floorf(fx);
+        fp->y0 = (int)floorf(fy);
+        fp->nx = fp->ny = 1;
+        fp->wx[0] = fp->wy[0] = 1.0f;
         return;
     }
     int xa = (int)ceilf(fx - 0.5f - f->radius), xb = (int)floorf(fx - 0.5f + f->radius);
     int ya = (int)ceilf(fy - 0.5f - f->radius), yb = (int)floorf(fy - 0.5f + f->radius);
-    float wx[16], wy[16];
     if (xb - xa >= 16) xb = xa + 15;
     if (yb - ya >= 16) yb = ya + 15;
-    for (int x = xa; x <= xb; ++x) wx[x - xa] = rfilter_eval(f, (float)x + 0.5f - fx);
-    for (int y = ya; y <= yb; ++y) wy[y - ya] = rfilter_eval(f, (float)y + 0.5f - fy);
-    for (int y = ya; y <= yb; ++y) {
-        int by = y - b->y0;
+    fp->x0 = xa;
+    fp->y0 = ya;
+    fp->nx = xb - xa + 1;
+    fp->ny = yb - ya + 1;
+    for (int x = xa; x <= xb; ++x) fp->wx[x - xa] = rfilter_eval(f, (float)x + 0.5f - fx);
+    for (int y = ya; y <= yb; ++y) fp->wy[y - ya] = rfilter_eval(f, (float)y + 0.5f - fy);
+}
+
+/* Adds L at film position (fx, fy) to the block. */
+static inline void film_block_splat(film_block *b, const rfilter *f, float fx, float fy, vec3 L)
+{
+    footprint fp;
+    film_footprint(f, fx, fy, &fp);
+    for (int j = 0; j < fp.ny; ++j) {
+        int by = fp.y0 + j - b->y0;
         if (by < 0 || by >= b->h) continue;
-        for (int x = xa; x <= xb; ++x) {
-            int bx = x - b->x0;
+        for (int i = 0; i < fp.nx; ++i) {
+            int bx = fp.x0 + i - b->x0;
             if (bx < 0 || bx >= b->w) continue;
-            float w = wx[x - xa] * wy[y - ya];
+            float w = fp.wx[i] * fp.wy[j];
             if (!(w > 0.0f)) continue;
             float *p = b->data + 4 * ((size_t)by * (size_t)b->w + (size_t)bx);
             p[0] += w * L.x;

@@ -51,6 +51,23 @@ static pn_status grid_init(struct pn_context *ctx, guide_grid *g, uint32_t nx, u
     return PN_OK;
 }
 
+/* A distribution over n masses into *d; *empty when no mass is positive
+ * (sampling is then uniform). Out of memory is an error, not an empty guide. */
+static pn_status masses_init(struct pn_context *ctx, distrib1d *d, bool *empty, const float *mass, uint64_t n)
+{
+    *empty = true;
+    for (uint64_t i = 0; i < n && *empty; ++i) *empty = !(isfinite(mass[i]) && mass[i] > 0.0f);
+    if (*empty) return PN_OK;
+    if (!distrib1d_init(d, mass, (uint32_t)n))
+        return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the guiding distribution");
+    return PN_OK;
+}
+
+static pn_status grid_cells_init(struct pn_context *ctx, guide_grid *g, const float *mass, uint64_t n)
+{
+    return masses_init(ctx, &g->cells, &g->empty, mass, n);
+}
+
 pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz, uint32_t spc,
                            float mix, uint64_t seed, guide_integrand f, void *user)
 {
@@ -68,17 +85,17 @@ pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, u
     j.user = user;
     if (!j.mass) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the guiding grid");
     pn_status st = parallel_run(ctx, "guiding", j.items, build_item, &j);
-    if (st == PN_OK) g->empty = !distrib1d_init(&g->cells, j.mass, (uint32_t)n);
+    if (st == PN_OK) st = grid_cells_init(ctx, g, j.mass, n);
     free(j.mass);
     return st;
 }
 
 typedef struct proj_job {
     guide_grid *g;
-    double **sum;            /* per item */
-    uint32_t **cnt;          /* per item */
+    uint32_t *cell;          /* per seed: its cell, UINT32_MAX when dropped */
+    float *value;            /* per seed: its integrand */
     uint32_t items;
-    uint64_t count, ncells;
+    uint64_t count;
     guide_seed f;
     void *user;
 } proj_job;
@@ -92,15 +109,18 @@ static uint32_t cell_of(const guide_grid *g, const float u[3])
     return (ix * g->ny + iy) * g->nz + iz;
 }
 
+/* Projects the seeds of one contiguous range; each seed writes only its own
+ * record, so the records do not depend on who projected them. */
 static void proj_item(void *user, uint32_t item, int worker)
 {
     proj_job *j = (proj_job *)user;
-    for (uint64_t k = item; k < j->count; k += j->items) {
+    uint64_t lo = j->count * item / j->items, hi = j->count * (item + 1u) / j->items;
+    for (uint64_t k = lo; k < hi; ++k) {
         float u[3], v;
+        j->cell[k] = UINT32_MAX;
         if (!j->f(j->user, k, worker, u, &v) || !isfinite(v) || !(v > 0.0f)) continue;
-        uint32_t c = cell_of(j->g, u);
-        j->sum[item][c] += (double)v;
-        j->cnt[item][c] += 1u;
+        j->cell[k] = cell_of(j->g, u);
+        j->value[k] = v;
     }
 }
 
@@ -108,46 +128,40 @@ pn_status guide_grid_build_projective(struct pn_context *ctx, guide_grid *g, uin
                                       uint64_t count, float mix, guide_seed f, void *user)
 {
     uint64_t n;
-    pn_status st0 = grid_init(ctx, g, nx, ny, nz, mix, 1ull << 26, &n);
-    if (st0 != PN_OK) return st0;
+    pn_status st = grid_init(ctx, g, nx, ny, nz, mix, 1ull << 26, &n);
+    if (st != PN_OK) return st;
+    if (count > (1ull << 32))
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "%llu projected seeds are too many (at most 2^32)",
+                        (unsigned long long)count);
     proj_job j;
     memset(&j, 0, sizeof j);
     j.g = g;
-    j.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
+    j.items = 64;
     j.count = count;
-    j.ncells = n;
     j.f = f;
     j.user = user;
-    j.sum = calloc(j.items, sizeof(double *));
-    j.cnt = calloc(j.items, sizeof(uint32_t *));
+    j.cell = malloc(sizeof(uint32_t) * (size_t)(count ? count : 1u));
+    j.value = malloc(sizeof(float) * (size_t)(count ? count : 1u));
+    double *sum = calloc((size_t)n, sizeof(double));
+    uint32_t *cnt = calloc((size_t)n, sizeof(uint32_t));
     float *mass = malloc(sizeof(float) * (size_t)n);
-    pn_status st = PN_OK;
-    bool ok = j.sum && j.cnt && mass;
-    for (uint32_t i = 0; ok && i < j.items; ++i) {
-        j.sum[i] = calloc((size_t)n, sizeof(double));
-        j.cnt[i] = calloc((size_t)n, sizeof(uint32_t));
-        ok = j.sum[i] && j.cnt[i];
-    }
-    if (!ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the guiding grid");
+    if (!j.cell || !j.value || !sum || !cnt || !mass)
+        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the guiding grid");
     if (st == PN_OK) st = parallel_run(ctx, "projection", j.items, proj_item, &j);
     if (st == PN_OK) {
-        for (uint64_t c = 0; c < n; ++c) {
-            double sm = 0.0;
-            uint64_t cn = 0;
-            for (uint32_t i = 0; i < j.items; ++i) {
-                sm += j.sum[i][c];
-                cn += j.cnt[i][c];
-            }
-            mass[c] = cn ? (float)(sm / (double)cn) : 0.0f;
+        /* summed in seed order: the same masses for any thread count */
+        for (uint64_t k = 0; k < count; ++k) {
+            if (j.cell[k] == UINT32_MAX) continue;
+            sum[j.cell[k]] += (double)j.value[k];
+            cnt[j.cell[k]] += 1u;
         }
-        g->empty = !distrib1d_init(&g->cells, mass, (uint32_t)n);
+        for (uint64_t c = 0; c < n; ++c) mass[c] = cnt[c] ? (float)(sum[c] / (double)cnt[c]) : 0.0f;
+        st = grid_cells_init(ctx, g, mass, n);
     }
-    for (uint32_t i = 0; i < j.items; ++i) {
-        if (j.sum) free(j.sum[i]);
-        if (j.cnt) free(j.cnt[i]);
-    }
-    free(j.sum);
-    free(j.cnt);
+    free(j.cell);
+    free(j.value);
+    free(sum);
+    free(cnt);
     free(mass);
     return st;
 }
@@ -479,7 +493,7 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     st = parallel_run(ctx, "guiding", j.items, leaf_item, &j);
     if (st == PN_OK && samples && !oct_floor_masses(o, mass, j.spp, samples, sample_count))
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
-    if (st == PN_OK) o->empty = !distrib1d_init(&o->leaves, mass, o->leaf_count);
+    if (st == PN_OK) st = masses_init(ctx, &o->leaves, &o->empty, mass, o->leaf_count);
     free(mass);
     if (st != PN_OK) guide_octree_free(o);
     return st;

@@ -1,9 +1,11 @@
 #define _POSIX_C_SOURCE 200809L
-/* The primal pass: the film is cut into fixed 16x16 tiles; each tile owns a
- * block of accumulators that also covers the filter's border; blocks are
- * merged into the image in tile order after every tile is done. With
- * per-sample random streams keyed by (seed, pixel, sample) this makes the
- * image independent of the thread count. */
+/* The primal and forward passes over film tiles, and the reverse pass of
+ * the continuous term. Primal/forward: each tile owns a block of
+ * accumulators that also covers the filter's border; blocks are merged
+ * into the image in tile order after every tile is done. Reverse: tiles are
+ * cut into slices (render/pass.h) whose gradient buffers are added to the
+ * totals in slice order. With per-sample random streams keyed by (seed,
+ * pixel, sample) both are independent of the thread count. */
 #include "render/render.h"
 
 #include <stdlib.h>
@@ -11,23 +13,15 @@
 #include <time.h>
 
 #include "core/parallel.h"
-#include "render/camera.h"
 #include "render/derivative.h"
-#include "render/film.h"
-
-#define TILE 16
-
-typedef enum pass_mode { PASS_PRIMAL, PASS_FORWARD } pass_mode;
+#include "render/gradient.h"
+#include "render/pass.h"
 
 typedef struct pass {
     pass_mode mode;
     const fwd_spec *fwd;       /* PASS_FORWARD */
     const render_view *v;
-    camera cam;
-    rfilter filt;
-    int border;           /* filter reach beyond a pixel */
-    int sx0, sy0, sw, sh; /* sampled pixel region (larger than the image with sample_border) */
-    int tiles_x, tiles_y;
+    pass_film film;
     uint32_t spp;
     uint64_t seed;
     film_block *blocks;
@@ -72,110 +66,63 @@ static vec3 radiance(const pass *p, vec3 o, vec3 d, float tmin, float tmax, rng 
 static void render_tile(void *user, uint32_t item, int worker)
 {
     pass *p = (pass *)user;
-    const sensor *sn = &p->v->s->sensor;
+    const pass_film *fm = &p->film;
     film_block *b = &p->blocks[item];
-    int tx = (int)item % p->tiles_x, ty = (int)item / p->tiles_x;
-    int x0 = p->sx0 + tx * TILE, y0 = p->sy0 + ty * TILE;
-    int x1 = x0 + TILE < p->sx0 + p->sw ? x0 + TILE : p->sx0 + p->sw;
-    int y1 = y0 + TILE < p->sy0 + p->sh ? y0 + TILE : p->sy0 + p->sh;
+    int x0, y0, x1, y1;
+    pass_film_tile(fm, item, &x0, &y0, &x1, &y1);
     /* Counters live on the stack during the tile and are added to the
      * worker's slot once: per-ray writes to a shared array would bounce a
      * cache line between cores on every ray. */
-    path_counters cl = {0};
-    path_counters *c = &cl;
+    path_counters c = {0};
     uint64_t samples = 0, nonfinite = 0;
     for (int y = y0; y < y1; ++y)
         for (int x = x0; x < x1; ++x) {
-            /* Pixel key over the sampled region, so border pixels get their own streams. */
-            uint64_t key = (uint64_t)(y - p->sy0) * (uint64_t)p->sw + (uint64_t)(x - p->sx0);
+            uint64_t key = pass_pixel_key(fm, x, y);
             for (uint32_t s = 0; s < p->spp; ++s) {
                 rng r = rng_make(p->seed, key, s, 0);
                 float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
                 vec3 d;
                 float tmin, tmax;
-                camera_ray(&p->cam, fx, fy, &d, &tmin, &tmax);
-                vec3 L = radiance(p, p->cam.origin, d, tmin, tmax, &r, c);
+                camera_ray(&fm->cam, fx, fy, &d, &tmin, &tmax);
+                vec3 L = radiance(p, fm->cam.origin, d, tmin, tmax, &r, &c);
                 ++samples;
                 if (!v3_is_finite(L)) {
                     ++nonfinite;
                     continue;
                 }
-                film_block_splat(b, &p->filt, fx, fy, L);
+                film_block_splat(b, &fm->filt, fx, fy, L);
             }
         }
-    p->counters[worker].rays += cl.rays;
+    p->counters[worker].rays += c.rays;
     p->samples[worker] += samples;
     p->nonfinite[worker] += nonfinite;
-    (void)sn;
 }
 
-static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mode mode, const fwd_spec *fwd,
-                          uint32_t spp, uint64_t seed, float *rgb)
+static double seconds_since(const struct timespec *t0)
 {
-    const sensor *sn = &v->s->sensor;
-    struct timespec t0, t1;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
-    pass p;
-    memset(&p, 0, sizeof p);
-    p.mode = mode;
-    p.fwd = fwd;
-    p.v = v;
-    p.cam = camera_make(sn);
-    p.filt = rfilter_make(sn);
-    p.border = rfilter_border(&p.filt);
-    int sb = sn->sample_border ? p.border : 0;
-    p.sx0 = -sb;
-    p.sy0 = -sb;
-    p.sw = (int)sn->width + 2 * sb;
-    p.sh = (int)sn->height + 2 * sb;
-    p.tiles_x = (p.sw + TILE - 1) / TILE;
-    p.tiles_y = (p.sh + TILE - 1) / TILE;
-    p.spp = spp;
-    p.seed = seed;
-    uint32_t ntiles = (uint32_t)(p.tiles_x * p.tiles_y);
-    int nw = ctx->threads > 0 ? ctx->threads : 1;
-    p.blocks = calloc(ntiles, sizeof(film_block));
-    p.counters = calloc((size_t)nw, sizeof(path_counters));
-    p.nonfinite = calloc((size_t)nw, sizeof(uint64_t));
-    p.samples = calloc((size_t)nw, sizeof(uint64_t));
-    pn_status st = PN_OK;
-    if (!p.blocks || !p.counters || !p.nonfinite || !p.samples) {
-        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating the film");
-        goto done;
-    }
-    for (uint32_t i = 0; i < ntiles; ++i) {
-        film_block *b = &p.blocks[i];
-        int tx = (int)i % p.tiles_x, ty = (int)i / p.tiles_x;
-        b->x0 = p.sx0 + tx * TILE - p.border;
-        b->y0 = p.sy0 + ty * TILE - p.border;
-        b->w = TILE + 2 * p.border;
-        b->h = TILE + 2 * p.border;
-        b->data = calloc((size_t)b->w * (size_t)b->h * 4u, sizeof(float));
-        if (!b->data) {
-            st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating film tiles");
-            goto done;
-        }
-    }
-    st = parallel_run(ctx, mode == PASS_PRIMAL ? "render" : "forward", ntiles, render_tile, &p);
-    if (st != PN_OK) goto done;
+    struct timespec t1;
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    return (double)(t1.tv_sec - t0->tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0->tv_nsec);
+}
 
-    /* Merge blocks in tile order (fixed summation order), then normalise. */
-    size_t npix = (size_t)sn->width * sn->height;
+/* Merges the tile blocks in tile order (a fixed summation order) and
+ * normalises by the filter weights into rgb. */
+static bool merge_blocks(const pass *p, float *rgb)
+{
+    const pass_film *fm = &p->film;
+    size_t npix = (size_t)fm->W * fm->H;
     double *acc = calloc(npix * 4u, sizeof(double));
-    if (!acc) {
-        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory merging the film");
-        goto done;
-    }
-    for (uint32_t i = 0; i < ntiles; ++i) {
-        const film_block *b = &p.blocks[i];
+    if (!acc) return false;
+    for (uint32_t i = 0; i < pass_film_tile_count(fm); ++i) {
+        const film_block *b = &p->blocks[i];
         for (int y = 0; y < b->h; ++y) {
             int iy = b->y0 + y;
-            if (iy < 0 || iy >= (int)sn->height) continue;
+            if (iy < 0 || iy >= (int)fm->H) continue;
             for (int x = 0; x < b->w; ++x) {
                 int ix = b->x0 + x;
-                if (ix < 0 || ix >= (int)sn->width) continue;
+                if (ix < 0 || ix >= (int)fm->W) continue;
                 const float *src = b->data + 4 * ((size_t)y * (size_t)b->w + (size_t)x);
-                double *dst = acc + 4 * ((size_t)iy * sn->width + (size_t)ix);
+                double *dst = acc + 4 * ((size_t)iy * fm->W + (size_t)ix);
                 for (int k = 0; k < 4; ++k) dst[k] += (double)src[k];
             }
         }
@@ -185,16 +132,63 @@ static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mod
         for (int k = 0; k < 3; ++k) rgb[3 * i + (size_t)k] = w > 0.0 ? (float)(acc[4 * i + (size_t)k] / w) : 0.0f;
     }
     free(acc);
+    return true;
+}
 
-    memset(&ctx->stats, 0, sizeof ctx->stats);
-    for (int w = 0; w < nw; ++w) {
-        ctx->stats.rays += p.counters[w].rays;
-        ctx->stats.nonfinite += p.nonfinite[w];
-        ctx->stats.samples += p.samples[w];
+static pn_status alloc_blocks(struct pn_context *ctx, pass *p)
+{
+    const pass_film *fm = &p->film;
+    uint32_t ntiles = pass_film_tile_count(fm);
+    p->blocks = calloc(ntiles, sizeof(film_block));
+    if (!p->blocks) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating the film");
+    for (uint32_t i = 0; i < ntiles; ++i) {
+        film_block *b = &p->blocks[i];
+        int x1, y1;
+        pass_film_tile(fm, i, &b->x0, &b->y0, &x1, &y1);
+        b->x0 -= fm->border;
+        b->y0 -= fm->border;
+        b->w = PN_TILE + 2 * fm->border;
+        b->h = PN_TILE + 2 * fm->border;
+        b->data = calloc((size_t)b->w * (size_t)b->h * 4u, sizeof(float));
+        if (!b->data) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating film tiles");
     }
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    ctx->stats.seconds = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
-done:
+    return PN_OK;
+}
+
+static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mode mode, const fwd_spec *fwd,
+                          uint32_t spp, uint64_t seed, float *rgb)
+{
+    struct timespec t0;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    pass p;
+    memset(&p, 0, sizeof p);
+    p.mode = mode;
+    p.fwd = fwd;
+    p.v = v;
+    pass_film_init(&p.film, &v->s->sensor);
+    p.spp = spp;
+    p.seed = seed;
+    uint32_t ntiles = pass_film_tile_count(&p.film);
+    int nw = ctx->threads > 0 ? ctx->threads : 1;
+    p.counters = calloc((size_t)nw, sizeof(path_counters));
+    p.nonfinite = calloc((size_t)nw, sizeof(uint64_t));
+    p.samples = calloc((size_t)nw, sizeof(uint64_t));
+    pn_status st = PN_OK;
+    if (!p.counters || !p.nonfinite || !p.samples)
+        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating the film");
+    if (st == PN_OK) st = alloc_blocks(ctx, &p);
+    if (st == PN_OK) st = parallel_run(ctx, pass_mode_names[mode], ntiles, render_tile, &p);
+    if (st == PN_OK && !merge_blocks(&p, rgb))
+        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory merging the film");
+    if (st == PN_OK) {
+        memset(&ctx->stats, 0, sizeof ctx->stats);
+        for (int w = 0; w < nw; ++w) {
+            ctx->stats.rays += p.counters[w].rays;
+            ctx->stats.nonfinite += p.nonfinite[w];
+            ctx->stats.samples += p.samples[w];
+        }
+        ctx->stats.seconds = seconds_since(&t0);
+    }
     if (p.blocks)
         for (uint32_t i = 0; i < ntiles; ++i) free(p.blocks[i].data);
     free(p.blocks);
@@ -222,37 +216,29 @@ typedef struct bwd_job {
     const param_index *ix;
     const float *adjoint;      /* width * height * 3 */
     const double *wsum;        /* film weight per pixel */
-    bwd_worker *workers;       /* one per item */
-    uint32_t items, ntiles;
+    bwd_worker *workers;       /* one per slot */
+    grad_total *total;
+    uint32_t slices, ntiles;
     int max_depth;
-    uint64_t *dropped;         /* per item */
+    uint64_t *dropped;         /* per slot */
 } bwd_job;
 
 /* The adjoint of one sample: sum over the pixels it splats onto of
  * adjoint(p) * filter weight / total weight(p). */
 static vec3 sample_adjoint(const bwd_job *j, float fx, float fy)
 {
-    const pass *p = &j->p;
-    const sensor *sn = &p->v->s->sensor;
-    const rfilter *f = &p->filt;
-    int xa, xb, ya, yb;
-    if (f->kind == RFILTER_BOX) {
-        xa = xb = (int)floorf(fx);
-        ya = yb = (int)floorf(fy);
-    } else {
-        xa = (int)ceilf(fx - 0.5f - f->radius);
-        xb = (int)floorf(fx - 0.5f + f->radius);
-        ya = (int)ceilf(fy - 0.5f - f->radius);
-        yb = (int)floorf(fy - 0.5f + f->radius);
-    }
+    const pass_film *fm = &j->p.film;
+    footprint fp;
+    film_footprint(&fm->filt, fx, fy, &fp);
     vec3 a = v3s(0.0f);
-    for (int y = ya; y <= yb; ++y) {
-        if (y < 0 || y >= (int)sn->height) continue;
-        float wy = f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)y + 0.5f - fy);
-        for (int x = xa; x <= xb; ++x) {
-            if (x < 0 || x >= (int)sn->width) continue;
-            float w = wy * (f->kind == RFILTER_BOX ? 1.0f : rfilter_eval(f, (float)x + 0.5f - fx));
-            size_t i = (size_t)y * sn->width + (size_t)x;
+    for (int jy = 0; jy < fp.ny; ++jy) {
+        int y = fp.y0 + jy;
+        if (y < 0 || y >= (int)fm->H) continue;
+        for (int jx = 0; jx < fp.nx; ++jx) {
+            int x = fp.x0 + jx;
+            if (x < 0 || x >= (int)fm->W) continue;
+            float w = fp.wy[jy] * fp.wx[jx];
+            size_t i = (size_t)y * fm->W + (size_t)x;
             if (!(w > 0.0f) || !(j->wsum[i] > 0.0)) continue;
             float k = (float)((double)w / j->wsum[i]);
             a = v3_add(a, v3_scale(v3(j->adjoint[3 * i], j->adjoint[3 * i + 1], j->adjoint[3 * i + 2]), k));
@@ -261,23 +247,48 @@ static vec3 sample_adjoint(const bwd_job *j, float fx, float fy)
     return a;
 }
 
-/* Item `item` handles tiles item, item + items, ...: each item owns its
- * buffers, so the sum does not depend on thread timing. */
-static void backward_item(void *user, uint32_t item, int worker)
+/* The film's weight per pixel, from the same sample positions as the primal. */
+static void film_weights(const pass *p, double *wsum)
+{
+    const pass_film *fm = &p->film;
+    for (int y = fm->sy0; y < fm->sy0 + fm->sh; ++y)
+        for (int x = fm->sx0; x < fm->sx0 + fm->sw; ++x) {
+            uint64_t key = pass_pixel_key(fm, x, y);
+            for (uint32_t k = 0; k < p->spp; ++k) {
+                rng r = rng_make(p->seed, key, k, 0);
+                float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
+                footprint fp;
+                film_footprint(&fm->filt, fx, fy, &fp);
+                for (int jy = 0; jy < fp.ny; ++jy) {
+                    int yy = fp.y0 + jy;
+                    if (yy < 0 || yy >= (int)fm->H) continue;
+                    for (int jx = 0; jx < fp.nx; ++jx) {
+                        int xx = fp.x0 + jx;
+                        if (xx < 0 || xx >= (int)fm->W) continue;
+                        float w = fp.wy[jy] * fp.wx[jx];
+                        if (w > 0.0f) wsum[(size_t)yy * fm->W + (size_t)xx] += (double)w;
+                    }
+                }
+            }
+        }
+}
+
+/* Slice `slice` (a contiguous run of tiles) into the buffers of `slot`. */
+static void backward_slice(void *user, uint32_t slice, uint32_t slot, int worker)
 {
     (void)worker;
     bwd_job *j = (bwd_job *)user;
     pass *p = &j->p;
+    const pass_film *fm = &p->film;
     path_counters c = {0};
-    uint64_t samples = 0, dropped = 0;
-    for (uint32_t t = item; t < j->ntiles; t += j->items) {
-        int tx = (int)t % p->tiles_x, ty = (int)t / p->tiles_x;
-        int x0 = p->sx0 + tx * TILE, y0 = p->sy0 + ty * TILE;
-        int x1 = x0 + TILE < p->sx0 + p->sw ? x0 + TILE : p->sx0 + p->sw;
-        int y1 = y0 + TILE < p->sy0 + p->sh ? y0 + TILE : p->sy0 + p->sh;
+    uint64_t samples = 0, dropped = 0, lo, hi;
+    pass_slice_range(j->ntiles, j->slices, slice, &lo, &hi);
+    for (uint64_t t = lo; t < hi; ++t) {
+        int x0, y0, x1, y1;
+        pass_film_tile(fm, (uint32_t)t, &x0, &y0, &x1, &y1);
         for (int y = y0; y < y1; ++y)
             for (int x = x0; x < x1; ++x) {
-                uint64_t key = (uint64_t)(y - p->sy0) * (uint64_t)p->sw + (uint64_t)(x - p->sx0);
+                uint64_t key = pass_pixel_key(fm, x, y);
                 for (uint32_t s = 0; s < p->spp; ++s) {
                     rng r = rng_make(p->seed, key, s, 0);
                     float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
@@ -285,132 +296,75 @@ static void backward_item(void *user, uint32_t item, int worker)
                     if (v3_is_zero(a)) continue;
                     vec3 d;
                     float tmin, tmax;
-                    camera_ray(&p->cam, fx, fy, &d, &tmin, &tmax);
+                    camera_ray(&fm->cam, fx, fy, &d, &tmin, &tmax);
                     ++samples;
-                    if (!path_li_backward(p->v, j->ix, j->max_depth, p->cam.origin, d, tmin, tmax, a, &r,
-                                          &j->workers[item], &c))
+                    if (!path_li_backward(p->v, j->ix, j->max_depth, fm->cam.origin, d, tmin, tmax, a, &r,
+                                          &j->workers[slot], &c))
                         ++dropped;
                 }
             }
-        bwd_worker_flush(&j->workers[item], j->ix->tab);
+        bwd_worker_flush(&j->workers[slot], j->ix->tab);
     }
-    p->counters[item].rays += c.rays;
-    p->samples[item] += samples;
-    j->dropped[item] += dropped;
+    p->counters[slot].rays += c.rays;
+    p->samples[slot] += samples;
+    j->dropped[slot] += dropped;
 }
 
-pn_status render_backward(struct pn_context *ctx, const render_view *v, const param_table *tab, uint32_t spp,
-                          uint64_t seed, const float *adjoint, float **grads)
+static bool backward_merge(void *user, uint32_t slice, uint32_t slot)
+{
+    (void)slice;
+    bwd_job *j = (bwd_job *)user;
+    grad_total_add(j->total, j->p.v->s, &j->workers[slot]);
+    return true;
+}
+
+pn_status render_backward(struct pn_context *ctx, const render_view *v, const param_index *ix, uint32_t spp,
+                          uint64_t seed, const float *adjoint, grad_total *total)
 {
     const scene *s = v->s;
-    const sensor *sn = &s->sensor;
-    struct timespec t0, t1;
+    struct timespec t0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     bwd_job j;
     memset(&j, 0, sizeof j);
     pass *p = &j.p;
-    p->mode = PASS_PRIMAL;
+    p->mode = PASS_REVERSE;
     p->v = v;
-    p->cam = camera_make(sn);
-    p->filt = rfilter_make(sn);
-    p->border = rfilter_border(&p->filt);
-    int sb = sn->sample_border ? p->border : 0;
-    p->sx0 = -sb;
-    p->sy0 = -sb;
-    p->sw = (int)sn->width + 2 * sb;
-    p->sh = (int)sn->height + 2 * sb;
-    p->tiles_x = (p->sw + TILE - 1) / TILE;
-    p->tiles_y = (p->sh + TILE - 1) / TILE;
+    pass_film_init(&p->film, &s->sensor);
     p->spp = spp;
     p->seed = seed;
-    j.ntiles = (uint32_t)(p->tiles_x * p->tiles_y);
-    j.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
+    j.ntiles = pass_film_tile_count(&p->film);
+    j.slices = pass_slice_count(j.ntiles);
+    uint32_t slots = pass_slot_count(ctx, j.slices);
     j.adjoint = adjoint;
+    j.ix = ix;
+    j.total = total;
     j.max_depth = derivative_max_depth(&s->integrator);
-    size_t npix = (size_t)sn->width * sn->height;
-    double *wsum = calloc(npix, sizeof(double));
-    param_index ix;
-    memset(&ix, 0, sizeof ix);
-    j.workers = calloc(j.items, sizeof(bwd_worker));
-    p->counters = calloc(j.items, sizeof(path_counters));
-    p->samples = calloc(j.items, sizeof(uint64_t));
-    j.dropped = calloc(j.items, sizeof(uint64_t));
+    double *wsum = calloc((size_t)p->film.W * p->film.H, sizeof(double));
+    j.workers = calloc(slots, sizeof(bwd_worker));
+    p->counters = calloc(slots, sizeof(path_counters));
+    p->samples = calloc(slots, sizeof(uint64_t));
+    j.dropped = calloc(slots, sizeof(uint64_t));
     pn_status st = PN_OK;
-    if (!wsum || !j.workers || !p->counters || !p->samples || !j.dropped) {
+    if (!wsum || !j.workers || !p->counters || !p->samples || !j.dropped)
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the backward pass");
-        goto done;
+    if (st == PN_OK) {
+        film_weights(p, wsum);
+        j.wsum = wsum;
     }
-    /* the film's weight per pixel: the same sample positions as the primal */
-    for (int y = p->sy0; y < p->sy0 + p->sh; ++y)
-        for (int x = p->sx0; x < p->sx0 + p->sw; ++x) {
-            uint64_t key = (uint64_t)(y - p->sy0) * (uint64_t)p->sw + (uint64_t)(x - p->sx0);
-            for (uint32_t k = 0; k < spp; ++k) {
-                rng r = rng_make(seed, key, k, 0);
-                float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
-                int xa = (int)ceilf(fx - 0.5f - p->filt.radius), xb = (int)floorf(fx - 0.5f + p->filt.radius);
-                int ya = (int)ceilf(fy - 0.5f - p->filt.radius), yb = (int)floorf(fy - 0.5f + p->filt.radius);
-                if (p->filt.kind == RFILTER_BOX) {
-                    xa = xb = (int)floorf(fx);
-                    ya = yb = (int)floorf(fy);
-                }
-                for (int yy = ya; yy <= yb; ++yy) {
-                    if (yy < 0 || yy >= (int)sn->height) continue;
-                    float wy = p->filt.kind == RFILTER_BOX ? 1.0f : rfilter_eval(&p->filt, (float)yy + 0.5f - fy);
-                    for (int xx = xa; xx <= xb; ++xx) {
-                        if (xx < 0 || xx >= (int)sn->width) continue;
-                        float w = wy * (p->filt.kind == RFILTER_BOX ? 1.0f : rfilter_eval(&p->filt, (float)xx + 0.5f - fx));
-                        if (w > 0.0f) wsum[(size_t)yy * sn->width + (size_t)xx] += (double)w;
-                    }
-                }
-            }
+    for (uint32_t i = 0; i < slots && st == PN_OK; ++i) st = bwd_worker_init(&j.workers[i], s, ix->tab, &ctx->err);
+    if (st == PN_OK) st = pass_run_slices(ctx, pass_mode_names[PASS_REVERSE], j.slices, backward_slice, backward_merge, &j);
+    if (st == PN_OK) {
+        memset(&ctx->stats, 0, sizeof ctx->stats);
+        for (uint32_t i = 0; i < slots; ++i) {
+            ctx->stats.rays += p->counters[i].rays;
+            ctx->stats.samples += p->samples[i];
+            ctx->stats.nonfinite += j.dropped[i];
         }
-    j.wsum = wsum;
-    st = param_index_build(&ix, s, tab, &ctx->err);
-    if (st != PN_OK) goto done;
-    j.ix = &ix;
-    for (uint32_t i = 0; i < j.items && st == PN_OK; ++i) st = bwd_worker_init(&j.workers[i], s, tab, &ctx->err);
-    if (st != PN_OK) goto done;
-    st = parallel_run(ctx, "backward", j.items, backward_item, &j);
-    if (st != PN_OK) goto done;
-
-    /* reduce in item order */
-    uint64_t nonfinite = 0;
-    for (uint32_t k = 0; k < tab->count; ++k) {
-        if (!grads[k]) continue;
-        uint32_t n = tab->items[k].size;
-        for (uint32_t e = 0; e < n; ++e) {
-            double acc = 0.0;
-            for (uint32_t i = 0; i < j.items; ++i)
-                acc += (double)j.workers[i].gb.g[k][e] + (j.workers[i].acc[k] ? j.workers[i].acc[k][e] : 0.0);
-            grads[k][e] = (float)acc;
-        }
+        ctx->stats.seconds = seconds_since(&t0);
     }
-    if (!bwd_derived_to_positions(s, &ix, j.workers, j.items, grads)) {
-        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory converting normal gradients");
-        goto done;
-    }
-    for (uint32_t k = 0; k < tab->count; ++k) {
-        if (!grads[k]) continue;
-        for (uint32_t e = 0; e < tab->items[k].size; ++e)
-            if (!isfinite(grads[k][e])) {
-                grads[k][e] = 0.0f;
-                ++nonfinite;
-            }
-    }
-    memset(&ctx->stats, 0, sizeof ctx->stats);
-    for (uint32_t i = 0; i < j.items; ++i) {
-        ctx->stats.rays += p->counters[i].rays;
-        ctx->stats.samples += p->samples[i];
-        ctx->stats.nonfinite += j.dropped[i];
-    }
-    ctx->stats.nonfinite += nonfinite;
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    ctx->stats.seconds = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
-done:
     if (j.workers)
-        for (uint32_t i = 0; i < j.items; ++i) bwd_worker_free(&j.workers[i]);
+        for (uint32_t i = 0; i < slots; ++i) bwd_worker_free(&j.workers[i]);
     free(j.workers);
-    param_index_free(&ix);
     free(wsum);
     free(p->counters);
     free(p->samples);

@@ -16,12 +16,13 @@ struct fwd_spec;
 pn_status render_forward(struct pn_context *ctx, const render_view *v, const struct fwd_spec *fwd, uint32_t spp,
                          uint64_t seed, float *rgb);
 
-struct param_table;
-/* Reverse mode: gradients of sum(adjoint . I) into grads[k] (size of
- * parameter k; NULL entries skipped). Deterministic for a seed and thread
- * count: tiles are dealt to a fixed number of work items, each with its own
- * gradient buffers, summed in item order. */
-pn_status render_backward(struct pn_context *ctx, const render_view *v, const struct param_table *tab, uint32_t spp,
-                          uint64_t seed, const float *adjoint, float **grads);
+struct param_index;
+struct grad_total;
+/* Reverse mode of the continuous term: adds the gradient of
+ * sum(adjoint . I) to `total` (render/gradient.h). Tiles are cut into
+ * slices whose gradient buffers are added in slice order, so the result is
+ * the same for any thread count. */
+pn_status render_backward(struct pn_context *ctx, const render_view *v, const struct param_index *ix, uint32_t spp,
+                          uint64_t seed, const float *adjoint, struct grad_total *total);
 
 #endif
