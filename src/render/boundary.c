@@ -941,46 +941,34 @@ static void splat_sample(bpass *p, uint32_t slot, int term, const bsample *b, co
     const boundary_job *job = p->job;
     footprint fp;
     film_footprint(&p->filt, fx, fy, &fp);
+    size_t idx[256];
+    float w[256];
+    int n = footprint_pixels(&fp, p->W, p->H, idx, w);
     if (job->mode == PASS_FORWARD) {
         vec3 vel = xb_velocity(p, b);
         if (term == 1) vel = v3_sub(vel, xa_velocity(p, sv));
         float vn = v3_dot(b->nb, vel);
         if (vn == 0.0f) return;
-        float *img = p->img[slot];
-        for (int jy = 0; jy < fp.ny; ++jy) {
-            int y = fp.y0 + jy;
-            if (y < 0 || y >= (int)p->H) continue;
-            for (int jx = 0; jx < fp.nx; ++jx) {
-                int x = fp.x0 + jx;
-                float w = fp.wy[jy] * fp.wx[jx];
-                if (x < 0 || x >= (int)p->W || !(w > 0.0f)) continue;
-                w *= p->filt_norm;
-                float *px = img + 3 * ((size_t)y * p->W + (size_t)x);
-                px[0] += value.x * vn * w;
-                px[1] += value.y * vn * w;
-                px[2] += value.z * vn * w;
-            }
+        for (int q = 0; q < n; ++q) {
+            float wq = w[q] * p->filt_norm;
+            float *px = p->img[slot] + 3 * idx[q];
+            px[0] += value.x * vn * wq;
+            px[1] += value.y * vn * wq;
+            px[2] += value.z * vn * wq;
         }
         return;
     }
     vec3 a = v3s(0.0f);
-    for (int jy = 0; jy < fp.ny; ++jy) {
-        int y = fp.y0 + jy;
-        if (y < 0 || y >= (int)p->H) continue;
-        for (int jx = 0; jx < fp.nx; ++jx) {
-            int x = fp.x0 + jx;
-            float w = fp.wy[jy] * fp.wx[jx];
-            if (x < 0 || x >= (int)p->W || !(w > 0.0f)) continue;
-            const float *ad = job->adjoint + 3 * ((size_t)y * p->W + (size_t)x);
-            a = v3_add(a, v3_scale(v3(ad[0], ad[1], ad[2]), w * p->filt_norm));
-        }
+    for (int q = 0; q < n; ++q) {
+        const float *ad = job->adjoint + 3 * idx[q];
+        a = v3_add(a, v3_scale(v3(ad[0], ad[1], ad[2]), w[q] * p->filt_norm));
     }
     float cs = v3_dot(a, value);
     if (cs == 0.0f) return;
-    bwd_worker *w = &p->workers[slot];
-    xb_adjoint(p, w, b, v3_scale(b->nb, cs));
-    if (term == 1) xa_adjoint(p, w, sv, v3_scale(b->nb, -cs));
-    if (++*flush % 256 == 0) bwd_worker_flush(w, job->ix->tab);
+    bwd_worker *bw = &p->workers[slot];
+    xb_adjoint(p, bw, b, v3_scale(b->nb, cs));
+    if (term == 1) xa_adjoint(p, bw, sv, v3_scale(b->nb, -cs));
+    if (++*flush % 256 == 0) bwd_worker_flush(bw, job->ix->tab);
 }
 
 /* Slice `slice` of the samples of both terms (primary samples 0 .. np-1,

@@ -55,6 +55,26 @@ static inline void film_footprint(const rfilter *f, float fx, float fy, footprin
     for (int y = ya; y <= yb; ++y) fp->wy[y - ya] = rfilter_eval(f, (float)y + 0.5f - fy);
 }
 
+/* The pixels of fp inside a W x H image whose weight is positive: their
+ * indices y * W + x into idx and weights into w (room for 256), rows then
+ * columns in increasing order. Returns their number. */
+static inline int footprint_pixels(const footprint *fp, uint32_t W, uint32_t H, size_t *idx, float *w)
+{
+    int n = 0;
+    for (int j = 0; j < fp->ny; ++j) {
+        int y = fp->y0 + j;
+        if (y < 0 || y >= (int)H) continue;
+        for (int i = 0; i < fp->nx; ++i) {
+            int x = fp->x0 + i;
+            float wi = fp->wy[j] * fp->wx[i];
+            if (x < 0 || x >= (int)W || !(wi > 0.0f)) continue;
+            idx[n] = (size_t)y * W + (size_t)x;
+            w[n++] = wi;
+        }
+    }
+    return n;
+}
+
 /* Adds L at film position (fx, fy) to the block. */
 static inline void film_block_splat(film_block *b, const rfilter *f, float fx, float fy, vec3 L)
 {

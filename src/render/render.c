@@ -230,19 +230,15 @@ static vec3 sample_adjoint(const bwd_job *j, float fx, float fy)
     const pass_film *fm = &j->p.film;
     footprint fp;
     film_footprint(&fm->filt, fx, fy, &fp);
+    size_t idx[256];
+    float w[256];
+    int n = footprint_pixels(&fp, fm->W, fm->H, idx, w);
     vec3 a = v3s(0.0f);
-    for (int jy = 0; jy < fp.ny; ++jy) {
-        int y = fp.y0 + jy;
-        if (y < 0 || y >= (int)fm->H) continue;
-        for (int jx = 0; jx < fp.nx; ++jx) {
-            int x = fp.x0 + jx;
-            if (x < 0 || x >= (int)fm->W) continue;
-            float w = fp.wy[jy] * fp.wx[jx];
-            size_t i = (size_t)y * fm->W + (size_t)x;
-            if (!(w > 0.0f) || !(j->wsum[i] > 0.0)) continue;
-            float k = (float)((double)w / j->wsum[i]);
-            a = v3_add(a, v3_scale(v3(j->adjoint[3 * i], j->adjoint[3 * i + 1], j->adjoint[3 * i + 2]), k));
-        }
+    for (int q = 0; q < n; ++q) {
+        size_t i = idx[q];
+        if (!(j->wsum[i] > 0.0)) continue;
+        float k = (float)((double)w[q] / j->wsum[i]);
+        a = v3_add(a, v3_scale(v3(j->adjoint[3 * i], j->adjoint[3 * i + 1], j->adjoint[3 * i + 2]), k));
     }
     return a;
 }
@@ -251,6 +247,8 @@ static vec3 sample_adjoint(const bwd_job *j, float fx, float fy)
 static void film_weights(const pass *p, double *wsum)
 {
     const pass_film *fm = &p->film;
+    size_t idx[256];
+    float w[256];
     for (int y = fm->sy0; y < fm->sy0 + fm->sh; ++y)
         for (int x = fm->sx0; x < fm->sx0 + fm->sw; ++x) {
             uint64_t key = pass_pixel_key(fm, x, y);
@@ -259,16 +257,8 @@ static void film_weights(const pass *p, double *wsum)
                 float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
                 footprint fp;
                 film_footprint(&fm->filt, fx, fy, &fp);
-                for (int jy = 0; jy < fp.ny; ++jy) {
-                    int yy = fp.y0 + jy;
-                    if (yy < 0 || yy >= (int)fm->H) continue;
-                    for (int jx = 0; jx < fp.nx; ++jx) {
-                        int xx = fp.x0 + jx;
-                        if (xx < 0 || xx >= (int)fm->W) continue;
-                        float w = fp.wy[jy] * fp.wx[jx];
-                        if (w > 0.0f) wsum[(size_t)yy * fm->W + (size_t)xx] += (double)w;
-                    }
-                }
+                int n = footprint_pixels(&fp, fm->W, fm->H, idx, w);
+                for (int q = 0; q < n; ++q) wsum[idx[q]] += (double)w[q];
             }
         }
 }
