@@ -373,11 +373,8 @@ static void leaf_item(void *user, uint32_t item, int worker)
  * value. A leaf around a thin sliver of support often has all its uniform
  * samples miss it (its mass then 0 or far too small, and a sample that does
  * land there an outlier of the estimator), where the projected samples,
- * which lie on the support, did find it. (A floor calibrated instead on the
- * leaves where both estimates exist, the median ratio of the two, is about
- * 6 to 20 times stronger on bench_boundary and measured worse; the ratio
- * of their sums is set by the very leaves the floor is for.) `samples` are
- * (u, value) records; non-positive and non-finite values are skipped. */
+ * which lie on the support, did find it. `samples` are (u, value) records;
+ * non-positive and non-finite values are skipped. */
 static bool oct_floor_masses(const guide_octree *o, float *mass, uint32_t spp, const float *samples, uint64_t count)
 {
     double *sum = calloc(o->leaf_count ? o->leaf_count : 1u, sizeof(double));

@@ -22,17 +22,19 @@ typedef struct guide_grid {
  * |Delta L W geom / p|, without the motion term); `worker` selects scratch. */
 typedef float (*guide_integrand)(void *user, const float u[3], uint64_t key, int worker);
 
-/* Builds the grid with `spc` samples per cell, deterministically for a seed
- * and thread count (cells are dealt to the context's workers). */
+/* Builds the grid with `spc` jittered samples per cell; each cell's samples
+ * are keyed by the cell, so the grid is the same for any thread count. */
 pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz, uint32_t spc,
                            float mix, uint64_t seed, guide_integrand f, void *user);
 /* A projected sample for the projective initialisation: seed `k` ->
  * coordinates u and the integrand there; false when the seed was dropped. */
 typedef bool (*guide_seed)(void *user, uint64_t k, int worker, float u[3], float *value);
 
-/* Projective initialisation: `count` seeds are projected and each cell's
- * mass is the mean integrand of the projected samples that fell in it
- * (cells none reached keep zero mass: the uniform mixture covers them). */
+/* Projective initialisation: `count` seeds (at most 2^32) are projected and
+ * each cell's mass is the mean integrand of the projected samples that fell
+ * in it (cells none reached keep zero mass: the uniform mixture covers
+ * them). The seeds' records are summed in seed order, so the grid is the
+ * same for any thread count. */
 pn_status guide_grid_build_projective(struct pn_context *ctx, guide_grid *g, uint32_t nx, uint32_t ny, uint32_t nz,
                                       uint64_t count, float mix, guide_seed f, void *user);
 void guide_grid_free(guide_grid *g);
