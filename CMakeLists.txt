@@ -31,8 +31,8 @@ pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 find_package(Threads REQUIRED)
 
 file(GLOB PN_SOURCES CONFIGURE_DEPENDS
-  src/core/*.c src/scene/*.c src/shapes/*.c src/bsdfs/*.c src/emitters/*.c
-  src/textures/*.c src/accel/*.c src/render/*.c)
+  src/core/*.c src/scene/*.c src/io/*.c src/shapes/*.c src/bsdfs/*.c src/emitters/*.c
+  src/textures/*.c src/accel/*.c src/render/*.c src/api/*.c)
 
 add_library(penumbra ${PN_SOURCES})
 target_include_directories(penumbra PUBLIC include PRIVATE src)

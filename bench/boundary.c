@@ -24,7 +24,8 @@
 
 #include "bench_util.h"
 #include "core/image.h"
-#include "scene/mesh_io.h"
+#include "io/mesh_io.h"
+#include "scene/procedural.h"
 #include "scene/pn_scene.h"
 
 /* The demo scene at a given resolution, with the knot replaced by the mesh

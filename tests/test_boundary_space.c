@@ -19,7 +19,7 @@
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/boundary_space.h"
-#include "scene/mesh_io.h"
+#include "scene/procedural.h"
 
 #define PI_D 3.14159265358979323846
 

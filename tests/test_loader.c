@@ -10,7 +10,7 @@
 
 #include <cmocka.h>
 
-#include "scene/loader.h"
+#include "io/loader.h"
 
 #define DATA PN_TEST_DATA "/loader"
 #define HEAD_ "<scene version=\"3.0.0\">\n"

@@ -16,7 +16,8 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "scene/mesh_io.h"
+#include "io/mesh_io.h"
+#include "scene/procedural.h"
 
 #define DATA PN_TEST_DATA "/mesh/"
 #define PI_D 3.14159265358979323846

@@ -11,7 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "scene/mesh_io.h"
+#include "io/mesh_io.h"
+#include "scene/procedural.h"
 #include "shapes/topology.h"
 
 static mesh_topology build(const float *pos, uint32_t nv, const uint32_t *faces, uint32_t nf)

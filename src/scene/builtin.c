@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "scene/mesh_io.h"
+#include "scene/procedural.h"
 #include "scene/pn_scene.h"
 
 static char *dup_str(const char *s)

@@ -4,7 +4,7 @@
 #include <string.h>
 
 #include "emitters/emitter.h"
-#include "scene/loader.h"
+#include "io/loader.h"
 #include "scene/pn_scene.h"
 #include "shapes/shape.h"
 

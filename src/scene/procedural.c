@@ -2,7 +2,7 @@
  * (rectangle and disk are analytic in Mitsuba; here they are meshes with the
  * same parameterisation), a torus-knot tube for the demo scene, and the
  * per-mesh fix-ups the loader applies: transform, validation, uv flip. */
-#include "scene/mesh_io.h"
+#include "scene/procedural.h"
 
 #include <math.h>
 #include <stdlib.h>

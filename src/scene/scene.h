@@ -1,6 +1,6 @@
 /* The committed scene: plain arrays and structs that reference each other by
  * index, never by pointer, so that the whole thing can be copied to another
- * device unchanged. Built by the XML loader (scene/loader.c) or by code
+ * device unchanged. Built by the XML loader (io/loader.c) or by code
  * (scene/builtin.c), finished by scene_commit (derived data), then only read
  * by the render passes. */
 #ifndef PN_SCENE_SCENE_H

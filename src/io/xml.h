@@ -2,8 +2,8 @@
  * Mitsuba scene files use is kept: elements, their attributes and their
  * positions. $name references in attribute values are substituted while
  * parsing, from the caller's defines and the file's <default> elements. */
-#ifndef PN_SCENE_XML_H
-#define PN_SCENE_XML_H
+#ifndef PN_IO_XML_H
+#define PN_IO_XML_H
 
 #include <stddef.h>
 #include <stdint.h>

@@ -2,7 +2,7 @@
  * ascii and binary bodies, any elements and properties, of which vertex
  * x/y/z, nx/ny/nz, u/v (s/t, texture_u/texture_v) and the face index list are
  * kept and everything else is skipped. */
-#include "scene/mesh_io.h"
+#include "io/mesh_io.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -1,21 +1,10 @@
-/* Mesh files and procedural meshes. Readers fill a shape's mesh arrays
- * (positions, optional normals and texcoords, triangle faces) in the file's
- * own coordinates; the caller applies to_world. Errors name file and line. */
-#ifndef PN_SCENE_MESH_IO_H
-#define PN_SCENE_MESH_IO_H
+/* Procedural meshes and the operations on a shape's mesh arrays that every
+ * source of meshes shares (the file readers in io/, the built-in scenes). */
+#ifndef PN_SCENE_PROCEDURAL_H
+#define PN_SCENE_PROCEDURAL_H
 
 #include "core/error.h"
 #include "scene/scene.h"
-
-/* Wavefront OBJ: v/vt/vn, faces as v, v/vt, v//vn, v/vt/vn, negative indices,
- * polygons fan-triangulated. Vertices are split per distinct (v, vt, vn)
- * triple as in Mitsuba (so UV seams duplicate positions). */
-pn_status mesh_read_obj(const char *path, shape *out, errbuf *err);
-/* Stanford PLY, ascii and binary (both endiannesses): x/y/z (float or
- * double), optional nx/ny/nz and u/v (or s/t, texture_u/texture_v), faces as
- * vertex_indices / vertex_index lists (uchar/int counts, int/uint indices),
- * polygons fan-triangulated. */
-pn_status mesh_read_ply(const char *path, shape *out, errbuf *err);
 
 /* Mitsuba's built-in shapes, in their local frames. rectangle: [-1,1]^2 at
  * z = 0, normal +z. cube: [-1,1]^3, outward normals, per-face vertices.
@@ -38,8 +27,5 @@ pn_status mesh_validate(shape *sh, const char *origin, uint32_t *removed, errbuf
 void mesh_flip_texcoords(shape *sh);
 /* Frees a shape's mesh arrays and sets them to NULL and the counts to 0. */
 void mesh_free_arrays(shape *sh);
-/* Reads a whole file into a malloc'ed buffer with a NUL appended (not counted
- * in *size). PN_ERROR_IO naming the file if it cannot be read. */
-pn_status mesh_read_whole_file(const char *path, char **data, size_t *size, errbuf *err);
 
 #endif

@@ -1,7 +1,7 @@
 /* The Mitsuba 3 XML loader: turns a scene file into a scene (not yet
  * committed). The supported subset is documented in docs/scene-format.md. */
-#ifndef PN_SCENE_LOADER_H
-#define PN_SCENE_LOADER_H
+#ifndef PN_IO_LOADER_H
+#define PN_IO_LOADER_H
 
 #include <stddef.h>
 

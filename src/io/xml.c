@@ -1,7 +1,7 @@
 /* expat -> xml_node tree, with Mitsuba's $name substitution and <default>
  * handling done as elements open, so that a <default> only affects the
  * elements after it, as in Mitsuba. */
-#include "scene/xml.h"
+#include "io/xml.h"
 
 #include <expat.h>
 #include <stdarg.h>

@@ -2,7 +2,7 @@
  * vertex per distinct (v, vt, vn) index triple, so UV seams and hard edges
  * duplicate positions; unlike it, texture v is left as in the file (the XML
  * loader applies flip_tex_coords with mesh_flip_texcoords). */
-#include "scene/mesh_io.h"
+#include "io/mesh_io.h"
 
 #include <errno.h>
 #include <math.h>

@@ -6,7 +6,7 @@
  * the properties it knows, building nested objects as it takes them. Whatever
  * is left untaken is an error, so that nothing in a scene file is silently
  * ignored. */
-#include "scene/loader.h"
+#include "io/loader.h"
 
 #include <errno.h>
 #include <float.h>
@@ -16,8 +16,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "scene/mesh_io.h"
-#include "scene/xml.h"
+#include "io/mesh_io.h"
+#include "scene/procedural.h"
+#include "io/xml.h"
 #include "textures/texture.h"
 
 /* ---- limits --------------------------------------------------------------- */
