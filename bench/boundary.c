@@ -58,7 +58,7 @@ static struct pn_scene *make_scene(pn_context *ctx, uint32_t w, const char *ico,
 
 typedef struct method {
     const char *name;
-    const char *guiding;
+    guiding_mode guiding;
     bool proj;
     uint32_t spc;            /* uniform grid: samples per cell */
     const char *tag;
@@ -245,11 +245,11 @@ int main(int argc, char **argv)
     FILE *sf = fopen(spot, "rb");
     int nscenes = sf ? 3 : 2;
     if (sf) fclose(sf);
-    const method methods[5] = {{"none", "none", false, 1, "none"},
-                               {"uniform grid/5", "grid", false, 5, "grid5"},
-                               {"uniform grid/64", "grid", false, 64, "grid64"},
-                               {"projective grid", "grid", true, 1, "projgrid"},
-                               {"proj. octree", "octree", true, 1, "octree"}};
+    const method methods[5] = {{"none", GUIDING_NONE, false, 1, "none"},
+                               {"uniform grid/5", GUIDING_GRID, false, 5, "grid5"},
+                               {"uniform grid/64", GUIDING_GRID, false, 64, "grid64"},
+                               {"projective grid", GUIDING_GRID, true, 1, "projgrid"},
+                               {"proj. octree", GUIDING_OCTREE, true, 1, "octree"}};
     printf("bench_boundary: %ux%u, indirect term only; reference: central differences (step %g) at %u spp minus the "
            "continuous and primary terms at %u spp; methods at equal %s (unguided sppi %u)\n",
            res, res * 3 / 4, (double)fd_step, ref_spp, cp_spp, equal_spp ? "spp" : "time", sppi);
@@ -342,7 +342,7 @@ int main(int argc, char **argv)
             double t_budget = -1.0;
             for (int mi = 0; mi < 5; ++mi) {
                 if (mi > 0 && only_methods && !has_tag(only_methods, methods[mi].tag)) continue;
-                snprintf(sc->s.integrator.guiding, sizeof sc->s.integrator.guiding, "%s", methods[mi].guiding);
+                sc->s.integrator.guiding = methods[mi].guiding;
                 sc->s.integrator.guiding_proj = methods[mi].proj;
                 sc->s.integrator.grid_spc = methods[mi].spc;
                 if (leaf_spp) sc->s.integrator.octree_leaf_spp = leaf_spp;

@@ -428,7 +428,7 @@ static void test_emitters_and_integrators(void **state)
             "<integrator type=\"prb_projective\"><integer name=\"max_depth\" value=\"3\"/>"
             "<integer name=\"sppc\" value=\"32\"/><integer name=\"sppp\" value=\"16\"/>"
             "<integer name=\"sppi\" value=\"128\"/><string name=\"guiding\" value=\"grid\"/>"
-            "<boolean name=\"guiding_proj\" value=\"false\"/><integer name=\"guiding_rounds\" value=\"3\"/>"
+            "<boolean name=\"guiding_proj\" value=\"false\"/>"
             "<integer name=\"proj_seed_spp\" value=\"64\"/><string name=\"project_seed\" value=\"bsdf\"/>"
             "</integrator></scene>",
             &s);
@@ -444,11 +444,10 @@ static void test_emitters_and_integrators(void **state)
     assert_int_equal(it->sppc, 32);
     assert_int_equal(it->sppp, 16);
     assert_int_equal(it->sppi, 128);
-    assert_string_equal(it->guiding, "grid");
+    assert_int_equal(it->guiding, GUIDING_GRID);
     assert_false(it->guiding_proj);
-    assert_int_equal(it->guiding_rounds, 3);
     assert_int_equal(it->proj_seed_spp, 64);
-    assert_string_equal(it->project_seed, "bsdf");
+    assert_int_equal(it->project_seed, PROJ_SEED_BSDF);
     scene_clear(&s);
 
     load_ok("<scene version=\"3.5.0\"><integrator type=\"direct\">"
@@ -467,7 +466,7 @@ static void test_emitters_and_integrators(void **state)
     assert_int_equal(s.integrator.max_depth, 2);
     assert_int_equal(s.integrator.sppi, 0);
     assert_int_equal(s.integrator.sppc, -1); /* not set */
-    assert_string_equal(s.integrator.guiding, "octree"); /* the projective octree, as in Mitsuba */
+    assert_int_equal(s.integrator.guiding, GUIDING_OCTREE); /* the projective octree, as in Mitsuba */
     assert_true(s.integrator.guiding_proj);
     scene_clear(&s);
 
@@ -476,7 +475,7 @@ static void test_emitters_and_integrators(void **state)
             "<integer name=\"grid_res_x\" value=\"200\"/><integer name=\"grid_spc\" value=\"4\"/>"
             "<float name=\"guiding_mix\" value=\"0.2\"/></integrator></scene>",
             &s);
-    assert_string_equal(s.integrator.guiding, "grid");
+    assert_int_equal(s.integrator.guiding, GUIDING_GRID);
     assert_false(s.integrator.guiding_proj);
     assert_int_equal(s.integrator.grid_res[0], 200);
     assert_int_equal(s.integrator.grid_res[1], 0);
@@ -505,6 +504,15 @@ static void test_error_positions(void **state)
                  PN_ERROR_SCENE, "<string>:3:", "octree_grid_share must be in [0, 1)");
     expect_error(HEAD "<integrator type=\"prb_projective\">\n<float name=\"octree_point_threshold\" value=\"-1\"/></integrator></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "octree_point_threshold must be");
+    /* each mode names the valid values; guiding_rounds is not a property */
+    expect_error(HEAD "<integrator type=\"prb_projective\">\n<string name=\"guiding\" value=\"tree\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "invalid guiding 'tree' (none, grid, octree)");
+    expect_error(HEAD "<integrator type=\"prb_projective\">\n<string name=\"project_seed\" value=\"all\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "invalid project_seed 'all' (both, bsdf, emitter)");
+    expect_error(HEAD "<integrator type=\"direct_projective\">\n<string name=\"proj_mode\" value=\"leap\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "invalid proj_mode 'leap' (walk, jump, hybrid)");
+    expect_error(HEAD "<integrator type=\"prb_projective\">\n<integer name=\"guiding_rounds\" value=\"3\"/></integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "unknown or unused property 'guiding_rounds'");
     /* line 3 is where expat finds the mismatched </scene> */
     expect_error(HEAD "  <shape type=\"sphere\">\n</scene>\n", PN_ERROR_PARSE, "<string>:3:", "mismatched tag");
     expect_error(HEAD "    <bsdf type=\"foo\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:5:", "'foo'");

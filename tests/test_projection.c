@@ -417,7 +417,7 @@ static void integrator_properties(void **state)
     struct pn_scene *sc = load("<scene version='3.0.0'><integrator type='prb_projective'>"
                                "<string name='proj_mode' value='walk'/><integer name='proj_walk_steps' value='12'/>"
                                "</integrator><shape type='cube'/></scene>");
-    assert_string_equal(sc->s.integrator.proj_mode, "walk");
+    assert_int_equal(sc->s.integrator.proj_mode, PROJ_WALK);
     assert_int_equal(sc->s.integrator.proj_walk_steps, 12);
     boundary_space bs;
     errbuf err;
@@ -431,7 +431,7 @@ static void integrator_properties(void **state)
     pn_scene_destroy(sc);
     sc = load("<scene version='3.0.0'><integrator type='prb_projective'><string name='proj_mode' value='jump'/>"
               "</integrator><shape type='cube'/></scene>");
-    assert_string_equal(sc->s.integrator.proj_mode, "jump");
+    assert_int_equal(sc->s.integrator.proj_mode, PROJ_JUMP);
     assert_int_equal(sc->s.integrator.proj_walk_steps, 30);
     pn_scene_destroy(sc);
 

@@ -1733,6 +1733,26 @@ done:
 }
 
 /* ---- integrators ------------------------------------------------------------ */
+/* The string value s (NULL: the property is absent, *out is kept) of property
+ * `name` as an index into names[count]; an unknown value is an error that
+ * lists the valid ones. */
+static pn_status parse_mode(loader *ld, props *ps, const char *name, const char *s, const char *const *names,
+                            int count, int *out)
+{
+    if (!s) return PN_OK;
+    for (int i = 0; i < count; ++i)
+        if (strcmp(s, names[i]) == 0) {
+            *out = i;
+            return PN_OK;
+        }
+    char list[256];
+    size_t len = 0;
+    list[0] = '\0';
+    for (int i = 0; i < count && len < sizeof list; ++i)
+        len += (size_t)snprintf(list + len, sizeof list - len, "%s%s", i ? ", " : "", names[i]);
+    return failf(ld, find_prop(ps, name)->node, PN_ERROR_SCENE, "invalid %s '%s' (%s)", name, s, list);
+}
+
 static pn_status parse_integrator(loader *ld, const xml_node *n)
 {
     const char *type, *id;
@@ -1782,9 +1802,6 @@ static pn_status parse_integrator(loader *ld, const xml_node *n)
         v = it->proj_seed_spp;
         if ((st = get_int(ld, &ps, "proj_seed_spp", 0, MAX_SPP, &v)) != PN_OK) goto done;
         it->proj_seed_spp = v;
-        v = it->guiding_rounds;
-        if ((st = get_int(ld, &ps, "guiding_rounds", 1, 1 << 16, &v)) != PN_OK) goto done;
-        it->guiding_rounds = (int)v;
         if ((st = get_bool(ld, &ps, "guiding_proj", &it->guiding_proj)) != PN_OK) goto done;
         /* penumbra's grid guiding settings */
         static const char *const res_names[3] = {"grid_res_x", "grid_res_y", "grid_res_z"};
@@ -1825,30 +1842,14 @@ static pn_status parse_integrator(loader *ld, const xml_node *n)
             (st = get_string(ld, &ps, "project_seed", &seed)) != PN_OK ||
             (st = get_string(ld, &ps, "proj_mode", &pmode)) != PN_OK)
             goto done;
-        if (guiding) {
-            if (strcmp(guiding, "none") != 0 && strcmp(guiding, "grid") != 0 && strcmp(guiding, "octree") != 0) {
-                st = failf(ld, find_prop(&ps, "guiding")->node, PN_ERROR_SCENE,
-                           "invalid guiding '%s' (none, grid, octree)", guiding);
-                goto done;
-            }
-            snprintf(it->guiding, sizeof it->guiding, "%s", guiding);
-        }
-        if (seed) {
-            if (strcmp(seed, "both") != 0 && strcmp(seed, "bsdf") != 0 && strcmp(seed, "emitter") != 0) {
-                st = failf(ld, find_prop(&ps, "project_seed")->node, PN_ERROR_SCENE,
-                           "invalid project_seed '%s' (both, bsdf, emitter)", seed);
-                goto done;
-            }
-            snprintf(it->project_seed, sizeof it->project_seed, "%s", seed);
-        }
-        if (pmode) {
-            if (strcmp(pmode, "walk") != 0 && strcmp(pmode, "jump") != 0 && strcmp(pmode, "hybrid") != 0) {
-                st = failf(ld, find_prop(&ps, "proj_mode")->node, PN_ERROR_SCENE,
-                           "invalid proj_mode '%s' (walk, jump, hybrid)", pmode);
-                goto done;
-            }
-            snprintf(it->proj_mode, sizeof it->proj_mode, "%s", pmode);
-        }
+        int g = (int)it->guiding, sd = (int)it->project_seed, pm = (int)it->proj_mode;
+        if ((st = parse_mode(ld, &ps, "guiding", guiding, guiding_mode_names, GUIDING_MODE_COUNT, &g)) != PN_OK ||
+            (st = parse_mode(ld, &ps, "project_seed", seed, proj_seed_mode_names, PROJ_SEED_MODE_COUNT, &sd)) != PN_OK ||
+            (st = parse_mode(ld, &ps, "proj_mode", pmode, proj_mode_names, PROJ_MODE_COUNT, &pm)) != PN_OK)
+            goto done;
+        it->guiding = (guiding_mode)g;
+        it->project_seed = (proj_seed_mode)sd;
+        it->proj_mode = (proj_mode)pm;
         break;
     }
     case INTEGRATOR_DIRECT: {

@@ -738,8 +738,8 @@ static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
     camera_ray(&p->cam, rng_next_float(&r) * (float)p->W, rng_next_float(&r) * (float)p->H, &d, &tmin, &tmax);
     vec3 o = p->cam.origin;
     int max_depth = s->integrator.max_depth < 0 ? 8 : s->integrator.max_depth;
-    const char *mode = s->integrator.project_seed;
-    bool use_nee = strcmp(mode, "bsdf") != 0, use_bsdf = strcmp(mode, "emitter") != 0;
+    proj_seed_mode mode = s->integrator.project_seed;
+    bool use_nee = mode != PROJ_SEED_BSDF, use_bsdf = mode != PROJ_SEED_EMITTER;
     seed_cand chosen;
     int n = 0;
     vec3 prev = o; /* the path's previous vertex */
@@ -1051,8 +1051,8 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     projector pj_oct;
     memset(&pj_oct, 0, sizeof pj_oct);
     const integrator *it = &s->integrator;
-    bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
-    bool octree = strcmp(it->guiding, "octree") == 0 && p.ni > 0;
+    bool guided = it->guiding == GUIDING_GRID && p.ni > 0;
+    bool octree = it->guiding == GUIDING_OCTREE && p.ni > 0;
     if (st == PN_OK && octree && !it->guiding_proj)
         st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
                       "the octree is built from projected samples: guiding_proj must be true "

@@ -8,9 +8,6 @@
 #include "math/rng.h"
 #include "shapes/topology.h"
 
-#define PN_NAME_ITEM_PROJ(e, s) s,
-const char *const proj_mode_names[PROJ_MODE_COUNT] = {PN_PROJ_MODES(PN_NAME_ITEM_PROJ)};
-
 static vec3 vpos(const shape *sh, uint32_t v) { return v3(sh->positions[3 * v], sh->positions[3 * v + 1], sh->positions[3 * v + 2]); }
 
 /* The slot k of face f whose edge (k, k+1 mod 3) joins corner slots a and b. */
@@ -72,15 +69,9 @@ pn_status projector_build(projector *p, const boundary_space *bs, const scene *s
     memset(p, 0, sizeof *p);
     p->bs = bs;
     p->s = s;
+    p->mode = s->integrator.proj_mode;
     /* an integrator that was zeroed rather than given its defaults
-     * (integrator_set_defaults) gets them here: hybrid, 30 steps */
-    int mode = s->integrator.proj_mode[0] ? -1 : PROJ_HYBRID;
-    for (int k = 0; k < PROJ_MODE_COUNT; ++k)
-        if (strcmp(s->integrator.proj_mode, proj_mode_names[k]) == 0) mode = k;
-    if (mode < 0)
-        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "unknown projection mode '%s' (walk, jump, hybrid)",
-                        s->integrator.proj_mode);
-    p->mode = (proj_mode)mode;
+     * (integrator_set_defaults) gets 30 steps */
     p->walk_steps = s->integrator.proj_walk_steps > 0 ? s->integrator.proj_walk_steps : 30;
     p->meshes = calloc(bs->count ? bs->count : 1u, sizeof(proj_mesh));
     p->bshape_of = malloc(sizeof(int32_t) * (s->shape_count ? s->shape_count : 1u));

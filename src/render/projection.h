@@ -11,13 +11,6 @@
 #include "render/boundary_space.h"
 #include "shapes/shape.h"
 
-/* How meshes are projected (the integrator's `proj_mode`): walk only, one
- * Jump followed by a walk, or walk / Jump / walk (the paper's default). */
-#define PN_PROJ_MODES(X) X(WALK, "walk") X(JUMP, "jump") X(HYBRID, "hybrid")
-#define PN_ENUM_ITEM_PROJ(e, s) PROJ_##e,
-typedef enum proj_mode { PN_PROJ_MODES(PN_ENUM_ITEM_PROJ) PROJ_MODE_COUNT } proj_mode;
-extern const char *const proj_mode_names[PROJ_MODE_COUNT];
-
 typedef struct proj_mesh {
     uint32_t *adj;           /* 3 per face: the face across edge (corner k, k+1), or UINT32_MAX */
     uint32_t *cand;          /* 3 per face: that edge's index among the shape's candidate edges, or UINT32_MAX */

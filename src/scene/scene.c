@@ -10,6 +10,9 @@ const char *const bsdf_kind_names[BSDF_KIND_COUNT] = {PN_BSDF_KINDS(PN_NAME_ITEM
 const char *const emitter_kind_names[EMITTER_KIND_COUNT] = {PN_EMITTER_KINDS(PN_NAME_ITEM)};
 const char *const integrator_kind_names[INTEGRATOR_KIND_COUNT] = {PN_INTEGRATOR_KINDS(PN_NAME_ITEM)};
 const char *const rfilter_kind_names[RFILTER_KIND_COUNT] = {PN_RFILTER_KINDS(PN_NAME_ITEM)};
+const char *const guiding_mode_names[GUIDING_MODE_COUNT] = {PN_GUIDING_MODES(PN_NAME_ITEM)};
+const char *const proj_seed_mode_names[PROJ_SEED_MODE_COUNT] = {PN_PROJ_SEEDS(PN_NAME_ITEM)};
+const char *const proj_mode_names[PROJ_MODE_COUNT] = {PN_PROJ_MODES(PN_NAME_ITEM)};
 
 /* Appends one zeroed element of `size` bytes to *arr (length *count). */
 static int32_t grow(void **arr, uint32_t *count, size_t size)
@@ -117,14 +120,13 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     it->sppc = it->sppp = it->sppi = -1;
     /* the projective octree, as in Mitsuba (bench/boundary: the best guide
      * at equal time on every benchmark scene) */
-    memcpy(it->guiding, "octree", 7);
+    it->guiding = GUIDING_OCTREE;
     it->guiding_proj = true;
     it->proj_seed_spp = -1;
     it->grid_spc = 1;
     it->guiding_mix = 0.05f;
-    it->guiding_rounds = 1;
-    memcpy(it->project_seed, "both", 5);
-    memcpy(it->proj_mode, "hybrid", 7);
+    it->project_seed = PROJ_SEED_BOTH;
+    it->proj_mode = PROJ_HYBRID;
     it->proj_walk_steps = 30;
     it->octree_leaf_spp = 32;
     it->octree_point_threshold = 0.1f;
@@ -158,6 +160,5 @@ void scene_clear(scene *s)
     free(s->emitters);
     free(s->textures);
     free(s->path);
-    distrib1d_free(&s->emitter_distrib);
     memset(s, 0, sizeof *s);
 }

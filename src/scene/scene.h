@@ -26,23 +26,40 @@
     X(PATH, "path") X(DIRECT, "direct") X(PRB_PROJECTIVE, "prb_projective")     \
     X(DIRECT_PROJECTIVE, "direct_projective")
 #define PN_RFILTER_KINDS(X) X(BOX, "box") X(TENT, "tent") X(GAUSSIAN, "gaussian")
+/* The integrator's modes, named as in the scene file. guiding: the structure
+ * that guides the indirect boundary term. project_seed: which candidate
+ * segments of the primal paths seed projections (NEE, BSDF-sampled or both).
+ * proj_mode: how seeds are projected onto mesh silhouettes: walk only, one
+ * Jump followed by a walk, or walk / Jump / walk (the paper's default). */
+#define PN_GUIDING_MODES(X) X(NONE, "none") X(GRID, "grid") X(OCTREE, "octree")
+#define PN_PROJ_SEEDS(X) X(BOTH, "both") X(BSDF, "bsdf") X(EMITTER, "emitter")
+#define PN_PROJ_MODES(X) X(WALK, "walk") X(JUMP, "jump") X(HYBRID, "hybrid")
 
 #define PN_ENUM_ITEM_SHAPE(e, s) SHAPE_##e,
 #define PN_ENUM_ITEM_BSDF(e, s) BSDF_##e,
 #define PN_ENUM_ITEM_EMITTER(e, s) EMITTER_##e,
 #define PN_ENUM_ITEM_INTEGRATOR(e, s) INTEGRATOR_##e,
 #define PN_ENUM_ITEM_RFILTER(e, s) RFILTER_##e,
+#define PN_ENUM_ITEM_GUIDING(e, s) GUIDING_##e,
+#define PN_ENUM_ITEM_PROJ_SEED(e, s) PROJ_SEED_##e,
+#define PN_ENUM_ITEM_PROJ(e, s) PROJ_##e,
 typedef enum shape_kind { PN_SHAPE_KINDS(PN_ENUM_ITEM_SHAPE) SHAPE_KIND_COUNT } shape_kind;
 typedef enum bsdf_kind { PN_BSDF_KINDS(PN_ENUM_ITEM_BSDF) BSDF_KIND_COUNT } bsdf_kind;
 typedef enum emitter_kind { PN_EMITTER_KINDS(PN_ENUM_ITEM_EMITTER) EMITTER_KIND_COUNT } emitter_kind;
 typedef enum integrator_kind { PN_INTEGRATOR_KINDS(PN_ENUM_ITEM_INTEGRATOR) INTEGRATOR_KIND_COUNT } integrator_kind;
 typedef enum rfilter_kind { PN_RFILTER_KINDS(PN_ENUM_ITEM_RFILTER) RFILTER_KIND_COUNT } rfilter_kind;
+typedef enum guiding_mode { PN_GUIDING_MODES(PN_ENUM_ITEM_GUIDING) GUIDING_MODE_COUNT } guiding_mode;
+typedef enum proj_seed_mode { PN_PROJ_SEEDS(PN_ENUM_ITEM_PROJ_SEED) PROJ_SEED_MODE_COUNT } proj_seed_mode;
+typedef enum proj_mode { PN_PROJ_MODES(PN_ENUM_ITEM_PROJ) PROJ_MODE_COUNT } proj_mode;
 
 extern const char *const shape_kind_names[SHAPE_KIND_COUNT];
 extern const char *const bsdf_kind_names[BSDF_KIND_COUNT];
 extern const char *const emitter_kind_names[EMITTER_KIND_COUNT];
 extern const char *const integrator_kind_names[INTEGRATOR_KIND_COUNT];
 extern const char *const rfilter_kind_names[RFILTER_KIND_COUNT];
+extern const char *const guiding_mode_names[GUIDING_MODE_COUNT];
+extern const char *const proj_seed_mode_names[PROJ_SEED_MODE_COUNT];
+extern const char *const proj_mode_names[PROJ_MODE_COUNT];
 
 #define PN_NONE (-1)
 
@@ -157,18 +174,17 @@ typedef struct integrator {
     uint32_t emitter_samples, bsdf_samples; /* direct */
     /* derivative budgets and guiding: parsed now, used by the derivative passes */
     int64_t sppc, sppp, sppi;  /* -1: not set in the scene */
-    char guiding[16];          /* "none", "grid", "octree" */
+    guiding_mode guiding;
     bool guiding_proj;
     int64_t proj_seed_spp;
-    int guiding_rounds;        /* sampling rounds that build the guiding structure */
-    char project_seed[8];      /* "both", "bsdf", "emitter": seed rays for projection */
+    proj_seed_mode project_seed; /* which path segments seed projections */
     uint32_t grid_res[3];      /* guiding grid resolution (0: chosen from the budget) */
     uint32_t grid_spc;         /* samples per grid cell of the uniform initialisation */
     float guiding_mix;         /* probability of a uniform boundary sample under guiding */
     uint32_t octree_leaf_spp;  /* uniform samples estimating each octree leaf's mass */
     float octree_point_threshold; /* projected samples refine the octree where their value exceeds this times the mean */
     float octree_grid_share;   /* share of the octree's guided samples drawn from a projective grid of its samples */
-    char proj_mode[8];         /* "walk", "jump", "hybrid": how seeds are projected onto mesh silhouettes */
+    proj_mode proj_mode;       /* how seeds are projected onto mesh silhouettes */
     int proj_walk_steps;       /* steps of each mesh walk (1..10000) */
 } integrator;
 
@@ -183,7 +199,6 @@ typedef struct scene {
     char *path;                /* file it was loaded from, or NULL */
     /* derived at commit */
     int32_t env_emitter;       /* the one constant/envmap emitter, or PN_NONE */
-    distrib1d emitter_distrib; /* uniform over emitters for NEE */
     vec3 bbox_min, bbox_max;
     float scene_radius;
     vec3 scene_center;
