@@ -1,0 +1,217 @@
+/* The XML loader's shared machinery, for the walker (io/loader.c) and the
+ * per-family readers (io/read_*.c).
+ *
+ * Each object element is read in two steps: its children are first collected
+ * into a property list (values parsed and checked, transforms composed, refs
+ * resolved, nested objects only recorded), then the reader of its plugin
+ * type takes the properties it knows, building nested objects as it takes
+ * them. Whatever is left untaken is an error, so that nothing in a scene file
+ * is silently ignored.
+ *
+ * Each family (io/read_bsdf.c, ...) keeps a table from plugin type name to
+ * reader and kind (whose Mitsuba defaults the family applies before the
+ * reader runs); ld_read_<family> looks the element's type up there. A new
+ * plugin of an existing family is its reader and one line in that table.
+ *
+ * Every function returning pn_status leaves "file:line:column: message" in
+ * ld->err on failure. */
+#ifndef PN_IO_LOADER_INTERNAL_H
+#define PN_IO_LOADER_INTERNAL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "core/error.h"
+#include "io/xml.h"
+#include "scene/scene.h"
+
+/* Samples per pixel of the sampler and of each derivative term. */
+#define LD_MAX_SPP (1ll << 20)
+
+/* ---- object categories (the XML tags that create objects) ----------------- */
+#define LD_OBJ_CATEGORIES(X)                                                    \
+    X(SHAPE, "shape") X(BSDF, "bsdf") X(EMITTER, "emitter") X(TEXTURE, "texture") \
+    X(SENSOR, "sensor") X(FILM, "film") X(SAMPLER, "sampler") X(RFILTER, "rfilter") \
+    X(INTEGRATOR, "integrator")
+#define LD_CAT_ITEM(e, s) CAT_##e,
+typedef enum obj_cat { LD_OBJ_CATEGORIES(LD_CAT_ITEM) CAT_COUNT } obj_cat;
+extern const char *const ld_cat_names[CAT_COUNT];
+
+/* ---- property kinds --------------------------------------------------------- */
+#define LD_PROP_KINDS(X)                                                        \
+    X(INTEGER, "integer") X(FLOAT, "float") X(BOOLEAN, "boolean") X(STRING, "string") \
+    X(RGB, "rgb") X(POINT, "point") X(VECTOR, "vector") X(TRANSFORM, "transform")  \
+    X(OBJECT, "nested object") X(REF, "ref")
+#define LD_PROP_ITEM(e, s) PROP_##e,
+typedef enum prop_kind { LD_PROP_KINDS(LD_PROP_ITEM) PROP_KIND_COUNT } prop_kind;
+
+/* One child element of an object, parsed. */
+typedef struct prop {
+    prop_kind kind;
+    const char *name;          /* NULL for a nested object without name attribute */
+    const xml_node *node;      /* the element, for positions */
+    bool used;
+    long long i;
+    double f;
+    bool b;
+    const char *s;
+    vec3 v;                    /* rgb, point, vector */
+    mat4 m;                    /* transform */
+    obj_cat cat;               /* OBJECT and REF */
+    int32_t ref;               /* REF: index of the referenced object */
+    const char *ref_id;
+} prop;
+
+/* The children of one object element. */
+typedef struct props {
+    prop *p;
+    uint32_t n;
+    const xml_node *owner;     /* the object element */
+    char what[96];             /* "diffuse bsdf", for messages */
+} props;
+
+typedef struct id_entry {
+    char *id;
+    obj_cat cat;
+    int32_t index;
+    uint32_t line;
+} id_entry;
+
+/* The state of one load. */
+typedef struct loader {
+    scene *s;
+    const char *file;          /* name used in messages */
+    const char *base_dir;      /* relative file names resolve here (NULL: cwd) */
+    errbuf *err;
+    id_entry *ids;
+    uint32_t id_count;
+    const xml_node *sensor_node, *integrator_node, *env_node; /* the first of each, for messages */
+} loader;
+
+/* ---- helpers (io/props.c) ------------------------------------------------- */
+/* A malloc'ed copy of s, or NULL when out of memory. */
+char *ld_dup_str(const char *s);
+/* ASCII case-insensitive equality. */
+bool ld_str_ieq(const char *a, const char *b);
+/* Appends item to the NUL-terminated list in buf[size], after ", " unless
+ * the list is empty; truncates rather than overflows. */
+void ld_list_add(char *buf, size_t size, const char *item);
+
+/* Fails with status st and "file:line:column: message" at element n. */
+#if defined(__GNUC__)
+__attribute__((format(printf, 4, 5)))
+#endif
+pn_status ld_fail(loader *ld, const xml_node *n, pn_status st, const char *fmt, ...);
+/* Puts the element's position and `what` in front of a message that a mesh
+ * or image reader left in ld->err. */
+pn_status ld_rewrap(loader *ld, const xml_node *n, pn_status st, const char *what);
+/* PN_ERROR_OUT_OF_MEMORY at n. */
+pn_status ld_oom(loader *ld, const xml_node *n);
+
+/* Checks that every attribute of n is in `allowed` (NULL-terminated). */
+pn_status ld_check_attrs(loader *ld, const xml_node *n, const char *const *allowed);
+/* *out gets attribute `name` of n, which must be present. */
+pn_status ld_need_attr(loader *ld, const xml_node *n, const char *name, const char **out);
+/* Fails if n has child elements. */
+pn_status ld_no_children(loader *ld, const xml_node *n);
+
+/* Parses up to `max` numbers separated by commas and/or whitespace, each a
+ * finite float written with digits, sign, '.' and exponent only (no "nan",
+ * "inf", hex). Returns the count, or -1 for a bad token or more than `max`. */
+int ld_parse_numbers(const char *s, double *out, int max);
+/* The single number in value v of attribute `attr` of n. */
+pn_status ld_attr_number(loader *ld, const xml_node *n, const char *attr, const char *v, double *out);
+/* Reads a 3-vector from value="x y z" or from x=, y=, z= attributes (each
+ * defaulting to def). With allow_scalar, value="s" means (s, s, s). */
+pn_status ld_read_xyz(loader *ld, const xml_node *n, float def, bool allow_scalar, vec3 *out);
+
+/* ---- transforms (io/transform.c) ------------------------------------------ */
+/* A <transform> element: its operations (translate, rotate, scale, matrix,
+ * lookat) apply in document order, each left-multiplied: M = op * M. */
+pn_status ld_parse_transform(loader *ld, const xml_node *n, mat4 *out);
+
+/* The error for a plugin type that no reader of n's family (n->tag: shape,
+ * bsdf, emitter) takes: "unsupported" when type is in `unsupported` (Mitsuba
+ * types outside the subset, NULL-terminated), else "unknown", with the list
+ * of supported types. */
+pn_status ld_type_error(loader *ld, const xml_node *n, const char *type, const char *supported,
+                        const char *const *unsupported);
+
+/* ---- ids (io/props.c) ----------------------------------------------------- */
+/* The entry of a declared id, or NULL. */
+const id_entry *ld_find_id(const loader *ld, const char *id);
+/* Records id (NULL: nothing) as naming object `index` of category cat. */
+pn_status ld_register_id(loader *ld, const xml_node *n, const char *id, obj_cat cat, int32_t index);
+/* An object element's attributes (type, id, name only): *type (required)
+ * and *id (NULL when absent; a taken id is an error). */
+pn_status ld_object_type(loader *ld, const xml_node *n, const char **type, const char **id);
+
+/* ---- tags (io/props.c) ---------------------------------------------------- */
+/* The category whose tag is `tag`, or -1. */
+int ld_category_of(const char *tag);
+/* Fails on tags of Mitsuba 3 that are outside penumbra's subset. */
+pn_status ld_check_unsupported_tag(loader *ld, const xml_node *n);
+/* Whether tag is a value property (integer, float, ..., spectrum). */
+bool ld_is_value_tag(const char *tag);
+
+/* ---- property lists (io/props.c) ------------------------------------------ */
+/* Collects the children of `owner` (an object element described by `what`,
+ * e.g. "diffuse bsdf") into ps; free with ld_props_free, also on failure. */
+pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props *ps);
+void ld_props_free(props *ps);
+/* The property called name, or NULL (does not mark it used). */
+prop *ld_find_prop(props *ps, const char *name);
+bool ld_has_prop(props *ps, const char *name);
+/* "property 'x' of the <what> must be <expected>, not ..." at p. */
+pn_status ld_kind_error(loader *ld, const props *ps, const prop *p, const char *expected);
+
+/* The getters mark the property used and leave *out unchanged when it is
+ * absent, so the caller sets the default first. A property of the wrong
+ * kind is an error. */
+pn_status ld_get_float(loader *ld, props *ps, const char *name, float *out); /* float or integer */
+/* An integer within [lo, hi]. */
+pn_status ld_get_int(loader *ld, props *ps, const char *name, long long lo, long long hi, long long *out);
+pn_status ld_get_bool(loader *ld, props *ps, const char *name, bool *out);
+pn_status ld_get_string(loader *ld, props *ps, const char *name, const char **out);
+pn_status ld_get_color(loader *ld, props *ps, const char *name, vec3 *out); /* rgb, float or integer */
+/* kind: PROP_POINT or PROP_VECTOR. */
+pn_status ld_get_vec(loader *ld, props *ps, const char *name, prop_kind kind, vec3 *out);
+pn_status ld_get_transform(loader *ld, props *ps, const char *name, mat4 *out);
+/* The required <string name="filename">, resolved against ld->base_dir into
+ * a malloc'ed path. */
+pn_status ld_get_filename(loader *ld, props *ps, char **out);
+/* The string value s of property `name` (taken with ld_get_string; NULL:
+ * absent, *out kept) as an index into names[count], a mode list of
+ * scene/scene.h. An unknown value is an error that lists the valid ones. */
+pn_status ld_enum_value(loader *ld, props *ps, const char *name, const char *s, const char *const *names,
+                        int count, int *out);
+
+/* Finds the nested objects and refs of a category: returns their count, the
+ * first two in *a and *b, and marks them used. */
+uint32_t ld_take_objects(props *ps, obj_cat cat, prop **a, prop **b);
+/* Takes the single nested object of a category (none: *node = NULL); a
+ * second one, or a reference, is an error. */
+pn_status ld_take_nested(loader *ld, props *ps, obj_cat cat, const xml_node **node);
+/* Fails on the first property that no getter took. */
+pn_status ld_check_unused(loader *ld, const props *ps);
+
+/* ---- the families' readers (io/read_*.c) ---------------------------------- */
+/* A <texture> element; *out gets its index in ld->s->textures. */
+pn_status ld_read_texture(loader *ld, const xml_node *n, int32_t *out);
+/* A possibly textured parameter: <float>, <rgb>, a nested <texture> or a
+ * <ref> to one (io/read_texture.c). */
+pn_status ld_get_tparam(loader *ld, props *ps, const char *name, tparam *out);
+/* A <bsdf> element; *out gets its index in ld->s->bsdfs. */
+pn_status ld_read_bsdf(loader *ld, const xml_node *n, int32_t *out);
+/* An <emitter> element; shape_idx: the shape an area emitter is nested in,
+ * or PN_NONE at the top level. */
+pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx);
+/* A <shape> element with its nested bsdf and emitter. */
+pn_status ld_read_shape(loader *ld, const xml_node *n);
+/* The <sensor> element with its nested film, rfilter and sampler. */
+pn_status ld_read_sensor(loader *ld, const xml_node *n);
+/* The <integrator> element. */
+pn_status ld_read_integrator(loader *ld, const xml_node *n);
+
+#endif

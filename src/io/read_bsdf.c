@@ -1,0 +1,317 @@
+/* BSDF readers: one per plugin type, registered in bsdf_readers; twosided
+ * wraps the single nested bsdf. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/loader_internal.h"
+
+/* ---- shared property readers ---------------------------------------------- */
+typedef struct ior_entry {
+    const char *name;
+    float value;
+} ior_entry;
+
+/* Mitsuba's table of indices of refraction (Hecht, Optics; ~589 nm). */
+static const ior_entry ior_table[] = {
+    {"vacuum", 1.0f}, {"helium", 1.000036f}, {"hydrogen", 1.000132f}, {"air", 1.000277f},
+    {"carbon dioxide", 1.00045f}, {"water", 1.3330f}, {"acetone", 1.36f}, {"ethanol", 1.361f},
+    {"carbon tetrachloride", 1.461f}, {"glycerol", 1.4729f}, {"benzene", 1.501f},
+    {"silicone oil", 1.52045f}, {"bromine", 1.661f}, {"water ice", 1.31f},
+    {"fused quartz", 1.458f}, {"pyrex", 1.470f}, {"acrylic glass", 1.49f},
+    {"polypropylene", 1.49f}, {"bk7", 1.5046f}, {"sodium chloride", 1.544f}, {"amber", 1.55f},
+    {"pet", 1.5750f}, {"diamond", 2.419f},
+};
+
+/* RGB fits of measured complex indices of refraction (eta, k). */
+typedef struct metal_entry {
+    const char *name;
+    float eta[3], k[3];
+} metal_entry;
+static const metal_entry metal_table[] = {
+    {"Au", {0.143119f, 0.374957f, 1.44248f}, {3.98316f, 2.38572f, 1.60322f}},
+    {"Ag", {0.155265f, 0.116723f, 0.138342f}, {4.82835f, 3.12225f, 2.14696f}},
+    {"Al", {1.65746f, 0.880369f, 0.521229f}, {9.22387f, 6.26952f, 4.837f}},
+    {"Cu", {0.200438f, 0.924033f, 1.10221f}, {3.91295f, 2.45285f, 2.14219f}},
+    {"Cr", {4.36968f, 2.9167f, 1.6547f}, {5.20643f, 4.23136f, 3.75495f}},
+};
+
+/* An index of refraction given as a number or a material name. */
+static pn_status get_ior(loader *ld, props *ps, const char *name, float *out)
+{
+    prop *p = ld_find_prop(ps, name);
+    if (!p) return PN_OK;
+    if (p->kind != PROP_STRING) {
+        pn_status st = ld_get_float(ld, ps, name, out);
+        if (st != PN_OK) return st;
+    } else {
+        p->used = true;
+        bool found = false;
+        for (size_t i = 0; i < sizeof ior_table / sizeof ior_table[0] && !found; ++i)
+            if (ld_str_ieq(p->s, ior_table[i].name)) {
+                *out = ior_table[i].value;
+                found = true;
+            }
+        if (!found) {
+            char list[1024];
+            size_t len = 0;
+            list[0] = '\0';
+            for (size_t i = 0; i < sizeof ior_table / sizeof ior_table[0]; ++i)
+                len += (size_t)snprintf(list + len, sizeof list - len, "%s%s", i ? ", " : "",
+                                        ior_table[i].name);
+            return ld_fail(ld, p->node, PN_ERROR_SCENE, "unknown %s '%s' of the %s; known materials: %s", name,
+                         p->s, ps->what, list);
+        }
+    }
+    if (!(*out > 0.0f))
+        return ld_fail(ld, p->node, PN_ERROR_SCENE, "%s of the %s must be positive", name, ps->what);
+    return PN_OK;
+}
+
+/* Conductor IOR: material name, or eta and k (Mitsuba: eta defaults to 0 and
+ * k to 1 once either is given; neither with material "none" is the perfect
+ * mirror, flagged by eta = k = 0). */
+static pn_status get_conductor_ior(loader *ld, props *ps, bsdf *b)
+{
+    const char *material = NULL;
+    pn_status st = ld_get_string(ld, ps, "material", &material);
+    if (st != PN_OK) return st;
+    bool has_eta = ld_has_prop(ps, "eta"), has_k = ld_has_prop(ps, "k");
+    if (has_eta || has_k) {
+        if (material && strcmp(material, "none") != 0)
+            return ld_fail(ld, ld_find_prop(ps, "material")->node, PN_ERROR_SCENE,
+                         "the %s takes either (eta, k) or a material, not both", ps->what);
+        b->eta = v3s(0.0f);
+        b->k = v3s(1.0f);
+        if ((st = ld_get_color(ld, ps, "eta", &b->eta)) != PN_OK || (st = ld_get_color(ld, ps, "k", &b->k)) != PN_OK)
+            return st;
+        return PN_OK;
+    }
+    if (!material || strcmp(material, "none") == 0) {
+        b->eta = b->k = v3s(0.0f);
+        return PN_OK;
+    }
+    for (size_t i = 0; i < sizeof metal_table / sizeof metal_table[0]; ++i)
+        if (strcmp(material, metal_table[i].name) == 0) {
+            const metal_entry *m = &metal_table[i];
+            b->eta = v3(m->eta[0], m->eta[1], m->eta[2]);
+            b->k = v3(m->k[0], m->k[1], m->k[2]);
+            return PN_OK;
+        }
+    char list[256];
+    size_t len = (size_t)snprintf(list, sizeof list, "none");
+    for (size_t i = 0; i < sizeof metal_table / sizeof metal_table[0]; ++i)
+        len += (size_t)snprintf(list + len, sizeof list - len, ", %s", metal_table[i].name);
+    return ld_fail(ld, ld_find_prop(ps, "material")->node, PN_ERROR_SCENE,
+                 "unknown conductor material '%s' of the %s; known materials: %s (or give eta and k)",
+                 material, ps->what, list);
+}
+
+/* distribution, alpha (or alpha_u = alpha_v), sample_visible. */
+static pn_status get_microfacet(loader *ld, props *ps, bsdf *b)
+{
+    const char *dist = NULL;
+    pn_status st = ld_get_string(ld, ps, "distribution", &dist);
+    if (st != PN_OK) return st;
+    if (dist) {
+        if (strcmp(dist, "beckmann") == 0) b->distribution = MICROFACET_BECKMANN;
+        else if (strcmp(dist, "ggx") == 0) b->distribution = MICROFACET_GGX;
+        else
+            return ld_fail(ld, ld_find_prop(ps, "distribution")->node, PN_ERROR_SCENE,
+                         "invalid distribution '%s' of the %s (beckmann or ggx)", dist, ps->what);
+    }
+    if ((st = ld_get_bool(ld, ps, "sample_visible", &b->sample_visible)) != PN_OK) return st;
+    prop *pu = ld_find_prop(ps, "alpha_u"), *pv = ld_find_prop(ps, "alpha_v");
+    if (pu || pv) {
+        prop *pa = ld_find_prop(ps, "alpha");
+        if (pa)
+            return ld_fail(ld, pa->node, PN_ERROR_SCENE, "the %s takes either alpha or alpha_u/alpha_v, not both",
+                         ps->what);
+        if (!pu || !pv)
+            return ld_fail(ld, (pu ? pu : pv)->node, PN_ERROR_SCENE,
+                         "the %s needs both alpha_u and alpha_v", ps->what);
+        tparam u = b->alpha, v = b->alpha;
+        if ((st = ld_get_tparam(ld, ps, "alpha_u", &u)) != PN_OK || (st = ld_get_tparam(ld, ps, "alpha_v", &v)) != PN_OK)
+            return st;
+        if (u.tex != v.tex || u.value.x != v.value.x)
+            return ld_fail(ld, pv->node, PN_ERROR_UNSUPPORTED,
+                         "anisotropic roughness (alpha_u != alpha_v) in the %s is not supported", ps->what);
+        b->alpha = u;
+    } else if ((st = ld_get_tparam(ld, ps, "alpha", &b->alpha)) != PN_OK) {
+        return st;
+    }
+    if (b->alpha.tex == PN_NONE && !(b->alpha.value.x >= 0.0f))
+        return ld_fail(ld, ld_find_prop(ps, pu ? "alpha_u" : "alpha")->node, PN_ERROR_SCENE,
+                     "roughness of the %s must be >= 0", ps->what);
+    return PN_OK;
+}
+
+static pn_status get_dielectric_iors(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st;
+    if ((st = get_ior(ld, ps, "int_ior", &b->int_ior)) != PN_OK || (st = get_ior(ld, ps, "ext_ior", &b->ext_ior)) != PN_OK)
+        return st;
+    return PN_OK;
+}
+
+/* ---- one reader per plugin type -------------------------------------------- */
+/* A bsdf reader takes its properties into b, which holds its kind's defaults. */
+typedef pn_status (*bsdf_reader)(loader *ld, props *ps, bsdf *b);
+
+static pn_status read_diffuse(loader *ld, props *ps, bsdf *b)
+{
+    return ld_get_tparam(ld, ps, "reflectance", &b->reflectance);
+}
+
+static pn_status read_conductor(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st = get_conductor_ior(ld, ps, b);
+    if (st != PN_OK) return st;
+    return ld_get_tparam(ld, ps, "specular_reflectance", &b->specular_reflectance);
+}
+
+static pn_status read_roughconductor(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st = get_microfacet(ld, ps, b);
+    if (st != PN_OK) return st;
+    return read_conductor(ld, ps, b);
+}
+
+static pn_status read_dielectric(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st;
+    if ((st = get_dielectric_iors(ld, ps, b)) != PN_OK ||
+        (st = ld_get_tparam(ld, ps, "specular_reflectance", &b->specular_reflectance)) != PN_OK)
+        return st;
+    return ld_get_tparam(ld, ps, "specular_transmittance", &b->specular_transmittance);
+}
+
+static pn_status read_roughdielectric(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st = get_microfacet(ld, ps, b);
+    if (st != PN_OK) return st;
+    return read_dielectric(ld, ps, b);
+}
+
+static pn_status read_plastic(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st;
+    if ((st = get_dielectric_iors(ld, ps, b)) != PN_OK ||
+        (st = ld_get_tparam(ld, ps, "diffuse_reflectance", &b->reflectance)) != PN_OK ||
+        (st = ld_get_tparam(ld, ps, "specular_reflectance", &b->specular_reflectance)) != PN_OK)
+        return st;
+    return ld_get_bool(ld, ps, "nonlinear", &b->nonlinear);
+}
+
+/* Plugin type -> reader and the kind whose defaults (bsdf_set_defaults) the
+ * reader starts from. twosided, a wrapper, is read by read_twosided. */
+static const struct bsdf_entry {
+    const char *type;
+    bsdf_kind kind;
+    bsdf_reader read;
+} bsdf_readers[] = {
+    {"diffuse", BSDF_DIFFUSE, read_diffuse},
+    {"conductor", BSDF_CONDUCTOR, read_conductor},
+    {"roughconductor", BSDF_ROUGHCONDUCTOR, read_roughconductor},
+    {"dielectric", BSDF_DIELECTRIC, read_dielectric},
+    {"roughdielectric", BSDF_ROUGHDIELECTRIC, read_roughdielectric},
+    {"plastic", BSDF_PLASTIC, read_plastic},
+};
+
+/* Mitsuba 3 bsdfs outside the subset. */
+static const char *const unsupported_bsdfs[] = {"thindielectric", "roughplastic", "principled",
+                                                "principledthin", "blendbsdf", "mask", "bumpmap",
+                                                "normalmap", "null", "measured", "polarizer",
+                                                "retarder", "pplastic", "hair", "circular", NULL};
+
+/* ---- the family ---------------------------------------------------------------- */
+/* twosided: the single nested (or referenced) bsdf becomes two-sided and
+ * takes the wrapper's id. A referenced bsdf is copied so that other users of
+ * it stay one-sided. */
+static pn_status read_twosided(loader *ld, const xml_node *n, const char *id, int32_t *out)
+{
+    props ps;
+    pn_status st = ld_collect(ld, n, "twosided bsdf", &ps);
+    if (st != PN_OK) goto done;
+    prop *a, *b;
+    uint32_t count = ld_take_objects(&ps, CAT_BSDF, &a, &b);
+    if (count == 0) {
+        st = ld_fail(ld, n, PN_ERROR_SCENE, "a twosided bsdf needs one nested bsdf");
+        goto done;
+    }
+    if (count > 1) {
+        st = ld_fail(ld, b->node, PN_ERROR_UNSUPPORTED,
+                   "twosided with different front and back bsdfs is not supported");
+        goto done;
+    }
+    if ((st = ld_check_unused(ld, &ps)) != PN_OK) goto done;
+    int32_t inner;
+    if (a->kind == PROP_REF) {
+        int32_t copy = scene_add_bsdf(ld->s);
+        if (copy < 0) {
+            st = ld_oom(ld, n);
+            goto done;
+        }
+        ld->s->bsdfs[copy] = ld->s->bsdfs[a->ref];
+        ld->s->bsdfs[copy].id = NULL;
+        inner = copy;
+    } else if ((st = ld_read_bsdf(ld, a->node, &inner)) != PN_OK) {
+        goto done;
+    }
+    bsdf *bs = &ld->s->bsdfs[inner];
+    bs->twosided = true;
+    if (id) {
+        free(bs->id);
+        if (!(bs->id = ld_dup_str(id))) {
+            st = ld_oom(ld, n);
+            goto done;
+        }
+    }
+    *out = inner;
+done:
+    ld_props_free(&ps);
+    return st;
+}
+
+pn_status ld_read_bsdf(loader *ld, const xml_node *n, int32_t *out)
+{
+    const char *type, *id;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    if (strcmp(type, "twosided") == 0) {
+        if ((st = read_twosided(ld, n, id, out)) != PN_OK) return st;
+        return ld_register_id(ld, n, id, CAT_BSDF, *out);
+    }
+    const struct bsdf_entry *e = NULL;
+    char list[256] = "";
+    for (size_t i = 0; i < sizeof bsdf_readers / sizeof bsdf_readers[0]; ++i) {
+        if (strcmp(type, bsdf_readers[i].type) == 0) e = &bsdf_readers[i];
+        ld_list_add(list, sizeof list, bsdf_readers[i].type);
+    }
+    ld_list_add(list, sizeof list, "twosided");
+    if (!e) return ld_type_error(ld, n, type, list, unsupported_bsdfs);
+    char what[64];
+    snprintf(what, sizeof what, "%s bsdf", type);
+    props ps;
+    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
+    bsdf b;
+    memset(&b, 0, sizeof b);
+    bsdf_set_defaults(&b, e->kind);
+    if ((st = e->read(ld, &ps, &b)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK) goto done;
+    if (id && !(b.id = ld_dup_str(id))) {
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    int32_t idx = scene_add_bsdf(ld->s);
+    if (idx < 0) {
+        free(b.id);
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    ld->s->bsdfs[idx] = b;
+    *out = idx;
+    st = ld_register_id(ld, n, id, CAT_BSDF, idx);
+done:
+    ld_props_free(&ps);
+    return st;
+}

@@ -1,0 +1,172 @@
+/* Emitter readers: one per plugin type, registered in emitter_readers. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/loader_internal.h"
+#include "textures/texture.h"
+
+/* An emitter reader takes its properties into e, which holds its kind's
+ * defaults (and, for an area emitter, its shape). */
+typedef pn_status (*emitter_reader)(loader *ld, props *ps, emitter *e);
+
+static pn_status read_area(loader *ld, props *ps, emitter *e)
+{
+    return ld_get_tparam(ld, ps, "radiance", &e->radiance);
+}
+
+static pn_status read_constant(loader *ld, props *ps, emitter *e)
+{
+    return ld_get_color(ld, ps, "radiance", &e->radiance.value);
+}
+
+/* The lat-long map is a texture of its own, read as radiance. */
+static pn_status read_envmap(loader *ld, props *ps, emitter *e)
+{
+    char *path = NULL;
+    pn_status st;
+    if ((st = ld_get_filename(ld, ps, &path)) != PN_OK || (st = ld_get_float(ld, ps, "scale", &e->scale)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", &e->to_world)) != PN_OK)
+        goto done;
+    if (!mat4_inverse(e->to_world, &e->to_local)) {
+        st = ld_fail(ld, ld_find_prop(ps, "to_world")->node, PN_ERROR_SCENE, "singular to_world of the %s", ps->what);
+        goto done;
+    }
+    int32_t t = scene_add_texture(ld->s);
+    if (t < 0) {
+        st = ld_oom(ld, ps->owner);
+        goto done;
+    }
+    texture *tex = &ld->s->textures[t];
+    /* Environment maps hold radiance: linear values, never sRGB-decoded. */
+    if ((st = texture_load(tex, path, true, ld->err)) != PN_OK) {
+        st = ld_rewrap(ld, ps->owner, st, ps->what);
+        goto done;
+    }
+    tex->filter = TEX_FILTER_BILINEAR;
+    tex->wrap = TEX_WRAP_REPEAT;
+    tex->raw = true;
+    tex->uv_scale[0] = tex->uv_scale[1] = 1.0f;
+    tex->uv_offset[0] = tex->uv_offset[1] = 0.0f;
+    e->tex = t;
+    e->radiance.tex = t;
+    e->radiance.value = v3s(e->scale);
+done:
+    free(path);
+    return st;
+}
+
+static pn_status read_directional(loader *ld, props *ps, emitter *e)
+{
+    bool has_dir = ld_has_prop(ps, "direction"), has_tw = ld_has_prop(ps, "to_world");
+    if (has_dir && has_tw)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either direction or to_world, not both", ps->what);
+    mat4 m = mat4_identity();
+    vec3 d = v3(0.0f, 0.0f, 1.0f);
+    pn_status st;
+    if ((st = ld_get_color(ld, ps, "irradiance", &e->irradiance)) != PN_OK ||
+        (st = ld_get_vec(ld, ps, "direction", PROP_VECTOR, &d)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", &m)) != PN_OK)
+        return st;
+    if (has_tw) d = mat4_vector(m, v3(0.0f, 0.0f, 1.0f));
+    if (!(v3_length(d) > 0.0f)) return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "zero direction of the %s", ps->what);
+    e->direction = v3_normalize(d);
+    e->to_world = m;
+    return PN_OK;
+}
+
+static pn_status read_point(loader *ld, props *ps, emitter *e)
+{
+    bool has_pos = ld_has_prop(ps, "position"), has_tw = ld_has_prop(ps, "to_world");
+    if (has_pos && has_tw)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either position or to_world, not both", ps->what);
+    mat4 m = mat4_identity();
+    vec3 p = v3s(0.0f);
+    pn_status st;
+    if ((st = ld_get_color(ld, ps, "intensity", &e->intensity)) != PN_OK ||
+        (st = ld_get_vec(ld, ps, "position", PROP_POINT, &p)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", &m)) != PN_OK)
+        return st;
+    if (has_tw) p = mat4_point(m, v3s(0.0f));
+    e->position = p;
+    e->to_world = m;
+    return PN_OK;
+}
+
+/* Where an emitter may stand: nested in a shape (area lights) or at the top
+ * level; an infinite one (at most one per scene) at the top level. */
+typedef enum emitter_place { ON_SHAPE, TOP_LEVEL, INFINITE } emitter_place;
+
+/* Plugin type -> reader, the kind whose defaults (emitter_set_defaults) the
+ * reader starts from, and where the emitter may stand. */
+static const struct emitter_entry {
+    const char *type;
+    emitter_kind kind;
+    emitter_reader read;
+    emitter_place place;
+} emitter_readers[] = {
+    {"area", EMITTER_AREA, read_area, ON_SHAPE},
+    {"constant", EMITTER_CONSTANT, read_constant, INFINITE},
+    {"envmap", EMITTER_ENVMAP, read_envmap, INFINITE},
+    {"directional", EMITTER_DIRECTIONAL, read_directional, TOP_LEVEL},
+    {"point", EMITTER_POINT, read_point, TOP_LEVEL},
+};
+
+/* Mitsuba 3 emitters outside the subset. */
+static const char *const unsupported_emitters[] = {"spot", "projector", "directionalarea", "sunsky",
+                                                   "sky", "sun", NULL};
+
+static pn_status check_place(loader *ld, const xml_node *n, const char *type, emitter_place place, int32_t shape_idx)
+{
+    if (place == ON_SHAPE && shape_idx == PN_NONE)
+        return ld_fail(ld, n, PN_ERROR_SCENE, "an area emitter must be nested inside a <shape>");
+    if (place != ON_SHAPE && shape_idx != PN_NONE)
+        return ld_fail(ld, n, PN_ERROR_SCENE, "only an area emitter can be nested inside a <shape>, not %s", type);
+    if (place == INFINITE) {
+        if (ld->env_node)
+            return ld_fail(ld, n, PN_ERROR_UNSUPPORTED,
+                           "a second infinite emitter (constant/envmap; the first is at line %u)",
+                           ld->env_node->line);
+        ld->env_node = n;
+    }
+    return PN_OK;
+}
+
+pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx)
+{
+    const char *type, *id;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    const struct emitter_entry *r = NULL;
+    char list[256] = "";
+    for (size_t i = 0; i < sizeof emitter_readers / sizeof emitter_readers[0]; ++i) {
+        if (strcmp(type, emitter_readers[i].type) == 0) r = &emitter_readers[i];
+        ld_list_add(list, sizeof list, emitter_readers[i].type);
+    }
+    if (!r) return ld_type_error(ld, n, type, list, unsupported_emitters);
+    if ((st = check_place(ld, n, type, r->place, shape_idx)) != PN_OK) return st;
+    char what[64];
+    snprintf(what, sizeof what, "%s emitter", type);
+    props ps;
+    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
+    int32_t idx = scene_add_emitter(ld->s);
+    if (idx < 0) {
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    emitter *e = &ld->s->emitters[idx];
+    emitter_set_defaults(e, r->kind);
+    if (id && !(e->id = ld_dup_str(id))) {
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    if (shape_idx != PN_NONE) {
+        e->shape = shape_idx;
+        ld->s->shapes[shape_idx].emitter = idx;
+    }
+    if ((st = r->read(ld, &ps, e)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK) goto done;
+    st = ld_register_id(ld, n, id, CAT_EMITTER, idx);
+done:
+    ld_props_free(&ps);
+    return st;
+}

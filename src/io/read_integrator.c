@@ -1,0 +1,184 @@
+/* Integrator readers: one per plugin type, registered in
+ * integrator_readers. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "io/loader_internal.h"
+
+/* An integrator reader takes its properties into it, which holds its kind's
+ * defaults (integrator_set_defaults). */
+typedef pn_status (*integrator_reader)(loader *ld, props *ps, integrator *it);
+
+/* An <integer> within [lo, hi] into an int-sized field (*out keeps its
+ * default when the property is absent). */
+static pn_status get_small_int(loader *ld, props *ps, const char *name, long long lo, long long hi, int *out)
+{
+    long long v = *out;
+    pn_status st = ld_get_int(ld, ps, name, lo, hi, &v);
+    *out = (int)v;
+    return st;
+}
+
+static pn_status get_count(loader *ld, props *ps, const char *name, long long lo, long long hi, uint32_t *out)
+{
+    long long v = *out;
+    pn_status st = ld_get_int(ld, ps, name, lo, hi, &v);
+    *out = (uint32_t)v;
+    return st;
+}
+
+static pn_status read_path(loader *ld, props *ps, integrator *it)
+{
+    pn_status st;
+    if ((st = get_small_int(ld, ps, "max_depth", -1, INT32_MAX, &it->max_depth)) != PN_OK ||
+        (st = get_small_int(ld, ps, "rr_depth", 0, INT32_MAX, &it->rr_depth)) != PN_OK)
+        return st;
+    return PN_OK;
+}
+
+/* Sample budgets of the derivative terms and of the projection seeds. */
+static pn_status read_budgets(loader *ld, props *ps, integrator *it)
+{
+    int64_t *spps[3] = {&it->sppc, &it->sppp, &it->sppi};
+    static const char *const spp_names[3] = {"sppc", "sppp", "sppi"};
+    pn_status st;
+    for (int i = 0; i < 3; ++i) {
+        long long v = -1;
+        if ((st = ld_get_int(ld, ps, spp_names[i], 0, LD_MAX_SPP, &v)) != PN_OK) return st;
+        *spps[i] = v;
+    }
+    long long v = it->proj_seed_spp;
+    if ((st = ld_get_int(ld, ps, "proj_seed_spp", 0, LD_MAX_SPP, &v)) != PN_OK) return st;
+    it->proj_seed_spp = v;
+    return ld_get_bool(ld, ps, "guiding_proj", &it->guiding_proj);
+}
+
+/* penumbra's settings of the guiding grid and octree and of the walks. */
+static pn_status read_guiding(loader *ld, props *ps, integrator *it)
+{
+    static const char *const res_names[3] = {"grid_res_x", "grid_res_y", "grid_res_z"};
+    pn_status st;
+    for (int i = 0; i < 3; ++i) {
+        it->grid_res[i] = 0;
+        if ((st = get_count(ld, ps, res_names[i], 0, 1 << 20, &it->grid_res[i])) != PN_OK) return st;
+    }
+    if ((st = get_count(ld, ps, "grid_spc", 1, 1 << 16, &it->grid_spc)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "guiding_mix", &it->guiding_mix)) != PN_OK)
+        return st;
+    if (!(it->guiding_mix > 0.0f && it->guiding_mix <= 1.0f))
+        return ld_fail(ld, ld_find_prop(ps, "guiding_mix")->node, PN_ERROR_SCENE,
+                       "guiding_mix must be in (0, 1]: a guided density needs a uniform part");
+    if ((st = get_small_int(ld, ps, "proj_walk_steps", 1, 10000, &it->proj_walk_steps)) != PN_OK ||
+        (st = get_count(ld, ps, "octree_leaf_spp", 1, 4096, &it->octree_leaf_spp)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "octree_point_threshold", &it->octree_point_threshold)) != PN_OK)
+        return st;
+    if (!(it->octree_point_threshold >= 0.0f && isfinite(it->octree_point_threshold)))
+        return ld_fail(ld, ld_find_prop(ps, "octree_point_threshold")->node, PN_ERROR_SCENE,
+                       "octree_point_threshold must be a finite number >= 0");
+    if ((st = ld_get_float(ld, ps, "octree_grid_share", &it->octree_grid_share)) != PN_OK) return st;
+    if (!(it->octree_grid_share >= 0.0f && it->octree_grid_share < 1.0f))
+        return ld_fail(ld, ld_find_prop(ps, "octree_grid_share")->node, PN_ERROR_SCENE,
+                       "octree_grid_share must be in [0, 1): the octree needs a share of the samples");
+    return PN_OK;
+}
+
+/* guiding, project_seed and proj_mode: names of the lists in scene/scene.h. */
+static pn_status read_modes(loader *ld, props *ps, integrator *it)
+{
+    const char *guiding = NULL, *seed = NULL, *pmode = NULL;
+    int g = (int)it->guiding, sd = (int)it->project_seed, pm = (int)it->proj_mode;
+    pn_status st;
+    if ((st = ld_get_string(ld, ps, "guiding", &guiding)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "project_seed", &seed)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "proj_mode", &pmode)) != PN_OK ||
+        (st = ld_enum_value(ld, ps, "guiding", guiding, guiding_mode_names, GUIDING_MODE_COUNT, &g)) != PN_OK ||
+        (st = ld_enum_value(ld, ps, "project_seed", seed, proj_seed_mode_names, PROJ_SEED_MODE_COUNT, &sd)) != PN_OK ||
+        (st = ld_enum_value(ld, ps, "proj_mode", pmode, proj_mode_names, PROJ_MODE_COUNT, &pm)) != PN_OK)
+        return st;
+    it->guiding = (guiding_mode)g;
+    it->project_seed = (proj_seed_mode)sd;
+    it->proj_mode = (proj_mode)pm;
+    return PN_OK;
+}
+
+static pn_status read_projective(loader *ld, props *ps, integrator *it)
+{
+    pn_status st;
+    if ((st = read_budgets(ld, ps, it)) != PN_OK || (st = read_guiding(ld, ps, it)) != PN_OK) return st;
+    return read_modes(ld, ps, it);
+}
+
+static pn_status read_prb_projective(loader *ld, props *ps, integrator *it)
+{
+    pn_status st = read_path(ld, ps, it);
+    if (st != PN_OK) return st;
+    return read_projective(ld, ps, it);
+}
+
+/* Mitsuba's direct_projective reads the path settings but always renders
+ * direct light: max_depth = rr_depth = 2. */
+static pn_status read_direct_projective(loader *ld, props *ps, integrator *it)
+{
+    pn_status st = read_path(ld, ps, it);
+    if (st != PN_OK) return st;
+    it->max_depth = it->rr_depth = 2;
+    return read_projective(ld, ps, it);
+}
+
+static pn_status read_direct(loader *ld, props *ps, integrator *it)
+{
+    long long shading = 1, es = -1, bs = -1;
+    pn_status st;
+    if ((st = ld_get_int(ld, ps, "shading_samples", 0, LD_MAX_SPP, &shading)) != PN_OK ||
+        (st = ld_get_int(ld, ps, "emitter_samples", 0, LD_MAX_SPP, &es)) != PN_OK ||
+        (st = ld_get_int(ld, ps, "bsdf_samples", 0, LD_MAX_SPP, &bs)) != PN_OK)
+        return st;
+    it->emitter_samples = (uint32_t)(es >= 0 ? es : shading);
+    it->bsdf_samples = (uint32_t)(bs >= 0 ? bs : shading);
+    it->max_depth = 2;
+    return PN_OK;
+}
+
+/* Plugin type -> reader and the kind whose defaults the reader starts from. */
+static const struct integrator_entry {
+    const char *type;
+    integrator_kind kind;
+    integrator_reader read;
+} integrator_readers[] = {
+    {"path", INTEGRATOR_PATH, read_path},
+    {"direct", INTEGRATOR_DIRECT, read_direct},
+    {"prb_projective", INTEGRATOR_PRB_PROJECTIVE, read_prb_projective},
+    {"direct_projective", INTEGRATOR_DIRECT_PROJECTIVE, read_direct_projective},
+};
+
+pn_status ld_read_integrator(loader *ld, const xml_node *n)
+{
+    const char *type, *id;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    if (ld->integrator_node)
+        return ld_fail(ld, n, PN_ERROR_SCENE, "more than one integrator (the first is at line %u)",
+                       ld->integrator_node->line);
+    ld->integrator_node = n;
+    const struct integrator_entry *e = NULL;
+    char list[256] = "";
+    for (size_t i = 0; i < sizeof integrator_readers / sizeof integrator_readers[0]; ++i) {
+        if (strcmp(type, integrator_readers[i].type) == 0) e = &integrator_readers[i];
+        ld_list_add(list, sizeof list, integrator_readers[i].type);
+    }
+    if (!e) return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "integrator type '%s' is not supported (%s)", type, list);
+    char what[64];
+    snprintf(what, sizeof what, "%s integrator", type);
+    props ps;
+    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
+    integrator *it = &ld->s->integrator;
+    integrator_set_defaults(it, e->kind);
+    if ((st = ld_get_bool(ld, &ps, "hide_emitters", &it->hide_emitters)) != PN_OK ||
+        (st = e->read(ld, &ps, it)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK)
+        goto done;
+    st = ld_register_id(ld, n, id, CAT_INTEGRATOR, 0);
+done:
+    ld_props_free(&ps);
+    return st;
+}

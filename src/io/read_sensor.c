@@ -1,0 +1,231 @@
+/* Readers of the sensor and its parts (film, rfilter, sampler), each part
+ * registered in its table; all of them write the scene's one sensor. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/loader_internal.h"
+
+#define MAX_FILM_DIM 16384
+#define MAX_FILM_PIXELS (1ll << 26)
+
+/* A part's reader takes its properties into c; kind: its table entry's
+ * kind (the rfilter kind; unused by the others). */
+typedef pn_status (*part_reader)(loader *ld, props *ps, sensor *c, int kind);
+
+typedef struct part_entry {
+    const char *type;
+    int kind;
+    part_reader read;
+} part_entry;
+
+/* Reads element n with the reader for its type in table[count]: collect,
+ * read, check that nothing is left, register the id. first: NULL, or where
+ * the first element of a category that may appear once is kept. */
+static pn_status read_part(loader *ld, const xml_node *n, obj_cat cat, const part_entry *table, size_t count,
+                           const xml_node **first)
+{
+    const char *type, *id;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    if (first) {
+        if (*first)
+            return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "more than one %s (the first is at line %u)", n->tag,
+                           (*first)->line);
+        *first = n;
+    }
+    const part_entry *e = NULL;
+    char list[128] = "";
+    for (size_t i = 0; i < count; ++i) {
+        if (strcmp(type, table[i].type) == 0) e = &table[i];
+        ld_list_add(list, sizeof list, table[i].type);
+    }
+    if (!e) return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "%s type '%s' is not supported (%s)", n->tag, type, list);
+    char what[64];
+    snprintf(what, sizeof what, "%s %s", type, n->tag);
+    props ps;
+    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK || (st = e->read(ld, &ps, &ld->s->sensor, e->kind)) != PN_OK ||
+        (st = ld_check_unused(ld, &ps)) != PN_OK)
+        goto done;
+    st = ld_register_id(ld, n, id, cat, 0);
+done:
+    ld_props_free(&ps);
+    return st;
+}
+
+/* ---- rfilter ------------------------------------------------------------------- */
+static pn_status read_rfilter(loader *ld, props *ps, sensor *c, int kind)
+{
+    c->rfilter = (rfilter_kind)kind;
+    c->rfilter_stddev = 0.5f;
+    if (kind != RFILTER_GAUSSIAN) return PN_OK;
+    pn_status st = ld_get_float(ld, ps, "stddev", &c->rfilter_stddev);
+    if (st != PN_OK) return st;
+    if (!(c->rfilter_stddev > 0.0f))
+        return ld_fail(ld, ld_find_prop(ps, "stddev")->node, PN_ERROR_SCENE, "gaussian stddev must be > 0");
+    return PN_OK;
+}
+
+static const part_entry rfilter_readers[] = {
+    {"box", RFILTER_BOX, read_rfilter},
+    {"tent", RFILTER_TENT, read_rfilter},
+    {"gaussian", RFILTER_GAUSSIAN, read_rfilter},
+};
+
+/* ---- film ------------------------------------------------------------------------ */
+/* value of the string property `name` must be one of a or b. */
+static pn_status check_format(loader *ld, props *ps, const char *name, const char *value, const char *a,
+                              const char *b, const char *list)
+{
+    if (strcmp(value, a) == 0 || strcmp(value, b) == 0) return PN_OK;
+    return ld_fail(ld, ld_find_prop(ps, name)->node, PN_ERROR_UNSUPPORTED, "%s '%s' is not supported (%s)", name,
+                   value, list);
+}
+
+static pn_status read_hdrfilm(loader *ld, props *ps, sensor *c, int kind)
+{
+    (void)kind;
+    long long w = c->width, h = c->height;
+    const char *pixel_format = "rgb", *component_format = "float16", *file_format = "openexr";
+    const xml_node *rf;
+    pn_status st;
+    if ((st = ld_get_int(ld, ps, "width", 1, MAX_FILM_DIM, &w)) != PN_OK ||
+        (st = ld_get_int(ld, ps, "height", 1, MAX_FILM_DIM, &h)) != PN_OK ||
+        (st = ld_get_bool(ld, ps, "sample_border", &c->sample_border)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "pixel_format", &pixel_format)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "component_format", &component_format)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "file_format", &file_format)) != PN_OK ||
+        (st = ld_take_nested(ld, ps, CAT_RFILTER, &rf)) != PN_OK)
+        return st;
+    if (w * h > MAX_FILM_PIXELS)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "film resolution %lld x %lld exceeds %lld pixels", w, h,
+                       MAX_FILM_PIXELS);
+    if ((st = check_format(ld, ps, "pixel_format", pixel_format, "rgb", "rgba", "rgb, rgba")) != PN_OK ||
+        (st = check_format(ld, ps, "component_format", component_format, "float16", "float32",
+                           "float16, float32")) != PN_OK ||
+        (st = check_format(ld, ps, "file_format", file_format, "openexr", "exr", "openexr")) != PN_OK)
+        return st;
+    c->width = (uint32_t)w;
+    c->height = (uint32_t)h;
+    if (rf) return read_part(ld, rf, CAT_RFILTER, rfilter_readers, sizeof rfilter_readers / sizeof rfilter_readers[0], NULL);
+    return PN_OK;
+}
+
+static const part_entry film_readers[] = {
+    {"hdrfilm", 0, read_hdrfilm},
+};
+
+/* ---- sampler --------------------------------------------------------------------- */
+static pn_status read_independent(loader *ld, props *ps, sensor *c, int kind)
+{
+    (void)kind;
+    long long spp = c->spp, seed = 0;
+    pn_status st;
+    if ((st = ld_get_int(ld, ps, "sample_count", 1, LD_MAX_SPP, &spp)) != PN_OK ||
+        (st = ld_get_int(ld, ps, "seed", 0, INT64_MAX, &seed)) != PN_OK)
+        return st;
+    c->spp = (uint32_t)spp;
+    c->seed = (uint64_t)seed;
+    return PN_OK;
+}
+
+static const part_entry sampler_readers[] = {
+    {"independent", 0, read_independent},
+};
+
+/* ---- sensor ---------------------------------------------------------------------- */
+/* fov in degrees along fov_axis (default x). */
+static pn_status read_fov(loader *ld, props *ps, sensor *c, const char *axis)
+{
+    prop *pf = ld_find_prop(ps, "fov");
+    pn_status st = ld_get_float(ld, ps, "fov", &c->fov);
+    if (st != PN_OK) return st;
+    c->fov_axis = 'x';
+    if (axis) {
+        static const char *const axes[] = {"x", "y", "diagonal", "smaller", "larger"};
+        static const char codes[] = {'x', 'y', 'd', 's', 'l'};
+        int found = -1;
+        for (int i = 0; i < 5; ++i)
+            if (ld_str_ieq(axis, axes[i])) found = i;
+        if (found < 0)
+            return ld_fail(ld, ld_find_prop(ps, "fov_axis")->node, PN_ERROR_SCENE,
+                           "invalid fov_axis '%s' (x, y, diagonal, smaller, larger)", axis);
+        c->fov_axis = codes[found];
+    }
+    if (!(c->fov > 0.0f && c->fov < 180.0f))
+        return ld_fail(ld, pf->node, PN_ERROR_SCENE, "fov %g is outside (0, 180) degrees", (double)c->fov);
+    return PN_OK;
+}
+
+/* Mitsuba: focal length (NULL: 50 mm) in 35 mm equivalents (36 x 24 mm film),
+ * giving a diagonal field of view 2 atan(sqrt(36^2 + 24^2) / (2 f)). */
+static pn_status read_focal_length(loader *ld, props *ps, sensor *c, const char *axis, const char *focal)
+{
+    if (axis)
+        return ld_fail(ld, ld_find_prop(ps, "fov_axis")->node, PN_ERROR_SCENE,
+                       "fov_axis needs fov (a focal length always gives a diagonal field of view)");
+    double f = 50.0;
+    if (focal) {
+        char buf[64];
+        size_t len = strlen(focal);
+        if (len > 2 && strcmp(focal + len - 2, "mm") == 0) len -= 2;
+        double v[1];
+        bool ok = len < sizeof buf;
+        if (ok) {
+            memcpy(buf, focal, len);
+            buf[len] = '\0';
+            ok = ld_parse_numbers(buf, v, 1) == 1 && v[0] > 0.0;
+        }
+        if (!ok)
+            return ld_fail(ld, ld_find_prop(ps, "focal_length")->node, PN_ERROR_SCENE,
+                           "invalid focal_length '%s' (a positive number of mm, e.g. \"50mm\")", focal);
+        f = v[0];
+    }
+    c->fov = (float)(2.0 * atan(sqrt(36.0 * 36.0 + 24.0 * 24.0) / (2.0 * f)) * (180.0 / 3.14159265358979323846));
+    c->fov_axis = 'd';
+    return PN_OK;
+}
+
+/* The nested film and sampler are read after the sensor's own properties. */
+static pn_status read_perspective(loader *ld, props *ps, sensor *c, int kind)
+{
+    (void)kind;
+    const char *axis = NULL, *focal = NULL;
+    const xml_node *film, *sampler;
+    pn_status st;
+    if ((st = ld_get_transform(ld, ps, "to_world", &c->to_world)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "near_clip", &c->near_clip)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "far_clip", &c->far_clip)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "fov_axis", &axis)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "focal_length", &focal)) != PN_OK ||
+        (st = ld_take_nested(ld, ps, CAT_FILM, &film)) != PN_OK ||
+        (st = ld_take_nested(ld, ps, CAT_SAMPLER, &sampler)) != PN_OK)
+        return st;
+    prop *pf = ld_find_prop(ps, "fov");
+    if (pf && focal)
+        return ld_fail(ld, pf->node, PN_ERROR_SCENE, "the perspective sensor takes either fov or focal_length, not both");
+    if ((st = pf ? read_fov(ld, ps, c, axis) : read_focal_length(ld, ps, c, axis, focal)) != PN_OK) return st;
+    if (!(c->near_clip > 0.0f && c->far_clip > c->near_clip))
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE,
+                       "the perspective sensor needs 0 < near_clip < far_clip (got %g, %g)", (double)c->near_clip,
+                       (double)c->far_clip);
+    if ((st = ld_check_unused(ld, ps)) != PN_OK) return st;
+    if (film &&
+        (st = read_part(ld, film, CAT_FILM, film_readers, sizeof film_readers / sizeof film_readers[0], NULL)) != PN_OK)
+        return st;
+    if (sampler && (st = read_part(ld, sampler, CAT_SAMPLER, sampler_readers,
+                                   sizeof sampler_readers / sizeof sampler_readers[0], NULL)) != PN_OK)
+        return st;
+    return PN_OK;
+}
+
+static const part_entry sensor_readers[] = {
+    {"perspective", 0, read_perspective},
+};
+
+pn_status ld_read_sensor(loader *ld, const xml_node *n)
+{
+    return read_part(ld, n, CAT_SENSOR, sensor_readers, sizeof sensor_readers / sizeof sensor_readers[0],
+                     &ld->sensor_node);
+}

@@ -1,0 +1,212 @@
+/* Shape readers: one per plugin type, registered in shape_readers; the
+ * family reads the properties every shape has and its bsdf and emitter. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/loader_internal.h"
+#include "io/mesh_io.h"
+#include "scene/procedural.h"
+
+#define DISK_SEGMENTS 128u
+
+/* A shape reader fills sh's geometry in world space (to_world applied). */
+typedef pn_status (*shape_reader)(loader *ld, props *ps, shape *sh, mat4 to_world);
+
+/* ---- meshes -------------------------------------------------------------------- */
+/* Moves a mesh to world space and validates it; origin names it in messages
+ * (NULL: the plugin type). */
+static pn_status finish_mesh(loader *ld, props *ps, shape *sh, mat4 to_world, const char *origin)
+{
+    mesh_transform(sh, to_world);
+    uint32_t removed = 0;
+    pn_status st = mesh_validate(sh, origin ? origin : xml_attr_get(ps->owner, "type"), &removed, ld->err);
+    return st == PN_OK ? st : ld_rewrap(ld, ps->owner, st, ps->what);
+}
+
+static pn_status read_mesh_file(loader *ld, props *ps, shape *sh, mat4 to_world, bool obj)
+{
+    char *path = NULL;
+    bool flip_tex = true;
+    pn_status st;
+    if ((st = ld_get_filename(ld, ps, &path)) != PN_OK ||
+        (st = ld_get_bool(ld, ps, "face_normals", &sh->face_normals)) != PN_OK)
+        goto done;
+    if (obj && (st = ld_get_bool(ld, ps, "flip_tex_coords", &flip_tex)) != PN_OK) goto done;
+    st = obj ? mesh_read_obj(path, sh, ld->err) : mesh_read_ply(path, sh, ld->err);
+    if (st != PN_OK) {
+        st = ld_rewrap(ld, ps->owner, st, ps->what);
+        goto done;
+    }
+    if (obj && flip_tex) mesh_flip_texcoords(sh);
+    st = finish_mesh(ld, ps, sh, to_world, path);
+done:
+    free(path);
+    return st;
+}
+
+static pn_status read_obj(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    return read_mesh_file(ld, ps, sh, to_world, true);
+}
+
+static pn_status read_ply(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    return read_mesh_file(ld, ps, sh, to_world, false);
+}
+
+/* st: the status of the mesh_make_* call that built sh. */
+static pn_status finish_procedural(loader *ld, props *ps, shape *sh, mat4 to_world, pn_status st)
+{
+    if (st != PN_OK) return ld_rewrap(ld, ps->owner, st, ps->what);
+    return finish_mesh(ld, ps, sh, to_world, NULL);
+}
+
+static pn_status read_rectangle(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    return finish_procedural(ld, ps, sh, to_world, mesh_make_rectangle(sh, ld->err));
+}
+
+static pn_status read_cube(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    return finish_procedural(ld, ps, sh, to_world, mesh_make_cube(sh, ld->err));
+}
+
+static pn_status read_disk(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    return finish_procedural(ld, ps, sh, to_world, mesh_make_disk(sh, DISK_SEGMENTS, ld->err));
+}
+
+/* ---- spheres ------------------------------------------------------------------- */
+/* Sphere to_world must be a similarity (rotation, uniform scale, translation):
+ * the three columns of its linear part are orthogonal and of equal length. */
+static bool similarity_scale(mat4 m, float *scale)
+{
+    vec3 c[3];
+    for (int j = 0; j < 3; ++j) c[j] = v3(m.m[0][j], m.m[1][j], m.m[2][j]);
+    float l = v3_length(c[0]);
+    if (!(l > 0.0f)) return false;
+    /* 1e-4 relative: float round-off of composed rotations is ~1e-7, a real
+     * non-uniform scale differs by far more. */
+    float tol = 1e-4f * l;
+    for (int j = 1; j < 3; ++j)
+        if (fabsf(v3_length(c[j]) - l) > tol) return false;
+    if (fabsf(v3_dot(c[0], c[1])) > tol * l || fabsf(v3_dot(c[0], c[2])) > tol * l ||
+        fabsf(v3_dot(c[1], c[2])) > tol * l)
+        return false;
+    *scale = l;
+    return true;
+}
+
+static pn_status read_sphere(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    vec3 center = v3s(0.0f);
+    float radius = 1.0f, scale = 1.0f;
+    pn_status st;
+    if ((st = ld_get_vec(ld, ps, "center", PROP_POINT, &center)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "radius", &radius)) != PN_OK)
+        return st;
+    if (!(radius > 0.0f))
+        return ld_fail(ld, ld_find_prop(ps, "radius")->node, PN_ERROR_SCENE, "sphere radius must be > 0");
+    if (!similarity_scale(to_world, &scale))
+        return ld_fail(ld, ld_find_prop(ps, "to_world")->node, PN_ERROR_SCENE,
+                       "sphere to_world may only rotate, translate and scale uniformly");
+    sh->center = mat4_point(to_world, center);
+    sh->radius = radius * scale;
+    return PN_OK;
+}
+
+/* ---- the family ---------------------------------------------------------------- */
+/* Plugin type -> reader and the kind of shape it makes. */
+static const struct shape_entry {
+    const char *type;
+    shape_kind kind;
+    shape_reader read;
+} shape_readers[] = {
+    {"obj", SHAPE_MESH, read_obj},
+    {"ply", SHAPE_MESH, read_ply},
+    {"rectangle", SHAPE_MESH, read_rectangle},
+    {"cube", SHAPE_MESH, read_cube},
+    {"disk", SHAPE_MESH, read_disk},
+    {"sphere", SHAPE_SPHERE, read_sphere},
+};
+
+/* Mitsuba 3 shapes outside the subset. */
+static const char *const unsupported_shapes[] = {"serialized", "cylinder", "shapegroup", "instance",
+                                                 "bsplinecurve", "linearcurve", "sdfgrid",
+                                                 "ellipsoids", "ellipsoidsmesh", "merge", NULL};
+
+/* The bsdf of shape idx: one nested or referenced; Mitsuba's default is
+ * diffuse 0.5. */
+static pn_status shape_bsdf(loader *ld, props *ps, int32_t idx)
+{
+    prop *a, *b;
+    uint32_t nb = ld_take_objects(ps, CAT_BSDF, &a, &b);
+    if (nb > 1)
+        return ld_fail(ld, b->node, PN_ERROR_SCENE, "the %s takes one bsdf (a second one is given here)", ps->what);
+    int32_t bi = PN_NONE;
+    pn_status st;
+    if (nb == 1 && a->kind == PROP_REF) bi = a->ref;
+    else if (nb == 1 && (st = ld_read_bsdf(ld, a->node, &bi)) != PN_OK) return st;
+    if (bi == PN_NONE) {
+        bi = scene_add_bsdf(ld->s);
+        if (bi < 0) return ld_oom(ld, ps->owner);
+        bsdf_set_defaults(&ld->s->bsdfs[bi], BSDF_DIFFUSE);
+    }
+    ld->s->shapes[idx].bsdf = bi;
+    return PN_OK;
+}
+
+/* The area emitter nested in shape idx, if any. */
+static pn_status shape_emitter(loader *ld, props *ps, int32_t idx)
+{
+    prop *a, *b;
+    uint32_t ne = ld_take_objects(ps, CAT_EMITTER, &a, &b);
+    if (ne > 1)
+        return ld_fail(ld, b->node, PN_ERROR_SCENE, "the %s takes one emitter (a second one is given here)",
+                       ps->what);
+    if (ne == 0) return PN_OK;
+    if (a->kind == PROP_REF)
+        return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED, "a shape's emitter must be nested, not referenced");
+    return ld_read_emitter(ld, a->node, idx);
+}
+
+pn_status ld_read_shape(loader *ld, const xml_node *n)
+{
+    const char *type, *id;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    const struct shape_entry *r = NULL;
+    char list[256] = "";
+    for (size_t i = 0; i < sizeof shape_readers / sizeof shape_readers[0]; ++i) {
+        if (strcmp(type, shape_readers[i].type) == 0) r = &shape_readers[i];
+        ld_list_add(list, sizeof list, shape_readers[i].type);
+    }
+    if (!r) return ld_type_error(ld, n, type, list, unsupported_shapes);
+    char what[64];
+    snprintf(what, sizeof what, "%s shape", type);
+    props ps;
+    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
+    int32_t idx = scene_add_shape(ld->s);
+    if (idx < 0) {
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    shape *sh = &ld->s->shapes[idx];
+    sh->kind = r->kind;
+    if (id && !(sh->id = ld_dup_str(id))) {
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    mat4 to_world = mat4_identity();
+    if ((st = ld_get_bool(ld, &ps, "flip_normals", &sh->flip_normals)) != PN_OK ||
+        (st = ld_get_transform(ld, &ps, "to_world", &to_world)) != PN_OK || (st = r->read(ld, &ps, sh, to_world)) != PN_OK ||
+        (st = shape_bsdf(ld, &ps, idx)) != PN_OK || (st = shape_emitter(ld, &ps, idx)) != PN_OK ||
+        (st = ld_check_unused(ld, &ps)) != PN_OK)
+        goto done;
+    st = ld_register_id(ld, n, id, CAT_SHAPE, idx);
+done:
+    ld_props_free(&ps);
+    return st;
+}

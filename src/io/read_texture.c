@@ -1,0 +1,142 @@
+/* Texture readers (bitmap) and the textured parameters of other plugins. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/loader_internal.h"
+#include "textures/texture.h"
+
+/* A texture reader takes its properties, checks that none is left
+ * (ld_check_unused) and adds the texture to the scene: *idx. */
+typedef pn_status (*texture_reader)(loader *ld, props *ps, int32_t *idx);
+
+static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx);
+
+static const struct texture_entry {
+    const char *type;
+    texture_reader read;
+} texture_readers[] = {
+    {"bitmap", read_bitmap},
+};
+
+static pn_status bitmap_modes(loader *ld, props *ps, const char *filter, const char *wrap, tex_filter *tf,
+                              tex_wrap *tw)
+{
+    if (strcmp(filter, "bilinear") == 0) *tf = TEX_FILTER_BILINEAR;
+    else if (strcmp(filter, "nearest") == 0) *tf = TEX_FILTER_NEAREST;
+    else
+        return ld_fail(ld, ld_find_prop(ps, "filter_type")->node, PN_ERROR_SCENE,
+                       "invalid filter_type '%s' (bilinear or nearest)", filter);
+    if (strcmp(wrap, "repeat") == 0) *tw = TEX_WRAP_REPEAT;
+    else if (strcmp(wrap, "mirror") == 0) *tw = TEX_WRAP_MIRROR;
+    else if (strcmp(wrap, "clamp") == 0) *tw = TEX_WRAP_CLAMP;
+    else
+        return ld_fail(ld, ld_find_prop(ps, "wrap_mode")->node, PN_ERROR_SCENE,
+                       "invalid wrap_mode '%s' (repeat, mirror or clamp)", wrap);
+    return PN_OK;
+}
+
+static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx)
+{
+    const xml_node *n = ps->owner;
+    char *path = NULL;
+    const char *filter = "bilinear", *wrap = "repeat";
+    bool raw = false;
+    mat4 to_uv = mat4_identity();
+    tex_filter tf = TEX_FILTER_BILINEAR;
+    tex_wrap tw = TEX_WRAP_REPEAT;
+    pn_status st;
+    if ((st = ld_get_filename(ld, ps, &path)) != PN_OK || (st = ld_get_string(ld, ps, "filter_type", &filter)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "wrap_mode", &wrap)) != PN_OK || (st = ld_get_bool(ld, ps, "raw", &raw)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_uv", &to_uv)) != PN_OK || (st = ld_check_unused(ld, ps)) != PN_OK ||
+        (st = bitmap_modes(ld, ps, filter, wrap, &tf, &tw)) != PN_OK)
+        goto done;
+    /* Mitsuba uses the 2-D part of to_uv (rows and columns 0, 1 and 3); only
+     * its scale and translation are representable here. */
+    if (to_uv.m[0][1] != 0.0f || to_uv.m[1][0] != 0.0f || to_uv.m[3][0] != 0.0f || to_uv.m[3][1] != 0.0f) {
+        st = ld_fail(ld, ld_find_prop(ps, "to_uv")->node, PN_ERROR_UNSUPPORTED,
+                     "to_uv of a bitmap texture may only scale and translate (no rotation or shear)");
+        goto done;
+    }
+    *idx = scene_add_texture(ld->s);
+    if (*idx < 0) {
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    texture *t = &ld->s->textures[*idx];
+    if ((st = texture_load(t, path, raw, ld->err)) != PN_OK) {
+        st = ld_rewrap(ld, n, st, "bitmap texture");
+        goto done;
+    }
+    t->filter = tf;
+    t->wrap = tw;
+    t->raw = raw;
+    t->uv_scale[0] = to_uv.m[0][0];
+    t->uv_scale[1] = to_uv.m[1][1];
+    t->uv_offset[0] = to_uv.m[0][3];
+    t->uv_offset[1] = to_uv.m[1][3];
+done:
+    free(path);
+    return st;
+}
+
+pn_status ld_read_texture(loader *ld, const xml_node *n, int32_t *out)
+{
+    const char *type, *id;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    const struct texture_entry *e = NULL;
+    char list[128] = "";
+    for (size_t i = 0; i < sizeof texture_readers / sizeof texture_readers[0]; ++i) {
+        if (strcmp(type, texture_readers[i].type) == 0) e = &texture_readers[i];
+        ld_list_add(list, sizeof list, texture_readers[i].type);
+    }
+    if (!e) return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "texture type '%s' is not supported (supported: %s)", type, list);
+    char what[64];
+    snprintf(what, sizeof what, "%s texture", type);
+    props ps;
+    int32_t idx = PN_NONE;
+    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK || (st = e->read(ld, &ps, &idx)) != PN_OK) goto done;
+    if (id && !(ld->s->textures[idx].id = ld_dup_str(id))) {
+        st = ld_oom(ld, n);
+        goto done;
+    }
+    if ((st = ld_register_id(ld, n, id, CAT_TEXTURE, idx)) != PN_OK) goto done;
+    *out = idx;
+done:
+    ld_props_free(&ps);
+    return st;
+}
+/* A possibly textured parameter: <float>, <rgb>, a nested <texture> or a
+ * <ref> to one. */
+pn_status ld_get_tparam(loader *ld, props *ps, const char *name, tparam *out)
+{
+    prop *p = ld_find_prop(ps, name);
+    if (!p) return PN_OK;
+    p->used = true;
+    switch (p->kind) {
+    case PROP_FLOAT: out->value = v3s((float)p->f); out->tex = PN_NONE; return PN_OK;
+    case PROP_INTEGER: out->value = v3s((float)p->i); out->tex = PN_NONE; return PN_OK;
+    case PROP_RGB: out->value = p->v; out->tex = PN_NONE; return PN_OK;
+    case PROP_OBJECT:
+    case PROP_REF:
+        if (p->cat != CAT_TEXTURE) break;
+        if (p->kind == PROP_REF) {
+            out->tex = p->ref;
+        } else {
+            pn_status st = ld_read_texture(ld, p->node, &out->tex);
+            if (st != PN_OK) return st;
+        }
+        out->value = v3s(1.0f);
+        return PN_OK;
+    case PROP_BOOLEAN:
+    case PROP_STRING:
+    case PROP_POINT:
+    case PROP_VECTOR:
+    case PROP_TRANSFORM:
+    case PROP_KIND_COUNT:
+        break;
+    }
+    return ld_kind_error(ld, ps, p, "an <rgb>, <float> or <texture>");
+}
+
