@@ -38,7 +38,7 @@ static pn_status check_version(loader *ld, const xml_node *root)
         return ld_fail(ld, root, PN_ERROR_SCENE, "invalid scene version '%s' (expected e.g. \"3.0.0\")", v);
     if (parts[0] != 2 && parts[0] != 3)
         return ld_fail(ld, root, PN_ERROR_UNSUPPORTED,
-                     "scene version '%s' is not supported (Mitsuba 2.x and 3.x scenes are read)", v);
+                       "scene version '%s' is not supported (Mitsuba 2.x and 3.x scenes are read)", v);
     return PN_OK;
 }
 

@@ -88,7 +88,7 @@ pn_status ld_check_attrs(loader *ld, const xml_node *n, const char *const *allow
         for (const char *const *a = allowed; *a; ++a) ok = ok || strcmp(*a, n->attrs[i].name) == 0;
         if (!ok)
             return ld_fail(ld, n, PN_ERROR_SCENE, "unexpected attribute '%s' on <%s>", n->attrs[i].name,
-                         n->tag);
+                           n->tag);
     }
     return PN_OK;
 }
@@ -104,7 +104,7 @@ pn_status ld_no_children(loader *ld, const xml_node *n)
 {
     if (n->child_count)
         return ld_fail(ld, n->children[0], PN_ERROR_SCENE, "<%s> cannot contain <%s>", n->tag,
-                     n->children[0]->tag);
+                       n->children[0]->tag);
     return PN_OK;
 }
 
@@ -165,7 +165,7 @@ pn_status ld_attr_number(loader *ld, const xml_node *n, const char *attr, const 
     char desc[160];
     if (ld_parse_numbers(v, tmp, 1) != 1)
         return ld_fail(ld, n, PN_ERROR_SCENE, "invalid number '%s' in attribute '%s' of %s", v, attr,
-                     elem_desc(n, desc, sizeof desc));
+                       elem_desc(n, desc, sizeof desc));
     *out = tmp[0];
     return PN_OK;
 }
@@ -212,7 +212,7 @@ pn_status ld_read_xyz(loader *ld, const xml_node *n, float def, bool allow_scala
         }
         if (c != 3)
             return ld_fail(ld, n, PN_ERROR_SCENE, "invalid value '%s' of %s: expected %s", value, desc,
-                         allow_scalar ? "1 or 3 numbers" : "3 numbers");
+                           allow_scalar ? "1 or 3 numbers" : "3 numbers");
         *out = v3((float)v[0], (float)v[1], (float)v[2]);
         return PN_OK;
     }
@@ -246,7 +246,7 @@ static pn_status check_new_id(loader *ld, const xml_node *n, const char **id)
     const id_entry *e = ld_find_id(ld, *id);
     if (e)
         return ld_fail(ld, n, PN_ERROR_SCENE, "duplicate id '%s' (already used by the %s at line %u)", *id,
-                     ld_cat_names[e->cat], e->line);
+                       ld_cat_names[e->cat], e->line);
     return PN_OK;
 }
 
@@ -288,9 +288,9 @@ pn_status ld_check_unsupported_tag(loader *ld, const xml_node *n)
     for (size_t i = 0; i < sizeof unsupported_tags / sizeof unsupported_tags[0]; ++i)
         if (strcmp(n->tag, unsupported_tags[i]) == 0)
             return ld_fail(ld, n, PN_ERROR_UNSUPPORTED,
-                         "<%s> is not supported (penumbra reads the subset of Mitsuba 3 described "
-                         "in docs/scene-format.md)",
-                         n->tag);
+                           "<%s> is not supported (penumbra reads the subset of Mitsuba 3 described "
+                           "in docs/scene-format.md)",
+                           n->tag);
     return PN_OK;
 }
 
@@ -314,13 +314,13 @@ static pn_status parse_value_prop(loader *ld, const xml_node *c, prop *p)
         p->kind = PROP_INTEGER;
         if (!parse_integer(value, &p->i))
             return ld_fail(ld, c, PN_ERROR_SCENE, "invalid integer '%s' in <integer name=\"%s\">", value,
-                         p->name);
+                           p->name);
     } else if (strcmp(tag, "float") == 0) {
         p->kind = PROP_FLOAT;
         double tmp[1];
         if (ld_parse_numbers(value, tmp, 1) != 1)
             return ld_fail(ld, c, PN_ERROR_SCENE, "invalid number '%s' in <float name=\"%s\">", value,
-                         p->name);
+                           p->name);
         p->f = tmp[0];
     } else if (strcmp(tag, "boolean") == 0) {
         p->kind = PROP_BOOLEAN;
@@ -330,7 +330,7 @@ static pn_status parse_value_prop(loader *ld, const xml_node *c, prop *p)
             p->b = false;
         } else {
             return ld_fail(ld, c, PN_ERROR_SCENE,
-                         "invalid boolean '%s' in <boolean name=\"%s\"> (true or false)", value, p->name);
+                           "invalid boolean '%s' in <boolean name=\"%s\"> (true or false)", value, p->name);
         }
     } else if (strcmp(tag, "string") == 0) {
         p->kind = PROP_STRING;
@@ -345,7 +345,7 @@ static pn_status parse_value_prop(loader *ld, const xml_node *c, prop *p)
             p->v = v3((float)d[0], (float)d[1], (float)d[2]);
         } else {
             return ld_fail(ld, c, PN_ERROR_SCENE,
-                         "invalid value '%s' in <rgb name=\"%s\">: expected 1 or 3 numbers", value, p->name);
+                           "invalid value '%s' in <rgb name=\"%s\">: expected 1 or 3 numbers", value, p->name);
         }
     } else if (strcmp(tag, "spectrum") == 0) {
         /* Only a constant spectrum maps onto RGB without a spectral model. */
@@ -353,9 +353,9 @@ static pn_status parse_value_prop(loader *ld, const xml_node *c, prop *p)
         double d[1];
         if (strchr(value, ':') || ld_parse_numbers(value, d, 1) != 1)
             return ld_fail(ld, c, PN_ERROR_UNSUPPORTED,
-                         "<spectrum name=\"%s\" value=\"%s\">: only a single constant value is "
-                         "supported (use <rgb>)",
-                         p->name, value);
+                           "<spectrum name=\"%s\" value=\"%s\">: only a single constant value is "
+                           "supported (use <rgb>)",
+                           p->name, value);
         p->v = v3s((float)d[0]);
     } else {
         p->kind = strcmp(tag, "point") == 0 ? PROP_POINT : PROP_VECTOR;
@@ -416,9 +416,9 @@ pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props 
             const id_entry *e = ld_find_id(ld, id);
             if (!e)
                 return ld_fail(ld, c, PN_ERROR_SCENE,
-                             "<ref id=\"%s\">: unknown id (objects must be declared before they are "
-                             "referenced)",
-                             id);
+                               "<ref id=\"%s\">: unknown id (objects must be declared before they are "
+                               "referenced)",
+                               id);
             p.kind = PROP_REF;
             p.cat = e->cat;
             p.ref = e->index;
@@ -426,7 +426,8 @@ pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props 
             p.name = xml_attr_get(c, "name");
         } else if (strcmp(tag, "transform") == 0) {
             static const char *const allowed[] = {"name", NULL};
-            if ((st = ld_check_attrs(ld, c, allowed)) != PN_OK || (st = ld_need_attr(ld, c, "name", &p.name)) != PN_OK ||
+            if ((st = ld_check_attrs(ld, c, allowed)) != PN_OK ||
+                (st = ld_need_attr(ld, c, "name", &p.name)) != PN_OK ||
                 (st = ld_parse_transform(ld, c, &p.m)) != PN_OK)
                 return st;
             p.kind = PROP_TRANSFORM;
@@ -442,8 +443,8 @@ pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props 
             for (uint32_t j = 0; j < ps->n; ++j)
                 if (ps->p[j].name && strcmp(ps->p[j].name, p.name) == 0)
                     return ld_fail(ld, c, PN_ERROR_SCENE,
-                                 "property '%s' of %s is given twice (first at line %u)", p.name, ps->what,
-                                 ps->p[j].node->line);
+                                   "property '%s' of %s is given twice (first at line %u)", p.name, ps->what,
+                                   ps->p[j].node->line);
         }
         ps->p[ps->n++] = p;
     }
@@ -468,8 +469,8 @@ static const char *describe_kind(const prop *p)
 pn_status ld_kind_error(loader *ld, const props *ps, const prop *p, const char *expected)
 {
     return ld_fail(ld, p->node, PN_ERROR_SCENE, "property '%s' of the %s must be %s, not a %s%s%s%s", p->name,
-                 ps->what, expected, p->kind == PROP_REF ? "reference to a " : "", describe_kind(p),
-                 p->kind == PROP_REF ? " " : "", p->kind == PROP_REF ? p->ref_id : "");
+                   ps->what, expected, p->kind == PROP_REF ? "reference to a " : "", describe_kind(p),
+                   p->kind == PROP_REF ? " " : "", p->kind == PROP_REF ? p->ref_id : "");
 }
 
 /* The value getters leave *out unchanged when the property is absent, so the
@@ -494,7 +495,7 @@ pn_status ld_get_int(loader *ld, props *ps, const char *name, long long lo, long
     if (p->kind != PROP_INTEGER) return ld_kind_error(ld, ps, p, "an <integer>");
     if (p->i < lo || p->i > hi)
         return ld_fail(ld, p->node, PN_ERROR_SCENE, "%s '%s' = %lld is outside [%lld, %lld]", ps->what,
-                     name, p->i, lo, hi);
+                       name, p->i, lo, hi);
     *out = p->i;
     return PN_OK;
 }
@@ -576,10 +577,10 @@ pn_status ld_take_nested(loader *ld, props *ps, obj_cat cat, const xml_node **no
     *node = NULL;
     if (c > 1)
         return ld_fail(ld, b->node, PN_ERROR_SCENE, "the %s takes one %s (a second one is given here)", ps->what,
-                     ld_cat_names[cat]);
+                       ld_cat_names[cat]);
     if (c == 1 && a->kind == PROP_REF)
         return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED, "a %s must be nested in the %s, not referenced",
-                     ld_cat_names[cat], ps->what);
+                       ld_cat_names[cat], ps->what);
     if (c == 1) *node = a->node;
     return PN_OK;
 }
@@ -591,18 +592,18 @@ pn_status ld_check_unused(loader *ld, const props *ps)
         if (p->used) continue;
         if (p->kind == PROP_OBJECT)
             return ld_fail(ld, p->node, PN_ERROR_SCENE, "nested <%s%s%s%s> is not used by the %s%s",
-                         p->node->tag, p->name ? " name=\"" : "", p->name ? p->name : "",
-                         p->name ? "\"" : "", ps->what,
-                         p->cat == CAT_TEXTURE && !p->name
+                           p->node->tag, p->name ? " name=\"" : "", p->name ? p->name : "",
+                           p->name ? "\"" : "", ps->what,
+                           p->cat == CAT_TEXTURE && !p->name
                              ? " (a nested texture needs a name attribute naming its parameter, "
                                "e.g. name=\"reflectance\")"
                              : "");
         if (p->kind == PROP_REF)
             return ld_fail(ld, p->node, PN_ERROR_SCENE, "<ref id=\"%s\"%s%s%s> (a %s) is not used by the %s",
-                         p->ref_id, p->name ? " name=\"" : "", p->name ? p->name : "",
-                         p->name ? "\"" : "", ld_cat_names[p->cat], ps->what);
+                           p->ref_id, p->name ? " name=\"" : "", p->name ? p->name : "",
+                           p->name ? "\"" : "", ld_cat_names[p->cat], ps->what);
         return ld_fail(ld, p->node, PN_ERROR_SCENE, "unknown or unused property '%s' (<%s>) of the %s",
-                     p->name, p->node->tag, ps->what);
+                       p->name, p->node->tag, ps->what);
     }
     return PN_OK;
 }

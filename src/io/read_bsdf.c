@@ -60,7 +60,7 @@ static pn_status get_ior(loader *ld, props *ps, const char *name, float *out)
                 len += (size_t)snprintf(list + len, sizeof list - len, "%s%s", i ? ", " : "",
                                         ior_table[i].name);
             return ld_fail(ld, p->node, PN_ERROR_SCENE, "unknown %s '%s' of the %s; known materials: %s", name,
-                         p->s, ps->what, list);
+                           p->s, ps->what, list);
         }
     }
     if (!(*out > 0.0f))
@@ -80,7 +80,7 @@ static pn_status get_conductor_ior(loader *ld, props *ps, bsdf *b)
     if (has_eta || has_k) {
         if (material && strcmp(material, "none") != 0)
             return ld_fail(ld, ld_find_prop(ps, "material")->node, PN_ERROR_SCENE,
-                         "the %s takes either (eta, k) or a material, not both", ps->what);
+                           "the %s takes either (eta, k) or a material, not both", ps->what);
         b->eta = v3s(0.0f);
         b->k = v3s(1.0f);
         if ((st = ld_get_color(ld, ps, "eta", &b->eta)) != PN_OK || (st = ld_get_color(ld, ps, "k", &b->k)) != PN_OK)
@@ -103,8 +103,8 @@ static pn_status get_conductor_ior(loader *ld, props *ps, bsdf *b)
     for (size_t i = 0; i < sizeof metal_table / sizeof metal_table[0]; ++i)
         len += (size_t)snprintf(list + len, sizeof list - len, ", %s", metal_table[i].name);
     return ld_fail(ld, ld_find_prop(ps, "material")->node, PN_ERROR_SCENE,
-                 "unknown conductor material '%s' of the %s; known materials: %s (or give eta and k)",
-                 material, ps->what, list);
+                   "unknown conductor material '%s' of the %s; known materials: %s (or give eta and k)",
+                   material, ps->what, list);
 }
 
 /* distribution, alpha (or alpha_u = alpha_v), sample_visible. */
@@ -118,7 +118,7 @@ static pn_status get_microfacet(loader *ld, props *ps, bsdf *b)
         else if (strcmp(dist, "ggx") == 0) b->distribution = MICROFACET_GGX;
         else
             return ld_fail(ld, ld_find_prop(ps, "distribution")->node, PN_ERROR_SCENE,
-                         "invalid distribution '%s' of the %s (beckmann or ggx)", dist, ps->what);
+                           "invalid distribution '%s' of the %s (beckmann or ggx)", dist, ps->what);
     }
     if ((st = ld_get_bool(ld, ps, "sample_visible", &b->sample_visible)) != PN_OK) return st;
     prop *pu = ld_find_prop(ps, "alpha_u"), *pv = ld_find_prop(ps, "alpha_v");
@@ -126,30 +126,32 @@ static pn_status get_microfacet(loader *ld, props *ps, bsdf *b)
         prop *pa = ld_find_prop(ps, "alpha");
         if (pa)
             return ld_fail(ld, pa->node, PN_ERROR_SCENE, "the %s takes either alpha or alpha_u/alpha_v, not both",
-                         ps->what);
+                           ps->what);
         if (!pu || !pv)
             return ld_fail(ld, (pu ? pu : pv)->node, PN_ERROR_SCENE,
-                         "the %s needs both alpha_u and alpha_v", ps->what);
+                           "the %s needs both alpha_u and alpha_v", ps->what);
         tparam u = b->alpha, v = b->alpha;
-        if ((st = ld_get_tparam(ld, ps, "alpha_u", &u)) != PN_OK || (st = ld_get_tparam(ld, ps, "alpha_v", &v)) != PN_OK)
+        if ((st = ld_get_tparam(ld, ps, "alpha_u", &u)) != PN_OK ||
+            (st = ld_get_tparam(ld, ps, "alpha_v", &v)) != PN_OK)
             return st;
         if (u.tex != v.tex || u.value.x != v.value.x)
             return ld_fail(ld, pv->node, PN_ERROR_UNSUPPORTED,
-                         "anisotropic roughness (alpha_u != alpha_v) in the %s is not supported", ps->what);
+                           "anisotropic roughness (alpha_u != alpha_v) in the %s is not supported", ps->what);
         b->alpha = u;
     } else if ((st = ld_get_tparam(ld, ps, "alpha", &b->alpha)) != PN_OK) {
         return st;
     }
     if (b->alpha.tex == PN_NONE && !(b->alpha.value.x >= 0.0f))
         return ld_fail(ld, ld_find_prop(ps, pu ? "alpha_u" : "alpha")->node, PN_ERROR_SCENE,
-                     "roughness of the %s must be >= 0", ps->what);
+                       "roughness of the %s must be >= 0", ps->what);
     return PN_OK;
 }
 
 static pn_status get_dielectric_iors(loader *ld, props *ps, bsdf *b)
 {
     pn_status st;
-    if ((st = get_ior(ld, ps, "int_ior", &b->int_ior)) != PN_OK || (st = get_ior(ld, ps, "ext_ior", &b->ext_ior)) != PN_OK)
+    if ((st = get_ior(ld, ps, "int_ior", &b->int_ior)) != PN_OK ||
+        (st = get_ior(ld, ps, "ext_ior", &b->ext_ior)) != PN_OK)
         return st;
     return PN_OK;
 }
@@ -241,7 +243,7 @@ static pn_status read_twosided(loader *ld, const xml_node *n, const char *id, in
     }
     if (count > 1) {
         st = ld_fail(ld, b->node, PN_ERROR_UNSUPPORTED,
-                   "twosided with different front and back bsdfs is not supported");
+                     "twosided with different front and back bsdfs is not supported");
         goto done;
     }
     if ((st = ld_check_unused(ld, &ps)) != PN_OK) goto done;

@@ -108,8 +108,8 @@ static pn_status read_hdrfilm(loader *ld, props *ps, sensor *c, int kind)
         return st;
     c->width = (uint32_t)w;
     c->height = (uint32_t)h;
-    if (rf) return read_part(ld, rf, CAT_RFILTER, rfilter_readers, sizeof rfilter_readers / sizeof rfilter_readers[0], NULL);
-    return PN_OK;
+    if (!rf) return PN_OK;
+    return read_part(ld, rf, CAT_RFILTER, rfilter_readers, sizeof rfilter_readers / sizeof rfilter_readers[0], NULL);
 }
 
 static const part_entry film_readers[] = {
@@ -204,7 +204,8 @@ static pn_status read_perspective(loader *ld, props *ps, sensor *c, int kind)
         return st;
     prop *pf = ld_find_prop(ps, "fov");
     if (pf && focal)
-        return ld_fail(ld, pf->node, PN_ERROR_SCENE, "the perspective sensor takes either fov or focal_length, not both");
+        return ld_fail(ld, pf->node, PN_ERROR_SCENE,
+                       "the perspective sensor takes either fov or focal_length, not both");
     if ((st = pf ? read_fov(ld, ps, c, axis) : read_focal_length(ld, ps, c, axis, focal)) != PN_OK) return st;
     if (!(c->near_clip > 0.0f && c->far_clip > c->near_clip))
         return ld_fail(ld, ps->owner, PN_ERROR_SCENE,

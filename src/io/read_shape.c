@@ -201,9 +201,9 @@ pn_status ld_read_shape(loader *ld, const xml_node *n)
     }
     mat4 to_world = mat4_identity();
     if ((st = ld_get_bool(ld, &ps, "flip_normals", &sh->flip_normals)) != PN_OK ||
-        (st = ld_get_transform(ld, &ps, "to_world", &to_world)) != PN_OK || (st = r->read(ld, &ps, sh, to_world)) != PN_OK ||
-        (st = shape_bsdf(ld, &ps, idx)) != PN_OK || (st = shape_emitter(ld, &ps, idx)) != PN_OK ||
-        (st = ld_check_unused(ld, &ps)) != PN_OK)
+        (st = ld_get_transform(ld, &ps, "to_world", &to_world)) != PN_OK ||
+        (st = r->read(ld, &ps, sh, to_world)) != PN_OK || (st = shape_bsdf(ld, &ps, idx)) != PN_OK ||
+        (st = shape_emitter(ld, &ps, idx)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK)
         goto done;
     st = ld_register_id(ld, n, id, CAT_SHAPE, idx);
 done:

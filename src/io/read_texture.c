@@ -46,7 +46,8 @@ static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx)
     tex_filter tf = TEX_FILTER_BILINEAR;
     tex_wrap tw = TEX_WRAP_REPEAT;
     pn_status st;
-    if ((st = ld_get_filename(ld, ps, &path)) != PN_OK || (st = ld_get_string(ld, ps, "filter_type", &filter)) != PN_OK ||
+    if ((st = ld_get_filename(ld, ps, &path)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "filter_type", &filter)) != PN_OK ||
         (st = ld_get_string(ld, ps, "wrap_mode", &wrap)) != PN_OK || (st = ld_get_bool(ld, ps, "raw", &raw)) != PN_OK ||
         (st = ld_get_transform(ld, ps, "to_uv", &to_uv)) != PN_OK || (st = ld_check_unused(ld, ps)) != PN_OK ||
         (st = bitmap_modes(ld, ps, filter, wrap, &tf, &tw)) != PN_OK)
@@ -91,7 +92,8 @@ pn_status ld_read_texture(loader *ld, const xml_node *n, int32_t *out)
         if (strcmp(type, texture_readers[i].type) == 0) e = &texture_readers[i];
         ld_list_add(list, sizeof list, texture_readers[i].type);
     }
-    if (!e) return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "texture type '%s' is not supported (supported: %s)", type, list);
+    if (!e)
+        return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "texture type '%s' is not supported (supported: %s)", type, list);
     char what[64];
     snprintf(what, sizeof what, "%s texture", type);
     props ps;

@@ -56,7 +56,7 @@ static pn_status parse_lookat(loader *ld, const xml_node *n, mat4 *out)
         double d[3];
         if (ld_parse_numbers(v, d, 3) != 3)
             return ld_fail(ld, n, PN_ERROR_SCENE, "invalid %s '%s' of <lookat>: expected 3 numbers",
-                         names[i], v);
+                           names[i], v);
         p[i] = v3((float)d[0], (float)d[1], (float)d[2]);
     }
     /* Mitsuba's look_at: the camera looks along +z; columns are (left, up',
@@ -122,7 +122,7 @@ static pn_status parse_transform_op(loader *ld, const xml_node *n, mat4 *out)
             for (int i = 0; i < 16; ++i) m.m[i / 4][i % 4] = (float)d[i];
             if (m.m[3][0] != 0.0f || m.m[3][1] != 0.0f || m.m[3][2] != 0.0f || m.m[3][3] != 1.0f)
                 return ld_fail(ld, n, PN_ERROR_UNSUPPORTED,
-                             "projective <matrix> (last row must be 0 0 0 1)");
+                               "projective <matrix> (last row must be 0 0 0 1)");
         } else if (c == 9) {
             for (int i = 0; i < 9; ++i) m.m[i / 3][i % 3] = (float)d[i];
         } else {
@@ -133,7 +133,7 @@ static pn_status parse_transform_op(loader *ld, const xml_node *n, mat4 *out)
         return parse_lookat(ld, n, out);
     } else {
         return ld_fail(ld, n, PN_ERROR_SCENE,
-                     "<%s> is not a transform operation (translate, rotate, scale, matrix, lookat)", tag);
+                       "<%s> is not a transform operation (translate, rotate, scale, matrix, lookat)", tag);
     }
     return PN_OK;
 }
@@ -151,7 +151,7 @@ pn_status ld_parse_transform(loader *ld, const xml_node *n, mat4 *out)
         for (int j = 0; j < 4; ++j)
             if (!isfinite(m.m[i][j]))
                 return ld_fail(ld, n, PN_ERROR_SCENE, "<transform name=\"%s\"> is not finite",
-                             xml_attr_get(n, "name"));
+                               xml_attr_get(n, "name"));
     *out = m;
     return PN_OK;
 }
