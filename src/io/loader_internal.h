@@ -9,9 +9,11 @@
  * is silently ignored.
  *
  * Each family (io/read_bsdf.c, ...) keeps a table from plugin type name to
- * reader and kind (whose Mitsuba defaults the family applies before the
- * reader runs); ld_read_<family> looks the element's type up there. A new
- * plugin of an existing family is its reader and one line in that table.
+ * its reader and, where the family has kinds, the kind it makes (whose
+ * defaults, e.g. bsdf_set_defaults, are applied before the reader runs);
+ * ld_read_<family> looks the element's type up there, and the list of
+ * supported types in its messages comes from the same table. A new plugin of
+ * an existing family is its reader and one line in that table.
  *
  * Every function returning pn_status leaves "file:line:column: message" in
  * ld->err on failure. */
