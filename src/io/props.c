@@ -632,7 +632,6 @@ pn_status ld_get_filename(loader *ld, props *ps, char **out)
     return PN_OK;
 }
 
-
 pn_status ld_enum_value(loader *ld, props *ps, const char *name, const char *s, const char *const *names,
                         int count, int *out)
 {
@@ -646,4 +645,3 @@ pn_status ld_enum_value(loader *ld, props *ps, const char *name, const char *s, 
     for (int i = 0; i < count; ++i) ld_list_add(list, sizeof list, names[i]);
     return ld_fail(ld, ld_find_prop(ps, name)->node, PN_ERROR_SCENE, "invalid %s '%s' (%s)", name, s, list);
 }
-
