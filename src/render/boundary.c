@@ -704,8 +704,8 @@ static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
     camera_ray(&p->cam, rng_next_float(&r) * (float)p->W, rng_next_float(&r) * (float)p->H, &d, &tmin, &tmax);
     vec3 o = p->cam.origin;
     int max_depth = s->integrator.max_depth < 0 ? 8 : s->integrator.max_depth;
-    const char *mode = s->integrator.project_seed;
-    bool use_nee = strcmp(mode, "bsdf") != 0, use_bsdf = strcmp(mode, "emitter") != 0;
+    proj_seed_mode mode = s->integrator.project_seed;
+    bool use_nee = mode != PROJ_SEED_BSDF, use_bsdf = mode != PROJ_SEED_EMITTER;
     seed_cand chosen;
     int n = 0;
     vec3 prev = o; /* the path's previous vertex */
@@ -1100,8 +1100,8 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
 {
     const boundary_job *job = p->job;
     const integrator *it = &p->s->integrator;
-    bool grid = strcmp(it->guiding, "grid") == 0 && p->ni > 0;
-    bool octree = strcmp(it->guiding, "octree") == 0 && p->ni > 0;
+    bool grid = it->guiding == GUIDING_GRID && p->ni > 0;
+    bool octree = it->guiding == GUIDING_OCTREE && p->ni > 0;
     if (!grid && !octree) return PN_OK;
     if (octree && !it->guiding_proj)
         return pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,

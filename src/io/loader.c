@@ -1,0 +1,220 @@
+/* Mitsuba 3 XML scene -> scene (docs/scene-format.md lists the subset): the
+ * walker over the document's top-level elements, which hands each object to
+ * its family's reader (io/read_*.c; io/loader_internal.h describes how an
+ * object is read), and the checks on the finished scene. */
+#include "io/loader.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "io/loader_internal.h"
+#include "io/xml.h"
+
+/* Accepts "3.x.y" and "2.x[.y]" like Mitsuba 3 (older files use other property
+ * names and would need Mitsuba's upgrade step). */
+static pn_status check_version(loader *ld, const xml_node *root)
+{
+    const char *v = xml_attr_get(root, "version");
+    if (!v)
+        return ld_fail(ld, root, PN_ERROR_SCENE, "<scene> needs a version attribute (e.g. version=\"3.0.0\")");
+    long parts[3] = {0, 0, 0};
+    int count = 0;
+    const char *p = v;
+    bool ok = true;
+    while (ok && count < 3) {
+        if (!(*p >= '0' && *p <= '9')) {
+            ok = false;
+            break;
+        }
+        long x = 0;
+        while (*p >= '0' && *p <= '9' && x < 100000) x = x * 10 + (*p++ - '0');
+        parts[count++] = x;
+        if (*p == '.') ++p;
+        else break;
+    }
+    if (!ok || *p != '\0')
+        return ld_fail(ld, root, PN_ERROR_SCENE, "invalid scene version '%s' (expected e.g. \"3.0.0\")", v);
+    if (parts[0] != 2 && parts[0] != 3)
+        return ld_fail(ld, root, PN_ERROR_UNSUPPORTED,
+                       "scene version '%s' is not supported (Mitsuba 2.x and 3.x scenes are read)", v);
+    return PN_OK;
+}
+
+/* One object element directly inside <scene>, of category cat. */
+static pn_status read_top_level(loader *ld, const xml_node *c, obj_cat cat)
+{
+    int32_t index;
+    switch (cat) {
+    case CAT_SHAPE: return ld_read_shape(ld, c);
+    case CAT_BSDF: return ld_read_bsdf(ld, c, &index);
+    case CAT_EMITTER: return ld_read_emitter(ld, c, PN_NONE);
+    case CAT_TEXTURE: return ld_read_texture(ld, c, &index);
+    case CAT_SENSOR: return ld_read_sensor(ld, c);
+    case CAT_INTEGRATOR: return ld_read_integrator(ld, c);
+    case CAT_FILM:
+    case CAT_SAMPLER:
+    case CAT_RFILTER:
+        return ld_fail(ld, c, PN_ERROR_SCENE, "<%s> must be nested in a %s", c->tag,
+                       cat == CAT_RFILTER ? "<film>" : "<sensor>");
+    case CAT_COUNT:
+        break;
+    }
+    return ld_fail(ld, c, PN_ERROR_INTERNAL, "<%s>: no reader", c->tag);
+}
+
+static pn_status load_root(loader *ld, const xml_node *root)
+{
+    if (strcmp(root->tag, "scene") != 0)
+        return ld_fail(ld, root, PN_ERROR_SCENE, "the root element must be <scene>, not <%s>", root->tag);
+    static const char *const allowed[] = {"version", NULL};
+    pn_status st;
+    if ((st = ld_check_attrs(ld, root, allowed)) != PN_OK || (st = check_version(ld, root)) != PN_OK) return st;
+    sensor_set_defaults(&ld->s->sensor);
+    integrator_set_defaults(&ld->s->integrator, INTEGRATOR_PATH);
+    for (uint32_t i = 0; i < root->child_count; ++i) {
+        const xml_node *c = root->children[i];
+        const char *tag = c->tag;
+        if (strcmp(tag, "default") == 0) continue;
+        if ((st = ld_check_unsupported_tag(ld, c)) != PN_OK) return st;
+        int cat = ld_category_of(tag);
+        if (cat >= 0) st = read_top_level(ld, c, (obj_cat)cat);
+        else if (ld_is_value_tag(tag) || strcmp(tag, "transform") == 0 || strcmp(tag, "ref") == 0)
+            st = ld_fail(ld, c, PN_ERROR_SCENE, "<%s> cannot appear directly in <scene>", tag);
+        else
+            st = ld_fail(ld, c, PN_ERROR_SCENE, "unknown element <%s> in <scene>", tag);
+        if (st != PN_OK) return st;
+    }
+    return PN_OK;
+}
+
+static bool tparam_ok(const scene *s, tparam t)
+{
+    return t.tex == PN_NONE || (t.tex >= 0 && (uint32_t)t.tex < s->texture_count);
+}
+
+/* Cross-reference checks on the finished scene: every index in range. */
+static pn_status check_scene(loader *ld)
+{
+    const scene *s = ld->s;
+    for (uint32_t i = 0; i < s->shape_count; ++i) {
+        const shape *sh = &s->shapes[i];
+        if (sh->bsdf < 0 || (uint32_t)sh->bsdf >= s->bsdf_count)
+            return pn_error(ld->err, PN_ERROR_INTERNAL, "%s: shape %u has no bsdf", ld->file, i);
+        if (sh->emitter != PN_NONE &&
+            (sh->emitter < 0 || (uint32_t)sh->emitter >= s->emitter_count || s->emitters[sh->emitter].shape != (int32_t)i))
+            return pn_error(ld->err, PN_ERROR_INTERNAL, "%s: shape %u has an invalid emitter", ld->file, i);
+    }
+    for (uint32_t i = 0; i < s->bsdf_count; ++i) {
+        const bsdf *b = &s->bsdfs[i];
+        if (!tparam_ok(s, b->reflectance) || !tparam_ok(s, b->specular_reflectance) ||
+            !tparam_ok(s, b->specular_transmittance) || !tparam_ok(s, b->alpha))
+            return pn_error(ld->err, PN_ERROR_INTERNAL, "%s: bsdf %u has an invalid texture", ld->file, i);
+    }
+    for (uint32_t i = 0; i < s->emitter_count; ++i) {
+        const emitter *e = &s->emitters[i];
+        bool ok = tparam_ok(s, e->radiance) && (e->tex == PN_NONE || (e->tex >= 0 && (uint32_t)e->tex < s->texture_count));
+        if (e->kind == EMITTER_AREA)
+            ok = ok && e->shape >= 0 && (uint32_t)e->shape < s->shape_count && s->shapes[e->shape].emitter == (int32_t)i;
+        if (e->kind == EMITTER_ENVMAP) ok = ok && e->tex != PN_NONE;
+        if (!ok) return pn_error(ld->err, PN_ERROR_INTERNAL, "%s: emitter %u has an invalid index", ld->file, i);
+    }
+    return PN_OK;
+}
+
+static pn_status load_text(scene *out, const char *text, size_t len, const char *file, const char *base_dir,
+                           const pn_define *defines, size_t define_count, errbuf *err)
+{
+    loader ld;
+    memset(&ld, 0, sizeof ld);
+    ld.s = out;
+    ld.file = file;
+    ld.base_dir = base_dir;
+    ld.err = err;
+    xml_node *root = NULL;
+    pn_status st = xml_parse(text, len, file, defines, define_count, &root, err);
+    if (st == PN_OK) st = load_root(&ld, root);
+    if (st == PN_OK) st = check_scene(&ld);
+    if (st == PN_OK) {
+        out->env_emitter = PN_NONE;
+        for (uint32_t i = 0; i < out->emitter_count; ++i)
+            if (out->emitters[i].kind == EMITTER_CONSTANT || out->emitters[i].kind == EMITTER_ENVMAP)
+                out->env_emitter = (int32_t)i;
+    }
+    xml_free(root);
+    for (uint32_t i = 0; i < ld.id_count; ++i) free(ld.ids[i].id);
+    free(ld.ids);
+    if (st != PN_OK) scene_clear(out);
+    return st;
+}
+
+pn_status scene_load_xml_string(scene *out, const char *xml, const char *base_dir, const pn_define *defines,
+                                size_t define_count, errbuf *err)
+{
+    errbuf local;
+    if (!err) err = &local;
+    if (!out || !xml || (define_count && !defines))
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "scene_load_xml_string: NULL argument");
+    return load_text(out, xml, strlen(xml), "<string>", base_dir, defines, define_count, err);
+}
+
+pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *defines, size_t define_count,
+                              errbuf *err)
+{
+    errbuf local;
+    if (!err) err = &local;
+    if (!out || !path || (define_count && !defines))
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "scene_load_xml_file: NULL argument");
+    FILE *f = fopen(path, "rb");
+    if (!f) return pn_error(err, PN_ERROR_IO, "cannot open scene file '%s': %s", path, strerror(errno));
+    char *text = NULL;
+    size_t len = 0, cap = 0;
+    pn_status st = PN_OK;
+    for (;;) {
+        if (len + 65536 + 1 > cap) {
+            size_t ncap = cap ? 2 * cap : 65536 * 2;
+            char *t = realloc(text, ncap);
+            if (!t) {
+                st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory reading the scene", path);
+                break;
+            }
+            text = t;
+            cap = ncap;
+        }
+        size_t got = fread(text + len, 1, 65536, f);
+        len += got;
+        if (got < 65536) {
+            if (ferror(f)) st = pn_error(err, PN_ERROR_IO, "cannot read scene file '%s'", path);
+            break;
+        }
+    }
+    fclose(f);
+    if (st != PN_OK) {
+        free(text);
+        return st;
+    }
+    text[len] = '\0';
+    /* Relative names resolve against the scene file's folder. */
+    char *dir = NULL;
+    const char *slash = strrchr(path, '/');
+    if (slash) {
+        size_t n = slash == path ? 1 : (size_t)(slash - path);
+        dir = malloc(n + 1);
+        if (!dir) {
+            free(text);
+            return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
+        }
+        memcpy(dir, path, n);
+        dir[n] = '\0';
+    }
+    st = load_text(out, text, len, path, dir, defines, define_count, err);
+    free(text);
+    free(dir);
+    if (st == PN_OK && !(out->path = ld_dup_str(path))) {
+        scene_clear(out);
+        st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
+    }
+    return st;
+}
+
