@@ -36,10 +36,6 @@
 #include "render/projection.h"
 #include "emitters/emitter.h"
 
-typedef struct sil_item {
-    uint32_t bshape, edge; /* edge == UINT32_MAX: a sphere's contour */
-} sil_item;
-
 typedef struct bpass {
     const boundary_job *job;
     const scene *s;
@@ -61,8 +57,6 @@ typedef struct bpass {
     guide_mixture guide;     /* indirect guiding; both pointers NULL: unguided lune sampling */
     bool walk;               /* sensor-side random walk (prb_projective, path) */
 } bpass;
-
-static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
 
 static float boundary_eps(const scene *s, vec3 x) { return 10.0f * ray_epsilon(x) + 1e-6f * s->scene_radius; }
 
@@ -116,63 +110,11 @@ static void splat_footprint(const bpass *p, float fx, float fy, footprint *fp)
     }
 }
 
-/* ---- geometry of mesh silhouettes --------------------------------------- */
-
-/* Barycentrics (of the 2nd and 3rd vertex) of a point x in the plane of face f. */
-static vec2 face_bary(const shape *sh, uint32_t f, vec3 x)
-{
-    const uint32_t *ix = sh->faces + 3 * f;
-    vec3 p0 = vtx(sh->positions, ix[0]), e1 = v3_sub(vtx(sh->positions, ix[1]), p0), e2 = v3_sub(vtx(sh->positions, ix[2]), p0);
-    vec3 q = v3_sub(x, p0);
-    float d11 = v3_dot(e1, e1), d12 = v3_dot(e1, e2), d22 = v3_dot(e2, e2), q1 = v3_dot(q, e1), q2 = v3_dot(q, e2);
-    float det = d11 * d22 - d12 * d12;
-    if (!(fabsf(det) > 0.0f)) return v2(0.0f, 0.0f);
-    return v2((d22 * q1 - d12 * q2) / det, (d11 * q2 - d12 * q1) / det);
-}
-
-/* In-plane direction from edge (a, b) into face f, perpendicular to the edge. */
-static vec3 into_face(const shape *sh, uint32_t f, vec3 pa, vec3 t)
-{
-    const uint32_t *ix = sh->faces + 3 * f;
-    vec3 c = v3_scale(v3_add(v3_add(vtx(sh->positions, ix[0]), vtx(sh->positions, ix[1])), vtx(sh->positions, ix[2])),
-                      1.0f / 3.0f);
-    vec3 q = v3_sub(c, pa);
-    return v3_normalize(v3_sub(q, v3_scale(t, v3_dot(q, t))));
-}
-
-/* Boundary normal and sensor-side face of edge e seen along d at x_b: false
- * when the edge is not a silhouette for d or the configuration is
- * degenerate. */
-static bool edge_frame(const shape *sh, const bedge *e, vec3 xb, vec3 d, vec3 *nb, uint32_t *face, vec2 *bary)
-{
-    vec3 pa = vtx(sh->positions, e->a), pb = vtx(sh->positions, e->b);
-    vec3 t = v3_normalize(v3_sub(pb, pa));
-    bool open = e->f1 == UINT32_MAX;
-    if (!open && !(v3_dot(d, e->n0) * v3_dot(d, e->n1) < 0.0f)) return false;
-    vec3 n = v3_cross(d, t);
-    float l = v3_length(n);
-    if (!(l > 1e-6f)) return false;
-    n = v3_scale(n, 1.0f / l);
-    /* faces lie on the occluder's side: n_b points away from them */
-    uint32_t ref = e->f0;
-    vec3 in = into_face(sh, ref, pa, t);
-    if (!open && fabsf(v3_dot(in, n)) < 1e-4f) in = into_face(sh, e->f1, pa, t);
-    float side = v3_dot(in, n);
-    if (fabsf(side) < 1e-6f) return false;
-    *nb = side > 0.0f ? v3_neg(n) : n;
-    *face = open || v3_dot(e->n0, d) < 0.0f ? e->f0 : e->f1;
-    *bary = face_bary(sh, *face, xb);
-    return true;
-}
-
 /* The foreground hit: the silhouette primitive at x_b, seen along d, with
  * the shading normal bent just past perpendicular if it faces away. */
 static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
 {
-    const shape *sh = &s->shapes[b->shape];
-    vec3 o = v3_sub(b->xb, b->d);
-    shape_fill_hit(sh, b->shape, o, b->d, 1.0f, sh->kind == SHAPE_MESH ? b->face : 0, b->bary, h);
-    if (sh->kind == SHAPE_MESH) h->p = b->xb;
+    shape_silhouette_hit(&s->shapes[b->shape], b, h);
     vec3 wi = v3_neg(b->d);
     float c = v3_dot(h->ns, wi);
     if (c < 1e-3f) h->ns = v3_normalize(v3_fma(h->ns, wi, 1e-3f - c));
@@ -207,38 +149,14 @@ static bool background_origin(const render_view *v, const bsample *b, vec3 xa, f
 /* Velocity of x_b (forward mode). */
 static vec3 xb_velocity(const bpass *p, const bsample *b)
 {
-    const fwd_spec *f = p->job->fwd;
-    const shape_tangent *st = &f->st[b->shape];
-    const shape *sh = &p->s->shapes[b->shape];
-    if (sh->kind == SHAPE_SPHERE) return v3_fma(st->center, v3_normalize(v3_sub(b->xb, sh->center)), st->radius);
-    if (!st->positions) return v3s(0.0f);
-    const bedge *e = &p->job->bs->shapes[b->bshape].edges[b->edge];
-    return v3_add(v3_scale(vtx(st->positions, e->a), 1.0f - b->s), v3_scale(vtx(st->positions, e->b), b->s));
+    return shape_xb_velocity(&p->s->shapes[b->shape], &p->job->bs->shapes[b->bshape], b, &p->job->fwd->st[b->shape]);
 }
 
 /* Reverse of xb_velocity: g = c * n_b onto what moves x_b. */
 static void xb_adjoint(const bpass *p, bwd_worker *w, const bsample *b, vec3 g)
 {
-    const param_index *ix = p->job->ix;
-    const shape *sh = &p->s->shapes[b->shape];
-    if (sh->kind == SHAPE_SPHERE) {
-        int32_t kc = ix->sphere_center[b->shape], kr = ix->sphere_radius[b->shape];
-        if (kc >= 0) {
-            w->gb.g[kc][0] += g.x;
-            w->gb.g[kc][1] += g.y;
-            w->gb.g[kc][2] += g.z;
-        }
-        if (kr >= 0) w->gb.g[kr][0] += v3_dot(g, v3_normalize(v3_sub(b->xb, sh->center)));
-        return;
-    }
-    int32_t kp = ix->shape_positions[b->shape];
-    if (kp < 0) return;
-    const bedge *e = &p->job->bs->shapes[b->bshape].edges[b->edge];
-    float *gp = w->gb.g[kp];
-    for (int k = 0; k < 3; ++k) {
-        gp[3 * e->a + (uint32_t)k] += (1.0f - b->s) * v3_get(g, k);
-        gp[3 * e->b + (uint32_t)k] += b->s * v3_get(g, k);
-    }
+    shape_grad sg = shape_buffers(p->s, p->job->ix, &w->gb, w->derived_bar, b->shape);
+    shape_xb_adjoint(&p->s->shapes[b->shape], &p->job->bs->shapes[b->bshape], b, g, &sg);
 }
 
 /* ---- the primary term ----------------------------------------------------- */
@@ -247,9 +165,8 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
 {
     const boundary_space *bs = p->job->bs;
     const scene *s = p->s;
-    vec3 c = p->cam.origin;
     uint32_t cap = 0;
-    for (uint32_t i = 0; i < bs->count; ++i) cap += bs->shapes[i].kind == SHAPE_MESH ? bs->shapes[i].edge_count : 1u;
+    for (uint32_t i = 0; i < bs->count; ++i) cap += shape_silhouette_cap(&bs->shapes[i]);
     p->sil = malloc(sizeof(sil_item) * (cap ? cap : 1u));
     float *w = malloc(sizeof(float) * (cap ? cap : 1u));
     if (!p->sil || !w) {
@@ -259,28 +176,7 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
     uint32_t n = 0;
     for (uint32_t i = 0; i < bs->count; ++i) {
         const bshape *b = &bs->shapes[i];
-        const shape *sh = &s->shapes[b->shape];
-        if (b->kind == SHAPE_SPHERE) {
-            float D = v3_length(v3_sub(sh->center, c));
-            if (!(D > sh->radius)) continue; /* camera inside: no contour */
-            float rp = sh->radius * sqrtf(1.0f - sqrf(sh->radius / D));
-            p->sil[n].bshape = i;
-            p->sil[n].edge = UINT32_MAX;
-            w[n++] = 2.0f * PN_PI * rp / sqrtf(D * D - sh->radius * sh->radius);
-            continue;
-        }
-        for (uint32_t k = 0; k < b->edge_count; ++k) {
-            const bedge *e = &b->edges[k];
-            vec3 pa = vtx(sh->positions, e->a), pb = vtx(sh->positions, e->b);
-            vec3 q = v3_sub(pa, c);
-            bool sil = e->f1 == UINT32_MAX || v3_dot(e->n0, q) * v3_dot(e->n1, q) < 0.0f;
-            if (!sil) continue;
-            float ang = safe_acosf(v3_dot(v3_normalize(q), v3_normalize(v3_sub(pb, c))));
-            if (!(ang > 0.0f)) continue;
-            p->sil[n].bshape = i;
-            p->sil[n].edge = k;
-            w[n++] = ang;
-        }
+        n += shape_silhouettes(&s->shapes[b->shape], b, i, p->cam.origin, p->sil + n, w + n);
     }
     p->sil_count = n;
     bool ok = n == 0 || distrib1d_init(&p->sil_distrib, w, n);
@@ -318,12 +214,11 @@ static float film_jacobian(const bpass *p, vec3 x, vec3 t, vec3 n)
 static int foreign_hit(const bpass *p, const bsample *b, vec3 o, vec3 w, float tmin, float tmax, path_counters *c,
                        ray_hit *rh)
 {
-    const shape *sh = &p->s->shapes[b->shape];
-    const bedge *e = sh->kind == SHAPE_MESH ? &p->job->bs->shapes[b->bshape].edges[b->edge] : NULL;
+    const bshape *bsh = &p->job->bs->shapes[b->bshape];
     for (int k = 0; k < 8 && tmin < tmax; ++k) {
         c->rays++;
         if (!accel_intersect(p->job->v->a, o, w, tmin, tmax, rh)) return 0;
-        bool own = rh->shape == (int32_t)b->shape && (!e || rh->prim == e->f0 || rh->prim == e->f1);
+        bool own = rh->shape == (int32_t)b->shape && shape_is_own_prim(bsh, b, rh->prim);
         if (!own) return 1;
         tmin = nextafterf(rh->t, INFINITY);
     }
@@ -352,34 +247,11 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
     memset(b, 0, sizeof *b);
     b->shape = bsh->shape;
     b->bshape = it->bshape;
-    float pdf_len, Jt;
+    b->kind = bsh->kind;
+    float len, Jt;
     vec3 t;
-    if (it->edge == UINT32_MAX) {
-        vec3 wv = v3_sub(sh->center, cam);
-        float D = v3_length(wv);
-        wv = v3_scale(wv, 1.0f / D);
-        float r2 = sh->radius * sh->radius / D;
-        vec3 cc = v3_fma(sh->center, wv, -r2);
-        float rp = sh->radius * sqrtf(1.0f - sqrf(sh->radius / D));
-        frame fr = frame_from_normal(wv);
-        float psi = 2.0f * PN_PI * u1;
-        vec3 radial = v3_add(v3_scale(fr.s, cosf(psi)), v3_scale(fr.t, sinf(psi)));
-        b->xb = v3_fma(cc, radial, rp);
-        t = v3_sub(v3_scale(fr.t, cosf(psi)), v3_scale(fr.s, sinf(psi)));
-        b->d = v3_normalize(v3_sub(b->xb, cam));
-        b->nb = v3_normalize(v3_sub(b->xb, sh->center));
-        pdf_len = p->sil_distrib.pmf[k] / (2.0f * PN_PI * rp);
-    } else {
-        const bedge *e = &bsh->edges[it->edge];
-        vec3 pa = vtx(sh->positions, e->a), pb = vtx(sh->positions, e->b);
-        b->edge = it->edge;
-        b->s = u1;
-        b->xb = v3_lerp(pa, pb, u1);
-        t = v3_normalize(v3_sub(pb, pa));
-        b->d = v3_normalize(v3_sub(b->xb, cam));
-        if (!edge_frame(sh, e, b->xb, b->d, &b->nb, &b->face, &b->bary)) return false;
-        pdf_len = p->sil_distrib.pmf[k] / e->length;
-    }
+    if (!shape_silhouette_point(sh, bsh, it->item, cam, u1, b, &t, &len)) return false;
+    float pdf_len = p->sil_distrib.pmf[k] / len;
     if (!camera_project(&p->cam, b->xb, fx, fy)) return false;
     if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
     /* Visible: nothing on the way from the camera to x_b itself (the
@@ -1025,7 +897,7 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     p.ni = job->bs->count && (s->integrator.max_depth < 0 || s->integrator.max_depth >= 2) ? (uint64_t)job->sppi * npix : 0;
     if (p.np == 0 && p.ni == 0) return PN_OK;
     for (uint32_t i = 0; i < s->shape_count; ++i)
-        if (s->shapes[i].kind == SHAPE_MESH && s->shapes[i].face_normals) ctx->stats.boundary_gaps |= PN_GAP_FLAT_CREASES;
+        ctx->stats.boundary_gaps |= shape_boundary_gaps(&s->shapes[i]);
     for (uint32_t i = 0; p.ni > 0 && i < s->emitter_count; ++i)
         if (s->emitters[i].kind == EMITTER_POINT || s->emitters[i].kind == EMITTER_DIRECTIONAL)
             ctx->stats.boundary_gaps |= PN_GAP_POINT_SHADOWS;
@@ -1149,8 +1021,8 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     free(p.sil);
     if (p.sil_count) distrib1d_free(&p.sil_distrib);
     if (p.guide.grid) guide_grid_free(&grid);
-    if (pj.meshes) projector_free(&pj);
+    if (pj.shapes) projector_free(&pj);
     if (p.guide.oct) guide_octree_free(&oct);
-    if (pj_oct.meshes) projector_free(&pj_oct);
+    if (pj_oct.shapes) projector_free(&pj_oct);
     return st;
 }

@@ -11,42 +11,27 @@
 #include "render/boundary_space.h"
 #include "shapes/shape.h"
 
-/* How meshes are projected (the integrator's `proj_mode`): walk only, one
- * Jump followed by a walk, or walk / Jump / walk (the paper's default). */
-#define PN_PROJ_MODES(X) X(WALK, "walk") X(JUMP, "jump") X(HYBRID, "hybrid")
-#define PN_ENUM_ITEM_PROJ(e, s) PROJ_##e,
-typedef enum proj_mode { PN_PROJ_MODES(PN_ENUM_ITEM_PROJ) PROJ_MODE_COUNT } proj_mode;
-extern const char *const proj_mode_names[PROJ_MODE_COUNT];
-
-typedef struct proj_mesh {
-    uint32_t *adj;           /* 3 per face: the face across edge (corner k, k+1), or UINT32_MAX */
-    uint32_t *cand;          /* 3 per face: that edge's index among the shape's candidate edges, or UINT32_MAX */
-    float extent;            /* bounding-box diagonal: the longest Jump step */
-    uint32_t locate_steps;   /* bound on the faces crossed to find where a Jump lands */
-} proj_mesh;
-
 typedef struct projector {
     const boundary_space *bs;
     const scene *s;
-    proj_mesh *meshes;       /* per boundary-space shape (unused for spheres) */
+    proj_shape *shapes;      /* per boundary-space shape: its kind's projection data */
     int32_t *bshape_of;      /* scene shape -> boundary-space shape, or -1 */
     proj_mode mode;          /* from s->integrator.proj_mode */
     int walk_steps;          /* steps of each walk before giving up (s->integrator.proj_walk_steps; the paper's 30);
                                 0 checks the start face only */
 } projector;
 
-/* Builds the per-mesh adjacency, reading the mode and walk length from
+/* Builds each shape's projection data (meshes: face adjacency), reading the mode and walk length from
  * s->integrator (an unknown mode name is PN_ERROR_INVALID_ARGUMENT). */
 pn_status projector_build(projector *p, const boundary_space *bs, const scene *s, errbuf *err);
 void projector_free(projector *p);
 
 /* Projects the seed x_a -> w whose ray hit h onto a silhouette of h's shape
- * as seen from x_a: spheres in closed form (the contour point in the plane
- * of the view axis and w), meshes by p->mode: Walk (across faces toward
- * ones seen edge-on from x_a, greedy with random steps) and/or Jump
- * (proj_jump), landing at a uniform point of the first silhouette edge met.
- * On success *out is a valid sample (BDIR_SPHERE encoding) and u its
- * coordinates. */
+ * as seen from x_a (shape_project: spheres in closed form, meshes by
+ * p->mode: Walk and/or Jump, landing at a uniform point of the first
+ * silhouette edge met), completed through the inverse map so that it is
+ * exactly a point of the sample space. On success *out is a valid sample
+ * (BDIR_SPHERE encoding) and u its coordinates. */
 bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng *r, bsample *out, float u[3]);
 
 /* Segments leaving a receiver within this angle (radians) of the mirror
@@ -68,16 +53,5 @@ bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng
  * to the silhouette point crosses the receiver where the reflection law
  * holds (exactly for a planar receiver). */
 bool proj_mirror_viewpoint(vec3 prev, vec3 xa, vec3 n, vec3 wi, vec3 w, vec3 *view);
-
-/* Jump on mesh sh (boundary-space shape bi of p): from the point of face f
- * at barycentrics bary (of its 2nd and 3rd vertices), `steps` Newton steps
- * toward the smooth silhouette g(p) = n(p) . (p - x_a) = 0 of the
- * interpolated vertex normals, each followed by a return onto the mesh
- * (projection.c explains the step). Writes the face and barycentrics where
- * it lands; false when not even the first step is defined (a mesh shaded
- * with face normals, where g has no gradient along a face, or a seed at a
- * stationary point of g). */
-bool proj_jump(const projector *p, uint32_t bi, vec3 xa, uint32_t f, vec2 bary, int steps, uint32_t *f_out,
-               vec2 *bary_out);
 
 #endif
