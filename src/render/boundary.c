@@ -587,90 +587,11 @@ static float indirect_target(void *user, const float u[3], uint64_t key, int wor
 
 /* ---- projective seeds ------------------------------------------------------ */
 
-typedef struct seed_cand {
-    vec3 xa, w;
-    surface_hit h;
-} seed_cand;
-
-/* Seed k for the projective initialisation: a camera path; at each vertex
- * the ray toward an emitter sample (kept even when occluded: occluded
- * shadow rays point at occluders) and the BSDF-sampled ray are candidate
- * segments; one is kept by reservoir sampling, projected onto a nearby
- * silhouette (as seen from x_a, or for a BSDF ray close to the mirror
- * direction, from the previous vertex's mirror image:
- * proj_mirror_viewpoint), and the integrand evaluated there. */
+/* Seed k of the projective initialisation (projection_seed_path). */
 static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
 {
-    const scene *s = p->s;
-    const render_view *v = p->job->v;
-    path_counters *c = &p->counters[worker];
     rng r = rng_make(p->job->seed, k, 0, 6);
-    vec3 d;
-    float tmin, tmax;
-    camera_ray(&p->cam, rng_next_float(&r) * (float)p->W, rng_next_float(&r) * (float)p->H, &d, &tmin, &tmax);
-    vec3 o = p->cam.origin;
-    int max_depth = s->integrator.max_depth < 0 ? 8 : s->integrator.max_depth;
-    const char *mode = s->integrator.project_seed;
-    bool use_nee = strcmp(mode, "bsdf") != 0, use_bsdf = strcmp(mode, "emitter") != 0;
-    seed_cand chosen;
-    int n = 0;
-    vec3 prev = o; /* the path's previous vertex */
-    for (int depth = 0; depth + 1 < max_depth; ++depth) {
-        surface_hit h;
-        if (!trace_ray(v, o, d, tmin, tmax, &h, c)) break;
-        const shape *sh = &s->shapes[h.shape];
-        bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
-        frame fr = frame_from_normal(h.ns);
-        vec3 wi_local = frame_to_local(fr, v3_neg(d));
-        if (use_nee && bsdf_has_smooth(&bc) && s->emitter_count > 0) {
-            uint32_t ei = (uint32_t)(rng_next_float(&r) * (float)s->emitter_count);
-            if (ei >= s->emitter_count) ei = s->emitter_count - 1;
-            const emitter *e = &s->emitters[ei];
-            emitter_sample es;
-            vec2 u2 = v2(rng_next_float(&r), rng_next_float(&r));
-            if (emitter_sample_direction(s, e, h.p, u2, &es)) {
-                seed_cand cand;
-                cand.xa = h.p;
-                cand.w = es.wi;
-                bool have = trace_ray(v, spawn_origin(h.p, h.ng, es.wi), es.wi, 0.0f,
-                                      isinf(es.dist) ? INFINITY : es.dist * (1.0f - 1e-4f), &cand.h, c);
-                if (!have && e->kind == EMITTER_AREA) {
-                    /* unoccluded: the light itself, whose edges bound its solid angle */
-                    shape_fill_hit(&s->shapes[e->shape], e->shape, h.p, es.wi, es.dist, es.prim, es.bary, &cand.h);
-                    have = true;
-                }
-                if (have && rng_next_float(&r) * (float)(++n) < 1.0f) chosen = cand;
-            }
-        }
-        bsdf_sample_rec bs;
-        float u1 = rng_next_float(&r);
-        vec2 u2 = v2(rng_next_float(&r), rng_next_float(&r));
-        if (!bsdf_sample(&bc, wi_local, u1, u2, &bs)) break;
-        vec3 wo = frame_to_world(fr, bs.wo);
-        o = spawn_origin(h.p, h.ng, wo);
-        if (use_bsdf) {
-            seed_cand cand;
-            cand.xa = h.p;
-            cand.w = wo;
-            if (trace_ray(v, o, wo, 0.0f, INFINITY, &cand.h, c) && rng_next_float(&r) * (float)(++n) < 1.0f) {
-                /* seen in a near-mirror: from the previous vertex's image */
-                vec3 img;
-                if (proj_mirror_viewpoint(prev, h.p, h.ns, v3_neg(d), wo, &img) &&
-                    v3_length(v3_sub(cand.h.p, img)) > 0.0f) {
-                    cand.xa = img;
-                    cand.w = v3_normalize(v3_sub(cand.h.p, img));
-                }
-                chosen = cand;
-            }
-        }
-        prev = h.p;
-        d = wo;
-        tmin = 0.0f;
-        tmax = INFINITY;
-    }
-    if (n == 0) return false;
-    bsample b;
-    return project_seed(p->proj, chosen.xa, chosen.w, &chosen.h, &r, &b, u);
+    return projection_seed_path(p->proj, p->job->v, &p->cam, p->W, p->H, &r, &p->counters[worker], u);
 }
 
 /* A projected sample and the integrand there (projective grid). */

@@ -1,9 +1,14 @@
-/* Projection operators for projective sampling (see render/projection.h). */
+/* Projective sampling (see render/projection.h): the projector, the seed
+ * paths, and the completion of a projected sample through the inverse map. */
 #include "render/projection.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "bsdfs/bsdf.h"
+#include "emitters/emitter.h"
+#include "math/warp.h"
 
 #define PN_NAME_ITEM_PROJ(e, s) s,
 const char *const proj_mode_names[PROJ_MODE_COUNT] = {PN_PROJ_MODES(PN_NAME_ITEM_PROJ)};
@@ -73,6 +78,90 @@ bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng
     if (!shape_project(&p->s->shapes[h->shape], b, &p->shapes[bi], p->mode, p->walk_steps, xa, w, h, r, out))
         return false;
     return finish(p, out, u);
+}
+
+typedef struct seed_cand {
+    vec3 xa, w;
+    surface_hit h;
+} seed_cand;
+
+/* A seed of the projective initialisation: a camera path; at each vertex
+ * the ray toward an emitter sample (kept even when occluded: occluded
+ * shadow rays point at occluders) and the BSDF-sampled ray are candidate
+ * segments; one is kept by reservoir sampling, projected onto a nearby
+ * silhouette (as seen from x_a, or for a BSDF ray close to the mirror
+ * direction, from the previous vertex's mirror image:
+ * proj_mirror_viewpoint), and the integrand evaluated there. */
+bool projection_seed_path(const projector *pj, const render_view *v, const camera *cam, uint32_t W, uint32_t H, rng *r,
+                          path_counters *c, float u[3])
+{
+    const scene *s = v->s;
+    vec3 d;
+    float tmin, tmax;
+    camera_ray(cam, rng_next_float(r) * (float)W, rng_next_float(r) * (float)H, &d, &tmin, &tmax);
+    vec3 o = cam->origin;
+    int max_depth = s->integrator.max_depth < 0 ? 8 : s->integrator.max_depth;
+    const char *mode = s->integrator.project_seed;
+    bool use_nee = strcmp(mode, "bsdf") != 0, use_bsdf = strcmp(mode, "emitter") != 0;
+    seed_cand chosen;
+    int n = 0;
+    vec3 prev = o; /* the path's previous vertex */
+    for (int depth = 0; depth + 1 < max_depth; ++depth) {
+        surface_hit h;
+        if (!trace_ray(v, o, d, tmin, tmax, &h, c)) break;
+        const shape *sh = &s->shapes[h.shape];
+        bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
+        frame fr = frame_from_normal(h.ns);
+        vec3 wi_local = frame_to_local(fr, v3_neg(d));
+        if (use_nee && bsdf_has_smooth(&bc) && s->emitter_count > 0) {
+            uint32_t ei = (uint32_t)(rng_next_float(r) * (float)s->emitter_count);
+            if (ei >= s->emitter_count) ei = s->emitter_count - 1;
+            const emitter *e = &s->emitters[ei];
+            emitter_sample es;
+            vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+            if (emitter_sample_direction(s, e, h.p, u2, &es)) {
+                seed_cand cand;
+                cand.xa = h.p;
+                cand.w = es.wi;
+                bool have = trace_ray(v, spawn_origin(h.p, h.ng, es.wi), es.wi, 0.0f,
+                                      isinf(es.dist) ? INFINITY : es.dist * (1.0f - 1e-4f), &cand.h, c);
+                if (!have && e->kind == EMITTER_AREA) {
+                    /* unoccluded: the light itself, whose edges bound its solid angle */
+                    shape_fill_hit(&s->shapes[e->shape], e->shape, h.p, es.wi, es.dist, es.prim, es.bary, &cand.h);
+                    have = true;
+                }
+                if (have && rng_next_float(r) * (float)(++n) < 1.0f) chosen = cand;
+            }
+        }
+        bsdf_sample_rec bs;
+        float u1 = rng_next_float(r);
+        vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+        if (!bsdf_sample(&bc, wi_local, u1, u2, &bs)) break;
+        vec3 wo = frame_to_world(fr, bs.wo);
+        o = spawn_origin(h.p, h.ng, wo);
+        if (use_bsdf) {
+            seed_cand cand;
+            cand.xa = h.p;
+            cand.w = wo;
+            if (trace_ray(v, o, wo, 0.0f, INFINITY, &cand.h, c) && rng_next_float(r) * (float)(++n) < 1.0f) {
+                /* seen in a near-mirror: from the previous vertex's image */
+                vec3 img;
+                if (proj_mirror_viewpoint(prev, h.p, h.ns, v3_neg(d), wo, &img) &&
+                    v3_length(v3_sub(cand.h.p, img)) > 0.0f) {
+                    cand.xa = img;
+                    cand.w = v3_normalize(v3_sub(cand.h.p, img));
+                }
+                chosen = cand;
+            }
+        }
+        prev = h.p;
+        d = wo;
+        tmin = 0.0f;
+        tmax = INFINITY;
+    }
+    if (n == 0) return false;
+    bsample b;
+    return project_seed(pj, chosen.xa, chosen.w, &chosen.h, r, &b, u);
 }
 
 bool proj_mirror_viewpoint(vec3 prev, vec3 xa, vec3 n, vec3 wi, vec3 w, vec3 *view)

@@ -9,6 +9,8 @@
 
 #include "math/rng.h"
 #include "render/boundary_space.h"
+#include "render/camera.h"
+#include "render/integrator.h"
 #include "shapes/shape.h"
 
 typedef struct projector {
@@ -33,6 +35,18 @@ void projector_free(projector *p);
  * exactly a point of the sample space. On success *out is a valid sample
  * (BDIR_SPHERE encoding) and u its coordinates. */
 bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng *r, bsample *out, float u[3]);
+
+/* A seed of the projective initialisation, from r: a camera path through
+ * a uniform point of the W x H film of cam; at each vertex the ray toward
+ * an emitter sample (kept even when occluded: occluded shadow rays point at
+ * occluders) and the BSDF-sampled ray are candidate segments (as
+ * s->integrator.project_seed selects); one is kept by reservoir sampling
+ * and projected (project_seed) as seen from x_a, or for a BSDF ray close to
+ * the mirror direction from the previous vertex's mirror image
+ * (proj_mirror_viewpoint). On success u holds the projected sample's
+ * coordinates. */
+bool projection_seed_path(const projector *pj, const render_view *v, const camera *cam, uint32_t W, uint32_t H, rng *r,
+                          path_counters *c, float u[3]);
 
 /* Segments leaving a receiver within this angle (radians) of the mirror
  * direction are projected from the mirror image of the previous vertex
