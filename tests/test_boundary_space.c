@@ -196,8 +196,8 @@ static void check_edges_consistent(const scene *s, const bshape *b)
 {
     const shape *sh = &s->shapes[b->shape];
     double total = 0.0;
-    for (uint32_t i = 0; i < b->edge_count; ++i) {
-        const bedge *e = &b->edges[i];
+    for (uint32_t i = 0; i < b->as.mesh.edge_count; ++i) {
+        const bedge *e = &b->as.mesh.edges[i];
         /* the ends are corners of f0 (and, by position, of f1) */
         int found = 0;
         for (int k = 0; k < 3; ++k) found += sh->faces[3 * e->f0 + (uint32_t)k] == e->a || sh->faces[3 * e->f0 + (uint32_t)k] == e->b;
@@ -219,7 +219,7 @@ static void check_edges_consistent(const scene *s, const bshape *b)
         }
         total += (double)e->length;
     }
-    assert_float_equal(b->total_length, (float)total, 1e-5f * (float)total);
+    assert_float_equal(b->as.mesh.total_length, (float)total, 1e-5f * (float)total);
 }
 
 static void test_candidates(void **state)
@@ -237,33 +237,33 @@ static void test_candidates(void **state)
     build(&bs, &s);
     assert_int_equal(bs.count, 6);
     /* cube: 18 welded edges, 6 coplanar diagonals out, 12 rims of 2 at 90 degrees */
-    assert_int_equal(bs.shapes[0].edge_count, 12);
-    assert_float_equal(bs.shapes[0].total_length, 24.0f, 1e-5f);
-    for (uint32_t i = 0; i < 12; ++i) assert_float_equal(bs.shapes[0].edges[i].lune, 2.0f * PN_PI, 1e-5f);
+    assert_int_equal(bs.shapes[0].as.mesh.edge_count, 12);
+    assert_float_equal(bs.shapes[0].as.mesh.total_length, 24.0f, 1e-5f);
+    for (uint32_t i = 0; i < 12; ++i) assert_float_equal(bs.shapes[0].as.mesh.edges[i].lune, 2.0f * PN_PI, 1e-5f);
     /* tetrahedron: 6 edges, normals at acos(-1/3) */
-    assert_int_equal(bs.shapes[1].edge_count, 6);
+    assert_int_equal(bs.shapes[1].as.mesh.edge_count, 6);
     for (uint32_t i = 0; i < 6; ++i)
-        assert_float_equal(bs.shapes[1].edges[i].lune, 4.0f * acosf(-1.0f / 3.0f), 1e-5f);
+        assert_float_equal(bs.shapes[1].as.mesh.edges[i].lune, 4.0f * acosf(-1.0f / 3.0f), 1e-5f);
     /* quad: 4 open rims, the coplanar diagonal left out */
-    assert_int_equal(bs.shapes[2].edge_count, 4);
-    for (uint32_t i = 0; i < 4; ++i) assert_int_equal(bs.shapes[2].edges[i].f1, UINT32_MAX);
+    assert_int_equal(bs.shapes[2].as.mesh.edge_count, 4);
+    for (uint32_t i = 0; i < 4; ++i) assert_int_equal(bs.shapes[2].as.mesh.edges[i].f1, UINT32_MAX);
     /* closed L prism: the concave edge at (1, 1) left out */
-    assert_int_equal(bs.shapes[3].edge_count, 17);
+    assert_int_equal(bs.shapes[3].as.mesh.edge_count, 17);
     const shape *lp = &s.shapes[3];
     for (uint32_t i = 0; i < 17; ++i) {
-        const bedge *e = &bs.shapes[3].edges[i];
+        const bedge *e = &bs.shapes[3].as.mesh.edges[i];
         vec3 a = P(lp, e->a), b = P(lp, e->b);
         assert_false(a.x == 1.0f && a.y == 1.0f && b.x == 1.0f && b.y == 1.0f);
     }
     /* not closed any more: the concave edge is kept, plus 3 open rims */
-    assert_int_equal(bs.shapes[4].edge_count, 21);
-    assert_int_equal(bs.shapes[5].edge_count, 0);
+    assert_int_equal(bs.shapes[4].as.mesh.edge_count, 21);
+    assert_int_equal(bs.shapes[5].as.mesh.edge_count, 0);
     for (uint32_t k = 0; k < 5; ++k) check_edges_consistent(&s, &bs.shapes[k]);
 
     /* weights: lengths and 2 pi r, normalised */
     double w[6];
     double sum = 0.0;
-    for (int k = 0; k < 5; ++k) w[k] = (double)bs.shapes[k].total_length;
+    for (int k = 0; k < 5; ++k) w[k] = (double)bs.shapes[k].as.mesh.total_length;
     w[5] = 2.0 * PI_D * 0.5;
     for (int k = 0; k < 6; ++k) sum += w[k];
     for (uint32_t k = 0; k < 6; ++k) {
@@ -305,16 +305,16 @@ static void test_nearly_coplanar(void **state)
     add_mesh(&s, flat, 4, f, 2);
     boundary_space bs;
     build(&bs, &s);
-    assert_int_equal(bs.shapes[0].edge_count, 5);
+    assert_int_equal(bs.shapes[0].as.mesh.edge_count, 5);
     int diagonals = 0;
     for (uint32_t i = 0; i < 5; ++i) {
-        const bedge *e = &bs.shapes[0].edges[i];
+        const bedge *e = &bs.shapes[0].as.mesh.edges[i];
         if (e->f1 == UINT32_MAX) continue;
         ++diagonals;
         assert_float_equal(e->lune, 4.0f * fold, 1e-4f * 4.0f * fold + 2e-6f);
     }
     assert_int_equal(diagonals, 1);
-    assert_int_equal(bs.shapes[1].edge_count, 4);
+    assert_int_equal(bs.shapes[1].as.mesh.edge_count, 4);
     check_edges_consistent(&s, &bs.shapes[0]);
     boundary_space_free(&bs);
     scene_clear(&s);
@@ -335,10 +335,10 @@ static void test_knife_edges(void **state)
     boundary_space bs;
     build(&bs, &s);
     assert_int_equal(bs.count, 1);
-    assert_int_equal(bs.shapes[0].edge_count, 3);
+    assert_int_equal(bs.shapes[0].as.mesh.edge_count, 3);
     for (uint32_t k = 0; k < 3; ++k) {
-        assert_true(bs.shapes[0].edges[k].f1 != UINT32_MAX);
-        assert_float_equal(bs.shapes[0].edges[k].lune, 4.0f * PN_PI, 1e-5f);
+        assert_true(bs.shapes[0].as.mesh.edges[k].f1 != UINT32_MAX);
+        assert_float_equal(bs.shapes[0].as.mesh.edges[k].lune, 4.0f * PN_PI, 1e-5f);
     }
     rng r = rng_make(14, 1, 2, 3);
     for (int i = 0; i < 2000; ++i) {
@@ -347,7 +347,7 @@ static void test_knife_edges(void **state)
         assert_true(a.valid);
         /* nb points out of the sheet's rim, within the plane's normal
          * section: away from the opposite corner */
-        const bedge *e = &bs.shapes[0].edges[a.edge];
+        const bedge *e = &bs.shapes[0].as.mesh.edges[a.as.mesh.edge];
         assert_true(v3_dot(a.nb, into(&s.shapes[0], e->f0, e)) < 0.0f);
         float v[3];
         assert_true(boundary_sample_invert(&bs, &s, &a, BDIR_LUNE, v));
@@ -384,7 +384,7 @@ static void same_sample(const bsample *a, const bsample *b)
     assert_true(a->valid && b->valid);
     assert_int_equal(a->shape, b->shape);
     assert_int_equal(a->bshape, b->bshape);
-    assert_int_equal(a->edge, b->edge);
+    assert_int_equal(a->as.mesh.edge, b->as.mesh.edge);
     /* positions of size ~5 and unit vectors after a float round trip of u:
      * a few ulps of 1, amplified by trig and by the rescales of u.x */
     assert_true(v3_length(v3_sub(a->xb, b->xb)) < 1e-5f);
@@ -403,7 +403,7 @@ static float azimuth_radius(const boundary_space *bs, const scene *s, const bsam
         vec3 n = v3_normalize(v3_sub(a->xb, sh->center));
         return sqrtf(fmaxf(0.0f, 1.0f - n.z * n.z));
     }
-    const bedge *e = &b->edges[a->edge];
+    const bedge *e = &b->as.mesh.edges[a->as.mesh.edge];
     if (mode == BDIR_LUNE && e->f1 != UINT32_MAX) {
         float z = v3_dot(a->d, tangent(sh, e));
         return sqrtf(fmaxf(0.0f, 1.0f - z * z));
@@ -415,7 +415,7 @@ static bool u1_periodic(const boundary_space *bs, const bsample *a, bdir_mode mo
 {
     const bshape *b = &bs->shapes[a->bshape];
     if (b->kind == SHAPE_SPHERE) return true;
-    return mode == BDIR_SPHERE || b->edges[a->edge].f1 == UINT32_MAX;
+    return mode == BDIR_SPHERE || b->as.mesh.edges[a->as.mesh.edge].f1 == UINT32_MAX;
 }
 
 static void test_round_trip_u(void **state)
@@ -449,8 +449,9 @@ static void test_round_trip_u(void **state)
             if (rad > 1e-3f) assert_true(du(u[1], v[1], u1_periodic(&bs, &a, mode)) < 1e-5f / rad);
             boundary_sample_eval(&bs, &s, v[0], v[1], v[2], mode, &b);
             same_sample(&a, &b);
-            if (fabsf(v3_dot(a.d, bs.shapes[a.bshape].kind == SHAPE_MESH ? bs.shapes[a.bshape].edges[a.edge].n0 : a.nb)) > 1e-4f)
-                assert_int_equal(a.face, b.face);
+            const bshape *ba = &bs.shapes[a.bshape];
+            if (fabsf(v3_dot(a.d, ba->kind == SHAPE_MESH ? ba->as.mesh.edges[a.as.mesh.edge].n0 : a.nb)) > 1e-4f)
+                assert_int_equal(a.as.mesh.face, b.as.mesh.face);
         }
         /* lune mode wastes nothing; sphere mode keeps the open quad's
          * samples, the sphere's and about half of the others */
@@ -481,21 +482,22 @@ static void test_round_trip_sample(void **state)
     for (uint32_t k = 0; k < bs.count; ++k) {
         const bshape *b = &bs.shapes[k];
         const shape *sh = &s.shapes[b->shape];
-        uint32_t ne = b->kind == SHAPE_MESH ? b->edge_count : 1;
+        uint32_t ne = b->kind == SHAPE_MESH ? b->as.mesh.edge_count : 1;
         for (uint32_t ei = 0; ei < ne; ++ei)
             for (int j = 0; j < 60; ++j) {
                 bsample smp;
                 memset(&smp, 0, sizeof smp);
                 smp.shape = b->shape;
+                smp.kind = b->kind;
                 /* a wrong bshape index: found again through the scene shape */
                 smp.bshape = j % 2 ? k : UINT32_MAX;
                 float prod = 1.0f;
                 bool open = true;
                 if (b->kind == SHAPE_MESH) {
-                    const bedge *e = &b->edges[ei];
-                    smp.edge = ei;
-                    smp.s = 0.02f + 0.96f * rng_next_float(&r);
-                    smp.xb = v3_lerp(P(sh, e->a), P(sh, e->b), smp.s);
+                    const bedge *e = &b->as.mesh.edges[ei];
+                    smp.as.mesh.edge = ei;
+                    smp.as.mesh.s = 0.02f + 0.96f * rng_next_float(&r);
+                    smp.xb = v3_lerp(P(sh, e->a), P(sh, e->b), smp.as.mesh.s);
                     smp.d = random_dir(&r);
                     open = e->f1 == UINT32_MAX;
                     prod = v3_dot(smp.d, e->n0) * v3_dot(smp.d, e->n1);
@@ -533,7 +535,7 @@ static void test_round_trip_sample(void **state)
                     ++inside;
                     assert_int_equal(a.shape, smp.shape);
                     assert_int_equal(a.bshape, k);
-                    assert_int_equal(a.edge, smp.edge);
+                    assert_int_equal(a.as.mesh.edge, smp.as.mesh.edge);
                     /* float round trip of positions of size ~5 (see same_sample) */
                     assert_true(v3_length(v3_sub(a.xb, smp.xb)) < 1e-5f);
                     assert_true(v3_length(v3_sub(a.d, smp.d)) < 1e-5f);
@@ -561,13 +563,13 @@ static void check_sample_geometry(const boundary_space *bs, const scene *s, cons
     assert_true(isfinite(a->pdf) && a->pdf > 0.0f);
     assert_float_equal(boundary_sample_pdf(bs, s, a, mode), a->pdf, 1e-6f * a->pdf);
     if (b->kind == SHAPE_SPHERE) return;
-    const bedge *e = &b->edges[a->edge];
+    const bedge *e = &b->as.mesh.edges[a->as.mesh.edge];
     vec3 t = tangent(sh, e);
     bool open = e->f1 == UINT32_MAX;
     assert_true(fabsf(v3_dot(a->nb, t)) < 1e-5f);
     assert_float_equal(a->geom, v3_length(v3_cross(t, a->d)), 1e-6f);
     /* on the edge at s */
-    vec3 x = v3_lerp(P(sh, e->a), P(sh, e->b), a->s);
+    vec3 x = v3_lerp(P(sh, e->a), P(sh, e->b), a->as.mesh.s);
     assert_true(v3_length(v3_sub(x, a->xb)) < 1e-6f);
     /* a silhouette direction; nb away from the faces */
     if (!open) assert_true(v3_dot(a->d, e->n0) * v3_dot(a->d, e->n1) < 0.0f);
@@ -575,19 +577,20 @@ static void check_sample_geometry(const boundary_space *bs, const scene *s, cons
     if (!open) assert_true(v3_dot(a->nb, into(sh, e->f1, e)) < 0.0f);
     /* the shading face faces the sensor side (the open quad: its one face) */
     if (!open) {
-        assert_true(a->face == e->f0 || a->face == e->f1);
-        assert_true(v3_dot(winding_normal(sh, a->face), a->d) < 0.0f);
+        assert_true(a->as.mesh.face == e->f0 || a->as.mesh.face == e->f1);
+        assert_true(v3_dot(winding_normal(sh, a->as.mesh.face), a->d) < 0.0f);
     } else {
-        assert_int_equal(a->face, e->f0);
+        assert_int_equal(a->as.mesh.face, e->f0);
     }
     /* the barycentrics reproduce x_b on that face (float: 1e-6 of size ~5) */
-    const uint32_t *fv = sh->faces + 3 * a->face;
-    vec3 y = v3_add(v3_add(v3_scale(P(sh, fv[0]), 1.0f - a->bary.x - a->bary.y), v3_scale(P(sh, fv[1]), a->bary.x)),
-                    v3_scale(P(sh, fv[2]), a->bary.y));
+    const uint32_t *fv = sh->faces + 3 * a->as.mesh.face;
+    vec2 bc = a->as.mesh.bary;
+    vec3 y = v3_add(v3_add(v3_scale(P(sh, fv[0]), 1.0f - bc.x - bc.y), v3_scale(P(sh, fv[1]), bc.x)),
+                    v3_scale(P(sh, fv[2]), bc.y));
     assert_true(v3_length(v3_sub(y, a->xb)) < 1e-5f);
     /* pdf = weight * pdf_dir / total length */
     float pdf_dir = (mode == BDIR_LUNE && !open) ? 1.0f / e->lune : 1.0f / (4.0f * PN_PI);
-    assert_float_equal(a->pdf, b->weight * pdf_dir / b->total_length, 1e-6f * a->pdf);
+    assert_float_equal(a->pdf, b->weight * pdf_dir / b->as.mesh.total_length, 1e-6f * a->pdf);
 }
 
 static void test_sample_geometry(void **state)
@@ -626,7 +629,8 @@ static void check_lune_frequencies(void (*make)(scene *), uint64_t seed)
     const bshape *b = &bs.shapes[0];
     const shape *sh = &s.shapes[0];
     enum { N = 60000, BINS = 20 };
-    double *edge_obs = calloc(b->edge_count, sizeof(double)), *edge_exp = calloc(b->edge_count, sizeof(double));
+    uint32_t ne = b->as.mesh.edge_count;
+    double *edge_obs = calloc(ne, sizeof(double)), *edge_exp = calloc(ne, sizeof(double));
     assert_non_null(edge_obs);
     assert_non_null(edge_exp);
     double az[BINS] = {0}, cz[BINS] = {0}, flat[BINS];
@@ -636,8 +640,8 @@ static void check_lune_frequencies(void (*make)(scene *), uint64_t seed)
         bsample a;
         boundary_sample_eval(&bs, &s, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), BDIR_LUNE, &a);
         assert_true(a.valid);
-        const bedge *e = &b->edges[a.edge];
-        edge_obs[a.edge] += 1.0;
+        const bedge *e = &b->as.mesh.edges[a.as.mesh.edge];
+        edge_obs[a.as.mesh.edge] += 1.0;
         vec3 t = tangent(sh, e);
         /* the lune's frame, computed apart from the implementation: e2 the
          * part of n1 perpendicular to n0, the lunes start at -e2 and +e2 */
@@ -653,9 +657,9 @@ static void check_lune_frequencies(void (*make)(scene *), uint64_t seed)
         int zb = (int)((z + 1.0f) * 0.5f * BINS);
         cz[zb < 0 ? 0 : (zb >= BINS ? BINS - 1 : zb)] += 1.0;
     }
-    for (uint32_t k = 0; k < b->edge_count; ++k) edge_exp[k] = N * (double)b->edges[k].length / (double)b->total_length;
+    for (uint32_t k = 0; k < b->as.mesh.edge_count; ++k) edge_exp[k] = N * (double)b->as.mesh.edges[k].length / (double)b->as.mesh.total_length;
     for (int k = 0; k < BINS; ++k) flat[k] = (double)N / BINS;
-    assert_true(chi2(edge_obs, edge_exp, (int)b->edge_count) < chi2_crit((int)b->edge_count - 1));
+    assert_true(chi2(edge_obs, edge_exp, (int)b->as.mesh.edge_count) < chi2_crit((int)b->as.mesh.edge_count - 1));
     assert_true(chi2(az, flat, BINS) < chi2_crit(BINS - 1));
     assert_true(chi2(cz, flat, BINS) < chi2_crit(BINS - 1));
     /* binomial(N, 1/2) within 4 sigma */
@@ -689,22 +693,22 @@ static void check_sphere_validity(void (*make)(scene *), uint64_t seed)
     const bshape *b = &bs.shapes[0];
     enum { N = 60000 };
     double tot[32] = {0}, ok[32] = {0};
-    assert_true(b->edge_count <= 32);
+    assert_true(b->as.mesh.edge_count <= 32);
     rng r = rng_make(seed, 1, 2, 3);
     for (int i = 0; i < N; ++i) {
         bsample a;
         boundary_sample_eval(&bs, &s, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), BDIR_SPHERE, &a);
-        tot[a.edge] += 1.0;
-        ok[a.edge] += a.valid;
+        tot[a.as.mesh.edge] += 1.0;
+        ok[a.as.mesh.edge] += a.valid;
     }
-    for (uint32_t k = 0; k < b->edge_count; ++k) {
+    for (uint32_t k = 0; k < b->as.mesh.edge_count; ++k) {
         assert_true(tot[k] > 1000.0);
-        if (b->edges[k].f1 == UINT32_MAX) {
+        if (b->as.mesh.edges[k].f1 == UINT32_MAX) {
             /* open: every direction except the measure-zero degenerate ones */
             assert_float_equal(ok[k], tot[k], 0.0);
             continue;
         }
-        double p = (double)b->edges[k].lune / (4.0 * PI_D);
+        double p = (double)b->as.mesh.edges[k].lune / (4.0 * PI_D);
         /* binomial within 4 sigma */
         assert_true(fabs(ok[k] / tot[k] - p) <= 4.0 * sqrt(p * (1.0 - p) / tot[k]));
     }
@@ -775,7 +779,7 @@ static void test_sphere_samples(void **state)
 static bool sample_finite(const bsample *a)
 {
     return v3_is_finite(a->xb) && v3_is_finite(a->d) && v3_is_finite(a->nb) && isfinite(a->pdf) &&
-           isfinite(a->geom) && isfinite(a->s) && isfinite(a->bary.x) && isfinite(a->bary.y);
+           isfinite(a->geom) && isfinite(a->as.mesh.s) && isfinite(a->as.mesh.bary.x) && isfinite(a->as.mesh.bary.y);
 }
 
 static void test_degenerate(void **state)
@@ -807,8 +811,8 @@ static void test_degenerate(void **state)
     build(&bs, &s);
     /* only the good triangle: its 3 open rims */
     assert_int_equal(bs.count, 1);
-    assert_int_equal(bs.shapes[0].edge_count, 3);
-    for (uint32_t k = 0; k < 3; ++k) assert_true(bs.shapes[0].edges[k].length > 0.5f);
+    assert_int_equal(bs.shapes[0].as.mesh.edge_count, 3);
+    for (uint32_t k = 0; k < 3; ++k) assert_true(bs.shapes[0].as.mesh.edges[k].length > 0.5f);
     const float us[] = {0.0f, 0x1p-24f, 0.5f, 0x1.fffffep-1f, 1.0f, -1.0f, NAN};
     int n = (int)(sizeof us / sizeof us[0]);
     for (int m = 0; m < 2; ++m)
@@ -836,14 +840,14 @@ static void test_degenerate(void **state)
      * mode, zero density in both */
     boundary_sample_eval(&bs, &s, 0.4f, 0.3f, 0.5f, BDIR_LUNE, &a);
     assert_true(a.valid);
-    const bedge *e = &bs.shapes[0].edges[a.edge];
+    const bedge *e = &bs.shapes[0].as.mesh.edges[a.as.mesh.edge];
     a.d = v3_normalize(v3_neg(v3_add(e->n0, e->n1)));
     assert_false(boundary_sample_invert(&bs, &s, &a, BDIR_LUNE, u));
     assert_true(boundary_sample_invert(&bs, &s, &a, BDIR_SPHERE, u));
     assert_float_equal(boundary_sample_pdf(&bs, &s, &a, BDIR_LUNE), 0.0f, 0.0f);
     assert_float_equal(boundary_sample_pdf(&bs, &s, &a, BDIR_SPHERE), 0.0f, 0.0f);
     /* an edge index out of range */
-    a.edge = 99;
+    a.as.mesh.edge = 99;
     assert_false(boundary_sample_invert(&bs, &s, &a, BDIR_SPHERE, u));
     assert_float_equal(boundary_sample_pdf(&bs, &s, &a, BDIR_SPHERE), 0.0f, 0.0f);
     boundary_space_free(&bs);

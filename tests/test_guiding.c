@@ -398,7 +398,7 @@ static double check_projections(struct pn_scene *sc, int32_t target_shape, float
             vec3 nrm = v3_normalize(v3_sub(b.xb, sh->center));
             assert_true(fabsf(v3_dot(nrm, dd)) < 1e-3f);
         } else {
-            const bedge *e = &bs.shapes[b.bshape].edges[b.edge];
+            const bedge *e = &bs.shapes[b.bshape].as.mesh.edges[b.as.mesh.edge];
             if (e->f1 != UINT32_MAX) assert_true(v3_dot(e->n0, dd) * v3_dot(e->n1, dd) < 0.0f);
         }
     }

@@ -19,6 +19,7 @@
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/projection.h"
+#include "shapes/boundary_kinds.h"
 #include "scene/pn_scene.h"
 
 static pn_context *ctx_;
@@ -157,7 +158,7 @@ static double projection_rate(struct pn_scene *sc, proj_mode mode, int walk_step
          * silhouette as seen along d (1e-4: float cross products of unit vectors) */
         assert_true(fabsf(v3_dot(b.nb, b.d)) < 1e-4f);
         /* a silhouette edge: its two faces face the origin differently, or it is open */
-        const bedge *e = &bs.shapes[b.bshape].edges[b.edge];
+        const bedge *e = &bs.shapes[b.bshape].as.mesh.edges[b.as.mesh.edge];
         if (e->f1 != UINT32_MAX) assert_true(v3_dot(e->n0, dd) * v3_dot(e->n1, dd) < 0.0f);
         /* x_b on that edge: its distance from the segment is float rounding
          * of a lerp (1e-5 of the scene radius) */
@@ -320,9 +321,9 @@ static void jump_moves_toward_silhouette(void **state)
         if (!make_seed(sc, &r, &xa, &w, &h)) continue;
         uint32_t f, f3;
         vec2 b, b3;
-        assert_true(proj_jump(&pj, 0, xa, h.prim, h.bary, 1, &f, &b));
+        assert_true(mesh_proj_jump(sh, &pj.shapes[0].as.mesh, xa, h.prim, h.bary, 1, &f, &b));
         assert_true(f < sh->face_count && b.x >= 0.0f && b.y >= 0.0f && b.x + b.y <= 1.0f + 1e-6f);
-        assert_true(proj_jump(&pj, 0, xa, h.prim, h.bary, 3, &f3, &b3));
+        assert_true(mesh_proj_jump(sh, &pj.shapes[0].as.mesh, xa, h.prim, h.bary, 3, &f3, &b3));
         c0[tried] = silhouette_cos(sh, xa, h.prim, h.bary);
         c1[tried] = silhouette_cos(sh, xa, f, b);
         c3[tried] = silhouette_cos(sh, xa, f3, b3);
@@ -357,7 +358,8 @@ static void jump_moves_toward_silhouette(void **state)
     assert_int_equal(projector_build(&pj, &bs, &sc->s, &err), PN_OK);
     uint32_t f;
     vec2 b;
-    assert_false(proj_jump(&pj, 0, v3(3.0f, 2.0f, 1.0f), 0, v2(0.3f, 0.3f), 3, &f, &b));
+    const proj_mesh *cube = &pj.shapes[0].as.mesh;
+    assert_false(mesh_proj_jump(&sc->s.shapes[0], cube, v3(3.0f, 2.0f, 1.0f), 0, v2(0.3f, 0.3f), 3, &f, &b));
     projector_free(&pj);
     boundary_space_free(&bs);
     pn_scene_destroy(sc);

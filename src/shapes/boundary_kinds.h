@@ -13,20 +13,20 @@ static inline vec3 mesh_vertex(const shape *sh, uint32_t v)
 }
 
 /* ---- meshes (mesh_boundary.c, mesh_projection.c) ---------------------------- */
-pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *err);
-void mesh_bspace_free(bshape *b);
-void mesh_bspace_sample(const shape *sh, const bshape *b, float us, float u1, float u2, bdir_mode mode, bsample *out);
-bool mesh_bspace_invert(const shape *sh, const bshape *b, const bsample *smp, vec3 d, bdir_mode mode, float *us,
-                        float u[3]);
-float mesh_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec3 d, bdir_mode mode);
-uint32_t mesh_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c, sil_item *out, float *angle);
-bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3 c, float u, bsample *out, vec3 *t,
-                           float *len);
+uint32_t mesh_boundary_gaps(const shape *sh);
 void mesh_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h);
 bool mesh_is_own_prim(const bshape *b, const bsample *smp, uint32_t prim);
+pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *err);
+void mesh_bspace_free(bshape *b);
 vec3 mesh_xb_velocity(const shape *sh, const bshape *b, const bsample *smp, const shape_tangent *st);
 void mesh_xb_adjoint(const shape *sh, const bshape *b, const bsample *smp, vec3 g, const shape_grad *sg);
-uint32_t mesh_boundary_gaps(const shape *sh);
+void mesh_bspace_sample(const shape *sh, const bshape *b, float us, float u1, float u2, bdir_mode mode, bsample *out);
+uint32_t mesh_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c, sil_item *out, float *angle);
+bool mesh_bspace_invert(const shape *sh, const bshape *b, const bsample *smp, vec3 d, bdir_mode mode, float *us,
+                        float u[3]);
+bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3 c, float u, bsample *out, vec3 *t,
+                           float *len);
+float mesh_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec3 d, bdir_mode mode);
 
 pn_status mesh_proj_build(proj_mesh *m, const bshape *b, const shape *sh, errbuf *err);
 void mesh_proj_free(proj_mesh *m);

@@ -310,6 +310,17 @@ static void set_invalid(bsample *out)
     out->nb = v3s(0.0f);
 }
 
+/* Point s of candidate edge e (index ei) into out: the payload's edge and
+ * s, and x_b; returns the edge's geometry. */
+static edge_geom edge_point(const shape *sh, const bedge *e, uint32_t ei, float s, bsample *out)
+{
+    edge_geom g = edge_geometry(sh, e);
+    out->as.mesh.edge = ei;
+    out->as.mesh.s = s;
+    out->xb = v3_lerp(g.pa, g.pb, s);
+    return g;
+}
+
 /* The sample at point s of candidate edge ei seen along unit d: x_b, the
  * boundary normal, sin(phi), the sensor-side face and its barycentrics, and
  * pdf = weight (len / total) (1 / len) pdf_dir, pdf_dir the density of d
@@ -318,11 +329,8 @@ static void edge_sample(const shape *sh, const bshape *bsh, uint32_t ei, float s
                         bsample *out)
 {
     const bedge *e = &bsh->as.mesh.edges[ei];
-    edge_geom g = edge_geometry(sh, e);
+    edge_geom g = edge_point(sh, e, ei, s, out);
     mesh_bpoint *mp = &out->as.mesh;
-    mp->edge = ei;
-    mp->s = s;
-    out->xb = v3_lerp(g.pa, g.pb, s);
     out->d = d;
     mp->face = e->f0;
     mp->bary = edge_bary(e->corner0, s);
@@ -463,11 +471,8 @@ bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3
                            float *len)
 {
     const bedge *e = &b->as.mesh.edges[item];
-    edge_geom g = edge_geometry(sh, e);
+    edge_geom g = edge_point(sh, e, item, u, out);
     mesh_bpoint *mp = &out->as.mesh;
-    mp->edge = item;
-    mp->s = u;
-    out->xb = v3_lerp(g.pa, g.pb, u);
     *t = g.t;
     *len = e->length;
     out->d = v3_normalize(v3_sub(out->xb, c));
