@@ -467,6 +467,19 @@ uint32_t mesh_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c,
     return n;
 }
 
+/* Barycentrics (of the 2nd and 3rd corner) of a point x in the plane of
+ * face f, by least squares. */
+static vec2 face_bary(const shape *sh, uint32_t f, vec3 x)
+{
+    const uint32_t *ix = sh->faces + 3 * (size_t)f;
+    vec3 p0 = mesh_vertex(sh, ix[0]), e1 = v3_sub(mesh_vertex(sh, ix[1]), p0), e2 = v3_sub(mesh_vertex(sh, ix[2]), p0);
+    vec3 q = v3_sub(x, p0);
+    float d11 = v3_dot(e1, e1), d12 = v3_dot(e1, e2), d22 = v3_dot(e2, e2), q1 = v3_dot(q, e1), q2 = v3_dot(q, e2);
+    float det = d11 * d22 - d12 * d12;
+    if (!(fabsf(det) > 0.0f)) return v2(0.0f, 0.0f);
+    return v2((d22 * q1 - d12 * q2) / det, (d11 * q2 - d12 * q1) / det);
+}
+
 bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3 c, float u, bsample *out, vec3 *t,
                            float *len)
 {
@@ -477,7 +490,7 @@ bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3
     *len = e->length;
     out->d = v3_normalize(v3_sub(out->xb, c));
     if (!mesh_edge_normal(sh, e, &g, out->d, &out->nb, &out->geom, &mp->face)) return false;
-    mp->bary = edge_bary(mp->face == e->f0 ? e->corner0 : e->corner1, u);
+    mp->bary = face_bary(sh, mp->face, out->xb);
     return true;
 }
 
