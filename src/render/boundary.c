@@ -796,6 +796,77 @@ static void boundary_item(void *user, uint32_t item, int worker)
     p->nonfinite[item] += nonfinite;
 }
 
+/* The structures behind the indirect term's guide (render_boundary frees them). */
+typedef struct guide_store {
+    guide_grid grid;
+    guide_octree oct;
+    projector pj, pj_oct;
+} guide_store;
+
+/* Builds the guide that integrator.guiding names into p->guide (the octree,
+ * with its grid share, or the grid), its structures in *g (zeroed). */
+static pn_status build_guides(struct pn_context *ctx, bpass *p, uint64_t npix, guide_store *g)
+{
+    const integrator *it = &p->s->integrator;
+    pn_status st = PN_OK;
+    bool guided = strcmp(it->guiding, "grid") == 0 && p->ni > 0;
+    bool octree = strcmp(it->guiding, "octree") == 0 && p->ni > 0;
+    if (st == PN_OK && octree && !it->guiding_proj)
+        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
+                      "the octree is built from projected samples: guiding_proj must be true "
+                      "(the uniform grid is guiding=grid with guiding_proj=false)");
+    if (st == PN_OK && octree) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        double t0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+        st = projector_build(&g->pj_oct, p->job->bs, p->s, &ctx->err);
+        if (st == PN_OK) {
+            p->proj = &g->pj_oct;
+            uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
+            float share = it->octree_grid_share;
+            st = build_octree(ctx, p, seeds, &g->oct, share > 0.0f ? &g->grid : NULL);
+            if (st == PN_OK) {
+                p->guide.oct = &g->oct;
+                if (share > 0.0f) p->guide.grid = &g->grid;
+                p->guide.grid_share = share;
+            }
+        }
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
+    }
+    double tg0 = 0.0;
+    if (guided) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        tg0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    }
+    if (st == PN_OK && guided) {
+        /* The paper's grid is 10000 x 100 x 100 (x: the shapes' 1-D
+         * coordinate); by default scale it with the budget: about one cell
+         * per four indirect samples, at that aspect ratio, within
+         * [100 x 4 x 4, 10000 x 100 x 100]. */
+        uint32_t res[3];
+        grid_resolution(p, res);
+        if (it->guiding_proj) {
+            st = projector_build(&g->pj, p->job->bs, p->s, &ctx->err);
+            if (st == PN_OK) {
+                p->proj = &g->pj;
+                uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
+                st = guide_grid_build_projective(ctx, &g->grid, res[0], res[1], res[2], seeds, 0.0f,
+                                                 projective_seed, p);
+            }
+        } else {
+            st = guide_grid_build(ctx, &g->grid, res[0], res[1], res[2], it->grid_spc, 0.0f,
+                                  p->job->seed ^ 0x6772696475ull, indirect_target, p);
+        }
+        if (st == PN_OK) p->guide.grid = &g->grid;
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - tg0;
+    }
+    return st;
+}
+
 pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
 {
     const scene *s = job->v->s;
@@ -839,70 +910,9 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     if (ok && job->fwd)
         for (uint32_t i = 0; i < p.items; ++i) ok = ok && p.img[i];
     if (st == PN_OK && !ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the boundary terms");
-    guide_grid grid;
-    memset(&grid, 0, sizeof grid);
-    projector pj_oct;
-    memset(&pj_oct, 0, sizeof pj_oct);
-    const integrator *it = &s->integrator;
-    bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
-    bool octree = strcmp(it->guiding, "octree") == 0 && p.ni > 0;
-    if (st == PN_OK && octree && !it->guiding_proj)
-        st = pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
-                      "the octree is built from projected samples: guiding_proj must be true "
-                      "(the uniform grid is guiding=grid with guiding_proj=false)");
-    guide_octree oct;
-    memset(&oct, 0, sizeof oct);
-    if (st == PN_OK && octree) {
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        double t0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-        st = projector_build(&pj_oct, job->bs, s, &ctx->err);
-        if (st == PN_OK) {
-            p.proj = &pj_oct;
-            uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
-            float share = it->octree_grid_share;
-            st = build_octree(ctx, &p, seeds, &oct, share > 0.0f ? &grid : NULL);
-            if (st == PN_OK) {
-                p.guide.oct = &oct;
-                if (share > 0.0f) p.guide.grid = &grid;
-                p.guide.grid_share = share;
-            }
-        }
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
-    }
-    projector pj;
-    memset(&pj, 0, sizeof pj);
-    double tg0 = 0.0;
-    if (guided) {
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        tg0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-    }
-    if (st == PN_OK && guided) {
-        /* The paper's grid is 10000 x 100 x 100 (x: the shapes' 1-D
-         * coordinate); by default scale it with the budget: about one cell
-         * per four indirect samples, at that aspect ratio, within
-         * [100 x 4 x 4, 10000 x 100 x 100]. */
-        uint32_t res[3];
-        grid_resolution(&p, res);
-        if (it->guiding_proj) {
-            st = projector_build(&pj, job->bs, s, &ctx->err);
-            if (st == PN_OK) {
-                p.proj = &pj;
-                uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
-                st = guide_grid_build_projective(ctx, &grid, res[0], res[1], res[2], seeds, 0.0f,
-                                                 projective_seed, &p);
-            }
-        } else {
-            st = guide_grid_build(ctx, &grid, res[0], res[1], res[2], it->grid_spc, 0.0f,
-                                  job->seed ^ 0x6772696475ull, indirect_target, &p);
-        }
-        if (st == PN_OK) p.guide.grid = &grid;
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - tg0;
-    }
+    guide_store gs;
+    memset(&gs, 0, sizeof gs);
+    if (st == PN_OK) st = build_guides(ctx, &p, npix, &gs);
     if (st == PN_OK) st = parallel_run(ctx, "boundary", p.items, boundary_item, &p);
     if (st == PN_OK) {
         if (job->fwd) {
@@ -941,9 +951,9 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     free(p.counters);
     free(p.sil);
     if (p.sil_count) distrib1d_free(&p.sil_distrib);
-    if (p.guide.grid) guide_grid_free(&grid);
-    if (pj.shapes) projector_free(&pj);
-    if (p.guide.oct) guide_octree_free(&oct);
-    if (pj_oct.shapes) projector_free(&pj_oct);
+    if (p.guide.grid) guide_grid_free(&gs.grid);
+    if (gs.pj.shapes) projector_free(&gs.pj);
+    if (p.guide.oct) guide_octree_free(&gs.oct);
+    if (gs.pj_oct.shapes) projector_free(&gs.pj_oct);
     return st;
 }

@@ -149,6 +149,60 @@ static bool sort_edges_spatially(bedge *edges, uint32_t n, const shape *sh)
     return true;
 }
 
+/* The candidate edge of topology edge te (welded ids weld) in *e; false
+ * when te is no candidate: degenerate, coplanar, or concave on a closed
+ * surface. */
+static bool candidate_edge(const shape *sh, const uint32_t *weld, const mesh_edge *te, bool closed, bedge *e)
+{
+    memset(e, 0, sizeof *e);
+    e->f0 = te->f0;
+    if (!find_slots(sh, weld, e->f0, te->v0, te->v1, e->corner0)) return false;
+    e->a = corner(sh, e->f0, e->corner0[0]);
+    e->b = corner(sh, e->f0, e->corner0[1]);
+    edge_geom g = edge_geometry(sh, e);
+    if (!(g.len > 0.0f) || !isfinite(g.len)) return false;
+    e->length = g.len;
+    e->n0 = face_normal(sh, e->f0);
+    if (v3_is_zero(e->n0)) return false;
+    switch (te->kind) {
+    case EDGE_BOUNDARY:
+        e->f1 = NO_FACE;
+        e->n1 = v3s(0.0f);
+        e->lune = 4.0f * PN_PI;
+        break;
+    case EDGE_INTERIOR:
+    case EDGE_NONMANIFOLD: {
+        /* non-manifold edges: judged between their first two faces */
+        e->f1 = te->f1;
+        if (!find_slots(sh, weld, e->f1, te->v0, te->v1, e->corner1)) return false;
+        e->n1 = face_normal(sh, e->f1);
+        if (v3_is_zero(e->n1)) return false;
+        float c = v3_dot(e->n0, e->n1);
+        /* the height of f1's third corner over f0's plane */
+        vec3 q = v3_sub(mesh_vertex(sh, corner(sh, e->f1, (uint32_t)(3 - e->corner1[0] - e->corner1[1]))), g.pa);
+        float h = v3_dot(q, e->n0);
+        bool flat = fabsf(h) <= COPLANAR_REL * v3_length(q);
+        if (flat && c > 0.0f) return false;
+        if (closed) {
+            /* convex iff f1's third corner lies below f0's plane; a
+             * zero-thickness fold (normals opposite, corner in the
+             * plane) is a knife edge and convex too */
+            bool knife = flat && c < 0.0f;
+            if (!(h < 0.0f) && !knife) return false;
+        }
+        vec3 e1, e2;
+        lune_frame(e->n0, e->n1, g.t, &e1, &e2);
+        /* e2 leans toward n1, so the sine is >= 0 up to rounding (which
+         * must not turn a knife edge's alpha = pi into -pi) */
+        float alpha = atan2f(fabsf(v3_dot(e->n1, e2)), v3_dot(e->n1, e1));
+        if (!(alpha > 0.0f)) return false;
+        e->lune = 4.0f * alpha;
+        break;
+    }
+    }
+    return true;
+}
+
 /* Candidate edges of one mesh; weight: their total length (0 when it has none). */
 pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *err)
 {
@@ -174,54 +228,8 @@ pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *
     uint32_t n = 0;
     double total = 0.0;
     for (uint32_t i = 0; i < topo.edge_count; ++i) {
-        const mesh_edge *te = &topo.edges[i];
         bedge e;
-        memset(&e, 0, sizeof e);
-        e.f0 = te->f0;
-        if (!find_slots(sh, topo.weld, e.f0, te->v0, te->v1, e.corner0)) continue;
-        e.a = corner(sh, e.f0, e.corner0[0]);
-        e.b = corner(sh, e.f0, e.corner0[1]);
-        edge_geom g = edge_geometry(sh, &e);
-        if (!(g.len > 0.0f) || !isfinite(g.len)) continue;
-        e.length = g.len;
-        e.n0 = face_normal(sh, e.f0);
-        if (v3_is_zero(e.n0)) continue;
-        switch (te->kind) {
-        case EDGE_BOUNDARY:
-            e.f1 = NO_FACE;
-            e.n1 = v3s(0.0f);
-            e.lune = 4.0f * PN_PI;
-            break;
-        case EDGE_INTERIOR:
-        case EDGE_NONMANIFOLD: {
-            /* non-manifold edges: judged between their first two faces */
-            e.f1 = te->f1;
-            if (!find_slots(sh, topo.weld, e.f1, te->v0, te->v1, e.corner1)) continue;
-            e.n1 = face_normal(sh, e.f1);
-            if (v3_is_zero(e.n1)) continue;
-            float c = v3_dot(e.n0, e.n1);
-            /* the height of f1's third corner over f0's plane */
-            vec3 q = v3_sub(mesh_vertex(sh, corner(sh, e.f1, (uint32_t)(3 - e.corner1[0] - e.corner1[1]))), g.pa);
-            float h = v3_dot(q, e.n0);
-            bool flat = fabsf(h) <= COPLANAR_REL * v3_length(q);
-            if (flat && c > 0.0f) continue;
-            if (closed) {
-                /* convex iff f1's third corner lies below f0's plane; a
-                 * zero-thickness fold (normals opposite, corner in the
-                 * plane) is a knife edge and convex too */
-                bool knife = flat && c < 0.0f;
-                if (!(h < 0.0f) && !knife) continue;
-            }
-            vec3 e1, e2;
-            lune_frame(e.n0, e.n1, g.t, &e1, &e2);
-            /* e2 leans toward n1, so the sine is >= 0 up to rounding (which
-             * must not turn a knife edge's alpha = pi into -pi) */
-            float alpha = atan2f(fabsf(v3_dot(e.n1, e2)), v3_dot(e.n1, e1));
-            if (!(alpha > 0.0f)) continue;
-            e.lune = 4.0f * alpha;
-            break;
-        }
-        }
+        if (!candidate_edge(sh, topo.weld, &topo.edges[i], closed, &e)) continue;
         edges[n] = e;
         lengths[n] = e.length;
         total += (double)e.length;
