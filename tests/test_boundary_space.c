@@ -5,7 +5,8 @@
  * the faces); the densities against their analytic values and the sampled
  * frequencies (edges by length, lunes 1/2, azimuth and cos(theta) uniform,
  * sphere-mode validity = lune / 4 pi); the sphere interior term; degenerate
- * input. */
+ * input; the motion of x_b and its adjoint; the camera's silhouettes
+ * against the space's rule for the boundary normal. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -657,9 +658,9 @@ static void check_lune_frequencies(void (*make)(scene *), uint64_t seed)
         int zb = (int)((z + 1.0f) * 0.5f * BINS);
         cz[zb < 0 ? 0 : (zb >= BINS ? BINS - 1 : zb)] += 1.0;
     }
-    for (uint32_t k = 0; k < b->as.mesh.edge_count; ++k) edge_exp[k] = N * (double)b->as.mesh.edges[k].length / (double)b->as.mesh.total_length;
+    for (uint32_t k = 0; k < ne; ++k) edge_exp[k] = N * (double)b->as.mesh.edges[k].length / (double)b->as.mesh.total_length;
     for (int k = 0; k < BINS; ++k) flat[k] = (double)N / BINS;
-    assert_true(chi2(edge_obs, edge_exp, (int)b->as.mesh.edge_count) < chi2_crit((int)b->as.mesh.edge_count - 1));
+    assert_true(chi2(edge_obs, edge_exp, (int)ne) < chi2_crit((int)ne - 1));
     assert_true(chi2(az, flat, BINS) < chi2_crit(BINS - 1));
     assert_true(chi2(cz, flat, BINS) < chi2_crit(BINS - 1));
     /* binomial(N, 1/2) within 4 sigma */
@@ -854,6 +855,146 @@ static void test_degenerate(void **state)
     scene_clear(&s);
 }
 
+/* ---- the motion of x_b and the camera's silhouettes ---------------------- */
+
+static float urand(rng *r) { return 2.0f * rng_next_float(r) - 1.0f; }
+
+/* x_b keeps its place on its primitive (s along the edge; the direction n
+ * from the centre on a sphere) while the shape moves (DESIGN.md section 2):
+ * shape_xb_velocity against a central difference of that point on the
+ * moved shape, and shape_xb_adjoint as its exact transpose,
+ * <g, v(t)> = <adj(g), t>. Both maps are linear in the tangent, so h = 0.01
+ * leaves only float rounding: positions of size ~5 (6e-7) over 2h, 1e-4;
+ * the dot products of a few terms of size ~1, 1e-5. */
+static void test_xb_motion(void **state)
+{
+    (void)state;
+    scene s;
+    make_mixed(&s);
+    boundary_space bs;
+    build(&bs, &s);
+    rng r = rng_make(14, 1, 2, 3);
+    int tested[SHAPE_KIND_COUNT] = {0};
+    const float h = 0.01f;
+    for (int i = 0; i < 400; ++i) {
+        bsample a;
+        boundary_sample_eval(&bs, &s, rng_next_float(&r), rng_next_float(&r), rng_next_float(&r), BDIR_LUNE, &a);
+        if (!a.valid) continue;
+        const bshape *b = &bs.shapes[a.bshape];
+        const shape *sh = &s.shapes[b->shape];
+        size_t n = sh->kind == SHAPE_MESH ? 3u * sh->vertex_count : 0u;
+        float *tp = calloc(n + 1, sizeof(float)), *gp = calloc(n + 1, sizeof(float));
+        assert_true(tp && gp);
+        shape_tangent st;
+        shape_grad sg;
+        memset(&st, 0, sizeof st);
+        memset(&sg, 0, sizeof sg);
+        float gc[3] = {0.0f, 0.0f, 0.0f}, gr = 0.0f;
+        vec3 xp, xm;
+        double rhs = 0.0;
+        if (sh->kind == SHAPE_MESH) {
+            for (size_t k = 0; k < n; ++k) tp[k] = urand(&r);
+            st.positions = tp;
+            sg.positions = gp;
+            const bedge *e = &b->as.mesh.edges[a.as.mesh.edge];
+            vec3 ta = v3(tp[3 * e->a], tp[3 * e->a + 1], tp[3 * e->a + 2]);
+            vec3 tb = v3(tp[3 * e->b], tp[3 * e->b + 1], tp[3 * e->b + 2]);
+            float sa = a.as.mesh.s;
+            xp = v3_lerp(v3_fma(P(sh, e->a), ta, h), v3_fma(P(sh, e->b), tb, h), sa);
+            xm = v3_lerp(v3_fma(P(sh, e->a), ta, -h), v3_fma(P(sh, e->b), tb, -h), sa);
+        } else {
+            st.center = v3(urand(&r), urand(&r), urand(&r));
+            st.radius = urand(&r);
+            sg.center = gc;
+            sg.radius = &gr;
+            vec3 nrm = v3_normalize(v3_sub(a.xb, sh->center));
+            xp = v3_fma(v3_fma(sh->center, st.center, h), nrm, sh->radius + h * st.radius);
+            xm = v3_fma(v3_fma(sh->center, st.center, -h), nrm, sh->radius - h * st.radius);
+        }
+        vec3 v = shape_xb_velocity(sh, b, &a, &st);
+        vec3 fd = v3_scale(v3_sub(xp, xm), 0.5f / h);
+        assert_true(v3_length(v3_sub(v, fd)) < 1e-4f);
+        vec3 g = v3(urand(&r), urand(&r), urand(&r));
+        shape_xb_adjoint(sh, b, &a, g, &sg);
+        for (size_t k = 0; k < n; ++k) rhs += (double)gp[k] * (double)tp[k];
+        rhs += (double)gc[0] * (double)st.center.x + (double)gc[1] * (double)st.center.y +
+               (double)gc[2] * (double)st.center.z + (double)gr * (double)st.radius;
+        assert_true(fabs((double)v3_dot(g, v) - rhs) < 1e-5);
+        ++tested[sh->kind];
+        free(tp);
+        free(gp);
+    }
+    assert_true(tested[SHAPE_MESH] > 100 && tested[SHAPE_SPHERE] > 5);
+    boundary_space_free(&bs);
+    scene_clear(&s);
+}
+
+/* The silhouettes seen from a camera point follow the sample space's rule:
+ * every point of them, seen from there, is a valid sample of the space with
+ * the same boundary normal and (meshes) the same sensor-side face, and on a
+ * sphere it is on the contour (n_b . d = 0). Tolerances: float rounding of
+ * unit vectors through a round trip of u (see same_sample). */
+static void test_silhouettes_follow_the_space(void **state)
+{
+    (void)state;
+    scene s;
+    make_mixed(&s);
+    boundary_space bs;
+    build(&bs, &s);
+    const vec3 cams[3] = {v3(3.0f, 4.0f, 9.0f), v3(-7.0f, 2.0f, 1.0f), v3(2.5f, -6.0f, -3.0f)};
+    rng r = rng_make(15, 1, 2, 3);
+    int points = 0;
+    for (int c = 0; c < 3; ++c) {
+        uint32_t cap = 0;
+        for (uint32_t i = 0; i < bs.count; ++i) cap += shape_silhouette_cap(&bs.shapes[i]);
+        sil_item *items = malloc(sizeof *items * cap);
+        float *ang = malloc(sizeof *ang * cap);
+        assert_true(items && ang);
+        uint32_t n = 0;
+        for (uint32_t i = 0; i < bs.count; ++i)
+            n += shape_silhouettes(&s.shapes[bs.shapes[i].shape], &bs.shapes[i], i, cams[c], items + n, ang + n);
+        assert_true(n > 0);
+        for (uint32_t k = 0; k < n; ++k) {
+            assert_true(ang[k] > 0.0f && ang[k] < PN_PI);
+            const bshape *b = &bs.shapes[items[k].bshape];
+            const shape *sh = &s.shapes[b->shape];
+            bsample a;
+            memset(&a, 0, sizeof a);
+            a.shape = b->shape;
+            a.bshape = items[k].bshape;
+            a.kind = b->kind;
+            vec3 t;
+            float len;
+            if (!shape_silhouette_point(sh, b, items[k].item, cams[c], 0.05f + 0.9f * rng_next_float(&r), &a, &t,
+                                        &len))
+                continue;
+            assert_true(len > 0.0f);
+            assert_true(fabsf(v3_dot(a.nb, a.d)) < 1e-5f && fabsf(v3_dot(a.nb, t)) < 1e-5f);
+            float u[3];
+            assert_true(boundary_sample_invert(&bs, &s, &a, BDIR_SPHERE, u));
+            bsample q;
+            boundary_sample_eval(&bs, &s, u[0], u[1], u[2], BDIR_SPHERE, &q);
+            if (b->kind == SHAPE_SPHERE) {
+                assert_true(fabsf(v3_dot(v3_normalize(v3_sub(a.xb, sh->center)), a.d)) < 1e-5f);
+                continue;
+            }
+            /* too close to edge-on to call in float */
+            const bedge *e = &b->as.mesh.edges[a.as.mesh.edge];
+            if (e->f1 != UINT32_MAX && fabsf(v3_dot(a.d, e->n0) * v3_dot(a.d, e->n1)) < 1e-4f) continue;
+            assert_true(q.valid);
+            assert_int_equal(q.as.mesh.edge, a.as.mesh.edge);
+            assert_int_equal(q.as.mesh.face, a.as.mesh.face);
+            assert_true(v3_length(v3_sub(q.nb, a.nb)) < 1e-4f);
+            ++points;
+        }
+        free(items);
+        free(ang);
+    }
+    assert_true(points > 10);
+    boundary_space_free(&bs);
+    scene_clear(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -867,6 +1008,8 @@ int main(void)
         cmocka_unit_test(test_sphere_mode_validity),
         cmocka_unit_test(test_sphere_samples),
         cmocka_unit_test(test_degenerate),
+        cmocka_unit_test(test_xb_motion),
+        cmocka_unit_test(test_silhouettes_follow_the_space),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -12,7 +12,6 @@
 #include "math/warp.h"
 #include "penumbra/penumbra.h"
 #include "shapes/boundary_kinds.h"
-#include "shapes/kinds.h"
 #include "shapes/topology.h"
 
 #define NO_FACE UINT32_MAX
@@ -523,7 +522,8 @@ vec3 mesh_xb_velocity(const shape *sh, const bshape *b, const bsample *smp, cons
     const bedge *e = &b->as.mesh.edges[smp->as.mesh.edge];
     const float *pd = st->positions;
     float s = smp->as.mesh.s;
-    vec3 va = v3(pd[3 * e->a], pd[3 * e->a + 1], pd[3 * e->a + 2]), vb = v3(pd[3 * e->b], pd[3 * e->b + 1], pd[3 * e->b + 2]);
+    vec3 va = v3(pd[3 * e->a], pd[3 * e->a + 1], pd[3 * e->a + 2]);
+    vec3 vb = v3(pd[3 * e->b], pd[3 * e->b + 1], pd[3 * e->b + 2]);
     return v3_add(v3_scale(va, 1.0f - s), v3_scale(vb, s));
 }
 

@@ -1,30 +1,37 @@
 /* Everything a shape kind provides to the boundary terms (DESIGN.md section
  * 3): its piece of the boundary sample space, its silhouettes seen from the
  * camera, the projection of seeds onto them, the foreground hit on the
- * silhouette primitive, and the motion of the boundary point. The renderer
- * reaches a kind only through the switches of shape_boundary.c (tag +
- * switch over shape_kind, no default:), so -Wswitch-enum names every one
- * that a new kind leaves out.
+ * silhouette primitive, and the motion of the boundary point. src/render/
+ * reaches a kind only through the functions below, each a tag + switch
+ * over shape_kind without default: (shape_boundary.c), so -Wswitch-enum
+ * names every switch that a new kind leaves out.
  *
- * A new shape kind K provides, in its own files (src/shapes/K_boundary.c,
- * declared in shapes/boundary_kinds.h), and adds one line to each switch of
- * shape_boundary.c:
- *   K_bspace_build / K_bspace_free   its piece of the sample space and its
+ * A new shape kind K is its files in src/shapes/ (K.c: hit and its
+ * derivative; K_boundary.c: what follows, declared in boundary_kinds.h),
+ * plus one line in each switch of shape_boundary.c. Per switch, K provides:
+ *   shape_bspace_build / _free       its piece of the sample space and its
  *                                    weight along u.x (0: no boundary)
- *   K_bspace_sample / _invert / _pdf u -> (x_b, d, n_b, payload), the
- *                                    exact inverse, and the density
- *   K_silhouette_cap / K_silhouettes the silhouettes seen from a point
- *                                    (the camera), weighted by subtended angle
- *   K_silhouette_point               a point of one of them seen from there
- *   K_silhouette_hit                 the hit on the silhouette primitive at x_b
- *   K_xb_velocity / K_xb_adjoint     the tangent of x_b and its transpose
- *   K_is_own_prim                    whether a ray hit is the silhouette's own
- *                                    primitive (visibility tests skip it)
- *   K_boundary_gaps                  PN_GAP_* bits the terms do not cover
- *   K_proj_build / K_proj_free /     projection of a seed onto a nearby
- *   K_project                        silhouette (section 3.4)
- * and, where its samples need more than (x_b, d, n_b), a member of the
- * payload unions below. */
+ *   shape_bspace_sample / _invert    u -> (x_b, d, n_b, geom, pdf, payload)
+ *   / _pdf                           in both direction modes, its exact
+ *                                    inverse, and the density
+ *   shape_silhouette_cap / shape_silhouettes
+ *                                    the silhouettes seen from a point (the
+ *                                    camera), each weighted by the angle it
+ *                                    subtends
+ *   shape_silhouette_point           the point at u along one of them, its
+ *                                    boundary normal, tangent and length
+ *   shape_silhouette_hit             the hit on the silhouette primitive at x_b
+ *   shape_is_own_prim                which ray hits are the silhouette's own
+ *                                    primitive (visibility tests pass them)
+ *   shape_xb_velocity / _adjoint     the tangent of x_b and its transpose
+ *   shape_boundary_gaps              the PN_GAP_* cases its terms leave out
+ *   shape_proj_build / _free,        projection of a seed onto a nearby
+ *   shape_project                    silhouette (section 3.4)
+ * (a line may return a constant where the kind has nothing to do: a sphere
+ * frees nothing and owns every hit on itself) and, where its samples,
+ * pieces or projection data need more than the common fields, a member of
+ * the `as` unions below. The boundary normal n_b points away from the
+ * occluder; each kind decides it in one place (meshes: mesh_edge_normal). */
 #ifndef PN_SHAPES_SHAPE_BOUNDARY_H
 #define PN_SHAPES_SHAPE_BOUNDARY_H
 
