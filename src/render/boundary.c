@@ -161,6 +161,8 @@ static void xb_adjoint(const bpass *p, bwd_worker *w, const bsample *b, vec3 g)
 
 /* ---- the primary term ----------------------------------------------------- */
 
+/* The silhouettes seen from the camera centre, every shape's
+ * (shape_silhouettes), and their distribution by subtended angle. */
 static pn_status build_silhouettes(bpass *p, errbuf *err)
 {
     const boundary_space *bs = p->job->bs;
