@@ -1,8 +1,8 @@
 /* Reverse mode of the continuous term (DESIGN.md sections 2 and 4). The
- * forward pass replays path.c's path tracer and records each vertex (the
- * ray that found it, its hit, BSDF closure, the emission and next-event
- * terms and the sampled BSDF weight); the reverse sweep runs from the last
- * vertex to the first. With A_i the radiance arriving at vertex i without
+ * forward pass stores the path step's vertex records (path_step.h: the ray
+ * that found each vertex, its hit, BSDF closure, the emission and
+ * next-event terms and the sampled BSDF weight), the primal's samples; the
+ * reverse sweep runs from the last vertex to the first. With A_i the radiance arriving at vertex i without
  * its prefix throughput T_i,
  *     A_i = E_i + N_i + w_i * A_{i+1},   L = A_0,
  * the adjoint of every local term at vertex i is abar * T_i (E_i, N_i) and
@@ -17,6 +17,7 @@
 #include "emitters/emitter.h"
 #include "math/warp.h"
 #include "render/derivative.h"
+#include "render/path_step.h"
 #include "textures/texture.h"
 
 /* ---- object -> parameter lookup -------------------------------------- */
@@ -185,123 +186,27 @@ shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb
 
 /* ---- the recorded path ---------------------------------------------- */
 
-typedef struct rvertex {
-    vec3 o, d;                 /* the ray that found this vertex */
-    surface_hit h;
-    vec3 T;                    /* throughput before the vertex */
-    vec3 E;                    /* emission seen here, MIS-weighted (no prefix) */
-    /* next-event estimate */
-    bool nee;
-    uint32_t nee_emitter;
-    emitter_sample es;
-    vec3 nee_f;                /* BSDF value toward the light */
-    float nee_scale;           /* MIS weight / selection probability */
-    vec3 N;                    /* its contribution (no prefix) */
-    /* the sampled continuation */
-    bool next;
-    bsdf_sample_rec bs;
-    vec3 wo;
-    vec3 w;                    /* bs.weight / q (Russian roulette) */
-    float rr;                  /* 1/q */
-} rvertex;
-
 #define MAX_RECORDED 1024
 
-static float select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (float)s->emitter_count : 0.0f; }
-
-/* The forward replay of path_li, recording vertices. Returns the count; the
- * escape of the last ray (if any) sets *env_d / *env_E. */
+/* Records the path of the camera ray with the path step: vs[0..n) are its
+ * hit vertices (n returned, at most MAX_RECORDED); when its last ray escaped
+ * with the infinite emitter counted, vs[n] is the escape and *escaped is set. */
 static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, float tmin, float tmax, rng *r,
-                       path_counters *c, rvertex *vs, bool *escaped, vec3 *env_E, float *env_w)
+                       path_counters *c, path_vertex *vs, bool *escaped)
 {
-    const scene *s = v->s;
-    const integrator *it = &s->integrator;
-    vec3 T = v3s(1.0f);
-    float eta = 1.0f, prev_pdf = 1.0f;
-    bool prev_delta = true;
-    vec3 prev_p = o;
-    int n = 0;
     *escaped = false;
-    *env_E = v3s(0.0f);
-    *env_w = 0.0f;
-    if (max_depth < 0) max_depth = INT32_MAX;
-    if (max_depth == 0) return 0;
-    for (int depth = 0; n < MAX_RECORDED; ++depth) {
-        bool hidden = depth == 0 && it->hide_emitters;
-        rvertex *x = &vs[n];
-        memset(x, 0, sizeof *x);
-        if (!trace_ray(v, o, d, tmin, tmax, &x->h, c)) {
-            if (!hidden && s->env_emitter != PN_NONE) {
-                const emitter *e = &s->emitters[s->env_emitter];
-                vec3 Le = emitter_eval_env(s, e, d);
-                float w = prev_delta ? 1.0f : mis_power(prev_pdf, emitter_pdf_env(s, e, d) * select_pdf(s));
-                *env_E = v3_scale(Le, w);
-                *env_w = w;
-                *escaped = true;
-            }
+    path_state st;
+    if (!path_start(&st, o, d, tmin, tmax, 0, max_depth, v->s->integrator.hide_emitters)) return 0;
+    int n = 0;
+    while (n < MAX_RECORDED) {
+        path_vertex *x = &vs[n];
+        bool more = path_step(v, &st, NULL, x, r, c);
+        if (!x->hit) {
+            *escaped = !x->hidden && v->s->env_emitter != PN_NONE;
             break;
         }
-        x->o = o;
-        x->d = d;
-        x->T = T;
         ++n;
-        const surface_hit *h = &x->h;
-        const shape *sh = &s->shapes[h->shape];
-        if (!hidden && sh->emitter != PN_NONE) {
-            const emitter *e = &s->emitters[sh->emitter];
-            vec3 Le = emitter_eval_area(s, e, h, v3_neg(d));
-            if (!v3_is_zero(Le)) {
-                float w = prev_delta ? 1.0f : mis_power(prev_pdf, emitter_pdf_area_hit(s, e, prev_p, h) * select_pdf(s));
-                x->E = v3_scale(Le, w);
-            }
-        }
-        if (depth + 1 >= max_depth) break;
-        bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h->uv);
-        frame fr = frame_from_normal(h->ns);
-        vec3 wi_local = frame_to_local(fr, v3_neg(d));
-        nee_rec nr;
-        if (bsdf_has_smooth(&bc) && nee_sample(v, h, fr, &bc, wi_local, r, 1.0f, 1.0f, c, &nr)) {
-            x->nee = true;
-            x->nee_emitter = nr.emitter;
-            x->es = nr.es;
-            x->nee_f = nr.f;
-            x->nee_scale = nr.mis_over_sel;
-            x->N = v3_scale(v3_mul(nr.f, nr.es.weight), nr.mis_over_sel);
-        }
-        float u1 = rng_next_float(r);
-        vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
-        bsdf_sample_rec bs;
-        if (!bsdf_sample(&bc, wi_local, u1, u2, &bs)) break;
-        vec3 wo = frame_to_world(fr, bs.wo);
-        if ((v3_dot(wo, h->ng) > 0.0f) != (bs.wo.z > 0.0f) && !bs.delta) break;
-        x->next = true;
-        x->bs = bs;
-        x->wo = wo;
-        x->rr = 1.0f;
-        eta *= bs.eta;
-        vec3 Tn = v3_mul(T, bs.weight);
-        prev_pdf = bs.pdf;
-        prev_delta = bs.delta;
-        prev_p = h->p;
-        o = spawn_origin(h->p, h->ng, wo);
-        d = wo;
-        tmin = 0.0f;
-        tmax = INFINITY;
-        if (depth + 1 >= it->rr_depth) {
-            float tmx = v3_max_comp(Tn) * eta * eta;
-            float q = fminf(tmx, 0.95f);
-            if (!(rng_next_float(r) < q)) {
-                x->next = false;
-                break;
-            }
-            x->rr = 1.0f / q;
-        }
-        x->w = v3_scale(bs.weight, x->rr);
-        T = v3_scale(Tn, x->rr);
-        if (v3_is_zero(T)) {
-            x->next = false;
-            break;
-        }
+        if (!more) break;
     }
     return n;
 }
@@ -336,174 +241,206 @@ void d_delta_direction(vec3 wi, vec3 n, vec3 wo, float eta, vec3 wo_bar, vec3 *w
 }
 
 /* True when everything the sweep multiplies is finite. */
-static bool path_finite(const rvertex *vs, int n, vec3 env_E)
+static bool path_finite(const path_vertex *vs, int n, vec3 env_E)
 {
     if (!v3_is_finite(env_E)) return false;
     for (int i = 0; i < n; ++i) {
-        const rvertex *x = &vs[i];
-        if (!v3_is_finite(x->T) || !v3_is_finite(x->E) || !v3_is_finite(x->N) || !v3_is_finite(x->w) ||
+        const path_vertex *x = &vs[i];
+        if (!v3_is_finite(x->T) || !v3_is_finite(x->E) || !v3_is_finite(x->N) || !v3_is_finite(x->w_next) ||
             !v3_is_finite(x->h.p) || !v3_is_finite(x->h.ns))
             return false;
     }
     return true;
 }
 
+/* Where the sweep writes. */
+typedef struct sweep {
+    const scene *s;
+    const param_index *ix;
+    grad_buffers *gb;
+    float *const *derived_bar;
+} sweep;
+
+/* The adjoints gathered at one vertex, onto its hit (position, shading
+ * normal, uv), its viewer direction wi = -d and cos_i = ns.wi. */
+typedef struct vertex_bar {
+    vec3 p, ns, wi;
+    vec2 uv;
+    float ci;
+} vertex_bar;
+
+/* Emission seen at the vertex: E = Le * w with w detached, so dE = dLe *
+ * (E / Le) channel-wise; Abar = abar * T. */
+static void emission_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex_bar *b)
+{
+    if (v3_is_zero(x->E)) return;
+    const scene *s = sw->s;
+    int32_t ei = s->shapes[x->h.shape].emitter;
+    vec3 Le = x->Le;
+    vec3 wmis = v3(Le.x != 0.0f ? x->E.x / Le.x : 0.0f, Le.y != 0.0f ? x->E.y / Le.y : 0.0f,
+                   Le.z != 0.0f ? x->E.z / Le.z : 0.0f);
+    slot_adjoint(s, sw->ix, sw->gb, &s->emitters[ei].radiance, sw->ix->emitter_slot[PARAM_EMITTER_RADIANCE][ei],
+                 x->h.uv, v3_mul(Abar, wmis), &b->uv);
+}
+
+/* The next-event estimate N = f * weight * scale (scale = MIS weight /
+ * selection probability, detached): f's adjoint through the BSDF's
+ * Jacobian, weight's onto the emitter's parameters and, where the light
+ * point or direction follows the vertex, onto its position. */
+static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex_bar *b)
+{
+    const scene *s = sw->s;
+    const param_index *ix = sw->ix;
+    grad_buffers *gb = sw->gb;
+    const surface_hit *h = &x->h;
+    const nee_rec *nr = &x->n;
+    const emitter *e = &s->emitters[nr->emitter];
+    const emitter_sample *es = &nr->es;
+    vec3 wo = es->wi, wi = v3_neg(x->d);
+    bsdf_eval_d dd;
+    d_bsdf_eval(&x->bc, x->wi_local, nr->wo_local, &dd);
+    vec3 f_bar = v3_scale(v3_mul(Abar, es->weight), nr->mis_over_sel);
+    vec3 weight_bar = v3_scale(v3_mul(Abar, nr->f), nr->mis_over_sel);
+    float co_bar = 0.0f, cio_bar = 0.0f;
+    bsdf_value_adjoint(s, ix, gb, s->shapes[h->shape].bsdf, h->uv, &dd, f_bar, &b->ci, &co_bar, &cio_bar, &b->uv);
+    switch (e->kind) {
+    case EMITTER_AREA: {
+        /* weight = Le(x_L) / pdf; x_L = hit of the fixed direction from x */
+        const shape *lsh = &s->shapes[e->shape];
+        surface_hit hl;
+        shape_fill_hit(lsh, e->shape, h->p, wo, es->dist, es->prim, es->bary, &hl);
+        vec2 uvl_bar = v2(0.0f, 0.0f);
+        slot_adjoint(s, ix, gb, &e->radiance, ix->emitter_slot[PARAM_EMITTER_RADIANCE][nr->emitter], hl.uv,
+                     v3_scale(weight_bar, 1.0f / es->pdf), &uvl_bar);
+        if (uvl_bar.x != 0.0f || uvl_bar.y != 0.0f) {
+            hit_adjoint ha;
+            memset(&ha, 0, sizeof ha);
+            ha.uv = uvl_bar;
+            vec3 ob = v3s(0.0f), db = v3s(0.0f);
+            shape_grad g = shape_buffers(s, ix, gb, sw->derived_bar, e->shape);
+            d_shape_hit(lsh, &hl, h->p, wo, &ha, &ob, &db, &g);
+            b->p = v3_add(b->p, ob);
+        }
+        break;
+    }
+    case EMITTER_POINT: {
+        float dist = es->dist;
+        vec3 I = e->intensity;
+        /* weight = I / dist^2, dist = |p_L - x|: d weight/dx = I 2 wo / dist^3 */
+        b->p = v3_add(b->p, v3_scale(wo, 2.0f * v3_dot(weight_bar, I) / (dist * dist * dist)));
+        add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_INTENSITY][nr->emitter], v3_scale(weight_bar, 1.0f / (dist * dist)));
+        /* wo = (p_L - x)/dist moves with x: wo_bar onto x */
+        vec3 wo_bar = v3_add(v3_scale(h->ns, co_bar), v3_scale(wi, cio_bar));
+        vec3 proj = v3_sub(wo_bar, v3_scale(wo, v3_dot(wo, wo_bar)));
+        b->p = v3_sub(b->p, v3_scale(proj, 1.0f / dist));
+        break;
+    }
+    case EMITTER_DIRECTIONAL:
+        add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_IRRADIANCE][nr->emitter], weight_bar);
+        break;
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP:
+        env_adjoint(s, ix, gb, wo, v3_scale(weight_bar, 1.0f / es->pdf));
+        break;
+    case EMITTER_KIND_COUNT: break;
+    }
+    /* cos_o = ns.wo, cos_io = wi.wo (wo fixed but for point lights, done above) */
+    b->ns = v3_add(b->ns, v3_scale(wo, co_bar));
+    b->wi = v3_add(b->wi, v3_scale(wo, cio_bar));
+}
+
+/* The sampled continuation: w = f / pdf (pdf detached) times 1/q, whose
+ * adjoint is Abar * A_next; behind a delta lobe the outgoing direction
+ * follows the normal and takes wo_bar (the next ray's direction adjoint). */
+static void continuation_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vec3 A_next, vec3 wo_bar,
+                                 vertex_bar *b)
+{
+    const scene *s = sw->s;
+    const surface_hit *h = &x->h;
+    int32_t bi = s->shapes[h->shape].bsdf;
+    vec3 wbar = v3_scale(v3_mul(Abar, A_next), x->rr / x->bs.pdf);
+    bsdf_eval_d dd;
+    float co_bar = 0.0f, cio_bar = 0.0f;
+    if (!x->bs.delta) {
+        d_bsdf_eval(&x->bc, x->wi_local, x->bs.wo, &dd);
+        bsdf_value_adjoint(s, sw->ix, sw->gb, bi, h->uv, &dd, wbar, &b->ci, &co_bar, &cio_bar, &b->uv);
+        b->ns = v3_add(b->ns, v3_scale(x->wo, co_bar));
+        b->wi = v3_add(b->wi, v3_scale(x->wo, cio_bar));
+    } else {
+        d_bsdf_delta(&x->bc, x->wi_local, &x->bs, &dd);
+        bsdf_value_adjoint(s, sw->ix, sw->gb, bi, h->uv, &dd, wbar, &b->ci, &co_bar, &cio_bar, &b->uv);
+        d_delta_direction(v3_neg(x->d), h->ns, x->wo, x->bs.eta, wo_bar, &b->wi, &b->ns);
+    }
+}
+
+/* The escape of the last ray: the infinite emitter's adjoint and, behind a
+ * delta lobe, that of the escape direction, returned as the adjoint of the
+ * last vertex's outgoing direction. */
+static vec3 escape_adjoint(const sweep *sw, const path_vertex *vs, int n, vec3 d, vec3 abar)
+{
+    const scene *s = sw->s;
+    const path_vertex *esc = &vs[n];
+    vec3 Tn = n > 0 ? v3_mul(vs[n - 1].T, vs[n - 1].w_next) : v3s(1.0f);
+    vec3 dn = n > 0 ? vs[n - 1].wo : d;
+    /* E = Le(d) * w with the MIS weight w detached */
+    env_adjoint(s, sw->ix, sw->gb, dn, v3_scale(v3_mul(abar, Tn), esc->w));
+    if (n == 0 || !vs[n - 1].bs.delta || s->emitters[s->env_emitter].kind != EMITTER_ENVMAP) return v3s(0.0f);
+    Tn = v3_mul(vs[n - 1].T, vs[n - 1].w_next);
+    return d_envmap_eval_dir(s, &s->emitters[s->env_emitter], vs[n - 1].wo, v3_scale(v3_mul(abar, Tn), esc->w));
+}
+
+/* The sweep at vertex x: with A_i = E_i + N_i + w_i A_{i+1}, the local
+ * terms' adjoints onto the hit and through d_shape_hit onto the ray that
+ * found it (the previous vertex's position and outgoing direction, in
+ * *p_bar and *wo_bar on return; they come in as the next ray's). Returns
+ * A_i. */
+static vec3 vertex_adjoint(const sweep *sw, const path_vertex *x, vec3 abar, vec3 A_next, vec3 *p_bar, vec3 *wo_bar)
+{
+    const surface_hit *h = &x->h;
+    vec3 Abar = v3_mul(abar, x->T);
+    vec3 A_in = v3_add(v3_add(x->E, x->N), x->next ? v3_mul(x->w_next, A_next) : v3s(0.0f));
+    vertex_bar b = {*p_bar, v3s(0.0f), v3s(0.0f), v2(0.0f, 0.0f), 0.0f};
+    vec3 wi = v3_neg(x->d);
+    emission_adjoint(sw, x, Abar, &b);
+    if (x->nee) nee_adjoint(sw, x, Abar, &b);
+    if (x->next) continuation_adjoint(sw, x, Abar, A_next, *wo_bar, &b);
+    /* cos_i = ns.wi */
+    b.ns = v3_add(b.ns, v3_scale(wi, b.ci));
+    b.wi = v3_add(b.wi, v3_scale(h->ns, b.ci));
+    hit_adjoint ha;
+    memset(&ha, 0, sizeof ha);
+    ha.p = b.p;
+    ha.ns = b.ns;
+    ha.uv = b.uv;
+    vec3 o_bar = v3s(0.0f), d_bar = v3_neg(b.wi);
+    shape_grad g = shape_buffers(sw->s, sw->ix, sw->gb, sw->derived_bar, h->shape);
+    d_shape_hit(&sw->s->shapes[h->shape], h, x->o, x->d, &ha, &o_bar, &d_bar, &g);
+    *p_bar = o_bar;
+    *wo_bar = d_bar;
+    return A_in;
+}
+
 /* Returns false (and writes nothing) when the path had non-finite values. */
 static bool backward_path(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
-                          float tmax, vec3 abar, rng *r, grad_buffers *gb, float *const *derived_bar, rvertex *vs,
+                          float tmax, vec3 abar, rng *r, grad_buffers *gb, float *const *derived_bar, path_vertex *vs,
                           path_counters *c)
 {
-    const scene *s = v->s;
     bool escaped;
-    vec3 env_E;
-    float env_w;
-    int n = record_path(v, max_depth, o, d, tmin, tmax, r, c, vs, &escaped, &env_E, &env_w);
+    int n = record_path(v, max_depth, o, d, tmin, tmax, r, c, vs, &escaped);
+    vec3 env_E = escaped ? v3_scale(vs[n].Le, vs[n].w) : v3s(0.0f);
     if (!path_finite(vs, n, env_E)) return false;
-    /* A_{n}: what arrives at the last vertex along its continuation */
-    vec3 A_next = v3s(0.0f);
+    sweep sw = {v->s, ix, gb, derived_bar};
+    vec3 A_next = v3s(0.0f);          /* what arrives at vertex i along its continuation */
+    vec3 p_bar = v3s(0.0f);           /* adjoint of vertex i's position from the next ray's origin */
+    vec3 wo_bar = v3s(0.0f);          /* adjoint of its outgoing direction (delta lobes only) */
     if (escaped) {
-        vec3 Tn = n > 0 ? v3_mul(vs[n - 1].T, vs[n - 1].w) : v3s(1.0f);
-        vec3 dn = n > 0 ? vs[n - 1].wo : d;
-        /* E = Le(d) * w with the MIS weight w detached */
-        env_adjoint(s, ix, gb, dn, v3_scale(v3_mul(abar, Tn), env_w));
+        wo_bar = escape_adjoint(&sw, vs, n, d, abar);
         A_next = env_E;
     }
-    vec3 p_bar_next = v3s(0.0f);   /* adjoint of this vertex's position from the next ray's origin */
-    vec3 wo_bar_next = v3s(0.0f);  /* adjoint of the outgoing direction (delta lobes only) */
-    if (escaped && n > 0 && vs[n - 1].bs.delta && s->env_emitter != PN_NONE &&
-        s->emitters[s->env_emitter].kind == EMITTER_ENVMAP) {
-        /* the escape direction follows the last (delta) vertex's normal */
-        vec3 Tn = v3_mul(vs[n - 1].T, vs[n - 1].w);
-        wo_bar_next = d_envmap_eval_dir(s, &s->emitters[s->env_emitter], vs[n - 1].wo, v3_scale(v3_mul(abar, Tn), env_w));
-    }
-    for (int i = n - 1; i >= 0; --i) {
-        rvertex *x = &vs[i];
-        const surface_hit *h = &x->h;
-        const shape *sh = &s->shapes[h->shape];
-        vec3 Abar = v3_mul(abar, x->T);
-        vec3 A_in = v3_add(v3_add(x->E, x->N), x->next ? v3_mul(x->w, A_next) : v3s(0.0f));
-        vec3 p_bar = p_bar_next, ns_bar = v3s(0.0f), wi_bar = v3s(0.0f);
-        vec2 uv_bar = v2(0.0f, 0.0f);
-        vec3 wi = v3_neg(x->d);
-
-        /* emission seen at this vertex */
-        if (!v3_is_zero(x->E)) {
-            const emitter *e = &s->emitters[sh->emitter];
-            vec3 Le = emitter_eval_area(s, e, h, wi);
-            /* E = Le * w with w detached: dE = dLe * (E / Le) channel-wise */
-            vec3 wmis = v3(Le.x != 0.0f ? x->E.x / Le.x : 0.0f, Le.y != 0.0f ? x->E.y / Le.y : 0.0f,
-                           Le.z != 0.0f ? x->E.z / Le.z : 0.0f);
-            slot_adjoint(s, ix, gb, &e->radiance, ix->emitter_slot[PARAM_EMITTER_RADIANCE][sh->emitter], h->uv,
-                         v3_mul(Abar, wmis), &uv_bar);
-        }
-
-        bool shaded = x->nee || x->next;
-        bsdf_closure bc;
-        frame fr;
-        vec3 wi_local = v3s(0.0f);
-        if (shaded) {
-            bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h->uv);
-            fr = frame_from_normal(h->ns);
-            wi_local = frame_to_local(fr, wi);
-        }
-        float ci_bar = 0.0f;
-
-        /* next-event estimate: N = f * weight * scale */
-        if (x->nee) {
-            const emitter *e = &s->emitters[x->nee_emitter];
-            const emitter_sample *es = &x->es;
-            vec3 wo = es->wi;
-            vec3 wo_local = frame_to_local(fr, wo);
-            bsdf_eval_d dd;
-            d_bsdf_eval(&bc, wi_local, wo_local, &dd);
-            vec3 f_bar = v3_scale(v3_mul(Abar, es->weight), x->nee_scale);
-            vec3 weight_bar = v3_scale(v3_mul(Abar, x->nee_f), x->nee_scale);
-            float co_bar = 0.0f, cio_bar = 0.0f;
-            bsdf_value_adjoint(s, ix, gb, sh->bsdf, h->uv, &dd, f_bar, &ci_bar, &co_bar, &cio_bar, &uv_bar);
-            vec3 wo_bar = v3s(0.0f);
-            switch (e->kind) {
-            case EMITTER_AREA: {
-                /* weight = Le(x_L) / pdf; x_L = hit of the fixed direction from x */
-                const shape *lsh = &s->shapes[e->shape];
-                surface_hit hl;
-                shape_fill_hit(lsh, e->shape, h->p, wo, es->dist, es->prim, es->bary, &hl);
-                vec2 uvl_bar = v2(0.0f, 0.0f);
-                slot_adjoint(s, ix, gb, &e->radiance, ix->emitter_slot[PARAM_EMITTER_RADIANCE][x->nee_emitter], hl.uv,
-                             v3_scale(weight_bar, 1.0f / es->pdf), &uvl_bar);
-                if (uvl_bar.x != 0.0f || uvl_bar.y != 0.0f) {
-                    hit_adjoint ha;
-                    memset(&ha, 0, sizeof ha);
-                    ha.uv = uvl_bar;
-                    vec3 ob = v3s(0.0f), db = v3s(0.0f);
-                    shape_grad g = shape_buffers(s, ix, gb, derived_bar, e->shape);
-                    d_shape_hit(lsh, &hl, h->p, wo, &ha, &ob, &db, &g);
-                    p_bar = v3_add(p_bar, ob);
-                }
-                break;
-            }
-            case EMITTER_POINT: {
-                float dist = es->dist;
-                vec3 I = e->intensity;
-                /* weight = I / dist^2, dist = |p_L - x|: d weight/dx = I 2 wo / dist^3 */
-                p_bar = v3_add(p_bar, v3_scale(wo, 2.0f * v3_dot(weight_bar, I) / (dist * dist * dist)));
-                add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_INTENSITY][x->nee_emitter],
-                        v3_scale(weight_bar, 1.0f / (dist * dist)));
-                /* wo = (p_L - x)/dist moves with x: wo_bar onto x */
-                wo_bar = v3_add(v3_scale(h->ns, co_bar), v3_scale(wi, cio_bar));
-                vec3 proj = v3_sub(wo_bar, v3_scale(wo, v3_dot(wo, wo_bar)));
-                p_bar = v3_sub(p_bar, v3_scale(proj, 1.0f / dist));
-                break;
-            }
-            case EMITTER_DIRECTIONAL:
-                add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_IRRADIANCE][x->nee_emitter], weight_bar);
-                break;
-            case EMITTER_CONSTANT:
-            case EMITTER_ENVMAP:
-                env_adjoint(s, ix, gb, wo, v3_scale(weight_bar, 1.0f / es->pdf));
-                break;
-            case EMITTER_KIND_COUNT: break;
-            }
-            /* cos_o = ns.wo, cos_io = wi.wo (wo fixed but for point lights, done above) */
-            ns_bar = v3_add(ns_bar, v3_scale(wo, co_bar));
-            wi_bar = v3_add(wi_bar, v3_scale(wo, cio_bar));
-        }
-
-        /* the sampled continuation: w = f / pdf (pdf detached), times 1/q */
-        if (x->next) {
-            vec3 wbar = v3_scale(v3_mul(Abar, A_next), x->rr / x->bs.pdf);
-            bsdf_eval_d dd;
-            float co_bar = 0.0f, cio_bar = 0.0f;
-            if (!x->bs.delta) {
-                d_bsdf_eval(&bc, wi_local, x->bs.wo, &dd);
-                bsdf_value_adjoint(s, ix, gb, sh->bsdf, h->uv, &dd, wbar, &ci_bar, &co_bar, &cio_bar, &uv_bar);
-                ns_bar = v3_add(ns_bar, v3_scale(x->wo, co_bar));
-                wi_bar = v3_add(wi_bar, v3_scale(x->wo, cio_bar));
-            } else {
-                d_bsdf_delta(&bc, wi_local, &x->bs, &dd);
-                bsdf_value_adjoint(s, ix, gb, sh->bsdf, h->uv, &dd, wbar, &ci_bar, &co_bar, &cio_bar, &uv_bar);
-                /* the outgoing direction follows the normal */
-                d_delta_direction(wi, h->ns, x->wo, x->bs.eta, wo_bar_next, &wi_bar, &ns_bar);
-            }
-        }
-        /* cos_i = ns.wi */
-        ns_bar = v3_add(ns_bar, v3_scale(wi, ci_bar));
-        wi_bar = v3_add(wi_bar, v3_scale(h->ns, ci_bar));
-
-        /* onto the hit: its position, shading normal and uv */
-        hit_adjoint ha;
-        memset(&ha, 0, sizeof ha);
-        ha.p = p_bar;
-        ha.ns = ns_bar;
-        ha.uv = uv_bar;
-        vec3 o_bar = v3s(0.0f), d_bar = v3_neg(wi_bar);
-        shape_grad g = shape_buffers(s, ix, gb, derived_bar, h->shape);
-        d_shape_hit(sh, h, x->o, x->d, &ha, &o_bar, &d_bar, &g);
-        p_bar_next = o_bar;      /* the origin was the previous vertex */
-        wo_bar_next = d_bar;     /* the direction was the previous vertex's outgoing one */
-        A_next = A_in;
-    }
+    for (int i = n - 1; i >= 0; --i) A_next = vertex_adjoint(&sw, &vs[i], abar, A_next, &p_bar, &wo_bar);
     return true;
 }
+
 
 /* ---- the pass ------------------------------------------------------- */
 
@@ -520,7 +457,7 @@ pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab,
     w->gb.g = calloc(tab->count ? tab->count : 1u, sizeof(float *));
     w->acc = calloc(tab->count ? tab->count : 1u, sizeof(double *));
     w->derived_bar = calloc(s->shape_count ? s->shape_count : 1u, sizeof(float *));
-    w->vs = malloc(sizeof(rvertex) * (MAX_RECORDED + 1));
+    w->vs = malloc(sizeof(path_vertex) * (MAX_RECORDED + 1));
     if (!w->gb.g || !w->acc || !w->derived_bar || !w->vs) goto oom;
     for (uint32_t i = 0; i < tab->count; ++i) {
         w->gb.g[i] = calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(float));
@@ -532,7 +469,7 @@ pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab,
     }
     for (uint32_t i = 0; i < s->shape_count; ++i) {
         const shape *sh = &s->shapes[i];
-        if (sh->kind == SHAPE_MESH && sh->derived_normals) {
+        if (sh->derived_normals) {
             w->derived_bar[i] = calloc((size_t)sh->vertex_count * 3u, sizeof(float));
             if (!w->derived_bar[i]) goto oom;
         }

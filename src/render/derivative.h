@@ -26,8 +26,7 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
 void fwd_spec_free(fwd_spec *f);
 
 /* Tangent of the radiance of the `path` integrator along a camera ray
- * (consumes the random numbers exactly as path_li does, so the samples are
- * the primal's). */
+ * (built on the path step of path_step.h, so its samples are path_li's). */
 vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec3 o, vec3 d, float tmin,
                      float tmax, rng *r, path_counters *c);
 
@@ -53,13 +52,13 @@ void param_index_free(param_index *ix);
 /* One reverse-mode worker's buffers: gradients per parameter, adjoints of
  * derived vertex normals per shape (converted to positions after the
  * pass), and the recorded path. */
-struct rvertex;
+struct path_vertex;
 typedef struct bwd_worker {
     grad_buffers gb;
     double **acc;              /* small parameters: per-tile sums flushed into double precision */
     float **derived_bar;
     uint32_t shape_count;
-    struct rvertex *vs;
+    struct path_vertex *vs;    /* the recorded path (path_step.h) */
 } bwd_worker;
 
 pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab, errbuf *err);
@@ -75,7 +74,7 @@ bool bwd_derived_to_positions(const scene *s, const param_index *ix, bwd_worker 
 #define PN_SMALL_PARAM 64
 
 /* Adds adjoint . d(radiance)/d(pi) for the camera ray to the worker's
- * buffers (random numbers consumed as path_li does). Returns false, having
+ * buffers (the path recorded by the path step, so its samples are path_li's). Returns false, having
  * written nothing, when the path carried non-finite values. */
 bool path_li_backward(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
                       float tmax, vec3 adjoint, rng *r, bwd_worker *w, path_counters *c);

@@ -1,16 +1,18 @@
-/* Forward mode of the continuous term: the path tracer of path.c with a
- * tangent carried along (DESIGN.md section 2). Per vertex: the hit's
- * tangent from the moving ray origin and the moving primitive; the BSDF
- * factor's tangent from the rotating shading normal (cos_i, cos_o), uv
- * lookups and parameters; emission tangents at the moving hit points. pdfs,
- * MIS weights and Russian roulette are detached, so with a throughput T and
- * a factor w = f / pdf: (T w)' = T' w + T f' / pdf. */
+/* Forward mode of the continuous term: the path step's vertex records
+ * (path_step.h, the primal's samples) with a tangent carried along
+ * (DESIGN.md section 2). Per vertex: the hit's tangent from the moving ray
+ * origin and the moving primitive; the BSDF factor's tangent from the
+ * rotating shading normal (cos_i, cos_o), uv lookups and parameters;
+ * emission tangents at the moving hit points. pdfs, MIS weights and Russian
+ * roulette are detached, so with a throughput T and a factor w = f / pdf:
+ * (T w)' = T' w + T f' / pdf. */
 #include <stdlib.h>
 #include <string.h>
 
 #include "emitters/emitter.h"
 #include "math/warp.h"
 #include "render/derivative.h"
+#include "render/path_step.h"
 #include "textures/texture.h"
 
 pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float *tangent, errbuf *err)
@@ -119,23 +121,28 @@ static vec3 env_le_dot(const scene *s, const fwd_spec *f, vec3 d)
     return r;
 }
 
-static float select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (float)s->emitter_count : 0.0f; }
+/* The tangents a path carries: of the next ray's origin and direction and
+ * of the throughput. */
+typedef struct path_tangent {
+    vec3 o_dot, d_dot, T_dot;
+} path_tangent;
 
-/* Tangent of the next-event estimate of lighting.c's sample_emitter_mis
- * (same random numbers), for throughput T with tangent T_dot. */
-static vec3 nee_forward(const render_view *v, const fwd_spec *f, const surface_hit *h, const hit_tangent *ht,
-                        frame fr, const bsdf_closure *bc, const closure_dot *cd, vec3 wi_local, vec3 wi_w,
-                        vec3 wi_w_dot, float ci_dot, vec3 T, vec3 T_dot, rng *r, path_counters *c)
+/* Tangent of the next-event estimate N = f * weight * mis/sel of vertex x
+ * (drawn by the path step) times its throughput x->T, whose tangent is
+ * T_dot. ci_dot: tangent of cos_i; wi_w, wi_w_dot: the viewer direction
+ * -x->d and its tangent. */
+static vec3 nee_forward(const render_view *v, const fwd_spec *f, const path_vertex *x, const hit_tangent *ht,
+                        const closure_dot *cd, vec3 wi_w, vec3 wi_w_dot, float ci_dot, vec3 T_dot)
 {
     const scene *s = v->s;
-    nee_rec n;
-    if (!nee_sample(v, h, fr, bc, wi_local, r, 1.0f, 1.0f, c, &n)) return v3s(0.0f);
-    uint32_t idx = n.emitter;
+    const surface_hit *h = &x->h;
+    vec3 T = x->T;
+    uint32_t idx = x->n.emitter;
     const emitter *e = &s->emitters[idx];
-    const emitter_sample es = n.es;
+    const emitter_sample es = x->n.es;
     bsdf_eval_d dd;
-    vec3 fv = d_bsdf_eval(bc, wi_local, n.wo_local, &dd);
-    float w = n.mis_over_sel;
+    vec3 fv = d_bsdf_eval(&x->bc, x->wi_local, x->n.wo_local, &dd);
+    float w = x->n.mis_over_sel;
     vec3 wo = es.wi, wo_dot = v3s(0.0f), weight_dot = v3s(0.0f);
     switch (e->kind) {
     case EMITTER_AREA: {
@@ -200,97 +207,82 @@ vec3 delta_direction_dot(vec3 wi, vec3 wi_dot, vec3 n, vec3 n_dot, vec3 wo, floa
     return v3_add(v3_add(v3_scale(wi_dot, -k), v3_scale(n, k * c_dot - ct_dot)), v3_scale(n_dot, k * c - ct));
 }
 
+/* Tangent of the emission x->E = Le * w seen by vertex x (w detached):
+ * the area emitter at the hit (hit tangent ht) or the infinite emitter on
+ * an escape, whose direction moves behind delta lobes. */
+static vec3 emission_forward(const render_view *v, const fwd_spec *f, const path_vertex *x, const hit_tangent *ht,
+                             const path_tangent *t)
+{
+    const scene *s = v->s;
+    vec3 Le_dot;
+    if (x->hit) {
+        int32_t ei = s->shapes[x->h.shape].emitter;
+        Le_dot = slot_dot(s, f, &s->emitters[ei].radiance, PARAM_EMITTER_RADIANCE, ei, x->h.uv, ht->uv);
+    } else {
+        const emitter *e = &s->emitters[s->env_emitter];
+        Le_dot = env_le_dot(s, f, x->d);
+        if (e->kind == EMITTER_ENVMAP && !v3_is_zero(t->d_dot))
+            Le_dot = v3_add(Le_dot, envmap_eval_dir_tangent(s, e, x->d, t->d_dot));
+    }
+    return v3_scale(v3_add(v3_mul(t->T_dot, x->Le), v3_mul(x->T, Le_dot)), x->w);
+}
+
+/* Moves the tangents over the continuation of vertex x: (T w)' = T' w +
+ * T f' / pdf with w = f / pdf (times Russian roulette's 1/q), the next
+ * origin with the hit, the next direction with the normal behind a delta
+ * lobe. */
+static void continuation_forward(const path_vertex *x, const hit_tangent *ht, const closure_dot *cd, vec3 wi_w,
+                                 vec3 wi_w_dot, float ci_dot, path_tangent *t)
+{
+    const bsdf_sample_rec *bs = &x->bs;
+    bsdf_eval_d dd;
+    vec3 w_dot, next_d_dot = v3s(0.0f);
+    if (!bs->delta) {
+        d_bsdf_eval(&x->bc, x->wi_local, bs->wo, &dd);
+        float co_dot = v3_dot(ht->ns, x->wo), cio_dot = v3_dot(wi_w_dot, x->wo);
+        w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, co_dot, cio_dot, cd), 1.0f / bs->pdf);
+    } else {
+        d_bsdf_delta(&x->bc, x->wi_local, bs, &dd);
+        w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, 0.0f, 0.0f, cd), 1.0f / bs->pdf);
+        next_d_dot = delta_direction_dot(wi_w, wi_w_dot, x->h.ns, ht->ns, x->wo, bs->eta);
+    }
+    t->T_dot = v3_add(v3_mul(t->T_dot, bs->weight), v3_mul(x->T, w_dot));
+    if (x->rr != 1.0f) t->T_dot = v3_scale(t->T_dot, x->rr);
+    t->o_dot = ht->p;
+    t->d_dot = next_d_dot;
+}
+
 vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec3 o, vec3 d, float tmin,
                      float tmax, rng *r, path_counters *c)
 {
     const scene *s = v->s;
-    const integrator *it = &s->integrator;
-    vec3 L_dot = v3s(0.0f), T = v3s(1.0f), T_dot = v3s(0.0f);
-    vec3 o_dot = v3s(0.0f), d_dot = v3s(0.0f);
-    float eta = 1.0f, prev_pdf = 1.0f;
-    bool prev_delta = true;
-    vec3 prev_p = o;
-    if (max_depth < 0) max_depth = INT32_MAX;
-    if (max_depth == 0) return L_dot;
-    for (int depth = 0;; ++depth) {
-        surface_hit h;
-        bool hidden = depth == 0 && it->hide_emitters;
-        if (!trace_ray(v, o, d, tmin, tmax, &h, c)) {
-            if (!hidden && s->env_emitter != PN_NONE) {
-                const emitter *e = &s->emitters[s->env_emitter];
-                vec3 Le = emitter_eval_env(s, e, d);
-                float w = 1.0f;
-                if (!prev_delta) w = mis_power(prev_pdf, emitter_pdf_env(s, e, d) * select_pdf(s));
-                vec3 Le_dot = env_le_dot(s, f, d);
-                /* behind delta lobes the escape direction moves */
-                if (e->kind == EMITTER_ENVMAP && !v3_is_zero(d_dot))
-                    Le_dot = v3_add(Le_dot, envmap_eval_dir_tangent(s, e, d, d_dot));
-                L_dot = v3_add(L_dot, v3_scale(v3_add(v3_mul(T_dot, Le), v3_mul(T, Le_dot)), w));
-            }
+    vec3 L_dot = v3s(0.0f);
+    path_tangent t = {v3s(0.0f), v3s(0.0f), v3s(0.0f)};
+    path_state st;
+    if (!path_start(&st, o, d, tmin, tmax, 0, max_depth, s->integrator.hide_emitters)) return L_dot;
+    path_vertex x;
+    for (;;) {
+        path_step(v, &st, NULL, &x, r, c);
+        if (!x.hit) {
+            if (!x.hidden && s->env_emitter != PN_NONE) L_dot = v3_add(L_dot, emission_forward(v, f, &x, NULL, &t));
             break;
         }
-        const shape *sh = &s->shapes[h.shape];
+        const shape *sh = &s->shapes[x.h.shape];
         hit_tangent ht;
-        shape_hit_tangent(sh, &h, o, d, o_dot, d_dot, &f->st[h.shape], &ht);
-        if (!hidden && sh->emitter != PN_NONE) {
-            const emitter *e = &s->emitters[sh->emitter];
-            vec3 Le = emitter_eval_area(s, e, &h, v3_neg(d));
-            if (!v3_is_zero(Le)) {
-                float w = 1.0f;
-                if (!prev_delta) w = mis_power(prev_pdf, emitter_pdf_area_hit(s, e, prev_p, &h) * select_pdf(s));
-                vec3 Le_dot = slot_dot(s, f, &e->radiance, PARAM_EMITTER_RADIANCE, sh->emitter, h.uv, ht.uv);
-                L_dot = v3_add(L_dot, v3_scale(v3_add(v3_mul(T_dot, Le), v3_mul(T, Le_dot)), w));
-            }
-        }
-        if (depth + 1 >= max_depth) break;
+        shape_hit_tangent(sh, &x.h, x.o, x.d, t.o_dot, t.d_dot, &f->st[x.h.shape], &ht);
+        if (!x.hidden && sh->emitter != PN_NONE && !v3_is_zero(x.Le))
+            L_dot = v3_add(L_dot, emission_forward(v, f, &x, &ht, &t));
+        if (!x.shaded) break;
 
-        bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
-        closure_dot cd = closure_tangent(s, f, sh->bsdf, h.uv, ht.uv);
-        frame fr = frame_from_normal(h.ns);
-        vec3 wi_w = v3_neg(d), wi_w_dot = v3_neg(d_dot);
-        vec3 wi_local = frame_to_local(fr, wi_w);
-        float ci_dot = v3_dot(ht.ns, wi_w) + v3_dot(h.ns, wi_w_dot);
-        if (bsdf_has_smooth(&bc))
-            L_dot = v3_add(L_dot, nee_forward(v, f, &h, &ht, fr, &bc, &cd, wi_local, wi_w, wi_w_dot, ci_dot, T,
-                                              T_dot, r, c));
-
-        float u1 = rng_next_float(r);
-        vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
-        bsdf_sample_rec bs;
-        if (!bsdf_sample(&bc, wi_local, u1, u2, &bs)) break;
-        vec3 wo = frame_to_world(fr, bs.wo);
-        if ((v3_dot(wo, h.ng) > 0.0f) != (bs.wo.z > 0.0f) && !bs.delta) break;
-        bsdf_eval_d dd;
-        vec3 w_dot, next_d_dot = v3s(0.0f);
-        if (!bs.delta) {
-            d_bsdf_eval(&bc, wi_local, bs.wo, &dd);
-            float co_dot = v3_dot(ht.ns, wo), cio_dot = v3_dot(wi_w_dot, wo);
-            w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, co_dot, cio_dot, &cd), 1.0f / bs.pdf);
-        } else {
-            d_bsdf_delta(&bc, wi_local, &bs, &dd);
-            w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, 0.0f, 0.0f, &cd), 1.0f / bs.pdf);
-            next_d_dot = delta_direction_dot(wi_w, wi_w_dot, h.ns, ht.ns, wo, bs.eta);
-        }
-        T_dot = v3_add(v3_mul(T_dot, bs.weight), v3_mul(T, w_dot));
-        T = v3_mul(T, bs.weight);
-        eta *= bs.eta;
-        prev_pdf = bs.pdf;
-        prev_delta = bs.delta;
-        prev_p = h.p;
-        o = spawn_origin(h.p, h.ng, wo);
-        o_dot = ht.p;
-        d = wo;
-        d_dot = next_d_dot;
-        tmin = 0.0f;
-        tmax = INFINITY;
-        if (depth + 1 >= it->rr_depth) {
-            float tm = v3_max_comp(T) * eta * eta;
-            float q = fminf(tm, 0.95f);
-            if (!(rng_next_float(r) < q)) break;
-            T = v3_scale(T, 1.0f / q);
-            T_dot = v3_scale(T_dot, 1.0f / q);
-        }
-        if (v3_is_zero(T) && v3_is_zero(T_dot)) break;
+        closure_dot cd = closure_tangent(s, f, sh->bsdf, x.h.uv, ht.uv);
+        vec3 wi_w = v3_neg(x.d), wi_w_dot = v3_neg(t.d_dot);
+        float ci_dot = v3_dot(ht.ns, wi_w) + v3_dot(x.h.ns, wi_w_dot);
+        if (x.nee_drawn)
+            L_dot = v3_add(L_dot, x.nee ? nee_forward(v, f, &x, &ht, &cd, wi_w, wi_w_dot, ci_dot, t.T_dot) : v3s(0.0f));
+        if (!x.sampled) break;
+        continuation_forward(&x, &ht, &cd, wi_w, wi_w_dot, ci_dot, &t);
+        /* a path whose throughput vanished still carries its tangent */
+        if (v3_is_zero(st.thr) && v3_is_zero(t.T_dot)) break;
     }
     return L_dot;
 }

@@ -53,35 +53,53 @@ vec3 path_li_ex(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, co
 vec3 direct_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng *r, path_counters *c);
 
 /* One next-event sample at a surface point: an emitter chosen uniformly, a
- * direction toward it, the BSDF value and the shadow ray. The primal and
- * the derivative passes all draw it here, so that they consume the random
- * numbers identically. True when it contributes (unoccluded, f != 0). */
+ * direction toward it, the BSDF value, the MIS weight and the shadow ray.
+ * The path step (path_step.h) and the direct integrator draw it here. */
+typedef struct shadow_ray {
+    vec3 o, d;                 /* from the offset surface point, t in [0, tmax) */
+    float tmax;
+} shadow_ray;
 typedef struct nee_rec {
     uint32_t emitter;
     emitter_sample es;
     vec3 wo_local;
     vec3 f;                    /* bsdf_eval(wi, wo) */
     float mis_over_sel;        /* MIS weight / emitter selection probability */
+    shadow_ray shadow;         /* it contributes when this ray is unoccluded */
 } nee_rec;
 struct bsdf_closure;
-bool nee_sample(const render_view *v, const surface_hit *h, frame fr, const struct bsdf_closure *bc, vec3 wi_local,
-                rng *r, float light_count, float bsdf_count, path_counters *c, nee_rec *out);
+/* Draws the sample (three random numbers when the scene has emitters) into
+ * *out. True when it contributes if its shadow ray is unoccluded (a valid
+ * direction, f != 0); the shadow ray is left to nee_unoccluded. */
+bool nee_candidate(const render_view *v, const surface_hit *h, frame fr, const struct bsdf_closure *bc,
+                   vec3 wi_local, rng *r, float light_count, float bsdf_count, nee_rec *out);
+/* True when the candidate's shadow ray reaches the light (one query). */
+bool nee_unoccluded(const render_view *v, const nee_rec *n, path_counters *c);
 
 /* Next-event estimation at a surface point: one emitter chosen uniformly,
  * one sample on it, shadow ray, MIS (power heuristic) against BSDF sampling
  * with weight `bsdf_count` times the BSDF pdf, `light_count` light samples.
- * f_local/wi_local: the closure and the local viewer direction; fr: frame. */
-struct bsdf_closure;
+ * bc/wi_local: the closure and the local viewer direction; fr: frame. */
 vec3 sample_emitter_mis(const render_view *v, const surface_hit *h, frame fr,
                         const struct bsdf_closure *bc, vec3 wi_local, rng *r, float light_count,
                         float bsdf_count, path_counters *c);
 
-/* Emission seen by a ray that hit emitter surface h coming from `ref`,
- * MIS-weighted against emitter sampling unless `prev_delta`; `prev_pdf` is
- * the BSDF density that produced the ray, `light_count`/`bsdf_count` as above. */
+/* MIS weight of emission seen by a ray that hit emitter surface h (h's
+ * shape has an emitter) coming from `ref`: 1 when `prev_delta` or without
+ * light samples, else the power heuristic of `prev_pdf` (the BSDF density
+ * that produced the ray) times `bsdf_count` against the emitter density
+ * times `light_count`. */
+float emission_weight(const render_view *v, const surface_hit *h, vec3 ref, bool prev_delta, float prev_pdf,
+                      float light_count, float bsdf_count);
+/* Emission seen at h, MIS-weighted (emission_weight); zero without an emitter. */
 vec3 emission_mis(const render_view *v, const surface_hit *h, vec3 ref, vec3 d, bool prev_delta,
                   float prev_pdf, float light_count, float bsdf_count);
-/* Emission of the infinite emitter for an escaped ray, MIS-weighted likewise. */
+/* MIS weight of the infinite emitter (the scene has one) for an escaped
+ * ray along d, as emission_weight. */
+float env_weight(const render_view *v, vec3 d, bool prev_delta, float prev_pdf, float light_count,
+                 float bsdf_count);
+/* Emission of the infinite emitter for an escaped ray, MIS-weighted likewise;
+ * zero without one. */
 vec3 env_mis(const render_view *v, vec3 d, bool prev_delta, float prev_pdf, float light_count,
              float bsdf_count);
 

@@ -18,8 +18,8 @@ bool trace_ray(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, sur
 
 static float emitter_select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (float)s->emitter_count : 0.0f; }
 
-bool nee_sample(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc, vec3 wi_local, rng *r,
-                float light_count, float bsdf_count, path_counters *c, nee_rec *out)
+bool nee_candidate(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc, vec3 wi_local,
+                   rng *r, float light_count, float bsdf_count, nee_rec *out)
 {
     const scene *s = v->s;
     if (s->emitter_count == 0) return false;
@@ -39,18 +39,17 @@ bool nee_sample(const render_view *v, const surface_hit *h, frame fr, const bsdf
      * relative margin short of it: the margin must exceed the error of the
      * light surface's own intersection, which grows as 1/cos at grazing
      * angles (an absolute epsilon self-occludes area lights there). */
-    vec3 o = spawn_origin(h->p, h->ng, es->wi);
-    vec3 dir = es->wi;
-    float tmax = INFINITY;
+    shadow_ray *sr = &out->shadow;
+    sr->o = spawn_origin(h->p, h->ng, es->wi);
+    sr->d = es->wi;
+    sr->tmax = INFINITY;
     if (!isinf(es->dist)) {
-        vec3 to = v3_sub(es->p, o);
+        vec3 to = v3_sub(es->p, sr->o);
         float dl = v3_length(to);
         if (!(dl > 0.0f)) return false;
-        dir = v3_scale(to, 1.0f / dl);
-        tmax = dl * (1.0f - 1e-4f);
+        sr->d = v3_scale(to, 1.0f / dl);
+        sr->tmax = dl * (1.0f - 1e-4f);
     }
-    c->rays++;
-    if (accel_occluded(v->a, o, dir, 0.0f, tmax)) return false;
     float sel = emitter_select_pdf(s);
     float w = 1.0f;
     if (!es->delta) {
@@ -61,12 +60,29 @@ bool nee_sample(const render_view *v, const surface_hit *h, frame fr, const bsdf
     return true;
 }
 
+bool nee_unoccluded(const render_view *v, const nee_rec *n, path_counters *c)
+{
+    c->rays++;
+    return !accel_occluded(v->a, n->shadow.o, n->shadow.d, 0.0f, n->shadow.tmax);
+}
+
 vec3 sample_emitter_mis(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc,
                         vec3 wi_local, rng *r, float light_count, float bsdf_count, path_counters *c)
 {
     nee_rec n;
-    if (!nee_sample(v, h, fr, bc, wi_local, r, light_count, bsdf_count, c, &n)) return v3s(0.0f);
+    if (!nee_candidate(v, h, fr, bc, wi_local, r, light_count, bsdf_count, &n) || !nee_unoccluded(v, &n, c))
+        return v3s(0.0f);
     return v3_scale(v3_mul(n.f, n.es.weight), n.mis_over_sel);
+}
+
+float emission_weight(const render_view *v, const surface_hit *h, vec3 ref, bool prev_delta, float prev_pdf,
+                      float light_count, float bsdf_count)
+{
+    if (prev_delta || light_count <= 0.0f) return 1.0f;
+    const scene *s = v->s;
+    const emitter *e = &s->emitters[s->shapes[h->shape].emitter];
+    float pl = emitter_pdf_area_hit(s, e, ref, h) * emitter_select_pdf(s);
+    return mis_power(prev_pdf * bsdf_count, pl * light_count);
 }
 
 vec3 emission_mis(const render_view *v, const surface_hit *h, vec3 ref, vec3 d, bool prev_delta,
@@ -75,21 +91,24 @@ vec3 emission_mis(const render_view *v, const surface_hit *h, vec3 ref, vec3 d, 
     const scene *s = v->s;
     const shape *sh = &s->shapes[h->shape];
     if (sh->emitter == PN_NONE) return v3s(0.0f);
-    const emitter *e = &s->emitters[sh->emitter];
-    vec3 Le = emitter_eval_area(s, e, h, v3_neg(d));
-    if (v3_is_zero(Le)) return Le;
-    if (prev_delta || light_count <= 0.0f) return Le;
-    float pl = emitter_pdf_area_hit(s, e, ref, h) * emitter_select_pdf(s);
-    return v3_scale(Le, mis_power(prev_pdf * bsdf_count, pl * light_count));
+    vec3 Le = emitter_eval_area(s, &s->emitters[sh->emitter], h, v3_neg(d));
+    if (v3_is_zero(Le) || prev_delta || light_count <= 0.0f) return Le;
+    return v3_scale(Le, emission_weight(v, h, ref, prev_delta, prev_pdf, light_count, bsdf_count));
+}
+
+float env_weight(const render_view *v, vec3 d, bool prev_delta, float prev_pdf, float light_count, float bsdf_count)
+{
+    if (prev_delta || light_count <= 0.0f) return 1.0f;
+    const scene *s = v->s;
+    float pl = emitter_pdf_env(s, &s->emitters[s->env_emitter], d) * emitter_select_pdf(s);
+    return mis_power(prev_pdf * bsdf_count, pl * light_count);
 }
 
 vec3 env_mis(const render_view *v, vec3 d, bool prev_delta, float prev_pdf, float light_count, float bsdf_count)
 {
     const scene *s = v->s;
     if (s->env_emitter == PN_NONE) return v3s(0.0f);
-    const emitter *e = &s->emitters[s->env_emitter];
-    vec3 Le = emitter_eval_env(s, e, d);
+    vec3 Le = emitter_eval_env(s, &s->emitters[s->env_emitter], d);
     if (v3_is_zero(Le) || prev_delta || light_count <= 0.0f) return Le;
-    float pl = emitter_pdf_env(s, e, d) * emitter_select_pdf(s);
-    return v3_scale(Le, mis_power(prev_pdf * bsdf_count, pl * light_count));
+    return v3_scale(Le, env_weight(v, d, prev_delta, prev_pdf, light_count, bsdf_count));
 }

@@ -1,0 +1,103 @@
+/* One step of the `path` integrator, shared by the primal (path.c), forward
+ * (forward.c) and reverse (backward.c) passes: all random numbers of a path
+ * are drawn here (next-event sample, BSDF sample, Russian roulette), so the
+ * three passes consume them identically by construction. A step turns the
+ * path state's ray into one vertex record; the primal sums the records'
+ * contributions, forward mode carries its tangents through them, reverse
+ * mode stores them and sweeps back.
+ *
+ * Phases, each callable on its own:
+ *   1. path_intersect: the closest hit of the state's ray (or path_take_hit
+ *      for a hit the caller found), or the escape;
+ *   2. path_shade: emission with its MIS weight, the next-event candidate
+ *      with its shadow ray, the BSDF sample, Russian roulette, and the next
+ *      ray in the state;
+ *   3. path_shadow_result: whether the candidate's shadow ray (nee_rec.shadow)
+ *      is blocked; path_shadow resolves it with one occlusion query.
+ * A batch version keeps N path states (structure of arrays) and per round
+ * gathers the live states' rays into packets for phase 1, shades every lane
+ * (phase 2), gathers the shadow rays of the lanes whose record has `nee` into
+ * occlusion packets and hands each lane's answer to path_shadow_result
+ * (phase 3), then accumulates the records and compacts the lanes whose
+ * record has `next` false. No phase reads another lane's data and each lane
+ * draws from its own rng, so a lane's samples do not depend on the batch. */
+#ifndef PN_RENDER_PATH_STEP_H
+#define PN_RENDER_PATH_STEP_H
+
+#include "bsdfs/bsdf.h"
+#include "render/integrator.h"
+
+/* What a path carries from one vertex to the next. */
+typedef struct path_state {
+    vec3 o, d;                 /* the ray to trace next */
+    float tmin, tmax;
+    vec3 thr;                  /* throughput of the prefix (Russian roulette applied) */
+    float eta;                 /* product of the relative IORs crossed (for roulette) */
+    float prev_pdf;            /* BSDF density that produced d (MIS of emission found by it) */
+    bool prev_delta;           /* d came from the camera or a delta lobe: no MIS */
+    vec3 prev_p;               /* where d leaves from (emitter densities at its hit) */
+    int depth;                 /* segments before this ray: its hit is vertex `depth` */
+    int max_depth;             /* vertices up to max_depth - 1 are shaded; INT32_MAX: unlimited */
+    bool hide;                 /* emission found by this ray is not counted */
+} path_state;
+
+/* What one step found and sampled at one vertex. Contributions are given
+ * without the prefix throughput T: the vertex adds T * (E + N) and passes
+ * T * w on. */
+typedef struct path_vertex {
+    vec3 o, d;                 /* the ray that found the vertex */
+    bool hit;                  /* false: the ray escaped (only T, hidden, Le, w, E are set) */
+    surface_hit h;
+    vec3 T;                    /* throughput before the vertex */
+    bool hidden;               /* emission here is not counted (Le, w, E are zero) */
+    vec3 Le;                   /* radiance of the area emitter at h, or of the infinite emitter on escape */
+    float w;                   /* its MIS weight (detached) */
+    vec3 E;                    /* Le * w */
+    bool shaded;               /* the BSDF was sampled here (depth + 1 < max_depth) */
+    bsdf_closure bc;           /* the BSDF at h (when shaded) */
+    vec3 wi_local;             /* -d in the shading frame of h */
+    bool nee_drawn;            /* a next-event sample was drawn (the BSDF has smooth lobes) */
+    bool nee;                  /* and it contributes (after phase 3: unoccluded) */
+    nee_rec n;
+    vec3 N;                    /* its contribution n.f * n.es.weight * n.mis_over_sel (when nee) */
+    bool sampled;              /* a continuation was sampled and survived Russian roulette */
+    bool next;                 /* and the throughput it leaves is nonzero: the path goes on */
+    bsdf_sample_rec bs;
+    vec3 wo;                   /* bs.wo in world space */
+    float rr;                  /* Russian roulette's factor 1/q (1 when it did not act) */
+    vec3 w_next;               /* bs.weight * rr (zero unless sampled) */
+} path_vertex;
+
+/* Starts a path along o + t d, t in [tmin, tmax): its first hit is vertex
+ * depth0 of max_depth's count (max_depth < 0: unlimited), emission found by
+ * the first ray is skipped when `hide`. False when max_depth leaves no
+ * vertex to count. */
+bool path_start(path_state *st, vec3 o, vec3 d, float tmin, float tmax, int depth0, int max_depth, bool hide);
+
+/* Phase 1: traces the state's ray and fills x's ray and hit (x->hit). */
+void path_intersect(const render_view *v, const path_state *st, path_vertex *x, path_counters *c);
+/* Phase 1 for a hit h of the state's ray found by the caller. */
+void path_take_hit(const path_state *st, const surface_hit *h, path_vertex *x);
+/* Phase 2: the rest of x (see path_vertex) and the state's next ray;
+ * draws the path's random numbers for this vertex from r. */
+void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r);
+/* Phase 3: the answer of x's shadow query (x->n.shadow, asked when x->nee). */
+void path_shadow_result(path_vertex *x, bool occluded);
+/* Phase 3 by one occlusion query. */
+void path_shadow(const render_view *v, path_vertex *x, path_counters *c);
+
+/* One whole step: phases 1-3 for the state's ray (or, when `given` is not
+ * NULL, for that hit of it). Returns x->next. */
+static inline bool path_step(const render_view *v, path_state *st, const surface_hit *given, path_vertex *x, rng *r,
+                             path_counters *c)
+{
+    if (given)
+        path_take_hit(st, given, x);
+    else
+        path_intersect(v, st, x, c);
+    path_shade(v, st, x, r);
+    path_shadow(v, x, c);
+    return x->next;
+}
+
+#endif
