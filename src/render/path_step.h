@@ -42,8 +42,8 @@ typedef struct path_state {
 } path_state;
 
 /* What one step found and sampled at one vertex. Contributions are given
- * without the prefix throughput T: the vertex adds T * (E + N) and passes
- * T * w on. */
+ * without the prefix throughput T: the vertex adds T * E (unless hidden)
+ * and T * N (when nee_drawn), and passes T * w_next on. */
 typedef struct path_vertex {
     vec3 o, d;                 /* the ray that found the vertex */
     bool hit;                  /* false: the ray escaped (only T, hidden, Le, w, E are set) */
