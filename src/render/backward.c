@@ -507,18 +507,3 @@ void bwd_worker_flush(bwd_worker *w, const param_table *tab)
         }
     }
 }
-
-bool bwd_derived_to_positions(const scene *s, const param_index *ix, bwd_worker *ws, uint32_t n, float *const *grads)
-{
-    for (uint32_t si = 0; si < s->shape_count; ++si) {
-        const shape *sh = &s->shapes[si];
-        int32_t pk = ix->shape_positions[si];
-        if (n == 0 || !ws[0].derived_bar[si] || pk < 0 || !grads[pk]) continue;
-        float *nb = ws[0].derived_bar[si];
-        for (uint32_t i = 1; i < n; ++i)
-            for (size_t e = 0; e < (size_t)sh->vertex_count * 3u; ++e) nb[e] += ws[i].derived_bar[si][e];
-        if (!d_mesh_derived_normals(sh, nb, grads[pk])) return false;
-        for (uint32_t i = 0; i < n; ++i) memset(ws[i].derived_bar[si], 0, sizeof(float) * (size_t)sh->vertex_count * 3u);
-    }
-    return true;
-}

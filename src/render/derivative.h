@@ -66,10 +66,6 @@ void bwd_worker_free(bwd_worker *w);
 /* Moves the float sums of small parameters (which every sample touches, so a
  * float accumulator would lose precision over a render) into doubles. */
 void bwd_worker_flush(bwd_worker *w, const param_table *tab);
-/* Adds the derived-vertex-normal adjoints gathered by workers ws[0..n) to
- * the position gradients grads[k] (those present), and clears them.
- * Returns false when scratch memory could not be allocated. */
-bool bwd_derived_to_positions(const scene *s, const param_index *ix, bwd_worker *ws, uint32_t n, float *const *grads);
 /* Parameters up to this many floats are flushed per tile. */
 #define PN_SMALL_PARAM 64
 
