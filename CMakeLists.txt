@@ -32,7 +32,7 @@ find_package(Threads REQUIRED)
 
 file(GLOB PN_SOURCES CONFIGURE_DEPENDS
   src/core/*.c src/scene/*.c src/shapes/*.c src/bsdfs/*.c src/emitters/*.c
-  src/textures/*.c src/accel/*.c src/render/*.c)
+  src/textures/*.c src/accel/*.c src/render/*.c src/api/*.c src/io/*.c)
 
 add_library(penumbra ${PN_SOURCES})
 target_include_directories(penumbra PUBLIC include PRIVATE src)

@@ -22,10 +22,11 @@
 #include <string.h>
 #include <time.h>
 
+#include "api/pn_scene.h"
 #include "bench_util.h"
 #include "core/image.h"
+#include "scene/builtin.h"
 #include "scene/mesh_io.h"
-#include "scene/pn_scene.h"
 
 /* The demo scene at a given resolution, with the knot replaced by the mesh
  * `ico` (an OBJ path, scaled by `size`) when it is given. */
@@ -51,7 +52,7 @@ static struct pn_scene *make_scene(pn_context *ctx, uint32_t w, const char *ico,
         m.m[2][3] = -0.6f;
         mesh_transform(k, m);
     }
-    if (scene_commit(ctx, sc) != PN_OK) return NULL;
+    if (scene_commit_all(ctx, sc) != PN_OK) return NULL;
     return sc;
 }
 
@@ -349,6 +350,8 @@ int main(int argc, char **argv)
                 if (seed_spp) sc->s.integrator.proj_seed_spp = (int64_t)seed_spp;
                 if (grid_share >= 0.0f && grid_share < 1.0f) sc->s.integrator.octree_grid_share = grid_share;
                 if (point_threshold >= 0.0f) sc->s.integrator.octree_point_threshold = point_threshold;
+                commit_mark_integrator(&sc->cs);
+                pn_scene_commit(ctx, sc);
                 uint32_t s_i = sppi;
                 double tb = 0.0;
                 double tt = forward_time(ctx, sc, idx, t, s_i, 0, img, &tb);

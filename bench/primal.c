@@ -13,12 +13,12 @@
 #include <string.h>
 #include <time.h>
 
+#include "api/pn_scene.h"
 #include "bench_util.h"
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/camera.h"
 #include "render/integrator.h"
-#include "scene/pn_scene.h"
 
 typedef struct ray_set {
     vec3 *o, *d;
@@ -41,7 +41,7 @@ static void make_rays(const struct pn_scene *sc, size_t n, ray_set *rs)
         float tmin, tmax;
         camera_ray(&cam, fx, fy, &d, &tmin, &tmax);
         ray_hit h;
-        if (!accel_intersect(sc->accel, cam.origin, d, tmin, tmax, &h)) continue;
+        if (!accel_intersect(sc->cs.accel, cam.origin, d, tmin, tmax, &h)) continue;
         surface_hit sh;
         shape_fill_hit(&sc->s.shapes[h.shape], h.shape, cam.origin, d, h.t, h.prim, h.bary, &sh);
         vec3 nf = v3_dot(sh.ng, d) < 0.0f ? sh.ng : v3_neg(sh.ng);
@@ -76,7 +76,7 @@ static double raw_rays_per_second(const struct pn_scene *sc, const ray_set *rs, 
     if (threads > 64) threads = 64;
     double t0 = bench_now();
     for (int i = 0; i < threads; ++i) {
-        jobs[i].a = sc->accel;
+        jobs[i].a = sc->cs.accel;
         jobs[i].rs = rs;
         jobs[i].begin = rs->n * (size_t)i / (size_t)threads;
         jobs[i].end = rs->n * (size_t)(i + 1) / (size_t)threads;

@@ -15,13 +15,13 @@
 
 #include <cmocka.h>
 
+#include "api/pn_scene.h"
 #include "chi2.h"
 
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/guiding.h"
 #include "render/projection.h"
-#include "scene/pn_scene.h"
 
 static pn_context *ctx_;
 
@@ -379,7 +379,7 @@ static double check_projections(struct pn_scene *sc, int32_t target_shape, float
         vec3 target = v3_scale(square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r))), 0.5f * radius);
         vec3 w = v3_normalize(v3_sub(target, xa));
         ray_hit rh;
-        if (!accel_intersect(sc->accel, xa, w, 0.0f, INFINITY, &rh) || rh.shape != target_shape) continue;
+        if (!accel_intersect(sc->cs.accel, xa, w, 0.0f, INFINITY, &rh) || rh.shape != target_shape) continue;
         surface_hit h;
         shape_fill_hit(&sc->s.shapes[rh.shape], rh.shape, xa, w, rh.t, rh.prim, rh.bary, &h);
         ++tried;

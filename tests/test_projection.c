@@ -16,10 +16,10 @@
 
 #include <cmocka.h>
 
+#include "api/pn_scene.h"
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/projection.h"
-#include "scene/pn_scene.h"
 
 static pn_context *ctx_;
 
@@ -99,7 +99,7 @@ static void refine_icosphere(struct pn_scene *sc, int levels)
         sh->vertex_count = nv;
         sh->face_count = 4u * nf;
     }
-    assert_int_equal(scene_commit(ctx_, sc), PN_OK);
+    assert_int_equal(scene_commit_all(ctx_, sc), PN_OK);
 }
 
 static vec3 vpos(const shape *sh, uint32_t v)
@@ -121,7 +121,7 @@ static bool make_seed(struct pn_scene *sc, rng *r, vec3 *xa, vec3 *w, surface_hi
     vec3 target = v3_fma(c, square_to_uniform_sphere(v2(rng_next_float(r), rng_next_float(r))), 0.4f * radius);
     *w = v3_normalize(v3_sub(target, *xa));
     ray_hit rh;
-    if (!accel_intersect(sc->accel, *xa, *w, 0.0f, INFINITY, &rh) || rh.shape != 0) return false;
+    if (!accel_intersect(sc->cs.accel, *xa, *w, 0.0f, INFINITY, &rh) || rh.shape != 0) return false;
     shape_fill_hit(&sc->s.shapes[0], 0, *xa, *w, rh.t, rh.prim, rh.bary, h);
     return true;
 }

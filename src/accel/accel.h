@@ -22,6 +22,15 @@ typedef struct ray_hit {
 pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err);
 void accel_free(accel *a);
 
+/* Brings a build up to date after the geometry of some shapes moved
+ * (moved[i] non-zero for shape i: mesh vertices, or a sphere's centre or
+ * radius) while every mesh kept its faces: the moved meshes' vertices are
+ * copied again and the hierarchy refit rather than rebuilt. The first refit
+ * turns the build into a two-level one (each shape's hierarchy built once,
+ * then refit); hits are the same triangles' up to which of two equally near
+ * primitives a ray reports. Not thread safe with queries on a. */
+pn_status accel_refit(accel *a, const scene *s, const uint8_t *moved, errbuf *err);
+
 /* A backend device (one per context). */
 pn_status accel_device_create(void **device, errbuf *err);
 void accel_device_free(void *device);

@@ -10,10 +10,13 @@
 #include "shapes/shape.h"
 
 struct accel {
+    RTCDevice dev;           /* borrowed from the context */
     RTCScene scene;
     const struct scene *src;
     unsigned *geom_to_shape; /* Embree geometry id -> shape index */
+    unsigned *shape_to_geom; /* shape index -> Embree geometry id (RTC_INVALID_GEOMETRY_ID: none) */
     unsigned geom_count;
+    bool two_level;          /* switched to RTC_BUILD_QUALITY_LOW by the first refit */
 };
 
 pn_status accel_device_create(void **device, errbuf *err)
@@ -95,12 +98,15 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
     accel *a = &af->a;
     a->src = s;
     a->geom_to_shape = calloc(s->shape_count ? s->shape_count : 1u, sizeof(unsigned));
+    a->shape_to_geom = malloc((s->shape_count ? s->shape_count : 1u) * sizeof(unsigned));
     af->spheres = calloc(s->shape_count ? s->shape_count : 1u, sizeof(sphere_data));
-    if (!a->geom_to_shape || !af->spheres) {
+    if (!a->geom_to_shape || !a->shape_to_geom || !af->spheres) {
         accel_free(a);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
     }
+    for (uint32_t i = 0; i < s->shape_count; ++i) a->shape_to_geom[i] = RTC_INVALID_GEOMETRY_ID;
     RTCDevice dev = (RTCDevice)device;
+    a->dev = dev;
     a->scene = rtcNewScene(dev);
     rtcSetSceneBuildQuality(a->scene, RTC_BUILD_QUALITY_HIGH);
     rtcSetSceneFlags(a->scene, RTC_SCENE_FLAG_ROBUST);
@@ -147,6 +153,7 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
             return pn_error(err, PN_ERROR_INTERNAL, "unexpected Embree geometry id %u", id);
         }
         a->geom_to_shape[id] = i;
+        a->shape_to_geom[i] = id;
         if (id + 1 > a->geom_count) a->geom_count = id + 1;
     }
     rtcCommitScene(a->scene);
@@ -166,8 +173,53 @@ void accel_free(accel *a)
     accel_full *af = (accel_full *)a;
     if (a->scene) rtcReleaseScene(a->scene);
     free(a->geom_to_shape);
+    free(a->shape_to_geom);
     free(af->spheres);
     free(af);
+}
+
+/* Embree refits a geometry's hierarchy (RTC_BUILD_QUALITY_REFIT) only in
+ * its two-level mode (scene quality RTC_BUILD_QUALITY_LOW); a one-level
+ * build of quality HIGH is rebuilt whole on every commit. The first refit
+ * therefore switches the scene to two levels, which builds each geometry's
+ * hierarchy once; later commits refit the geometries marked modified. */
+pn_status accel_refit(accel *a, const scene *s, const uint8_t *moved, errbuf *err)
+{
+    accel_full *af = (accel_full *)a;
+    for (uint32_t i = 0; i < s->shape_count; ++i) {
+        const shape *sh = &s->shapes[i];
+        unsigned id = a->shape_to_geom[i];
+        if (id == RTC_INVALID_GEOMETRY_ID || (!moved[i] && a->two_level)) continue;
+        RTCGeometry g = rtcGetGeometry(a->scene, id);
+        switch (sh->kind) {
+        case SHAPE_MESH:
+            if (moved[i]) {
+                float *vb = rtcGetGeometryBufferData(g, RTC_BUFFER_TYPE_VERTEX, 0);
+                if (!vb) return pn_error(err, PN_ERROR_INTERNAL, "shape %u has no vertex buffer to refit", i);
+                memcpy(vb, sh->positions, sizeof(float) * 3 * sh->vertex_count);
+                rtcUpdateGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0);
+            }
+            rtcSetGeometryBuildQuality(g, RTC_BUILD_QUALITY_REFIT);
+            break;
+        case SHAPE_SPHERE:
+            /* the bounds callback reads the side array again at commit */
+            af->spheres[i].center = sh->center;
+            af->spheres[i].radius = sh->radius;
+            break;
+        case SHAPE_KIND_COUNT: break;
+        }
+        rtcCommitGeometry(g);
+    }
+    if (!a->two_level) {
+        rtcSetSceneBuildQuality(a->scene, RTC_BUILD_QUALITY_LOW);
+        a->two_level = true;
+    }
+    rtcCommitScene(a->scene);
+    enum RTCError e = rtcGetDeviceError(a->dev);
+    if (e != RTC_ERROR_NONE)
+        return pn_error(err, e == RTC_ERROR_OUT_OF_MEMORY ? PN_ERROR_OUT_OF_MEMORY : PN_ERROR_INTERNAL,
+                        "Embree failed to refit the scene (error %d)", (int)e);
+    return PN_OK;
 }
 
 bool accel_intersect(const accel *a, vec3 o, vec3 d, float tmin, float tmax, ray_hit *out)

@@ -1003,6 +1003,14 @@ static void boundary_item(void *user, uint32_t item, int worker)
     p->nonfinite[item] += nonfinite;
 }
 
+/* The projector of the scene's commit, which guiding from projected
+ * samples needs. */
+static pn_status job_projector(struct pn_context *ctx, const boundary_job *job)
+{
+    if (job->proj) return PN_OK;
+    return pn_error(&ctx->err, PN_ERROR_INTERNAL, "the scene's commit built no projector for its guiding");
+}
+
 pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
 {
     const scene *s = job->v->s;
@@ -1048,8 +1056,6 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     if (st == PN_OK && !ok) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the boundary terms");
     guide_grid grid;
     memset(&grid, 0, sizeof grid);
-    projector pj_oct;
-    memset(&pj_oct, 0, sizeof pj_oct);
     const integrator *it = &s->integrator;
     bool guided = strcmp(it->guiding, "grid") == 0 && p.ni > 0;
     bool octree = strcmp(it->guiding, "octree") == 0 && p.ni > 0;
@@ -1063,9 +1069,9 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
         struct timespec ts;
         clock_gettime(CLOCK_MONOTONIC, &ts);
         double t0 = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-        st = projector_build(&pj_oct, job->bs, s, &ctx->err);
+        st = job_projector(ctx, job);
         if (st == PN_OK) {
-            p.proj = &pj_oct;
+            p.proj = job->proj;
             uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
             float share = it->octree_grid_share;
             st = build_octree(ctx, &p, seeds, &oct, share > 0.0f ? &grid : NULL);
@@ -1078,8 +1084,6 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
         clock_gettime(CLOCK_MONOTONIC, &ts);
         ctx->stats.guiding_seconds += (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec - t0;
     }
-    projector pj;
-    memset(&pj, 0, sizeof pj);
     double tg0 = 0.0;
     if (guided) {
         struct timespec ts;
@@ -1094,9 +1098,9 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
         uint32_t res[3];
         grid_resolution(&p, res);
         if (it->guiding_proj) {
-            st = projector_build(&pj, job->bs, s, &ctx->err);
+            st = job_projector(ctx, job);
             if (st == PN_OK) {
-                p.proj = &pj;
+                p.proj = job->proj;
                 uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p.ni / 4 + 4096;
                 st = guide_grid_build_projective(ctx, &grid, res[0], res[1], res[2], seeds, 0.0f,
                                                  projective_seed, &p);
@@ -1149,8 +1153,6 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     free(p.sil);
     if (p.sil_count) distrib1d_free(&p.sil_distrib);
     if (p.guide.grid) guide_grid_free(&grid);
-    if (pj.meshes) projector_free(&pj);
     if (p.guide.oct) guide_octree_free(&oct);
-    if (pj_oct.meshes) projector_free(&pj_oct);
     return st;
 }

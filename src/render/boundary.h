@@ -9,10 +9,13 @@
 #include "core/context.h"
 #include "render/boundary_space.h"
 #include "render/derivative.h"
+#include "render/projection.h"
 
 typedef struct boundary_job {
     const render_view *v;
     const boundary_space *bs;
+    const projector *proj;     /* over bs, for guiding built from projected samples; NULL when the scene's
+                                  commit built none (integrator_projects in scene/commit.h) */
     uint32_t sppp, sppi;       /* samples per pixel of each term (times the pixel count in all) */
     uint64_t seed;
     /* forward mode: fwd != NULL, d_rgb receives += the terms' image */

@@ -6,8 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "scene/builtin.h"
 #include "scene/mesh_io.h"
-#include "scene/pn_scene.h"
 
 static char *dup_str(const char *s)
 {

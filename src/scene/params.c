@@ -8,8 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "api/pn_scene.h"
 #include "scene/params.h"
-#include "scene/pn_scene.h"
 
 /* The public kind names of pn_param_info, per entry kind. */
 static const char *kind_name(param_kind k)
@@ -383,6 +383,34 @@ pn_status pn_scene_param_get(const pn_scene *sc, uint32_t index, float *values)
     return PN_OK;
 }
 
+/* Records for the next commit what setting p changed, so that it refreshes
+ * only what depends on it. */
+static void record_change(commit_state *cs, const param *p)
+{
+    uint32_t obj = (uint32_t)p->object;
+    switch (p->kind) {
+    case PARAM_MESH_POSITIONS: commit_mark_shape(cs, obj, SHAPE_CHANGED_POSITIONS); break;
+    case PARAM_MESH_NORMALS: commit_mark_shape(cs, obj, SHAPE_CHANGED_NORMALS); break;
+    case PARAM_MESH_TEXCOORDS: commit_mark_shape(cs, obj, SHAPE_CHANGED_TEXCOORDS); break;
+    case PARAM_SPHERE_CENTER:
+    case PARAM_SPHERE_RADIUS: commit_mark_shape(cs, obj, SHAPE_CHANGED_SPHERE); break;
+    /* BSDF values: nothing derived at commit reads them */
+    case PARAM_BSDF_REFLECTANCE:
+    case PARAM_BSDF_SPECULAR_REFLECTANCE:
+    case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
+    case PARAM_BSDF_ALPHA:
+    case PARAM_BSDF_ETA:
+    case PARAM_BSDF_K: break;
+    /* emitter values and texels (an envmap's distribution follows its texture) */
+    case PARAM_EMITTER_RADIANCE:
+    case PARAM_EMITTER_INTENSITY:
+    case PARAM_EMITTER_IRRADIANCE:
+    case PARAM_EMITTER_SCALE:
+    case PARAM_TEXTURE_DATA: commit_mark_emitters(cs); break;
+    case PARAM_KIND_COUNT: commit_mark_all(cs); break;
+    }
+}
+
 pn_status pn_scene_param_set(pn_scene *sc, uint32_t index, const float *values)
 {
     pn_status st = check_index(sc, index, values, "pn_scene_param_set");
@@ -396,5 +424,6 @@ pn_status pn_scene_param_set(pn_scene *sc, uint32_t index, const float *values)
     float *dst = param_data(&sc->s, p);
     if (!dst) return pn_error(&sc->ctx->err, PN_ERROR_INTERNAL, "parameter '%s' has no data", p->key);
     memcpy(dst, values, p->size * sizeof(float));
+    record_change(&sc->cs, p);
     return PN_OK;
 }

@@ -143,6 +143,7 @@ void scene_clear(scene *s)
         distrib1d_free(&sh->area_distrib);
         free(sh->face_normals_cache);
         free(sh->derived_normals);
+        free(sh->topo);
     }
     for (uint32_t i = 0; i < s->bsdf_count; ++i) free(s->bsdfs[i].id);
     for (uint32_t i = 0; i < s->emitter_count; ++i) {

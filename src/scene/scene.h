@@ -114,6 +114,9 @@ typedef struct shape {
     float *face_normals_cache; /* 3 * face_count unit geometric normals (meshes), before flip_normals */
     float *derived_normals;    /* 3 * vertex_count: computed vertex normals when the mesh stores none and
                                   face_normals is false (Mitsuba's rule), else NULL */
+    struct mesh_topology *topo; /* meshes: welded vertices and edge adjacency (shapes/topology.h), built by
+                                  the first commit and kept: parameters move vertices but never change faces,
+                                  so the welding (by the positions at that commit) holds; one allocation */
     bool has_derived;
 } shape;
 

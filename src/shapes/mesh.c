@@ -16,7 +16,7 @@ bool mesh_commit(shape *sh)
     sh->face_normals_cache = NULL;
     sh->area = 0.0f;
     sh->has_derived = true;
-    if (sh->face_count == 0) return false;
+    if (sh->face_count == 0) return true;
     float *areas = malloc(sizeof(float) * sh->face_count);
     sh->face_normals_cache = malloc(sizeof(float) * 3u * sh->face_count);
     if (!areas || !sh->face_normals_cache) {
@@ -39,7 +39,9 @@ bool mesh_commit(shape *sh)
         sh->face_normals_cache[3 * f + 2] = n.z;
     }
     sh->area = (float)total;
-    bool ok = distrib1d_init(&sh->area_distrib, areas, sh->face_count);
+    /* without positive finite area there is no distribution to build (area
+     * sampling then fails); otherwise a failure is the allocation's */
+    bool ok = distrib1d_init(&sh->area_distrib, areas, sh->face_count) || !(total > 0.0) || !isfinite(total);
     free(areas);
     free(sh->derived_normals);
     sh->derived_normals = NULL;

@@ -27,8 +27,9 @@ typedef struct shape_sample {
     vec2 bary;
 } shape_sample;
 
-/* Derived data for one shape (area and the per-face area distribution).
- * Returns false when the shape has zero area. */
+/* Derived data for one shape (area, the per-face area distribution, face
+ * normals, derived vertex normals). Returns false only when memory ran out;
+ * a shape of zero area commits with area 0 (and cannot be area-sampled). */
 bool shape_commit(shape *sh);
 
 /* Samples a point uniformly by area. Needs shape_commit. */

@@ -41,7 +41,7 @@ bool sphere_commit(shape *sh)
 {
     sh->area = 4.0f * PN_PI * sh->radius * sh->radius;
     sh->has_derived = true;
-    return sh->area > 0.0f;
+    return true;
 }
 
 static vec2 sphere_uv(vec3 local)

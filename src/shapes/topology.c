@@ -184,3 +184,28 @@ pn_status mesh_topology_build(const float *positions, uint32_t vertex_count, con
     out->edge_count = (uint32_t)ne;
     return PN_OK;
 }
+
+pn_status mesh_topology_create(const float *positions, uint32_t vertex_count, const uint32_t *faces,
+                               uint32_t face_count, mesh_topology **out, errbuf *err)
+{
+    *out = NULL;
+    mesh_topology t;
+    pn_status st = mesh_topology_build(positions, vertex_count, faces, face_count, &t, err);
+    if (st != PN_OK) return st;
+    /* the struct, then the edges, then the weld table: each part stays
+     * aligned for its type (a mesh_edge holds only 4-byte fields) */
+    size_t edges = (size_t)t.edge_count * sizeof *t.edges, weld = (size_t)vertex_count * sizeof *t.weld;
+    mesh_topology *one = malloc(sizeof *one + edges + weld);
+    if (!one) {
+        mesh_topology_free(&t);
+        return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "mesh topology: out of memory");
+    }
+    *one = t;
+    one->edges = (mesh_edge *)(void *)(one + 1);
+    one->weld = (uint32_t *)(void *)((char *)(one + 1) + edges);
+    if (edges) memcpy(one->edges, t.edges, edges);
+    if (weld) memcpy(one->weld, t.weld, weld);
+    mesh_topology_free(&t);
+    *out = one;
+    return PN_OK;
+}

@@ -1,19 +1,20 @@
-/* pn_render: argument checks, then the primal pass. */
+/* pn_render, pn_render_forward, pn_render_backward: argument checks, then
+ * the passes over the committed scene. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <string.h>
 #include <time.h>
 
+#include "api/pn_scene.h"
 #include "render/boundary.h"
 #include "render/derivative.h"
 #include "render/render.h"
-#include "scene/pn_scene.h"
 
 pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options *options, float *rgb)
 {
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc || !rgb) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render: scene and image must not be NULL");
-    if (!sc->accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render: the scene is not committed");
+    if (!sc->cs.accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render: the scene is not committed");
     uint32_t spp = sc->s.sensor.spp;
     uint64_t seed = sc->s.sensor.seed;
     if (options) {
@@ -24,7 +25,7 @@ pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "samples per pixel must be in [1, %u], got %u", 1u << 24, spp);
     render_view v;
     v.s = &sc->s;
-    v.a = sc->accel;
+    v.a = sc->cs.accel;
     return render_primal(ctx, &v, spp, seed, rgb);
 }
 
@@ -63,21 +64,17 @@ static pn_status resolve_budgets(pn_context *ctx, const pn_scene *sc, const pn_d
     return PN_OK;
 }
 
-/* The boundary terms with `job`'s mode fields set (fwd or adjoint): builds
- * the boundary sample space for this render and runs both terms. */
+/* The boundary terms with `job`'s mode fields set (fwd or adjoint), over
+ * the boundary space and projector of the scene's commit. */
 static pn_status run_boundary(pn_context *ctx, const pn_scene *sc, const budgets *b, boundary_job *job)
 {
     if (b->sppp == 0 && b->sppi == 0) return PN_OK;
-    boundary_space bs;
-    pn_status st = boundary_space_build(&bs, &sc->s, &ctx->err);
-    if (st != PN_OK) return st;
-    job->bs = &bs;
+    job->bs = &sc->cs.bs;
+    job->proj = sc->cs.has_proj ? &sc->cs.proj : NULL;
     job->sppp = b->sppp;
     job->sppi = b->sppi;
     job->seed = b->seed;
-    st = render_boundary(ctx, job);
-    boundary_space_free(&bs);
-    return st;
+    return render_boundary(ctx, job);
 }
 
 pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index, const float *tangent,
@@ -86,7 +83,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc || !tangent || !d_rgb)
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: scene, tangent and image must not be NULL");
-    if (!sc->accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: the scene is not committed");
+    if (!sc->cs.accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: the scene is not committed");
     if (index >= sc->params.count)
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: parameter index %u out of range (%u parameters)",
                         index, sc->params.count);
@@ -103,7 +100,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
     render_view v;
     v.s = &sc->s;
-    v.a = sc->accel;
+    v.a = sc->cs.accel;
     if (st == PN_OK) {
         if (b.sppc > 0) {
             st = render_forward(ctx, &v, &f, b.sppc, b.seed, d_rgb);
@@ -131,7 +128,7 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc || !adjoint || !grads)
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: scene, adjoint and grads must not be NULL");
-    if (!sc->accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: the scene is not committed");
+    if (!sc->cs.accel) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: the scene is not committed");
     size_t npix = (size_t)sc->s.sensor.width * sc->s.sensor.height;
     for (size_t i = 0; i < npix * 3u; ++i)
         if (!isfinite(adjoint[i]))
@@ -143,7 +140,7 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     double t0 = wall_now();
     render_view v;
     v.s = &sc->s;
-    v.a = sc->accel;
+    v.a = sc->cs.accel;
     if (b.sppc > 0) {
         st = render_backward(ctx, &v, &sc->params, b.sppc, b.seed, adjoint, grads);
     } else {

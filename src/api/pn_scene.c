@@ -1,76 +1,32 @@
-/* Public scene functions: loading, commit (derived data), descriptions. */
+/* Public scene functions: loading, commit (scene/commit.c derives the
+ * data), descriptions. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "emitters/emitter.h"
+#include "api/pn_scene.h"
+#include "scene/builtin.h"
 #include "scene/loader.h"
-#include "scene/pn_scene.h"
-#include "shapes/shape.h"
 
-pn_status scene_commit(pn_context *ctx, struct pn_scene *sc)
+/* scene_commit, then the parameter table after a full commit (a refresh
+ * changes no parameter's size). */
+static pn_status commit(pn_context *ctx, struct pn_scene *sc)
 {
-    scene *s = &sc->s;
-    errbuf *err = &ctx->err;
-    vec3 lo = v3s(INFINITY), hi = v3s(-INFINITY);
-    for (uint32_t i = 0; i < s->shape_count; ++i) {
-        shape *sh = &s->shapes[i];
-        if (sh->bsdf < 0 || (uint32_t)sh->bsdf >= s->bsdf_count)
-            return pn_error(err, PN_ERROR_SCENE, "shape %u ('%s') has no BSDF", i, sh->id ? sh->id : "");
-        switch (sh->kind) {
-        case SHAPE_MESH:
-            for (uint32_t v = 0; v < sh->vertex_count; ++v) {
-                vec3 p = v3(sh->positions[3 * v], sh->positions[3 * v + 1], sh->positions[3 * v + 2]);
-                if (!v3_is_finite(p))
-                    return pn_error(err, PN_ERROR_SCENE, "shape '%s': vertex %u is not finite",
-                                    sh->id ? sh->id : "", v);
-                lo = v3_min(lo, p);
-                hi = v3_max(hi, p);
-            }
-            for (uint32_t f = 0; f < 3 * sh->face_count; ++f)
-                if (sh->faces[f] >= sh->vertex_count)
-                    return pn_error(err, PN_ERROR_SCENE, "shape '%s': face index out of range",
-                                    sh->id ? sh->id : "");
-            break;
-        case SHAPE_SPHERE:
-            if (!v3_is_finite(sh->center) || !isfinite(sh->radius) || !(sh->radius > 0.0f))
-                return pn_error(err, PN_ERROR_SCENE, "sphere '%s': centre and radius must be finite, radius > 0",
-                                sh->id ? sh->id : "");
-            lo = v3_min(lo, v3_sub(sh->center, v3s(sh->radius)));
-            hi = v3_max(hi, v3_add(sh->center, v3s(sh->radius)));
-            break;
-        case SHAPE_KIND_COUNT: break;
-        }
-        shape_commit(sh);
-    }
-    if (!(lo.x <= hi.x)) {
-        lo = v3s(0.0f);
-        hi = v3s(0.0f);
-    }
-    s->bbox_min = lo;
-    s->bbox_max = hi;
-    s->scene_center = v3_scale(v3_add(lo, hi), 0.5f);
-    s->scene_radius = 0.5f * v3_length(v3_sub(hi, lo));
-    s->env_emitter = PN_NONE;
-    for (uint32_t i = 0; i < s->emitter_count; ++i) {
-        emitter *e = &s->emitters[i];
-        if (e->kind == EMITTER_CONSTANT || e->kind == EMITTER_ENVMAP) {
-            if (s->env_emitter != PN_NONE)
-                return pn_error(err, PN_ERROR_UNSUPPORTED, "more than one infinite emitter (constant/envmap)");
-            s->env_emitter = (int32_t)i;
-        }
-        emitter_commit(s, e);
-    }
-    accel_free(sc->accel);
-    sc->accel = NULL;
-    pn_status st = accel_build(ctx->accel_device, s, &sc->accel, err);
-    if (st != PN_OK) return st;
-    return scene_params_update(sc, err);
+    bool full = commit_is_full(&sc->cs, &sc->s);
+    pn_status st = scene_commit(ctx, &sc->s, &sc->cs);
+    if (st == PN_OK && full) st = scene_params_update(sc, &ctx->err);
+    return st;
+}
+
+pn_status scene_commit_all(pn_context *ctx, struct pn_scene *sc)
+{
+    commit_mark_all(&sc->cs);
+    return commit(ctx, sc);
 }
 
 static pn_status finish_load(pn_context *ctx, struct pn_scene *sc, pn_status st, pn_scene **out)
 {
-    if (st == PN_OK) st = scene_commit(ctx, sc);
+    if (st == PN_OK) st = commit(ctx, sc);
     if (st != PN_OK) {
         pn_scene_destroy(sc);
         return st;
@@ -127,13 +83,13 @@ pn_status pn_scene_commit(pn_context *ctx, pn_scene *sc)
 {
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_commit: scene is NULL");
-    return scene_commit(ctx, sc);
+    return commit(ctx, sc);
 }
 
 void pn_scene_destroy(pn_scene *sc)
 {
     if (!sc) return;
-    accel_free(sc->accel);
+    commit_state_free(&sc->cs);
     param_table_free(&sc->params);
     scene_clear(&sc->s);
     free(sc);

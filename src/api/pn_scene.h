@@ -1,0 +1,26 @@
+/* The public scene handle: the scene data, what its commit derived from it
+ * (scene/commit.h), its parameter table and the context it belongs to. */
+#ifndef PN_API_PN_SCENE_H
+#define PN_API_PN_SCENE_H
+
+#include "core/context.h"
+#include "scene/commit.h"
+#include "scene/params.h"
+#include "scene/scene.h"
+
+struct pn_scene {
+    scene s;
+    commit_state cs;           /* the ray-tracing structure, boundary space, projector; changes since the last commit */
+    pn_context *ctx;
+    char detail[512];
+    param_table params;        /* rebuilt by every full commit; kept as is when unchanged, so keys stay valid */
+};
+
+/* A full commit, for code that edited sc->s directly (faces included). */
+pn_status scene_commit_all(pn_context *ctx, struct pn_scene *sc);
+
+/* Rebuilds sc->params from the scene (params.c); the old table, and the key
+ * strings handed out from it, survive when nothing changed. */
+pn_status scene_params_update(struct pn_scene *sc, errbuf *err);
+
+#endif
