@@ -179,10 +179,12 @@ void accel_free(accel *a)
 }
 
 /* Embree refits a geometry's hierarchy (RTC_BUILD_QUALITY_REFIT) only in
- * its two-level mode (scene quality RTC_BUILD_QUALITY_LOW); a one-level
- * build of quality HIGH is rebuilt whole on every commit. The first refit
- * therefore switches the scene to two levels, which builds each geometry's
- * hierarchy once; later commits refit the geometries marked modified. */
+ * its two-level mode (scene quality RTC_BUILD_QUALITY_LOW) of a dynamic
+ * scene; a one-level build of quality HIGH is rebuilt whole on every
+ * commit. The first refit therefore switches the scene to two levels, which
+ * builds each geometry's hierarchy once; later commits refit the geometries
+ * marked modified. The first build stays one-level (HIGH), the fastest to
+ * trace for scenes that never move. */
 pn_status accel_refit(accel *a, const scene *s, const uint8_t *moved, errbuf *err)
 {
     accel_full *af = (accel_full *)a;
@@ -199,7 +201,7 @@ pn_status accel_refit(accel *a, const scene *s, const uint8_t *moved, errbuf *er
                 memcpy(vb, sh->positions, sizeof(float) * 3 * sh->vertex_count);
                 rtcUpdateGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0);
             }
-            rtcSetGeometryBuildQuality(g, RTC_BUILD_QUALITY_REFIT);
+            if (!a->two_level) rtcSetGeometryBuildQuality(g, RTC_BUILD_QUALITY_REFIT);
             break;
         case SHAPE_SPHERE:
             /* the bounds callback reads the side array again at commit */
@@ -211,6 +213,9 @@ pn_status accel_refit(accel *a, const scene *s, const uint8_t *moved, errbuf *er
         rtcCommitGeometry(g);
     }
     if (!a->two_level) {
+        /* without RTC_SCENE_FLAG_DYNAMIC Embree drops each geometry's
+         * builder after a commit, and the next one builds from scratch */
+        rtcSetSceneFlags(a->scene, RTC_SCENE_FLAG_ROBUST | RTC_SCENE_FLAG_DYNAMIC);
         rtcSetSceneBuildQuality(a->scene, RTC_BUILD_QUALITY_LOW);
         a->two_level = true;
     }
