@@ -102,9 +102,24 @@ pn_status pn_scene_load_string(pn_context *ctx, const char *xml, const char *bas
  * one million triangles, for benchmarks). Unknown names give
  * PN_ERROR_INVALID_ARGUMENT. */
 pn_status pn_scene_load_builtin(pn_context *ctx, const char *name, pn_scene **out);
-/* Recomputes derived data (acceleration structure, light and area
- * distributions, bounds) after the scene's parameters changed. Loading
- * already commits. */
+/* Brings the scene's derived data up to date after pn_scene_param_set:
+ * face and vertex normals, area and emitter distributions, bounds, the
+ * boundary sample space of derivative renders, the projector of projective
+ * guiding, and the ray-tracing structure.
+ * Loading already commits, in full: it also builds each mesh's topology
+ * (vertices welded by their positions then, and edge adjacency), which
+ * stays as it is, since parameters move vertices but never change faces.
+ * A later commit recomputes only what the parameters set since reach:
+ * BSDF values nothing; emitter values and texels the emitter distributions;
+ * vertex positions or a sphere's centre and radius that shape's data, the
+ * bounds, the boundary space and projector, and a refit (not a rebuild) of
+ * the ray-tracing structure. The first such commit turns that structure
+ * into a two-level one that later commits refit: images can then differ
+ * from those of the scene loaded with the same values only where a ray
+ * meets two equally near triangles (exactly on a shared edge).
+ * Errors: PN_ERROR_SCENE (a sphere radius <= 0), PN_ERROR_OUT_OF_MEMORY;
+ * after a failure the scene is not committed (renders refuse it) and the
+ * next commit rebuilds everything. */
 pn_status pn_scene_commit(pn_context *ctx, pn_scene *scene);
 /* Releases a scene. NULL is ignored. */
 void pn_scene_destroy(pn_scene *scene);
