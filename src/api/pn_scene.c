@@ -14,7 +14,7 @@ static pn_status commit(pn_context *ctx, struct pn_scene *sc)
 {
     bool full = commit_is_full(&sc->cs, &sc->s);
     pn_status st = scene_commit(ctx, &sc->s, &sc->cs);
-    if (st == PN_OK && full) st = scene_params_update(sc, &ctx->err);
+    if (st == PN_OK && full) st = param_table_update(&sc->params, &sc->s, &ctx->err);
     return st;
 }
 

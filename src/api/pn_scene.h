@@ -19,8 +19,4 @@ struct pn_scene {
 /* A full commit, for code that edited sc->s directly (faces included). */
 pn_status scene_commit_all(pn_context *ctx, struct pn_scene *sc);
 
-/* Rebuilds sc->params from the scene (params.c); the old table, and the key
- * strings handed out from it, survive when nothing changed. */
-pn_status scene_params_update(struct pn_scene *sc, errbuf *err);
-
 #endif

@@ -47,5 +47,8 @@ void param_table_free(param_table *t);
 float *param_data(scene *s, const param *p);
 /* Index of the parameter with `key`, or -1. */
 int32_t param_table_find(const param_table *t, const char *key);
+/* Rebuilds t for s; when the new table lists the same entries, the old one
+ * (and the key strings handed out from it) is kept. */
+pn_status param_table_update(param_table *t, const scene *s, errbuf *err);
 
 #endif
