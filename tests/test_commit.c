@@ -12,7 +12,7 @@
  *   then the renders below must agree exactly;
  * - primal, forward and reverse renders: bit for bit.
  * Changes that feed no derived data (a BSDF value) must leave the derived
- * structures in place. */
+ * structures in place; a failed refresh must leave the scene uncommitted. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -320,6 +320,27 @@ static void test_full_and_refresh_agree(void **state)
     pn_scene_destroy(c);
 }
 
+/* A refresh that fails (a radius <= 0) leaves the scene uncommitted, so
+ * renders refuse it; the next commit rebuilds everything, and the scene is
+ * again the one loaded with its values. */
+static void test_failed_refresh(void **state)
+{
+    (void)state;
+    struct pn_scene *a = load("0", "0.8", "0.5"), *b = load("0", "0.8", "0.5");
+    uint32_t r = find(a, "moon.radius");
+    float bad = -1.0f, good = 0.25f;
+    assert_int_equal(pn_scene_param_set(a, r, &bad), PN_OK);
+    assert_int_equal(pn_scene_commit(ctx_, a), PN_ERROR_SCENE);
+    float rgb[24 * 18 * 3];
+    assert_int_equal(pn_render(ctx_, a, NULL, rgb), PN_ERROR_INVALID_ARGUMENT);
+    assert_int_equal(pn_scene_param_set(a, r, &good), PN_OK);
+    commit(a);
+    same_derived(a, b);
+    same_renders(a, b, "moon.center");
+    pn_scene_destroy(a);
+    pn_scene_destroy(b);
+}
+
 int main(void)
 {
     const char *filter = getenv("PN_TEST_FILTER");
@@ -329,6 +350,7 @@ int main(void)
         cmocka_unit_test(test_sphere_refresh),
         cmocka_unit_test(test_material_keeps_derived),
         cmocka_unit_test(test_full_and_refresh_agree),
+        cmocka_unit_test(test_failed_refresh),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
