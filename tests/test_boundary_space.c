@@ -20,6 +20,7 @@
 #include "math/rng.h"
 #include "math/warp.h"
 #include "render/boundary_space.h"
+#include "scene/commit.h"
 #include "scene/procedural.h"
 
 #define PI_D 3.14159265358979323846
@@ -137,10 +138,14 @@ static int32_t add_sphere(scene *s, vec3 c, float r)
     return i;
 }
 
-static void build(boundary_space *bs, const scene *s)
+/* The scene is built by hand, never committed: its meshes get their
+ * topology here, as a commit would give them. */
+static void build(boundary_space *bs, scene *s)
 {
     errbuf err;
-    pn_status st = boundary_space_build(bs, s, &err);
+    pn_status st = scene_build_topology(s, &err);
+    if (st != PN_OK) fail_msg("scene_build_topology: %s", err.msg);
+    st = boundary_space_build(bs, s, &err);
     if (st != PN_OK) fail_msg("boundary_space_build: %s", err.msg);
 }
 

@@ -887,7 +887,6 @@ static double now_seconds(void)
 typedef struct bguides {
     guide_grid grid;
     guide_octree oct;
-    projector pj;
 } bguides;
 
 /* Builds the indirect term's guide (integrator.guiding) into g and p->guide. */
@@ -907,8 +906,9 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
     uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
     pn_status st = PN_OK;
     if (it->guiding_proj) {
-        st = projector_build(&g->pj, job->bs, p->s, &ctx->err);
-        if (st == PN_OK) p->proj = &g->pj;
+        /* the scene's commit built the projector that guiding from projected samples needs */
+        if (!job->proj) st = pn_error(&ctx->err, PN_ERROR_INTERNAL, "the scene's commit built no projector for its guiding");
+        p->proj = job->proj;
     }
     if (st == PN_OK && octree) {
         float share = it->octree_grid_share;
@@ -936,7 +936,6 @@ static void free_guides(bpass *p, bguides *g)
 {
     if (p->guide.grid) guide_grid_free(&g->grid);
     if (p->guide.oct) guide_octree_free(&g->oct);
-    if (p->proj) projector_free(&g->pj);
 }
 
 /* The discontinuities the boundary terms cannot account for. */

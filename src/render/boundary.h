@@ -10,6 +10,7 @@
 #include "render/boundary_space.h"
 #include "render/derivative.h"
 #include "render/pass.h"
+#include "render/projection.h"
 
 struct grad_total;
 
@@ -17,6 +18,8 @@ typedef struct boundary_job {
     pass_mode mode;            /* PASS_FORWARD or PASS_REVERSE */
     const render_view *v;
     const boundary_space *bs;
+    const projector *proj;     /* over bs, for guiding built from projected samples; NULL when the scene's
+                                  commit built none (integrator_projects in scene/commit.h) */
     uint32_t sppp, sppi;       /* samples per pixel of each term (times the pixel count in all) */
     uint64_t seed;
     /* PASS_FORWARD: the tangent; d_rgb receives += the terms' image */

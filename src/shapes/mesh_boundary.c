@@ -206,35 +206,30 @@ static bool candidate_edge(const shape *sh, const uint32_t *weld, const mesh_edg
 pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *err)
 {
     mesh_bspace *bsh = &b->as.mesh;
-    mesh_topology topo;
-    pn_status st = mesh_topology_build(sh->positions, sh->vertex_count, sh->faces, sh->face_count, &topo, err);
-    if (st != PN_OK) return st;
-    if (topo.edge_count == 0) {
-        mesh_topology_free(&topo);
-        return PN_OK;
-    }
+    /* the topology is built once, at the scene's first commit */
+    const mesh_topology *topo = sh->topo;
+    if (!topo) return pn_error(err, PN_ERROR_INTERNAL, "mesh '%s' has no topology", sh->id ? sh->id : "");
+    if (topo->edge_count == 0) return PN_OK;
     /* A closed orientable surface: its concave edges can never be silhouettes
      * (the occluder itself hides them from every side). */
-    bool closed = topo.boundary_edges == 0 && topo.nonmanifold_edges == 0;
-    bedge *edges = malloc(topo.edge_count * sizeof *edges);
-    float *lengths = malloc(topo.edge_count * sizeof *lengths);
+    bool closed = topo->boundary_edges == 0 && topo->nonmanifold_edges == 0;
+    bedge *edges = malloc(topo->edge_count * sizeof *edges);
+    float *lengths = malloc(topo->edge_count * sizeof *lengths);
     if (!edges || !lengths) {
         free(edges);
         free(lengths);
-        mesh_topology_free(&topo);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
     }
     uint32_t n = 0;
     double total = 0.0;
-    for (uint32_t i = 0; i < topo.edge_count; ++i) {
+    for (uint32_t i = 0; i < topo->edge_count; ++i) {
         bedge e;
-        if (!candidate_edge(sh, topo.weld, &topo.edges[i], closed, &e)) continue;
+        if (!candidate_edge(sh, topo->weld, &topo->edges[i], closed, &e)) continue;
         edges[n] = e;
         lengths[n] = e.length;
         total += (double)e.length;
         ++n;
     }
-    mesh_topology_free(&topo);
     if (n == 0 || !(total > 0.0)) {
         free(edges);
         free(lengths);

@@ -27,17 +27,17 @@ pn_status mesh_proj_build(proj_mesh *m, const bshape *b, const shape *sh, errbuf
     m->cand = malloc(sizeof(uint32_t) * (n ? n : 1u));
     if (!m->adj || !m->cand) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     for (size_t i = 0; i < n; ++i) m->adj[i] = m->cand[i] = UINT32_MAX;
-    mesh_topology topo;
-    pn_status st = mesh_topology_build(sh->positions, sh->vertex_count, sh->faces, sh->face_count, &topo, err);
-    if (st != PN_OK) return st;
-    for (uint32_t e = 0; e < topo.edge_count; ++e) {
-        const mesh_edge *me = &topo.edges[e];
+    /* the topology is built once, at the scene's first commit */
+    const mesh_topology *topo = sh->topo;
+    if (!topo) return pn_error(err, PN_ERROR_INTERNAL, "mesh '%s' has no topology", sh->id ? sh->id : "");
+    for (uint32_t e = 0; e < topo->edge_count; ++e) {
+        const mesh_edge *me = &topo->edges[e];
         if (me->f1 == UINT32_MAX) continue;
         uint32_t fs[2] = {me->f0, me->f1};
         for (int j = 0; j < 2; ++j) {
             int sa = -1, sb = -1;
             for (int k = 0; k < 3; ++k) {
-                uint32_t w = topo.weld[sh->faces[3 * (size_t)fs[j] + (size_t)k]];
+                uint32_t w = topo->weld[sh->faces[3 * (size_t)fs[j] + (size_t)k]];
                 if (w == me->v0) sa = k;
                 if (w == me->v1) sb = k;
             }
@@ -45,7 +45,6 @@ pn_status mesh_proj_build(proj_mesh *m, const bshape *b, const shape *sh, errbuf
             if (k >= 0) m->adj[3 * (size_t)fs[j] + (size_t)k] = fs[1 - j];
         }
     }
-    mesh_topology_free(&topo);
     vec3 lo = v3s(INFINITY), hi = v3s(-INFINITY);
     for (uint32_t v = 0; v < sh->vertex_count; ++v) {
         lo = v3_min(lo, mesh_vertex(sh, v));
