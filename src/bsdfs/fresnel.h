@@ -77,21 +77,37 @@ static inline float d_fresnel_dielectric(float cos_i, float eta, float *d_cos)
 
 /* Reflectance of a conductor with complex IOR eta + i k (relative to the
  * outside medium) at incidence cosine cos_i (clamped to [0, 1]). */
+/* The intermediate terms of fresnel_conductor's expansion, shared with its
+ * derivative. With n^2 - sin^2 = a^2 - b^2 + 2iab (a, b real): */
+typedef struct conductor_terms {
+    float c, c2, s2, t1, a2pb2, a, t2, t3, den_s, rs, t4, t5, den_p;
+} conductor_terms;
+
+static inline conductor_terms conductor_expand(float cos_i, float eta, float k)
+{
+    conductor_terms q;
+    q.c = clampf(cos_i, 0.0f, 1.0f);
+    q.c2 = q.c * q.c;
+    q.s2 = 1.0f - q.c2;
+    float s4 = q.s2 * q.s2;
+    q.t1 = eta * eta - k * k - q.s2;
+    q.a2pb2 = safe_sqrtf(q.t1 * q.t1 + 4.0f * eta * eta * k * k); /* a^2 + b^2 */
+    q.a = safe_sqrtf(0.5f * (q.a2pb2 + q.t1));
+    q.t2 = q.a2pb2 + q.c2;
+    q.t3 = 2.0f * q.a * q.c;
+    q.den_s = q.t2 + q.t3;
+    q.rs = q.den_s > 0.0f ? (q.t2 - q.t3) / q.den_s : 1.0f;
+    q.t4 = q.a2pb2 * q.c2 + s4;
+    q.t5 = q.t3 * q.s2;
+    q.den_p = q.t4 + q.t5;
+    return q;
+}
+
 static inline float fresnel_conductor(float cos_i, float eta, float k)
 {
-    float c = clampf(cos_i, 0.0f, 1.0f);
-    float c2 = c * c, s2 = 1.0f - c2, s4 = s2 * s2;
-    /* With n^2 - sin^2 = a^2 - b^2 + 2iab (a, b real): */
-    float t1 = eta * eta - k * k - s2;
-    float a2pb2 = safe_sqrtf(t1 * t1 + 4.0f * eta * eta * k * k); /* a^2 + b^2 */
-    float a = safe_sqrtf(0.5f * (a2pb2 + t1));
-    float t2 = a2pb2 + c2, t3 = 2.0f * a * c;
-    float den_s = t2 + t3;
-    float rs = den_s > 0.0f ? (t2 - t3) / den_s : 1.0f;
-    float t4 = a2pb2 * c2 + s4, t5 = t3 * s2;
-    float den_p = t4 + t5;
-    float rp = den_p > 0.0f ? rs * (t4 - t5) / den_p : rs;
-    return 0.5f * (rs + rp);
+    conductor_terms q = conductor_expand(cos_i, eta, k);
+    float rp = q.den_p > 0.0f ? q.rs * (q.t4 - q.t5) / q.den_p : q.rs;
+    return 0.5f * (q.rs + rp);
 }
 
 /* Partial derivatives of fresnel_conductor (returned) with respect to
@@ -103,16 +119,9 @@ static inline float fresnel_conductor(float cos_i, float eta, float k)
  * outside [0, 1], where the primal clamps. */
 static inline float d_fresnel_conductor(float cos_i, float eta, float k, float *d_cos, float *d_eta, float *d_k)
 {
-    float c = clampf(cos_i, 0.0f, 1.0f);
-    float c2 = c * c, s2 = 1.0f - c2, s4 = s2 * s2;
-    float t1 = eta * eta - k * k - s2;
-    float a2pb2 = safe_sqrtf(t1 * t1 + 4.0f * eta * eta * k * k);
-    float a = safe_sqrtf(0.5f * (a2pb2 + t1));
-    float t2 = a2pb2 + c2, t3 = 2.0f * a * c;
-    float den_s = t2 + t3;
-    float rs = den_s > 0.0f ? (t2 - t3) / den_s : 1.0f;
-    float t4 = a2pb2 * c2 + s4, t5 = t3 * s2;
-    float den_p = t4 + t5;
+    conductor_terms e = conductor_expand(cos_i, eta, k);
+    float c = e.c, c2 = e.c2, s2 = e.s2, t1 = e.t1, a2pb2 = e.a2pb2, a = e.a, t2 = e.t2, t3 = e.t3;
+    float den_s = e.den_s, rs = e.rs, t4 = e.t4, t5 = e.t5, den_p = e.den_p;
     float q = den_p > 0.0f ? (t4 - t5) / den_p : 1.0f;
     float rp = rs * q;
     /* tangents: index 0 = cos_i, 1 = eta, 2 = k */

@@ -18,6 +18,7 @@
 #include "core/context.h"
 #include "render/camera.h"
 #include "render/film.h"
+#include "math/rng.h"
 #include "scene/scene.h"
 
 /* What a pass computes: the image, a derivative image for one tangent, or
@@ -61,6 +62,20 @@ static inline void pass_film_tile(const pass_film *f, uint32_t t, int *x0, int *
 static inline uint64_t pass_pixel_key(const pass_film *f, int x, int y)
 {
     return (uint64_t)(y - f->sy0) * (uint64_t)f->sw + (uint64_t)(x - f->sx0);
+}
+
+/* Camera sample s of pixel (x, y): its random stream, keyed by (seed,
+ * pixel, sample), positioned after the film position (fx, fy) it drew,
+ * and the camera ray through that position. Every pass over pixels starts
+ * its samples here, so they all see the same samples. */
+static inline rng pass_camera_sample(const pass_film *f, uint64_t seed, int x, int y, uint32_t s, float *fx, float *fy,
+                                     vec3 *d, float *tmin, float *tmax)
+{
+    rng r = rng_make(seed, pass_pixel_key(f, x, y), s, 0);
+    *fx = (float)x + rng_next_float(&r);
+    *fy = (float)y + rng_next_float(&r);
+    if (d) camera_ray(&f->cam, *fx, *fy, d, tmin, tmax);
+    return r;
 }
 
 /* ---- slices --------------------------------------------------------------- */

@@ -77,13 +77,10 @@ static void render_tile(void *user, uint32_t item, int worker)
     uint64_t samples = 0, nonfinite = 0;
     for (int y = y0; y < y1; ++y)
         for (int x = x0; x < x1; ++x) {
-            uint64_t key = pass_pixel_key(fm, x, y);
             for (uint32_t s = 0; s < p->spp; ++s) {
-                rng r = rng_make(p->seed, key, s, 0);
-                float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
+                float fx, fy, tmin, tmax;
                 vec3 d;
-                float tmin, tmax;
-                camera_ray(&fm->cam, fx, fy, &d, &tmin, &tmax);
+                rng r = pass_camera_sample(fm, p->seed, x, y, s, &fx, &fy, &d, &tmin, &tmax);
                 vec3 L = radiance(p, fm->cam.origin, d, tmin, tmax, &r, &c);
                 ++samples;
                 if (!v3_is_finite(L)) {
@@ -251,10 +248,9 @@ static void film_weights(const pass *p, double *wsum)
     float w[256];
     for (int y = fm->sy0; y < fm->sy0 + fm->sh; ++y)
         for (int x = fm->sx0; x < fm->sx0 + fm->sw; ++x) {
-            uint64_t key = pass_pixel_key(fm, x, y);
             for (uint32_t k = 0; k < p->spp; ++k) {
-                rng r = rng_make(p->seed, key, k, 0);
-                float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
+                float fx, fy;
+                pass_camera_sample(fm, p->seed, x, y, k, &fx, &fy, NULL, NULL, NULL);
                 footprint fp;
                 film_footprint(&fm->filt, fx, fy, &fp);
                 int n = footprint_pixels(&fp, fm->W, fm->H, idx, w);
@@ -278,14 +274,12 @@ static void backward_slice(void *user, uint32_t slice, uint32_t slot, int worker
         pass_film_tile(fm, (uint32_t)t, &x0, &y0, &x1, &y1);
         for (int y = y0; y < y1; ++y)
             for (int x = x0; x < x1; ++x) {
-                uint64_t key = pass_pixel_key(fm, x, y);
                 for (uint32_t s = 0; s < p->spp; ++s) {
-                    rng r = rng_make(p->seed, key, s, 0);
-                    float fx = (float)x + rng_next_float(&r), fy = (float)y + rng_next_float(&r);
+                    float fx, fy, tmin, tmax;
+                    rng r = pass_camera_sample(fm, p->seed, x, y, s, &fx, &fy, NULL, NULL, NULL);
                     vec3 a = sample_adjoint(j, fx, fy);
                     if (v3_is_zero(a)) continue;
                     vec3 d;
-                    float tmin, tmax;
                     camera_ray(&fm->cam, fx, fy, &d, &tmin, &tmax);
                     ++samples;
                     if (!path_li_backward(p->v, j->ix, j->max_depth, fm->cam.origin, d, tmin, tmax, a, &r,

@@ -28,20 +28,14 @@ static int32_t grow(void **arr, uint32_t *count, size_t size)
 int32_t scene_add_shape(scene *s)
 {
     int32_t i = grow((void **)&s->shapes, &s->shape_count, sizeof(shape));
-    if (i >= 0) {
-        s->shapes[i].bsdf = PN_NONE;
-        s->shapes[i].emitter = PN_NONE;
-    }
+    if (i >= 0) s->shapes[i].bsdf = s->shapes[i].emitter = PN_NONE;
     return i;
 }
 int32_t scene_add_bsdf(scene *s) { return grow((void **)&s->bsdfs, &s->bsdf_count, sizeof(bsdf)); }
 int32_t scene_add_emitter(scene *s)
 {
     int32_t i = grow((void **)&s->emitters, &s->emitter_count, sizeof(emitter));
-    if (i >= 0) {
-        s->emitters[i].shape = PN_NONE;
-        s->emitters[i].tex = PN_NONE;
-    }
+    if (i >= 0) s->emitters[i].shape = s->emitters[i].tex = PN_NONE;
     return i;
 }
 int32_t scene_add_texture(scene *s) { return grow((void **)&s->textures, &s->texture_count, sizeof(texture)); }

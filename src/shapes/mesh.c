@@ -49,19 +49,11 @@ bool mesh_commit(shape *sh)
     return ok;
 }
 
-/* Angle-weighted vertex normals (Thuermer and Wuethrich 1998), the rule
- * Mitsuba applies to meshes without stored normals. Computed on the mesh's
- * own (possibly split) vertices, as Mitsuba does, in double precision. */
-bool mesh_compute_vertex_normals(shape *sh)
+/* The per-vertex sums acc (3 * vertex_count) of angle-weighted face
+ * normals that mesh_compute_vertex_normals normalises (and its derivatives
+ * differentiate). */
+static void derived_normal_sums(const shape *sh, double *acc)
 {
-    double *acc = calloc((size_t)sh->vertex_count * 3u, sizeof(double));
-    sh->derived_normals = malloc(sizeof(float) * 3u * sh->vertex_count);
-    if (!acc || !sh->derived_normals) {
-        free(acc);
-        free(sh->derived_normals);
-        sh->derived_normals = NULL;
-        return false;
-    }
     for (uint32_t f = 0; f < sh->face_count; ++f) {
         const uint32_t *ix = sh->faces + 3 * f;
         vec3 p[3] = {vtx(sh->positions, ix[0]), vtx(sh->positions, ix[1]), vtx(sh->positions, ix[2])};
@@ -76,6 +68,22 @@ bool mesh_compute_vertex_normals(shape *sh)
             a[2] += angle * (double)n.z;
         }
     }
+}
+
+/* Angle-weighted vertex normals (Thuermer and Wuethrich 1998), the rule
+ * Mitsuba applies to meshes without stored normals. Computed on the mesh's
+ * own (possibly split) vertices, as Mitsuba does, in double precision. */
+bool mesh_compute_vertex_normals(shape *sh)
+{
+    double *acc = calloc((size_t)sh->vertex_count * 3u, sizeof(double));
+    sh->derived_normals = malloc(sizeof(float) * 3u * sh->vertex_count);
+    if (!acc || !sh->derived_normals) {
+        free(acc);
+        free(sh->derived_normals);
+        sh->derived_normals = NULL;
+        return false;
+    }
+    derived_normal_sums(sh, acc);
     for (uint32_t v = 0; v < sh->vertex_count; ++v) {
         double *a = acc + 3u * v;
         double l = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
@@ -101,26 +109,6 @@ bool mesh_compute_vertex_normals(shape *sh)
  * and <N_bar, de1 x e2> = <de1, e2 x N_bar>, <N_bar, e1 x de2> = <de2, N_bar x e1>.
  * Faces the primal skips (zero normal) contribute nothing; a corner with
  * sin(angle) = 0 (only on a near-degenerate face) has zero angle derivative. */
-
-/* The primal per-vertex sums acc (3 * vertex_count), exactly as
- * mesh_compute_vertex_normals forms them. */
-static void derived_normal_sums(const shape *sh, double *acc)
-{
-    for (uint32_t f = 0; f < sh->face_count; ++f) {
-        const uint32_t *ix = sh->faces + 3 * f;
-        vec3 p[3] = {vtx(sh->positions, ix[0]), vtx(sh->positions, ix[1]), vtx(sh->positions, ix[2])};
-        vec3 n = v3_normalize(v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0])));
-        if (v3_is_zero(n)) continue;
-        for (int k = 0; k < 3; ++k) {
-            vec3 e1 = v3_normalize(v3_sub(p[(k + 1) % 3], p[k])), e2 = v3_normalize(v3_sub(p[(k + 2) % 3], p[k]));
-            double angle = (double)safe_acosf(v3_dot(e1, e2));
-            double *a = acc + 3u * ix[k];
-            a[0] += angle * (double)n.x;
-            a[1] += angle * (double)n.y;
-            a[2] += angle * (double)n.z;
-        }
-    }
-}
 
 /* One face's quantities shared by the tangent and the adjoint. */
 typedef struct face_terms {
