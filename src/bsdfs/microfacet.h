@@ -63,34 +63,6 @@ static inline float pn_erfinvf(float x)
     return p * x;
 }
 
-/* D(m), per unit solid angle of m; zero for m below the macro surface. */
-static inline float microfacet_D(const microfacet *d, vec3 m)
-{
-    if (!(m.z > 0.0f)) return 0.0f;
-    float a2 = d->alpha * d->alpha;
-    float xy = m.x * m.x + m.y * m.y, z2 = m.z * m.z;
-    float r = 0.0f;
-    switch (d->kind) {
-    case MICROFACET_GGX: {
-        /* D = 1 / (pi a^2 cos^4 (1 + tan^2/a^2)^2) = 1 / (pi a^2 (xy/a^2 + z^2)^2) */
-        float t = xy / a2 + z2;
-        r = 1.0f / (PN_PI * a2 * t * t);
-        break;
-    }
-    case MICROFACET_BECKMANN: {
-        /* D = exp(-tan^2/a^2) / (pi a^2 cos^4); past e = 80 the value is far
-         * below the cut-off below, and z2 may have underflowed */
-        float za = z2 * a2;
-        float e = za > 0.0f ? xy / za : 81.0f;
-        if (e > 80.0f) return 0.0f;
-        r = expf(-e) / (PN_PI * a2 * z2 * z2);
-        break;
-    }
-    }
-    /* Tiny values only cost denormal arithmetic downstream (Mitsuba does the same). */
-    return r * m.z > 1e-20f ? r : 0.0f;
-}
-
 /* D(m) (returned) and its partials along the unit sphere: *d_z with
  * respect to cos(theta_m) = m.z (sin^2 = 1 - z^2 moving with it) and *d_alpha.
  *   GGX: D = 1 / (pi a^2 t^2), t = (1 - z^2)/a^2 + z^2:
@@ -128,6 +100,14 @@ static inline float d_microfacet_D(const microfacet *d, vec3 m, float *d_z, floa
     *d_z = dz;
     *d_alpha = da;
     return r;
+}
+
+/* D(m), per unit solid angle of m; zero for m below the macro surface (the
+ * value of d_microfacet_D, whose partials cost a few divisions). */
+static inline float microfacet_D(const microfacet *d, vec3 m)
+{
+    float d_z, d_alpha;
+    return d_microfacet_D(d, m, &d_z, &d_alpha);
 }
 
 /* Smith masking G1(v, m); zero when v sees the back of m or v lies on the
