@@ -94,10 +94,10 @@ static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
  * (the primary term's camera ray just beside x_b, seen from x_a). False
  * when something other than the occluder lies across that ray epsilon: an
  * edge lying on another surface (a wall's bottom edge on a floor) with n_b
- * pointing into it. Started a boundary epsilon beside x_b and 2 epsilon
- * toward the sensor side, as it was, the ray saw the sheet in front of a
- * gap between two sheets (test sheets_with_a_gap_in_a_mirror), and a
- * smaller offset with the same step back started beneath a receiver lying
+ * pointing into it. A ray started a boundary epsilon beside x_b and 2
+ * epsilon toward the sensor side would see the sheet in front of a gap
+ * between two sheets (test sheets_with_a_gap_in_a_mirror), and a smaller
+ * offset with the same step back would start beneath a receiver lying
  * within 2 epsilon of x_b (sheets_casting_a_shadow: B's shadow on A's rim). */
 static bool background_origin(const render_view *v, const bsample *b, vec3 xa, float eps, path_counters *c, vec3 *o)
 {
@@ -229,9 +229,9 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
      * front hides the inner ones. The background is what the camera sees
      * just beside x_b on the background side: the camera ray through
      * x_b + PRIMARY_OFFSET dist n_b. (A ray along d started a boundary
-     * epsilon beside x_b and toward the camera, as it was, steps over the
-     * fold's other sheets there: into the sheet in front of a gap between
-     * two, tests sheets_a_hair_apart, sheets_with_a_gap.)
+     * epsilon beside x_b and toward the camera would step over the fold's
+     * other sheets there: into the sheet in front of a gap between two,
+     * tests sheets_a_hair_apart, sheets_with_a_gap.)
      * An edge lying on a surface (a wall standing on a floor) sees that
      * surface just beyond x_b, which is its background. */
     float dist = v3_length(v3_sub(b->xb, cam));
@@ -359,9 +359,9 @@ static void reservoir_add(reservoir *rs, const bpass *p, const walk_vertex *wv, 
  * the camera. The ray starts a ray epsilon beyond x_b along +d, so that a
  * surface through x_b (the floor under a wall's bottom edge: the shadow's
  * contact) is met, not stepped over. A ray along -d started a boundary
- * epsilon beside x_b and toward the sensor side (as it was) passes in front
- * of the sheet that hides an inner fold edge from x_a, and counts the fold
- * (test sheets_casting_a_shadow). */
+ * epsilon beside x_b and toward the sensor side would pass in front of the
+ * sheet that hides an inner fold edge from x_a, and count the fold (test
+ * sheets_casting_a_shadow). */
 static bool sensor_hit(const bpass *p, const bsample *b, path_counters *c, surface_hit *h)
 {
     vec3 o = v3_fma(b->xb, b->d, ray_epsilon(b->xb)), w = v3_neg(b->d);

@@ -50,8 +50,8 @@ bool projection_seed_path(const projector *pj, const render_view *v, const camer
 
 /* Segments leaving a receiver within this angle (radians) of the mirror
  * direction are projected from the mirror image of the previous vertex
- * (proj_mirror_viewpoint). bench_boundary at 64 spp, seeds 3-6: 0.03, 0.1 and 0.3
- * within noise of each other on its three scenes. */
+ * (proj_mirror_viewpoint); angles from 0.03 to 0.3 measure alike
+ * (docs/benchmarks.md). */
 #define PROJ_MIRROR_ANGLE 0.1f
 
 /* Where a BSDF-sampled seed segment x_a -> w (w leaving x_a, whose
