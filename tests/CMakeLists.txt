@@ -1,4 +1,5 @@
-# Every tests/test_*.c is one cmocka program and one ctest test. Tests find
+# Every tests/test_*.c is one cmocka program and one ctest test (shared
+# helpers are headers: chi2.h, boundary_check.h). Tests find
 # their data through PN_TEST_DATA (tests/data) and PN_SHARED_DATA (../shared/data).
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 file(GLOB PN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
@@ -14,5 +15,8 @@ foreach(src ${PN_TESTS})
   target_link_libraries(${name} PRIVATE penumbra PkgConfig::CMOCKA)
   add_dependencies(${name} penumbra_cli)
   add_test(NAME ${name} COMMAND ${name})
+  # No program takes more than about 75 s alone on 2 cores (150 CPU-s, the
+  # statistical boundary checks); 900 s leaves room for a machine whose cores
+  # are shared six ways and still ends a hang.
   set_tests_properties(${name} PROPERTIES TIMEOUT 900)
 endforeach()

@@ -1,0 +1,243 @@
+/* Shared by the tests/test_boundary_*.c programs: the full derivative
+ * C + P + B (continuous, primary and indirect boundary terms) of a scene
+ * against central finite differences of the primal renderer with common
+ * random numbers, and reverse mode against forward mode for the same
+ * samples, through the public API only.
+ *
+ * Metrics (check): the relative RMSE of 4x4-pixel block sums (bar 0.1) and
+ * the error of the image sum relative to the sum of |FD| (bar 0.05;
+ * translations make the plain sum nearly cancel), and the relative
+ * difference between <adjoint, forward image> and <gradient, tangent>
+ * (bar 1e-3: the same samples, so only float rounding separates them).
+ *
+ * PN_BOUNDARY_OFF=c, p or i (any combination) switches the continuous,
+ * primary or indirect term off in every check: the way to see that a case
+ * fails when the term it tests is missing (each case's comment gives the
+ * figure measured so). */
+#ifndef PN_TESTS_BOUNDARY_CHECK_H
+#define PN_TESTS_BOUNDARY_CHECK_H
+
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "penumbra/penumbra.h"
+
+static pn_context *ctx_;
+
+static inline int boundary_setup(void **state)
+{
+    (void)state;
+    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
+}
+
+static inline int boundary_teardown(void **state)
+{
+    (void)state;
+    pn_context_destroy(ctx_);
+    return 0;
+}
+
+/* Runs the group, with PN_TEST_FILTER=<name pattern> selecting a subset. */
+#define BOUNDARY_RUN(tests)                                                                                  \
+    (getenv("PN_TEST_FILTER") ? cmocka_set_test_filter(getenv("PN_TEST_FILTER")) : (void)0,                   \
+     cmocka_run_group_tests(tests, boundary_setup, boundary_teardown))
+
+typedef struct motion {
+    const char *key;
+    float v[3]; /* every 3-vector of the parameter moves by v */
+} motion;
+
+typedef struct result {
+    double block_rmse, sum_err, adj_rel;
+} result;
+
+/* A budget as the options take it: 0 and a term named in PN_BOUNDARY_OFF
+ * are PN_SPP_OFF. */
+static inline uint32_t term_budget(uint32_t spp, char term)
+{
+    const char *off = getenv("PN_BOUNDARY_OFF");
+    if (spp == 0 || (off && strchr(off, term))) return PN_SPP_OFF;
+    return spp;
+}
+
+/* The block and sum metrics of a forward image fw against the central
+ * difference (ip - im) / 2h, W x H x 3. */
+static inline void compare_blocks(const double *fw, const float *ip, const float *im, uint32_t W, uint32_t H, float h,
+                                  result *out)
+{
+    double e2 = 0.0, d2 = 0.0, sf = 0.0, sd = 0.0, sa = 0.0;
+    for (uint32_t by = 0; by + 4 <= H; by += 4)
+        for (uint32_t bx = 0; bx + 4 <= W; bx += 4)
+            for (int c = 0; c < 3; ++c) {
+                double a = 0.0, b = 0.0;
+                for (uint32_t y = by; y < by + 4; ++y)
+                    for (uint32_t x = bx; x < bx + 4; ++x) {
+                        size_t i = 3u * ((size_t)y * W + x) + (size_t)c;
+                        double fd = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+                        a += fw[i];
+                        b += fd;
+                        sf += fw[i];
+                        sd += fd;
+                        sa += fabs(fd);
+                    }
+                e2 += (a - b) * (a - b);
+                d2 += b * b;
+            }
+    out->block_rmse = sqrt(e2 / d2);
+    out->sum_err = fabs(sf - sd) / sa;
+}
+
+/* Central differences with every parameter of m moved together by +-h,
+ * at fd_spp with seed 9, into ip and im; the parameters are restored. */
+static inline void render_fd(pn_scene *sc, const uint32_t *idx, float *const *p0, float *const *t,
+                             const uint32_t *size, int nm, uint32_t fd_spp, float h, float *ip, float *im)
+{
+    pn_render_options ro;
+    memset(&ro, 0, sizeof ro);
+    ro.spp = fd_spp;
+    ro.has_seed = 1;
+    ro.seed = 9;
+    for (int sgn = -1; sgn <= 1; sgn += 2) {
+        for (int k = 0; k < nm; ++k) {
+            float *p = malloc(sizeof(float) * size[k]);
+            for (uint32_t i = 0; i < size[k]; ++i) p[i] = p0[k][i] + (float)sgn * h * t[k][i];
+            assert_int_equal(pn_scene_param_set(sc, idx[k], p), PN_OK);
+            free(p);
+        }
+        assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
+        assert_int_equal(pn_render(ctx_, sc, &ro, sgn < 0 ? im : ip), PN_OK);
+    }
+    for (int k = 0; k < nm; ++k) pn_scene_param_set(sc, idx[k], p0[k]);
+    assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
+}
+
+/* <adj, img0> against <gradient of the first parameter, its tangent> from
+ * a backward render with the same options and a fixed pseudo-random
+ * adjoint: relative difference. */
+static inline double adjoint_mismatch(pn_scene *sc, uint32_t idx0, const float *t0, uint32_t size0, const float *img0,
+                                      size_t n, const pn_derivative_options *o)
+{
+    float *adj = malloc(n * sizeof(float));
+    uint64_t x = 88172645463325252ull;
+    for (size_t i = 0; i < n; ++i) {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        adj[i] = (float)((double)(x >> 11) * 0x1p-53) - 0.3f;
+    }
+    float **g = calloc(pn_scene_param_count(sc), sizeof(float *));
+    g[idx0] = calloc(size0, sizeof(float));
+    assert_int_equal(pn_render_backward(ctx_, sc, adj, o, g), PN_OK);
+    double ia = 0.0, ib = 0.0;
+    for (size_t i = 0; i < n; ++i) ia += (double)adj[i] * (double)img0[i];
+    for (uint32_t i = 0; i < size0; ++i) ib += (double)g[idx0][i] * (double)t0[i];
+    free(g[idx0]);
+    free(g);
+    free(adj);
+    return fabs(ia - ib) / fabs(ia);
+}
+
+/* Forward (summed over the nm <= 4 moving parameters, seed 5) against FD
+ * moving all of them together by h, and backward against forward for the
+ * first parameter. Budgets of 0 switch a term off. */
+static inline result check(const char *xml, const motion *m, int nm, uint32_t sppc, uint32_t sppp, uint32_t sppi,
+                           uint32_t fd_spp, float h)
+{
+    result out;
+    pn_scene *sc = NULL;
+    pn_status st = pn_scene_load_string(ctx_, xml, PN_TEST_DATA, NULL, 0, &sc);
+    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx_));
+    assert_int_equal(st, PN_OK);
+    pn_scene_info info;
+    pn_scene_get_info(sc, &info);
+    uint32_t W = info.width, H = info.height;
+    size_t n = (size_t)W * H * 3u;
+    double *fw = calloc(n, sizeof(double));
+    float *img = malloc(n * sizeof(float)), *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float));
+    float *img0 = malloc(n * sizeof(float));
+    uint32_t idx[4], size[4];
+    float *p0[4], *t[4];
+    pn_derivative_options o;
+    memset(&o, 0, sizeof o);
+    o.sppc = term_budget(sppc, 'c');
+    o.sppp = term_budget(sppp, 'p');
+    o.sppi = term_budget(sppi, 'i');
+    o.has_seed = 1;
+    o.seed = 5;
+    for (int k = 0; k < nm; ++k) {
+        assert_int_equal(pn_scene_param_find(sc, m[k].key, &idx[k]), PN_OK);
+        pn_param_info pi;
+        pn_scene_param_info(sc, idx[k], &pi);
+        size[k] = pi.size;
+        p0[k] = malloc(sizeof(float) * pi.size);
+        t[k] = malloc(sizeof(float) * pi.size);
+        pn_scene_param_get(sc, idx[k], p0[k]);
+        for (uint32_t i = 0; i < pi.size; ++i) t[k][i] = m[k].v[i % 3];
+        assert_int_equal(pn_render_forward(ctx_, sc, idx[k], t[k], &o, img), PN_OK);
+        if (k == 0) memcpy(img0, img, n * sizeof(float));
+        pn_render_stats rs;
+        pn_context_render_stats(ctx_, &rs);
+        assert_int_equal(rs.nonfinite, 0);
+        for (size_t i = 0; i < n; ++i) fw[i] += (double)img[i];
+    }
+    render_fd(sc, idx, p0, t, size, nm, fd_spp, h, ip, im);
+    compare_blocks(fw, ip, im, W, H, h, &out);
+    out.adj_rel = adjoint_mismatch(sc, idx[0], t[0], size[0], img0, n, &o);
+    fprintf(stderr, "  %-24s block rmse %.4f  sum err %.4f  fwd/bwd %.2e\n", m[0].key, out.block_rmse, out.sum_err,
+            out.adj_rel);
+    for (int k = 0; k < nm; ++k) {
+        free(p0[k]);
+        free(t[k]);
+    }
+    free(fw);
+    free(img);
+    free(ip);
+    free(im);
+    free(img0);
+    pn_scene_destroy(sc);
+    return out;
+}
+
+/* The bars every check case must meet (see the opening comment). */
+#define ASSERT_AGREES(r) assert_true((r).block_rmse < 0.1 && (r).sum_err < 0.05 && (r).adj_rel < 1e-3)
+
+/* A 32 x 32 perspective sensor with a box filter looking at the origin. */
+#define CAMERA(fov, origin)                                                                                  \
+    "<sensor type='perspective'><float name='fov' value='" fov "'/>"                                          \
+    "<transform name='to_world'><lookat origin='" origin "' target='0,0,0' up='0,1,0'/></transform>"          \
+    "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"             \
+    "<rfilter type='box'/></film></sensor>"
+
+/* A small downward-facing area light above and right of the origin. */
+#define SMALL_LIGHT                                                                                          \
+    "<shape type='rectangle'><transform name='to_world'><scale value='0.3'/><rotate x='1' angle='180'/>"     \
+    "<translate x='0.6' z='3'/></transform><emitter type='area'><rgb name='radiance' value='20'/></emitter></shape>"
+
+/* A diffuse receiver plane, 6 x 6, at z = 0. */
+#define PLANE "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='3'/></transform><bsdf type='diffuse'/></shape>"
+
+/* Two glowing sheets with a gap (sheets_with_a_gap): square A of radiance
+ * 2 translated by (0, Y, ZA), and rectangle B of radiance 0.5 whose left
+ * edge lies 1e-4 right of A's right edge, at depth ZB (2e-4 behind A). */
+#define GLOWING_SHEETS(Y, ZA, ZB)                                                                            \
+    "<shape type='rectangle' id='a'><transform name='to_world'><scale value='0.5'/>"                       \
+    "<translate y='" Y "' z='" ZA "'/></transform><bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>" \
+    "<emitter type='area'><rgb name='radiance' value='2'/></emitter></shape>"                              \
+    "<shape type='rectangle' id='b'><transform name='to_world'><scale x='0.49995' y='0.45' z='1'/>"         \
+    "<translate x='1.00005' y='" Y "' z='" ZB "'/></transform>"                                              \
+    "<bsdf type='diffuse'><rgb name='reflectance' value='0'/></bsdf>"                                       \
+    "<emitter type='area'><rgb name='radiance' value='0.5'/></emitter></shape>"
+
+/* both sheets of a two-sheet test translate along x */
+static const motion sheets_move[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}},
+                                      {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
+
+#endif
