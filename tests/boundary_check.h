@@ -9,6 +9,8 @@
  * translations make the plain sum nearly cancel), and the relative
  * difference between <adjoint, forward image> and <gradient, tangent>
  * (bar 1e-3: the same samples, so only float rounding separates them).
+ * check_means_agree: guided and unguided means of the indirect term over
+ * seeds agree within 4 combined standard errors.
  *
  * PN_BOUNDARY_OFF=c, p or i (any combination) switches the continuous,
  * primary or indirect term off in every check: the way to see that a case
@@ -239,5 +241,80 @@ static inline result check(const char *xml, const motion *m, int nm, uint32_t sp
 /* both sheets of a two-sheet test translate along x */
 static const motion sheets_move[2] = {{"a.vertex_positions", {1.0f, 0.0f, 0.0f}},
                                       {"b.vertex_positions", {1.0f, 0.0f, 0.0f}}};
+
+/* Sums of the indirect term over the left and right image halves for
+ * SEEDS seeds with each guiding method in `methods` (bits: 1 uniform grid,
+ * 2 projective grid, 4 octree; set through the scene's defines guiding and
+ * proj), and the check that every guided mean agrees with the unguided one
+ * within 4 combined standard errors. */
+static inline void check_means_agree(const char *xml, const char *key, uint32_t W, uint32_t H, uint32_t sppi, unsigned methods)
+{
+    static const char *const guiding[4] = {"none", "grid", "grid", "octree"};
+    static const char *const proj[4] = {"false", "false", "true", "true"};
+    static const char *const names[4] = {"unguided", "uniform grid", "projective grid", "octree"};
+    enum { SEEDS = 8 };
+    double mean[4][2] = {{0.0}}, se[4][2] = {{0.0}};
+    float *img = malloc((size_t)W * H * 3 * sizeof(float));
+    for (int g = 0; g < 4; ++g) {
+        if (g > 0 && !(methods & (1u << (g - 1)))) continue;
+        pn_define defs[2] = {{"guiding", guiding[g]}, {"proj", proj[g]}};
+        pn_scene *sc = NULL;
+        assert_int_equal(pn_scene_load_string(ctx_, xml, PN_TEST_DATA, defs, 2, &sc), PN_OK);
+        uint32_t idx;
+        assert_int_equal(pn_scene_param_find(sc, key, &idx), PN_OK);
+        pn_param_info pi;
+        pn_scene_param_info(sc, idx, &pi);
+        float *t = malloc(sizeof(float) * pi.size); /* every 3-vector moves along +x */
+        for (uint32_t i = 0; i < pi.size; ++i) t[i] = i % 3 == 0 ? 1.0f : 0.0f;
+        double acc[2][SEEDS];
+        for (int k = 0; k < SEEDS; ++k) {
+            pn_derivative_options o;
+            memset(&o, 0, sizeof o);
+            o.sppc = PN_SPP_OFF;
+            o.sppp = PN_SPP_OFF;
+            o.sppi = term_budget(sppi, 'i');
+            o.has_seed = 1;
+            o.seed = (uint64_t)(100 + k);
+            assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_OK);
+            acc[0][k] = acc[1][k] = 0.0;
+            for (uint32_t y = 0; y < H; ++y)
+                for (uint32_t x = 0; x < W; ++x)
+                    for (int c = 0; c < 3; ++c) acc[x >= W / 2][k] += (double)img[3 * (y * W + x) + (uint32_t)c];
+        }
+        for (int h = 0; h < 2; ++h) {
+            double m = 0.0, v = 0.0;
+            for (int k = 0; k < SEEDS; ++k) m += acc[h][k] / SEEDS;
+            for (int k = 0; k < SEEDS; ++k) v += (acc[h][k] - m) * (acc[h][k] - m) / (SEEDS - 1);
+            mean[g][h] = m;
+            se[g][h] = sqrt(v / SEEDS);
+        }
+        free(t);
+        pn_scene_destroy(sc);
+    }
+    int best = 0; /* the most precise estimate, for the non-zero check */
+    for (int h = 0; h < 2; ++h) {
+        fprintf(stderr, "  half %d:", h);
+        for (int g = 0; g < 4; ++g)
+            if (g == 0 || (methods & (1u << (g - 1))))
+                fprintf(stderr, " %s %.2f +- %.2f", names[g], mean[g][h], se[g][h]);
+        fputc('\n', stderr);
+        for (int g = 1; g < 4; ++g) {
+            if (!(methods & (1u << (g - 1)))) continue;
+            assert_true(fabs(mean[0][h] - mean[g][h]) < 4.0 * sqrt(se[0][h] * se[0][h] + se[g][h] * se[g][h]));
+            if (se[g][0] + se[g][1] < se[best][0] + se[best][1]) best = g;
+        }
+    }
+    /* and the term is not trivially zero */
+    assert_true(fabs(mean[best][0]) + fabs(mean[best][1]) > 4.0 * (se[best][0] + se[best][1]));
+    free(img);
+}
+
+/* A scene's opening for check_means_agree: prb_projective with the guiding
+ * method set by the defines guiding and proj, max_depth, and further
+ * integrator properties. */
+#define GUIDED_SCENE(max_depth, props)                                                                       \
+    "<scene version='3.0.0'><default name='guiding' value='none'/><default name='proj' value='false'/>"      \
+    "<integrator type='prb_projective'><integer name='max_depth' value='" max_depth "'/>"                    \
+    "<string name='guiding' value='$guiding'/><boolean name='guiding_proj' value='$proj'/>" props "</integrator>"
 
 #endif
