@@ -12,10 +12,11 @@
  * pixels, so a few seeds at most reach it). Its shadow is
  * sampled mostly through the guides' uniform share (guiding_mix), and the
  * guided means must still agree with the unguided one (measured: left half
- * unguided 2.34 +- 0.11, uniform grid 1.46 +- 0.46, projective grid 1.62 +-
- * 0.53, octree 1.82 +- 0.47; with guiding_mix 1e-4 instead of 0.05 the
- * projective grid misses the speck, 0.05 +- 0.05, the octree gives 1.51 +-
- * 0.23, and the check fails). */
+ * unguided 2.33 +- 0.11, uniform grid 1.45 +- 0.46, projective grid 1.61 +-
+ * 0.53, octree 1.80 +- 0.37; with guiding_mix 1e-4 instead of 0.05 the
+ * projective grid misses the speck, 0.05 +- 0.05, the uniform grid gives
+ * 0.54 +- 0.21, the octree 1.74 +- 0.24, and the check fails; with the
+ * indirect term off every mean is 0 and it fails too). */
 static void small_feature_nearly_missed(void **state)
 {
     (void)state;

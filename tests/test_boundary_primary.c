@@ -4,7 +4,8 @@
 #include "boundary_check.h"
 
 /* Primary silhouettes: a smooth mesh translating over a constant
- * background (measured block RMSE 0.051). */
+ * background (measured block RMSE 0.046; with the primary term off,
+ * PN_BOUNDARY_OFF=p, 0.99). */
 static void primary_mesh(void **state)
 {
     (void)state;
@@ -25,7 +26,8 @@ static void primary_mesh(void **state)
  * 1e-4 (a thousandth of a pixel) inside A's, both moving right. B is hidden:
  * only A's edges count. The earlier visibility test, toward the background
  * ray's start a boundary epsilon (1.5e-4 here) beside x_b, stepped over A's
- * edge and counted B's edges as visible too: twice the derivative. */
+ * edge and counted B's edges as visible too: twice the derivative.
+ * Measured 0.020; with the primary term off, 1.0. */
 static void sheets_a_hair_apart(void **state)
 {
     (void)state;
@@ -50,7 +52,7 @@ static void sheets_a_hair_apart(void **state)
  * 2 - 0.5 along it at any step. A background ray started a boundary epsilon
  * (1.5e-4 here) beside x_b and 2 epsilon toward the camera starts beside
  * B's left edge in front of A and sees A (and beside A's edge, B): twice
- * the derivative there. */
+ * the derivative there. Measured 0.020; with the primary term off, 1.0. */
 static void sheets_with_a_gap(void **state)
 {
     (void)state;
