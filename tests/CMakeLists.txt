@@ -15,8 +15,9 @@ foreach(src ${PN_TESTS})
   target_link_libraries(${name} PRIVATE penumbra PkgConfig::CMOCKA)
   add_dependencies(${name} penumbra_cli)
   add_test(NAME ${name} COMMAND ${name})
-  # No program takes more than about 75 s alone on 2 cores (150 CPU-s, the
-  # statistical boundary checks); 900 s leaves room for a machine whose cores
-  # are shared six ways and still ends a hang.
+  # No program takes more than about 115 CPU-s (under 60 s alone on 2 cores:
+  # the statistical boundary checks, split into test_boundary_*.c to stay
+  # so); 900 s, eight times that, leaves room for a machine shared by several
+  # builds and test runs, and still ends a hang.
   set_tests_properties(${name} PROPERTIES TIMEOUT 900)
 endforeach()
