@@ -19,7 +19,7 @@
 
 #include "math/rng.h"
 #include "math/warp.h"
-#include "render/boundary_space.h"
+#include "scene/boundary_space.h"
 #include "scene/commit.h"
 #include "scene/procedural.h"
 

@@ -7,7 +7,7 @@
 #define PN_RENDER_BOUNDARY_H
 
 #include "core/context.h"
-#include "render/boundary_space.h"
+#include "scene/boundary_space.h"
 #include "render/derivative.h"
 #include "render/pass.h"
 #include "render/projection.h"

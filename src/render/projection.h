@@ -8,33 +8,10 @@
 #define PN_RENDER_PROJECTION_H
 
 #include "math/rng.h"
-#include "render/boundary_space.h"
 #include "render/camera.h"
 #include "render/integrator.h"
+#include "scene/projector.h"
 #include "shapes/shape.h"
-
-typedef struct projector {
-    const boundary_space *bs;
-    const scene *s;
-    proj_shape *shapes;      /* per boundary-space shape: its kind's projection data */
-    int32_t *bshape_of;      /* scene shape -> boundary-space shape, or -1 */
-    proj_mode mode;          /* from s->integrator.proj_mode */
-    int walk_steps;          /* steps of each walk before giving up (s->integrator.proj_walk_steps; the paper's 30);
-                                0 checks the start face only */
-} projector;
-
-/* Builds each shape's projection data (meshes: face adjacency), reading the mode and walk length from
- * s->integrator (an unknown mode name is PN_ERROR_INVALID_ARGUMENT). */
-pn_status projector_build(projector *p, const boundary_space *bs, const scene *s, errbuf *err);
-void projector_free(projector *p);
-
-/* Projects the seed x_a -> w whose ray hit h onto a silhouette of h's shape
- * as seen from x_a (shape_project: spheres in closed form, meshes by
- * p->mode: Walk and/or Jump, landing at a uniform point of the first
- * silhouette edge met), completed through the inverse map so that it is
- * exactly a point of the sample space. On success *out is a valid sample
- * (BDIR_SPHERE encoding) and u its coordinates. */
-bool project_seed(const projector *p, vec3 xa, vec3 w, const surface_hit *h, rng *r, bsample *out, float u[3]);
 
 /* A seed of the projective initialisation, from r: a camera path through
  * a uniform point of the W x H film of cam; at each vertex the ray toward

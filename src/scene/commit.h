@@ -17,8 +17,8 @@
 
 #include "accel/accel.h"
 #include "core/context.h"
-#include "render/boundary_space.h"
-#include "render/projection.h"
+#include "scene/boundary_space.h"
+#include "scene/projector.h"
 #include "scene/scene.h"
 
 /* What changed in one shape since the last commit (bits). */

@@ -1,6 +1,6 @@
 /* The scene level of the boundary sample space: shapes concatenated along
  * u.x by weight, each shape's own map inside its slab (shapes/). */
-#include "render/boundary_space.h"
+#include "scene/boundary_space.h"
 
 #include <math.h>
 #include <stdlib.h>

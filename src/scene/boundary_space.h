@@ -5,8 +5,8 @@
  * coordinate and (u.y, u.z) (shapes/shape_boundary.h: mesh edges by length
  * with sphere or lune directions, sphere surfaces by area and tangent
  * angle). Built from the committed scene; read-only during the passes. */
-#ifndef PN_RENDER_BOUNDARY_SPACE_H
-#define PN_RENDER_BOUNDARY_SPACE_H
+#ifndef PN_SCENE_BOUNDARY_SPACE_H
+#define PN_SCENE_BOUNDARY_SPACE_H
 
 #include "core/error.h"
 #include "scene/scene.h"
