@@ -133,13 +133,6 @@ pn_status ld_read_xyz(loader *ld, const xml_node *n, float def, bool allow_scala
  * lookat) apply in document order, each left-multiplied: M = op * M. */
 pn_status ld_parse_transform(loader *ld, const xml_node *n, mat4 *out);
 
-/* The error for a plugin type that no reader of n's family (n->tag: shape,
- * bsdf, emitter) takes: "unsupported" when type is in `unsupported` (Mitsuba
- * types outside the subset, NULL-terminated), else "unknown", with the list
- * of supported types. */
-pn_status ld_type_error(loader *ld, const xml_node *n, const char *type, const char *supported,
-                        const char *const *unsupported);
-
 /* ---- ids (io/props.c) ----------------------------------------------------- */
 /* The entry of a declared id, or NULL. */
 const id_entry *ld_find_id(const loader *ld, const char *id);
@@ -197,6 +190,57 @@ uint32_t ld_take_objects(props *ps, obj_cat cat, prop **a, prop **b);
 pn_status ld_take_nested(loader *ld, props *ps, obj_cat cat, const xml_node **node);
 /* Fails on the first property that no getter took. */
 pn_status ld_check_unused(loader *ld, const props *ps);
+
+/* ---- reading one object element (io/object.c) ------------------------------ */
+/* An object element whose plugin type has been found in its family's table. */
+typedef struct ld_object {
+    const xml_node *node;
+    const char *type, *id;     /* id: NULL when absent */
+    const void *entry;         /* the type's entry in the family's table */
+} ld_object;
+
+/* A family's part of reading object o: takes the properties it knows from
+ * ps, building nested objects as it takes them, adds the object to the scene
+ * and sets *idx, the index its id names. ctx: what the family's reader
+ * passed to ld_read_object. */
+typedef pn_status (*ld_build)(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx);
+
+/* A family of plugins (the element tag names it: bsdf, shape, ...). */
+typedef struct ld_family {
+    obj_cat cat;               /* ids are registered in this category */
+    /* The plugin types: `count` entries of `size` bytes (LD_TABLE), each a
+     * struct whose first member is its type name (const char *). */
+    const void *table;
+    size_t count, size;
+    /* An unknown type is "unknown <tag> type 'x' (supported: ...)", or
+     * "unsupported ..." for the Mitsuba 3 types in this NULL-terminated list;
+     * with unsupported NULL it is "<tag> type 'x' is not supported
+     * (<list_label><supported types>)". */
+    const char *const *unsupported;
+    const char *list_label;
+    /* The status of "more than one <tag>" (see ld_find_plugin's first). */
+    pn_status repeat_status;
+    ld_build build;
+} ld_family;
+
+/* The table, count and entry size of an ld_family from a static array. */
+#define LD_TABLE(t) (t), sizeof(t) / sizeof((t)[0]), sizeof((t)[0])
+
+/* Reads n's attributes (ld_object_type) and finds its type in f's table. first: NULL, or where the
+ * first element of a category that may appear once is kept (a second one is
+ * an error, checked before the type is looked up). */
+pn_status ld_find_plugin(loader *ld, const xml_node *n, const ld_family *f, const xml_node **first, ld_object *o);
+/* Collects o's properties (described as "<type> <tag>", e.g. "diffuse
+ * bsdf"), runs f->build, checks that nothing is left untaken (a build that
+ * must report leftovers before its later errors calls ld_check_unused
+ * itself) and registers o's id. *out (out may be NULL) gets the object's
+ * index on success. */
+pn_status ld_build_object(loader *ld, const ld_family *f, const ld_object *o, void *ctx, int32_t *out);
+/* ld_find_plugin, then ld_build_object. */
+pn_status ld_read_object(loader *ld, const xml_node *n, const ld_family *f, const xml_node **first, void *ctx,
+                         int32_t *out);
+/* *id gets a malloc'ed copy of o's id, if it has one. */
+pn_status ld_copy_id(loader *ld, const ld_object *o, char **id);
 
 /* ---- the families' readers (io/read_*.c) ---------------------------------- */
 /* A <texture> element; *out gets its index in ld->s->textures. */

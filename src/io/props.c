@@ -71,15 +71,6 @@ pn_status ld_oom(loader *ld, const xml_node *n)
     return ld_fail(ld, n, PN_ERROR_OUT_OF_MEMORY, "out of memory");
 }
 
-pn_status ld_type_error(loader *ld, const xml_node *n, const char *type, const char *supported,
-                        const char *const *unsupported)
-{
-    bool known = false;
-    for (const char *const *u = unsupported; *u; ++u) known = known || strcmp(type, *u) == 0;
-    return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "%s %s type '%s' (supported: %s)", known ? "unsupported" : "unknown",
-                   n->tag, type, supported);
-}
-
 /* Checks that every attribute of n is in `allowed` (NULL-terminated). */
 pn_status ld_check_attrs(loader *ld, const xml_node *n, const char *const *allowed)
 {

@@ -172,13 +172,6 @@ static pn_status read_conductor(loader *ld, props *ps, bsdf *b)
     return ld_get_tparam(ld, ps, "specular_reflectance", &b->specular_reflectance);
 }
 
-static pn_status read_roughconductor(loader *ld, props *ps, bsdf *b)
-{
-    pn_status st = get_microfacet(ld, ps, b);
-    if (st != PN_OK) return st;
-    return read_conductor(ld, ps, b);
-}
-
 static pn_status read_dielectric(loader *ld, props *ps, bsdf *b)
 {
     pn_status st;
@@ -186,13 +179,6 @@ static pn_status read_dielectric(loader *ld, props *ps, bsdf *b)
         (st = ld_get_tparam(ld, ps, "specular_reflectance", &b->specular_reflectance)) != PN_OK)
         return st;
     return ld_get_tparam(ld, ps, "specular_transmittance", &b->specular_transmittance);
-}
-
-static pn_status read_roughdielectric(loader *ld, props *ps, bsdf *b)
-{
-    pn_status st = get_microfacet(ld, ps, b);
-    if (st != PN_OK) return st;
-    return read_dielectric(ld, ps, b);
 }
 
 static pn_status read_plastic(loader *ld, props *ps, bsdf *b)
@@ -205,19 +191,55 @@ static pn_status read_plastic(loader *ld, props *ps, bsdf *b)
     return ld_get_bool(ld, ps, "nonlinear", &b->nonlinear);
 }
 
-/* Plugin type -> reader and the kind whose defaults (bsdf_set_defaults) the
- * reader starts from. twosided, a wrapper, is read by read_twosided. */
+/* twosided: the single nested (or referenced) bsdf becomes two-sided and
+ * takes the wrapper's id (*idx: the inner bsdf). A referenced bsdf is copied
+ * so that other users of it stay one-sided. */
+static pn_status read_twosided(loader *ld, props *ps, const ld_object *o, int32_t *idx)
+{
+    prop *a, *b;
+    uint32_t count = ld_take_objects(ps, CAT_BSDF, &a, &b);
+    if (count == 0) return ld_fail(ld, o->node, PN_ERROR_SCENE, "a twosided bsdf needs one nested bsdf");
+    if (count > 1)
+        return ld_fail(ld, b->node, PN_ERROR_UNSUPPORTED,
+                       "twosided with different front and back bsdfs is not supported");
+    pn_status st = ld_check_unused(ld, ps);
+    if (st != PN_OK) return st;
+    int32_t inner;
+    if (a->kind == PROP_REF) {
+        int32_t copy = scene_add_bsdf(ld->s);
+        if (copy < 0) return ld_oom(ld, o->node);
+        ld->s->bsdfs[copy] = ld->s->bsdfs[a->ref];
+        ld->s->bsdfs[copy].id = NULL;
+        inner = copy;
+    } else if ((st = ld_read_bsdf(ld, a->node, &inner)) != PN_OK) {
+        return st;
+    }
+    bsdf *bs = &ld->s->bsdfs[inner];
+    bs->twosided = true;
+    if (o->id) {
+        free(bs->id);
+        bs->id = NULL;
+        if ((st = ld_copy_id(ld, o, &bs->id)) != PN_OK) return st;
+    }
+    *idx = inner;
+    return PN_OK;
+}
+
+/* Plugin type -> reader, the kind whose defaults (bsdf_set_defaults) the
+ * reader starts from, and whether the microfacet properties come first. */
 static const struct bsdf_entry {
     const char *type;
     bsdf_kind kind;
-    bsdf_reader read;
+    bool rough;
+    bsdf_reader read; /* NULL: twosided, a wrapper (read_twosided) */
 } bsdf_readers[] = {
-    {"diffuse", BSDF_DIFFUSE, read_diffuse},
-    {"conductor", BSDF_CONDUCTOR, read_conductor},
-    {"roughconductor", BSDF_ROUGHCONDUCTOR, read_roughconductor},
-    {"dielectric", BSDF_DIELECTRIC, read_dielectric},
-    {"roughdielectric", BSDF_ROUGHDIELECTRIC, read_roughdielectric},
-    {"plastic", BSDF_PLASTIC, read_plastic},
+    {"diffuse", BSDF_DIFFUSE, false, read_diffuse},
+    {"conductor", BSDF_CONDUCTOR, false, read_conductor},
+    {"roughconductor", BSDF_ROUGHCONDUCTOR, true, read_conductor},
+    {"dielectric", BSDF_DIELECTRIC, false, read_dielectric},
+    {"roughdielectric", BSDF_ROUGHDIELECTRIC, true, read_dielectric},
+    {"plastic", BSDF_PLASTIC, false, read_plastic},
+    {"twosided", BSDF_DIFFUSE, false, NULL},
 };
 
 /* Mitsuba 3 bsdfs outside the subset. */
@@ -227,93 +249,32 @@ static const char *const unsupported_bsdfs[] = {"thindielectric", "roughplastic"
                                                 "retarder", "pplastic", "hair", "circular", NULL};
 
 /* ---- the family ---------------------------------------------------------------- */
-/* twosided: the single nested (or referenced) bsdf becomes two-sided and
- * takes the wrapper's id. A referenced bsdf is copied so that other users of
- * it stay one-sided. */
-static pn_status read_twosided(loader *ld, const xml_node *n, const char *id, int32_t *out)
+static pn_status build_bsdf(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
 {
-    props ps;
-    pn_status st = ld_collect(ld, n, "twosided bsdf", &ps);
-    if (st != PN_OK) goto done;
-    prop *a, *b;
-    uint32_t count = ld_take_objects(&ps, CAT_BSDF, &a, &b);
-    if (count == 0) {
-        st = ld_fail(ld, n, PN_ERROR_SCENE, "a twosided bsdf needs one nested bsdf");
-        goto done;
-    }
-    if (count > 1) {
-        st = ld_fail(ld, b->node, PN_ERROR_UNSUPPORTED,
-                     "twosided with different front and back bsdfs is not supported");
-        goto done;
-    }
-    if ((st = ld_check_unused(ld, &ps)) != PN_OK) goto done;
-    int32_t inner;
-    if (a->kind == PROP_REF) {
-        int32_t copy = scene_add_bsdf(ld->s);
-        if (copy < 0) {
-            st = ld_oom(ld, n);
-            goto done;
-        }
-        ld->s->bsdfs[copy] = ld->s->bsdfs[a->ref];
-        ld->s->bsdfs[copy].id = NULL;
-        inner = copy;
-    } else if ((st = ld_read_bsdf(ld, a->node, &inner)) != PN_OK) {
-        goto done;
-    }
-    bsdf *bs = &ld->s->bsdfs[inner];
-    bs->twosided = true;
-    if (id) {
-        free(bs->id);
-        if (!(bs->id = ld_dup_str(id))) {
-            st = ld_oom(ld, n);
-            goto done;
-        }
-    }
-    *out = inner;
-done:
-    ld_props_free(&ps);
-    return st;
-}
-
-pn_status ld_read_bsdf(loader *ld, const xml_node *n, int32_t *out)
-{
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
-    if (st != PN_OK) return st;
-    if (strcmp(type, "twosided") == 0) {
-        if ((st = read_twosided(ld, n, id, out)) != PN_OK) return st;
-        return ld_register_id(ld, n, id, CAT_BSDF, *out);
-    }
-    const struct bsdf_entry *e = NULL;
-    char list[256] = "";
-    for (size_t i = 0; i < sizeof bsdf_readers / sizeof bsdf_readers[0]; ++i) {
-        if (strcmp(type, bsdf_readers[i].type) == 0) e = &bsdf_readers[i];
-        ld_list_add(list, sizeof list, bsdf_readers[i].type);
-    }
-    ld_list_add(list, sizeof list, "twosided");
-    if (!e) return ld_type_error(ld, n, type, list, unsupported_bsdfs);
-    char what[64];
-    snprintf(what, sizeof what, "%s bsdf", type);
-    props ps;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
+    (void)ctx;
+    const struct bsdf_entry *e = o->entry;
+    if (!e->read) return read_twosided(ld, ps, o, idx);
     bsdf b;
     memset(&b, 0, sizeof b);
     bsdf_set_defaults(&b, e->kind);
-    if ((st = e->read(ld, &ps, &b)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK) goto done;
-    if (id && !(b.id = ld_dup_str(id))) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
-    int32_t idx = scene_add_bsdf(ld->s);
-    if (idx < 0) {
+    pn_status st;
+    if ((e->rough && (st = get_microfacet(ld, ps, &b)) != PN_OK) || (st = e->read(ld, ps, &b)) != PN_OK ||
+        (st = ld_check_unused(ld, ps)) != PN_OK || (st = ld_copy_id(ld, o, &b.id)) != PN_OK)
+        return st;
+    *idx = scene_add_bsdf(ld->s);
+    if (*idx < 0) {
         free(b.id);
-        st = ld_oom(ld, n);
-        goto done;
+        return ld_oom(ld, o->node);
     }
-    ld->s->bsdfs[idx] = b;
-    *out = idx;
-    st = ld_register_id(ld, n, id, CAT_BSDF, idx);
-done:
-    ld_props_free(&ps);
-    return st;
+    ld->s->bsdfs[*idx] = b;
+    return PN_OK;
+}
+
+static const ld_family bsdf_family = {
+    .cat = CAT_BSDF, .table = LD_TABLE(bsdf_readers), .unsupported = unsupported_bsdfs, .build = build_bsdf,
+};
+
+pn_status ld_read_bsdf(loader *ld, const xml_node *n, int32_t *out)
+{
+    return ld_read_object(ld, n, &bsdf_family, NULL, NULL, out);
 }

@@ -132,41 +132,34 @@ static pn_status check_place(loader *ld, const xml_node *n, const char *type, em
     return PN_OK;
 }
 
-pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx)
+/* ctx: the index of the shape the emitter is nested in, or PN_NONE. */
+static pn_status build_emitter(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
 {
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
-    if (st != PN_OK) return st;
-    const struct emitter_entry *r = NULL;
-    char list[256] = "";
-    for (size_t i = 0; i < sizeof emitter_readers / sizeof emitter_readers[0]; ++i) {
-        if (strcmp(type, emitter_readers[i].type) == 0) r = &emitter_readers[i];
-        ld_list_add(list, sizeof list, emitter_readers[i].type);
-    }
-    if (!r) return ld_type_error(ld, n, type, list, unsupported_emitters);
-    if ((st = check_place(ld, n, type, r->place, shape_idx)) != PN_OK) return st;
-    char what[64];
-    snprintf(what, sizeof what, "%s emitter", type);
-    props ps;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
-    int32_t idx = scene_add_emitter(ld->s);
-    if (idx < 0) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
-    emitter *e = &ld->s->emitters[idx];
+    int32_t shape_idx = *(const int32_t *)ctx;
+    const struct emitter_entry *r = o->entry;
+    *idx = scene_add_emitter(ld->s);
+    if (*idx < 0) return ld_oom(ld, o->node);
+    emitter *e = &ld->s->emitters[*idx];
     emitter_set_defaults(e, r->kind);
-    if (id && !(e->id = ld_dup_str(id))) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
+    pn_status st = ld_copy_id(ld, o, &e->id);
+    if (st != PN_OK) return st;
     if (shape_idx != PN_NONE) {
         e->shape = shape_idx;
-        ld->s->shapes[shape_idx].emitter = idx;
+        ld->s->shapes[shape_idx].emitter = *idx;
     }
-    if ((st = r->read(ld, &ps, e)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK) goto done;
-    st = ld_register_id(ld, n, id, CAT_EMITTER, idx);
-done:
-    ld_props_free(&ps);
+    return r->read(ld, ps, e);
+}
+
+static const ld_family emitter_family = {
+    .cat = CAT_EMITTER, .table = LD_TABLE(emitter_readers), .unsupported = unsupported_emitters,
+    .build = build_emitter,
+};
+
+pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx)
+{
+    ld_object o;
+    pn_status st = ld_find_plugin(ld, n, &emitter_family, NULL, &o);
+    if (st == PN_OK) st = check_place(ld, n, o.type, ((const struct emitter_entry *)o.entry)->place, shape_idx);
+    if (st == PN_OK) st = ld_build_object(ld, &emitter_family, &o, &shape_idx, NULL);
     return st;
 }

@@ -152,33 +152,23 @@ static const struct integrator_entry {
     {"direct_projective", INTEGRATOR_DIRECT_PROJECTIVE, read_direct_projective},
 };
 
-pn_status ld_read_integrator(loader *ld, const xml_node *n)
+static pn_status build_integrator(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
 {
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
-    if (st != PN_OK) return st;
-    if (ld->integrator_node)
-        return ld_fail(ld, n, PN_ERROR_SCENE, "more than one integrator (the first is at line %u)",
-                       ld->integrator_node->line);
-    ld->integrator_node = n;
-    const struct integrator_entry *e = NULL;
-    char list[256] = "";
-    for (size_t i = 0; i < sizeof integrator_readers / sizeof integrator_readers[0]; ++i) {
-        if (strcmp(type, integrator_readers[i].type) == 0) e = &integrator_readers[i];
-        ld_list_add(list, sizeof list, integrator_readers[i].type);
-    }
-    if (!e) return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "integrator type '%s' is not supported (%s)", type, list);
-    char what[64];
-    snprintf(what, sizeof what, "%s integrator", type);
-    props ps;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
+    (void)ctx;
+    const struct integrator_entry *e = o->entry;
     integrator *it = &ld->s->integrator;
     integrator_set_defaults(it, e->kind);
-    if ((st = ld_get_bool(ld, &ps, "hide_emitters", &it->hide_emitters)) != PN_OK ||
-        (st = e->read(ld, &ps, it)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK)
-        goto done;
-    st = ld_register_id(ld, n, id, CAT_INTEGRATOR, 0);
-done:
-    ld_props_free(&ps);
-    return st;
+    *idx = 0;
+    pn_status st = ld_get_bool(ld, ps, "hide_emitters", &it->hide_emitters);
+    return st != PN_OK ? st : e->read(ld, ps, it);
+}
+
+static const ld_family integrator_family = {
+    .cat = CAT_INTEGRATOR, .table = LD_TABLE(integrator_readers), .list_label = "",
+    .repeat_status = PN_ERROR_SCENE, .build = build_integrator,
+};
+
+pn_status ld_read_integrator(loader *ld, const xml_node *n)
+{
+    return ld_read_object(ld, n, &integrator_family, &ld->integrator_node, NULL, NULL);
 }

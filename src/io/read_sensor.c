@@ -20,39 +20,20 @@ typedef struct part_entry {
     part_reader read;
 } part_entry;
 
-/* Reads element n with the reader for its type in table[count]: collect,
- * read, check that nothing is left, register the id. first: NULL, or where
- * the first element of a category that may appear once is kept. */
-static pn_status read_part(loader *ld, const xml_node *n, obj_cat cat, const part_entry *table, size_t count,
-                           const xml_node **first)
+/* The parts' build (ld_build): each part writes the scene's one sensor, so
+ * the index its id names is 0. */
+static pn_status build_part(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
 {
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
-    if (st != PN_OK) return st;
-    if (first) {
-        if (*first)
-            return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "more than one %s (the first is at line %u)", n->tag,
-                           (*first)->line);
-        *first = n;
-    }
-    const part_entry *e = NULL;
-    char list[128] = "";
-    for (size_t i = 0; i < count; ++i) {
-        if (strcmp(type, table[i].type) == 0) e = &table[i];
-        ld_list_add(list, sizeof list, table[i].type);
-    }
-    if (!e) return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "%s type '%s' is not supported (%s)", n->tag, type, list);
-    char what[64];
-    snprintf(what, sizeof what, "%s %s", type, n->tag);
-    props ps;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK || (st = e->read(ld, &ps, &ld->s->sensor, e->kind)) != PN_OK ||
-        (st = ld_check_unused(ld, &ps)) != PN_OK)
-        goto done;
-    st = ld_register_id(ld, n, id, cat, 0);
-done:
-    ld_props_free(&ps);
-    return st;
+    (void)ctx;
+    const part_entry *e = o->entry;
+    *idx = 0;
+    return e->read(ld, ps, &ld->s->sensor, e->kind);
 }
+
+/* The family of the parts in table_, of category cat_; repeat_: the status of
+ * a second one where only one may appear. */
+#define PART_FAMILY(cat_, table_, repeat_) \
+    {.cat = (cat_), .table = LD_TABLE(table_), .list_label = "", .repeat_status = (repeat_), .build = build_part}
 
 /* ---- rfilter ------------------------------------------------------------------- */
 static pn_status read_rfilter(loader *ld, props *ps, sensor *c, int kind)
@@ -72,6 +53,7 @@ static const part_entry rfilter_readers[] = {
     {"tent", RFILTER_TENT, read_rfilter},
     {"gaussian", RFILTER_GAUSSIAN, read_rfilter},
 };
+static const ld_family rfilter_family = PART_FAMILY(CAT_RFILTER, rfilter_readers, PN_OK);
 
 /* ---- film ------------------------------------------------------------------------ */
 /* value of the string property `name` must be one of a or b. */
@@ -109,12 +91,13 @@ static pn_status read_hdrfilm(loader *ld, props *ps, sensor *c, int kind)
     c->width = (uint32_t)w;
     c->height = (uint32_t)h;
     if (!rf) return PN_OK;
-    return read_part(ld, rf, CAT_RFILTER, rfilter_readers, sizeof rfilter_readers / sizeof rfilter_readers[0], NULL);
+    return ld_read_object(ld, rf, &rfilter_family, NULL, NULL, NULL);
 }
 
 static const part_entry film_readers[] = {
     {"hdrfilm", 0, read_hdrfilm},
 };
+static const ld_family film_family = PART_FAMILY(CAT_FILM, film_readers, PN_OK);
 
 /* ---- sampler --------------------------------------------------------------------- */
 static pn_status read_independent(loader *ld, props *ps, sensor *c, int kind)
@@ -133,6 +116,7 @@ static pn_status read_independent(loader *ld, props *ps, sensor *c, int kind)
 static const part_entry sampler_readers[] = {
     {"independent", 0, read_independent},
 };
+static const ld_family sampler_family = PART_FAMILY(CAT_SAMPLER, sampler_readers, PN_OK);
 
 /* ---- sensor ---------------------------------------------------------------------- */
 /* fov in degrees along fov_axis (default x). */
@@ -212,21 +196,17 @@ static pn_status read_perspective(loader *ld, props *ps, sensor *c, int kind)
                        "the perspective sensor needs 0 < near_clip < far_clip (got %g, %g)", (double)c->near_clip,
                        (double)c->far_clip);
     if ((st = ld_check_unused(ld, ps)) != PN_OK) return st;
-    if (film &&
-        (st = read_part(ld, film, CAT_FILM, film_readers, sizeof film_readers / sizeof film_readers[0], NULL)) != PN_OK)
-        return st;
-    if (sampler && (st = read_part(ld, sampler, CAT_SAMPLER, sampler_readers,
-                                   sizeof sampler_readers / sizeof sampler_readers[0], NULL)) != PN_OK)
-        return st;
+    if (film && (st = ld_read_object(ld, film, &film_family, NULL, NULL, NULL)) != PN_OK) return st;
+    if (sampler && (st = ld_read_object(ld, sampler, &sampler_family, NULL, NULL, NULL)) != PN_OK) return st;
     return PN_OK;
 }
 
 static const part_entry sensor_readers[] = {
     {"perspective", 0, read_perspective},
 };
+static const ld_family sensor_family = PART_FAMILY(CAT_SENSOR, sensor_readers, PN_ERROR_UNSUPPORTED);
 
 pn_status ld_read_sensor(loader *ld, const xml_node *n)
 {
-    return read_part(ld, n, CAT_SENSOR, sensor_readers, sizeof sensor_readers / sizeof sensor_readers[0],
-                     &ld->sensor_node);
+    return ld_read_object(ld, n, &sensor_family, &ld->sensor_node, NULL, NULL);
 }

@@ -172,41 +172,29 @@ static pn_status shape_emitter(loader *ld, props *ps, int32_t idx)
     return ld_read_emitter(ld, a->node, idx);
 }
 
+static pn_status build_shape(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
+{
+    (void)ctx;
+    const struct shape_entry *r = o->entry;
+    *idx = scene_add_shape(ld->s);
+    if (*idx < 0) return ld_oom(ld, o->node);
+    shape *sh = &ld->s->shapes[*idx];
+    sh->kind = r->kind;
+    mat4 to_world = mat4_identity();
+    pn_status st;
+    if ((st = ld_copy_id(ld, o, &sh->id)) != PN_OK ||
+        (st = ld_get_bool(ld, ps, "flip_normals", &sh->flip_normals)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", &to_world)) != PN_OK ||
+        (st = r->read(ld, ps, sh, to_world)) != PN_OK || (st = shape_bsdf(ld, ps, *idx)) != PN_OK)
+        return st;
+    return shape_emitter(ld, ps, *idx);
+}
+
+static const ld_family shape_family = {
+    .cat = CAT_SHAPE, .table = LD_TABLE(shape_readers), .unsupported = unsupported_shapes, .build = build_shape,
+};
+
 pn_status ld_read_shape(loader *ld, const xml_node *n)
 {
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
-    if (st != PN_OK) return st;
-    const struct shape_entry *r = NULL;
-    char list[256] = "";
-    for (size_t i = 0; i < sizeof shape_readers / sizeof shape_readers[0]; ++i) {
-        if (strcmp(type, shape_readers[i].type) == 0) r = &shape_readers[i];
-        ld_list_add(list, sizeof list, shape_readers[i].type);
-    }
-    if (!r) return ld_type_error(ld, n, type, list, unsupported_shapes);
-    char what[64];
-    snprintf(what, sizeof what, "%s shape", type);
-    props ps;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
-    int32_t idx = scene_add_shape(ld->s);
-    if (idx < 0) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
-    shape *sh = &ld->s->shapes[idx];
-    sh->kind = r->kind;
-    if (id && !(sh->id = ld_dup_str(id))) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
-    mat4 to_world = mat4_identity();
-    if ((st = ld_get_bool(ld, &ps, "flip_normals", &sh->flip_normals)) != PN_OK ||
-        (st = ld_get_transform(ld, &ps, "to_world", &to_world)) != PN_OK ||
-        (st = r->read(ld, &ps, sh, to_world)) != PN_OK || (st = shape_bsdf(ld, &ps, idx)) != PN_OK ||
-        (st = shape_emitter(ld, &ps, idx)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK)
-        goto done;
-    st = ld_register_id(ld, n, id, CAT_SHAPE, idx);
-done:
-    ld_props_free(&ps);
-    return st;
+    return ld_read_object(ld, n, &shape_family, NULL, NULL, NULL);
 }

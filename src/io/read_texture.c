@@ -81,34 +81,23 @@ done:
     return st;
 }
 
+static pn_status build_texture(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
+{
+    (void)ctx;
+    const struct texture_entry *e = o->entry;
+    pn_status st = e->read(ld, ps, idx);
+    return st != PN_OK ? st : ld_copy_id(ld, o, &ld->s->textures[*idx].id);
+}
+
+static const ld_family texture_family = {
+    .cat = CAT_TEXTURE, .table = LD_TABLE(texture_readers), .list_label = "supported: ", .build = build_texture,
+};
+
 pn_status ld_read_texture(loader *ld, const xml_node *n, int32_t *out)
 {
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
-    if (st != PN_OK) return st;
-    const struct texture_entry *e = NULL;
-    char list[128] = "";
-    for (size_t i = 0; i < sizeof texture_readers / sizeof texture_readers[0]; ++i) {
-        if (strcmp(type, texture_readers[i].type) == 0) e = &texture_readers[i];
-        ld_list_add(list, sizeof list, texture_readers[i].type);
-    }
-    if (!e)
-        return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "texture type '%s' is not supported (supported: %s)", type, list);
-    char what[64];
-    snprintf(what, sizeof what, "%s texture", type);
-    props ps;
-    int32_t idx = PN_NONE;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK || (st = e->read(ld, &ps, &idx)) != PN_OK) goto done;
-    if (id && !(ld->s->textures[idx].id = ld_dup_str(id))) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
-    if ((st = ld_register_id(ld, n, id, CAT_TEXTURE, idx)) != PN_OK) goto done;
-    *out = idx;
-done:
-    ld_props_free(&ps);
-    return st;
+    return ld_read_object(ld, n, &texture_family, NULL, NULL, out);
 }
+
 /* A possibly textured parameter: <float>, <rgb>, a nested <texture> or a
  * <ref> to one. */
 pn_status ld_get_tparam(loader *ld, props *ps, const char *name, tparam *out)
