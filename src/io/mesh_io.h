@@ -19,8 +19,16 @@ pn_status mesh_read_obj(const char *path, shape *out, errbuf *err);
  * polygons fan-triangulated. */
 pn_status mesh_read_ply(const char *path, shape *out, errbuf *err);
 
-/* Reads a whole file into a malloc'ed buffer with a NUL appended (not counted
- * in *size). PN_ERROR_IO naming the file if it cannot be read. */
-pn_status mesh_read_whole_file(const char *path, char **data, size_t *size, errbuf *err);
+/* A mesh format's parser: fills out from the file's text[size] (with a NUL
+ * after it); path names the file in messages. */
+typedef pn_status (*mesh_parser)(const char *path, const char *text, size_t size, shape *out, errbuf *err);
+/* Reads the file whole and parses it with parse; PN_ERROR_IO naming the
+ * file if it cannot be read (io/obj.c). */
+pn_status mesh_read_file(const char *path, mesh_parser parse, shape *out, errbuf *err);
+/* Makes out a mesh of the arrays, which it takes over: nv vertices (nrm and
+ * uv may be NULL) and face_ints / 3 triangles, faces trimmed to face_ints
+ * entries (io/obj.c). */
+void mesh_take_arrays(shape *out, uint32_t nv, float *pos, float *nrm, float *uv, uint32_t *faces,
+                      size_t face_ints);
 
 #endif

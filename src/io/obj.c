@@ -12,7 +12,9 @@
 
 #define NO_INDEX UINT32_MAX
 
-pn_status mesh_read_whole_file(const char *path, char **data, size_t *size, errbuf *err)
+/* Reads a whole file into a malloc'ed buffer with a NUL appended (not counted
+ * in *size). */
+static pn_status read_whole_file(const char *path, char **data, size_t *size, errbuf *err)
 {
     *data = NULL;
     *size = 0;
@@ -50,6 +52,29 @@ pn_status mesh_read_whole_file(const char *path, char **data, size_t *size, errb
     *data = buf;
     *size = n;
     return PN_OK;
+}
+
+pn_status mesh_read_file(const char *path, mesh_parser parse, shape *out, errbuf *err)
+{
+    char *text;
+    size_t size;
+    pn_status st = read_whole_file(path, &text, &size, err);
+    if (st != PN_OK) return st;
+    st = parse(path, text, size, out, err);
+    free(text);
+    return st;
+}
+
+void mesh_take_arrays(shape *out, uint32_t nv, float *pos, float *nrm, float *uv, uint32_t *faces, size_t face_ints)
+{
+    uint32_t *trimmed = realloc(faces, face_ints * sizeof(uint32_t));
+    out->kind = SHAPE_MESH;
+    out->vertex_count = nv;
+    out->face_count = (uint32_t)(face_ints / 3);
+    out->positions = pos;
+    out->normals = nrm;
+    out->texcoords = uv;
+    out->faces = trimmed ? trimmed : faces;
 }
 
 /* ---- growable arrays --------------------------------------------------- */
@@ -362,22 +387,16 @@ static void parser_free(obj_parser *ps)
     free(ps->corners.data);
 }
 
-pn_status mesh_read_obj(const char *path, shape *out, errbuf *err)
+/* The OBJ parser (mesh_parser). */
+static pn_status parse_obj(const char *path, const char *text, size_t size, shape *out, errbuf *err)
 {
-    char *text;
-    size_t size;
-    pn_status st = mesh_read_whole_file(path, &text, &size, err);
-    if (st != PN_OK) return st;
-
     obj_parser ps;
     memset(&ps, 0, sizeof ps);
     ps.path = path;
     ps.err = err;
     ps.has_vt = ps.has_vn = -1;
-    if (!vmap_rehash(&ps.map, 1024)) {
-        free(text);
-        return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
-    }
+    if (!vmap_rehash(&ps.map, 1024)) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
+    pn_status st = PN_OK;
     const char *end = text + size;
     const char *cur = text;
     while (cur < end && st == PN_OK) {
@@ -391,7 +410,6 @@ pn_status mesh_read_obj(const char *path, shape *out, errbuf *err)
             st = parse_line(&ps);
         cur = ps.eol + 1;
     }
-    free(text);
     if (st == PN_OK && ps.faces.count == 0) st = pn_error(err, PN_ERROR_PARSE, "%s: no faces", path);
     if (st != PN_OK) {
         parser_free(&ps);
@@ -415,19 +433,13 @@ pn_status mesh_read_obj(const char *path, shape *out, errbuf *err)
         if (uv) memcpy(uv + 2 * i, ps.vt.data + 2 * (size_t)k[1], 2 * sizeof(float));
         if (nrm) memcpy(nrm + 3 * i, ps.vn.data + 3 * (size_t)k[2], 3 * sizeof(float));
     }
-    /* hand the face array over, trimmed to size */
-    uint32_t *faces = ps.faces.data;
-    uint32_t *trimmed = realloc(faces, ps.faces.count * sizeof(uint32_t));
-    if (trimmed) faces = trimmed;
+    mesh_take_arrays(out, (uint32_t)nv, pos, nrm, uv, ps.faces.data, ps.faces.count);
     ps.faces.data = NULL;
-
-    out->kind = SHAPE_MESH;
-    out->vertex_count = (uint32_t)nv;
-    out->face_count = (uint32_t)(ps.faces.count / 3);
-    out->positions = pos;
-    out->normals = nrm;
-    out->texcoords = uv;
-    out->faces = faces;
     parser_free(&ps);
     return PN_OK;
+}
+
+pn_status mesh_read_obj(const char *path, shape *out, errbuf *err)
+{
+    return mesh_read_file(path, parse_obj, out, err);
 }

@@ -285,24 +285,27 @@ typedef struct ply_mesh {
     size_t poly_cap;
 } ply_mesh;
 
+/* Skips property pr of row i of element e (a list: its length, then its
+ * items). */
+static pn_status skip_prop(ply_reader *r, const ply_elem *e, const ply_prop *pr, uint64_t i)
+{
+    if (!pr->is_list) return skip_value(r, pr->type, e, i);
+    double cnt;
+    pn_status st = read_value(r, pr->count_type, e, i, &cnt);
+    if (st != PN_OK) return st;
+    if (cnt < 0.0) return pn_error(r->err, PN_ERROR_PARSE, "%s: negative list length in '%s'", r->path, e->name);
+    for (uint64_t j = 0; j < (uint64_t)cnt && st == PN_OK; ++j) st = skip_value(r, pr->type, e, i);
+    return st;
+}
+
 static pn_status read_vertices(ply_reader *r, const ply_elem *e, ply_mesh *m)
 {
     double v[ROLE_INDICES + 1];
     for (uint64_t i = 0; i < e->count; ++i) {
         for (uint32_t k = 0; k < e->prop_count; ++k) {
             const ply_prop *pr = &e->props[k];
-            pn_status st;
-            if (pr->is_list) {
-                double cnt;
-                st = read_value(r, pr->count_type, e, i, &cnt);
-                if (st != PN_OK) return st;
-                if (cnt < 0.0) return pn_error(r->err, PN_ERROR_PARSE, "%s: negative list length in '%s'", r->path, e->name);
-                for (uint64_t j = 0; j < (uint64_t)cnt && st == PN_OK; ++j) st = skip_value(r, pr->type, e, i);
-            } else if (pr->role == ROLE_NONE) {
-                st = skip_value(r, pr->type, e, i);
-            } else {
-                st = read_value(r, pr->type, e, i, &v[pr->role]);
-            }
+            pn_status st = pr->is_list || pr->role == ROLE_NONE ? skip_prop(r, e, pr, i)
+                                                                : read_value(r, pr->type, e, i, &v[pr->role]);
             if (st != PN_OK) return st;
         }
         for (int c = 0; c < 3; ++c) {
@@ -389,17 +392,7 @@ static pn_status skip_element(ply_reader *r, const ply_elem *e)
 {
     for (uint64_t i = 0; i < e->count; ++i)
         for (uint32_t k = 0; k < e->prop_count; ++k) {
-            const ply_prop *pr = &e->props[k];
-            pn_status st;
-            if (pr->is_list) {
-                double cnt;
-                st = read_value(r, pr->count_type, e, i, &cnt);
-                if (st != PN_OK) return st;
-                if (cnt < 0.0) return pn_error(r->err, PN_ERROR_PARSE, "%s: negative list length in '%s'", r->path, e->name);
-                for (uint64_t j = 0; j < (uint64_t)cnt && st == PN_OK; ++j) st = skip_value(r, pr->type, e, i);
-            } else {
-                st = skip_value(r, pr->type, e, i);
-            }
+            pn_status st = skip_prop(r, e, &e->props[k], i);
             if (st != PN_OK) return st;
         }
     return PN_OK;
@@ -457,12 +450,9 @@ static pn_status read_body(ply_reader *r, ply_mesh *m)
     return PN_OK;
 }
 
-pn_status mesh_read_ply(const char *path, shape *out, errbuf *err)
+/* The PLY parser (mesh_parser). */
+static pn_status parse_ply(const char *path, const char *text, size_t size, shape *out, errbuf *err)
 {
-    char *text;
-    size_t size;
-    pn_status st = mesh_read_whole_file(path, &text, &size, err);
-    if (st != PN_OK) return st;
     ply_reader r;
     memset(&r, 0, sizeof r);
     r.path = path;
@@ -470,7 +460,7 @@ pn_status mesh_read_ply(const char *path, shape *out, errbuf *err)
     size_t body = 0;
     ply_mesh m;
     memset(&m, 0, sizeof m);
-    st = parse_header(&r, text, size, &body);
+    pn_status st = parse_header(&r, text, size, &body);
     if (st == PN_OK) {
         uint16_t one = 1;
         unsigned char lo;
@@ -481,7 +471,6 @@ pn_status mesh_read_ply(const char *path, shape *out, errbuf *err)
         r.end = (const unsigned char *)text + size;
         st = read_body(&r, &m);
     }
-    free(text);
     for (uint32_t i = 0; i < r.elem_count; ++i) free(r.elems[i].props);
     free(r.elems);
     free(m.poly);
@@ -492,13 +481,11 @@ pn_status mesh_read_ply(const char *path, shape *out, errbuf *err)
         free(m.faces);
         return st;
     }
-    uint32_t *trimmed = realloc(m.faces, m.face_ints * sizeof(uint32_t));
-    out->kind = SHAPE_MESH;
-    out->vertex_count = m.nv;
-    out->face_count = (uint32_t)(m.face_ints / 3);
-    out->positions = m.pos;
-    out->normals = m.nrm;
-    out->texcoords = m.uv;
-    out->faces = trimmed ? trimmed : m.faces;
+    mesh_take_arrays(out, m.nv, m.pos, m.nrm, m.uv, m.faces, m.face_ints);
     return PN_OK;
+}
+
+pn_status mesh_read_ply(const char *path, shape *out, errbuf *err)
+{
+    return mesh_read_file(path, parse_ply, out, err);
 }

@@ -464,26 +464,45 @@ pn_status ld_kind_error(loader *ld, const props *ps, const prop *p, const char *
                    p->kind == PROP_REF ? " " : "", p->kind == PROP_REF ? p->ref_id : "");
 }
 
+/* Property `name`, marked used; NULL when absent. */
+static prop *use_prop(props *ps, const char *name)
+{
+    prop *p = ld_find_prop(ps, name);
+    if (p) p->used = true;
+    return p;
+}
+
+/* *p gets property `name` (NULL: absent), marked used; a kind other than
+ * `kind` is an error that names `expected`. */
+static pn_status use_kind(loader *ld, props *ps, const char *name, prop_kind kind, const char *expected, prop **p)
+{
+    *p = use_prop(ps, name);
+    return !*p || (*p)->kind == kind ? PN_OK : ld_kind_error(ld, ps, *p, expected);
+}
+
+/* The value of a <float> or <integer>: false (and *out unchanged) for
+ * other kinds. */
+static bool scalar_value(const prop *p, float *out)
+{
+    if (p->kind == PROP_FLOAT) *out = (float)p->f;
+    else if (p->kind == PROP_INTEGER) *out = (float)p->i;
+    else return false;
+    return true;
+}
+
 /* The value getters leave *out unchanged when the property is absent, so the
  * caller sets the default first. */
 pn_status ld_get_float(loader *ld, props *ps, const char *name, float *out)
 {
-    prop *p = ld_find_prop(ps, name);
-    if (!p) return PN_OK;
-    p->used = true;
-    if (p->kind == PROP_FLOAT) *out = (float)p->f;
-    else if (p->kind == PROP_INTEGER) *out = (float)p->i;
-    else return ld_kind_error(ld, ps, p, "a <float>");
-    return PN_OK;
+    prop *p = use_prop(ps, name);
+    return !p || scalar_value(p, out) ? PN_OK : ld_kind_error(ld, ps, p, "a <float>");
 }
 
-pn_status ld_get_int(loader *ld, props *ps, const char *name, long long lo, long long hi,
-                         long long *out)
+pn_status ld_get_int(loader *ld, props *ps, const char *name, long long lo, long long hi, long long *out)
 {
-    prop *p = ld_find_prop(ps, name);
-    if (!p) return PN_OK;
-    p->used = true;
-    if (p->kind != PROP_INTEGER) return ld_kind_error(ld, ps, p, "an <integer>");
+    prop *p;
+    pn_status st = use_kind(ld, ps, name, PROP_INTEGER, "an <integer>", &p);
+    if (st != PN_OK || !p) return st;
     if (p->i < lo || p->i > hi)
         return ld_fail(ld, p->node, PN_ERROR_SCENE, "%s '%s' = %lld is outside [%lld, %lld]", ps->what,
                        name, p->i, lo, hi);
@@ -491,56 +510,36 @@ pn_status ld_get_int(loader *ld, props *ps, const char *name, long long lo, long
     return PN_OK;
 }
 
-pn_status ld_get_bool(loader *ld, props *ps, const char *name, bool *out)
-{
-    prop *p = ld_find_prop(ps, name);
-    if (!p) return PN_OK;
-    p->used = true;
-    if (p->kind != PROP_BOOLEAN) return ld_kind_error(ld, ps, p, "a <boolean>");
-    *out = p->b;
-    return PN_OK;
-}
-
-pn_status ld_get_string(loader *ld, props *ps, const char *name, const char **out)
-{
-    prop *p = ld_find_prop(ps, name);
-    if (!p) return PN_OK;
-    p->used = true;
-    if (p->kind != PROP_STRING) return ld_kind_error(ld, ps, p, "a <string>");
-    *out = p->s;
-    return PN_OK;
-}
+/* The getters of the kinds taken as they are (*out = p->field). */
+#define EXACT_GETTER(fn, type, kind, field, expected)                                                        \
+    pn_status fn(loader *ld, props *ps, const char *name, type *out)                                         \
+    {                                                                                                        \
+        prop *p;                                                                                             \
+        pn_status st = use_kind(ld, ps, name, kind, expected, &p);                                           \
+        if (st == PN_OK && p) *out = p->field;                                                               \
+        return st;                                                                                           \
+    }
+EXACT_GETTER(ld_get_bool, bool, PROP_BOOLEAN, b, "a <boolean>")
+EXACT_GETTER(ld_get_string, const char *, PROP_STRING, s, "a <string>")
+EXACT_GETTER(ld_get_transform, mat4, PROP_TRANSFORM, m, "a <transform>")
 
 pn_status ld_get_color(loader *ld, props *ps, const char *name, vec3 *out)
 {
-    prop *p = ld_find_prop(ps, name);
+    prop *p = use_prop(ps, name);
+    float x;
     if (!p) return PN_OK;
-    p->used = true;
     if (p->kind == PROP_RGB) *out = p->v;
-    else if (p->kind == PROP_FLOAT) *out = v3s((float)p->f);
-    else if (p->kind == PROP_INTEGER) *out = v3s((float)p->i);
+    else if (scalar_value(p, &x)) *out = v3s(x);
     else return ld_kind_error(ld, ps, p, "an <rgb> or <float>");
     return PN_OK;
 }
 
 pn_status ld_get_vec(loader *ld, props *ps, const char *name, prop_kind kind, vec3 *out)
 {
-    prop *p = ld_find_prop(ps, name);
-    if (!p) return PN_OK;
-    p->used = true;
-    if (p->kind != kind) return ld_kind_error(ld, ps, p, kind == PROP_POINT ? "a <point>" : "a <vector>");
-    *out = p->v;
-    return PN_OK;
-}
-
-pn_status ld_get_transform(loader *ld, props *ps, const char *name, mat4 *out)
-{
-    prop *p = ld_find_prop(ps, name);
-    if (!p) return PN_OK;
-    p->used = true;
-    if (p->kind != PROP_TRANSFORM) return ld_kind_error(ld, ps, p, "a <transform>");
-    *out = p->m;
-    return PN_OK;
+    prop *p;
+    pn_status st = use_kind(ld, ps, name, kind, kind == PROP_POINT ? "a <point>" : "a <vector>", &p);
+    if (st == PN_OK && p) *out = p->v;
+    return st;
 }
 
 /* Finds the nested objects and refs of a category: returns their count, the

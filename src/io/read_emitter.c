@@ -56,41 +56,39 @@ done:
     return st;
 }
 
+/* A delta emitter's power (color property `power`) and placement: the
+ * vector or point `name` (kind) into *v, or to_world, whose image of the
+ * local +z direction or of the origin goes into *v; the frame into *m. */
+static pn_status get_placement(loader *ld, props *ps, const char *power, vec3 *pw, const char *name,
+                               prop_kind kind, vec3 *v, mat4 *m)
+{
+    bool has_v = ld_has_prop(ps, name), has_tw = ld_has_prop(ps, "to_world");
+    if (has_v && has_tw)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either %s or to_world, not both", ps->what,
+                       name);
+    *m = mat4_identity();
+    pn_status st;
+    if ((st = ld_get_color(ld, ps, power, pw)) != PN_OK || (st = ld_get_vec(ld, ps, name, kind, v)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", m)) != PN_OK)
+        return st;
+    if (has_tw) *v = kind == PROP_POINT ? mat4_point(*m, v3s(0.0f)) : mat4_vector(*m, v3(0.0f, 0.0f, 1.0f));
+    return PN_OK;
+}
+
 static pn_status read_directional(loader *ld, props *ps, emitter *e)
 {
-    bool has_dir = ld_has_prop(ps, "direction"), has_tw = ld_has_prop(ps, "to_world");
-    if (has_dir && has_tw)
-        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either direction or to_world, not both", ps->what);
-    mat4 m = mat4_identity();
     vec3 d = v3(0.0f, 0.0f, 1.0f);
-    pn_status st;
-    if ((st = ld_get_color(ld, ps, "irradiance", &e->irradiance)) != PN_OK ||
-        (st = ld_get_vec(ld, ps, "direction", PROP_VECTOR, &d)) != PN_OK ||
-        (st = ld_get_transform(ld, ps, "to_world", &m)) != PN_OK)
-        return st;
-    if (has_tw) d = mat4_vector(m, v3(0.0f, 0.0f, 1.0f));
+    pn_status st = get_placement(ld, ps, "irradiance", &e->irradiance, "direction", PROP_VECTOR, &d, &e->to_world);
+    if (st != PN_OK) return st;
     if (!(v3_length(d) > 0.0f)) return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "zero direction of the %s", ps->what);
     e->direction = v3_normalize(d);
-    e->to_world = m;
     return PN_OK;
 }
 
 static pn_status read_point(loader *ld, props *ps, emitter *e)
 {
-    bool has_pos = ld_has_prop(ps, "position"), has_tw = ld_has_prop(ps, "to_world");
-    if (has_pos && has_tw)
-        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either position or to_world, not both", ps->what);
-    mat4 m = mat4_identity();
-    vec3 p = v3s(0.0f);
-    pn_status st;
-    if ((st = ld_get_color(ld, ps, "intensity", &e->intensity)) != PN_OK ||
-        (st = ld_get_vec(ld, ps, "position", PROP_POINT, &p)) != PN_OK ||
-        (st = ld_get_transform(ld, ps, "to_world", &m)) != PN_OK)
-        return st;
-    if (has_tw) p = mat4_point(m, v3s(0.0f));
-    e->position = p;
-    e->to_world = m;
-    return PN_OK;
+    e->position = v3s(0.0f);
+    return get_placement(ld, ps, "intensity", &e->intensity, "position", PROP_POINT, &e->position, &e->to_world);
 }
 
 /* Where an emitter may stand: nested in a shape (area lights) or at the top

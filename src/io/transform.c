@@ -5,21 +5,15 @@
 
 #include "io/loader_internal.h"
 
-static mat4 mat_translate(vec3 t)
+/* x -> diag(s) x + t. */
+static mat4 mat_scale_translate(vec3 s, vec3 t)
 {
     mat4 m = mat4_identity();
-    m.m[0][3] = t.x;
-    m.m[1][3] = t.y;
-    m.m[2][3] = t.z;
-    return m;
-}
-
-static mat4 mat_scale(vec3 s)
-{
-    mat4 m = mat4_identity();
-    m.m[0][0] = s.x;
-    m.m[1][1] = s.y;
-    m.m[2][2] = s.z;
+    const float sv[3] = {s.x, s.y, s.z}, tv[3] = {t.x, t.y, t.z};
+    for (int i = 0; i < 3; ++i) {
+        m.m[i][i] = sv[i];
+        m.m[i][3] = tv[i];
+    }
     return m;
 }
 
@@ -87,18 +81,15 @@ static pn_status parse_transform_op(loader *ld, const xml_node *n, mat4 *out)
     pn_status st = ld_no_children(ld, n);
     if (st != PN_OK) return st;
     const char *tag = n->tag;
-    if (strcmp(tag, "translate") == 0) {
+    if (strcmp(tag, "translate") == 0 || strcmp(tag, "scale") == 0) {
+        /* value="s" is a uniform scale; a translation takes three numbers. */
         static const char *const allowed[] = {"value", "x", "y", "z", NULL};
-        vec3 t;
-        if ((st = ld_check_attrs(ld, n, allowed)) != PN_OK || (st = ld_read_xyz(ld, n, 0.0f, false, &t)) != PN_OK)
+        bool scale = tag[0] == 's';
+        vec3 v;
+        if ((st = ld_check_attrs(ld, n, allowed)) != PN_OK ||
+            (st = ld_read_xyz(ld, n, scale ? 1.0f : 0.0f, scale, &v)) != PN_OK)
             return st;
-        *out = mat_translate(t);
-    } else if (strcmp(tag, "scale") == 0) {
-        static const char *const allowed[] = {"value", "x", "y", "z", NULL};
-        vec3 s;
-        if ((st = ld_check_attrs(ld, n, allowed)) != PN_OK || (st = ld_read_xyz(ld, n, 1.0f, true, &s)) != PN_OK)
-            return st;
-        *out = mat_scale(s);
+        *out = scale ? mat_scale_translate(v, v3s(0.0f)) : mat_scale_translate(v3s(1.0f), v);
     } else if (strcmp(tag, "rotate") == 0) {
         static const char *const allowed[] = {"value", "x", "y", "z", "angle", NULL};
         vec3 axis;
