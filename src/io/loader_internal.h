@@ -8,12 +8,17 @@
  * them. Whatever is left untaken is an error, so that nothing in a scene file
  * is silently ignored.
  *
- * Each family (io/read_bsdf.c, ...) keeps a table from plugin type name to
- * its reader and, where the family has kinds, the kind it makes (whose
- * defaults, e.g. bsdf_set_defaults, are applied before the reader runs);
- * ld_read_<family> looks the element's type up there, and the list of
- * supported types in its messages comes from the same table. A new plugin of
- * an existing family is its reader and one line in that table.
+ * Every object element goes through the same steps (ld_read_object in
+ * io/object.c): attributes, plugin type looked up in its family's table
+ * (whose names also make the list of supported types in messages), collect,
+ * the family's build, the check for leftovers, id. Each family
+ * (io/read_bsdf.c, ...) gives a table and a build. Where a family's plugin
+ * types are its kinds (emitter, integrator), the table is the kinds' name
+ * table of scene/scene.h and the build dispatches with a switch over the
+ * kind; the others keep a table from type name to reader and, where the
+ * family has kinds, the kind it makes (whose defaults, e.g.
+ * bsdf_set_defaults, are applied before the reader runs). A new plugin of an
+ * existing family is its reader and one line in that table or switch.
  *
  * Every function returning pn_status leaves "file:line:column: message" in
  * ld->err on failure. */
@@ -197,6 +202,7 @@ typedef struct ld_object {
     const xml_node *node;
     const char *type, *id;     /* id: NULL when absent */
     const void *entry;         /* the type's entry in the family's table */
+    size_t index;              /* and its index there */
 } ld_object;
 
 /* A family's part of reading object o: takes the properties it knows from
@@ -208,8 +214,9 @@ typedef pn_status (*ld_build)(loader *ld, props *ps, const ld_object *o, void *c
 /* A family of plugins (the element tag names it: bsdf, shape, ...). */
 typedef struct ld_family {
     obj_cat cat;               /* ids are registered in this category */
-    /* The plugin types: `count` entries of `size` bytes (LD_TABLE), each a
-     * struct whose first member is its type name (const char *). */
+    /* The plugin types: `count` entries of `size` bytes (LD_TABLE), each
+     * beginning with its type name (a const char *): a struct with the name
+     * as first member, or the name alone (a kind name table of scene.h). */
     const void *table;
     size_t count, size;
     /* An unknown type is "unknown <tag> type 'x' (supported: ...)", or

@@ -37,7 +37,10 @@ pn_status ld_find_plugin(loader *ld, const xml_node *n, const ld_family *f, cons
     for (size_t i = 0; i < f->count; ++i) {
         const void *entry = (const char *)f->table + i * f->size;
         const char *name = *(const char *const *)entry;
-        if (strcmp(o->type, name) == 0) o->entry = entry;
+        if (strcmp(o->type, name) == 0) {
+            o->entry = entry;
+            o->index = i;
+        }
         ld_list_add(list, sizeof list, name);
     }
     return o->entry ? PN_OK : type_error(ld, n, f, o->type, list);

@@ -1,14 +1,9 @@
-/* Emitter readers: one per plugin type, registered in emitter_readers. */
-#include <stdio.h>
+/* Emitter readers: one per kind, the plugin type being the kind's name,
+ * dispatched by read_kind. */
 #include <stdlib.h>
-#include <string.h>
 
 #include "io/loader_internal.h"
 #include "textures/texture.h"
-
-/* An emitter reader takes its properties into e, which holds its kind's
- * defaults (and, for an area emitter, its shape). */
-typedef pn_status (*emitter_reader)(loader *ld, props *ps, emitter *e);
 
 static pn_status read_area(loader *ld, props *ps, emitter *e)
 {
@@ -91,24 +86,37 @@ static pn_status read_point(loader *ld, props *ps, emitter *e)
     return get_placement(ld, ps, "intensity", &e->intensity, "position", PROP_POINT, &e->position, &e->to_world);
 }
 
+/* The reader of e's kind, which takes its properties into e (holding the
+ * kind's defaults and, for an area emitter, its shape). */
+static pn_status read_kind(loader *ld, props *ps, emitter *e)
+{
+    switch (e->kind) {
+    case EMITTER_AREA: return read_area(ld, ps, e);
+    case EMITTER_CONSTANT: return read_constant(ld, ps, e);
+    case EMITTER_ENVMAP: return read_envmap(ld, ps, e);
+    case EMITTER_DIRECTIONAL: return read_directional(ld, ps, e);
+    case EMITTER_POINT: return read_point(ld, ps, e);
+    case EMITTER_KIND_COUNT: break;
+    }
+    return ld_fail(ld, ps->owner, PN_ERROR_INTERNAL, "no reader for the %s", ps->what);
+}
+
 /* Where an emitter may stand: nested in a shape (area lights) or at the top
  * level; an infinite one (at most one per scene) at the top level. */
 typedef enum emitter_place { ON_SHAPE, TOP_LEVEL, INFINITE } emitter_place;
 
-/* Plugin type -> reader, the kind whose defaults (emitter_set_defaults) the
- * reader starts from, and where the emitter may stand. */
-static const struct emitter_entry {
-    const char *type;
-    emitter_kind kind;
-    emitter_reader read;
-    emitter_place place;
-} emitter_readers[] = {
-    {"area", EMITTER_AREA, read_area, ON_SHAPE},
-    {"constant", EMITTER_CONSTANT, read_constant, INFINITE},
-    {"envmap", EMITTER_ENVMAP, read_envmap, INFINITE},
-    {"directional", EMITTER_DIRECTIONAL, read_directional, TOP_LEVEL},
-    {"point", EMITTER_POINT, read_point, TOP_LEVEL},
-};
+static emitter_place place_of(emitter_kind kind)
+{
+    switch (kind) {
+    case EMITTER_AREA: return ON_SHAPE;
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP: return INFINITE;
+    case EMITTER_DIRECTIONAL:
+    case EMITTER_POINT:
+    case EMITTER_KIND_COUNT: break;
+    }
+    return TOP_LEVEL;
+}
 
 /* Mitsuba 3 emitters outside the subset. */
 static const char *const unsupported_emitters[] = {"spot", "projector", "directionalarea", "sunsky",
@@ -134,22 +142,22 @@ static pn_status check_place(loader *ld, const xml_node *n, const char *type, em
 static pn_status build_emitter(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
 {
     int32_t shape_idx = *(const int32_t *)ctx;
-    const struct emitter_entry *r = o->entry;
     *idx = scene_add_emitter(ld->s);
     if (*idx < 0) return ld_oom(ld, o->node);
     emitter *e = &ld->s->emitters[*idx];
-    emitter_set_defaults(e, r->kind);
+    emitter_set_defaults(e, (emitter_kind)o->index);
     pn_status st = ld_copy_id(ld, o, &e->id);
     if (st != PN_OK) return st;
     if (shape_idx != PN_NONE) {
         e->shape = shape_idx;
         ld->s->shapes[shape_idx].emitter = *idx;
     }
-    return r->read(ld, ps, e);
+    return read_kind(ld, ps, e);
 }
 
+/* The plugin types are the kinds' names (scene/scene.h). */
 static const ld_family emitter_family = {
-    .cat = CAT_EMITTER, .table = LD_TABLE(emitter_readers), .unsupported = unsupported_emitters,
+    .cat = CAT_EMITTER, .table = LD_TABLE(emitter_kind_names), .unsupported = unsupported_emitters,
     .build = build_emitter,
 };
 
@@ -157,7 +165,7 @@ pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx)
 {
     ld_object o;
     pn_status st = ld_find_plugin(ld, n, &emitter_family, NULL, &o);
-    if (st == PN_OK) st = check_place(ld, n, o.type, ((const struct emitter_entry *)o.entry)->place, shape_idx);
+    if (st == PN_OK) st = check_place(ld, n, o.type, place_of((emitter_kind)o.index), shape_idx);
     if (st == PN_OK) st = ld_build_object(ld, &emitter_family, &o, &shape_idx, NULL);
     return st;
 }

@@ -1,14 +1,8 @@
-/* Integrator readers: one per plugin type, registered in
- * integrator_readers. */
+/* Integrator readers: one per kind, the plugin type being the kind's name,
+ * dispatched by read_kind. */
 #include <math.h>
-#include <stdio.h>
-#include <string.h>
 
 #include "io/loader_internal.h"
-
-/* An integrator reader takes its properties into it, which holds its kind's
- * defaults (integrator_set_defaults). */
-typedef pn_status (*integrator_reader)(loader *ld, props *ps, integrator *it);
 
 /* An <integer> within [lo, hi] into an int-sized field (*out keeps its
  * default when the property is absent). */
@@ -140,31 +134,33 @@ static pn_status read_direct(loader *ld, props *ps, integrator *it)
     return PN_OK;
 }
 
-/* Plugin type -> reader and the kind whose defaults the reader starts from. */
-static const struct integrator_entry {
-    const char *type;
-    integrator_kind kind;
-    integrator_reader read;
-} integrator_readers[] = {
-    {"path", INTEGRATOR_PATH, read_path},
-    {"direct", INTEGRATOR_DIRECT, read_direct},
-    {"prb_projective", INTEGRATOR_PRB_PROJECTIVE, read_prb_projective},
-    {"direct_projective", INTEGRATOR_DIRECT_PROJECTIVE, read_direct_projective},
-};
+/* The reader of the integrator's kind, which takes its properties into it
+ * (holding the kind's defaults, integrator_set_defaults). */
+static pn_status read_kind(loader *ld, props *ps, integrator *it)
+{
+    switch (it->kind) {
+    case INTEGRATOR_PATH: return read_path(ld, ps, it);
+    case INTEGRATOR_DIRECT: return read_direct(ld, ps, it);
+    case INTEGRATOR_PRB_PROJECTIVE: return read_prb_projective(ld, ps, it);
+    case INTEGRATOR_DIRECT_PROJECTIVE: return read_direct_projective(ld, ps, it);
+    case INTEGRATOR_KIND_COUNT: break;
+    }
+    return ld_fail(ld, ps->owner, PN_ERROR_INTERNAL, "no reader for the %s", ps->what);
+}
 
 static pn_status build_integrator(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
 {
     (void)ctx;
-    const struct integrator_entry *e = o->entry;
     integrator *it = &ld->s->integrator;
-    integrator_set_defaults(it, e->kind);
+    integrator_set_defaults(it, (integrator_kind)o->index);
     *idx = 0;
     pn_status st = ld_get_bool(ld, ps, "hide_emitters", &it->hide_emitters);
-    return st != PN_OK ? st : e->read(ld, ps, it);
+    return st != PN_OK ? st : read_kind(ld, ps, it);
 }
 
+/* The plugin types are the kinds' names (scene/scene.h). */
 static const ld_family integrator_family = {
-    .cat = CAT_INTEGRATOR, .table = LD_TABLE(integrator_readers), .list_label = "",
+    .cat = CAT_INTEGRATOR, .table = LD_TABLE(integrator_kind_names), .list_label = "",
     .repeat_status = PN_ERROR_SCENE, .build = build_integrator,
 };
 

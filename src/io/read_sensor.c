@@ -1,8 +1,6 @@
 /* Readers of the sensor and its parts (film, rfilter, sampler), each part
  * registered in its table; all of them write the scene's one sensor. */
 #include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "io/loader_internal.h"

@@ -1,9 +1,7 @@
 /* Shape readers: one per plugin type, registered in shape_readers; the
  * family reads the properties every shape has and its bsdf and emitter. */
 #include <math.h>
-#include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "io/loader_internal.h"
 #include "io/mesh_io.h"

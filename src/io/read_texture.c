@@ -1,5 +1,4 @@
 /* Texture readers (bitmap) and the textured parameters of other plugins. */
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
