@@ -239,7 +239,7 @@ static const struct bsdf_entry {
     {"dielectric", BSDF_DIELECTRIC, false, read_dielectric},
     {"roughdielectric", BSDF_ROUGHDIELECTRIC, true, read_dielectric},
     {"plastic", BSDF_PLASTIC, false, read_plastic},
-    {"twosided", BSDF_DIFFUSE, false, NULL},
+    {"twosided", BSDF_DIFFUSE, false, NULL}, /* kind unused: the nested bsdf has its own */
 };
 
 /* Mitsuba 3 bsdfs outside the subset. */
