@@ -1,14 +1,9 @@
-/* Emitter readers: one per plugin type, registered in emitter_readers. */
-#include <stdio.h>
+/* Emitter readers: one per kind, the plugin type being the kind's name,
+ * dispatched by read_kind. */
 #include <stdlib.h>
-#include <string.h>
 
 #include "io/loader_internal.h"
 #include "textures/texture.h"
-
-/* An emitter reader takes its properties into e, which holds its kind's
- * defaults (and, for an area emitter, its shape). */
-typedef pn_status (*emitter_reader)(loader *ld, props *ps, emitter *e);
 
 static pn_status read_area(loader *ld, props *ps, emitter *e)
 {
@@ -56,61 +51,72 @@ done:
     return st;
 }
 
+/* A delta emitter's power (color property `power`) and placement: the
+ * vector or point `name` (kind) into *v, or to_world, whose image of the
+ * local +z direction or of the origin goes into *v; the frame into *m. */
+static pn_status get_placement(loader *ld, props *ps, const char *power, vec3 *pw, const char *name,
+                               prop_kind kind, vec3 *v, mat4 *m)
+{
+    bool has_v = ld_has_prop(ps, name), has_tw = ld_has_prop(ps, "to_world");
+    if (has_v && has_tw)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either %s or to_world, not both", ps->what,
+                       name);
+    *m = mat4_identity();
+    pn_status st;
+    if ((st = ld_get_color(ld, ps, power, pw)) != PN_OK || (st = ld_get_vec(ld, ps, name, kind, v)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", m)) != PN_OK)
+        return st;
+    if (has_tw) *v = kind == PROP_POINT ? mat4_point(*m, v3s(0.0f)) : mat4_vector(*m, v3(0.0f, 0.0f, 1.0f));
+    return PN_OK;
+}
+
 static pn_status read_directional(loader *ld, props *ps, emitter *e)
 {
-    bool has_dir = ld_has_prop(ps, "direction"), has_tw = ld_has_prop(ps, "to_world");
-    if (has_dir && has_tw)
-        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either direction or to_world, not both", ps->what);
-    mat4 m = mat4_identity();
     vec3 d = v3(0.0f, 0.0f, 1.0f);
-    pn_status st;
-    if ((st = ld_get_color(ld, ps, "irradiance", &e->irradiance)) != PN_OK ||
-        (st = ld_get_vec(ld, ps, "direction", PROP_VECTOR, &d)) != PN_OK ||
-        (st = ld_get_transform(ld, ps, "to_world", &m)) != PN_OK)
-        return st;
-    if (has_tw) d = mat4_vector(m, v3(0.0f, 0.0f, 1.0f));
+    pn_status st = get_placement(ld, ps, "irradiance", &e->irradiance, "direction", PROP_VECTOR, &d, &e->to_world);
+    if (st != PN_OK) return st;
     if (!(v3_length(d) > 0.0f)) return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "zero direction of the %s", ps->what);
     e->direction = v3_normalize(d);
-    e->to_world = m;
     return PN_OK;
 }
 
 static pn_status read_point(loader *ld, props *ps, emitter *e)
 {
-    bool has_pos = ld_has_prop(ps, "position"), has_tw = ld_has_prop(ps, "to_world");
-    if (has_pos && has_tw)
-        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s takes either position or to_world, not both", ps->what);
-    mat4 m = mat4_identity();
-    vec3 p = v3s(0.0f);
-    pn_status st;
-    if ((st = ld_get_color(ld, ps, "intensity", &e->intensity)) != PN_OK ||
-        (st = ld_get_vec(ld, ps, "position", PROP_POINT, &p)) != PN_OK ||
-        (st = ld_get_transform(ld, ps, "to_world", &m)) != PN_OK)
-        return st;
-    if (has_tw) p = mat4_point(m, v3s(0.0f));
-    e->position = p;
-    e->to_world = m;
-    return PN_OK;
+    e->position = v3s(0.0f);
+    return get_placement(ld, ps, "intensity", &e->intensity, "position", PROP_POINT, &e->position, &e->to_world);
+}
+
+/* The reader of e's kind, which takes its properties into e (holding the
+ * kind's defaults and, for an area emitter, its shape). */
+static pn_status read_kind(loader *ld, props *ps, emitter *e)
+{
+    switch (e->kind) {
+    case EMITTER_AREA: return read_area(ld, ps, e);
+    case EMITTER_CONSTANT: return read_constant(ld, ps, e);
+    case EMITTER_ENVMAP: return read_envmap(ld, ps, e);
+    case EMITTER_DIRECTIONAL: return read_directional(ld, ps, e);
+    case EMITTER_POINT: return read_point(ld, ps, e);
+    case EMITTER_KIND_COUNT: break;
+    }
+    return ld_fail(ld, ps->owner, PN_ERROR_INTERNAL, "no reader for the %s", ps->what);
 }
 
 /* Where an emitter may stand: nested in a shape (area lights) or at the top
  * level; an infinite one (at most one per scene) at the top level. */
 typedef enum emitter_place { ON_SHAPE, TOP_LEVEL, INFINITE } emitter_place;
 
-/* Plugin type -> reader, the kind whose defaults (emitter_set_defaults) the
- * reader starts from, and where the emitter may stand. */
-static const struct emitter_entry {
-    const char *type;
-    emitter_kind kind;
-    emitter_reader read;
-    emitter_place place;
-} emitter_readers[] = {
-    {"area", EMITTER_AREA, read_area, ON_SHAPE},
-    {"constant", EMITTER_CONSTANT, read_constant, INFINITE},
-    {"envmap", EMITTER_ENVMAP, read_envmap, INFINITE},
-    {"directional", EMITTER_DIRECTIONAL, read_directional, TOP_LEVEL},
-    {"point", EMITTER_POINT, read_point, TOP_LEVEL},
-};
+static emitter_place place_of(emitter_kind kind)
+{
+    switch (kind) {
+    case EMITTER_AREA: return ON_SHAPE;
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP: return INFINITE;
+    case EMITTER_DIRECTIONAL:
+    case EMITTER_POINT:
+    case EMITTER_KIND_COUNT: break;
+    }
+    return TOP_LEVEL;
+}
 
 /* Mitsuba 3 emitters outside the subset. */
 static const char *const unsupported_emitters[] = {"spot", "projector", "directionalarea", "sunsky",
@@ -132,41 +138,34 @@ static pn_status check_place(loader *ld, const xml_node *n, const char *type, em
     return PN_OK;
 }
 
-pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx)
+/* ctx: the index of the shape the emitter is nested in, or PN_NONE. */
+static pn_status build_emitter(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
 {
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
+    int32_t shape_idx = *(const int32_t *)ctx;
+    *idx = scene_add_emitter(ld->s);
+    if (*idx < 0) return ld_oom(ld, o->node);
+    emitter *e = &ld->s->emitters[*idx];
+    emitter_set_defaults(e, (emitter_kind)o->index);
+    pn_status st = ld_copy_id(ld, o, &e->id);
     if (st != PN_OK) return st;
-    const struct emitter_entry *r = NULL;
-    char list[256] = "";
-    for (size_t i = 0; i < sizeof emitter_readers / sizeof emitter_readers[0]; ++i) {
-        if (strcmp(type, emitter_readers[i].type) == 0) r = &emitter_readers[i];
-        ld_list_add(list, sizeof list, emitter_readers[i].type);
-    }
-    if (!r) return ld_type_error(ld, n, type, list, unsupported_emitters);
-    if ((st = check_place(ld, n, type, r->place, shape_idx)) != PN_OK) return st;
-    char what[64];
-    snprintf(what, sizeof what, "%s emitter", type);
-    props ps;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
-    int32_t idx = scene_add_emitter(ld->s);
-    if (idx < 0) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
-    emitter *e = &ld->s->emitters[idx];
-    emitter_set_defaults(e, r->kind);
-    if (id && !(e->id = ld_dup_str(id))) {
-        st = ld_oom(ld, n);
-        goto done;
-    }
     if (shape_idx != PN_NONE) {
         e->shape = shape_idx;
-        ld->s->shapes[shape_idx].emitter = idx;
+        ld->s->shapes[shape_idx].emitter = *idx;
     }
-    if ((st = r->read(ld, &ps, e)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK) goto done;
-    st = ld_register_id(ld, n, id, CAT_EMITTER, idx);
-done:
-    ld_props_free(&ps);
+    return read_kind(ld, ps, e);
+}
+
+/* The plugin types are the kinds' names (scene/scene.h). */
+static const ld_family emitter_family = {
+    .cat = CAT_EMITTER, .table = LD_TABLE(emitter_kind_names), .unsupported = unsupported_emitters,
+    .build = build_emitter,
+};
+
+pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx)
+{
+    ld_object o;
+    pn_status st = ld_find_plugin(ld, n, &emitter_family, NULL, &o);
+    if (st == PN_OK) st = check_place(ld, n, o.type, place_of((emitter_kind)o.index), shape_idx);
+    if (st == PN_OK) st = ld_build_object(ld, &emitter_family, &o, &shape_idx, NULL);
     return st;
 }

@@ -1,14 +1,8 @@
-/* Integrator readers: one per plugin type, registered in
- * integrator_readers. */
+/* Integrator readers: one per kind, the plugin type being the kind's name,
+ * dispatched by read_kind. */
 #include <math.h>
-#include <stdio.h>
-#include <string.h>
 
 #include "io/loader_internal.h"
-
-/* An integrator reader takes its properties into it, which holds its kind's
- * defaults (integrator_set_defaults). */
-typedef pn_status (*integrator_reader)(loader *ld, props *ps, integrator *it);
 
 /* An <integer> within [lo, hi] into an int-sized field (*out keeps its
  * default when the property is absent). */
@@ -140,45 +134,37 @@ static pn_status read_direct(loader *ld, props *ps, integrator *it)
     return PN_OK;
 }
 
-/* Plugin type -> reader and the kind whose defaults the reader starts from. */
-static const struct integrator_entry {
-    const char *type;
-    integrator_kind kind;
-    integrator_reader read;
-} integrator_readers[] = {
-    {"path", INTEGRATOR_PATH, read_path},
-    {"direct", INTEGRATOR_DIRECT, read_direct},
-    {"prb_projective", INTEGRATOR_PRB_PROJECTIVE, read_prb_projective},
-    {"direct_projective", INTEGRATOR_DIRECT_PROJECTIVE, read_direct_projective},
+/* The reader of the integrator's kind, which takes its properties into it
+ * (holding the kind's defaults, integrator_set_defaults). */
+static pn_status read_kind(loader *ld, props *ps, integrator *it)
+{
+    switch (it->kind) {
+    case INTEGRATOR_PATH: return read_path(ld, ps, it);
+    case INTEGRATOR_DIRECT: return read_direct(ld, ps, it);
+    case INTEGRATOR_PRB_PROJECTIVE: return read_prb_projective(ld, ps, it);
+    case INTEGRATOR_DIRECT_PROJECTIVE: return read_direct_projective(ld, ps, it);
+    case INTEGRATOR_KIND_COUNT: break;
+    }
+    return ld_fail(ld, ps->owner, PN_ERROR_INTERNAL, "no reader for the %s", ps->what);
+}
+
+static pn_status build_integrator(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
+{
+    (void)ctx;
+    integrator *it = &ld->s->integrator;
+    integrator_set_defaults(it, (integrator_kind)o->index);
+    *idx = 0;
+    pn_status st = ld_get_bool(ld, ps, "hide_emitters", &it->hide_emitters);
+    return st != PN_OK ? st : read_kind(ld, ps, it);
+}
+
+/* The plugin types are the kinds' names (scene/scene.h). */
+static const ld_family integrator_family = {
+    .cat = CAT_INTEGRATOR, .table = LD_TABLE(integrator_kind_names), .list_label = "",
+    .repeat_status = PN_ERROR_SCENE, .build = build_integrator,
 };
 
 pn_status ld_read_integrator(loader *ld, const xml_node *n)
 {
-    const char *type, *id;
-    pn_status st = ld_object_type(ld, n, &type, &id);
-    if (st != PN_OK) return st;
-    if (ld->integrator_node)
-        return ld_fail(ld, n, PN_ERROR_SCENE, "more than one integrator (the first is at line %u)",
-                       ld->integrator_node->line);
-    ld->integrator_node = n;
-    const struct integrator_entry *e = NULL;
-    char list[256] = "";
-    for (size_t i = 0; i < sizeof integrator_readers / sizeof integrator_readers[0]; ++i) {
-        if (strcmp(type, integrator_readers[i].type) == 0) e = &integrator_readers[i];
-        ld_list_add(list, sizeof list, integrator_readers[i].type);
-    }
-    if (!e) return ld_fail(ld, n, PN_ERROR_UNSUPPORTED, "integrator type '%s' is not supported (%s)", type, list);
-    char what[64];
-    snprintf(what, sizeof what, "%s integrator", type);
-    props ps;
-    if ((st = ld_collect(ld, n, what, &ps)) != PN_OK) goto done;
-    integrator *it = &ld->s->integrator;
-    integrator_set_defaults(it, e->kind);
-    if ((st = ld_get_bool(ld, &ps, "hide_emitters", &it->hide_emitters)) != PN_OK ||
-        (st = e->read(ld, &ps, it)) != PN_OK || (st = ld_check_unused(ld, &ps)) != PN_OK)
-        goto done;
-    st = ld_register_id(ld, n, id, CAT_INTEGRATOR, 0);
-done:
-    ld_props_free(&ps);
-    return st;
+    return ld_read_object(ld, n, &integrator_family, &ld->integrator_node, NULL, NULL);
 }
