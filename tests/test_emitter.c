@@ -867,15 +867,17 @@ static void test_envmap_black_and_invalid(void **state)
     scene_init(&s);
     int32_t tex = add_env_texture(&s, true, v3s(0.0f));
     int32_t k = add_envmap(&s, tex, mat4_identity(), 1.0f);
-    /* an all-black map can never emit: commit says so, sampling fails cleanly */
-    assert_false(emitter_commit(&s, &s.emitters[k]));
+    /* an all-black map can never emit: it commits (that is no error; false
+     * means out of memory) with nothing to sample, and sampling fails cleanly */
+    assert_true(emitter_commit(&s, &s.emitters[k]));
     emitter_sample es;
     assert_false(emitter_sample_direction(&s, &s.emitters[k], v3s(0.0f), v2(0.5f, 0.5f), &es));
     assert_true(es.pdf == 0.0f);
     assert_true(emitter_pdf_env(&s, &s.emitters[k], v3(0.0f, 1.0f, 0.0f)) == 0.0f);
     /* a missing texture as well */
     s.emitters[k].tex = 5;
-    assert_false(emitter_commit(&s, &s.emitters[k]));
+    assert_true(emitter_commit(&s, &s.emitters[k]));
+    assert_false(emitter_sample_direction(&s, &s.emitters[k], v3s(0.0f), v2(0.5f, 0.5f), &es));
     assert_true(v3_is_zero(emitter_eval_env(&s, &s.emitters[k], v3(0.0f, 1.0f, 0.0f))));
     /* committing twice rebuilds without leaking (checked under ASan) */
     s.emitters[k].tex = add_env_texture(&s, false, v3s(0.0f));

@@ -8,11 +8,11 @@
 
 bool area_commit(scene *s, emitter *e)
 {
-    if (e->shape < 0 || (uint32_t)e->shape >= s->shape_count) return false;
+    if (e->shape < 0 || (uint32_t)e->shape >= s->shape_count) return true;
     shape *sh = &s->shapes[e->shape];
-    /* The scene commit normally did this already; a scene built by hand may not. */
-    if (!sh->has_derived && !shape_commit(sh)) return false;
-    return sh->area > 0.0f;
+    /* The scene commit normally did this already; a scene built by hand may
+     * not. shape_commit fails only when memory runs out. */
+    return sh->has_derived || shape_commit(sh);
 }
 
 bool area_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u, emitter_sample *out)

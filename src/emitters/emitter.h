@@ -19,8 +19,9 @@ typedef struct emitter_sample {
     vec2 bary, uv;
 } emitter_sample;
 
-/* Derived data (the envmap's importance distribution). Returns false if the
- * emitter cannot emit (e.g. an all-black envmap), which is not an error. */
+/* Derived data (the envmap's importance distribution). Returns false only
+ * when memory ran out; an emitter that cannot emit (an all-black envmap, a
+ * zero-area shape) commits with nothing to sample, and its samples fail. */
 bool emitter_commit(scene *s, emitter *e);
 
 /* Samples a direction toward e from reference point ref. Returns false (and

@@ -107,7 +107,7 @@ bool envmap_commit(scene *s, emitter *e)
     mat4 inv;
     if (mat4_inverse(e->to_world, &inv)) e->to_local = inv;
     const texture *t = env_texture(s, e);
-    if (!t || !(e->scale > 0.0f)) return false;
+    if (!t || !(e->scale > 0.0f)) return true;
     uint32_t w = t->width, h = t->height, rows = patch_rows(t);
     float *wts = malloc(sizeof(float) * (size_t)w * rows);
     if (!wts) return false;
@@ -123,9 +123,13 @@ bool envmap_commit(scene *s, emitter *e)
             wts[(size_t)j * w + i] = (float)(0.25 * lum * mean_sin);
         }
     }
-    bool ok = distrib2d_init(&e->env_distrib, wts, w, rows);
+    /* a black map has nothing to sample (its samples fail); otherwise the
+     * distribution fails to build only when memory runs out */
+    bool any = false;
+    for (size_t i = 0; i < (size_t)w * rows && !any; ++i) any = isfinite(wts[i]) && wts[i] > 0.0f;
+    bool ok = !any || distrib2d_init(&e->env_distrib, wts, w, rows);
     free(wts);
-    if (!ok) memset(&e->env_distrib, 0, sizeof e->env_distrib);
+    if (!any || !ok) memset(&e->env_distrib, 0, sizeof e->env_distrib);
     return ok;
 }
 

@@ -146,11 +146,14 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
         const bshape *b = &bs->shapes[i];
         n += shape_silhouettes(&s->shapes[b->shape], b, i, p->cam.origin, p->sil + n, w + n);
     }
-    p->sil_count = n;
-    bool ok = n == 0 || distrib1d_init(&p->sil_distrib, w, n);
+    /* silhouettes that all subtend no angle leave the primary term nothing
+     * to sample; failing to build their distribution otherwise is memory */
+    bool any = false;
+    for (uint32_t i = 0; i < n && !any; ++i) any = isfinite(w[i]) && w[i] > 0.0f;
+    bool ok = !any || distrib1d_init(&p->sil_distrib, w, n);
+    p->sil_count = any && ok ? n : 0;
     free(w);
-    if (!ok) p->sil_count = 0;
-    return PN_OK;
+    return ok ? PN_OK : pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for silhouettes");
 }
 
 /* |det[dpi/dt, dpi/dn]| of the film projection at x. */

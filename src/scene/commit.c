@@ -90,14 +90,16 @@ pn_status scene_build_topology(scene *s, errbuf *err)
 
 /* Emitter distributions: every emitter when `all`, else the area emitters
  * on moved shapes (their shape's area changed). */
-static void commit_emitters(scene *s, const uint8_t *moved, bool all)
+static pn_status commit_emitters(scene *s, const uint8_t *moved, bool all, errbuf *err)
 {
     for (uint32_t i = 0; i < s->emitter_count; ++i) {
         emitter *e = &s->emitters[i];
         bool on_moved = e->kind == EMITTER_AREA && e->shape >= 0 && (uint32_t)e->shape < s->shape_count &&
                         moved[e->shape];
-        if (all || on_moved) emitter_commit(s, e);
+        if ((all || on_moved) && !emitter_commit(s, e))
+            return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for emitter %u's distribution", i);
     }
+    return PN_OK;
 }
 
 static void free_projector(commit_state *cs)
@@ -172,8 +174,8 @@ static pn_status commit_full(pn_context *ctx, scene *s, commit_state *cs)
             s->env_emitter = (int32_t)i;
         }
     }
-    commit_emitters(s, cs->moved, true);
-    pn_status st = accel_build(ctx->accel_device, s, &cs->accel, err);
+    pn_status st = commit_emitters(s, cs->moved, true, err);
+    if (st == PN_OK) st = accel_build(ctx->accel_device, s, &cs->accel, err);
     if (st == PN_OK) st = build_boundary(s, cs, err);
     return st;
 }
@@ -202,8 +204,9 @@ static pn_status commit_refresh(pn_context *ctx, scene *s, commit_state *cs)
         }
         set_bounds(s, lo, hi);
     }
-    if (moved_any || cs->emitters_changed) commit_emitters(s, cs->moved, cs->emitters_changed);
     pn_status st = PN_OK;
+    if (moved_any || cs->emitters_changed) st = commit_emitters(s, cs->moved, cs->emitters_changed, err);
+    if (st != PN_OK) return st;
     if (moved_any) {
         st = accel_refit(cs->accel, s, cs->moved, err);
         if (st == PN_OK) st = build_boundary(s, cs, err);
