@@ -40,11 +40,9 @@
 typedef struct bpass {
     const boundary_job *job;
     const scene *s;
-    camera cam;
+    pass_film film;          /* camera, filter and image size */
     vec3 forward;            /* camera axis in world space */
-    rfilter filt;
     float filt_norm;         /* 1 / (integral of the 1-D filter)^2 */
-    uint32_t W, H;
     sil_item *sil;
     uint32_t sil_count;
     distrib1d sil_distrib;
@@ -144,7 +142,7 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
     uint32_t n = 0;
     for (uint32_t i = 0; i < bs->count; ++i) {
         const bshape *b = &bs->shapes[i];
-        n += shape_silhouettes(&s->shapes[b->shape], b, i, p->cam.origin, p->sil + n, w + n);
+        n += shape_silhouettes(&s->shapes[b->shape], b, i, p->film.cam.origin, p->sil + n, w + n);
     }
     /* silhouettes that all subtend no angle leave the primary term nothing
      * to sample; failing to build their distribution otherwise is memory */
@@ -159,8 +157,9 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
 /* |det[dpi/dt, dpi/dn]| of the film projection at x. */
 static float film_jacobian(const bpass *p, vec3 x, vec3 t, vec3 n)
 {
-    vec3 X = mat4_point(p->cam.to_local, x), tc = mat4_vector(p->cam.to_local, t), nc = mat4_vector(p->cam.to_local, n);
-    float kx = -(float)p->W / (2.0f * p->cam.tan_x), ky = -(float)p->H / (2.0f * p->cam.tan_y);
+    const camera *cam = &p->film.cam;
+    vec3 X = mat4_point(cam->to_local, x), tc = mat4_vector(cam->to_local, t), nc = mat4_vector(cam->to_local, n);
+    float kx = -(float)p->film.W / (2.0f * cam->tan_x), ky = -(float)p->film.H / (2.0f * cam->tan_y);
     float z2 = X.z * X.z;
     float a = kx * (tc.x * X.z - X.x * tc.z) / z2, b = kx * (nc.x * X.z - X.x * nc.z) / z2;
     float c = ky * (tc.y * X.z - X.y * tc.z) / z2, d = ky * (nc.y * X.z - X.y * nc.z) / z2;
@@ -200,7 +199,8 @@ static int foreign_hit(const bpass *p, const bsample *b, vec3 o, vec3 w, float t
 static bool primary_visible(const bpass *p, const bsample *b, float dist, path_counters *c)
 {
     ray_hit rh;
-    return foreign_hit(p, b, p->cam.origin, b->d, p->cam.near_clip, dist * (1.0f - PRIMARY_OFFSET), c, &rh) == 0;
+    const camera *cam = &p->film.cam;
+    return foreign_hit(p, b, cam->origin, b->d, cam->near_clip, dist * (1.0f - PRIMARY_OFFSET), c, &rh) == 0;
 }
 
 /* One primary sample: fills b (x_b, d, n_b, ...) and returns the value
@@ -214,7 +214,7 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
     const sil_item *it = &p->sil[k];
     const bshape *bsh = &p->job->bs->shapes[it->bshape];
     const shape *sh = &s->shapes[bsh->shape];
-    vec3 cam = p->cam.origin;
+    vec3 cam = p->film.cam.origin;
     memset(b, 0, sizeof *b);
     b->shape = bsh->shape;
     b->bshape = it->bshape;
@@ -223,8 +223,8 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
     vec3 t;
     if (!shape_silhouette_point(sh, bsh, it->item, cam, u1, b, &t, &len)) return false;
     float pdf_len = p->sil_distrib.pmf[k] / len;
-    if (!camera_project(&p->cam, b->xb, fx, fy)) return false;
-    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
+    if (!camera_project(&p->film.cam, b->xb, fx, fy)) return false;
+    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->film.W || *fy >= (float)p->film.H) return false;
     /* Visible: nothing on the way from the camera to x_b itself (the
      * edge's own faces are met at x_b, not before). Seen from the camera, a
      * tessellated smooth surface near edge-on folds into several silhouette
@@ -290,22 +290,22 @@ typedef struct walk_vertex {
 static bool camera_connect(const bpass *p, const surface_hit *h, const bsdf_closure *bc, frame fr, vec3 wl_local,
                            float cos_l, path_counters *c, vec3 *W, float *fx, float *fy)
 {
-    vec3 cam = p->cam.origin;
+    vec3 cam = p->film.cam.origin;
     vec3 wc = v3_sub(cam, h->p);
     float dist = v3_length(wc);
     if (!(dist > 0.0f)) return false;
     wc = v3_scale(wc, 1.0f / dist);
-    if (!camera_project(&p->cam, h->p, fx, fy)) return false;
-    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->W || *fy >= (float)p->H) return false;
+    if (!camera_project(&p->film.cam, h->p, fx, fy)) return false;
+    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->film.W || *fy >= (float)p->film.H) return false;
     float cos_cam = -v3_dot(wc, p->forward);
-    if (!(cos_cam > 0.0f) || dist * cos_cam < p->cam.near_clip) return false;
+    if (!(cos_cam > 0.0f) || dist * cos_cam < p->film.cam.near_clip) return false;
     float cos_a = fabsf(v3_dot(h->ng, wc));
     if (!(cos_a > 0.0f)) return false;
     vec3 fe = bsdf_eval(bc, frame_to_local(fr, wc), wl_local);
     if (v3_is_zero(fe)) return false;
     c->rays++;
     if (accel_occluded(p->job->v->a, spawn_origin(h->p, h->ng, wc), wc, 0.0f, dist * (1.0f - 1e-4f))) return false;
-    float K = (float)p->W * (float)p->H / (4.0f * p->cam.tan_x * p->cam.tan_y) * cos_a /
+    float K = (float)p->film.W * (float)p->film.H / (4.0f * p->film.cam.tan_x * p->film.cam.tan_y) * cos_a /
               (dist * dist * cos_cam * cos_cam * cos_cam);
     *W = v3_scale(fe, K / cos_l);
     return true;
@@ -320,7 +320,7 @@ static bool build_chain(const bpass *p, const walk_vertex *wv, int m0, sensor_ve
     for (int k = 0; k <= m0; ++k) {
         int m = m0 - k;
         sensor_link *l = &sv->l[k];
-        l->o = k == 0 ? p->cam.origin : wv[m + 1].h.p;
+        l->o = k == 0 ? p->film.cam.origin : wv[m + 1].h.p;
         vec3 seg = v3_sub(wv[m].h.p, l->o);
         float t = v3_length(seg);
         if (!(t > 0.0f)) return false;
@@ -562,7 +562,7 @@ static float indirect_target(void *user, const float u[3], uint64_t key, int wor
 static bool projective_point(bpass *p, uint64_t k, int worker, float u[3])
 {
     rng r = rng_make(p->job->seed, k, 0, 6);
-    return projection_seed_path(p->proj, p->job->v, &p->cam, p->W, p->H, &r, &p->counters[worker], u);
+    return projection_seed_path(p->proj, p->job->v, &p->film.cam, p->film.W, p->film.H, &r, &p->counters[worker], u);
 }
 
 /* A projected sample and the integrand there (projective grid). */
@@ -738,10 +738,10 @@ static void splat_sample(bpass *p, uint32_t slot, int term, const bsample *b, co
 {
     const boundary_job *job = p->job;
     footprint fp;
-    film_footprint(&p->filt, fx, fy, &fp);
+    film_footprint(&p->film.filt, fx, fy, &fp);
     size_t idx[256];
     float w[256];
-    int n = footprint_pixels(&fp, p->W, p->H, idx, w);
+    int n = footprint_pixels(&fp, p->film.W, p->film.H, idx, w);
     if (job->mode == PASS_FORWARD) {
         vec3 vel = xb_velocity(p, b);
         if (term == 1) vel = v3_sub(vel, xa_velocity(p, sv));
@@ -811,7 +811,7 @@ static bool boundary_merge(void *user, uint32_t slice, uint32_t slot)
         return true;
     }
     float *img = p->img[slot];
-    for (size_t e = 0; e < (size_t)p->W * p->H * 3u; ++e) {
+    for (size_t e = 0; e < (size_t)p->film.W * p->film.H * 3u; ++e) {
         p->img_total[e] += (double)img[e];
         img[e] = 0.0f;
     }
@@ -826,16 +826,13 @@ static void bpass_init(bpass *p, const boundary_job *job, int threads)
     memset(p, 0, sizeof *p);
     p->job = job;
     p->s = s;
-    p->cam = camera_make(sn);
-    p->forward = v3_normalize(mat4_vector(p->cam.to_world, v3(0.0f, 0.0f, 1.0f)));
-    p->filt = rfilter_make(sn);
-    float fi = filter_integral(&p->filt);
+    pass_film_init(&p->film, sn);
+    p->forward = v3_normalize(mat4_vector(p->film.cam.to_world, v3(0.0f, 0.0f, 1.0f)));
+    float fi = filter_integral(&p->film.filt);
     p->filt_norm = fi > 0.0f ? 1.0f / (fi * fi) : 0.0f;
     p->walk = s->integrator.kind != INTEGRATOR_DIRECT_PROJECTIVE && s->integrator.kind != INTEGRATOR_DIRECT;
-    p->W = sn->width;
-    p->H = sn->height;
     p->threads = (uint32_t)(threads > 0 ? threads : 1);
-    uint64_t npix = (uint64_t)p->W * p->H;
+    uint64_t npix = (uint64_t)p->film.W * p->film.H;
     p->np = job->bs->count ? (uint64_t)job->sppp * npix : 0;
     p->ni = job->bs->count && (s->integrator.max_depth < 0 || s->integrator.max_depth >= 2) ? (uint64_t)job->sppi * npix
                                                                                             : 0;
@@ -846,7 +843,7 @@ static void bpass_init(bpass *p, const boundary_job *job, int threads)
 static pn_status bpass_alloc(struct pn_context *ctx, bpass *p)
 {
     const boundary_job *job = p->job;
-    size_t npix = (size_t)p->W * p->H;
+    size_t npix = (size_t)p->film.W * p->film.H;
     p->nonfinite = calloc(p->threads, sizeof(uint64_t));
     p->counters = calloc(p->threads, sizeof(path_counters));
     bool ok = p->nonfinite && p->counters;
@@ -905,12 +902,13 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
                         "the octree is built from projected samples: guiding_proj must be true "
                         "(the uniform grid is guiding=grid with guiding_proj=false)");
     double t0 = now_seconds();
-    uint64_t npix = (uint64_t)p->W * p->H;
+    uint64_t npix = (uint64_t)p->film.W * p->film.H;
     uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
     pn_status st = PN_OK;
     if (it->guiding_proj) {
         /* the scene's commit built the projector that guiding from projected samples needs */
-        if (!job->proj) st = pn_error(&ctx->err, PN_ERROR_INTERNAL, "the scene's commit built no projector for its guiding");
+        if (!job->proj)
+            st = pn_error(&ctx->err, PN_ERROR_INTERNAL, "the scene's commit built no projector for its guiding");
         p->proj = job->proj;
     }
     if (st == PN_OK && octree) {
@@ -971,7 +969,7 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
         st = pass_run_slices(ctx, "boundary", p.slices, boundary_slice, boundary_merge, &p);
     if (st == PN_OK) {
         if (job->mode == PASS_FORWARD)
-            for (size_t e = 0; e < (size_t)p.W * p.H * 3u; ++e) job->d_rgb[e] += (float)p.img_total[e];
+            for (size_t e = 0; e < (size_t)p.film.W * p.film.H * 3u; ++e) job->d_rgb[e] += (float)p.img_total[e];
         for (uint32_t i = 0; i < p.threads; ++i) {
             ctx->stats.nonfinite += p.nonfinite[i];
             ctx->stats.rays += p.counters[i].rays;
