@@ -30,6 +30,7 @@ demo: all
 bench: all
 	$(BUILD)/bench/bench_primal
 	$(BUILD)/bench/bench_derivative
+	$(BUILD)/bench/bench_commit
 
 asan:
 	$(MAKE) BUILD=build-asan CMAKE_FLAGS="-DPN_ASAN=ON -DCMAKE_BUILD_TYPE=Debug" test
