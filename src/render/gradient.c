@@ -38,6 +38,19 @@ void grad_total_free(grad_total *t)
     memset(t, 0, sizeof *t);
 }
 
+/* total[e] += buf[e] and buf[e] = 0 for every non-zero entry: a slice
+ * touches few entries of a large parameter, and reading the buffer costs
+ * far less than rewriting it (total may be NULL: only clear). */
+static void add_sparse(double *total, float *buf, size_t n)
+{
+    for (size_t e = 0; e < n; ++e) {
+        float x = buf[e];
+        if (x == 0.0f) continue;
+        if (total) total[e] += (double)x;
+        buf[e] = 0.0f;
+    }
+}
+
 void grad_total_add(grad_total *t, const scene *s, bwd_worker *w)
 {
     const param_table *tab = t->tab;
@@ -45,19 +58,19 @@ void grad_total_add(grad_total *t, const scene *s, bwd_worker *w)
         float *g = w->gb.g[k];
         double *acc = w->acc[k];
         uint32_t n = tab->items[k].size;
+        if (!acc) {
+            add_sparse(t->g[k], g, n);
+            continue;
+        }
+        /* small parameters: the float sums and their double flushes */
         if (t->g[k])
-            for (uint32_t e = 0; e < n; ++e) t->g[k][e] += (double)g[e] + (acc ? acc[e] : 0.0);
+            for (uint32_t e = 0; e < n; ++e) t->g[k][e] += (double)g[e] + acc[e];
         memset(g, 0, sizeof(float) * n);
-        if (acc) memset(acc, 0, sizeof(double) * n);
+        memset(acc, 0, sizeof(double) * n);
     }
-    for (uint32_t si = 0; si < s->shape_count; ++si) {
-        float *nb = w->derived_bar[si];
-        if (!nb) continue;
-        size_t n = (size_t)s->shapes[si].vertex_count * 3u;
-        if (t->derived[si])
-            for (size_t e = 0; e < n; ++e) t->derived[si][e] += (double)nb[e];
-        memset(nb, 0, sizeof(float) * n);
-    }
+    for (uint32_t si = 0; si < s->shape_count; ++si)
+        if (w->derived_bar[si])
+            add_sparse(t->derived[si], w->derived_bar[si], (size_t)s->shapes[si].vertex_count * 3u);
 }
 
 /* Position gradients of the derived normals' adjoints, added to the totals'

@@ -259,7 +259,7 @@ static void film_weights(const pass *p, double *wsum)
         }
 }
 
-/* Slice `slice` (a contiguous run of tiles) into the buffers of `slot`. */
+/* Slice `slice` (tiles slice, slice + slices, ...) into the buffers of `slot`. */
 static void backward_slice(void *user, uint32_t slice, uint32_t slot, int worker)
 {
     (void)worker;
@@ -267,9 +267,10 @@ static void backward_slice(void *user, uint32_t slice, uint32_t slot, int worker
     pass *p = &j->p;
     const pass_film *fm = &p->film;
     path_counters c = {0};
-    uint64_t samples = 0, dropped = 0, lo, hi;
-    pass_slice_range(j->ntiles, j->slices, slice, &lo, &hi);
-    for (uint64_t t = lo; t < hi; ++t) {
+    uint64_t samples = 0, dropped = 0;
+    /* every slices-th tile: each slice samples the whole film, so the
+     * slices of a round cost about the same */
+    for (uint64_t t = slice; t < j->ntiles; t += j->slices) {
         int x0, y0, x1, y1;
         pass_film_tile(fm, (uint32_t)t, &x0, &y0, &x1, &y1);
         for (int y = y0; y < y1; ++y)
