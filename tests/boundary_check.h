@@ -32,25 +32,12 @@
 
 #include "penumbra/penumbra.h"
 
-static pn_context *ctx_;
-
-static inline int boundary_setup(void **state)
-{
-    (void)state;
-    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
-}
-
-static inline int boundary_teardown(void **state)
-{
-    (void)state;
-    pn_context_destroy(ctx_);
-    return 0;
-}
+#include "context_fixture.h"
 
 /* Runs the group, with PN_TEST_FILTER=<name pattern> selecting a subset. */
 #define BOUNDARY_RUN(tests)                                                                                  \
     (getenv("PN_TEST_FILTER") ? cmocka_set_test_filter(getenv("PN_TEST_FILTER")) : (void)0,                   \
-     cmocka_run_group_tests(tests, boundary_setup, boundary_teardown))
+     cmocka_run_group_tests(tests, setup, teardown))
 
 typedef struct motion {
     const char *key;

@@ -4,6 +4,19 @@
 #define _POSIX_C_SOURCE 200809L
 #include "boundary_check.h"
 
+/* The paper's test setup without its shape: path tracing to depth 3, a
+ * camera looking down at the near-mirror floor (GGX alpha = 0.005). */
+#define MIRROR_SCENE                                                                                         \
+    "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>"       \
+    "<sensor type='perspective'><float name='fov' value='40'/><transform name='to_world'>"                    \
+    "<lookat origin='0,1.6,4.5' target='0,0.45,-0.6' up='0,1,0'/></transform>"                                \
+    "<film type='hdrfilm'><integer name='width' value='48'/><integer name='height' value='32'/>"             \
+    "<rfilter type='box'/></film></sensor>"
+#define MIRROR_FLOOR                                                                                         \
+    "<shape type='rectangle' id='floor'><transform name='to_world'><rotate x='1' angle='-90'/>"               \
+    "<scale x='4' y='1' z='4'/></transform><bsdf type='roughconductor'><string name='distribution' value='ggx'/>" \
+    "<float name='alpha' value='0.005'/></bsdf></shape>"
+
 /* The paper's test setup: a sphere in front of a uniform area emitter, seen
  * directly and reflected in a near-mirror floor (GGX alpha = 0.005),
  * translating sideways: its reflected silhouette is the hard indirect case
@@ -14,21 +27,15 @@ static void near_mirror_reflection(void **state)
 {
     (void)state;
     static const char xml[] =
-        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>"
-        "<sensor type='perspective'><float name='fov' value='40'/><transform name='to_world'>"
-        "<lookat origin='0,1.6,4.5' target='0,0.45,-0.6' up='0,1,0'/></transform>"
-        "<film type='hdrfilm'><integer name='width' value='48'/><integer name='height' value='32'/><rfilter type='box'/></film></sensor>"
+        MIRROR_SCENE
         "<shape type='sphere' id='ball'><point name='center' x='0' y='0.9' z='-0.6'/><float name='radius' value='0.5'/>"
-        "<bsdf type='diffuse'/></shape>"
-        "<shape type='rectangle' id='floor'><transform name='to_world'><rotate x='1' angle='-90'/><scale x='4' y='1' z='4'/>"
-        "</transform><bsdf type='roughconductor'><string name='distribution' value='ggx'/><float name='alpha' value='0.005'/></bsdf></shape>"
+        "<bsdf type='diffuse'/></shape>" MIRROR_FLOOR
         "<shape type='rectangle'><transform name='to_world'><scale x='3.5' y='1.5' z='1'/><translate y='1.5' z='-3'/></transform>"
         "<emitter type='area'><rgb name='radiance' value='1'/></emitter></shape></scene>";
     motion m = {"ball.center", {1.0f, 0.0f, 0.0f}};
     result r = check(xml, &m, 1, 256, 256, 2048, 4096, 0.005f);
     ASSERT_AGREES(r);
 }
-
 
 /* The two glowing sheets of sheets_with_a_gap standing on the near-mirror
  * floor, seen directly and in the floor: the indirect term's background
@@ -39,17 +46,11 @@ static void sheets_with_a_gap_in_a_mirror(void **state)
 {
     (void)state;
     static const char xml[] =
-        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>"
-        "<sensor type='perspective'><float name='fov' value='40'/><transform name='to_world'>"
-        "<lookat origin='0,1.6,4.5' target='0,0.45,-0.6' up='0,1,0'/></transform>"
-        "<film type='hdrfilm'><integer name='width' value='48'/><integer name='height' value='32'/><rfilter type='box'/></film></sensor>"
-        "<shape type='rectangle' id='floor'><transform name='to_world'><rotate x='1' angle='-90'/><scale x='4' y='1' z='4'/>"
-        "</transform><bsdf type='roughconductor'><string name='distribution' value='ggx'/><float name='alpha' value='0.005'/></bsdf></shape>"
+        MIRROR_SCENE MIRROR_FLOOR
         GLOWING_SHEETS("0.9", "-0.6", "-0.6002") "</scene>";
     result r = check(xml, sheets_move, 2, 16, 256, 1024, 1024, 0.005f);
     ASSERT_AGREES(r);
 }
-
 
 /* A boundary seen only after two bounces: the camera sees nothing but a
  * diffuse wall, lit by the light and by the floor, on which a black

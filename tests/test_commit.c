@@ -28,20 +28,7 @@
 #include "math/warp.h"
 #include "shapes/topology.h"
 
-static pn_context *ctx_;
-
-static int setup(void **state)
-{
-    (void)state;
-    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    pn_context_destroy(ctx_);
-    return 0;
-}
+#include "context_fixture.h"
 
 /* The icosphere 'ball' (translated by $ty) and sphere 'moon' (centre
  * $mx,1,0) over a mirror-like floor, lit by an area light and a sky: the

@@ -23,20 +23,7 @@
 #include "render/guiding.h"
 #include "render/projection.h"
 
-static pn_context *ctx_;
-
-static int setup(void **state)
-{
-    (void)state;
-    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    pn_context_destroy(ctx_);
-    return 0;
-}
+#include "context_fixture.h"
 
 /* A bump around (0.3, 0.6, 0.5) and a small constant floor in one corner. */
 static float bump(void *user, const float u[3], uint64_t key, int worker)

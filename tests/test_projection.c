@@ -22,20 +22,7 @@
 #include "render/projection.h"
 #include "shapes/boundary_kinds.h"
 
-static pn_context *ctx_;
-
-static int setup(void **state)
-{
-    (void)state;
-    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    pn_context_destroy(ctx_);
-    return 0;
-}
+#include "context_fixture.h"
 
 static struct pn_scene *load(const char *xml)
 {

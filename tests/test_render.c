@@ -16,20 +16,7 @@
 
 #define PI 3.14159265358979323846
 
-static pn_context *ctx_;
-
-static int setup(void **state)
-{
-    (void)state;
-    return pn_context_create(2, &ctx_) == PN_OK ? 0 : -1;
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    pn_context_destroy(ctx_);
-    return 0;
-}
+#include "context_fixture.h"
 
 /* Loads xml (printf-formatted) and renders it; returns the image (malloc'd). */
 static float *render_xml(uint32_t *w, uint32_t *h, uint32_t spp, const char *fmt, ...)

@@ -3,9 +3,9 @@
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <string.h>
-#include <time.h>
 
 #include "api/pn_scene.h"
+#include "core/clock.h"
 #include "render/boundary.h"
 #include "render/derivative.h"
 #include "render/gradient.h"
@@ -28,13 +28,6 @@ pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options
     v.s = &sc->s;
     v.a = sc->cs.accel;
     return render_primal(ctx, &v, spp, seed, rgb);
-}
-
-static double wall_now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
 /* A budget: the option if given, else the scene's if it set one (>= 0),
@@ -96,7 +89,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     pn_status st = resolve_budgets(ctx, sc, options, &b);
     if (st != PN_OK) return st;
     size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
-    double t0 = wall_now();
+    double t0 = clock_seconds();
     fwd_spec f;
     st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
     render_view v;
@@ -120,7 +113,7 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
         st = run_boundary(ctx, sc, &b, &job);
     }
     fwd_spec_free(&f);
-    ctx->stats.seconds = wall_now() - t0;
+    ctx->stats.seconds = clock_seconds() - t0;
     return st;
 }
 
@@ -139,7 +132,7 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     budgets b;
     pn_status st = resolve_budgets(ctx, sc, options, &b);
     if (st != PN_OK) return st;
-    double t0 = wall_now();
+    double t0 = clock_seconds();
     render_view v;
     v.s = &sc->s;
     v.a = sc->cs.accel;
@@ -167,6 +160,6 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     if (st == PN_OK) st = grad_total_write(&total, &sc->s, &ix, grads, &ctx->stats.nonfinite, &ctx->err);
     grad_total_free(&total);
     param_index_free(&ix);
-    ctx->stats.seconds = wall_now() - t0;
+    ctx->stats.seconds = clock_seconds() - t0;
     return st;
 }

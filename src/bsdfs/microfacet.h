@@ -63,6 +63,46 @@ static inline float pn_erfinvf(float x)
     return p * x;
 }
 
+/* D(m) and the terms its partials reuse: xy = m.x^2 + m.y^2 (sin^2),
+ * z2 = m.z^2, a2 = alpha^2, and q = t = xy/a^2 + z^2 (GGX) or e =
+ * xy/(z^2 a^2) (Beckmann). D is 0 below the macro surface and where it is
+ * cut to zero. */
+typedef struct microfacet_terms {
+    float D, xy, z2, a2, q;
+} microfacet_terms;
+
+static inline microfacet_terms microfacet_D_terms(const microfacet *d, vec3 m)
+{
+    microfacet_terms k = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+    if (!(m.z > 0.0f)) return k;
+    k.a2 = d->alpha * d->alpha;
+    k.xy = m.x * m.x + m.y * m.y;
+    k.z2 = m.z * m.z;
+    float r = 0.0f;
+    switch (d->kind) {
+    case MICROFACET_GGX:
+        /* D = 1 / (pi a^2 cos^4 (1 + tan^2/a^2)^2) = 1 / (pi a^2 (xy/a^2 + z^2)^2) */
+        k.q = k.xy / k.a2 + k.z2;
+        r = 1.0f / (PN_PI * k.a2 * k.q * k.q);
+        break;
+    case MICROFACET_BECKMANN: {
+        /* D = exp(-tan^2/a^2) / (pi a^2 cos^4); past e = 80 the value is far
+         * below the cut-off below, and z2 may have underflowed */
+        float za = k.z2 * k.a2;
+        k.q = za > 0.0f ? k.xy / za : 81.0f;
+        if (k.q > 80.0f) return k;
+        r = expf(-k.q) / (PN_PI * k.a2 * k.z2 * k.z2);
+        break;
+    }
+    }
+    /* Tiny values only cost denormal arithmetic downstream (Mitsuba does the same). */
+    k.D = r * m.z > 1e-20f ? r : 0.0f;
+    return k;
+}
+
+/* D(m), per unit solid angle of m; zero for m below the macro surface. */
+static inline float microfacet_D(const microfacet *d, vec3 m) { return microfacet_D_terms(d, m).D; }
+
 /* D(m) (returned) and its partials along the unit sphere: *d_z with
  * respect to cos(theta_m) = m.z (sin^2 = 1 - z^2 moving with it) and *d_alpha.
  *   GGX: D = 1 / (pi a^2 t^2), t = (1 - z^2)/a^2 + z^2:
@@ -73,41 +113,21 @@ static inline float pn_erfinvf(float x)
  * Zero wherever the primal cuts D to zero. */
 static inline float d_microfacet_D(const microfacet *d, vec3 m, float *d_z, float *d_alpha)
 {
+    microfacet_terms k = microfacet_D_terms(d, m);
     *d_z = *d_alpha = 0.0f;
-    if (!(m.z > 0.0f)) return 0.0f;
-    float al = d->alpha, a2 = al * al;
-    float xy = m.x * m.x + m.y * m.y, z2 = m.z * m.z;
-    float r = 0.0f, dz = 0.0f, da = 0.0f;
+    if (k.D == 0.0f) return 0.0f;
+    float r = k.D, al = d->alpha;
     switch (d->kind) {
-    case MICROFACET_GGX: {
-        float t = xy / a2 + z2;
-        r = 1.0f / (PN_PI * a2 * t * t);
-        dz = -4.0f * r * m.z * (1.0f - 1.0f / a2) / t;
-        da = r * (2.0f / al) * (2.0f * xy / (a2 * t) - 1.0f);
+    case MICROFACET_GGX:
+        *d_z = -4.0f * r * m.z * (1.0f - 1.0f / k.a2) / k.q;
+        *d_alpha = r * (2.0f / al) * (2.0f * k.xy / (k.a2 * k.q) - 1.0f);
+        break;
+    case MICROFACET_BECKMANN:
+        *d_z = r * (2.0f / (k.z2 * k.a2 * m.z) - 4.0f / m.z);
+        *d_alpha = r * (2.0f / al) * (k.q - 1.0f);
         break;
     }
-    case MICROFACET_BECKMANN: {
-        float za = z2 * a2;
-        float e = za > 0.0f ? xy / za : 81.0f;
-        if (e > 80.0f) return 0.0f;
-        r = expf(-e) / (PN_PI * a2 * z2 * z2);
-        dz = r * (2.0f / (za * m.z) - 4.0f / m.z);
-        da = r * (2.0f / al) * (e - 1.0f);
-        break;
-    }
-    }
-    if (!(r * m.z > 1e-20f)) return 0.0f;
-    *d_z = dz;
-    *d_alpha = da;
     return r;
-}
-
-/* D(m), per unit solid angle of m; zero for m below the macro surface (the
- * value of d_microfacet_D, whose partials cost a few divisions). */
-static inline float microfacet_D(const microfacet *d, vec3 m)
-{
-    float d_z, d_alpha;
-    return d_microfacet_D(d, m, &d_z, &d_alpha);
 }
 
 /* Smith masking G1(v, m); zero when v sees the back of m or v lies on the

@@ -25,9 +25,9 @@
 
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include "bsdfs/bsdf.h"
+#include "core/clock.h"
 #include "core/parallel.h"
 #include "math/warp.h"
 #include "render/camera.h"
@@ -876,13 +876,6 @@ static void bpass_free(bpass *p)
     if (p->sil_count) distrib1d_free(&p->sil_distrib);
 }
 
-static double now_seconds(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* Guiding structures of the indirect term, kept while the pass runs. */
 typedef struct bguides {
     guide_grid grid;
@@ -901,7 +894,7 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
         return pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
                         "the octree is built from projected samples: guiding_proj must be true "
                         "(the uniform grid is guiding=grid with guiding_proj=false)");
-    double t0 = now_seconds();
+    double t0 = clock_seconds();
     uint64_t npix = (uint64_t)p->film.W * p->film.H;
     uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
     pn_status st = PN_OK;
@@ -929,7 +922,7 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
                                   job->seed ^ 0x6772696475ull, indirect_target, p);
         if (st == PN_OK) p->guide.grid = &g->grid;
     }
-    ctx->stats.guiding_seconds += now_seconds() - t0;
+    ctx->stats.guiding_seconds += clock_seconds() - t0;
     return st;
 }
 

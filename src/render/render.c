@@ -10,8 +10,8 @@
 
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
+#include "core/clock.h"
 #include "core/parallel.h"
 #include "render/derivative.h"
 #include "render/gradient.h"
@@ -95,13 +95,6 @@ static void render_tile(void *user, uint32_t item, int worker)
     p->nonfinite[worker] += nonfinite;
 }
 
-static double seconds_since(const struct timespec *t0)
-{
-    struct timespec t1;
-    clock_gettime(CLOCK_MONOTONIC, &t1);
-    return (double)(t1.tv_sec - t0->tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0->tv_nsec);
-}
-
 /* Merges the tile blocks in tile order (a fixed summation order) and
  * normalises by the filter weights into rgb. */
 static bool merge_blocks(const pass *p, float *rgb)
@@ -155,8 +148,7 @@ static pn_status alloc_blocks(struct pn_context *ctx, pass *p)
 static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mode mode, const fwd_spec *fwd,
                           uint32_t spp, uint64_t seed, float *rgb)
 {
-    struct timespec t0;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
+    double t0 = clock_seconds();
     pass p;
     memset(&p, 0, sizeof p);
     p.mode = mode;
@@ -184,7 +176,7 @@ static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mod
             ctx->stats.nonfinite += p.nonfinite[w];
             ctx->stats.samples += p.samples[w];
         }
-        ctx->stats.seconds = seconds_since(&t0);
+        ctx->stats.seconds = clock_seconds() - t0;
     }
     if (p.blocks)
         for (uint32_t i = 0; i < ntiles; ++i) free(p.blocks[i].data);
@@ -307,8 +299,7 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
                           uint64_t seed, const float *adjoint, grad_total *total)
 {
     const scene *s = v->s;
-    struct timespec t0;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
+    double t0 = clock_seconds();
     bwd_job j;
     memset(&j, 0, sizeof j);
     pass *p = &j.p;
@@ -345,7 +336,7 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
             ctx->stats.samples += p->samples[i];
             ctx->stats.nonfinite += j.dropped[i];
         }
-        ctx->stats.seconds = seconds_since(&t0);
+        ctx->stats.seconds = clock_seconds() - t0;
     }
     if (j.workers)
         for (uint32_t i = 0; i < slots; ++i) bwd_worker_free(&j.workers[i]);
