@@ -12,6 +12,9 @@ set(CMAKE_C_FLAGS_RELEASE "-O2 -g -fno-math-errno")
 
 option(PN_WERROR "Treat warnings as errors" OFF)
 option(PN_ASAN "Build with AddressSanitizer and UBSan" OFF)
+# The Python module (python/): built when CPython's headers are found; a
+# wheel build (scikit-build-core sets SKBUILD) builds only the library and it.
+option(PN_PYTHON "Build the Python module penumbra._core" ON)
 
 set(PN_WARNINGS -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion
     -Wswitch-enum -Wmissing-prototypes -Wno-sign-conversion)
@@ -42,6 +45,20 @@ target_compile_options(penumbra PRIVATE ${PN_WARNINGS})
 target_include_directories(penumbra PRIVATE ${OPENEXR_INCLUDE_DIRS})
 target_link_libraries(penumbra PUBLIC embree PkgConfig::EXPAT OpenEXRCore
   PkgConfig::STB Threads::Threads m)
+
+if(PN_PYTHON)
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    # the static library goes into a shared module
+    set_target_properties(penumbra PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    add_subdirectory(python)
+  else()
+    message(STATUS "penumbra: no Python development headers; the Python module is not built")
+  endif()
+endif()
+if(SKBUILD)
+  return()
+endif()
 
 add_executable(penumbra_cli cli/main.c cli/npy.c cli/tangent.c)
 set_target_properties(penumbra_cli PROPERTIES OUTPUT_NAME penumbra)

@@ -21,3 +21,16 @@ foreach(src ${PN_TESTS})
   # builds and test runs, and still ends a hang.
   set_tests_properties(${name} PROPERTIES TIMEOUT 900)
 endforeach()
+
+# The Python tests (tests/python/test_*.py), one ctest test per file, run
+# with the build tree's package (build/python) by the interpreter CMake
+# found. They need pytest and NumPy (scripts/install-python-deps).
+if(TARGET penumbra_python)
+  file(GLOB PN_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(src ${PN_PY_TESTS})
+    get_filename_component(name ${src} NAME_WE)
+    add_test(NAME python_${name} COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${src})
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 900
+      ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PN_CLI=$<TARGET_FILE:penumbra_cli>;PN_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;PN_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+  endforeach()
+endif()

@@ -70,6 +70,9 @@ void pn_context_destroy(pn_context *ctx);
 const char *pn_context_message(const pn_context *ctx);
 /* Number of worker threads the context renders with (>= 1). */
 int pn_context_threads(const pn_context *ctx);
+/* Sets the number of worker threads of the renders that follow (<= 0:
+ * every available core; at most 1024). Results do not depend on it. */
+void pn_context_set_threads(pn_context *ctx, int threads);
 /* Installs (or, with fn = NULL, removes) the progress callback. `user` is borrowed. */
 void pn_context_set_progress(pn_context *ctx, pn_progress_fn fn, void *user);
 
@@ -122,6 +125,31 @@ pn_status pn_scene_load_builtin(pn_context *ctx, const char *name, pn_scene **ou
  * after a failure the scene is not committed (renders refuse it) and the
  * next commit rebuilds everything. */
 pn_status pn_scene_commit(pn_context *ctx, pn_scene *scene);
+/* Replaces the triangles of mesh `name` (the name in its parameter keys:
+ * its id, or shape_N when anonymous), for remeshing: `positions` holds
+ * 3 * vertex_count floats (world space), `faces` 3 * face_count vertex
+ * indices, `texcoords` 2 * vertex_count floats or NULL (none). The mesh's
+ * stored normals are dropped (vertex normals are then computed, unless the
+ * mesh uses face normals). Its keys stay the same; their sizes change, so
+ * parameter indices and sizes must be looked up again. The scene is then
+ * committed in full (its topology rebuilt).
+ * Errors: PN_ERROR_INVALID_ARGUMENT (no such mesh, non-finite values, a face
+ * index out of range, fewer than 3 vertices or 1 face), PN_ERROR_OUT_OF_MEMORY;
+ * on an argument error the scene is unchanged. */
+pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *scene, const char *name, const float *positions,
+                            uint32_t vertex_count, const uint32_t *faces, uint32_t face_count,
+                            const float *texcoords);
+/* Sets one property of the scene's integrator, as the <integrator> element
+ * of a scene file would (docs/scene-format.md: "guiding" = "octree",
+ * "sppi" = "64", "guiding_proj" = "false", ...), keeping the others; then
+ * commits (rebuilding the projector where the guiding needs one). The value
+ * reads as a <boolean> when "true"/"false", an <integer> when a whole
+ * number, a <float> when another number and a <string> otherwise.
+ * Errors: PN_ERROR_SCENE (a property the integrator does not have, a value
+ * out of its range; the message names it), PN_ERROR_INVALID_ARGUMENT (a name
+ * outside [A-Za-z0-9_]+, markup characters in the value); the integrator is
+ * unchanged on failure. */
+pn_status pn_scene_set_integrator_option(pn_context *ctx, pn_scene *scene, const char *name, const char *value);
 /* Releases a scene. NULL is ignored. */
 void pn_scene_destroy(pn_scene *scene);
 

@@ -15,12 +15,7 @@ pn_status pn_context_create(int threads, pn_context **out)
     *out = NULL;
     pn_context *ctx = calloc(1, sizeof *ctx);
     if (!ctx) return PN_ERROR_OUT_OF_MEMORY;
-    if (threads <= 0) {
-        long n = sysconf(_SC_NPROCESSORS_ONLN);
-        threads = n > 0 ? (int)n : 1;
-    }
-    if (threads > 1024) threads = 1024;
-    ctx->threads = threads;
+    pn_context_set_threads(ctx, threads);
     if (accel_device_create(&ctx->accel_device, &ctx->err) != PN_OK) {
         free(ctx);
         return PN_ERROR_INTERNAL;
@@ -39,6 +34,16 @@ void pn_context_destroy(pn_context *ctx)
 const char *pn_context_message(const pn_context *ctx) { return ctx ? ctx->err.msg : ""; }
 
 int pn_context_threads(const pn_context *ctx) { return ctx ? ctx->threads : 0; }
+
+void pn_context_set_threads(pn_context *ctx, int threads)
+{
+    if (!ctx) return;
+    if (threads <= 0) {
+        long n = sysconf(_SC_NPROCESSORS_ONLN);
+        threads = n > 0 ? (int)n : 1;
+    }
+    ctx->threads = threads > 1024 ? 1024 : threads;
+}
 
 void pn_context_set_progress(pn_context *ctx, pn_progress_fn fn, void *user)
 {

@@ -1,5 +1,6 @@
 /* Public scene functions: loading, commit (scene/commit.c derives the
  * data), descriptions. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -209,4 +210,90 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
     }
     out->detail = sc->detail;
     return PN_OK;
+}
+
+/* Copies n floats from src into a new allocation (NULL when src is NULL). */
+static pn_status copy_array(const void *src, size_t bytes, void **out)
+{
+    *out = NULL;
+    if (!src) return PN_OK;
+    *out = malloc(bytes ? bytes : 1);
+    if (!*out) return PN_ERROR_OUT_OF_MEMORY;
+    memcpy(*out, src, bytes);
+    return PN_OK;
+}
+
+/* Checks the arrays of pn_scene_set_mesh; the message goes on err. */
+static pn_status check_mesh_arrays(errbuf *err, const char *name, const float *positions, uint32_t vertex_count,
+                                   const uint32_t *faces, uint32_t face_count, const float *texcoords)
+{
+    if (!positions || !faces || vertex_count < 3 || face_count < 1)
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT,
+                        "pn_scene_set_mesh('%s'): a mesh needs positions and faces (%u vertices, %u faces given)", name,
+                        vertex_count, face_count);
+    if (vertex_count > (1u << 28) || face_count > (1u << 28))
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh('%s'): at most 2^28 vertices and faces", name);
+    for (size_t i = 0; i < 3u * (size_t)vertex_count; ++i)
+        if (!isfinite(positions[i]))
+            return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh('%s'): position of vertex %zu is not finite",
+                            name, i / 3u);
+    for (size_t i = 0; texcoords && i < 2u * (size_t)vertex_count; ++i)
+        if (!isfinite(texcoords[i]))
+            return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh('%s'): texcoord of vertex %zu is not finite",
+                            name, i / 2u);
+    for (size_t i = 0; i < 3u * (size_t)face_count; ++i)
+        if (faces[i] >= vertex_count)
+            return pn_error(err, PN_ERROR_INVALID_ARGUMENT,
+                            "pn_scene_set_mesh('%s'): face %zu names vertex %u, but the mesh has %u", name, i / 3u, faces[i],
+                            vertex_count);
+    return PN_OK;
+}
+
+pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *sc, const char *name, const float *positions,
+                            uint32_t vertex_count, const uint32_t *faces, uint32_t face_count, const float *texcoords)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!sc || !name) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: scene and name must not be NULL");
+    char key[160];
+    snprintf(key, sizeof key, "%s.vertex_positions", name);
+    int32_t pi = param_table_find(&sc->params, key);
+    if (pi < 0)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: the scene has no mesh '%s'", name);
+    pn_status st = check_mesh_arrays(&ctx->err, name, positions, vertex_count, faces, face_count, texcoords);
+    if (st != PN_OK) return st;
+    void *p = NULL, *f = NULL, *t = NULL;
+    size_t nv = vertex_count, nf = face_count;
+    if (copy_array(positions, nv * 3u * sizeof(float), &p) != PN_OK ||
+        copy_array(faces, nf * 3u * sizeof(uint32_t), &f) != PN_OK ||
+        copy_array(texcoords, nv * 2u * sizeof(float), &t) != PN_OK) {
+        free(p);
+        free(f);
+        free(t);
+        return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "pn_scene_set_mesh('%s'): out of memory", name);
+    }
+    shape *sh = &sc->s.shapes[sc->params.items[pi].object];
+    free(sh->positions);
+    free(sh->faces);
+    free(sh->texcoords);
+    free(sh->normals);
+    free(sh->topo);
+    sh->positions = p;
+    sh->faces = f;
+    sh->texcoords = t;
+    sh->normals = NULL;
+    sh->topo = NULL;
+    sh->vertex_count = vertex_count;
+    sh->face_count = face_count;
+    return scene_commit_all(ctx, sc);
+}
+
+pn_status pn_scene_set_integrator_option(pn_context *ctx, pn_scene *sc, const char *name, const char *value)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!sc || !name || !value)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_integrator_option: NULL argument");
+    pn_status st = scene_set_integrator_option(&sc->s, name, value, &ctx->err);
+    if (st != PN_OK) return st;
+    commit_mark_integrator(&sc->cs);
+    return commit(ctx, sc);
 }

@@ -17,4 +17,11 @@ pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *def
 pn_status scene_load_xml_string(scene *out, const char *xml, const char *base_dir,
                                 const pn_define *defines, size_t define_count, errbuf *err);
 
+/* Sets one property of the scene's integrator as the scene file would
+ * (<integer>, <float>, <boolean> or <string> by the value's form: "true",
+ * "12", "0.5", "octree"), keeping the others. The property is checked as the
+ * loader checks it; on failure the integrator is unchanged and err holds
+ * the message. */
+pn_status scene_set_integrator_option(scene *s, const char *name, const char *value, errbuf *err);
+
 #endif

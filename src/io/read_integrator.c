@@ -1,7 +1,10 @@
 /* Integrator readers: one per kind, the plugin type being the kind's name,
  * dispatched by read_kind. */
 #include <math.h>
+#include <stdio.h>
+#include <string.h>
 
+#include "io/loader.h"
 #include "io/loader_internal.h"
 
 /* An <integer> within [lo, hi] into an int-sized field (*out keeps its
@@ -38,7 +41,7 @@ static pn_status read_budgets(loader *ld, props *ps, integrator *it)
     static const char *const spp_names[3] = {"sppc", "sppp", "sppi"};
     pn_status st;
     for (int i = 0; i < 3; ++i) {
-        long long v = -1;
+        long long v = *spps[i];
         if ((st = ld_get_int(ld, ps, spp_names[i], 0, LD_MAX_SPP, &v)) != PN_OK) return st;
         *spps[i] = v;
     }
@@ -54,7 +57,6 @@ static pn_status read_guiding(loader *ld, props *ps, integrator *it)
     static const char *const res_names[3] = {"grid_res_x", "grid_res_y", "grid_res_z"};
     pn_status st;
     for (int i = 0; i < 3; ++i) {
-        it->grid_res[i] = 0;
         if ((st = get_count(ld, ps, res_names[i], 0, 1 << 20, &it->grid_res[i])) != PN_OK) return st;
     }
     if ((st = get_count(ld, ps, "grid_spc", 1, 1 << 16, &it->grid_spc)) != PN_OK ||
@@ -122,14 +124,15 @@ static pn_status read_direct_projective(loader *ld, props *ps, integrator *it)
 
 static pn_status read_direct(loader *ld, props *ps, integrator *it)
 {
-    long long shading = 1, es = -1, bs = -1;
+    long long shading = -1, es = -1, bs = -1;
     pn_status st;
     if ((st = ld_get_int(ld, ps, "shading_samples", 0, LD_MAX_SPP, &shading)) != PN_OK ||
         (st = ld_get_int(ld, ps, "emitter_samples", 0, LD_MAX_SPP, &es)) != PN_OK ||
         (st = ld_get_int(ld, ps, "bsdf_samples", 0, LD_MAX_SPP, &bs)) != PN_OK)
         return st;
-    it->emitter_samples = (uint32_t)(es >= 0 ? es : shading);
-    it->bsdf_samples = (uint32_t)(bs >= 0 ? bs : shading);
+    /* shading_samples sets both counts that are not given themselves */
+    it->emitter_samples = (uint32_t)(es >= 0 ? es : shading >= 0 ? shading : (long long)it->emitter_samples);
+    it->bsdf_samples = (uint32_t)(bs >= 0 ? bs : shading >= 0 ? shading : (long long)it->bsdf_samples);
     it->max_depth = 2;
     return PN_OK;
 }
@@ -167,4 +170,66 @@ static const ld_family integrator_family = {
 pn_status ld_read_integrator(loader *ld, const xml_node *n)
 {
     return ld_read_object(ld, n, &integrator_family, &ld->integrator_node, NULL, NULL);
+}
+
+/* The value tag a string reads as: "true"/"false" a <boolean>, a whole
+ * number an <integer>, any other number a <float>, the rest a <string>. */
+static const char *option_tag(const char *v)
+{
+    if (!strcmp(v, "true") || !strcmp(v, "false")) return "boolean";
+    double x;
+    if (ld_parse_numbers(v, &x, 1) != 1) return "string";
+    const char *c = v[0] == '-' || v[0] == '+' ? v + 1 : v;
+    while (*c >= '0' && *c <= '9') ++c;
+    return *c == '\0' ? "integer" : "float";
+}
+
+/* Whether s can stand in an XML attribute as it is (no markup characters). */
+static bool attr_safe(const char *s, bool name)
+{
+    for (const char *c = s; *c; ++c) {
+        bool word = (*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9') || *c == '_';
+        if (name ? !word : (*c == '<' || *c == '>' || *c == '&' || *c == '"' || *c == '$' || (unsigned char)*c < 32))
+            return false;
+    }
+    return *s != '\0';
+}
+
+pn_status scene_set_integrator_option(scene *s, const char *name, const char *value, errbuf *err)
+{
+    if (!attr_safe(name, true))
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "integrator option name '%s' is not a property name ([A-Za-z0-9_]+)", name);
+    if (!attr_safe(value, false))
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "integrator option %s: value '%s' is empty or holds <, >, &, \" or $",
+                        name, value);
+    char xml[512];
+    int n = snprintf(xml, sizeof xml, "<integrator type=\"%s\"><%s name=\"%s\" value=\"%s\"/></integrator>",
+                     integrator_kind_names[s->integrator.kind], option_tag(value), name, value);
+    if (n < 0 || (size_t)n >= sizeof xml)
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "integrator option %s: value too long", name);
+    xml_node *root = NULL;
+    pn_status st = xml_parse(xml, (size_t)n, "integrator option", NULL, 0, &root, err);
+    if (st != PN_OK) return st;
+    loader ld;
+    memset(&ld, 0, sizeof ld);
+    ld.s = s;
+    ld.file = "integrator option";
+    ld.err = err;
+    props ps;
+    char what[96];
+    snprintf(what, sizeof what, "%s integrator", integrator_kind_names[s->integrator.kind]);
+    st = ld_collect(&ld, root, what, &ps);
+    integrator it = s->integrator;
+    if (st == PN_OK) st = ld_get_bool(&ld, &ps, "hide_emitters", &it.hide_emitters);
+    if (st == PN_OK) st = read_kind(&ld, &ps, &it);
+    if (st == PN_OK) st = ld_check_unused(&ld, &ps);
+    if (st == PN_OK) s->integrator = it;
+    ld_props_free(&ps);
+    xml_free(root);
+    if (st != PN_OK) {
+        /* the position in the made-up element means nothing to the caller */
+        const char *m = strstr(err->msg, ": ");
+        if (m) memmove(err->msg + strlen("integrator option"), m, strlen(m) + 1);
+    }
+    return st;
 }

@@ -1,0 +1,237 @@
+"""The Python module's API: loading, parameters, renders and derivatives,
+errors, threads. Scenes come from conftest.py."""
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+import penumbra as pn
+from conftest import CLI, SHADOW_XML, SILHOUETTE_XML, translate
+
+
+def test_traverse_round_trip(shadow_scene):
+    params = pn.traverse(shadow_scene)
+    assert "occ.vertex_positions" in params
+    assert params.kind("occ.vertex_positions") == "positions"
+    v = params["occ.vertex_positions"]
+    assert v.shape == (4, 3) and v.dtype == np.float32
+    assert np.allclose(v[:, 2], 1.5)
+    params["occ.vertex_positions"] = translate(v, [0.1, 0, 0])
+    params.update()
+    assert np.allclose(params["occ.vertex_positions"], v + [0.1, 0, 0])
+    assert params["plane-bsdf.reflectance.value"].shape == (3,)
+    params["plane-bsdf.reflectance.value"] = [0.25, 0.5, 0.75]
+    assert np.allclose(params["plane-bsdf.reflectance.value"], [0.25, 0.5, 0.75])
+
+
+def test_render_follows_parameters(shadow_scene):
+    a = pn.render(shadow_scene, spp=8, seed=1)
+    assert a.shape == (32, 32, 3) and a.dtype == np.float32
+    params = pn.traverse(shadow_scene)
+    params["occ.vertex_positions"] = translate(params["occ.vertex_positions"], [0.2, 0, 0])
+    # no update(): a render commits pending changes itself
+    b = pn.render(shadow_scene, spp=8, seed=1)
+    assert np.abs(a - b).sum() > 1.0
+    params["occ.vertex_positions"] = translate(params["occ.vertex_positions"], [-0.2, 0, 0])
+    params.update()
+    c = pn.render(shadow_scene, spp=8, seed=1)
+    assert np.abs(a - c).max() < 1e-5
+
+
+def test_defaults_override(tmp_path):
+    far = pn.load_string(SHADOW_XML, ox=9.0)
+    assert np.allclose(pn.traverse(far)["occ.vertex_positions"][:, 0].mean(), 9.0)
+    path = tmp_path / "s.xml"
+    path.write_text(SHADOW_XML)
+    s = pn.load_file(path, res=16)
+    assert (s.width, s.height) == (16, 16)
+
+
+def test_deterministic_whatever_the_threads(shadow_scene):
+    a = pn.render(shadow_scene, spp=4, seed=7, threads=1)
+    b = pn.render(shadow_scene, spp=4, seed=7, threads=2)
+    assert np.array_equal(a, b)
+    ga = pn.backward(shadow_scene, np.ones_like(a), spp=4, seed=3, threads=1)
+    gb = pn.backward(shadow_scene, np.ones_like(a), spp=4, seed=3, threads=2)
+    assert all(np.array_equal(ga[k], gb[k]) for k in ga)
+
+
+@pytest.mark.skipif(not CLI, reason="PN_CLI (the command-line tool) not given")
+def test_render_equals_cli(tmp_path, shadow_scene):
+    path = tmp_path / "s.xml"
+    path.write_text(SHADOW_XML)
+    out = tmp_path / "cli.exr"
+    subprocess.run([CLI, "render", str(path), "-o", str(out), "--spp", "12", "--seed", "5", "-q"], check=True)
+    cli = pn.read_image(out)
+    mine = pn.render(shadow_scene, spp=12, seed=5)
+    assert np.array_equal(cli, mine)
+
+
+def test_forward_and_backward_are_adjoint(silhouette_scene):
+    s = silhouette_scene
+    key = "occ.vertex_positions"
+    rng = np.random.default_rng(0)
+    tangent = rng.normal(size=(4, 3)).astype(np.float32)
+    adjoint = rng.normal(size=(s.height, s.width, 3)).astype(np.float32)
+    opts = dict(spp=8, seed=2, sppc=8, sppp=8, sppi=8)
+    d = pn.forward(s, key, tangent, **opts)
+    g = pn.backward(s, adjoint, keys=[key], **opts)
+    lhs = float(np.sum(adjoint.astype(np.float64) * d))
+    rhs = float(np.sum(g[key].astype(np.float64) * tangent))
+    assert abs(lhs) > 1e-3
+    assert abs(lhs - rhs) <= 1e-3 * abs(lhs)
+
+
+def test_backward_keys_and_shapes(shadow_scene):
+    adj = np.ones((32, 32, 3), np.float32)
+    g = pn.backward(shadow_scene, adj, spp=2)
+    params = pn.traverse(shadow_scene)
+    assert set(g) == set(params.keys())
+    assert all(g[k].shape == params.shape(k) for k in g)
+    g1 = pn.backward(shadow_scene, adj, keys="plane-bsdf.reflectance.value", spp=2)
+    assert list(g1) == ["plane-bsdf.reflectance.value"]
+    # the plane's albedo brightens every lit pixel
+    assert np.all(g1["plane-bsdf.reflectance.value"] > 0)
+
+
+def test_terms_switch_off(silhouette_scene):
+    key = "occ.vertex_positions"
+    t = np.tile([1.0, 0.0, 0.0], (4, 1))
+    full = pn.forward(silhouette_scene, key, t, spp=4, seed=1)
+    off = pn.forward(silhouette_scene, key, t, spp=4, seed=1, sppc=0, sppp=0, sppi=0)
+    assert np.abs(full).sum() > 0 and np.all(off == 0)
+
+
+def test_errors(tmp_path, shadow_scene):
+    with pytest.raises(FileNotFoundError):
+        pn.load_file(tmp_path / "missing.xml")
+    with pytest.raises(pn.SceneError, match=r"<string>:\d+:\d+"):
+        pn.load_string("<scene version='3.0.0'><shape type='nonsense'/></scene>")
+    with pytest.raises(ValueError):  # SceneError is a ValueError
+        pn.load_string("<scene version='3.0.0'><shape")
+    params = pn.traverse(shadow_scene)
+    with pytest.raises(KeyError, match="occ.vertex_positions"):
+        params["occ.nothing"]
+    with pytest.raises(ValueError, match="takes 12 values"):
+        params["occ.vertex_positions"] = np.zeros((5, 3))
+    with pytest.raises(ValueError):
+        params["occ.vertex_positions"] = "twelve"
+    with pytest.raises(ValueError, match="non-finite"):
+        params["occ.vertex_positions"] = np.full((4, 3), np.nan)
+    with pytest.raises(ValueError, match="adjoint"):
+        pn.backward(shadow_scene, np.ones((3, 3)))
+    with pytest.raises(ValueError, match="tangent"):
+        pn.forward(shadow_scene, "occ.vertex_positions", np.ones(5))
+    with pytest.raises(KeyError):
+        pn.forward(shadow_scene, "nope", np.ones(3))
+    with pytest.raises(KeyError):
+        pn.backward(shadow_scene, np.ones((32, 32, 3)), keys=["nope"])
+    with pytest.raises(ValueError):
+        pn.render(shadow_scene, spp=-1)
+    with pytest.raises(pn.SceneError, match="guiding"):
+        pn.set_integrator_options(shadow_scene, guiding="sideways")
+    with pytest.raises(pn.SceneError, match="no_such_option"):
+        pn.set_integrator_options(shadow_scene, no_such_option=3)
+    with pytest.raises(TypeError):
+        pn.render("not a scene")
+    # after every error the scene still renders
+    assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
+
+
+def test_set_mesh_replaces_topology(shadow_scene):
+    params = pn.traverse(shadow_scene)
+    v = params["occ.vertex_positions"]
+    # the square split into 4 x 4 quads
+    n = 5
+    xs = np.linspace(v[:, 0].min(), v[:, 0].max(), n)
+    ys = np.linspace(v[:, 1].min(), v[:, 1].max(), n)
+    grid = np.array([[x, y, 1.5] for y in ys for x in xs], np.float32)
+    faces = []
+    for j in range(n - 1):
+        for i in range(n - 1):
+            a = j * n + i
+            faces += [[a, a + 1, a + n + 1], [a, a + n + 1, a + n]]
+    before = pn.render(shadow_scene, spp=16, seed=3)
+    pn.set_mesh(shadow_scene, "occ", grid, np.array(faces))
+    params = pn.traverse(shadow_scene)
+    assert params["occ.vertex_positions"].shape == (25, 3)
+    after = pn.render(shadow_scene, spp=16, seed=3)
+    # the same square: the same shadow up to the noise of a different triangulation
+    assert np.abs(after - before).mean() < 0.05 * before.mean()
+    g = pn.backward(shadow_scene, np.ones_like(after), keys=["occ.vertex_positions"], spp=4)
+    assert g["occ.vertex_positions"].shape == (25, 3)
+    with pytest.raises(ValueError, match="faces index"):
+        pn.set_mesh(shadow_scene, "occ", grid, np.array([[0, 1, 99]]))
+    with pytest.raises(ValueError, match="no mesh"):
+        pn.set_mesh(shadow_scene, "nobody", grid, np.array(faces))
+
+
+def test_integrator_options(shadow_scene):
+    t = np.tile([1.0, 0.0, 0.0], (4, 1))
+    a = pn.forward(shadow_scene, "occ.vertex_positions", t, spp=16, seed=1, guiding="none")
+    assert pn.stats(shadow_scene)["guiding_seconds"] == 0.0
+    b = pn.forward(shadow_scene, "occ.vertex_positions", t, spp=16, seed=1, guiding="grid", guiding_proj=False)
+    assert pn.stats(shadow_scene)["guiding_seconds"] > 0.0
+    assert not np.array_equal(a, b)
+    # the options stay set
+    c = pn.forward(shadow_scene, "occ.vertex_positions", t, spp=16, seed=1)
+    assert np.array_equal(b, c)
+
+
+def test_progress_and_cancel(shadow_scene):
+    seen = []
+    pn.render(shadow_scene, spp=4, progress=lambda phase, f: seen.append((phase, f)))
+    assert seen and seen[-1][1] == pytest.approx(1.0)
+    with pytest.raises(pn.CancelledError):
+        pn.render(shadow_scene, spp=64, progress=lambda phase, f: True)
+    assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
+
+
+def test_renders_release_the_gil():
+    big = pn.load_string(SHADOW_XML, threads=1, res=160)
+    done = []
+    t = threading.Thread(target=lambda: done.append(pn.render(big, spp=64, seed=0)))
+    t.start()
+    ticks = 0
+    while t.is_alive():
+        ticks += 1
+    t.join()
+    assert done and ticks > 1000  # this thread ran while the other rendered
+
+
+def test_two_scenes_render_concurrently():
+    scenes = [pn.load_string(SHADOW_XML, threads=1, res=96) for _ in range(2)]
+    events = []
+    lock = threading.Lock()
+
+    def run(i):
+        def note(phase, f):
+            with lock:
+                events.append(i)
+        pn.render(scenes[i], spp=64, seed=0, progress=note)
+
+    ts = [threading.Thread(target=run, args=(i,)) for i in range(2)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    first = [events.index(i) for i in range(2)]
+    last = [len(events) - 1 - events[::-1].index(i) for i in range(2)]
+    # each render reported progress while the other was under way
+    assert first[1] < last[0] and first[0] < last[1]
+    # and concurrency changed nothing
+    assert np.array_equal(pn.render(scenes[0], spp=64, seed=0), pn.render(scenes[1], spp=64, seed=0))
+
+
+def test_images_round_trip(tmp_path):
+    img = np.random.default_rng(1).random((7, 5, 3)).astype(np.float32)
+    for ext in ("exr", "npy", "pfm"):
+        pn.write_image(tmp_path / ("a." + ext), img)
+        assert np.array_equal(pn.read_image(tmp_path / ("a." + ext)), img)
+    r = pn.write_derivative_png(tmp_path / "d.png", img - 0.5)
+    assert r > 0 and (tmp_path / "d.png").stat().st_size > 0
+    with pytest.raises(ValueError):
+        pn.write_image(tmp_path / "b.exr", np.zeros((4, 4, 2)))
+    with pytest.raises(FileNotFoundError):
+        pn.read_image(tmp_path / "none.exr")
