@@ -15,6 +15,7 @@ option(PN_ASAN "Build with AddressSanitizer and UBSan" OFF)
 # The Python module (python/): built when CPython's headers are found; a
 # wheel build (scikit-build-core sets SKBUILD) builds only the library and it.
 option(PN_PYTHON "Build the Python module penumbra._core" ON)
+option(PN_REQUIRE_PYTHON "Fail when the Python module cannot be built" OFF)
 
 set(PN_WARNINGS -Wall -Wextra -Wshadow -Wconversion -Wdouble-promotion
     -Wswitch-enum -Wmissing-prototypes -Wno-sign-conversion)
@@ -47,7 +48,11 @@ target_link_libraries(penumbra PUBLIC embree PkgConfig::EXPAT OpenEXRCore
   PkgConfig::STB Threads::Threads m)
 
 if(PN_PYTHON)
-  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  if(PN_REQUIRE_PYTHON)
+    find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  else()
+    find_package(Python3 COMPONENTS Interpreter Development.Module)
+  endif()
   if(Python3_FOUND)
     # the static library goes into a shared module
     set_target_properties(penumbra PROPERTIES POSITION_INDEPENDENT_CODE ON)

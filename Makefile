@@ -5,6 +5,9 @@ BUILD ?= build
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 WERROR ?= 0
 CMAKE_FLAGS ?=
+# the interpreter the Python module is built for and tested with
+PYTHON ?= python3
+PYTHON_PATH := $(shell $(PYTHON) -c 'import sys; print(sys.executable)' 2>/dev/null)
 
 .PHONY: all deps configure test demo bench asan clean
 
@@ -13,10 +16,12 @@ all: configure
 
 deps:
 	@scripts/install-deps
+	@PYTHON=$(PYTHON) scripts/install-python-deps
 
 configure: deps
 	@if [ ! -f $(BUILD)/CMakeCache.txt ]; then \
-	  cmake -S . -B $(BUILD) -DPN_WERROR=$(if $(filter 1,$(WERROR)),ON,OFF) $(CMAKE_FLAGS); \
+	  cmake -S . -B $(BUILD) -DPN_WERROR=$(if $(filter 1,$(WERROR)),ON,OFF) \
+	    $(if $(PYTHON_PATH),-DPython3_EXECUTABLE=$(PYTHON_PATH)) $(CMAKE_FLAGS); \
 	else \
 	  cmake $(BUILD) -DPN_WERROR=$(if $(filter 1,$(WERROR)),ON,OFF) > /dev/null; \
 	fi
