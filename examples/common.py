@@ -42,8 +42,8 @@ def parser(description, name, iterations, resolution, spp, quick):
     p.add_argument("--out", default=os.path.join("examples", "out", name),
                    help="output folder (created if missing)")
     p.add_argument("--seed", type=int, default=0,
-                   help="seed of every render and sampling; a run is deterministic for a "
-                        "seed and a thread count")
+                   help="seed of every render and distance sampling: a run gives the same "
+                        "figures for a seed whatever the thread count")
     p.add_argument("--threads", type=int, default=0, help="render threads (0: all cores)")
     p.add_argument("--quick", action="store_true",
                    help="a short run (about a minute) for smoke checks")
@@ -218,17 +218,18 @@ def remesh_schedule(iterations, h0, steps=3, factor=0.7):
 
 
 def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
-                lr=0.01, lam=20.0, remesh_at=None, snapshots=8, distance_samples=5000,
+                lr=0.3, lam=20.0, remesh_at=None, snapshots=8, distance_samples=1000,
                 label="fit", **derivative):
     """Optimises the vertex positions of mesh `mesh_id` so that the scene's image
     matches `target`.
 
-    Each iteration renders the image (seed 2 it + 2 seed'), forms the L2 loss and its
-    adjoint, back-propagates with pn.backward (an independent seed, so the adjoint's
-    noise and the derivative's are uncorrelated), maps the gradient into the
-    large-step parameterisation u = (I + lam L) V, takes a uniform-Adam step on u and
-    solves for V. At the iterations of `remesh_at` ({iteration: edge length}) the
-    mesh is remeshed (gpytoolbox), the solver refactorised and Adam's state reset.
+    Each iteration renders the image, forms the L2 loss and its adjoint,
+    back-propagates with pn.backward (with another seed, so that the adjoint's noise
+    and the derivative's are independent), maps the gradient into the large-step
+    parameterisation u = (I + lam L) V, takes a uniform-Adam step on u and solves for
+    V. At the iterations of `remesh_at` ({iteration: edge length}) the mesh is
+    remeshed (gpytoolbox), the solver refactorised and Adam's state reset. The rate
+    is lr until the last remesh, then decays to lr / 10.
 
     Args:
         reference: (V, F) of the mesh the target shows, for the Chamfer distance.
@@ -253,6 +254,16 @@ def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
         r = f(*a, **k)
         ph[phase] += time.perf_counter() - t
         return r
+
+    # The rate stays at lr while the mesh is refined, then decays geometrically to
+    # lr / 10 over the iterations after the last remesh, which lowers the noise of
+    # the final shape (Adam's steps do not shrink with a noisy gradient).
+    decay_from = max(remesh_at) if remesh_at else 0
+
+    def rate(it):
+        if it <= decay_from:
+            return lr
+        return lr * 0.1 ** ((it - decay_from) / max(1, iterations - 1 - decay_from))
 
     pn.set_mesh(scene, mesh_id, V, F)
     params = pn.traverse(scene)
@@ -288,6 +299,7 @@ def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
             if it in keep:
                 h["frames"].append(img)
                 h["frame_iterations"].append(it)
+            adam.lr = rate(it)
             V = timed("solve", ls.step, adam, key, grad)
             bar.update(loss=loss, chamfer=dist, verts=len(V))
     params[key] = V

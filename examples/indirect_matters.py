@@ -31,16 +31,16 @@ from penumbra import optim  # noqa: E402
 
 NAME = "indirect_matters"
 DEFAULTS = dict(iterations=250, resolution=128, spp=8)
-QUICK = dict(iterations=30, resolution=64, spp=4)
+QUICK = dict(iterations=40, resolution=64, spp=8)
 
-CAMERA = dict(origin=(0.0, 0.0, 4.2), target=(0.0, 0.0, 0.0), fov=40.0)
+CAMERA = dict(origin=(0.0, 0.0, 4.2), target=(0.0, 0.0, 0.0), fov=36.0)
 # (direction, height, width in radians) of the bumps on the unit sphere.
 BUMPS = [((0.0, -0.15, 1.0), 0.45, 0.22),      # nose, toward the camera
          ((-0.38, 0.42, 0.82), 0.22, 0.17),    # brows
          ((0.38, 0.42, 0.82), 0.22, 0.17)]
 # A key light high on the left, nearly grazing the face, and a dim fill light by
 # the camera so that shadowed regions still show their shading.
-LIGHTS = [((-3.2, 2.6, 1.2), 0.25, 120.0), ((1.5, 0.5, 4.5), 0.25, 12.0)]
+LIGHTS = [((-3.2, 2.6, 1.2), 0.25, 120.0), ((1.5, 0.5, 4.5), 0.25, 25.0)]
 RGB = (0.7, 0.7, 0.7)
 
 
@@ -54,7 +54,8 @@ def build_xml(resolution, spp, mesh_file):
 
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0], NAME, quick=QUICK, **DEFAULTS)
-    p.add_argument("--lr", type=float, default=0.01, help="Adam's learning rate on u")
+    p.add_argument("--lr", type=float, default=0.3,
+                   help="uniform Adam's learning rate on u (decays to a tenth after the last remesh)")
     p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight")
     args = common.resolve(p.parse_args(argv), quick=QUICK, **DEFAULTS)
     t0 = time.perf_counter()

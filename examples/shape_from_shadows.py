@@ -27,7 +27,7 @@ from penumbra import optim  # noqa: E402
 
 NAME = "shape_from_shadows"
 DEFAULTS = dict(iterations=400, resolution=128, spp=8)
-QUICK = dict(iterations=40, resolution=64, spp=4)
+QUICK = dict(iterations=40, resolution=64, spp=8)
 
 # The object stands near the origin, the camera looks at it along -x, the wall is a
 # cylinder section (axis along y, radius 3.5) behind it, and the two lights sit up
@@ -54,7 +54,8 @@ def main(argv=None):
     p = common.parser(__doc__.splitlines()[0], NAME, quick=QUICK, **DEFAULTS)
     p.add_argument("--mesh", default=common.SPOT,
                    help="the target mesh (OBJ), which the example reconstructs")
-    p.add_argument("--lr", type=float, default=0.01, help="Adam's learning rate on u")
+    p.add_argument("--lr", type=float, default=0.3,
+                   help="uniform Adam's learning rate on u (decays to a tenth after the last remesh)")
     p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight")
     args = common.resolve(p.parse_args(argv), quick=QUICK, **DEFAULTS)
     t0 = time.perf_counter()
