@@ -100,16 +100,40 @@ def bumpy_sphere(subdivisions, radius, bumps):
     return (n * r[:, None]).astype(np.float32), F
 
 
+def height_field(n, size, bumps):
+    """A square terrain of n x n cells and side `size`, centred at the origin in the
+    y = 0 plane, raised by Gaussian hills; faces point up (+y).
+
+    bumps: list of (x, z, height, width); a vertex at (x', z') rises by
+    sum(height * exp(-((x' - x)^2 + (z' - z)^2) / width^2)).
+    Returns (V, F) as float32 / int32 arrays (an open mesh).
+    """
+    t = np.linspace(-size / 2, size / 2, n + 1)
+    X, Z = np.meshgrid(t, t, indexing="ij")
+    Y = np.zeros_like(X)
+    for x, z, height, width in bumps:
+        Y += height * np.exp(-((X - x) ** 2 + (Z - z) ** 2) / width ** 2)
+    V = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    # (a, d, c) turns from +z toward +x, so its normal (the cross product of
+    # d - a = +z and c - a) points along +y.
+    F = np.concatenate([np.stack([a, d, c], 1), np.stack([a, c, b], 1)])
+    return V.astype(np.float32), F.astype(np.int32)
+
+
 # ------------------------------------------------------------------------ scenes
 
-def camera_xml(origin, target, fov, resolution, spp):
+def camera_xml(origin, target, fov, resolution, spp, up=(0.0, 1.0, 0.0)):
     """A perspective sensor with a box filter (so that pixels do not share samples)."""
     o = ", ".join(f"{v:g}" for v in origin)
     t = ", ".join(f"{v:g}" for v in target)
+    u = " ".join(f"{v:g}" for v in up)
     return f"""
   <sensor type="perspective">
     <float name="fov" value="{fov:g}"/>
-    <transform name="to_world"><lookat origin="{o}" target="{t}" up="0 1 0"/></transform>
+    <transform name="to_world"><lookat origin="{o}" target="{t}" up="{u}"/></transform>
     <sampler type="independent"><integer name="sample_count" value="{spp}"/></sampler>
     <film type="hdrfilm"><integer name="width" value="{resolution}"/>
       <integer name="height" value="{resolution}"/><rfilter type="box"/></film>
@@ -184,19 +208,24 @@ def save_curves(path, runs, title):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    tracked = [h for h in runs.values() if h.get("track")]
+    fig, axes = plt.subplots(1, 3 if tracked else 2, figsize=(15 if tracked else 10, 3.8))
+    a, b = axes[0], axes[1]
     for label, h in runs.items():
         it = np.arange(len(h["loss"]))
         a.semilogy(it, h["loss"], label=label, lw=1)
         b.plot(it, h["chamfer"], label=label, lw=1)
+        if h.get("track"):
+            axes[2].plot(it, h["track"], label=label, lw=1)
         for r in h["remesh_at"]:
-            a.axvline(r, color="0.85", lw=0.8, zorder=0)
-            b.axvline(r, color="0.85", lw=0.8, zorder=0)
-    a.set_xlabel("iteration")
-    a.set_ylabel("image loss (L2, mean)")
-    b.set_xlabel("iteration")
+            for ax in axes:
+                ax.axvline(r, color="0.85", lw=0.8, zorder=0)
+    a.set_ylabel("image loss (L2, mean, at the run's spp)")
     b.set_ylabel("Chamfer distance to the target mesh")
-    for ax in (a, b):
+    if tracked:
+        axes[2].set_ylabel(tracked[0]["track_name"])
+    for ax in axes:
+        ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
         if len(runs) > 1:
             ax.legend(fontsize=8)
@@ -219,7 +248,7 @@ def remesh_schedule(iterations, h0, steps=3, factor=0.7):
 
 def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
                 lr=0.3, lam=20.0, remesh_at=None, snapshots=8, distance_samples=1000,
-                label="fit", **derivative):
+                constrain=None, track=None, label="fit", **derivative):
     """Optimises the vertex positions of mesh `mesh_id` so that the scene's image
     matches `target`.
 
@@ -233,6 +262,11 @@ def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
 
     Args:
         reference: (V, F) of the mesh the target shows, for the Chamfer distance.
+        constrain: None, or a function V -> V applied after each step (a
+            projection onto constraints, e.g. a height field's fixed border); u is
+            then recomputed from the projected V.
+        track: None, or (name, function V -> float), a figure of the mesh recorded
+            at each iteration (history["track"]) and plotted beside the distance.
         derivative: keyword arguments of pn.backward (sppc, sppp, sppi, guiding...).
 
     Returns:
@@ -244,7 +278,8 @@ def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
     key = f"{mesh_id}.vertex_positions"
     remesh_at = dict(remesh_at or {})
     keep = set(np.linspace(0, iterations - 1, snapshots).round().astype(int).tolist())
-    h = dict(loss=[], chamfer=[], vertices=[], seconds=[], remesh_at=[], frames=[],
+    h = dict(loss=[], chamfer=[], track=[], track_name=track[0] if track else None,
+             vertices=[], seconds=[], remesh_at=[], frames=[],
              frame_iterations=[], phases=dict(render=0.0, backward=0.0, solve=0.0,
                                               remesh=0.0, distance=0.0, update=0.0))
     ph = h["phases"]
@@ -294,6 +329,8 @@ def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
                          samples=distance_samples, seed=seed)
             h["loss"].append(loss)
             h["chamfer"].append(dist)
+            if track:
+                h["track"].append(float(track[1](V)))
             h["vertices"].append(len(V))
             h["seconds"].append(time.perf_counter() - start)
             if it in keep:
@@ -301,6 +338,8 @@ def reconstruct(scene, mesh_id, V, F, target, reference, iterations, spp, seed,
                 h["frame_iterations"].append(it)
             adam.lr = rate(it)
             V = timed("solve", ls.step, adam, key, grad)
+            if constrain is not None:
+                V = ls.set(constrain(V))
             bar.update(loss=loss, chamfer=dist, verts=len(V))
     params[key] = V
     params.update()
@@ -318,6 +357,11 @@ class LargeStepsState:
         """One Adam step on u with the gradient dLoss/dV; returns the new V."""
         self.u = adam.step({key: self.u}, {key: self.ls.grad_u(grad_V)})[key]
         return self.ls.from_u(self.u)
+
+    def set(self, V):
+        """Moves to the vertices V (u = (I + lam L) V); returns V as float32."""
+        self.u = self.ls.to_u(V)
+        return np.ascontiguousarray(V, dtype=np.float32)
 
 
 # ----------------------------------------------------------------------- outputs
@@ -344,8 +388,8 @@ def write_outputs(out, name, runs, targets, initial, finals, meshes, figures, ti
     for fname, (V, F) in meshes.items():
         optim.write_obj(os.path.join(out, fname), V, F)
     log = dict(figures)
-    log["history"] = {label: {k: h[k] for k in ("loss", "chamfer", "vertices", "seconds",
-                                                "remesh_at", "phases")}
+    log["history"] = {label: {k: h[k] for k in ("loss", "chamfer", "track", "track_name",
+                                                "vertices", "seconds", "remesh_at", "phases")}
                       for label, h in runs.items()}
     with open(os.path.join(out, "log.json"), "w") as f:
         json.dump(log, f, indent=1)
