@@ -12,6 +12,11 @@ light instead.
 
     PYTHONPATH=build/python python examples/indirect_matters.py [--quick]
 
+Defaults: 250 iterations per run at 128x128, 8 samples per pixel for the render and
+for each derivative term (direct_projective, octree guiding), uniform Adam at lr 0.3
+decaying to 0.03 on u = (I + 20 L) V, a 48 x 48-cell terrain; about 9 minutes on
+2 cores for both runs.
+
 Writes into --out: target.png, initial.png, final_full.png, final_no_indirect.png,
 montage_full.png, montage_no_indirect.png, loss.png (both runs' image loss, Chamfer
 distance and mean hill-height error per iteration), heights.png (the terrains'

@@ -10,6 +10,12 @@ object alone would leave ambiguous; their derivatives are the indirect boundary 
 
     PYTHONPATH=build/python python examples/shape_from_shadows.py [--quick]
 
+Defaults: 400 iterations at 128x128, 8 samples per pixel for the render and for each
+derivative term (direct_projective, octree guiding), uniform Adam at lr 0.3 on
+u = (I + 20 L) V, remeshing at iterations 75, 150 and 225 to 0.7, 0.49 and 0.34 times
+the initial edge length; about 9 minutes on 2 cores. --quick: 40 iterations at
+64x64, a smoke check that does not converge.
+
 Writes into --out: target.png, initial.png, final.png, montage.png, loss.png
 (image loss and Chamfer distance to Spot per iteration), final.obj, log.txt, log.json.
 """
