@@ -9,8 +9,10 @@ import pytest
 
 from penumbra import optim
 
-SPOT = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data",
-                    "meshes", "spot_triangulated.obj")
+# ctest passes the shared data folder; run by hand, it sits beside the checkout.
+SHARED_DATA = os.environ.get("PN_SHARED_DATA", os.path.join(
+    os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared", "data"))
+SPOT = os.path.join(SHARED_DATA, "meshes", "spot_triangulated.obj")
 
 
 def square_grid(n=20, size=2.0):
