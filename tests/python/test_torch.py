@@ -49,4 +49,4 @@ def test_torch_optim_moves_the_occluder(silhouette_scene):
         with torch.no_grad():
             t.grad[2] = 0.0
         opt.step()
-    assert float(torch.linalg.norm(t[:2])) < 0.03
+    assert float(torch.linalg.norm(t.detach()[:2])) < 0.03
