@@ -493,6 +493,24 @@ static PyObject *set_mesh_locked(SceneObject *s, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* mesh_faces(name) -> bytearray of uint32 (3 per face) */
+static PyObject *mesh_faces_locked(SceneObject *s, PyObject *args)
+{
+    const char *name;
+    if (!PyArg_ParseTuple(args, "s", &name)) return NULL;
+    uint32_t n = 0;
+    pn_status st = pn_scene_mesh_faces(s->scene, name, NULL, 0, &n);
+    if (st != PN_OK) return raise_status(st, pn_context_message(s->ctx));
+    PyObject *b = new_floats(3u * (size_t)n); /* 4-byte items */
+    if (!b) return NULL;
+    st = pn_scene_mesh_faces(s->scene, name, (uint32_t *)PyByteArray_AS_STRING(b), n, &n);
+    if (st != PN_OK) {
+        Py_DECREF(b);
+        return raise_status(st, pn_context_message(s->ctx));
+    }
+    return b;
+}
+
 static PyObject *set_integrator_option_locked(SceneObject *s, PyObject *args)
 {
     const char *name, *value;
@@ -573,6 +591,7 @@ LOCKED(stats)
 LOCKED(describe)
 LOCKED(set_progress)
 LOCKED(set_threads)
+LOCKED(mesh_faces)
 
 static PyMethodDef Scene_methods[] = {
     {"info", (PyCFunction)Scene_info, METH_NOARGS, "info() -> dict of the scene's summary figures"},
@@ -588,6 +607,7 @@ static PyMethodDef Scene_methods[] = {
      "set_integrator_option(name, value): as the <integrator> property of a scene file"},
     {"stats", (PyCFunction)Scene_stats, METH_NOARGS, "stats() -> dict of the last render's figures"},
     {"describe", (PyCFunction)Scene_describe, METH_VARARGS, "describe(kind, index) -> (id, type, detail)"},
+    {"mesh_faces", (PyCFunction)Scene_mesh_faces, METH_VARARGS, "mesh_faces(name) -> bytearray of uint32"},
     {"set_threads", (PyCFunction)Scene_set_threads, METH_VARARGS, "set_threads(n): worker threads (<= 0: all cores)"},
     {"set_progress", (PyCFunction)Scene_set_progress, METH_O, "set_progress(callable(phase, fraction) or None)"},
     {NULL, NULL, 0, NULL},

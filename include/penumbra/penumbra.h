@@ -139,6 +139,13 @@ pn_status pn_scene_commit(pn_context *ctx, pn_scene *scene);
 pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *scene, const char *name, const float *positions,
                             uint32_t vertex_count, const uint32_t *faces, uint32_t face_count,
                             const float *texcoords);
+/* The faces of mesh `name` (as pn_scene_set_mesh names it): *face_count
+ * receives their number; when `faces` is not NULL and `capacity` (in faces)
+ * holds them, 3 * face_count vertex indices are copied into it (indices into
+ * the vertices of <name>.vertex_positions, whose order a mesh file's reader
+ * may have changed). Errors: PN_ERROR_INVALID_ARGUMENT (no such mesh). */
+pn_status pn_scene_mesh_faces(const pn_scene *scene, const char *name, uint32_t *faces, uint32_t capacity,
+                              uint32_t *face_count);
 /* Sets one property of the scene's integrator, as the <integrator> element
  * of a scene file would (docs/scene-format.md: "guiding" = "octree",
  * "sppi" = "64", "guiding_proj" = "false", ...), keeping the others; then

@@ -34,7 +34,7 @@ from ._core import CancelledError, Error, SceneError
 __all__ = [
     "Scene", "SceneParameters", "Error", "SceneError", "CancelledError",
     "load_file", "load_string", "load_builtin", "traverse", "render", "forward", "backward",
-    "set_mesh", "set_integrator_options", "stats", "read_image", "write_image",
+    "mesh", "set_mesh", "set_integrator_options", "stats", "read_image", "write_image",
     "write_derivative_png", "ProgressBar",
 ]
 
@@ -412,6 +412,17 @@ def set_mesh(scene, name, positions, faces, texcoords=None):
         if uv.shape != (len(p), 2):
             raise ValueError("texcoords must have shape (%d, 2), got %s" % (len(p), np.shape(texcoords)))
     scene._ready().set_mesh(name, p, f, uv)
+
+
+def mesh(scene, name):
+    """The triangles of mesh ``name`` (the prefix of its keys): (positions,
+    faces), float32 (n, 3) and int32 (m, 3). A mesh file's reader may order
+    the vertices differently from the file: use these faces with the
+    positions of ``traverse(scene)[name + ".vertex_positions"]``."""
+    _check_scene(scene)
+    h = scene._ready()
+    faces = np.frombuffer(h.mesh_faces(name), dtype=np.uint32).reshape(-1, 3).astype(np.int32)
+    return SceneParameters(scene)[name + ".vertex_positions"], faces
 
 
 def set_integrator_options(scene, **options):

@@ -249,16 +249,37 @@ static pn_status check_mesh_arrays(errbuf *err, const char *name, const float *p
     return PN_OK;
 }
 
+/* The shape index of mesh `name` (as its keys name it), or -1. */
+static int32_t find_mesh(const struct pn_scene *sc, const char *name)
+{
+    char key[160];
+    int n = snprintf(key, sizeof key, "%s.vertex_positions", name);
+    if (n < 0 || (size_t)n >= sizeof key) return -1;
+    int32_t pi = param_table_find(&sc->params, key);
+    return pi < 0 ? -1 : sc->params.items[pi].object;
+}
+
+pn_status pn_scene_mesh_faces(const pn_scene *sc, const char *name, uint32_t *faces, uint32_t capacity,
+                              uint32_t *face_count)
+{
+    if (!sc) return PN_ERROR_INVALID_ARGUMENT;
+    if (!name || !face_count)
+        return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_mesh_faces: NULL name or face_count");
+    int32_t si = find_mesh(sc, name);
+    if (si < 0) return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_mesh_faces: the scene has no mesh '%s'", name);
+    const shape *sh = &sc->s.shapes[si];
+    *face_count = sh->face_count;
+    if (faces && capacity >= sh->face_count) memcpy(faces, sh->faces, 3u * (size_t)sh->face_count * sizeof(uint32_t));
+    return PN_OK;
+}
+
 pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *sc, const char *name, const float *positions,
                             uint32_t vertex_count, const uint32_t *faces, uint32_t face_count, const float *texcoords)
 {
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc || !name) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: scene and name must not be NULL");
-    char key[160];
-    snprintf(key, sizeof key, "%s.vertex_positions", name);
-    int32_t pi = param_table_find(&sc->params, key);
-    if (pi < 0)
-        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: the scene has no mesh '%s'", name);
+    int32_t si = find_mesh(sc, name);
+    if (si < 0) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: the scene has no mesh '%s'", name);
     pn_status st = check_mesh_arrays(&ctx->err, name, positions, vertex_count, faces, face_count, texcoords);
     if (st != PN_OK) return st;
     void *p = NULL, *f = NULL, *t = NULL;
@@ -271,7 +292,7 @@ pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *sc, const char *name, con
         free(t);
         return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "pn_scene_set_mesh('%s'): out of memory", name);
     }
-    shape *sh = &sc->s.shapes[sc->params.items[pi].object];
+    shape *sh = &sc->s.shapes[si];
     free(sh->positions);
     free(sh->faces);
     free(sh->texcoords);

@@ -153,7 +153,11 @@ def test_set_mesh_replaces_topology(shadow_scene):
             a = j * n + i
             faces += [[a, a + 1, a + n + 1], [a, a + n + 1, a + n]]
     before = pn.render(shadow_scene, spp=16, seed=3)
+    v_before, f_before = pn.mesh(shadow_scene, "occ")
+    assert np.array_equal(v_before, v) and f_before.shape == (2, 3) and f_before.max() == 3
     pn.set_mesh(shadow_scene, "occ", grid, np.array(faces))
+    v_after, f_after = pn.mesh(shadow_scene, "occ")
+    assert np.array_equal(v_after, grid) and np.array_equal(f_after, faces)
     params = pn.traverse(shadow_scene)
     assert params["occ.vertex_positions"].shape == (25, 3)
     after = pn.render(shadow_scene, spp=16, seed=3)
