@@ -69,7 +69,8 @@ def main():
         u = ls.to_u(V)
         adam = optim.Adam(lr=3e-3, uniform=True)
         h = optim.mean_edge_length(V, F)
-        rows = {k: [] for k in ("render", "backward", "guiding", "step+solve", "update", "remesh", "total")}
+        rows = {k: [] for k in ("render", "backward", "guiding", "step+solve", "update", "remesh", "set_mesh",
+                                "total")}
         print("scene: %dx%d, %d triangles, spp %d per term, %d threads" % (a.res, a.res, len(F), a.spp,
                                                                         scene.info["threads"]))
         for it in range(a.iterations):
@@ -87,15 +88,12 @@ def main():
 
             _, t_update = timed(params.update)
 
-            def do_remesh():
-                V2, F2 = optim.remesh(V, F, h)
-                pn.set_mesh(scene, "blob", V2, F2)
-                return V2, F2
-            (V2, F2), t_remesh = timed(do_remesh)
+            (V2, F2), t_remesh = timed(lambda: optim.remesh(V, F, h))
+            _, t_set = timed(lambda: pn.set_mesh(scene, "blob", V2, F2))
             # keep optimising the original mesh, so that each iteration times the same sizes
             pn.set_mesh(scene, "blob", V, F)
-            total = t_render + t_back + t_step + t_update + t_remesh
-            for k, v in zip(rows, (t_render, t_back - t_guide, t_guide, t_step, t_update, t_remesh, total)):
+            total = t_render + t_back + t_step + t_update + t_remesh + t_set
+            for k, v in zip(rows, (t_render, t_back - t_guide, t_guide, t_step, t_update, t_remesh, t_set, total)):
                 rows[k].append(v)
         tot = statistics.median(rows["total"])
         for k, v in rows.items():

@@ -3,7 +3,8 @@
 Per call: the wall-clock time of pn.render / pn.forward / pn.backward as
 Python sees it against the library's own time for the same call
 (pn.stats(scene)["seconds"], measured inside pn_render*), median of
---repeat calls. Per job: `penumbra render` against a Python script doing
+--repeat calls (and a tiny render, 32x24 at 1 spp, for the fixed cost of
+a call). Per job: `penumbra render` against a Python script doing
 the same (load, render, write the EXR), each a fresh process, median of
 --repeat runs; that includes the interpreter's and NumPy's start.
 
@@ -50,8 +51,8 @@ def per_call(scene, name, fn, repeat):
         libs.append(pn.stats(scene)["seconds"])
     w, c = statistics.median(walls), statistics.median(libs)
     over = [(a - b) / b for a, b in zip(walls, libs)]
-    print("%-9s python %8.4f s  library %8.4f s  overhead median %+.3f %% (max %+.3f %%)"
-          % (name, w, c, 100 * statistics.median(over), 100 * max(over)))
+    print("%-9s python %8.4f s  library %8.4f s  overhead median %+.3f %% (max %+.3f %%), %.0f us a call"
+          % (name, w, c, 100 * statistics.median(over), 100 * max(over), 1e6 * (w - c)))
 
 
 def per_job(cli, spp, repeat, tmp):
@@ -62,7 +63,8 @@ def per_job(cli, spp, repeat, tmp):
               "pn.write_image(%r, pn.render(s, spp=%d, seed=1))" % (path, os.path.join(tmp, "py.exr"), spp))
     env = dict(os.environ)
     cmds = {"cli": [cli, "render", path, "-o", os.path.join(tmp, "cli.exr"), "--spp", str(spp), "--seed", "1", "-q"],
-            "python": [sys.executable, "-c", script]}
+            "python": [sys.executable, "-c", script],
+            "import": [sys.executable, "-c", "import penumbra"]}
     times = {k: [] for k in cmds}
     for _ in range(repeat):
         for k, cmd in cmds.items():  # alternate, so that load on the machine hits both alike
@@ -71,8 +73,11 @@ def per_job(cli, spp, repeat, tmp):
             times[k].append(time.perf_counter() - t0)
     c, p = statistics.median(times["cli"]), statistics.median(times["python"])
     same = np.array_equal(pn.read_image(os.path.join(tmp, "cli.exr")), pn.read_image(os.path.join(tmp, "py.exr")))
+    i = statistics.median(times["import"])
     print("job       penumbra render %.3f s  python script %.3f s  ratio %.3f (%+.1f %%), images identical: %s"
           % (c, p, p / c, 100 * (p / c - 1), same))
+    print("          of which starting Python and importing penumbra and NumPy: %.3f s; the rest %+.1f %%"
+          % (i, 100 * ((p - i) / c - 1)))
 
 
 def main():
@@ -88,6 +93,8 @@ def main():
     per_call(scene, "render", lambda: pn.render(scene, spp=a.spp, seed=1), a.repeat)
     per_call(scene, "forward", lambda: pn.forward(scene, "ball.center", [1, 0, 0], spp=a.spp, seed=1), a.repeat)
     per_call(scene, "backward", lambda: pn.backward(scene, adj, spp=a.spp, seed=1), a.repeat)
+    tiny = pn.load_string(SCENE.replace("'256'", "'32'").replace("'192'", "'24'"))
+    per_call(tiny, "tiny", lambda: pn.render(tiny, spp=1, seed=1), 5 * a.repeat)
     if os.path.exists(a.cli):
         with tempfile.TemporaryDirectory() as tmp:
             per_job(a.cli, a.spp, a.repeat, tmp)
