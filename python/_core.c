@@ -92,6 +92,7 @@ typedef struct {
     pn_scene *scene;
     PyThread_type_lock lock;
     PyObject *progress; /* callable(phase, fraction) or NULL */
+    unsigned long callback_thread; /* the thread running the progress callback, or 0 */
 } SceneObject;
 
 static PyTypeObject SceneType;
@@ -124,7 +125,9 @@ static int progress_trampoline(void *user, const char *phase, double fraction)
     PyGILState_STATE g = PyGILState_Ensure();
     int stop = 0;
     if (s->progress && !PyErr_Occurred()) {
+        s->callback_thread = PyThread_get_thread_ident();
         PyObject *r = PyObject_CallFunction(s->progress, "sd", phase, fraction);
+        s->callback_thread = 0;
         if (!r) stop = 1;
         else {
             stop = PyObject_IsTrue(r) == 1;
@@ -152,6 +155,7 @@ static SceneObject *scene_new(int threads)
     s->ctx = NULL;
     s->scene = NULL;
     s->progress = NULL;
+    s->callback_thread = 0;
     s->lock = PyThread_allocate_lock();
     if (!s->lock || pn_context_create(threads, &s->ctx) != PN_OK) {
         Py_DECREF(s);
@@ -567,11 +571,15 @@ static PyObject *set_progress_locked(SceneObject *s, PyObject *fn)
 
 /* The methods: each holds the scene's lock throughout (waiting for it
  * without the GIL), so that a call from another thread never sees the scene
- * half changed. */
+ * half changed. The progress callback runs while its render holds the lock:
+ * a call from it into the same scene raises instead of waiting forever. */
 #define LOCKED(name)                                                   \
     static PyObject *Scene_##name(SceneObject *s, PyObject *a)         \
     {                                                                  \
         if (scene_check(s)) return NULL;                               \
+        if (s->callback_thread == PyThread_get_thread_ident())         \
+            return PyErr_Format(Error, "a progress callback cannot "   \
+                                "call into the scene it reports on");  \
         scene_lock(s);                                                 \
         PyObject *r = name##_locked(s, a);                             \
         scene_unlock(s);                                               \

@@ -190,6 +190,16 @@ def test_progress_and_cancel(shadow_scene):
     with pytest.raises(pn.CancelledError):
         pn.render(shadow_scene, spp=64, progress=lambda phase, f: True)
     assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
+    # a callback calling into its own scene gets an error, not a deadlock
+    errors = []
+
+    def reentrant(phase, f):
+        try:
+            pn.stats(shadow_scene)
+        except pn.Error as e:
+            errors.append(str(e))
+    pn.render(shadow_scene, spp=4, progress=reentrant)
+    assert errors and "progress callback" in errors[0]
 
 
 def test_renders_release_the_gil():
