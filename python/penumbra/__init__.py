@@ -320,15 +320,20 @@ class _Call:
         return False
 
 
-def render(scene, spp=None, seed=0, threads=None, progress=None):
+def render(scene, params=None, spp=None, seed=0, threads=None, progress=None):
     """Renders the primal image with the scene's integrator.
 
+    params: None, or the scene's :class:`SceneParameters` (accepted where
+    Mitsuba's ``mi.render(scene, params, ...)`` takes them; pending changes
+    are committed either way).
     spp: samples per pixel (None: the scene's sampler). seed: the sampler's
     seed (None: the scene's). threads: worker threads from now on (None:
     keep; <= 0: all cores). progress: True for a bar on stderr, or a
     callable(phase, fraction) that may return True to cancel.
     Returns a (height, width, 3) float32 array of linear RGB.
     """
+    if params is not None and not (isinstance(params, SceneParameters) and params._scene is scene):
+        raise TypeError("params must be None or traverse(scene) of this scene (spp and seed are keywords)")
     seed, has_seed = _seed(seed)
     with _Call(scene, threads, progress, None) as h:
         return _image(scene, h.render(_spp(spp), seed, has_seed))

@@ -135,6 +135,9 @@ def test_errors(tmp_path, shadow_scene):
         pn.set_integrator_options(shadow_scene, no_such_option=3)
     with pytest.raises(TypeError):
         pn.render("not a scene")
+    with pytest.raises(TypeError, match="keywords"):
+        pn.render(shadow_scene, 16)
+    assert pn.render(shadow_scene, params, spp=1).shape == (32, 32, 3)  # as mi.render(scene, params)
     # after every error the scene still renders
     assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
 
