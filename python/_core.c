@@ -420,8 +420,13 @@ static PyObject *backward_locked(SceneObject *s, PyObject *args)
         uint32_t i = (uint32_t)k, size;
         pn_param_info pi;
         if (seq) {
-            const char *key = PyUnicode_AsUTF8(PySequence_Fast_GET_ITEM(seq, k));
-            if (!key || find_param(s, key, &i, &size)) goto fail;
+            PyObject *item = PySequence_Fast_GET_ITEM(seq, k);
+            const char *key = PyUnicode_Check(item) ? PyUnicode_AsUTF8(item) : NULL;
+            if (!key) {
+                if (!PyErr_Occurred()) PyErr_Format(PyExc_TypeError, "keys must be strings, got %R", item);
+                goto fail;
+            }
+            if (find_param(s, key, &i, &size)) goto fail;
         }
         pn_scene_param_info(s->scene, i, &pi);
         PyObject *b = new_floats(pi.size);
@@ -632,6 +637,14 @@ static PyTypeObject SceneType = {
 
 /* ---- images --------------------------------------------------------------- */
 
+/* As raise_status, for image files: an unknown format or a malformed file is
+ * a ValueError, not a SceneError. */
+static PyObject *raise_image_status(pn_status st, const char *msg)
+{
+    if (st == PN_ERROR_PARSE || st == PN_ERROR_UNSUPPORTED) st = PN_ERROR_INVALID_ARGUMENT;
+    return raise_status(st, msg);
+}
+
 /* write_image(path, width, height, channels, float32 buffer) */
 static PyObject *mod_write_image(PyObject *self, PyObject *args)
 {
@@ -652,7 +665,7 @@ static PyObject *mod_write_image(PyObject *self, PyObject *args)
     st = pn_image_write(ctx, path, w, h, c, v.buf);
     Py_END_ALLOW_THREADS
     PyBuffer_Release(&v);
-    PyObject *r = st == PN_OK ? Py_NewRef(Py_None) : raise_status(st, pn_context_message(ctx));
+    PyObject *r = st == PN_OK ? Py_NewRef(Py_None) : raise_image_status(st, pn_context_message(ctx));
     pn_context_destroy(ctx);
     return r;
 }
@@ -672,7 +685,7 @@ static PyObject *mod_read_image(PyObject *self, PyObject *args)
     st = pn_image_read(ctx, path, &w, &h, &data);
     Py_END_ALLOW_THREADS
     PyObject *r = NULL;
-    if (st != PN_OK) r = raise_status(st, pn_context_message(ctx));
+    if (st != PN_OK) r = raise_image_status(st, pn_context_message(ctx));
     else {
         PyObject *b = PyByteArray_FromStringAndSize((const char *)data, (Py_ssize_t)((size_t)w * h * 3u * 4u));
         if (b) r = Py_BuildValue("(IIN)", w, h, b);
@@ -701,7 +714,7 @@ static PyObject *mod_write_diverging_png(PyObject *self, PyObject *args)
     float used = 0.0f;
     pn_status st = pn_image_write_diverging_png(ctx, path, w, h, v.buf, range, &used);
     PyBuffer_Release(&v);
-    PyObject *r = st == PN_OK ? PyFloat_FromDouble((double)used) : raise_status(st, pn_context_message(ctx));
+    PyObject *r = st == PN_OK ? PyFloat_FromDouble((double)used) : raise_image_status(st, pn_context_message(ctx));
     pn_context_destroy(ctx);
     return r;
 }

@@ -124,6 +124,13 @@ static void rgb_str(char *buf, size_t n, const char *name, const tparam *t)
         snprintf(buf, n, "%s=(%g %g %g)", name, (double)t->value.x, (double)t->value.y, (double)t->value.z);
 }
 
+/* The error of pn_scene_describe for an index out of range. */
+static pn_status describe_range(pn_scene *sc, const char *what, uint32_t index, uint32_t count)
+{
+    return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_describe: %s %u out of range (the scene has %u)",
+                    what, index, count);
+}
+
 pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, pn_object_desc *out)
 {
     if (!sc || !out) return PN_ERROR_INVALID_ARGUMENT;
@@ -131,7 +138,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
     char a[160], b[160];
     switch (kind) {
     case PN_OBJECT_SHAPE: {
-        if (index >= s->shape_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->shape_count) return describe_range(sc, "shape", index, s->shape_count);
         const shape *sh = &s->shapes[index];
         out->id = sh->id ? sh->id : "";
         out->type = shape_kind_names[sh->kind];
@@ -147,7 +154,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         break;
     }
     case PN_OBJECT_BSDF: {
-        if (index >= s->bsdf_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->bsdf_count) return describe_range(sc, "bsdf", index, s->bsdf_count);
         const bsdf *bs = &s->bsdfs[index];
         out->id = bs->id ? bs->id : "";
         out->type = bsdf_kind_names[bs->kind];
@@ -176,7 +183,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         break;
     }
     case PN_OBJECT_EMITTER: {
-        if (index >= s->emitter_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->emitter_count) return describe_range(sc, "emitter", index, s->emitter_count);
         const emitter *e = &s->emitters[index];
         out->id = e->id ? e->id : "";
         out->type = emitter_kind_names[e->kind];
@@ -199,7 +206,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         break;
     }
     case PN_OBJECT_TEXTURE: {
-        if (index >= s->texture_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->texture_count) return describe_range(sc, "texture", index, s->texture_count);
         const texture *t = &s->textures[index];
         out->id = t->id ? t->id : "";
         out->type = "bitmap";
