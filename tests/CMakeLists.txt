@@ -26,11 +26,17 @@ endforeach()
 # with the build tree's package (build/python) by the interpreter CMake
 # found. They need pytest and NumPy (scripts/install-python-deps).
 if(TARGET penumbra_python)
+  set(PN_PY_ENV "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PN_CLI=$<TARGET_FILE:penumbra_cli>;PN_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;PN_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+  if(PN_ASAN)
+    # the interpreter is not instrumented: the sanitizers' runtimes must load first
+    execute_process(COMMAND ${CMAKE_C_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE PN_LIBASAN OUTPUT_STRIP_TRAILING_WHITESPACE)
+    execute_process(COMMAND ${CMAKE_C_COMPILER} -print-file-name=libubsan.so OUTPUT_VARIABLE PN_LIBUBSAN OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND PN_PY_ENV "LD_PRELOAD=${PN_LIBASAN} ${PN_LIBUBSAN}" "ASAN_OPTIONS=detect_leaks=0")
+  endif()
   file(GLOB PN_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
   foreach(src ${PN_PY_TESTS})
     get_filename_component(name ${src} NAME_WE)
     add_test(NAME python_${name} COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${src})
-    set_tests_properties(python_${name} PROPERTIES TIMEOUT 900
-      ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PN_CLI=$<TARGET_FILE:penumbra_cli>;PN_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;PN_SHARED_DATA=${PROJECT_SOURCE_DIR}/../shared/data")
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 900 ENVIRONMENT "${PN_PY_ENV}")
   endforeach()
 endif()
