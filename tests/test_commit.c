@@ -331,6 +331,96 @@ static void test_failed_refresh(void **state)
     pn_scene_destroy(b);
 }
 
+/* pn_scene_set_mesh with another scene's triangles (B's positions, A's own
+ * faces from pn_scene_mesh_faces): A is then the scene loaded as B; an
+ * invalid face leaves A as it was. */
+static void test_set_mesh(void **state)
+{
+    (void)state;
+    struct pn_scene *a = load("0", "0.8", "0.5"), *b = load("0.05", "0.8", "0.5"), *a0 = load("0", "0.8", "0.5");
+    uint32_t nf = 0;
+    assert_int_equal(pn_scene_mesh_faces(a, "ball", NULL, 0, &nf), PN_OK);
+    assert_true(nf > 0);
+    uint32_t *faces = malloc(sizeof(uint32_t) * 3u * nf);
+    assert_non_null(faces);
+    assert_int_equal(pn_scene_mesh_faces(a, "ball", faces, nf, &nf), PN_OK);
+    pn_param_info info;
+    uint32_t pi = find(b, "ball.vertex_positions");
+    assert_int_equal(pn_scene_param_info(b, pi, &info), PN_OK);
+    float *pos = malloc(sizeof(float) * info.size);
+    assert_non_null(pos);
+    assert_int_equal(pn_scene_param_get(b, pi, pos), PN_OK);
+    uint32_t nv = info.size / 3u;
+    /* a face naming a vertex past the end: refused, nothing changed */
+    uint32_t keep = faces[4];
+    faces[4] = nv;
+    assert_int_equal(pn_scene_set_mesh(ctx_, a, "ball", pos, nv, faces, nf, NULL), PN_ERROR_INVALID_ARGUMENT);
+    assert_non_null(strstr(pn_context_message(ctx_), "face 1"));
+    same_derived(a, a0);
+    faces[4] = keep;
+    assert_int_equal(pn_scene_set_mesh(ctx_, a, "nobody", pos, nv, faces, nf, NULL), PN_ERROR_INVALID_ARGUMENT);
+    assert_int_equal(pn_scene_set_mesh(ctx_, a, "ball", pos, nv, faces, nf, NULL), PN_OK);
+    same_derived(a, b);
+    same_hits(a, b);
+    same_renders(a, b, "ball.vertex_positions");
+    /* half the triangles and three vertices fewer: the key stays, its size follows */
+    uint32_t half = nf / 2u, n2 = 0;
+    for (uint32_t i = 0; i < 3u * half; ++i) faces[i] %= nv - 3u;
+    assert_int_equal(pn_scene_set_mesh(ctx_, a, "ball", pos, nv - 3u, faces, half, NULL), PN_OK);
+    assert_int_equal(pn_scene_mesh_faces(a, "ball", NULL, 0, &n2), PN_OK);
+    assert_int_equal(n2, half);
+    assert_int_equal(pn_scene_param_info(a, find(a, "ball.vertex_positions"), &info), PN_OK);
+    assert_int_equal(info.size, 3u * (nv - 3u));
+    free(faces);
+    free(pos);
+    pn_scene_destroy(a);
+    pn_scene_destroy(b);
+    pn_scene_destroy(a0);
+}
+
+/* pn_scene_set_integrator_option: a property of the integrator's kind is
+ * set (and the projector follows the guiding), the others stay; unknown
+ * properties, values out of range and markup are refused with the
+ * integrator unchanged. */
+static void test_integrator_option(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='prb_projective'><integer name='max_depth' value='3'/>"
+        "<integer name='sppi' value='7'/></integrator>"
+        "<sensor type='perspective'><film type='hdrfilm'><integer name='width' value='8'/>"
+        "<integer name='height' value='8'/></film></sensor>"
+        "<shape type='obj' id='ball'><string name='filename' value='boundary/icosphere.obj'/><bsdf type='diffuse'/></shape>"
+        "<shape type='rectangle'><transform name='to_world'><translate z='3'/></transform>"
+        "<emitter type='area'><rgb name='radiance' value='1'/></emitter></shape></scene>";
+    pn_scene *sc = NULL;
+    assert_int_equal(pn_scene_load_string(ctx_, xml, PN_TEST_DATA, NULL, 0, &sc), PN_OK);
+    assert_true(sc->cs.has_proj); /* the default guide, the projective octree */
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding", "none"), PN_OK);
+    assert_int_equal(sc->s.integrator.guiding, GUIDING_NONE);
+    assert_false(sc->cs.has_proj);
+    assert_int_equal(sc->s.integrator.sppi, 7);
+    assert_int_equal(sc->s.integrator.max_depth, 3);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding", "octree"), PN_OK);
+    assert_true(sc->cs.has_proj);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding_mix", "0.5"), PN_OK);
+    assert_true(sc->s.integrator.guiding_mix == 0.5f);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding_proj", "false"), PN_OK);
+    assert_false(sc->s.integrator.guiding_proj);
+    integrator before = sc->s.integrator;
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "nonsense", "1"), PN_ERROR_SCENE);
+    assert_non_null(strstr(pn_context_message(ctx_), "nonsense"));
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "sppi", "-2"), PN_ERROR_SCENE);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding", "sideways"), PN_ERROR_SCENE);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding_mix", "0"), PN_ERROR_SCENE);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding", "a\"/><x"), PN_ERROR_INVALID_ARGUMENT);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "a b", "1"), PN_ERROR_INVALID_ARGUMENT);
+    assert_memory_equal(&before, &sc->s.integrator, sizeof before);
+    float rgb[8 * 8 * 3];
+    assert_int_equal(pn_render(ctx_, sc, NULL, rgb), PN_OK);
+    pn_scene_destroy(sc);
+}
+
 int main(void)
 {
     const char *filter = getenv("PN_TEST_FILTER");
@@ -341,6 +431,8 @@ int main(void)
         cmocka_unit_test(test_material_keeps_derived),
         cmocka_unit_test(test_full_and_refresh_agree),
         cmocka_unit_test(test_failed_refresh),
+        cmocka_unit_test(test_set_mesh),
+        cmocka_unit_test(test_integrator_option),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
