@@ -51,8 +51,9 @@ def per_call(scene, name, fn, repeat):
         libs.append(pn.stats(scene)["seconds"])
     w, c = statistics.median(walls), statistics.median(libs)
     over = [(a - b) / b for a, b in zip(walls, libs)]
+    extra = statistics.median([a - b for a, b in zip(walls, libs)])
     print("%-9s python %8.4f s  library %8.4f s  overhead median %+.3f %% (max %+.3f %%), %.0f us a call"
-          % (name, w, c, 100 * statistics.median(over), 100 * max(over), 1e6 * (w - c)))
+          % (name, w, c, 100 * statistics.median(over), 100 * max(over), 1e6 * extra))
 
 
 def per_job(cli, spp, repeat, tmp):

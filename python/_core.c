@@ -6,7 +6,10 @@
  *   NumPy array of that dtype is read in place, without a copy.
  * - Outputs are fresh bytearrays the library writes into; NumPy wraps them
  *   without a copy (numpy.frombuffer).
- * - Every call that renders or commits releases the GIL. A Scene may be
+ * - Every call that renders or commits releases the GIL; renders run on a
+ *   thread of their own so that Ctrl-C (any signal handler's exception)
+ *   cancels them at their next progress report (a few hundred per render).
+ *   A Scene may be
  *   used from several Python threads: its lock serialises them (penumbra.h
  *   allows one thread at a time per context), while distinct scenes, each
  *   with its own context, render concurrently.
@@ -93,6 +96,7 @@ typedef struct {
     PyThread_type_lock lock;
     PyObject *progress; /* callable(phase, fraction) or NULL */
     unsigned long callback_thread; /* the thread running the progress callback, or 0 */
+    volatile int cancel;           /* set when the calling thread got a signal (Ctrl-C) */
 } SceneObject;
 
 static PyTypeObject SceneType;
@@ -117,11 +121,14 @@ static int scene_check(SceneObject *s)
     return 0;
 }
 
-/* The progress callback: calls the Python callable with the GIL held; an
- * exception in it, or a true return value, cancels the render. */
+/* The progress callback of every render: stops it once the calling thread
+ * has a signal pending, else calls the Python callable (if any) with the
+ * GIL held; an exception in it, or a true return value, cancels the render. */
 static int progress_trampoline(void *user, const char *phase, double fraction)
 {
     SceneObject *s = user;
+    if (s->cancel) return 1;
+    if (!s->progress) return 0;
     PyGILState_STATE g = PyGILState_Ensure();
     int stop = 0;
     if (s->progress && !PyErr_Occurred()) {
@@ -156,6 +163,7 @@ static SceneObject *scene_new(int threads)
     s->scene = NULL;
     s->progress = NULL;
     s->callback_thread = 0;
+    s->cancel = 0;
     s->lock = PyThread_allocate_lock();
     if (!s->lock || pn_context_create(threads, &s->ctx) != PN_OK) {
         Py_DECREF(s);
@@ -323,6 +331,68 @@ static PyObject *commit_locked(SceneObject *s, PyObject *unused)
     Py_RETURN_NONE;
 }
 
+/* ---- renders that Ctrl-C interrupts ---------------------------------------- */
+
+/* A render run on a thread of its own while the calling thread waits
+ * without the GIL, waking every 50 ms to run Python's signal handlers: a
+ * KeyboardInterrupt (or any exception a handler raises) sets s->cancel,
+ * which the progress callback turns into PN_ERROR_CANCELLED, and the
+ * exception is what the call raises. */
+typedef struct render_job {
+    pn_status (*run)(struct render_job *);
+    SceneObject *s;
+    uint32_t index;
+    const float *in;
+    const pn_render_options *ro;
+    const pn_derivative_options *dopt;
+    float *out;
+    float **grads;
+    pn_status st;
+    PyThread_type_lock done;
+} render_job;
+
+static pn_status run_primal(render_job *j) { return pn_render(j->s->ctx, j->s->scene, j->ro, j->out); }
+static pn_status run_forward(render_job *j)
+{
+    return pn_render_forward(j->s->ctx, j->s->scene, j->index, j->in, j->dopt, j->out);
+}
+static pn_status run_backward(render_job *j) { return pn_render_backward(j->s->ctx, j->s->scene, j->in, j->dopt, j->grads); }
+
+static void job_main(void *arg)
+{
+    render_job *j = arg;
+    j->st = j->run(j);
+    PyThread_release_lock(j->done);
+}
+
+/* Runs j (the scene's lock held, the GIL held on entry and exit). */
+static pn_status run_job(render_job *j)
+{
+    SceneObject *s = j->s;
+    s->cancel = 0;
+    pn_context_set_progress(s->ctx, progress_trampoline, s);
+    j->done = PyThread_allocate_lock();
+    if (!j->done || !PyThread_acquire_lock(j->done, NOWAIT_LOCK) ||
+        PyThread_start_new_thread(job_main, j) == PYTHREAD_INVALID_THREAD_ID) {
+        /* no thread: run here, not interruptible */
+        Py_BEGIN_ALLOW_THREADS
+        j->st = j->run(j);
+        Py_END_ALLOW_THREADS
+    } else {
+        for (;;) {
+            PyLockStatus got;
+            Py_BEGIN_ALLOW_THREADS
+            got = PyThread_acquire_lock_timed(j->done, 50000, 0);
+            Py_END_ALLOW_THREADS
+            if (got == PY_LOCK_ACQUIRED) break;
+            if (!s->cancel && PyErr_CheckSignals() != 0) s->cancel = 1;
+        }
+    }
+    if (j->done) PyThread_free_lock(j->done);
+    pn_context_set_progress(s->ctx, NULL, NULL);
+    return j->st;
+}
+
 /* Pixels * 3 of the scene's film. */
 static size_t image_floats(SceneObject *s)
 {
@@ -340,12 +410,8 @@ static PyObject *render_locked(SceneObject *s, PyObject *args)
     o.seed = seed;
     PyObject *b = new_floats(image_floats(s));
     if (!b) return NULL;
-    float *out = (float *)PyByteArray_AS_STRING(b);
-    pn_context_set_progress(s->ctx, s->progress ? progress_trampoline : NULL, s);
-    pn_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = pn_render(s->ctx, s->scene, &o, out);
-    Py_END_ALLOW_THREADS
+    render_job j = {.run = run_primal, .s = s, .ro = &o, .out = (float *)PyByteArray_AS_STRING(b)};
+    pn_status st = run_job(&j);
     if (st != PN_OK) {
         Py_DECREF(b);
         return raise_status(st, pn_context_message(s->ctx));
@@ -380,12 +446,9 @@ static PyObject *forward_locked(SceneObject *s, PyObject *args)
         PyBuffer_Release(&v);
         return NULL;
     }
-    float *out = (float *)PyByteArray_AS_STRING(b);
-    pn_context_set_progress(s->ctx, s->progress ? progress_trampoline : NULL, s);
-    pn_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = pn_render_forward(s->ctx, s->scene, i, v.buf, &o, out);
-    Py_END_ALLOW_THREADS
+    render_job j = {.run = run_forward, .s = s, .index = i, .in = v.buf, .dopt = &o,
+                    .out = (float *)PyByteArray_AS_STRING(b)};
+    pn_status st = run_job(&j);
     PyBuffer_Release(&v);
     if (st != PN_OK) {
         Py_DECREF(b);
@@ -441,11 +504,8 @@ static PyObject *backward_locked(SceneObject *s, PyObject *args)
         v.obj = NULL;
         goto fail;
     }
-    pn_context_set_progress(s->ctx, s->progress ? progress_trampoline : NULL, s);
-    pn_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = pn_render_backward(s->ctx, s->scene, v.buf, &o, grads);
-    Py_END_ALLOW_THREADS
+    render_job j = {.run = run_backward, .s = s, .in = v.buf, .dopt = &o, .grads = grads};
+    pn_status st = run_job(&j);
     PyBuffer_Release(&v);
     Py_XDECREF(seq);
     PyMem_Free(grads);

@@ -252,3 +252,32 @@ def test_images_round_trip(tmp_path):
         pn.write_image(tmp_path / "b.exr", np.zeros((4, 4, 2)))
     with pytest.raises(FileNotFoundError):
         pn.read_image(tmp_path / "none.exr")
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def test_a_signal_cancels_a_render():
+    """Ctrl-C (here SIGINT with a handler that raises) stops a long render
+    early: the call raises the handler's exception, the render did not run
+    to its end, and the scene renders again afterwards."""
+    import signal
+    scene = pn.load_string(SHADOW_XML, threads=1, res=128)
+    seen = []
+
+    def handler(signum, frame):
+        raise _Interrupted()
+
+    old = signal.signal(signal.SIGINT, handler)
+    main = threading.main_thread().ident
+    timer = threading.Timer(0.3, lambda: signal.pthread_kill(main, signal.SIGINT))
+    try:
+        timer.start()
+        with pytest.raises(_Interrupted):
+            pn.render(scene, spp=1 << 14, seed=0, progress=lambda phase, f: seen.append(f))  # minutes
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, old)
+    assert seen and max(seen) < 0.5
+    assert pn.render(scene, spp=1).shape == (128, 128, 3)
