@@ -6,7 +6,10 @@
  *   NumPy array of that dtype is read in place, without a copy.
  * - Outputs are fresh bytearrays the library writes into; NumPy wraps them
  *   without a copy (numpy.frombuffer).
- * - Every call that renders or commits releases the GIL. A Scene may be
+ * - Every call that renders or commits releases the GIL; renders run on a
+ *   thread of their own so that Ctrl-C (any signal handler's exception)
+ *   cancels them at their next progress report (a few hundred per render).
+ *   A Scene may be
  *   used from several Python threads: its lock serialises them (penumbra.h
  *   allows one thread at a time per context), while distinct scenes, each
  *   with its own context, render concurrently.
@@ -92,6 +95,8 @@ typedef struct {
     pn_scene *scene;
     PyThread_type_lock lock;
     PyObject *progress; /* callable(phase, fraction) or NULL */
+    unsigned long callback_thread; /* the thread running the progress callback, or 0 */
+    volatile int cancel;           /* set when the calling thread got a signal (Ctrl-C) */
 } SceneObject;
 
 static PyTypeObject SceneType;
@@ -116,15 +121,20 @@ static int scene_check(SceneObject *s)
     return 0;
 }
 
-/* The progress callback: calls the Python callable with the GIL held; an
- * exception in it, or a true return value, cancels the render. */
+/* The progress callback of every render: stops it once the calling thread
+ * has a signal pending, else calls the Python callable (if any) with the
+ * GIL held; an exception in it, or a true return value, cancels the render. */
 static int progress_trampoline(void *user, const char *phase, double fraction)
 {
     SceneObject *s = user;
+    if (s->cancel) return 1;
+    if (!s->progress) return 0;
     PyGILState_STATE g = PyGILState_Ensure();
     int stop = 0;
     if (s->progress && !PyErr_Occurred()) {
+        s->callback_thread = PyThread_get_thread_ident();
         PyObject *r = PyObject_CallFunction(s->progress, "sd", phase, fraction);
+        s->callback_thread = 0;
         if (!r) stop = 1;
         else {
             stop = PyObject_IsTrue(r) == 1;
@@ -152,6 +162,8 @@ static SceneObject *scene_new(int threads)
     s->ctx = NULL;
     s->scene = NULL;
     s->progress = NULL;
+    s->callback_thread = 0;
+    s->cancel = 0;
     s->lock = PyThread_allocate_lock();
     if (!s->lock || pn_context_create(threads, &s->ctx) != PN_OK) {
         Py_DECREF(s);
@@ -319,6 +331,68 @@ static PyObject *commit_locked(SceneObject *s, PyObject *unused)
     Py_RETURN_NONE;
 }
 
+/* ---- renders that Ctrl-C interrupts ---------------------------------------- */
+
+/* A render run on a thread of its own while the calling thread waits
+ * without the GIL, waking every 50 ms to run Python's signal handlers: a
+ * KeyboardInterrupt (or any exception a handler raises) sets s->cancel,
+ * which the progress callback turns into PN_ERROR_CANCELLED, and the
+ * exception is what the call raises. */
+typedef struct render_job {
+    pn_status (*run)(struct render_job *);
+    SceneObject *s;
+    uint32_t index;
+    const float *in;
+    const pn_render_options *ro;
+    const pn_derivative_options *dopt;
+    float *out;
+    float **grads;
+    pn_status st;
+    PyThread_type_lock done;
+} render_job;
+
+static pn_status run_primal(render_job *j) { return pn_render(j->s->ctx, j->s->scene, j->ro, j->out); }
+static pn_status run_forward(render_job *j)
+{
+    return pn_render_forward(j->s->ctx, j->s->scene, j->index, j->in, j->dopt, j->out);
+}
+static pn_status run_backward(render_job *j) { return pn_render_backward(j->s->ctx, j->s->scene, j->in, j->dopt, j->grads); }
+
+static void job_main(void *arg)
+{
+    render_job *j = arg;
+    j->st = j->run(j);
+    PyThread_release_lock(j->done);
+}
+
+/* Runs j (the scene's lock held, the GIL held on entry and exit). */
+static pn_status run_job(render_job *j)
+{
+    SceneObject *s = j->s;
+    s->cancel = 0;
+    pn_context_set_progress(s->ctx, progress_trampoline, s);
+    j->done = PyThread_allocate_lock();
+    if (!j->done || !PyThread_acquire_lock(j->done, NOWAIT_LOCK) ||
+        PyThread_start_new_thread(job_main, j) == PYTHREAD_INVALID_THREAD_ID) {
+        /* no thread: run here, not interruptible */
+        Py_BEGIN_ALLOW_THREADS
+        j->st = j->run(j);
+        Py_END_ALLOW_THREADS
+    } else {
+        for (;;) {
+            PyLockStatus got;
+            Py_BEGIN_ALLOW_THREADS
+            got = PyThread_acquire_lock_timed(j->done, 50000, 0);
+            Py_END_ALLOW_THREADS
+            if (got == PY_LOCK_ACQUIRED) break;
+            if (!s->cancel && PyErr_CheckSignals() != 0) s->cancel = 1;
+        }
+    }
+    if (j->done) PyThread_free_lock(j->done);
+    pn_context_set_progress(s->ctx, NULL, NULL);
+    return j->st;
+}
+
 /* Pixels * 3 of the scene's film. */
 static size_t image_floats(SceneObject *s)
 {
@@ -336,12 +410,8 @@ static PyObject *render_locked(SceneObject *s, PyObject *args)
     o.seed = seed;
     PyObject *b = new_floats(image_floats(s));
     if (!b) return NULL;
-    float *out = (float *)PyByteArray_AS_STRING(b);
-    pn_context_set_progress(s->ctx, s->progress ? progress_trampoline : NULL, s);
-    pn_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = pn_render(s->ctx, s->scene, &o, out);
-    Py_END_ALLOW_THREADS
+    render_job j = {.run = run_primal, .s = s, .ro = &o, .out = (float *)PyByteArray_AS_STRING(b)};
+    pn_status st = run_job(&j);
     if (st != PN_OK) {
         Py_DECREF(b);
         return raise_status(st, pn_context_message(s->ctx));
@@ -376,12 +446,9 @@ static PyObject *forward_locked(SceneObject *s, PyObject *args)
         PyBuffer_Release(&v);
         return NULL;
     }
-    float *out = (float *)PyByteArray_AS_STRING(b);
-    pn_context_set_progress(s->ctx, s->progress ? progress_trampoline : NULL, s);
-    pn_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = pn_render_forward(s->ctx, s->scene, i, v.buf, &o, out);
-    Py_END_ALLOW_THREADS
+    render_job j = {.run = run_forward, .s = s, .index = i, .in = v.buf, .dopt = &o,
+                    .out = (float *)PyByteArray_AS_STRING(b)};
+    pn_status st = run_job(&j);
     PyBuffer_Release(&v);
     if (st != PN_OK) {
         Py_DECREF(b);
@@ -416,8 +483,13 @@ static PyObject *backward_locked(SceneObject *s, PyObject *args)
         uint32_t i = (uint32_t)k, size;
         pn_param_info pi;
         if (seq) {
-            const char *key = PyUnicode_AsUTF8(PySequence_Fast_GET_ITEM(seq, k));
-            if (!key || find_param(s, key, &i, &size)) goto fail;
+            PyObject *item = PySequence_Fast_GET_ITEM(seq, k);
+            const char *key = PyUnicode_Check(item) ? PyUnicode_AsUTF8(item) : NULL;
+            if (!key) {
+                if (!PyErr_Occurred()) PyErr_Format(PyExc_TypeError, "keys must be strings, got %R", item);
+                goto fail;
+            }
+            if (find_param(s, key, &i, &size)) goto fail;
         }
         pn_scene_param_info(s->scene, i, &pi);
         PyObject *b = new_floats(pi.size);
@@ -432,11 +504,8 @@ static PyObject *backward_locked(SceneObject *s, PyObject *args)
         v.obj = NULL;
         goto fail;
     }
-    pn_context_set_progress(s->ctx, s->progress ? progress_trampoline : NULL, s);
-    pn_status st;
-    Py_BEGIN_ALLOW_THREADS
-    st = pn_render_backward(s->ctx, s->scene, v.buf, &o, grads);
-    Py_END_ALLOW_THREADS
+    render_job j = {.run = run_backward, .s = s, .in = v.buf, .dopt = &o, .grads = grads};
+    pn_status st = run_job(&j);
     PyBuffer_Release(&v);
     Py_XDECREF(seq);
     PyMem_Free(grads);
@@ -491,6 +560,24 @@ static PyObject *set_mesh_locked(SceneObject *s, PyObject *args)
     if (vt.obj) PyBuffer_Release(&vt);
     if (st != PN_OK) return raise_status(st, msg);
     Py_RETURN_NONE;
+}
+
+/* mesh_faces(name) -> bytearray of uint32 (3 per face) */
+static PyObject *mesh_faces_locked(SceneObject *s, PyObject *args)
+{
+    const char *name;
+    if (!PyArg_ParseTuple(args, "s", &name)) return NULL;
+    uint32_t n = 0;
+    pn_status st = pn_scene_mesh_faces(s->scene, name, NULL, 0, &n);
+    if (st != PN_OK) return raise_status(st, pn_context_message(s->ctx));
+    PyObject *b = new_floats(3u * (size_t)n); /* 4-byte items */
+    if (!b) return NULL;
+    st = pn_scene_mesh_faces(s->scene, name, (uint32_t *)PyByteArray_AS_STRING(b), n, &n);
+    if (st != PN_OK) {
+        Py_DECREF(b);
+        return raise_status(st, pn_context_message(s->ctx));
+    }
+    return b;
 }
 
 static PyObject *set_integrator_option_locked(SceneObject *s, PyObject *args)
@@ -549,11 +636,15 @@ static PyObject *set_progress_locked(SceneObject *s, PyObject *fn)
 
 /* The methods: each holds the scene's lock throughout (waiting for it
  * without the GIL), so that a call from another thread never sees the scene
- * half changed. */
+ * half changed. The progress callback runs while its render holds the lock:
+ * a call from it into the same scene raises instead of waiting forever. */
 #define LOCKED(name)                                                   \
     static PyObject *Scene_##name(SceneObject *s, PyObject *a)         \
     {                                                                  \
         if (scene_check(s)) return NULL;                               \
+        if (s->callback_thread == PyThread_get_thread_ident())         \
+            return PyErr_Format(Error, "a progress callback cannot "   \
+                                "call into the scene it reports on");  \
         scene_lock(s);                                                 \
         PyObject *r = name##_locked(s, a);                             \
         scene_unlock(s);                                               \
@@ -573,6 +664,7 @@ LOCKED(stats)
 LOCKED(describe)
 LOCKED(set_progress)
 LOCKED(set_threads)
+LOCKED(mesh_faces)
 
 static PyMethodDef Scene_methods[] = {
     {"info", (PyCFunction)Scene_info, METH_NOARGS, "info() -> dict of the scene's summary figures"},
@@ -588,6 +680,7 @@ static PyMethodDef Scene_methods[] = {
      "set_integrator_option(name, value): as the <integrator> property of a scene file"},
     {"stats", (PyCFunction)Scene_stats, METH_NOARGS, "stats() -> dict of the last render's figures"},
     {"describe", (PyCFunction)Scene_describe, METH_VARARGS, "describe(kind, index) -> (id, type, detail)"},
+    {"mesh_faces", (PyCFunction)Scene_mesh_faces, METH_VARARGS, "mesh_faces(name) -> bytearray of uint32"},
     {"set_threads", (PyCFunction)Scene_set_threads, METH_VARARGS, "set_threads(n): worker threads (<= 0: all cores)"},
     {"set_progress", (PyCFunction)Scene_set_progress, METH_O, "set_progress(callable(phase, fraction) or None)"},
     {NULL, NULL, 0, NULL},
@@ -603,6 +696,14 @@ static PyTypeObject SceneType = {
 };
 
 /* ---- images --------------------------------------------------------------- */
+
+/* As raise_status, for image files: an unknown format or a malformed file is
+ * a ValueError, not a SceneError. */
+static PyObject *raise_image_status(pn_status st, const char *msg)
+{
+    if (st == PN_ERROR_PARSE || st == PN_ERROR_UNSUPPORTED) st = PN_ERROR_INVALID_ARGUMENT;
+    return raise_status(st, msg);
+}
 
 /* write_image(path, width, height, channels, float32 buffer) */
 static PyObject *mod_write_image(PyObject *self, PyObject *args)
@@ -624,7 +725,7 @@ static PyObject *mod_write_image(PyObject *self, PyObject *args)
     st = pn_image_write(ctx, path, w, h, c, v.buf);
     Py_END_ALLOW_THREADS
     PyBuffer_Release(&v);
-    PyObject *r = st == PN_OK ? Py_NewRef(Py_None) : raise_status(st, pn_context_message(ctx));
+    PyObject *r = st == PN_OK ? Py_NewRef(Py_None) : raise_image_status(st, pn_context_message(ctx));
     pn_context_destroy(ctx);
     return r;
 }
@@ -644,7 +745,7 @@ static PyObject *mod_read_image(PyObject *self, PyObject *args)
     st = pn_image_read(ctx, path, &w, &h, &data);
     Py_END_ALLOW_THREADS
     PyObject *r = NULL;
-    if (st != PN_OK) r = raise_status(st, pn_context_message(ctx));
+    if (st != PN_OK) r = raise_image_status(st, pn_context_message(ctx));
     else {
         PyObject *b = PyByteArray_FromStringAndSize((const char *)data, (Py_ssize_t)((size_t)w * h * 3u * 4u));
         if (b) r = Py_BuildValue("(IIN)", w, h, b);
@@ -673,7 +774,7 @@ static PyObject *mod_write_diverging_png(PyObject *self, PyObject *args)
     float used = 0.0f;
     pn_status st = pn_image_write_diverging_png(ctx, path, w, h, v.buf, range, &used);
     PyBuffer_Release(&v);
-    PyObject *r = st == PN_OK ? PyFloat_FromDouble((double)used) : raise_status(st, pn_context_message(ctx));
+    PyObject *r = st == PN_OK ? PyFloat_FromDouble((double)used) : raise_image_status(st, pn_context_message(ctx));
     pn_context_destroy(ctx);
     return r;
 }

@@ -34,7 +34,7 @@ from ._core import CancelledError, Error, SceneError
 __all__ = [
     "Scene", "SceneParameters", "Error", "SceneError", "CancelledError",
     "load_file", "load_string", "load_builtin", "traverse", "render", "forward", "backward",
-    "set_mesh", "set_integrator_options", "stats", "read_image", "write_image",
+    "mesh", "set_mesh", "set_integrator_options", "stats", "read_image", "write_image",
     "write_derivative_png", "ProgressBar",
 ]
 
@@ -320,15 +320,20 @@ class _Call:
         return False
 
 
-def render(scene, spp=None, seed=0, threads=None, progress=None):
+def render(scene, params=None, spp=None, seed=0, threads=None, progress=None):
     """Renders the primal image with the scene's integrator.
 
+    params: None, or the scene's :class:`SceneParameters` (accepted where
+    Mitsuba's ``mi.render(scene, params, ...)`` takes them; pending changes
+    are committed either way).
     spp: samples per pixel (None: the scene's sampler). seed: the sampler's
     seed (None: the scene's). threads: worker threads from now on (None:
     keep; <= 0: all cores). progress: True for a bar on stderr, or a
     callable(phase, fraction) that may return True to cancel.
     Returns a (height, width, 3) float32 array of linear RGB.
     """
+    if params is not None and not (isinstance(params, SceneParameters) and params._scene is scene):
+        raise TypeError("params must be None or traverse(scene) of this scene (spp and seed are keywords)")
     seed, has_seed = _seed(seed)
     with _Call(scene, threads, progress, None) as h:
         return _image(scene, h.render(_spp(spp), seed, has_seed))
@@ -412,6 +417,17 @@ def set_mesh(scene, name, positions, faces, texcoords=None):
         if uv.shape != (len(p), 2):
             raise ValueError("texcoords must have shape (%d, 2), got %s" % (len(p), np.shape(texcoords)))
     scene._ready().set_mesh(name, p, f, uv)
+
+
+def mesh(scene, name):
+    """The triangles of mesh ``name`` (the prefix of its keys): (positions,
+    faces), float32 (n, 3) and int32 (m, 3). A mesh file's reader may order
+    the vertices differently from the file: use these faces with the
+    positions of ``traverse(scene)[name + ".vertex_positions"]``."""
+    _check_scene(scene)
+    h = scene._ready()
+    faces = np.frombuffer(h.mesh_faces(name), dtype=np.uint32).reshape(-1, 3).astype(np.int32)
+    return SceneParameters(scene)[name + ".vertex_positions"], faces
 
 
 def set_integrator_options(scene, **options):

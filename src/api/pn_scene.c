@@ -124,6 +124,13 @@ static void rgb_str(char *buf, size_t n, const char *name, const tparam *t)
         snprintf(buf, n, "%s=(%g %g %g)", name, (double)t->value.x, (double)t->value.y, (double)t->value.z);
 }
 
+/* The error of pn_scene_describe for an index out of range. */
+static pn_status describe_range(pn_scene *sc, const char *what, uint32_t index, uint32_t count)
+{
+    return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_describe: %s %u out of range (the scene has %u)",
+                    what, index, count);
+}
+
 pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, pn_object_desc *out)
 {
     if (!sc || !out) return PN_ERROR_INVALID_ARGUMENT;
@@ -131,7 +138,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
     char a[160], b[160];
     switch (kind) {
     case PN_OBJECT_SHAPE: {
-        if (index >= s->shape_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->shape_count) return describe_range(sc, "shape", index, s->shape_count);
         const shape *sh = &s->shapes[index];
         out->id = sh->id ? sh->id : "";
         out->type = shape_kind_names[sh->kind];
@@ -147,7 +154,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         break;
     }
     case PN_OBJECT_BSDF: {
-        if (index >= s->bsdf_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->bsdf_count) return describe_range(sc, "bsdf", index, s->bsdf_count);
         const bsdf *bs = &s->bsdfs[index];
         out->id = bs->id ? bs->id : "";
         out->type = bsdf_kind_names[bs->kind];
@@ -176,7 +183,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         break;
     }
     case PN_OBJECT_EMITTER: {
-        if (index >= s->emitter_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->emitter_count) return describe_range(sc, "emitter", index, s->emitter_count);
         const emitter *e = &s->emitters[index];
         out->id = e->id ? e->id : "";
         out->type = emitter_kind_names[e->kind];
@@ -199,7 +206,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         break;
     }
     case PN_OBJECT_TEXTURE: {
-        if (index >= s->texture_count) return PN_ERROR_INVALID_ARGUMENT;
+        if (index >= s->texture_count) return describe_range(sc, "texture", index, s->texture_count);
         const texture *t = &s->textures[index];
         out->id = t->id ? t->id : "";
         out->type = "bitmap";
@@ -249,16 +256,37 @@ static pn_status check_mesh_arrays(errbuf *err, const char *name, const float *p
     return PN_OK;
 }
 
+/* The shape index of mesh `name` (as its keys name it), or -1. */
+static int32_t find_mesh(const struct pn_scene *sc, const char *name)
+{
+    char key[160];
+    int n = snprintf(key, sizeof key, "%s.vertex_positions", name);
+    if (n < 0 || (size_t)n >= sizeof key) return -1;
+    int32_t pi = param_table_find(&sc->params, key);
+    return pi < 0 ? -1 : sc->params.items[pi].object;
+}
+
+pn_status pn_scene_mesh_faces(const pn_scene *sc, const char *name, uint32_t *faces, uint32_t capacity,
+                              uint32_t *face_count)
+{
+    if (!sc) return PN_ERROR_INVALID_ARGUMENT;
+    if (!name || !face_count)
+        return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_mesh_faces: NULL name or face_count");
+    int32_t si = find_mesh(sc, name);
+    if (si < 0) return pn_error(&sc->ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_mesh_faces: the scene has no mesh '%s'", name);
+    const shape *sh = &sc->s.shapes[si];
+    *face_count = sh->face_count;
+    if (faces && capacity >= sh->face_count) memcpy(faces, sh->faces, 3u * (size_t)sh->face_count * sizeof(uint32_t));
+    return PN_OK;
+}
+
 pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *sc, const char *name, const float *positions,
                             uint32_t vertex_count, const uint32_t *faces, uint32_t face_count, const float *texcoords)
 {
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc || !name) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: scene and name must not be NULL");
-    char key[160];
-    snprintf(key, sizeof key, "%s.vertex_positions", name);
-    int32_t pi = param_table_find(&sc->params, key);
-    if (pi < 0)
-        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: the scene has no mesh '%s'", name);
+    int32_t si = find_mesh(sc, name);
+    if (si < 0) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_mesh: the scene has no mesh '%s'", name);
     pn_status st = check_mesh_arrays(&ctx->err, name, positions, vertex_count, faces, face_count, texcoords);
     if (st != PN_OK) return st;
     void *p = NULL, *f = NULL, *t = NULL;
@@ -271,7 +299,7 @@ pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *sc, const char *name, con
         free(t);
         return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "pn_scene_set_mesh('%s'): out of memory", name);
     }
-    shape *sh = &sc->s.shapes[sc->params.items[pi].object];
+    shape *sh = &sc->s.shapes[si];
     free(sh->positions);
     free(sh->faces);
     free(sh->texcoords);

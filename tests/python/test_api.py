@@ -135,6 +135,9 @@ def test_errors(tmp_path, shadow_scene):
         pn.set_integrator_options(shadow_scene, no_such_option=3)
     with pytest.raises(TypeError):
         pn.render("not a scene")
+    with pytest.raises(TypeError, match="keywords"):
+        pn.render(shadow_scene, 16)
+    assert pn.render(shadow_scene, params, spp=1).shape == (32, 32, 3)  # as mi.render(scene, params)
     # after every error the scene still renders
     assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
 
@@ -153,7 +156,11 @@ def test_set_mesh_replaces_topology(shadow_scene):
             a = j * n + i
             faces += [[a, a + 1, a + n + 1], [a, a + n + 1, a + n]]
     before = pn.render(shadow_scene, spp=16, seed=3)
+    v_before, f_before = pn.mesh(shadow_scene, "occ")
+    assert np.array_equal(v_before, v) and f_before.shape == (2, 3) and f_before.max() == 3
     pn.set_mesh(shadow_scene, "occ", grid, np.array(faces))
+    v_after, f_after = pn.mesh(shadow_scene, "occ")
+    assert np.array_equal(v_after, grid) and np.array_equal(f_after, faces)
     params = pn.traverse(shadow_scene)
     assert params["occ.vertex_positions"].shape == (25, 3)
     after = pn.render(shadow_scene, spp=16, seed=3)
@@ -186,6 +193,16 @@ def test_progress_and_cancel(shadow_scene):
     with pytest.raises(pn.CancelledError):
         pn.render(shadow_scene, spp=64, progress=lambda phase, f: True)
     assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
+    # a callback calling into its own scene gets an error, not a deadlock
+    errors = []
+
+    def reentrant(phase, f):
+        try:
+            pn.stats(shadow_scene)
+        except pn.Error as e:
+            errors.append(str(e))
+    pn.render(shadow_scene, spp=4, progress=reentrant)
+    assert errors and "progress callback" in errors[0]
 
 
 def test_renders_release_the_gil():
@@ -235,3 +252,32 @@ def test_images_round_trip(tmp_path):
         pn.write_image(tmp_path / "b.exr", np.zeros((4, 4, 2)))
     with pytest.raises(FileNotFoundError):
         pn.read_image(tmp_path / "none.exr")
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def test_a_signal_cancels_a_render():
+    """Ctrl-C (here SIGINT with a handler that raises) stops a long render
+    early: the call raises the handler's exception, the render did not run
+    to its end, and the scene renders again afterwards."""
+    import signal
+    scene = pn.load_string(SHADOW_XML, threads=1, res=128)
+    seen = []
+
+    def handler(signum, frame):
+        raise _Interrupted()
+
+    old = signal.signal(signal.SIGINT, handler)
+    main = threading.main_thread().ident
+    timer = threading.Timer(0.3, lambda: signal.pthread_kill(main, signal.SIGINT))
+    try:
+        timer.start()
+        with pytest.raises(_Interrupted):
+            pn.render(scene, spp=1 << 14, seed=0, progress=lambda phase, f: seen.append(f))  # minutes
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, old)
+    assert seen and max(seen) < 0.5
+    assert pn.render(scene, spp=1).shape == (128, 128, 3)
