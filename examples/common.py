@@ -18,8 +18,10 @@ import numpy as np
 import penumbra as pn
 from penumbra import optim
 
-SPOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
-                                     "shared", "data", "meshes", "spot_triangulated.obj"))
+# The project's shared data sit beside the checkout (PN_SHARED_DATA overrides).
+SHARED_DATA = os.environ.get("PN_SHARED_DATA", os.path.join(
+    os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data"))
+SPOT = os.path.normpath(os.path.join(SHARED_DATA, "meshes", "spot_triangulated.obj"))
 
 
 # ------------------------------------------------------------------ command line
@@ -29,8 +31,7 @@ def parser(description, name, iterations, resolution, spp, quick):
 
     quick: dict of the values --quick uses instead (iterations, resolution, spp).
     """
-    p = argparse.ArgumentParser(description=description,
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = argparse.ArgumentParser(description=description)
     p.add_argument("--iterations", type=int, default=None,
                    help=f"optimisation steps (default {iterations}; --quick: {quick['iterations']})")
     p.add_argument("--resolution", type=int, default=None,
@@ -40,13 +41,13 @@ def parser(description, name, iterations, resolution, spp, quick):
                    help=f"samples per pixel of each render and of each derivative term "
                         f"(default {spp}; --quick: {quick['spp']})")
     p.add_argument("--out", default=os.path.join("examples", "out", name),
-                   help="output folder (created if missing)")
+                   help="output folder, created if missing (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of every render and distance sampling: a run gives the same "
-                        "figures for a seed whatever the thread count")
+                        "figures for a seed whatever the thread count (default: %(default)s)")
     p.add_argument("--threads", type=int, default=0, help="render threads (0: all cores)")
     p.add_argument("--quick", action="store_true",
-                   help="a short run (about a minute) for smoke checks")
+                   help="a short run (under a minute) for smoke checks")
     return p
 
 
@@ -80,24 +81,6 @@ def curved_wall(center_x, radius, half_angle, y_min, y_max, n_arc=49, n_y=12):
     c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
     F = np.concatenate([np.stack([a, c, b], 1), np.stack([a, d, c], 1)])
     return V.astype(np.float32), F.astype(np.int32)
-
-
-def bumpy_sphere(subdivisions, radius, bumps):
-    """An icosphere displaced along its normals by Gaussian bumps.
-
-    bumps: list of (direction (3,), height, width in radians); a vertex at unit
-    direction n moves out by sum(height * exp(-(angle(n, dir) / width)^2)).
-    Returns (V, F) as float32 / int32 arrays.
-    """
-    V, F = optim.icosphere(subdivisions)
-    n = V.astype(np.float64)
-    r = np.full(len(n), float(radius))
-    for direction, height, width in bumps:
-        d = np.asarray(direction, dtype=np.float64)
-        d /= np.linalg.norm(d)
-        angle = np.arccos(np.clip(n @ d, -1.0, 1.0))
-        r += height * np.exp(-(angle / width) ** 2)
-    return (n * r[:, None]).astype(np.float32), F
 
 
 def height_field(n, size, bumps):

@@ -95,8 +95,9 @@ def save_heights(path, reference, meshes):
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0], NAME, quick=QUICK, **DEFAULTS)
     p.add_argument("--lr", type=float, default=0.3,
-                   help="uniform Adam's learning rate on u (decays to a tenth over the run)")
-    p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight")
+                   help="uniform Adam's learning rate on u, decaying to a tenth over the run "
+                        "(default: %(default)s)")
+    p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight lambda (default: %(default)s)")
     args = common.resolve(p.parse_args(argv), quick=QUICK, **DEFAULTS)
     t0 = time.perf_counter()
 

@@ -59,10 +59,11 @@ def build_xml(resolution, spp, mesh_file, wall_file):
 def main(argv=None):
     p = common.parser(__doc__.splitlines()[0], NAME, quick=QUICK, **DEFAULTS)
     p.add_argument("--mesh", default=common.SPOT,
-                   help="the target mesh (OBJ), which the example reconstructs")
+                   help="the target mesh (OBJ), which the example reconstructs (default: %(default)s)")
     p.add_argument("--lr", type=float, default=0.3,
-                   help="uniform Adam's learning rate on u (decays to a tenth after the last remesh)")
-    p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight")
+                   help="uniform Adam's learning rate on u, decaying to a tenth after the last "
+                        "remesh (default: %(default)s)")
+    p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight lambda (default: %(default)s)")
     args = common.resolve(p.parse_args(argv), quick=QUICK, **DEFAULTS)
     t0 = time.perf_counter()
 
