@@ -21,9 +21,10 @@ gradient, at equal samples and scaled to equal time.
 
     PYTHONPATH=build/python python examples/gradient_quality.py [--quick]
 
-Writes into --out: target.png, initial.png, final_<run>.png, convergence.png (image
-loss and Chamfer distance to Spot against iterations and against seconds, the four
-runs together), log.txt and log.json.
+Writes into --out: target.png, initial.png, final_<run>.png (and .obj), finals.png
+(those images side by side), convergence.png (image loss and Chamfer distance to Spot
+against iterations and against wall-clock seconds, the four runs together), log.txt
+and log.json.
 """
 
 import contextlib
@@ -41,11 +42,14 @@ import penumbra as pn  # noqa: E402
 from penumbra import optim  # noqa: E402
 
 NAME = "gradient_quality"
-DEFAULTS = dict(iterations=150, resolution=64, spp=8)
-QUICK = dict(iterations=24, resolution=64, spp=4)
+DEFAULTS = dict(iterations=200, resolution=64, spp=8)
+QUICK = dict(iterations=60, resolution=64, spp=4)
 GRID = "128x16x16"
 QUICK_GRID = "128x8x8"
 KEY = "object.vertex_positions"
+# a gradient whose squared error exceeds this multiple of |g|^2 counts as an outlier
+# (its error is ten times the gradient itself)
+OUTLIER = 100.0
 
 # (run name, label, guiding_proj, guide samples as a multiple of the cell count)
 RUNS = [("projective_1x", "projective, 1x samples", True, 1),
@@ -132,7 +136,9 @@ def gradient_noise(scene, adjoint, methods, spp, seeds, reference, reference_var
     Each method's gradient is computed with `seeds` seeds (guide rebuilt each time).
     Its relative variance is sum_i var_s(g_i) / |g|^2 (unbiased variance over the
     seeds, summed over the entries), its relative error mean_s |g_s - g|^2 / |g|^2
-    (variance plus squared bias). The true gradient g is known only through the
+    (variance plus squared bias), the median over the seeds of the same ratio, and
+    the number of seeds whose ratio exceeds OUTLIER: the errors have heavy tails (a
+    few samples of huge weight), which dominate the mean. The true gradient g is known only through the
     reference, so |g|^2 is taken as |g_ref|^2 - reference_var and |g_s - g|^2 as
     |g_s - g_ref|^2 - reference_var (unbiased for independent estimates). At equal time the variance is scaled by the method's seconds per
     gradient over the first method's: averaging k independent gradients divides the
@@ -149,8 +155,8 @@ def gradient_noise(scene, adjoint, methods, spp, seeds, reference, reference_var
         terms: extra pn.backward keywords (e.g. sppc=0, sppp=0 for the indirect term).
 
     Returns:
-        dict name -> dict(rel_variance, rel_error, seconds, guiding_seconds,
-        rel_variance_equal_time).
+        dict name -> dict(rel_variance, rel_error, rel_error_median, outliers,
+        rel_error_per_seed, seconds, guiding_seconds, rel_variance_equal_time).
     """
     if seeds < 2:
         raise ValueError(f"gradient_noise needs at least 2 seeds, got {seeds}")
@@ -170,8 +176,10 @@ def gradient_noise(scene, adjoint, methods, spp, seeds, reference, reference_var
             grads.append(g.astype(np.float64))
         G = np.array(grads)
         var = float(np.sum(G.var(axis=0, ddof=1)))
-        err = float(np.mean(np.sum((G - reference) ** 2, axis=(1, 2)))) - reference_var
-        out[name] = dict(rel_variance=var / ref2, rel_error=err / ref2,
+        sq = (np.sum((G - reference) ** 2, axis=(1, 2)) - reference_var) / ref2
+        out[name] = dict(rel_variance=var / ref2, rel_error=float(np.mean(sq)),
+                         rel_error_median=float(np.median(sq)),
+                         outliers=int(np.sum(sq > OUTLIER)), rel_error_per_seed=sq.tolist(),
                          seconds=float(np.mean(secs)), guiding_seconds=float(np.mean(gsecs)))
     t0 = next(iter(out.values()))["seconds"]
     for r in out.values():
@@ -241,12 +249,16 @@ def noise_title(term, seeds, entry):
 
 def noise_lines(title, table):
     """Text lines of a gradient_noise table."""
-    lines = [title, f"  {'method':<16}{'rel var':>10}{'rel err':>10}{'s/grad':>9}"
-                    f"{'guide s':>9}{'rel var, equal time':>22}"]
+    seeds = len(next(iter(table.values()))["rel_error_per_seed"])
+    lines = [title, f"  {'method':<16}{'rel var':>10}{'median err':>12}"
+                    f"{f'err>{OUTLIER:g}':>9}{'s/grad':>9}{'guide s':>9}"
+                    f"{'rel var, equal time':>21}"]
     for name, r in table.items():
-        lines.append(f"  {name:<16}{r['rel_variance']:>10.4g}{r['rel_error']:>10.4g}"
+        outliers = f"{r['outliers']}/{seeds}"
+        lines.append(f"  {name:<16}{r['rel_variance']:>10.4g}{r['rel_error_median']:>12.4g}"
+                     f"{outliers:>9}"
                      f"{r['seconds']:>9.3f}{r['guiding_seconds']:>9.3f}"
-                     f"{r['rel_variance_equal_time']:>22.4g}")
+                     f"{r['rel_variance_equal_time']:>21.4g}")
     return lines
 
 
@@ -258,7 +270,7 @@ def main(argv=None):
                    help=f"guiding grid cells NXxNYxNZ, the same for every run (default {GRID}; "
                         f"--quick: {QUICK_GRID})")
     p.add_argument("--noise-seeds", type=int, default=None,
-                   help="seeds per method of the gradient-noise measurement (default 8; "
+                   help="seeds per method of the gradient-noise measurement (default 16; "
                         "--quick: 4; 0 skips it)")
     p.add_argument("--runs", default=",".join(r[0] for r in RUNS),
                    help="the runs to make, comma-separated")
@@ -269,7 +281,7 @@ def main(argv=None):
         grid = parse_grid(args.grid or (QUICK_GRID if args.quick else GRID))
     except ValueError as e:
         raise SystemExit(f"--grid: {e}")
-    noise_seeds = args.noise_seeds if args.noise_seeds is not None else (4 if args.quick else 8)
+    noise_seeds = args.noise_seeds if args.noise_seeds is not None else (4 if args.quick else 16)
     if noise_seeds == 1 or noise_seeds < 0:
         raise SystemExit(f"--noise-seeds must be 0 or at least 2, got {noise_seeds}")
     wanted = [r for r in args.runs.split(",") if r]
@@ -367,6 +379,10 @@ def main(argv=None):
     pn.write_image(os.path.join(args.out, "initial.png"), initial)
     for name, img in finals.items():
         pn.write_image(os.path.join(args.out, f"final_{name}.png"), img)
+    common.save_montage(os.path.join(args.out, "finals.png"),
+                        [target, initial] + list(finals.values()),
+                        ["target", "initial"] + [b["label"] for b in budgets],
+                        columns=len(finals) + 2)
     save_convergence(os.path.join(args.out, "convergence.png"), histories,
                      {b["name"]: b["label"] for b in budgets},
                      f"Shape from shadows with grid guiding ({grid[0]}x{grid[1]}x{grid[2]} cells, "
