@@ -36,12 +36,15 @@ OBJECT = "object.vertex_positions"
 
 class Adam:
     """Adam (Kingma and Ba 2015) on one NumPy array: step(x, g) returns the
-    updated x. lr: the step size; b1, b2: the moments' decay rates."""
+    updated x. lr: the step size; b1, b2: the moments' decay rates; shared:
+    one second moment (the mean over the entries) for the whole array, so
+    that entries with weak gradients move less than the others instead of
+    as much."""
 
-    def __init__(self, lr, b1=0.9, b2=0.999, eps=1e-8):
+    def __init__(self, lr, b1=0.9, b2=0.999, eps=1e-8, shared=False):
         if not lr > 0:
             raise ValueError("the learning rate must be positive, got %r" % (lr,))
-        self.lr, self.b1, self.b2, self.eps = float(lr), b1, b2, eps
+        self.lr, self.b1, self.b2, self.eps, self.shared = float(lr), b1, b2, eps, bool(shared)
         self.m = self.v = None
         self.t = 0
 
@@ -53,7 +56,8 @@ class Adam:
             self.v = np.zeros_like(g)
         self.t += 1
         self.m = self.b1 * self.m + (1 - self.b1) * g
-        self.v = self.b2 * self.v + (1 - self.b2) * g * g
+        g2 = np.full_like(g, np.mean(g * g)) if self.shared else g * g
+        self.v = self.b2 * self.v + (1 - self.b2) * g2
         m_hat = self.m / (1 - self.b1 ** self.t)
         v_hat = self.v / (1 - self.b2 ** self.t)
         return x - self.lr * m_hat / (np.sqrt(v_hat) + self.eps)
@@ -81,11 +85,22 @@ def rms(x):
     return float(np.sqrt(np.mean(np.square(x))))
 
 
-def height_error(h, h_true):
-    """RMS of h - h_true after removing the mean difference (a constant
-    offset of the plate moves the image very little), and with it."""
+def height_error(h, h_true, mask=None):
+    """RMS of h - h_true over the vertices of mask (None: all) after
+    removing their mean difference (a constant offset of the plate moves
+    the image very little), and with it."""
     d = np.asarray(h, dtype=np.float64) - h_true
+    if mask is not None:
+        d = d[mask]
     return rms(d - d.mean()), rms(d)
+
+
+def in_view(setup):
+    """The height-field vertices inside the camera's footprint on the plane
+    z = 0 (the others are seen by no pixel), a boolean (grid*grid,) mask."""
+    half = setup.cam_z * np.tan(np.radians(setup.fov) / 2)
+    xy = setup.grid_xy()
+    return np.all(np.abs(xy) <= half, axis=1)
 
 
 class LensProblem:
@@ -179,7 +194,8 @@ def fd_check(args, setup, h_true, out):
 
 
 def save_montage(path, snaps, h_true, grid):
-    """The images of some iterations over their height fields (error to the truth)."""
+    """The images of some iterations over their height fields; the last
+    column is the target and the true heights."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -188,9 +204,9 @@ def save_montage(path, snaps, h_true, grid):
     lim = np.abs(h_true).max()
     for ax, (it, img, h) in zip(axes.T, snaps):
         ax[0].imshow(np.clip(img, 0, 1) ** (1 / 2.2), interpolation="nearest")
-        ax[0].set_title("iteration %d" % it, fontsize=8)
+        ax[0].set_title("target" if it is None else "iteration %d" % it, fontsize=8)
         ax[1].imshow(h.reshape(grid, grid), cmap="RdBu_r", vmin=-lim, vmax=lim, origin="lower")
-        ax[1].set_title("heights", fontsize=8)
+        ax[1].set_title("true heights" if it is None else "heights", fontsize=8)
         for a in ax:
             a.set_xticks([])
             a.set_yticks([])
@@ -208,8 +224,8 @@ def save_plots(path, hist):
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
     ax[0].semilogy(it, hist["loss"])
     ax[0].set_title("image loss (MSE)")
-    ax[1].plot(it, hist["h_rmse"], label="mean removed")
-    ax[1].plot(it, hist["h_rmse_raw"], label="raw", alpha=0.6)
+    ax[1].plot(it, hist["h_rmse"], label="in view, mean removed")
+    ax[1].plot(it, hist["h_rmse_all"], label="all vertices, mean removed", alpha=0.6)
     ax[1].set_title("height-field RMSE")
     ax[1].legend()
     ax[2].plot(it, hist["t_err"])
@@ -232,12 +248,18 @@ def optimise(args, setup, h_true, out):
     pn.write_image(os.path.join(out, "target.png"), target)
     pn.write_image(os.path.join(out, "target.exr"), target)
 
+    mask = in_view(setup)
     h = np.zeros_like(h_true)
     t = np.array(args.start_offset, dtype=np.float64)
     L = grid_laplacian(setup.grid)
-    opt_h = Adam(args.lr_height)
-    opt_t = Adam(args.lr_object)
-    hist = {"loss": [], "h_rmse": [], "h_rmse_raw": [], "t_err": [], "seconds": []}
+    # With --large-steps lambda, Adam works on u = (I + lambda L) h (Nicolet et
+    # al. 2021): the height gradient reaches u as (I + lambda L)^-1 g, so each
+    # step is smooth and the noise of neighbouring vertices averages out.
+    M = np.eye(len(h_true)) + args.large_steps * L
+    u = M @ h
+    opt_h = Adam(args.lr_height, shared=args.shared_moments)
+    opt_t = Adam(args.lr_object, shared=args.shared_moments)
+    hist = {"loss": [], "h_rmse": [], "h_rmse_all": [], "t_err": [], "seconds": []}
     snap_at = set(np.unique(np.linspace(0, args.iterations, 6).astype(int)).tolist())
     snaps = []
     n_pix = target.size
@@ -253,15 +275,21 @@ def optimise(args, setup, h_true, out):
             pn.write_image(os.path.join(out, "final.png"), img)
             final_loss = loss
             break
+        decay = args.lr_decay ** (it / args.iterations)  # the step sizes fall to lr * lr_decay
+        opt_h.lr, opt_t.lr = args.lr_height * decay, args.lr_object * decay
         adjoint = (2.0 / n_pix) * (img - target)
         gh, gt = prob.gradients(adjoint, args.spp, args.seed + 2 * it + 1)
         gh = gh + args.smooth * (L @ h)  # d/dh of smooth/2 h^T L h
-        h = opt_h.step(h, gh)
+        if args.large_steps > 0:
+            u = opt_h.step(u, np.linalg.solve(M, gh))
+            h = np.linalg.solve(M, u)
+        else:
+            h = opt_h.step(h, gh)
         t = opt_t.step(t, gt)
-        e_h, e_raw = height_error(h, h_true)
+        e_h, _ = height_error(h, h_true, mask)
         hist["loss"].append(loss)
         hist["h_rmse"].append(e_h)
-        hist["h_rmse_raw"].append(e_raw)
+        hist["h_rmse_all"].append(height_error(h, h_true)[0])
         hist["t_err"].append(float(np.linalg.norm(t - t_true)))
         hist["seconds"].append(time.monotonic() - t_start)
         sys.stderr.write("\riteration %4d/%d  loss %.3e  height rmse %.4f  offset err %.4f  %6.1f s"
@@ -269,15 +297,19 @@ def optimise(args, setup, h_true, out):
         sys.stderr.flush()
     sys.stderr.write("\n")
     seconds = time.monotonic() - t_start
+    prob.set(h_true, t_true)  # the loss at the answer: the floor that the noise sets
+    floor_loss = float(np.mean((prob.render(args.spp, args.seed + 2 * args.iterations) - target) ** 2))
+    snaps.append((None, target, h_true))
     save_montage(os.path.join(out, "montage.png"), snaps, h_true, setup.grid)
     save_plots(os.path.join(out, "loss.png"), hist)
     np.savez(os.path.join(out, "history.npz"), heights=h, heights_true=h_true, offset=t,
              **{k: np.array(v) for k, v in hist.items()})
-    e_h, e_raw = height_error(h, h_true)
-    e0, _ = height_error(np.zeros_like(h_true), h_true)
+    e_h, e_raw = height_error(h, h_true, mask)
+    e0, _ = height_error(np.zeros_like(h_true), h_true, mask)
     return {"iterations": args.iterations, "initial_loss": hist["loss"][0] if hist["loss"] else final_loss,
-            "final_loss": final_loss, "height_rmse": e_h, "height_rmse_raw": e_raw, "height_rmse_initial": e0,
-            "height_rms_true": rms(h_true - h_true.mean()),
+            "final_loss": final_loss, "floor_loss": floor_loss, "height_rmse": e_h, "height_rmse_raw": e_raw,
+            "height_rmse_initial": e0, "height_rmse_all": height_error(h, h_true)[0],
+            "height_rms_true": rms(h_true[mask] - h_true[mask].mean()), "in_view": int(mask.sum()),
             "offset_error": float(np.linalg.norm(t - t_true)),
             "offset_error_initial": float(np.linalg.norm(np.array(args.start_offset))),
             "offset": t.tolist(), "seconds": seconds}
@@ -294,8 +326,13 @@ def parse_args(argv=None):
     p.add_argument("--distribution", default="beckmann", choices=["beckmann", "ggx"])
     p.add_argument("--alpha", type=float, default=0.01, help="the plate's roughness")
     p.add_argument("--lr-height", type=float, default=2e-3)
-    p.add_argument("--lr-object", type=float, default=5e-3)
+    p.add_argument("--lr-object", type=float, default=1e-2)
+    p.add_argument("--shared-moments", action="store_true",
+                   help="Adam with one second moment for all heights and one for the translation")
+    p.add_argument("--lr-decay", type=float, default=0.1, help="the step sizes' factor at the last iteration")
     p.add_argument("--smooth", type=float, default=1e-3, help="weight of the Laplacian term smooth/2 h^T L h")
+    p.add_argument("--large-steps", type=float, default=0.0,
+                   help="lambda of the large-step parameterisation of the heights (0: Adam on the heights)")
     p.add_argument("--start-offset", type=float, nargs=3, default=[0.12, -0.08, 0.0],
                    help="the object's starting translation from its true place")
     p.add_argument("--seed", type=int, default=0)
@@ -308,9 +345,11 @@ def parse_args(argv=None):
     p.add_argument("--fd-eps-height", type=float, default=0.004)
     p.add_argument("--fd-eps-object", type=float, default=0.01)
     args = p.parse_args(argv)
-    if args.quick:
-        args.iterations, args.resolution, args.target_spp = 20, 48, 64
-        args.fd_resolution, args.fd_spp = 16, 256
+    if args.quick:  # smaller defaults; flags given explicitly win
+        for name, value in (("iterations", 20), ("resolution", 48), ("target_spp", 64), ("fd_resolution", 16),
+                            ("fd_spp", 256)):
+            if getattr(args, name) == p.get_default(name):
+                setattr(args, name, value)
     for name in ("iterations", "resolution", "spp", "target_spp", "fd_resolution", "fd_spp"):
         if getattr(args, name) < 1:
             p.error("--%s must be positive" % name.replace("_", "-"))
@@ -327,12 +366,16 @@ def main(argv=None):
         return 0
     r = optimise(args, setup, h_true, args.out)
     lines = [
-        "magic lens: %dx%d, %d spp per term, %d iterations, grid %d, %s alpha %g, seed %d"
+        "magic lens: %dx%d, %d spp per term, %d iterations, grid %d, %s alpha %g, seed %d, "
+        "lr %g/%g (x%g at the end), smooth %g, large steps %g"
         % (args.resolution, args.resolution, args.spp, args.iterations, args.grid, args.distribution,
-           args.alpha, args.seed),
-        "loss (MSE): initial %.4e, final %.4e" % (r["initial_loss"], r["final_loss"]),
-        "height-field RMSE (mean removed): initial %.4f, final %.4f (true field's rms %.4f); raw final %.4f"
-        % (r["height_rmse_initial"], r["height_rmse"], r["height_rms_true"], r["height_rmse_raw"]),
+           args.alpha, args.seed, args.lr_height, args.lr_object, args.lr_decay, args.smooth, args.large_steps),
+        "loss (MSE): initial %.4e, final %.4e, at the true parameters %.4e (same spp and seed)"
+        % (r["initial_loss"], r["final_loss"], r["floor_loss"]),
+        "height-field RMSE over the %d vertices in view (mean removed): initial %.4f, final %.4f "
+        "(true field's rms %.4f); final with the mean %.4f, over all vertices %.4f"
+        % (r["in_view"], r["height_rmse_initial"], r["height_rmse"], r["height_rms_true"], r["height_rmse_raw"],
+           r["height_rmse_all"]),
         "object offset error: initial %.4f, final %.4f (offset %s)"
         % (r["offset_error_initial"], r["offset_error"], " ".join("%.4f" % v for v in r["offset"])),
         "time: %.1f s" % r["seconds"],
