@@ -9,7 +9,10 @@ smooth height field and the object at its true place, so the run reports
 how far the heights and the object are from the answer.
 
 Optimiser: Adam on the heights (the gradient projected on z; x and y stay
-fixed) with a Laplacian smoothness term, and Adam on the translation.
+fixed) in the large-step parameterisation u = (I + lambda L) h of Nicolet
+et al. 2021 (a dense solve: the grid is small), with a Laplacian smoothness
+term, and Adam on the translation. --large-steps 0 runs Adam on the heights
+themselves.
 
     PYTHONPATH=build/python python examples/magic_lens.py            # the full run
     PYTHONPATH=build/python python examples/magic_lens.py --quick    # 1-2 minute smoke run
@@ -325,13 +328,13 @@ def parse_args(argv=None):
     p.add_argument("--grid", type=int, default=16, help="height-field vertices per side")
     p.add_argument("--distribution", default="beckmann", choices=["beckmann", "ggx"])
     p.add_argument("--alpha", type=float, default=0.01, help="the plate's roughness")
-    p.add_argument("--lr-height", type=float, default=2e-3)
+    p.add_argument("--lr-height", type=float, default=1e-2)
     p.add_argument("--lr-object", type=float, default=1e-2)
     p.add_argument("--shared-moments", action="store_true",
                    help="Adam with one second moment for all heights and one for the translation")
     p.add_argument("--lr-decay", type=float, default=0.1, help="the step sizes' factor at the last iteration")
     p.add_argument("--smooth", type=float, default=1e-3, help="weight of the Laplacian term smooth/2 h^T L h")
-    p.add_argument("--large-steps", type=float, default=0.0,
+    p.add_argument("--large-steps", type=float, default=4.0,
                    help="lambda of the large-step parameterisation of the heights (0: Adam on the heights)")
     p.add_argument("--start-offset", type=float, nargs=3, default=[0.12, -0.08, 0.0],
                    help="the object's starting translation from its true place")
