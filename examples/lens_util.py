@@ -5,7 +5,8 @@ The camera looks down -z at the plate. The plate's front surface is a grid
 of (n, n) vertices over [-half, half]^2 whose z are the heights; its back is
 a flat rectangle ``thickness`` below, facing -z. Spot stands behind the plate
 in front of an emitting backdrop with a smooth colour pattern (so that every
-pixel of the image says where its ray went), lit by a point light above. Everything the scene needs is written into one folder.
+pixel of the image says where its ray went), lit by a point light above it.
+Everything the scene needs is written into one folder.
 """
 import os
 

@@ -139,14 +139,16 @@ class LensProblem:
 
 def fd_check(args, setup, h_true, out):
     """pn.forward against central differences of pn.render (same seed) for
-    two tangents: the heights along the true height field (scaled to a
-    largest value of 1) and the object's translation along x. Writes and
-    returns the report's lines."""
+    three tangents: the heights along the true height field (scaled to a
+    largest value of 1) and the object's translation along x and along z
+    (depth), at the starting point (flat plate, object in place), each with
+    two seeds. Writes and returns the report's lines."""
     res, spp = args.fd_resolution, args.fd_spp
     prob = LensProblem(setup, os.path.join(out, "scene_fd"), res, args.threads)
     zero = np.zeros(3)
     tangents = [("heights along the true field", LENS, h_true / np.abs(h_true).max(), args.fd_eps_height),
-                ("object translation along x", OBJECT, np.array([1.0, 0.0, 0.0]), args.fd_eps_object)]
+                ("object translation along x", OBJECT, np.array([1.0, 0.0, 0.0]), args.fd_eps_object),
+                ("object translation along z", OBJECT, np.array([0.0, 0.0, 1.0]), args.fd_eps_object)]
     lines = ["fd check: %dx%d, %d spp, grid %d, %s alpha %g" % (res, res, spp, setup.grid,
                                                                  setup.distribution, setup.alpha)]
 
@@ -188,7 +190,7 @@ def fd_check(args, setup, h_true, out):
         lines.append("  image sums: fwd %.4g %.4g, fd %.4g %.4g; norms fwd %.4g, fd %.4g"
                      % (fwd[0].sum(), fwd[1].sum(), fds[0].sum(), fds[1].sum(),
                         np.linalg.norm(fwd[0]), np.linalg.norm(fds[0])))
-        np.save(os.path.join(out, "fd_%s.npy" % key.split(".")[0]), np.stack(fwd + fds))
+        np.save(os.path.join(out, "fd_%s.npy" % name.replace(" ", "_")), np.stack(fwd + fds))
         for line in lines[-5:]:
             print(line, flush=True)
     with open(os.path.join(out, "fd_check.txt"), "w") as f:
