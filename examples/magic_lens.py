@@ -10,9 +10,9 @@ how far the heights and the object are from the answer.
 
 Optimiser: Adam on the heights (the gradient projected on z; x and y stay
 fixed) in the large-step parameterisation u = (I + lambda L) h of Nicolet
-et al. 2021 (a dense solve: the grid is small), with a Laplacian smoothness
-term, and Adam on the translation. --large-steps 0 runs Adam on the heights
-themselves.
+et al. 2021 (L the plate's combinatorial Laplacian), with a Laplacian
+smoothness term, and Adam on the translation, all from penumbra.optim.
+--large-steps 0 runs Adam on the heights themselves.
 
     PYTHONPATH=build/python python examples/magic_lens.py            # the full run
     PYTHONPATH=build/python python examples/magic_lens.py --quick    # 1-2 minute smoke run
@@ -29,58 +29,13 @@ import time
 import numpy as np
 
 import penumbra as pn
+from penumbra import optim
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from lens_util import LensSetup, make_scene, target_heights  # noqa: E402
 
 LENS = "lens.vertex_positions"
 OBJECT = "object.vertex_positions"
-
-
-class Adam:
-    """Adam (Kingma and Ba 2015) on one NumPy array: step(x, g) returns the
-    updated x. lr: the step size; b1, b2: the moments' decay rates; shared:
-    one second moment (the mean over the entries) for the whole array, so
-    that entries with weak gradients move less than the others instead of
-    as much."""
-
-    def __init__(self, lr, b1=0.9, b2=0.999, eps=1e-8, shared=False):
-        if not lr > 0:
-            raise ValueError("the learning rate must be positive, got %r" % (lr,))
-        self.lr, self.b1, self.b2, self.eps, self.shared = float(lr), b1, b2, eps, bool(shared)
-        self.m = self.v = None
-        self.t = 0
-
-    def step(self, x, g):
-        """x - lr * m_hat / (sqrt(v_hat) + eps) after folding in the gradient g."""
-        g = np.asarray(g, dtype=np.float64)
-        if self.m is None:
-            self.m = np.zeros_like(g)
-            self.v = np.zeros_like(g)
-        self.t += 1
-        self.m = self.b1 * self.m + (1 - self.b1) * g
-        g2 = np.full_like(g, np.mean(g * g)) if self.shared else g * g
-        self.v = self.b2 * self.v + (1 - self.b2) * g2
-        m_hat = self.m / (1 - self.b1 ** self.t)
-        v_hat = self.v / (1 - self.b2 ** self.t)
-        return x - self.lr * m_hat / (np.sqrt(v_hat) + self.eps)
-
-
-def grid_laplacian(n):
-    """The (n*n, n*n) graph Laplacian of an n x n grid's 4-neighbourhood
-    (degree minus adjacency), dense: positive semi-definite, L @ const = 0."""
-    L = np.zeros((n * n, n * n))
-    for j in range(n):
-        for i in range(n):
-            a = j * n + i
-            for di, dj in ((1, 0), (0, 1)):
-                if i + di < n and j + dj < n:
-                    b = (j + dj) * n + i + di
-                    L[a, a] += 1
-                    L[b, b] += 1
-                    L[a, b] -= 1
-                    L[b, a] -= 1
-    return L
 
 
 def rms(x):
@@ -256,14 +211,17 @@ def optimise(args, setup, h_true, out):
     mask = in_view(setup)
     h = np.zeros_like(h_true)
     t = np.array(args.start_offset, dtype=np.float64)
-    L = grid_laplacian(setup.grid)
+    F = setup.grid_faces()
+    L = optim.uniform_laplacian(F, len(h_true))
     # With --large-steps lambda, Adam works on u = (I + lambda L) h (Nicolet et
-    # al. 2021): the height gradient reaches u as (I + lambda L)^-1 g, so each
+    # al. 2021, penumbra.optim.LargeSteps on the plate's vertices with x and y
+    # held): the height gradient reaches u as (I + lambda L)^-1 g, so each
     # step is smooth and the noise of neighbouring vertices averages out.
-    M = np.eye(len(h_true)) + args.large_steps * L
-    u = M @ h
-    opt_h = Adam(args.lr_height, shared=args.shared_moments)
-    opt_t = Adam(args.lr_object, shared=args.shared_moments)
+    xy = setup.grid_xy()
+    steps = optim.LargeSteps(np.zeros((len(h_true), 3)), F, args.large_steps, dtype=np.float64)
+    u = steps.to_u(np.column_stack([xy, h]))
+    adam = optim.Adam({"u": args.lr_height, "h": args.lr_height, "t": args.lr_object},
+                      uniform=args.uniform_adam)
     hist = {"loss": [], "h_rmse": [], "h_rmse_all": [], "t_err": [], "seconds": []}
     snap_at = set(np.unique(np.linspace(0, args.iterations, 6).astype(int)).tolist())
     snaps = []
@@ -281,16 +239,20 @@ def optimise(args, setup, h_true, out):
             final_loss = loss
             break
         decay = args.lr_decay ** (it / args.iterations)  # the step sizes fall to lr * lr_decay
-        opt_h.lr, opt_t.lr = args.lr_height * decay, args.lr_object * decay
+        adam.lr = {"u": args.lr_height * decay, "h": args.lr_height * decay, "t": args.lr_object * decay}
         adjoint = (2.0 / n_pix) * (img - target)
         gh, gt = prob.gradients(adjoint, args.spp, args.seed + 2 * it + 1)
         gh = gh + args.smooth * (L @ h)  # d/dh of smooth/2 h^T L h
         if args.large_steps > 0:
-            u = opt_h.step(u, np.linalg.solve(M, gh))
-            h = np.linalg.solve(M, u)
+            g_v = np.zeros_like(u)
+            g_v[:, 2] = gh  # x and y get no gradient, so Adam leaves their u alone
+            new = adam.step({"u": u, "t": t}, {"u": steps.grad_u(g_v), "t": gt})
+            u = new["u"]
+            h = steps.from_u(u)[:, 2]
         else:
-            h = opt_h.step(h, gh)
-        t = opt_t.step(t, gt)
+            new = adam.step({"h": h, "t": t}, {"h": gh, "t": gt})
+            h = new["h"]
+        t = new["t"]
         e_h, _ = height_error(h, h_true, mask)
         hist["loss"].append(loss)
         hist["h_rmse"].append(e_h)
@@ -332,8 +294,9 @@ def parse_args(argv=None):
     p.add_argument("--alpha", type=float, default=0.01, help="the plate's roughness")
     p.add_argument("--lr-height", type=float, default=1e-2)
     p.add_argument("--lr-object", type=float, default=1e-2)
-    p.add_argument("--shared-moments", action="store_true",
-                   help="Adam with one second moment for all heights and one for the translation")
+    p.add_argument("--uniform-adam", action="store_true",
+                   help="uniform Adam (penumbra.optim.Adam(uniform=True)): one second moment for all "
+                        "heights and one for the translation")
     p.add_argument("--lr-decay", type=float, default=0.1, help="the step sizes' factor at the last iteration")
     p.add_argument("--smooth", type=float, default=1e-3, help="weight of the Laplacian term smooth/2 h^T L h")
     p.add_argument("--large-steps", type=float, default=4.0,
