@@ -598,8 +598,9 @@ static PyObject *stats_locked(SceneObject *s, PyObject *unused)
     pn_render_stats rs;
     memset(&rs, 0, sizeof rs);
     pn_context_render_stats(s->ctx, &rs);
-    return Py_BuildValue("{s:d,s:d,s:O,s:K,s:K,s:K,s:I}", "seconds", rs.seconds, "guiding_seconds", rs.guiding_seconds,
-                         "guiding_truncated", rs.guiding_truncated ? Py_True : Py_False, "samples",
+    return Py_BuildValue("{s:d,s:d,s:O,s:O,s:K,s:K,s:K,s:I}", "seconds", rs.seconds, "guiding_seconds",
+                         rs.guiding_seconds, "guiding_truncated", rs.guiding_truncated ? Py_True : Py_False,
+                         "guiding_reused", rs.guiding_reused ? Py_True : Py_False, "samples",
                          (unsigned long long)rs.samples, "rays", (unsigned long long)rs.rays, "nonfinite",
                          (unsigned long long)rs.nonfinite, "boundary_gaps", rs.boundary_gaps);
 }

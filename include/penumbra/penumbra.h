@@ -210,6 +210,7 @@ typedef struct pn_render_stats {
     double seconds;          /* wall-clock time of the render (every term and phase) */
     double guiding_seconds;  /* of which building the boundary term's guiding structure */
     int guiding_truncated;   /* non-zero when the octree hit its leaf budget and stayed coarser */
+    int guiding_reused;      /* non-zero when the guide was kept from an earlier render (guiding_reuse) */
     uint64_t samples;        /* camera samples traced */
     uint64_t rays;           /* rays cast (closest-hit and shadow) */
     uint64_t nonfinite;      /* samples dropped because they were NaN or infinite */

@@ -442,7 +442,7 @@ def set_integrator_options(scene, **options):
 
 def stats(scene):
     """Figures of the scene's last render: seconds, guiding_seconds,
-    guiding_truncated, samples, rays, nonfinite, boundary_gaps."""
+    guiding_truncated, guiding_reused, samples, rays, nonfinite, boundary_gaps."""
     _check_scene(scene)
     return scene._h.stats()
 

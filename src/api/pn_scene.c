@@ -7,13 +7,16 @@
 
 #include "api/pn_scene.h"
 #include "io/loader.h"
+#include "render/boundary.h"
 #include "scene/builtin.h"
 
 /* scene_commit, then the parameter table after a full commit (a refresh
- * changes no parameter's size). */
+ * changes no parameter's size). A kept guide does not survive a new
+ * topology, other integrator settings or other emitters. */
 static pn_status commit(pn_context *ctx, struct pn_scene *sc)
 {
     bool full = commit_is_full(&sc->cs, &sc->s);
+    if (full || sc->cs.integrator_changed || sc->cs.emitters_changed) boundary_guides_reset(sc->guides);
     pn_status st = scene_commit(ctx, &sc->s, &sc->cs);
     if (st == PN_OK && full) st = param_table_update(&sc->params, &sc->s, &ctx->err);
     return st;
@@ -39,7 +42,12 @@ static pn_status finish_load(pn_context *ctx, struct pn_scene *sc, pn_status st,
 static struct pn_scene *new_scene(pn_context *ctx)
 {
     struct pn_scene *sc = calloc(1, sizeof *sc);
-    if (sc) sc->ctx = ctx;
+    if (!sc) return NULL;
+    sc->ctx = ctx;
+    if (!(sc->guides = boundary_guides_create())) {
+        free(sc);
+        return NULL;
+    }
     return sc;
 }
 
@@ -91,6 +99,7 @@ void pn_scene_destroy(pn_scene *sc)
 {
     if (!sc) return;
     commit_state_free(&sc->cs);
+    boundary_guides_free(sc->guides);
     param_table_free(&sc->params);
     scene_clear(&sc->s);
     free(sc);
@@ -320,8 +329,13 @@ pn_status pn_scene_set_integrator_option(pn_context *ctx, pn_scene *sc, const ch
     if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
     if (!sc || !name || !value)
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_integrator_option: NULL argument");
+    /* a byte copy: the option is set in place, so equal bytes mean no change (a loop that passes the same
+     * options with every render keeps what the commit derived, and a kept guide) */
+    integrator before;
+    memcpy(&before, &sc->s.integrator, sizeof before);
     pn_status st = scene_set_integrator_option(&sc->s, name, value, &ctx->err);
     if (st != PN_OK) return st;
+    if (memcmp(&before, &sc->s.integrator, sizeof before) == 0) return PN_OK;
     commit_mark_integrator(&sc->cs);
     return commit(ctx, sc);
 }

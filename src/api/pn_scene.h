@@ -14,6 +14,8 @@ struct pn_scene {
     pn_context *ctx;
     char detail[512];
     param_table params;        /* rebuilt by every full commit; kept as is when unchanged, so keys stay valid */
+    struct boundary_guides *guides; /* the indirect term's guide kept between renders (guiding_reuse); reset by
+                                       commits that change topology, the integrator or the emitters; may be NULL */
 };
 
 /* A full commit, for code that edited sc->s directly (faces included). */

@@ -68,6 +68,7 @@ static pn_status run_boundary(pn_context *ctx, const pn_scene *sc, const budgets
     job->sppp = b->sppp;
     job->sppi = b->sppi;
     job->seed = b->seed;
+    job->keep = sc->guides;
     return render_boundary(ctx, job);
 }
 

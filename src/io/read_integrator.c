@@ -67,6 +67,7 @@ static pn_status read_guiding(loader *ld, props *ps, integrator *it)
                        "guiding_mix must be in (0, 1]: a guided density needs a uniform part");
     if ((st = get_small_int(ld, ps, "proj_walk_steps", 1, 10000, &it->proj_walk_steps)) != PN_OK ||
         (st = get_count(ld, ps, "octree_leaf_spp", 1, 4096, &it->octree_leaf_spp)) != PN_OK ||
+        (st = get_count(ld, ps, "guiding_reuse", 0, 1 << 20, &it->guiding_reuse)) != PN_OK ||
         (st = ld_get_float(ld, ps, "octree_point_threshold", &it->octree_point_threshold)) != PN_OK)
         return st;
     if (!(it->octree_point_threshold >= 0.0f && isfinite(it->octree_point_threshold)))
@@ -219,11 +220,12 @@ pn_status scene_set_integrator_option(scene *s, const char *name, const char *va
     char what[96];
     snprintf(what, sizeof what, "%s integrator", integrator_kind_names[s->integrator.kind]);
     st = ld_collect(&ld, root, what, &ps);
-    integrator it = s->integrator;
+    integrator it; /* byte copies both ways: the caller compares bytes to see a change */
+    memcpy(&it, &s->integrator, sizeof it);
     if (st == PN_OK) st = ld_get_bool(&ld, &ps, "hide_emitters", &it.hide_emitters);
     if (st == PN_OK) st = read_kind(&ld, &ps, &it);
     if (st == PN_OK) st = ld_check_unused(&ld, &ps);
-    if (st == PN_OK) s->integrator = it;
+    if (st == PN_OK) memcpy(&s->integrator, &it, sizeof it);
     ld_props_free(&ps);
     xml_free(root);
     if (st != PN_OK) {

@@ -56,6 +56,8 @@ typedef struct bpass {
     path_counters *counters; /* per worker */
     const projector *proj;   /* projective initialisation */
     guide_mixture guide;     /* indirect guiding; both pointers NULL: unguided lune sampling */
+    const struct guide_warp *warp; /* a kept guide's layout onto this render's (NULL: built by this render) */
+    uint64_t (*guided)[2];   /* per worker: guided indirect draws, and those of non-zero value */
     bool walk;               /* sensor-side random walk (prb_projective, path) */
 } bpass;
 
@@ -496,6 +498,9 @@ static void xa_adjoint(const bpass *p, bwd_worker *w, const sensor_vertex *sv, v
     }
 }
 
+static float warp_from_guide(const bpass *p, const float ug[3], float u[3]);
+static float warp_to_guide(const bpass *p, const float u[3], float ug[3]);
+
 /* One indirect sample: unguided (lune directions), or guided by the grid
  * or the octree over uniform sphere directions, mixed with the unguided
  * lune strategy with probability guiding_mix. The guided densities are
@@ -506,7 +511,7 @@ static void xa_adjoint(const bpass *p, bwd_worker *w, const sensor_vertex *sv, v
  * (the uniform sphere wastes most of them on edges of smooth meshes), which
  * bounds the weight of such samples far tighter. */
 static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b, sensor_vertex *sv, vec3 *value,
-                            float *fx, float *fy)
+                            float *fx, float *fy, uint64_t guided[2])
 {
     float u[3];
     float r0 = rng_next_float(r), r1 = rng_next_float(r), r2 = rng_next_float(r);
@@ -525,15 +530,25 @@ static bool indirect_sample(const bpass *p, rng *r, path_counters *c, bsample *b
         u[2] = r2;
     } else {
         float rs = p->guide.grid && p->guide.oct ? rng_next_float(r) : 0.0f;
-        q = guide_mixture_sample(&p->guide, rs, r0, r1, r2, u);
+        float ug[3];
+        q = guide_mixture_sample(&p->guide, rs, r0, r1, r2, p->warp ? ug : u);
+        if (p->warp) q *= warp_from_guide(p, ug, u);
+        guided[0]++;
         if (!(q > 0.0f)) return false;
     }
     if (!indirect_eval(p, u, lune ? BDIR_LUNE : BDIR_SPHERE, r, c, b, sv, value, fx, fy)) return false;
+    if (!lune && (value->x != 0.0f || value->y != 0.0f || value->z != 0.0f)) guided[1]++;
     const boundary_space *bs = p->job->bs;
     if (lune) {
-        float us[3];
-        if (boundary_sample_invert(bs, p->s, b, BDIR_SPHERE, us))
-            q = guide_mixture_pdf(&p->guide, us);
+        float us[3], ug[3];
+        if (boundary_sample_invert(bs, p->s, b, BDIR_SPHERE, us)) {
+            if (!p->warp) {
+                q = guide_mixture_pdf(&p->guide, us);
+            } else {
+                float f = warp_to_guide(p, us, ug);
+                q = f > 0.0f ? guide_mixture_pdf(&p->guide, ug) / f : 0.0f;
+            }
+        }
     }
     float ps = boundary_sample_pdf(bs, p->s, b, BDIR_SPHERE), pl = boundary_sample_pdf(bs, p->s, b, BDIR_LUNE);
     float pm = (1.0f - a) * q * ps + a * pl;
@@ -776,7 +791,7 @@ static void boundary_slice(void *user, uint32_t slice, uint32_t slot, int worker
     bpass *p = (bpass *)user;
     const boundary_job *job = p->job;
     path_counters c = {0};
-    uint64_t nonfinite = 0, flush = 0, lo, hi;
+    uint64_t nonfinite = 0, flush = 0, guided[2] = {0, 0}, lo, hi;
     pass_slice_range(p->np + p->ni, p->slices, slice, &lo, &hi);
     for (uint64_t q = lo; q < hi; ++q) {
         int term = q < p->np ? 0 : 1;
@@ -787,7 +802,7 @@ static void boundary_slice(void *user, uint32_t slice, uint32_t slot, int worker
         vec3 value;
         float fx, fy;
         bool ok = term == 0 ? primary_sample(p, &r, &c, &b, &value, &fx, &fy)
-                            : indirect_sample(p, &r, &c, &b, &sv, &value, &fx, &fy);
+                            : indirect_sample(p, &r, &c, &b, &sv, &value, &fx, &fy, guided);
         if (!ok) continue;
         if (!v3_is_finite(value)) {
             ++nonfinite;
@@ -799,6 +814,8 @@ static void boundary_slice(void *user, uint32_t slice, uint32_t slot, int worker
     if (job->mode == PASS_REVERSE) bwd_worker_flush(&p->workers[slot], job->ix->tab);
     p->counters[worker].rays += c.rays;
     p->nonfinite[worker] += nonfinite;
+    p->guided[worker][0] += guided[0];
+    p->guided[worker][1] += guided[1];
 }
 
 /* Adds the slot's buffers to the totals (in slice order) and clears them. */
@@ -846,7 +863,8 @@ static pn_status bpass_alloc(struct pn_context *ctx, bpass *p)
     size_t npix = (size_t)p->film.W * p->film.H;
     p->nonfinite = calloc(p->threads, sizeof(uint64_t));
     p->counters = calloc(p->threads, sizeof(path_counters));
-    bool ok = p->nonfinite && p->counters;
+    p->guided = calloc(p->threads, sizeof *p->guided);
+    bool ok = p->nonfinite && p->counters && p->guided;
     if (ok && job->mode == PASS_FORWARD) {
         p->img_total = calloc(npix * 3u, sizeof(double));
         p->img = calloc(p->slots, sizeof(float *));
@@ -872,29 +890,261 @@ static void bpass_free(bpass *p)
     free(p->workers);
     free(p->nonfinite);
     free(p->counters);
+    free(p->guided);
     free(p->sil);
     if (p->sil_count) distrib1d_free(&p->sil_distrib);
 }
 
-/* Guiding structures of the indirect term, kept while the pass runs. */
+/* Guiding structures of the indirect term. */
 typedef struct bguides {
     guide_grid grid;
     guide_octree oct;
+    guide_mixture mix;       /* into grid and oct; both NULL when nothing is built */
 } bguides;
 
-/* Builds the indirect term's guide (integrator.guiding) into g and p->guide. */
+static void bguides_free(bguides *g)
+{
+    if (g->mix.grid) guide_grid_free(&g->grid);
+    if (g->mix.oct) guide_octree_free(&g->oct);
+    memset(g, 0, sizeof *g);
+}
+
+/* ---- guides kept between renders (guiding_reuse) ---------------------------- */
+
+/* One slab of the boundary sample space along u.x as a kept guide saw it:
+ * its shape and the pieces of the shape's own coordinate (their extents and
+ * keys, shape_bspace_pieces). */
+typedef struct layout_slab {
+    int32_t shape;
+    uint32_t pieces;
+    float *cdf;              /* pieces + 1 extents, or NULL for one piece over [0, 1) */
+    uint32_t *key;           /* pieces keys */
+} layout_slab;
+
+struct boundary_guides {
+    bool built;
+    bool stale;              /* rebuild at the next render */
+    bguides g;
+    uint32_t uses;           /* renders served, the building one included */
+    uint32_t width, height;  /* of the film it was built for */
+    uint64_t ni;             /* and of the indirect budget */
+    double hit_rate;         /* share of the building render's guided draws with a non-zero value */
+    uint32_t slab_count;
+    float *cdf;              /* slab_count + 1: the slabs along u.x */
+    layout_slab *slabs;
+};
+
+boundary_guides *boundary_guides_create(void) { return calloc(1, sizeof(boundary_guides)); }
+
+void boundary_guides_reset(boundary_guides *g)
+{
+    if (!g) return;
+    bguides_free(&g->g);
+    for (uint32_t i = 0; i < g->slab_count; ++i) {
+        free(g->slabs[i].cdf);
+        free(g->slabs[i].key);
+    }
+    free(g->slabs);
+    free(g->cdf);
+    memset(g, 0, sizeof *g);
+}
+
+void boundary_guides_free(boundary_guides *g)
+{
+    boundary_guides_reset(g);
+    free(g);
+}
+
+/* Records the layout of bs (over s) into kg; false when out of memory. */
+static bool layout_record(boundary_guides *kg, const boundary_space *bs, const scene *s)
+{
+    kg->slab_count = bs->count;
+    kg->cdf = malloc(sizeof(float) * (bs->count + 1u));
+    kg->slabs = calloc(bs->count ? bs->count : 1u, sizeof(layout_slab));
+    if (!kg->cdf || !kg->slabs) return false;
+    memcpy(kg->cdf, bs->cdf, sizeof(float) * (bs->count + 1u));
+    for (uint32_t k = 0; k < bs->count; ++k) {
+        const bshape *b = &bs->shapes[k];
+        layout_slab *ls = &kg->slabs[k];
+        uint32_t bound;
+        const float *cdf = shape_bspace_pieces(&s->shapes[b->shape], b, &ls->pieces, &bound);
+        ls->shape = b->shape;
+        ls->key = malloc(sizeof(uint32_t) * (ls->pieces ? ls->pieces : 1u));
+        if (!ls->key) return false;
+        for (uint32_t i = 0; i < ls->pieces; ++i) ls->key[i] = shape_bspace_piece_key(b, i);
+        if (cdf) {
+            if (!(ls->cdf = malloc(sizeof(float) * (ls->pieces + 1u)))) return false;
+            memcpy(ls->cdf, cdf, sizeof(float) * (ls->pieces + 1u));
+        }
+    }
+    return true;
+}
+
+/* A kept guide's layout against the current render's: for each slab (and
+ * piece) of either, its counterpart in the other, or UINT32_MAX. */
+typedef struct guide_warp {
+    const boundary_guides *kg;
+    const boundary_space *bs;
+    const scene *s;
+    uint32_t *slab_now;      /* per kept slab */
+    uint32_t *slab_then;     /* per current slab */
+    uint32_t **piece_now;    /* per kept slab: per piece */
+    uint32_t **piece_then;   /* per current slab: per piece */
+} guide_warp;
+
+static void warp_free(guide_warp *w)
+{
+    for (uint32_t k = 0; w->piece_now && k < w->kg->slab_count; ++k) free(w->piece_now[k]);
+    for (uint32_t k = 0; w->piece_then && k < w->bs->count; ++k) free(w->piece_then[k]);
+    free(w->piece_now);
+    free(w->piece_then);
+    free(w->slab_now);
+    free(w->slab_then);
+}
+
+/* Matches the kept layout with bs: slabs by shape, pieces by key. */
+static bool warp_build(guide_warp *w, const boundary_guides *kg, const boundary_space *bs, const scene *s)
+{
+    memset(w, 0, sizeof *w);
+    w->kg = kg;
+    w->bs = bs;
+    w->s = s;
+    uint32_t nk = kg->slab_count ? kg->slab_count : 1u, nb = bs->count ? bs->count : 1u;
+    w->slab_now = malloc(sizeof(uint32_t) * nk);
+    w->slab_then = malloc(sizeof(uint32_t) * nb);
+    w->piece_now = calloc(nk, sizeof(uint32_t *));
+    w->piece_then = calloc(nb, sizeof(uint32_t *));
+    if (!w->slab_now || !w->slab_then || !w->piece_now || !w->piece_then) return false;
+    for (uint32_t k = 0; k < kg->slab_count; ++k) w->slab_now[k] = UINT32_MAX;
+    for (uint32_t j = 0; j < bs->count; ++j) {
+        w->slab_then[j] = UINT32_MAX;
+        for (uint32_t k = 0; k < kg->slab_count; ++k)
+            if (kg->slabs[k].shape == bs->shapes[j].shape) {
+                w->slab_then[j] = k;
+                w->slab_now[k] = j;
+                break;
+            }
+    }
+    for (uint32_t j = 0; j < bs->count; ++j) {
+        uint32_t k = w->slab_then[j];
+        if (k == UINT32_MAX) continue;
+        const bshape *b = &bs->shapes[j];
+        const layout_slab *ls = &kg->slabs[k];
+        uint32_t n, bound;
+        shape_bspace_pieces(&s->shapes[b->shape], b, &n, &bound);
+        uint32_t *at = malloc(sizeof(uint32_t) * bound);
+        w->piece_then[j] = malloc(sizeof(uint32_t) * (n ? n : 1u));
+        w->piece_now[k] = malloc(sizeof(uint32_t) * (ls->pieces ? ls->pieces : 1u));
+        if (!at || !w->piece_then[j] || !w->piece_now[k]) {
+            free(at);
+            return false;
+        }
+        for (uint32_t i = 0; i < bound; ++i) at[i] = UINT32_MAX;
+        for (uint32_t i = 0; i < n; ++i) {
+            uint32_t key = shape_bspace_piece_key(b, i);
+            if (key < bound) at[key] = i;
+            w->piece_then[j][i] = UINT32_MAX;
+        }
+        for (uint32_t i = 0; i < ls->pieces; ++i) {
+            uint32_t now = ls->key[i] < bound ? at[ls->key[i]] : UINT32_MAX;
+            w->piece_now[k][i] = now;
+            if (now != UINT32_MAX) w->piece_then[j][now] = i;
+        }
+        free(at);
+    }
+    return true;
+}
+
+/* Largest i < n with cdf[i] <= x (cdf holds n + 1 extents). */
+static uint32_t extent_find(const float *cdf, uint32_t n, float x)
+{
+    uint32_t lo = 0, hi = n;
+    while (lo + 1 < hi) {
+        uint32_t mid = (lo + hi) / 2;
+        if (cdf[mid] <= x) lo = mid; else hi = mid;
+    }
+    return lo;
+}
+
+/* The extent [lo, hi) of piece i over cdf (NULL: the one piece [0, 1)). */
+static void piece_extent(const float *cdf, uint32_t i, float *lo, float *hi)
+{
+    *lo = cdf ? cdf[i] : 0.0f;
+    *hi = cdf ? cdf[i + 1] : 1.0f;
+}
+
+/* Maps u.x from one layout to the other (kept -> current when `now`, else
+ * current -> kept), keeping the slab's shape, the piece and the place in
+ * it; u.y and u.z are the same in both. Returns |d x_from / d x_to| (the
+ * factor from a density over the source layout to one over the target),
+ * or 0 when the piece has no counterpart. */
+static float warp_map(const guide_warp *w, bool now, const float in[3], float out[3])
+{
+    const boundary_guides *kg = w->kg;
+    const boundary_space *bs = w->bs;
+    uint32_t ns = now ? kg->slab_count : bs->count;
+    if (ns == 0) return 0.0f;
+    const float *scdf = now ? kg->cdf : bs->cdf;
+    uint32_t k = extent_find(scdf, ns, in[0]);
+    uint32_t j = now ? w->slab_now[k] : w->slab_then[k];
+    if (j == UINT32_MAX) return 0.0f;
+    const float *dcdf = now ? bs->cdf : kg->cdf;
+    float s0 = scdf[k], s1 = scdf[k + 1], d0 = dcdf[j], d1 = dcdf[j + 1];
+    if (!(s1 > s0) || !(d1 > d0)) return 0.0f;
+    /* the pieces of the source and target slabs */
+    uint32_t nsrc, ndst, bound;
+    const float *pc_src, *pc_dst;
+    const uint32_t *piece_map;
+    if (now) {
+        nsrc = kg->slabs[k].pieces;
+        pc_src = kg->slabs[k].cdf;
+        const bshape *b = &bs->shapes[j];
+        pc_dst = shape_bspace_pieces(&w->s->shapes[b->shape], b, &ndst, &bound);
+        piece_map = w->piece_now[k];
+    } else {
+        const bshape *b = &bs->shapes[k];
+        pc_src = shape_bspace_pieces(&w->s->shapes[b->shape], b, &nsrc, &bound);
+        ndst = kg->slabs[j].pieces;
+        pc_dst = kg->slabs[j].cdf;
+        piece_map = w->piece_then[k];
+    }
+    if (nsrc == 0 || ndst == 0 || !piece_map) return 0.0f;
+    float l = (in[0] - s0) / (s1 - s0);
+    uint32_t i = pc_src ? extent_find(pc_src, nsrc, l) : 0;
+    uint32_t i2 = piece_map[i];
+    if (i2 == UINT32_MAX || i2 >= ndst) return 0.0f;
+    float a0, a1, b0, b1;
+    piece_extent(pc_src, i, &a0, &a1);
+    piece_extent(pc_dst, i2, &b0, &b1);
+    if (!(a1 > a0) || !(b1 > b0)) return 0.0f;
+    float t = bspace_clamp_u((l - a0) / (a1 - a0));
+    float l2 = bspace_unscale(b0, b1, t);
+    out[0] = bspace_clamp_u(bspace_unscale(d0, d1, l2));
+    out[1] = in[1];
+    out[2] = in[2];
+    return ((s1 - s0) * (a1 - a0)) / ((d1 - d0) * (b1 - b0));
+}
+
+/* A kept guide's sample ug onto this render's layout: u, and the factor
+ * from the guide's density to the density at u (0: dropped). */
+static float warp_from_guide(const bpass *p, const float ug[3], float u[3]) { return warp_map(p->warp, true, ug, u); }
+
+/* This render's u in the kept guide's layout: ug, and |du/dug| (the guide's
+ * density at ug over it is the density at u; 0: no counterpart). */
+static float warp_to_guide(const bpass *p, const float u[3], float ug[3]) { return warp_map(p->warp, false, u, ug); }
+
+/* ---- building the guides ------------------------------------------------------ */
+
+/* Builds the indirect term's guide (integrator.guiding) into g. */
 static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
 {
     const boundary_job *job = p->job;
     const integrator *it = &p->s->integrator;
-    bool grid = it->guiding == GUIDING_GRID && p->ni > 0;
-    bool octree = it->guiding == GUIDING_OCTREE && p->ni > 0;
-    if (!grid && !octree) return PN_OK;
-    if (octree && !it->guiding_proj)
+    bool grid = it->guiding == GUIDING_GRID;
+    if (it->guiding == GUIDING_OCTREE && !it->guiding_proj)
         return pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
                         "the octree is built from projected samples: guiding_proj must be true "
                         "(the uniform grid is guiding=grid with guiding_proj=false)");
-    double t0 = clock_seconds();
     uint64_t npix = (uint64_t)p->film.W * p->film.H;
     uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
     pn_status st = PN_OK;
@@ -904,13 +1154,13 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
             st = pn_error(&ctx->err, PN_ERROR_INTERNAL, "the scene's commit built no projector for its guiding");
         p->proj = job->proj;
     }
-    if (st == PN_OK && octree) {
+    if (st == PN_OK && !grid) {
         float share = it->octree_grid_share;
         st = build_octree(ctx, p, seeds, &g->oct, share > 0.0f ? &g->grid : NULL);
         if (st == PN_OK) {
-            p->guide.oct = &g->oct;
-            if (share > 0.0f) p->guide.grid = &g->grid;
-            p->guide.grid_share = share;
+            g->mix.oct = &g->oct;
+            if (share > 0.0f) g->mix.grid = &g->grid;
+            g->mix.grid_share = share;
         }
     } else if (st == PN_OK) {
         uint32_t res[3];
@@ -920,16 +1170,70 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
         else
             st = guide_grid_build(ctx, &g->grid, res[0], res[1], res[2], it->grid_spc, 0.0f,
                                   job->seed ^ 0x6772696475ull, indirect_target, p);
-        if (st == PN_OK) p->guide.grid = &g->grid;
+        if (st == PN_OK) g->mix.grid = &g->grid;
+    }
+    return st;
+}
+
+/* The indirect term's guide for this render: built into *own, or into the
+ * job's keeper, or a guide kept there mapped through *warp. */
+static pn_status prepare_guides(struct pn_context *ctx, bpass *p, bguides *own, guide_warp *warp)
+{
+    const integrator *it = &p->s->integrator;
+    if (p->ni == 0 || (it->guiding != GUIDING_GRID && it->guiding != GUIDING_OCTREE)) return PN_OK;
+    double t0 = clock_seconds();
+    boundary_guides *kg = it->guiding_reuse > 0 ? p->job->keep : NULL;
+    pn_status st = PN_OK;
+    if (kg && kg->built && !kg->stale && kg->uses <= it->guiding_reuse && kg->width == p->film.W &&
+        kg->height == p->film.H && kg->ni == p->ni) {
+        if (!warp_build(warp, kg, p->job->bs, p->s)) {
+            warp_free(warp);
+            memset(warp, 0, sizeof *warp);
+            st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the kept guide");
+        } else {
+            kg->uses++;
+            p->guide = kg->g.mix;
+            p->warp = warp;
+            ctx->stats.guiding_reused = 1;
+        }
+    } else if (kg) {
+        boundary_guides_reset(kg);
+        st = build_guides(ctx, p, &kg->g);
+        if (st == PN_OK && !layout_record(kg, p->job->bs, p->s))
+            st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the kept guide");
+        if (st == PN_OK) {
+            kg->built = true;
+            kg->uses = 1;
+            kg->width = p->film.W;
+            kg->height = p->film.H;
+            kg->ni = p->ni;
+            p->guide = kg->g.mix;
+        } else {
+            boundary_guides_reset(kg);
+        }
+    } else {
+        st = build_guides(ctx, p, own);
+        if (st == PN_OK) p->guide = own->mix;
+        else bguides_free(own);
     }
     ctx->stats.guiding_seconds += clock_seconds() - t0;
     return st;
 }
 
-static void free_guides(bpass *p, bguides *g)
+/* After the render: the kept guide's hit rate, recorded by the render that
+ * built it and compared by those that reuse it. */
+static void judge_kept_guide(const bpass *p)
 {
-    if (p->guide.grid) guide_grid_free(&g->grid);
-    if (p->guide.oct) guide_octree_free(&g->oct);
+    boundary_guides *kg = p->s->integrator.guiding_reuse > 0 ? p->job->keep : NULL;
+    if (!kg || !kg->built || (!p->guide.grid && !p->guide.oct)) return;
+    uint64_t n = 0, hits = 0;
+    for (uint32_t i = 0; i < p->threads; ++i) {
+        n += p->guided[i][0];
+        hits += p->guided[i][1];
+    }
+    double rate = n ? (double)hits / (double)n : 0.0;
+    if (!p->warp) kg->hit_rate = rate;
+    else if (rate < 0.5 * kg->hit_rate) kg->stale = true;
 }
 
 /* The discontinuities the boundary terms cannot account for. */
@@ -955,9 +1259,11 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     p.slots = pass_slot_count(ctx, p.slices);
     pn_status st = build_silhouettes(&p, &ctx->err);
     if (st == PN_OK) st = bpass_alloc(ctx, &p);
-    bguides g;
-    memset(&g, 0, sizeof g);
-    if (st == PN_OK) st = build_guides(ctx, &p, &g);
+    bguides own;
+    guide_warp warp;
+    memset(&own, 0, sizeof own);
+    memset(&warp, 0, sizeof warp);
+    if (st == PN_OK) st = prepare_guides(ctx, &p, &own, &warp);
     if (st == PN_OK)
         st = pass_run_slices(ctx, "boundary", p.slices, boundary_slice, boundary_merge, &p);
     if (st == PN_OK) {
@@ -968,8 +1274,10 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
             ctx->stats.rays += p.counters[i].rays;
         }
         ctx->stats.samples += p.np + p.ni;
+        judge_kept_guide(&p);
     }
-    free_guides(&p, &g);
+    if (p.warp) warp_free(&warp);
+    bguides_free(&own);
     bpass_free(&p);
     return st;
 }

@@ -14,6 +14,30 @@
 
 struct grad_total;
 
+/* The indirect term's guide kept between the derivative renders of one
+ * scene (integrator guiding_reuse > 0; DESIGN.md section 3.3). The render
+ * that builds it records the boundary sample space's layout along u.x (the
+ * shapes' slabs and each mesh's candidate edges with their extents); a
+ * later render maps the guide onto its own layout edge by edge: a sample
+ * keeps its shape, its edge (known by its first face and the corner opposite)
+ * and its place along the edge while lengths change and edges come and go,
+ * and its density carries the change of measure. Samples on edges that are
+ * no longer candidates are dropped and new candidates have only the
+ * unguided share, so a stale guide is still a valid density: reuse changes
+ * the noise, never the expectation. A guide is rebuilt after
+ * guiding_reuse reuses, when the film size or the indirect budget changed,
+ * and when the share of its guided samples that found a non-zero integrand
+ * fell below half of that in the render that built it. Its owner (the
+ * public scene) resets it when a commit changes topology, the integrator or
+ * the emitters. */
+typedef struct boundary_guides boundary_guides;
+
+/* An empty keeper (NULL when out of memory). */
+boundary_guides *boundary_guides_create(void);
+/* Drops the kept guide: the next render builds one. */
+void boundary_guides_reset(boundary_guides *g);
+void boundary_guides_free(boundary_guides *g);
+
 typedef struct boundary_job {
     pass_mode mode;            /* PASS_FORWARD or PASS_REVERSE */
     const render_view *v;
@@ -22,6 +46,8 @@ typedef struct boundary_job {
                                   commit built none (integrator_projects in scene/commit.h) */
     uint32_t sppp, sppi;       /* samples per pixel of each term (times the pixel count in all) */
     uint64_t seed;
+    boundary_guides *keep;     /* where guides are kept between renders (guiding_reuse); NULL: each render
+                                  builds its own */
     /* PASS_FORWARD: the tangent; d_rgb receives += the terms' image */
     const fwd_spec *fwd;
     float *d_rgb;

@@ -187,6 +187,7 @@ typedef struct integrator {
     uint32_t octree_leaf_spp;  /* uniform samples estimating each octree leaf's mass */
     float octree_point_threshold; /* projected samples refine the octree where their value exceeds this times the mean */
     float octree_grid_share;   /* share of the octree's guided samples drawn from a projective grid of its samples */
+    uint32_t guiding_reuse;    /* derivative renders one guide serves before it is rebuilt (0: one) */
     proj_mode proj_mode;       /* how seeds are projected onto mesh silhouettes */
     int proj_walk_steps;       /* steps of each mesh walk (1..10000) */
 } integrator;

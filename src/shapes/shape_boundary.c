@@ -51,6 +51,35 @@ bool shape_bspace_invert(const shape *sh, const bshape *b, const bsample *smp, v
     return false;
 }
 
+const float *shape_bspace_pieces(const shape *sh, const bshape *b, uint32_t *n, uint32_t *key_bound)
+{
+    switch (b->kind) {
+    case SHAPE_MESH:
+        *n = b->as.mesh.edge_count;
+        *key_bound = 3u * sh->face_count;
+        return b->as.mesh.edge_distrib.cdf;
+    case SHAPE_SPHERE: break;
+    case SHAPE_KIND_COUNT: break;
+    }
+    *n = 1;
+    *key_bound = 1;
+    return NULL;
+}
+
+uint32_t shape_bspace_piece_key(const bshape *b, uint32_t i)
+{
+    switch (b->kind) {
+    case SHAPE_MESH: {
+        /* the edge's face and its corner opposite the edge (its two ends' corners may begin other edges) */
+        const bedge *e = &b->as.mesh.edges[i];
+        return 3u * e->f0 + (3u - e->corner0[0] - e->corner0[1]);
+    }
+    case SHAPE_SPHERE: return 0;
+    case SHAPE_KIND_COUNT: break;
+    }
+    return 0;
+}
+
 float shape_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec3 d, bdir_mode mode)
 {
     switch (b->kind) {

@@ -163,6 +163,17 @@ bool shape_bspace_invert(const shape *sh, const bshape *b, const bsample *smp, v
 /* Density of smp with unit direction d under mode, as shape_bspace_sample reports it. */
 float shape_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec3 d, bdir_mode mode);
 
+/* The pieces of b's own coordinate us (u.x rescaled inside its slab), for
+ * guides kept from one commit to the next (render/boundary.h): returns the
+ * extents cdf[0..*n] of *n pieces, piece i over [cdf[i], cdf[i+1]), or NULL
+ * for a single piece over [0, 1). Each piece maps linearly onto a part of
+ * the shape that stays the same while its topology does (a mesh's candidate
+ * edge: us within the piece is the position along the edge; its key is
+ * its first face and the corner opposite it in that face), known by
+ * shape_bspace_piece_key, a number below *key_bound. */
+const float *shape_bspace_pieces(const shape *sh, const bshape *b, uint32_t *n, uint32_t *key_bound);
+uint32_t shape_bspace_piece_key(const bshape *b, uint32_t i);
+
 /* An upper bound on the silhouette items of b seen from any point. */
 uint32_t shape_silhouette_cap(const bshape *b);
 /* The silhouettes of b (bshape index bi) seen from c: writes items and
