@@ -6,12 +6,14 @@ with large steps and uniform Adam (penumbra.optim), 16 spp per render and per
 derivative term, no remeshing. Two measurements:
 
 1. The optimisation itself with guiding_reuse = 0 (a guide per iteration) and
-   the --reuse values: median seconds per iteration, the guide construction's
+   the --reuse values (N: guiding_reuse N, whose guide spends the projection
+   seeds of N + 1 renders; Nf: the same with the seeds of one render, through
+   proj_seed_spp): median seconds per iteration, the guide construction's
    share, how many iterations reused a guide, and the final image loss and
    Chamfer distance to the target.
 2. The indirect term's gradient error along the first run's trajectory: at
    --checkpoints iterations t, the gradient with a guide built at iteration
-   t - age (age 0: a fresh guide) against a reference (the mean of --ref-seeds
+   t - age (age 0: a fresh guide; age N for each variant, with its budget) against a reference (the mean of --ref-seeds
    fresh gradients at 4x the samples), as a relative L2 error, median over
    --seeds seeds per checkpoint; the reference's own error is estimated from
    two halves of its seeds and reported beside it.
@@ -50,14 +52,25 @@ def load(res, mesh, threads):
     return pn.load_string(SCENE, res=res, mesh=mesh, threads=threads)
 
 
+def variant_options(a, name):
+    """Integrator options of a --reuse entry: "N" or "Nf" (N >= 0)."""
+    fixed = name.endswith("f")
+    n = int(name[:-1] if fixed else name)
+    opts = dict(guiding_reuse=n)
+    if fixed:  # the default budget of one render (a quarter of the indirect samples and 4096), per pixel
+        opts["proj_seed_spp"] = a.spp // 4 + -(-4096 // (a.res * a.res))
+    return n, opts
+
+
 class Run:
-    """One optimisation with guiding_reuse = reuse, advanced an iteration at a time
+    """One optimisation with a variant's options, advanced an iteration at a time
     (the runs take turns, so that the shared machine's load falls on all alike)."""
 
-    def __init__(self, a, mesh, target, reuse):
-        self.a, self.target, self.reuse = a, target, reuse
+    def __init__(self, a, mesh, target, name):
+        self.a, self.target, self.name = a, target, name
+        self.reuse, opts = variant_options(a, name)
         self.sc = load(a.res, mesh, a.threads)
-        pn.set_integrator_options(self.sc, guiding_reuse=reuse)
+        pn.set_integrator_options(self.sc, **opts)
         self.params = pn.traverse(self.sc)
         self.V = self.params[KEY].astype(np.float64)
         self.F = pn.mesh(self.sc, "blob")[1]
@@ -95,9 +108,10 @@ def gradient_errors(a, mesh, traj, target_img):
     """Median relative errors of the indirect term's gradient by guide age."""
     rng = np.random.default_rng(7)
     adj = rng.standard_normal(target_img.shape).astype(np.float32) / target_img.size
-    ages = [0] + [int(x) for x in a.reuse]
-    checkpoints = [t for t in range(max(ages), a.iterations, max(1, a.iterations // a.checkpoints))][: a.checkpoints]
-    errors = {age: [] for age in ages}
+    names = ["0"] + a.reuse
+    oldest = max(variant_options(a, n)[0] for n in names)
+    checkpoints = [t for t in range(oldest, a.iterations, max(1, a.iterations // a.checkpoints))][: a.checkpoints]
+    errors = {n: [] for n in names}
     ref_noise = []
     for t in checkpoints:
         ref_sc = load(a.res, mesh, a.threads)
@@ -110,9 +124,13 @@ def gradient_errors(a, mesh, traj, target_img):
         h = a.ref_seeds // 2
         # the reference's own error: the two halves' difference over 2 (each half has twice its variance)
         ref_noise.append(np.linalg.norm(np.mean(refs[:h], 0) - np.mean(refs[h:], 0)) / 2 / np.linalg.norm(ref))
-        for age in ages:
+        for name in names:
+            age, opts = variant_options(a, name)
             sc = load(a.res, mesh, a.threads)
-            pn.set_integrator_options(sc, guiding_reuse=64 if age else 0)
+            # the guide of the variant: its budget, built age iterations before (and kept for the seeds)
+            if age:
+                opts["guiding_reuse"] = max(age, a.seeds)
+            pn.set_integrator_options(sc, **opts)
             q = pn.traverse(sc)
             if age:
                 q[KEY] = traj[t - age]
@@ -124,7 +142,7 @@ def gradient_errors(a, mesh, traj, target_img):
                 g = pn.backward(sc, adj, keys=[KEY], spp=a.spp, sppc=0, sppp=0, seed=1000 + 10 * t + s)[KEY]
                 if age and not pn.stats(sc)["guiding_reused"]:
                     print(f"  (age {age}, t {t}, seed {s}: the guide was rebuilt)")
-                errors[age].append(np.linalg.norm(g - ref) / np.linalg.norm(ref))
+                errors[name].append(np.linalg.norm(g - ref) / np.linalg.norm(ref))
     return checkpoints, errors, ref_noise
 
 
@@ -133,7 +151,8 @@ def main():
     ap.add_argument("--res", type=int, default=64, help="film width and height (default 64)")
     ap.add_argument("--spp", type=int, default=16, help="samples per pixel of each render and term (default 16)")
     ap.add_argument("--iterations", type=int, default=100, help="optimisation iterations (default 100)")
-    ap.add_argument("--reuse", default="4,9", help="guiding_reuse values compared with 0 (default 4,9)")
+    ap.add_argument("--reuse", default="4,9,9f",
+                    help="variants compared with guiding_reuse 0: N or Nf (the seeds of one render) (default 4,9,9f)")
     ap.add_argument("--checkpoints", type=int, default=6, help="iterations where gradients are compared (default 6)")
     ap.add_argument("--seeds", type=int, default=4, help="seeds per checkpoint and guide age (default 4)")
     ap.add_argument("--ref-seeds", type=int, default=8, help="fresh gradients averaged into a reference (default 8)")
@@ -152,29 +171,30 @@ def main():
         target = pn.render(tsc, spp=16 * a.spp, seed=12345)
         print(f"{a.res}x{a.res}, {a.spp} spp per render and term, {a.iterations} iterations, "
               f"{len(tp[KEY])} vertices, {a.threads} threads")
-        runs = {reuse: Run(a, mesh, target, reuse) for reuse in [0] + [int(r) for r in a.reuse]}
+        runs = {name: Run(a, mesh, target, name) for name in ["0"] + a.reuse}
         for it in range(a.iterations):
             for r in runs.values():
                 r.step(it)
         for r in runs.values():
             r.finish(Vt)
             share = sum(r.guiding) / sum(r.seconds)
-            print(f"guiding_reuse {r.reuse:2d}: {statistics.median(r.seconds):.3f} s per iteration, backward "
+            print(f"guiding_reuse {r.name:>3}: {statistics.median(r.seconds):.3f} s per iteration, backward "
                   f"{statistics.median(r.backward):.3f} s (medians), guide construction {100 * share:.1f} % of the "
                   f"time, {r.reused}/{a.iterations} iterations reused a guide; final image loss {r.loss:.4g}, "
                   f"Chamfer to the target {r.chamfer:.4f}")
-        base = runs[0]
+        base = runs["0"]
         for r in runs.values():
             if r.reuse:
                 ratio = statistics.median(np.array(r.seconds) / np.array(base.seconds))
-                print(f"  guiding_reuse {r.reuse}: iteration time {ratio:.3f}x that of guiding_reuse 0 "
+                print(f"  guiding_reuse {r.name}: iteration time {ratio:.3f}x that of guiding_reuse 0 "
                       f"(median of the per-iteration ratios)")
-        checkpoints, errors, ref_noise = gradient_errors(a, mesh, runs[0].traj, target)
+        checkpoints, errors, ref_noise = gradient_errors(a, mesh, runs["0"].traj, target)
         print(f"indirect-term gradient error against the reference (median relative L2 over {len(checkpoints)} "
               f"checkpoints {checkpoints} x {a.seeds} seeds; the reference's own error "
               f"{statistics.median(ref_noise):.3f}):")
-        for age, e in errors.items():
-            print(f"  guide built {age} iterations before: median {statistics.median(e):.3f}, "
+        for name, e in errors.items():
+            age = variant_options(a, name)[0]
+            print(f"  guiding_reuse {name:>3}, guide built {age} iterations before: median {statistics.median(e):.3f}, "
                   f"mean {np.mean(e):.3f}, max {np.max(e):.3f}")
 
 

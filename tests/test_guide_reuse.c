@@ -97,7 +97,7 @@ static result kept_guide_check(pn_scene *sc, uint32_t idx, const float *p0, cons
 
 /* The guide built with the occluder elsewhere (larger, moved, one vertex
  * dented) serves the render at its true place: measured 4x4-block relative
- * RMSE 0.023 and sum error 0.0044 (a fresh guide at the same budgets: 0.025
+ * RMSE 0.025 and sum error 0.0059 (a fresh guide at the same budgets: 0.025
  * and 0.012; the same scene with the indirect term off measures 0.31 in
  * test_boundary_shadow). Before the edges were keyed by their face and
  * opposite corner (by the corner of their first end, which two edges of a
@@ -134,7 +134,7 @@ static void kept_guide_after_a_motion(void **state)
  * elsewhere and a fresh guide per seed have the same mean image sums over
  * the left and right halves (within 4 combined standard errors); the kept
  * guide is built once and then serves every seed. Measured: left half 93.5
- * fresh, 92.9 kept (standard error 1.2); right -1.5 and -1.9 (0.85); the
+ * fresh, 94.1 kept (standard error 1.1); right -1.5 and -2.0 (0.94); the
  * unguided estimate at 16384 spp: 94.1 and -1.8. */
 static void kept_guide_same_expectation(void **state)
 {

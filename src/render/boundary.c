@@ -1135,8 +1135,12 @@ static float warp_to_guide(const bpass *p, const float u[3], float ug[3]) { retu
 
 /* ---- building the guides ------------------------------------------------------ */
 
-/* Builds the indirect term's guide (integrator.guiding) into g. */
-static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
+/* Builds the indirect term's guide (integrator.guiding) into g, for
+ * `renders` renders: the default budget of projected seeds (a quarter of
+ * the indirect samples, and 4096) is spent once per render it will serve (up
+ * to 512 seeds per pixel), so that a kept guide costs each render what a
+ * fresh one would and is the better for it. */
+static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g, uint32_t renders)
 {
     const boundary_job *job = p->job;
     const integrator *it = &p->s->integrator;
@@ -1146,7 +1150,9 @@ static pn_status build_guides(struct pn_context *ctx, bpass *p, bguides *g)
                         "the octree is built from projected samples: guiding_proj must be true "
                         "(the uniform grid is guiding=grid with guiding_proj=false)");
     uint64_t npix = (uint64_t)p->film.W * p->film.H;
-    uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix : p->ni / 4 + 4096;
+    uint64_t base = p->ni / 4 + 4096, cap = base > 512 * npix ? base : 512 * npix;
+    uint64_t seeds = it->proj_seed_spp > 0 ? (uint64_t)it->proj_seed_spp * npix
+                                           : (base * renders < cap ? base * renders : cap);
     pn_status st = PN_OK;
     if (it->guiding_proj) {
         /* the scene's commit built the projector that guiding from projected samples needs */
@@ -1198,7 +1204,7 @@ static pn_status prepare_guides(struct pn_context *ctx, bpass *p, bguides *own, 
         }
     } else if (kg) {
         boundary_guides_reset(kg);
-        st = build_guides(ctx, p, &kg->g);
+        st = build_guides(ctx, p, &kg->g, 1u + it->guiding_reuse);
         if (st == PN_OK && !layout_record(kg, p->job->bs, p->s))
             st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the kept guide");
         if (st == PN_OK) {
@@ -1212,7 +1218,7 @@ static pn_status prepare_guides(struct pn_context *ctx, bpass *p, bguides *own, 
             boundary_guides_reset(kg);
         }
     } else {
-        st = build_guides(ctx, p, own);
+        st = build_guides(ctx, p, own, 1);
         if (st == PN_OK) p->guide = own->mix;
         else bguides_free(own);
     }
