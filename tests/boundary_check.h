@@ -15,7 +15,8 @@
  * PN_BOUNDARY_OFF=c, p or i (any combination) switches the continuous,
  * primary or indirect term off in every check: the way to see that a case
  * fails when the term it tests is missing (each case's comment gives the
- * figure measured so). */
+ * figure measured so). PN_BOUNDARY_NOISE=1 also prints each check's
+ * seed-to-seed noise (print_noise): the figures that justify a bar. */
 #ifndef PN_TESTS_BOUNDARY_CHECK_H
 #define PN_TESTS_BOUNDARY_CHECK_H
 
@@ -58,17 +59,17 @@ static inline uint32_t term_budget(uint32_t spp, char term)
 }
 
 /* The block and sum metrics of a forward image fw against the central
- * difference (ip - im) / 2h, W x H x 3. */
-static inline void compare_blocks(const double *fw, const float *ip, const float *im, uint32_t W, uint32_t H, float h,
-                                  result *out)
+ * difference (ip - im) / 2h, W x H x 3, over B x B-pixel blocks. */
+static inline void compare_blocks_n(const double *fw, const float *ip, const float *im, uint32_t W, uint32_t H, float h,
+                                    uint32_t B, result *out)
 {
     double e2 = 0.0, d2 = 0.0, sf = 0.0, sd = 0.0, sa = 0.0;
-    for (uint32_t by = 0; by + 4 <= H; by += 4)
-        for (uint32_t bx = 0; bx + 4 <= W; bx += 4)
+    for (uint32_t by = 0; by + B <= H; by += B)
+        for (uint32_t bx = 0; bx + B <= W; bx += B)
             for (int c = 0; c < 3; ++c) {
                 double a = 0.0, b = 0.0;
-                for (uint32_t y = by; y < by + 4; ++y)
-                    for (uint32_t x = bx; x < bx + 4; ++x) {
+                for (uint32_t y = by; y < by + B; ++y)
+                    for (uint32_t x = bx; x < bx + B; ++x) {
                         size_t i = 3u * ((size_t)y * W + x) + (size_t)c;
                         double fd = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
                         a += fw[i];
@@ -84,16 +85,49 @@ static inline void compare_blocks(const double *fw, const float *ip, const float
     out->sum_err = fabs(sf - sd) / sa;
 }
 
+/* compare_blocks_n over 4 x 4 blocks. */
+static inline void compare_blocks(const double *fw, const float *ip, const float *im, uint32_t W, uint32_t H, float h,
+                                  result *out)
+{
+    compare_blocks_n(fw, ip, im, W, H, h, 4, out);
+}
+
+/* sqrt(sum (A - B)^2 / sum R^2) over the B x B-block sums A, B, R of the
+ * W x H x 3 images a, b, ref: how far apart two estimates are, relative to
+ * a signal. */
+static inline double block_rel_diff(const double *a, const double *b, const double *ref, uint32_t W, uint32_t H,
+                                    uint32_t B)
+{
+    double e2 = 0.0, r2 = 0.0;
+    for (uint32_t by = 0; by + B <= H; by += B)
+        for (uint32_t bx = 0; bx + B <= W; bx += B)
+            for (int c = 0; c < 3; ++c) {
+                double sa = 0.0, sb = 0.0, sr = 0.0;
+                for (uint32_t y = by; y < by + B; ++y)
+                    for (uint32_t x = bx; x < bx + B; ++x) {
+                        size_t i = 3u * ((size_t)y * W + x) + (size_t)c;
+                        sa += a[i];
+                        sb += b[i];
+                        sr += ref[i];
+                    }
+                e2 += (sa - sb) * (sa - sb);
+                r2 += sr * sr;
+            }
+    return sqrt(e2 / r2);
+}
+
 /* Central differences with every parameter of m moved together by +-h,
- * at fd_spp with seed 9, into ip and im; the parameters are restored. */
-static inline void render_fd(pn_scene *sc, const uint32_t *idx, float *const *p0, float *const *t,
-                             const uint32_t *size, int nm, uint32_t fd_spp, float h, float *ip, float *im)
+ * at fd_spp with the given seed, into ip and im; the parameters are
+ * restored. */
+static inline void render_fd_seed(pn_scene *sc, const uint32_t *idx, float *const *p0, float *const *t,
+                                  const uint32_t *size, int nm, uint32_t fd_spp, float h, uint64_t seed, float *ip,
+                                  float *im)
 {
     pn_render_options ro;
     memset(&ro, 0, sizeof ro);
     ro.spp = fd_spp;
     ro.has_seed = 1;
-    ro.seed = 9;
+    ro.seed = seed;
     for (int sgn = -1; sgn <= 1; sgn += 2) {
         for (int k = 0; k < nm; ++k) {
             float *p = malloc(sizeof(float) * size[k]);
@@ -106,6 +140,13 @@ static inline void render_fd(pn_scene *sc, const uint32_t *idx, float *const *p0
     }
     for (int k = 0; k < nm; ++k) pn_scene_param_set(sc, idx[k], p0[k]);
     assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
+}
+
+/* render_fd_seed with seed 9 (the reference of check). */
+static inline void render_fd(pn_scene *sc, const uint32_t *idx, float *const *p0, float *const *t,
+                             const uint32_t *size, int nm, uint32_t fd_spp, float h, float *ip, float *im)
+{
+    render_fd_seed(sc, idx, p0, t, size, nm, fd_spp, h, 9, ip, im);
 }
 
 /* <adj, img0> against <gradient of the first parameter, its tangent> from
@@ -134,11 +175,67 @@ static inline double adjoint_mismatch(pn_scene *sc, uint32_t idx0, const float *
     return fabs(ia - ib) / fabs(ia);
 }
 
+/* The forward image summed over the nm moving parameters with the given
+ * seed, into fw (zeroed first); the first parameter's image into img0
+ * when not NULL. */
+static inline void forward_sum(pn_scene *sc, const uint32_t *idx, float *const *t, int nm, pn_derivative_options o,
+                               uint64_t seed, size_t n, double *fw, float *img0)
+{
+    float *img = malloc(n * sizeof(float));
+    o.seed = seed;
+    memset(fw, 0, n * sizeof(double));
+    for (int k = 0; k < nm; ++k) {
+        assert_int_equal(pn_render_forward(ctx_, sc, idx[k], t[k], &o, img), PN_OK);
+        if (k == 0 && img0) memcpy(img0, img, n * sizeof(float));
+        pn_render_stats rs;
+        pn_context_render_stats(ctx_, &rs);
+        assert_int_equal(rs.nonfinite, 0);
+        for (size_t i = 0; i < n; ++i) fw[i] += (double)img[i];
+    }
+    free(img);
+}
+
+/* With PN_BOUNDARY_NOISE set, the seed-to-seed noise behind a check's
+ * figure, printed: the forward image at seed 6 against seed 5 and the FD
+ * reference at seed 10 against seed 9 (B x B-block differences relative to
+ * the seed-9 reference's norm), the error that noise alone predicts for
+ * the check, sqrt((fw^2 + fd^2) / 2) (each estimate's own noise is its
+ * seed-to-seed difference over sqrt 2), and the check's figure at the
+ * second seeds. */
+static inline void print_noise(pn_scene *sc, const uint32_t *idx, float *const *p0, float *const *t,
+                               const uint32_t *size, int nm, const pn_derivative_options *o, uint32_t fd_spp, float h,
+                               uint32_t W, uint32_t H, uint32_t B, const double *fw5, const float *ip9,
+                               const float *im9)
+{
+    size_t n = (size_t)W * H * 3u;
+    double *fw6 = malloc(n * sizeof(double)), *fd9 = malloc(n * sizeof(double)), *fd10 = malloc(n * sizeof(double));
+    float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float));
+    forward_sum(sc, idx, t, nm, *o, 6, n, fw6, NULL);
+    render_fd_seed(sc, idx, p0, t, size, nm, fd_spp, h, 10, ip, im);
+    for (size_t i = 0; i < n; ++i) {
+        fd9[i] = ((double)ip9[i] - (double)im9[i]) / (2.0 * (double)h);
+        fd10[i] = ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+    }
+    double nf = block_rel_diff(fw5, fw6, fd9, W, H, B), nd = block_rel_diff(fd9, fd10, fd9, W, H, B);
+    result r2;
+    compare_blocks_n(fw6, ip, im, W, H, h, B, &r2);
+    fprintf(stderr,
+            "  noise (%ux%u blocks): forward seed to seed %.4f, FD seed to seed %.4f, predicted %.4f; "
+            "at seeds 6 / 10 %.4f (sum err %.4f)\n",
+            B, B, nf, nd, sqrt(0.5 * (nf * nf + nd * nd)), r2.block_rmse, r2.sum_err);
+    free(fw6);
+    free(fd9);
+    free(fd10);
+    free(ip);
+    free(im);
+}
+
 /* Forward (summed over the nm <= 4 moving parameters, seed 5) against FD
- * moving all of them together by h, and backward against forward for the
- * first parameter. Budgets of 0 switch a term off. */
-static inline result check(const char *xml, const motion *m, int nm, uint32_t sppc, uint32_t sppp, uint32_t sppi,
-                           uint32_t fd_spp, float h)
+ * moving all of them together by h (seed 9) over B x B-pixel blocks, and
+ * backward against forward for the first parameter. Budgets of 0 switch a
+ * term off. */
+static inline result check_blocks(const char *xml, const motion *m, int nm, uint32_t sppc, uint32_t sppp,
+                                  uint32_t sppi, uint32_t fd_spp, float h, uint32_t B)
 {
     result out;
     pn_scene *sc = NULL;
@@ -150,7 +247,7 @@ static inline result check(const char *xml, const motion *m, int nm, uint32_t sp
     uint32_t W = info.width, H = info.height;
     size_t n = (size_t)W * H * 3u;
     double *fw = calloc(n, sizeof(double));
-    float *img = malloc(n * sizeof(float)), *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float));
+    float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float));
     float *img0 = malloc(n * sizeof(float));
     uint32_t idx[4], size[4];
     float *p0[4], *t[4];
@@ -170,29 +267,31 @@ static inline result check(const char *xml, const motion *m, int nm, uint32_t sp
         t[k] = malloc(sizeof(float) * pi.size);
         pn_scene_param_get(sc, idx[k], p0[k]);
         for (uint32_t i = 0; i < pi.size; ++i) t[k][i] = m[k].v[i % 3];
-        assert_int_equal(pn_render_forward(ctx_, sc, idx[k], t[k], &o, img), PN_OK);
-        if (k == 0) memcpy(img0, img, n * sizeof(float));
-        pn_render_stats rs;
-        pn_context_render_stats(ctx_, &rs);
-        assert_int_equal(rs.nonfinite, 0);
-        for (size_t i = 0; i < n; ++i) fw[i] += (double)img[i];
     }
+    forward_sum(sc, idx, t, nm, o, 5, n, fw, img0);
     render_fd(sc, idx, p0, t, size, nm, fd_spp, h, ip, im);
-    compare_blocks(fw, ip, im, W, H, h, &out);
+    compare_blocks_n(fw, ip, im, W, H, h, B, &out);
     out.adj_rel = adjoint_mismatch(sc, idx[0], t[0], size[0], img0, n, &o);
     fprintf(stderr, "  %-24s block rmse %.4f  sum err %.4f  fwd/bwd %.2e\n", m[0].key, out.block_rmse, out.sum_err,
             out.adj_rel);
+    if (getenv("PN_BOUNDARY_NOISE")) print_noise(sc, idx, p0, t, size, nm, &o, fd_spp, h, W, H, B, fw, ip, im);
     for (int k = 0; k < nm; ++k) {
         free(p0[k]);
         free(t[k]);
     }
     free(fw);
-    free(img);
     free(ip);
     free(im);
     free(img0);
     pn_scene_destroy(sc);
     return out;
+}
+
+/* check_blocks over 4 x 4 blocks. */
+static inline result check(const char *xml, const motion *m, int nm, uint32_t sppc, uint32_t sppp, uint32_t sppi,
+                           uint32_t fd_spp, float h)
+{
+    return check_blocks(xml, m, nm, sppc, sppp, sppi, fd_spp, h, 4);
 }
 
 /* The bars every check case must meet (see the opening comment). */
