@@ -64,6 +64,33 @@ static void sheets_with_a_gap(void **state)
     ASSERT_AGREES(r);
 }
 
+/* An analytic sphere's outline seen obliquely (the camera 32 degrees above
+ * the sphere's horizon), diffuse under a constant background: Delta L =
+ * 0.5 - 1 all along the contour. There the geometric normal is
+ * perpendicular to the view ray, so the side it is turned to before the
+ * foreground is shaded must not hang on the sign of a dot product that is
+ * rounding: turned away from the camera, the contour is shaded from
+ * inside, the foreground comes out too dark and the term too large
+ * (measured 0.22 with the normal flipped by that sign, the primary term
+ * 1.22 times FD over the left half; 0.020 with it bent toward the camera
+ * like the shading normal, where FD's seed-to-seed noise 0.031 predicts
+ * 0.022). The continuous and indirect terms are off: under 1 % of this
+ * derivative, and the continuous one is heavy-tailed at the contour (seed
+ * to seed 0.30 at 16 spp). */
+static void sphere_outline_seen_obliquely(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "35", "0,-2.5,4")
+        "<emitter type='constant'><rgb name='radiance' value='1'/></emitter>"
+        "<shape type='sphere' id='ball'><point name='center' x='0' y='0' z='0.6'/><float name='radius' value='0.45'/>"
+        "<bsdf type='diffuse'/></shape></scene>";
+    motion m = {"ball.center", {1.0f, 0.0f, 0.0f}};
+    result r = check(xml, &m, 1, 0, 1024, 0, 2048, 0.01f);
+    ASSERT_AGREES(r);
+}
+
 /* Degenerate configurations give zero-weight samples, never NaN: a cube
  * seen exactly edge-on (faces parallel to the view rays, the camera looking
  * straight along an edge), with every term on. */
@@ -104,6 +131,7 @@ int main(void)
         cmocka_unit_test(primary_mesh),
         cmocka_unit_test(sheets_a_hair_apart),
         cmocka_unit_test(sheets_with_a_gap),
+        cmocka_unit_test(sphere_outline_seen_obliquely),
         cmocka_unit_test(degenerate_views),
     };
     return BOUNDARY_RUN(tests);
