@@ -77,14 +77,23 @@ static float filter_integral(const rfilter *f)
 }
 
 /* The foreground hit: the silhouette primitive at x_b, seen along d, with
- * the shading normal bent just past perpendicular if it faces away. */
+ * the shading and geometric normals bent just past perpendicular where they
+ * face away or graze. */
 static void foreground_hit(const scene *s, const bsample *b, surface_hit *h)
 {
     shape_silhouette_hit(&s->shapes[b->shape], b, h);
     vec3 wi = v3_neg(b->d);
     float c = v3_dot(h->ns, wi);
     if (c < 1e-3f) h->ns = v3_normalize(v3_fma(h->ns, wi, 1e-3f - c));
-    if (v3_dot(h->ng, wi) < 0.0f) h->ng = v3_neg(h->ng);
+    /* the geometric normal likewise: at a sphere's outline it is perpendicular to wi up to rounding, and a sign
+     * taken from that rounding put it inside the sphere for some samples, where the side checks reject the
+     * BSDF's samples (the primary term 1.22x FD seen from 32 degrees above) */
+    float cg = v3_dot(h->ng, wi);
+    if (cg < -1e-3f) {
+        h->ng = v3_neg(h->ng);
+        cg = -cg;
+    }
+    if (cg < 1e-3f) h->ng = v3_normalize(v3_fma(h->ng, wi, 1e-3f - cg));
 }
 
 /* Where the indirect term's background ray starts: on the sensor-side ray
