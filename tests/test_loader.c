@@ -575,6 +575,32 @@ static void test_bad_numbers(void **state)
                  PN_ERROR_SCENE, "<string>:3:", "'nan'");
 }
 
+/* $name substitutions are capped at 16 times the scene (and its -D values)
+ * plus 1 MiB: a chain of <default>s, each ten copies of the one before, took
+ * 642 MB from a 536-byte scene before the cap; now an error at the link that
+ * crosses it. Substitutions well inside the cap still load. */
+static void test_expansion_cap(void **state)
+{
+    (void)state;
+    char xml[2048];
+    size_t n = (size_t)snprintf(xml, sizeof xml, HEAD_ "<default name=\"d0\" value=\"xxxxxxxxxx\"/>\n");
+    for (int i = 1; i < 9; ++i) {
+        n += (size_t)snprintf(xml + n, sizeof xml - n, "<default name=\"d%d\" value=\"", i);
+        for (int k = 0; k < 10; ++k) n += (size_t)snprintf(xml + n, sizeof xml - n, "$d%d", i - 1);
+        n += (size_t)snprintf(xml + n, sizeof xml - n, "\"/>\n");
+    }
+    snprintf(xml + n, sizeof xml - n, "<shape type=\"sphere\" id=\"$d8\"/></scene>");
+    expect_error(xml, PN_ERROR_SCENE, "<string>:7:", "substitutions exceed"); /* d5, ten copies of d4 */
+    /* 1000 uses of a 100-byte value: 100 kB of substitutions from a 12 kB scene, within 1 MiB */
+    static char ok[16384];
+    n = (size_t)snprintf(ok, sizeof ok, HEAD_ "<default name=\"v\" value=\"%0100d\"/>\n<shape type=\"sphere\" id=\"", 0);
+    for (int k = 0; k < 1000; ++k) n += (size_t)snprintf(ok + n, sizeof ok - n, "$v");
+    snprintf(ok + n, sizeof ok - n, "\"/></scene>");
+    scene s;
+    load_ok(ok, &s);
+    scene_clear(&s);
+}
+
 static void test_limits(void **state)
 {
     (void)state;
@@ -680,6 +706,7 @@ int main(void)
         cmocka_unit_test(test_emitters_and_integrators),
         cmocka_unit_test(test_error_positions),
         cmocka_unit_test(test_bad_numbers),
+        cmocka_unit_test(test_expansion_cap),
         cmocka_unit_test(test_limits),
         cmocka_unit_test(test_unsupported_content),
         cmocka_unit_test(test_files),

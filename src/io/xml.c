@@ -6,6 +6,7 @@
 #include <expat.h>
 #include <stdarg.h>
 #include <stdbool.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -27,7 +28,15 @@ typedef struct parse_ctx {
     int depth;
     define_entry *defs;
     size_t def_count, def_cap;
+    size_t expanded, expand_cap; /* bytes substituted for $names so far, and the most allowed */
 } parse_ctx;
+
+/* The most bytes $name substitutions may add over a whole document: 16
+ * times the document and its -D values, and 1 MiB. A chain of <default>s,
+ * each several copies of the one before, grows geometrically per link; the
+ * cap turns such a scene into an error instead of gigabytes. */
+#define XML_EXPAND_FACTOR 16u
+#define XML_EXPAND_SLACK ((size_t)1 << 20)
 
 static char *dup_range(const char *s, size_t n)
 {
@@ -144,6 +153,15 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
             piece = d->value;
             piece_len = strlen(d->value);
             p += 1 + strlen(d->name);
+            if (piece_len > c->expand_cap - c->expanded) {
+                fail(c, PN_ERROR_SCENE, line, col,
+                     "attribute '%s' of <%s>: $%s makes the scene's substitutions exceed %zu bytes (%u times the "
+                     "scene and its -D values, and 1 MiB): a chain of <default>s that multiplies its value?",
+                     attr, tag, d->name, c->expand_cap, XML_EXPAND_FACTOR);
+                free(out);
+                return NULL;
+            }
+            c->expanded += piece_len;
         } else {
             ++p;
         }
@@ -268,6 +286,11 @@ pn_status xml_parse(const char *text, size_t len, const char *file, const pn_def
     c.file = file;
     c.err = err;
     c.status = PN_OK;
+    size_t base = len;
+    for (size_t i = 0; i < define_count; ++i)
+        if (defines[i].value) base += strlen(defines[i].value);
+    c.expand_cap = base > (SIZE_MAX - XML_EXPAND_SLACK) / XML_EXPAND_FACTOR ? SIZE_MAX
+                                                                             : XML_EXPAND_FACTOR * base + XML_EXPAND_SLACK;
     c.parser = XML_ParserCreate(NULL); /* honour the encoding declaration */
     if (!c.parser) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", file);
     for (size_t i = 0; i < define_count; ++i) {
