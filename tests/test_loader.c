@@ -690,6 +690,17 @@ static void test_files(void **state)
     expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"huge.obj\"/>"
                       "<transform name=\"to_world\"><scale value=\"10\"/></transform></shape></scene>",
                  PN_ERROR_SCENE, "<string>:2:", "non-finite");
+    /* only regular files are read: a device or folder would stream without end or fail late (info /dev/zero
+     * grew until the kernel killed it) */
+    memset(&s, 0, sizeof s);
+    assert_int_equal(scene_load_xml_file(&s, "/dev/zero", NULL, 0, &err), PN_ERROR_IO);
+    assert_non_null(strstr(err.msg, "not a regular file"));
+    assert_int_equal(scene_load_xml_file(&s, DATA, NULL, 0, &err), PN_ERROR_IO);
+    assert_non_null(strstr(err.msg, "not a regular file"));
+    expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"/dev/zero\"/></shape></scene>",
+                 PN_ERROR_IO, "<string>:2:", "not a regular file");
+    expect_error(HEAD "<shape type=\"ply\">\n<string name=\"filename\" value=\"/dev/zero\"/></shape></scene>",
+                 PN_ERROR_IO, "<string>:2:", "not a regular file");
 }
 
 int main(void)

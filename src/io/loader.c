@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/file.h"
 #include "io/loader_internal.h"
 #include "io/xml.h"
 
@@ -166,35 +167,10 @@ pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *def
     if (!err) err = &local;
     if (!out || !path || (define_count && !defines))
         return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "scene_load_xml_file: NULL argument");
-    FILE *f = fopen(path, "rb");
-    if (!f) return pn_error(err, PN_ERROR_IO, "cannot open scene file '%s': %s", path, strerror(errno));
     char *text = NULL;
-    size_t len = 0, cap = 0;
-    pn_status st = PN_OK;
-    for (;;) {
-        if (len + 65536 + 1 > cap) {
-            size_t ncap = cap ? 2 * cap : 65536 * 2;
-            char *t = realloc(text, ncap);
-            if (!t) {
-                st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory reading the scene", path);
-                break;
-            }
-            text = t;
-            cap = ncap;
-        }
-        size_t got = fread(text + len, 1, 65536, f);
-        len += got;
-        if (got < 65536) {
-            if (ferror(f)) st = pn_error(err, PN_ERROR_IO, "cannot read scene file '%s'", path);
-            break;
-        }
-    }
-    fclose(f);
-    if (st != PN_OK) {
-        free(text);
-        return st;
-    }
-    text[len] = '\0';
+    size_t len = 0;
+    pn_status st = file_read_all(path, "scene file", PN_MAX_SCENE_FILE_BYTES, &text, &len, err);
+    if (st != PN_OK) return st;
     /* Relative names resolve against the scene file's folder. */
     char *dir = NULL;
     const char *slash = strrchr(path, '/');

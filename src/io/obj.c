@@ -10,55 +10,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define NO_INDEX UINT32_MAX
+#include "core/file.h"
 
-/* Reads a whole file into a malloc'ed buffer with a NUL appended (not counted
- * in *size). */
-static pn_status read_whole_file(const char *path, char **data, size_t *size, errbuf *err)
-{
-    *data = NULL;
-    *size = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f) return pn_error(err, PN_ERROR_IO, "%s: cannot open file: %s", path, strerror(errno));
-    size_t cap = (size_t)1 << 16, n = 0;
-    char *buf = malloc(cap);
-    if (!buf) {
-        fclose(f);
-        return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
-    }
-    for (;;) {
-        /* keep one byte spare for the NUL terminator */
-        if (cap - n < 2) {
-            char *nb = cap > SIZE_MAX / 2 ? NULL : realloc(buf, cap * 2);
-            if (!nb) {
-                free(buf);
-                fclose(f);
-                return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
-            }
-            buf = nb;
-            cap *= 2;
-        }
-        size_t got = fread(buf + n, 1, cap - n - 1, f);
-        n += got;
-        if (got == 0) break;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(buf);
-        return pn_error(err, PN_ERROR_IO, "%s: read error", path);
-    }
-    buf[n] = '\0';
-    *data = buf;
-    *size = n;
-    return PN_OK;
-}
+#define NO_INDEX UINT32_MAX
 
 pn_status mesh_read_file(const char *path, mesh_parser parse, shape *out, errbuf *err)
 {
     char *text;
     size_t size;
-    pn_status st = read_whole_file(path, &text, &size, err);
+    pn_status st = file_read_all(path, "mesh file", PN_MAX_MESH_FILE_BYTES, &text, &size, err);
     if (st != PN_OK) return st;
     st = parse(path, text, size, out, err);
     free(text);
