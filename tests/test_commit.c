@@ -405,6 +405,11 @@ static void test_integrator_option(void **state)
     assert_true(sc->cs.has_proj);
     assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding_mix", "0.5"), PN_OK);
     assert_true(sc->s.integrator.guiding_mix == 0.5f);
+    /* the octree is built from projected samples: refused where it is set, the integrator unchanged */
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding_proj", "false"), PN_ERROR_SCENE);
+    assert_non_null(strstr(pn_context_message(ctx_), "guiding_proj"));
+    assert_true(sc->s.integrator.guiding_proj);
+    assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding", "grid"), PN_OK);
     assert_int_equal(pn_scene_set_integrator_option(ctx_, sc, "guiding_proj", "false"), PN_OK);
     assert_false(sc->s.integrator.guiding_proj);
     integrator before = sc->s.integrator;

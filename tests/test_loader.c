@@ -505,6 +505,9 @@ static void test_error_positions(void **state)
     expect_error(HEAD "<integrator type=\"prb_projective\">\n<float name=\"octree_point_threshold\" value=\"-1\"/></integrator></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "octree_point_threshold must be");
     /* each mode names the valid values; guiding_rounds is not a property */
+    expect_error(HEAD "<integrator type=\"prb_projective\">\n<boolean name=\"guiding_proj\" value=\"false\"/>"
+                      "</integrator></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "needs guiding_proj = true");
     expect_error(HEAD "<integrator type=\"prb_projective\">\n<string name=\"guiding\" value=\"tree\"/></integrator></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "invalid guiding 'tree' (none, grid, octree)");
     expect_error(HEAD "<integrator type=\"prb_projective\">\n<string name=\"project_seed\" value=\"all\"/></integrator></scene>",

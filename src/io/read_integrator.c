@@ -102,8 +102,18 @@ static pn_status read_modes(loader *ld, props *ps, integrator *it)
 static pn_status read_projective(loader *ld, props *ps, integrator *it)
 {
     pn_status st;
-    if ((st = read_budgets(ld, ps, it)) != PN_OK || (st = read_guiding(ld, ps, it)) != PN_OK) return st;
-    return read_modes(ld, ps, it);
+    if ((st = read_budgets(ld, ps, it)) != PN_OK || (st = read_guiding(ld, ps, it)) != PN_OK ||
+        (st = read_modes(ld, ps, it)) != PN_OK)
+        return st;
+    /* refused here, where the scene names it, rather than at the first derivative render */
+    if (it->guiding == GUIDING_OCTREE && !it->guiding_proj) {
+        const prop *pr = ld_find_prop(ps, "guiding_proj");
+        if (!pr) pr = ld_find_prop(ps, "guiding");
+        return ld_fail(ld, pr ? pr->node : ps->owner, PN_ERROR_SCENE,
+                       "guiding 'octree' is built from projected samples and needs guiding_proj = true (the uniform "
+                       "grid is guiding 'grid' with guiding_proj = false)");
+    }
+    return PN_OK;
 }
 
 static pn_status read_prb_projective(loader *ld, props *ps, integrator *it)
