@@ -6,6 +6,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include <cmocka.h>
@@ -604,6 +605,31 @@ static void test_expansion_cap(void **state)
     scene_clear(&s);
 }
 
+/* Many ids (looked up through a hash index since loading 40,000 objects took
+ * 8.5 s): references to any of them resolve, and a repeated one is refused
+ * naming the line of the first. */
+static void test_many_ids(void **state)
+{
+    (void)state;
+    enum { N = 3000 };
+    size_t cap = (size_t)N * 64 + 512, n = 0;
+    char *xml = malloc(cap);
+    assert_non_null(xml);
+    n += (size_t)snprintf(xml + n, cap - n, HEAD_);
+    for (int i = 0; i < N; ++i)
+        n += (size_t)snprintf(xml + n, cap - n, "<bsdf type=\"diffuse\" id=\"b%d\"/>\n", i);
+    size_t body = n;
+    snprintf(xml + n, cap - n, "<shape type=\"sphere\"><ref id=\"b2718\"/></shape></scene>");
+    scene s;
+    load_ok(xml, &s);
+    assert_int_equal(s.bsdf_count, N);
+    assert_int_equal(s.shapes[0].bsdf, 2718);
+    scene_clear(&s);
+    snprintf(xml + body, cap - body, "<bsdf type=\"diffuse\" id=\"b1234\"/></scene>");
+    expect_error(xml, PN_ERROR_SCENE, "duplicate id 'b1234'", "line 1236");
+    free(xml);
+}
+
 static void test_limits(void **state)
 {
     (void)state;
@@ -721,6 +747,7 @@ int main(void)
         cmocka_unit_test(test_error_positions),
         cmocka_unit_test(test_bad_numbers),
         cmocka_unit_test(test_expansion_cap),
+        cmocka_unit_test(test_many_ids),
         cmocka_unit_test(test_limits),
         cmocka_unit_test(test_unsupported_content),
         cmocka_unit_test(test_files),

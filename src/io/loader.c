@@ -146,6 +146,7 @@ static pn_status load_text(scene *out, const char *text, size_t len, const char 
     xml_free(root);
     for (uint32_t i = 0; i < ld.id_count; ++i) free(ld.ids[i].id);
     free(ld.ids);
+    free(ld.id_slots);
     if (st != PN_OK) scene_clear(out);
     return st;
 }

@@ -92,7 +92,9 @@ typedef struct loader {
     const char *base_dir;      /* relative file names resolve here (NULL: cwd) */
     errbuf *err;
     id_entry *ids;
-    uint32_t id_count;
+    uint32_t id_count, id_cap;
+    uint32_t *id_slots;        /* open-addressing index of ids by name: id index + 1, 0 empty */
+    uint32_t id_slot_count;    /* a power of two, at least twice id_count (0: none yet) */
     const xml_node *sensor_node, *integrator_node, *env_node; /* the first of each, for messages */
 } loader;
 

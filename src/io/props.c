@@ -221,11 +221,43 @@ pn_status ld_read_xyz(loader *ld, const xml_node *n, float def, bool allow_scala
 }
 
 /* ---- ids and refs --------------------------------------------------------- */
+/* FNV-1a of a NUL-terminated string. */
+static uint32_t id_hash(const char *s)
+{
+    uint32_t h = 2166136261u;
+    for (; *s; ++s) h = (h ^ (uint8_t)*s) * 16777619u;
+    return h;
+}
+
 const id_entry *ld_find_id(const loader *ld, const char *id)
 {
-    for (uint32_t i = 0; i < ld->id_count; ++i)
-        if (strcmp(ld->ids[i].id, id) == 0) return &ld->ids[i];
-    return NULL;
+    if (!ld->id_slot_count) return NULL;
+    uint32_t mask = ld->id_slot_count - 1u;
+    for (uint32_t k = id_hash(id) & mask;; k = (k + 1u) & mask) {
+        uint32_t v = ld->id_slots[k];
+        if (!v) return NULL;
+        if (strcmp(ld->ids[v - 1u].id, id) == 0) return &ld->ids[v - 1u];
+    }
+}
+
+/* Puts id entry i into the index (which has room). */
+static void id_index_put(loader *ld, uint32_t i)
+{
+    uint32_t mask = ld->id_slot_count - 1u, k = id_hash(ld->ids[i].id) & mask;
+    while (ld->id_slots[k]) k = (k + 1u) & mask;
+    ld->id_slots[k] = i + 1u;
+}
+
+/* Rebuilds the index with `slots` slots; false when out of memory. */
+static bool id_index_grow(loader *ld, uint32_t slots)
+{
+    uint32_t *t = calloc(slots, sizeof *t);
+    if (!t) return false;
+    free(ld->id_slots);
+    ld->id_slots = t;
+    ld->id_slot_count = slots;
+    for (uint32_t i = 0; i < ld->id_count; ++i) id_index_put(ld, i);
+    return true;
 }
 
 /* Fails if n's id attribute (if any) is taken; *id gets it (or NULL). */
@@ -244,14 +276,24 @@ static pn_status check_new_id(loader *ld, const xml_node *n, const char **id)
 pn_status ld_register_id(loader *ld, const xml_node *n, const char *id, obj_cat cat, int32_t index)
 {
     if (!id) return PN_OK;
-    id_entry *e = realloc(ld->ids, (ld->id_count + 1u) * sizeof *e);
-    if (!e) return ld_oom(ld, n);
-    ld->ids = e;
+    if (ld->id_count == UINT32_MAX / 4u) return ld_fail(ld, n, PN_ERROR_SCENE, "too many ids");
+    if (ld->id_count == ld->id_cap) { /* doubling, so that loading stays linear in the objects */
+        uint32_t cap = ld->id_cap ? 2u * ld->id_cap : 64u;
+        id_entry *e = realloc(ld->ids, cap * sizeof *e);
+        if (!e) return ld_oom(ld, n);
+        ld->ids = e;
+        ld->id_cap = cap;
+    }
+    if (2u * (ld->id_count + 1u) > ld->id_slot_count &&
+        !id_index_grow(ld, ld->id_slot_count ? 2u * ld->id_slot_count : 128u))
+        return ld_oom(ld, n);
+    id_entry *e = ld->ids;
     e[ld->id_count].id = ld_dup_str(id);
     if (!e[ld->id_count].id) return ld_oom(ld, n);
     e[ld->id_count].cat = cat;
     e[ld->id_count].index = index;
     e[ld->id_count].line = n->line;
+    id_index_put(ld, ld->id_count);
     ld->id_count++;
     return PN_OK;
 }
