@@ -4,6 +4,7 @@
  * 2 bad command line. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
+#include <stdbool.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -339,7 +340,9 @@ static const char compare_help[] =
     "Compares two images of the same size (.exr, .pfm, .npy, .png, ...) and\n"
     "prints the mean absolute error, root-mean-square error and relative error\n"
     "sum|A-B| / sum|B| over all pixels and channels. The last line is\n"
-    "machine-readable: mae=... rmse=... rel=... max=...\n";
+    "machine-readable: mae=... rmse=... rel=... max=... nonfinite=...\n"
+    "Values that are NaN or infinite in either image are left out of the\n"
+    "figures and counted; any makes the exit status 1.\n";
 
 static int cmd_compare(int argc, char **argv)
 {
@@ -366,19 +369,33 @@ static int cmd_compare(int argc, char **argv)
         rc = 1;
     }
     if (!rc) {
-        size_t m = (size_t)w[0] * h[0] * 3u;
+        size_t m = (size_t)w[0] * h[0] * 3u, bad[2] = {0, 0}, both = 0;
         double sa = 0.0, s2 = 0.0, sb = 0.0, mx = 0.0;
         for (size_t i = 0; i < m; ++i) {
+            bool fa = isfinite(img[0][i]), fb = isfinite(img[1][i]);
+            bad[0] += !fa;
+            bad[1] += !fb;
+            if (!fa || !fb) {
+                both++;
+                continue;
+            }
             double d = (double)img[0][i] - (double)img[1][i];
             sa += fabs(d);
             s2 += d * d;
             sb += fabs((double)img[1][i]);
             if (fabs(d) > mx) mx = fabs(d);
         }
-        double mae = sa / (double)m, rmse = sqrt(s2 / (double)m), rel = sb > 0.0 ? sa / sb : (sa > 0.0 ? (double)INFINITY : 0.0);
+        size_t ok = m - both;
+        double mae = ok ? sa / (double)ok : 0.0, rmse = ok ? sqrt(s2 / (double)ok) : 0.0;
+        double rel = sb > 0.0 ? sa / sb : (sa > 0.0 ? (double)INFINITY : 0.0);
         printf("images      %s vs %s (%u x %u)\n", paths[0], paths[1], w[0], h[0]);
         printf("MAE         %.6g\nRMSE        %.6g\nrelative    %.6g\nmax abs     %.6g\n", mae, rmse, rel, mx);
-        printf("mae=%.9g rmse=%.9g rel=%.9g max=%.9g\n", mae, rmse, rel, mx);
+        if (both) {
+            fprintf(stderr, "penumbra compare: %zu values are NaN or infinite in %s and %zu in %s; the figures leave "
+                    "those %zu of %zu out\n", bad[0], paths[0], bad[1], paths[1], both, m);
+            rc = 1;
+        }
+        printf("mae=%.9g rmse=%.9g rel=%.9g max=%.9g nonfinite=%zu\n", mae, rmse, rel, mx, both);
     }
     pn_free(img[0]);
     pn_free(img[1]);

@@ -106,6 +106,25 @@ static void help_everywhere(void **state)
     assert_int_equal(run(""), 2);
 }
 
+/* A 1 x 2 float32 .npy image (H, W, 3) holding v in every value but the first, which is first. */
+static void write_npy(const char *name, float first, float v)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir_, name);
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    char header[64] = "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 2, 3), }";
+    size_t hl = strlen(header);
+    while ((10 + hl + 1) % 16) header[hl++] = ' ';
+    header[hl++] = '\n';
+    unsigned char pre[10] = {0x93, 'N', 'U', 'M', 'P', 'Y', 1, 0, (unsigned char)hl, 0};
+    fwrite(pre, 1, 10, f);
+    fwrite(header, 1, hl, f);
+    float data[6] = {first, v, v, v, v, v};
+    fwrite(data, sizeof(float), 6, f);
+    fclose(f);
+}
+
 static void render_info_compare(void **state)
 {
     (void)state;
@@ -123,6 +142,17 @@ static void render_info_compare(void **state)
     assert_null(strstr(out_, "mae=0 "));
     assert_int_equal(run("compare a.exr a.npy"), 0);
     assert_non_null(strstr(out_, "mae=0 "));
+    /* a NaN or an infinity is no zero difference: counted, left out, exit status 1 (it printed max=0) */
+    write_npy("nan.npy", NAN, 0.5f);
+    write_npy("inf.npy", INFINITY, 0.5f);
+    write_npy("half.npy", 0.5f, 0.5f);
+    assert_int_equal(run("compare nan.npy half.npy"), 1);
+    assert_non_null(strstr(out_, "mae=0 rmse=0 rel=0 max=0 nonfinite=1"));
+    assert_non_null(strstr(out_, "NaN or infinite"));
+    assert_int_equal(run("compare half.npy inf.npy"), 1);
+    assert_non_null(strstr(out_, "nonfinite=1"));
+    assert_int_equal(run("compare half.npy half.npy"), 0);
+    assert_non_null(strstr(out_, "nonfinite=0"));
     assert_int_equal(run("info ok.xml"), 0);
     assert_non_null(strstr(out_, "sphere"));
     assert_non_null(strstr(out_, "8 x 8, 4 spp"));
