@@ -235,7 +235,7 @@ static const char render_help[] =
     "  --spp N             samples per pixel (default: the scene's sampler)\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
-    "  -D name=value       override a <default> of the scene (repeatable)\n"
+    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 static int cmd_render(int argc, char **argv)
@@ -689,7 +689,7 @@ static const char fd_help[] =
     "  --spp N             samples per pixel of each render (default: the scene's sampler)\n"
     "  --seed S            the seed both renders share (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
-    "  -D name=value       override a <default> of the scene (repeatable)\n"
+    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 /* Sets the parameter to base + step * tangent, commits and renders. */
@@ -804,7 +804,7 @@ static const char forward_help[] =
     "                      reflections), as --sppc\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
-    "  -D name=value       override a <default> of the scene (repeatable)\n"
+    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 static int cmd_forward(int argc, char **argv)
@@ -886,7 +886,7 @@ static const char backward_help[] =
     "                      the integrator's, else --spp; 0 switches a term off)\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
-    "  -D name=value       override a <default> of the scene (repeatable)\n"
+    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 /* mkdir -p: creates each missing folder of path. 0, or 1 with a message. */

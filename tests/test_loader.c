@@ -257,10 +257,19 @@ static void test_substitution(void **state)
     pn_define defs[2] = {{"spp", "32"}, {"unused", "x"}};
     errbuf err;
     memset(&s, 0, sizeof s);
-    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 2, &err), PN_OK);
+    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 1, &err), PN_OK);
     assert_int_equal(s.sensor.spp, 32);
     assert_near(s.shapes[1].radius, 0.32f, 0.0f, "radius from override");
     scene_clear(&s);
+    /* a parameter the scene never names is refused (it was ignored: a typo went unnoticed), and so is one
+     * given twice (the first won) */
+    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 2, &err), PN_ERROR_INVALID_ARGUMENT);
+    assert_non_null(strstr(err.msg, "'unused'"));
+    assert_null(s.shapes);
+    pn_define twice[2] = {{"spp", "32"}, {"spp", "64"}};
+    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, twice, 2, &err), PN_ERROR_INVALID_ARGUMENT);
+    assert_non_null(strstr(err.msg, "given twice"));
+    assert_null(s.shapes);
 
     /* Mitsuba's rule: the longest defined name after the '$' wins, and the
      * rest of the identifier stays text: "$ab$a_x" -> "2" "1" "_x". */

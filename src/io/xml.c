@@ -16,6 +16,7 @@
 typedef struct define_entry {
     char *name;
     char *value;
+    bool used;                 /* substituted somewhere, or named by a <default> */
 } define_entry;
 
 typedef struct parse_ctx {
@@ -72,17 +73,20 @@ static void oom(parse_ctx *c)
     XML_StopParser(c->parser, XML_FALSE);
 }
 
-static const char *lookup(const parse_ctx *c, const char *name, size_t n)
+static define_entry *lookup(const parse_ctx *c, const char *name, size_t n)
 {
     for (size_t i = 0; i < c->def_count; ++i)
-        if (strlen(c->defs[i].name) == n && memcmp(c->defs[i].name, name, n) == 0)
-            return c->defs[i].value;
+        if (strlen(c->defs[i].name) == n && memcmp(c->defs[i].name, name, n) == 0) return &c->defs[i];
     return NULL;
 }
 
 static bool add_define(parse_ctx *c, const char *name, const char *value)
 {
-    if (lookup(c, name, strlen(name))) return true; /* first definition wins */
+    define_entry *had = lookup(c, name, strlen(name));
+    if (had) { /* first definition wins: a -D overrides the scene's <default> */
+        had->used = true;
+        return true;
+    }
     if (c->def_count == c->def_cap) {
         size_t cap = c->def_cap ? 2 * c->def_cap : 16;
         define_entry *d = realloc(c->defs, cap * sizeof *d);
@@ -98,6 +102,7 @@ static bool add_define(parse_ctx *c, const char *name, const char *value)
     }
     c->defs[c->def_count].name = n;
     c->defs[c->def_count].value = v;
+    c->defs[c->def_count].used = false;
     c->def_count++;
     return true;
 }
@@ -110,9 +115,9 @@ static bool is_ident_char(char ch)
 
 /* The longest defined name that starts the text at p, as Mitsuba (which
  * replaces "$" + name for every name, longest first); NULL if none. */
-static const define_entry *match_define(const parse_ctx *c, const char *p)
+static define_entry *match_define(const parse_ctx *c, const char *p)
 {
-    const define_entry *best = NULL;
+    define_entry *best = NULL;
     size_t best_len = 0;
     for (size_t i = 0; i < c->def_count; ++i) {
         size_t n = strlen(c->defs[i].name);
@@ -139,7 +144,7 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
         const char *piece = p;
         size_t piece_len = 1;
         if (*p == '$' && is_ident_char(p[1])) {
-            const define_entry *d = match_define(c, p + 1);
+            define_entry *d = match_define(c, p + 1);
             if (!d) {
                 size_t n = 1;
                 while (is_ident_char(p[n])) ++n;
@@ -153,6 +158,7 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
             piece = d->value;
             piece_len = strlen(d->value);
             p += 1 + strlen(d->name);
+            d->used = true;
             if (piece_len > c->expand_cap - c->expanded) {
                 fail(c, PN_ERROR_SCENE, line, col,
                      "attribute '%s' of <%s>: $%s makes the scene's substitutions exceed %zu bytes (%u times the "
@@ -299,6 +305,18 @@ pn_status xml_parse(const char *text, size_t len, const char *file, const pn_def
             free(c.defs);
             return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "define %zu has a NULL name or value", i);
         }
+        for (size_t j = 0; j < i; ++j)
+            if (strcmp(defines[j].name, defines[i].name) == 0) {
+                XML_ParserFree(c.parser);
+                for (size_t k = 0; k < c.def_count; ++k) {
+                    free(c.defs[k].name);
+                    free(c.defs[k].value);
+                }
+                free(c.defs);
+                return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "%s: parameter '%s' is given twice (-D %s=%s and -D %s=%s)",
+                                file, defines[i].name, defines[j].name, defines[j].value, defines[i].name,
+                                defines[i].value);
+            }
         if (!add_define(&c, defines[i].name, defines[i].value)) {
             c.status = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", file);
             break;
@@ -325,6 +343,13 @@ pn_status xml_parse(const char *text, size_t len, const char *file, const pn_def
         } while (off < len);
         if (c.status == PN_OK && !c.root)
             c.status = pn_error(err, PN_ERROR_PARSE, "%s:1:1: malformed XML: no element found", file);
+        /* the caller's parameters come first in c.defs: one the scene never names is most likely a typo */
+        for (size_t i = 0; c.status == PN_OK && i < define_count; ++i)
+            if (!c.defs[i].used)
+                c.status = pn_error(err, PN_ERROR_INVALID_ARGUMENT,
+                                    "%s: parameter '%s' (-D %s=...) is not used by the scene: it has no <default "
+                                    "name=\"%s\"> and no $%s",
+                                    file, c.defs[i].name, c.defs[i].name, c.defs[i].name, c.defs[i].name);
     }
     XML_ParserFree(c.parser);
     for (size_t i = 0; i < c.def_count; ++i) {
