@@ -64,6 +64,9 @@ def main(argv=None):
                    help="uniform Adam's learning rate on u, decaying to a tenth after the last "
                         "remesh (default: %(default)s)")
     p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight lambda (default: %(default)s)")
+    p.add_argument("--guiding-reuse", type=int, default=0,
+                   help="derivative renders each indirect-term guide serves after the one that builds it "
+                        "(the integrator's guiding_reuse; default: %(default)s, a guide per iteration)")
     args = common.resolve(p.parse_args(argv), quick=QUICK, **DEFAULTS)
     t0 = time.perf_counter()
 
@@ -88,7 +91,7 @@ def main(argv=None):
     schedule = common.remesh_schedule(args.iterations, h0, steps=3, factor=0.7)
     V, F, hist = common.reconstruct(
         scene, "object", V0, F0, target, reference, args.iterations, args.spp, args.seed,
-        lr=args.lr, lam=args.lam, remesh_at=schedule, label=NAME)
+        lr=args.lr, lam=args.lam, remesh_at=schedule, label=NAME, guiding_reuse=args.guiding_reuse)
     final = pn.render(scene, spp=16 * args.spp, seed=10**6 + args.seed)
     loss_final, _ = common.l2_loss(final, target)
 
@@ -97,6 +100,7 @@ def main(argv=None):
         "resolution": f"{args.resolution}x{args.resolution}",
         "spp per render and per derivative term": args.spp,
         "lr, lambda": f"{args.lr:g}, {args.lam:g}",
+        "guiding_reuse": args.guiding_reuse,
         "remesh (iteration: edge length)": ", ".join(f"{i}: {e:.4f}" for i, e in schedule.items()),
         "vertices initial -> final": f"{len(V0)} -> {len(V)}",
         "image loss initial (L2, 16x spp)": f"{common.l2_loss(initial, target)[0]:.6g}",
