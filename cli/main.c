@@ -747,6 +747,26 @@ static int cmd_fd(int argc, char **argv)
         }
     }
     if (!rc) {
+        /* a step below float resolution at the parameter's magnitude moves nothing: all-zero differences that
+         * look like a derivative of zero */
+        uint32_t moving = 0, stuck = 0;
+        for (uint32_t i = 0; i < pi.size; ++i) {
+            if (tangent[i] == 0.0f) continue;
+            moving++;
+            float up = (float)((double)base[i] + d.eps * (double)tangent[i]);
+            float down = (float)((double)base[i] - d.eps * (double)tangent[i]);
+            stuck += up == base[i] || down == base[i];
+        }
+        if (moving && stuck == moving) {
+            fprintf(stderr, "penumbra fd: --eps %g moves none of the %u values of '%s' that the tangent moves: "
+                    "it is below float resolution at their magnitude\n", d.eps, moving, pi.key);
+            rc = 1;
+        } else if (stuck) {
+            fprintf(stderr, "penumbra fd: warning: --eps %g leaves %u of the %u values of '%s' that the tangent moves "
+                    "where they are (below float resolution at their magnitude)\n", d.eps, stuck, moving, pi.key);
+        }
+    }
+    if (!rc) {
         pn_render_options ro;
         memset(&ro, 0, sizeof ro);
         ro.spp = o.spp;

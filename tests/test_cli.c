@@ -339,6 +339,9 @@ static void fd_argument_errors(void **state)
     assert_int_equal(run("fd plane.xml --param mat.reflectance.value --tangent 1 --eps 0 -o x.exr"), 2);
     assert_int_equal(run("fd plane.xml --param mat.reflectance.value --eps 0.1 -o x.exr"), 2);
     assert_non_null(strstr(out_, "--tangent"));
+    /* a step below float resolution moved nothing and wrote an all-zero \"derivative\" with status 0 */
+    assert_int_equal(run("fd plane.xml --param mat.reflectance.value --tangent 1 --eps 1e-12 -o x.exr -q"), 1);
+    assert_non_null(strstr(out_, "below float resolution"));
     assert_int_equal(run("fd plane.xml --tangent 1 --eps 0.1 -o x.exr"), 2);
     assert_non_null(strstr(out_, "--param"));
     /* .npy tangents: any shape with the right count (here 1 x 4 x 3 for 4
