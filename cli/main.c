@@ -651,16 +651,36 @@ static int read_tangent(const char *cmd, pn_context *ctx, pn_scene *sc, uint32_t
 
 /* Writes a derivative image: `out` by its extension, and with `png` the
  * diverging colour map, whose range is printed. */
+/* Whether path ends in ".png" (any case). */
+static bool is_png_path(const char *path)
+{
+    size_t n = strlen(path);
+    if (n < 4) return false;
+    const char *e = path + n - 4;
+    return e[0] == '.' && (e[1] | 32) == 'p' && (e[2] | 32) == 'n' && (e[3] | 32) == 'g';
+}
+
+/* Writes a derivative image to out, and with png its diverging colour map.
+ * An 8-bit PNG holds no signed values (a plain one showed every negative
+ * derivative as black), so an out ending in .png gets the colour map too. */
 static int write_derivative(pn_context *ctx, const char *out, const char *png, uint32_t w, uint32_t h,
                             const float *rgb, int quiet)
 {
-    int rc = write_image(ctx, out, w, h, rgb);
-    if (rc || !png) return rc;
-    float range = 0.0f;
-    pn_status st = pn_image_write_diverging_png(ctx, png, w, h, rgb, robust_range(rgb, w, h), &range);
-    if (st != PN_OK) return fail(ctx, st);
-    if (!quiet) printf("%s: diverging colour map, blue -%g .. white 0 .. red +%g (mean of RGB)\n", png,
-                       (double)range, (double)range);
+    bool out_png = is_png_path(out);
+    if (!out_png) {
+        int rc = write_image(ctx, out, w, h, rgb);
+        if (rc) return rc;
+    }
+    const char *maps[2] = {out_png ? out : NULL, png && (!out_png || strcmp(png, out) != 0) ? png : NULL};
+    float range = robust_range(rgb, w, h);
+    for (int k = 0; k < 2; ++k) {
+        if (!maps[k]) continue;
+        float used = 0.0f;
+        pn_status st = pn_image_write_diverging_png(ctx, maps[k], w, h, rgb, range, &used);
+        if (st != PN_OK) return fail(ctx, st);
+        if (!quiet) printf("%s: diverging colour map, blue -%g .. white 0 .. red +%g (mean of RGB)\n", maps[k],
+                           (double)used, (double)used);
+    }
     return 0;
 }
 
@@ -685,7 +705,8 @@ static const char fd_help[] =
     "                        FILE.npy         exactly size float32/float64 values, any shape\n"
     "  --eps H             step (required; in the parameter's units, e.g. scene units)\n"
     "  -o, --output FILE   derivative image: .exr, .npy, .pfm (required)\n"
-    "  --png FILE          also a PNG with a diverging colour map (symmetric range, printed)\n"
+    "  --png FILE          also a PNG with a diverging colour map (symmetric range, printed);\n"
+    "                      -o X.png writes that map too (a PNG holds no signed values)\n"
     "  --spp N             samples per pixel of each render (default: the scene's sampler)\n"
     "  --seed S            the seed both renders share (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
@@ -814,7 +835,8 @@ static const char forward_help[] =
     "                        NUMBER           every float gets it\n"
     "                        FILE.npy         exactly size float32/float64 values, any shape\n"
     "  -o, --output FILE   derivative image: .exr, .npy, .pfm (required)\n"
-    "  --png FILE          also a PNG with a diverging colour map (symmetric range, printed)\n"
+    "  --png FILE          also a PNG with a diverging colour map (symmetric range, printed);\n"
+    "                      -o X.png writes that map too (a PNG holds no signed values)\n"
     "  --spp N             default sample budget of every term (default: the scene's sampler)\n"
     "  --sppc N            samples per pixel of the continuous term (default: the integrator's\n"
     "                      sppc, else --spp; 0 switches the term off)\n"

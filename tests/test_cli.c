@@ -314,6 +314,15 @@ static void fd_is_exact_for_linear_parameter(void **state)
     free(b);
     assert_int_equal(run("%s --eps 0.1 -o fd1.exr --png fd1.png", "fd plane.xml --param mat.reflectance.value --tangent 1 --seed 3"), 0);
     assert_non_null(strstr(out_, "fd1.png: diverging colour map"));
+    /* -o *.png gets the colour map: a negative derivative (tangent -1) is blue, where a plain 8-bit PNG clamped
+     * it to black */
+    assert_int_equal(run("fd plane.xml --param mat.reflectance.value --tangent -1 --seed 3 --eps 0.1 -o neg.png"), 0);
+    assert_non_null(strstr(out_, "neg.png: diverging colour map"));
+    float *neg = read_image("neg.png");
+    int blue = 0;
+    for (int i = 0; i < 16 * 12; ++i) blue += neg[3 * i + 2] > 0.5f && neg[3 * i + 2] > neg[3 * i] + 0.1f;
+    assert_true(blue > 16 * 12 / 2);
+    free(neg);
 }
 
 static void fd_argument_errors(void **state)
