@@ -1,6 +1,7 @@
 /* Mitsuba XML loader: a complete scene read into the right structs, $name
  * substitution, transform order, refs, twosided, spheres with to_world, and
  * one test per kind of bad input (status and "file:line:" in the message). */
+#include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -8,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 
@@ -728,6 +730,21 @@ static void test_files(void **state)
     expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"huge.obj\"/>"
                       "<transform name=\"to_world\"><scale value=\"10\"/></transform></shape></scene>",
                  PN_ERROR_SCENE, "<string>:2:", "non-finite");
+    /* a NaN texel (in a 2 x 1 PFM) is refused naming the texel: it rendered black */
+    char pfm[64];
+    snprintf(pfm, sizeof pfm, "/tmp/pn_nan_texel_%d.pfm", (int)getpid());
+    FILE *f = fopen(pfm, "wb");
+    assert_non_null(f);
+    fputs("PF\n2 1\n-1.0\n", f);
+    float texels[6] = {0.5f, 0.5f, 0.5f, 0.5f, NAN, 0.5f};
+    fwrite(texels, sizeof(float), 6, f);
+    fclose(f);
+    char xml[512];
+    snprintf(xml, sizeof xml, HEAD "<texture type=\"bitmap\">\n<string name=\"filename\" value=\"%s\"/></texture></scene>", pfm);
+    expect_error(xml, PN_ERROR_PARSE, "texel (1, 0) is NaN", NULL);
+    snprintf(xml, sizeof xml, HEAD "<emitter type=\"envmap\">\n<string name=\"filename\" value=\"%s\"/></emitter></scene>", pfm);
+    expect_error(xml, PN_ERROR_PARSE, "texel (1, 0) is NaN", NULL);
+    remove(pfm);
     /* only regular files are read: a device or folder would stream without end or fail late (info /dev/zero
      * grew until the kernel killed it) */
     memset(&s, 0, sizeof s);

@@ -3,6 +3,7 @@
  * filtering with repeat, mirror or clamp wrapping. */
 #include "textures/texture.h"
 
+#include <math.h>
 #include <stdlib.h>
 
 #include "core/image.h"
@@ -246,6 +247,16 @@ pn_status texture_load(texture *t, const char *path, bool raw, errbuf *err)
         image_free(&img);
         t->data = rgb;
     }
+    /* a NaN or infinite texel would render black (or poison every sum it enters) without a word */
+    for (size_t i = 0; i < 3 * n; i++)
+        if (!isfinite(t->data[i])) {
+            size_t px = i / 3;
+            float v = t->data[i];
+            free(t->data);
+            t->data = NULL;
+            return pn_error(err, PN_ERROR_PARSE, "'%s': texel (%zu, %zu) is %s: textures and environment maps must be "
+                            "finite", path, px % w, px / w, isnan(v) ? "NaN" : "infinite");
+        }
     t->width = w;
     t->height = h;
     t->raw = raw;
