@@ -24,6 +24,7 @@ Run from the repository root after `make`:
 import argparse
 import os
 import statistics
+import sys
 import tempfile
 import time
 
@@ -32,19 +33,9 @@ import numpy as np
 import penumbra as pn
 from penumbra import optim
 
-SCENE = """<scene version='3.0.0'>
-  <integrator type='prb_projective'><integer name='max_depth' value='3'/></integrator>
-  <sensor type='perspective'><float name='fov' value='30'/>
-    <transform name='to_world'><lookat origin='0,-4,2.5' target='0,0,0.6' up='0,0,1'/></transform>
-    <film type='hdrfilm'><integer name='width' value='$res'/><integer name='height' value='$res'/></film>
-  </sensor>
-  <shape type='rectangle'><emitter type='area'><rgb name='radiance' value='30'/></emitter>
-    <transform name='to_world'><scale value='0.3'/><rotate x='1' angle='180'/><translate x='1.5' z='3'/></transform>
-  </shape>
-  <shape type='obj' id='blob'><string name='filename' value='$mesh'/><bsdf type='diffuse'/></shape>
-  <shape type='rectangle' id='floor'><bsdf type='diffuse'/><transform name='to_world'><scale value='3'/></transform>
-  </shape>
-</scene>"""
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from python_iteration import SCENE  # noqa: E402  (the same scene: $res, $mesh)
+
 KEY = "blob.vertex_positions"
 
 
