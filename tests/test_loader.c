@@ -517,6 +517,9 @@ static void test_error_positions(void **state)
     expect_error(HEAD "<integrator type=\"prb_projective\">\n<float name=\"octree_point_threshold\" value=\"-1\"/></integrator></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "octree_point_threshold must be");
     /* each mode names the valid values; guiding_rounds is not a property */
+    expect_error(HEAD "<sensor type=\"perspective\">\n<transform name=\"to_world\"><scale value=\"0\"/></transform>"
+                      "</sensor></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "singular");
     expect_error(HEAD "<integrator type=\"prb_projective\">\n<boolean name=\"guiding_proj\" value=\"false\"/>"
                       "</integrator></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "needs guiding_proj = true");

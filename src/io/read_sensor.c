@@ -184,6 +184,12 @@ static pn_status read_perspective(loader *ld, props *ps, sensor *c, int kind)
         (st = ld_take_nested(ld, ps, CAT_FILM, &film)) != PN_OK ||
         (st = ld_take_nested(ld, ps, CAT_SAMPLER, &sampler)) != PN_OK)
         return st;
+    mat4 inv;
+    if (!mat4_inverse(c->to_world, &inv)) { /* a singular camera (a zero scale) rendered black */
+        const prop *pt = ld_find_prop(ps, "to_world");
+        return ld_fail(ld, pt ? pt->node : ps->owner, PN_ERROR_SCENE,
+                       "the perspective sensor's to_world is singular (a zero scale?)");
+    }
     prop *pf = ld_find_prop(ps, "fov");
     if (pf && focal)
         return ld_fail(ld, pf->node, PN_ERROR_SCENE,
