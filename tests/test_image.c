@@ -660,6 +660,20 @@ static void test_corrupt_files(void **state)
     expect_error(path, PN_ERROR_PARSE);
     write_lit(path, "PF\n4 4\n-1.0\n\0\0\0\0"); /* truncated data */
     expect_error(path, PN_ERROR_PARSE);
+    /* a 16384 x 16384 header over 4 bytes: refused before its 3 GB are allocated */
+    write_lit(path, "PF\n16384 16384\n-1.0\n\0\0\0\0");
+    expect_error(path, PN_ERROR_PARSE);
+    /* trailing bytes after the pixels the header describes (1 x 1 x 3 floats and 4 more): it was accepted */
+    write_lit(path, "PF\n1 1\n-1.0\n\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0");
+    expect_error(path, PN_ERROR_PARSE);
+    write_lit(path, "PF\n1 1\n-1.0\n\0\0\0\0\0\0\0\0\0\0\0\0"); /* exactly the pixels: fine */
+    {
+        image ok = {0, 0, 0, NULL};
+        errbuf e = {{0}};
+        assert_int_equal(image_read(path, false, &ok, &e), PN_OK);
+        assert_int_equal(ok.width, 1);
+        image_free(&ok);
+    }
     write_lit(path, "P6\n4 4\n255\n");
     expect_error(path, PN_ERROR_PARSE);
     unlink(path);

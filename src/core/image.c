@@ -1,6 +1,7 @@
 /* Image files by extension: dispatch, size limits, sRGB conversions, PFM and
  * NPY (our own code), PNG/JPEG/HDR through stb, and the diverging colour map
  * for derivative images. EXR lives in image_exr.c. */
+#define _POSIX_C_SOURCE 200809L
 #include "core/image.h"
 
 #include <errno.h>
@@ -8,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
@@ -254,8 +256,28 @@ static pn_status read_pfm(const char *path, image *out, errbuf *err)
         goto done;
     }
     st = check_size(w, h, c, path, err);
-    if (st == PN_OK)
-        st = image_alloc(out, (uint32_t)w, (uint32_t)h, c, path, err);
+    if (st != PN_OK)
+        goto done;
+    {
+        /* the pixel data must be exactly what the header says, checked before allocating: a short file is
+         * truncated, a longer one is not what its header describes */
+        long at = ftell(f);
+        struct stat sb;
+        uint64_t need = w * h * c * 4u;
+        if (at < 0 || fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
+            st = pn_error(err, PN_ERROR_IO, "'%s': not a regular file", path);
+            goto done;
+        }
+        uint64_t have = (uint64_t)sb.st_size > (uint64_t)at ? (uint64_t)sb.st_size - (uint64_t)at : 0u;
+        if (have != need) {
+            st = pn_error(err, PN_ERROR_PARSE, "'%s': PFM pixel data is %s: %llu bytes after the header, %llu expected "
+                          "for %llux%llu x %u floats", path, have < need ? "truncated" : "followed by trailing bytes",
+                          (unsigned long long)have, (unsigned long long)need, (unsigned long long)w,
+                          (unsigned long long)h, c);
+            goto done;
+        }
+    }
+    st = image_alloc(out, (uint32_t)w, (uint32_t)h, c, path, err);
     if (st != PN_OK)
         goto done;
     {
