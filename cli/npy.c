@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* More elements than this is no tangent for any scene we load: refuse
  * before allocating. */
@@ -217,6 +218,13 @@ int npy_write_floats(const char *path, const float *data, const uint64_t *shape,
         ok = fwrite(b, 1, 4, f) == 4;
     }
     if (fclose(f) != 0) ok = 0;
-    if (!ok) return failf(err, errlen, "cannot write '%s': %s", path, strerror(errno));
+    if (!ok) {
+        int e = errno;
+        /* a truncated array would read back as something else, or fail later and far away; only a regular
+         * file is removed (never a device such as /dev/full) */
+        struct stat sb;
+        if (stat(path, &sb) == 0 && S_ISREG(sb.st_mode)) remove(path);
+        return failf(err, errlen, "cannot write '%s': %s", path, strerror(e));
+    }
     return 0;
 }

@@ -419,6 +419,22 @@ static void forward_backward_argument_errors(void **state)
     assert_non_null(strstr(out_, "missing.exr"));
     assert_int_equal(run("backward plane.xml --adjoint small.exr --param nope -o g -q"), 1);
     assert_non_null(strstr(out_, "no parameter 'nope'"));
+    /* a write error (files limited to 0 bytes) leaves no truncated .npy behind: it left one */
+    assert_int_equal(run("render plane.xml -o adj.exr -q"), 0);
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd,
+             "cd %s && (ulimit -f 0; trap '' XFSZ; %s backward plane.xml --adjoint adj.exr --param mat.reflectance.value "
+             "--spp 1 -o full -q) 2>&1; echo \"rc=$?\"; ls full",
+             dir_, PN_CLI);
+    FILE *p = popen(cmd, "r");
+    assert_non_null(p);
+    size_t got = fread(out_, 1, sizeof out_ - 1, p);
+    out_[got] = 0;
+    pclose(p);
+    assert_non_null(strstr(out_, "cannot write"));
+    const char *listing = strstr(out_, "rc=1\n");
+    assert_non_null(listing);
+    assert_null(strstr(listing, ".npy")); /* ls full lists nothing */
 }
 
 int main(void)
