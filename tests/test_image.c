@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <openexr.h>
@@ -143,6 +144,48 @@ static void test_npy_round_trip(void **state)
 }
 
 /* RGBA EXR: alpha is written, then dropped on reading. */
+/* An EXR whose data window claims 16384 x 16384 in a file of a few hundred
+ * bytes: refused as truncated before the image is allocated. Checked with the
+ * address space limited to 1 GiB, where allocating its 3 GB first (as the
+ * reader did) fails as out of memory instead. */
+static void test_exr_window_larger_than_file(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("window.exr", path, sizeof path);
+    image img = make_image(4, 4, 3);
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    image_free(&img);
+    FILE *f = fopen(path, "r+b");
+    assert_non_null(f);
+    unsigned char buf[4096];
+    size_t n = fread(buf, 1, sizeof buf, f);
+    static const char key[] = "dataWindow\0box2i";
+    unsigned char *at = NULL;
+    for (size_t i = 0; i + sizeof key < n && !at; i++)
+        if (memcmp(buf + i, key, sizeof key) == 0) at = buf + i + sizeof key + 4; /* past the attribute's size */
+    assert_non_null(at);
+    int32_t box[4] = {0, 0, 16383, 16383}; /* little endian on the machines this runs on */
+    memcpy(at, box, sizeof box);
+    fseek(f, 0, SEEK_SET);
+    fwrite(buf, 1, n, f);
+    fclose(f);
+    struct rlimit old, lim;
+    getrlimit(RLIMIT_AS, &old);
+    lim = old;
+    lim.rlim_cur = (rlim_t)1 << 30;
+    setrlimit(RLIMIT_AS, &lim);
+    image back = {0, 0, 0, NULL};
+    memset(&err, 0, sizeof err);
+    pn_status st = image_read(path, false, &back, &err);
+    setrlimit(RLIMIT_AS, &old);
+    if (st != PN_ERROR_PARSE) fail_msg("status %d (%s)", (int)st, err.msg);
+    assert_non_null(strstr(err.msg, "truncated"));
+    assert_null(back.data);
+    unlink(path);
+}
+
 static void test_exr_rgba_drops_alpha(void **state)
 {
     (void)state;
@@ -698,6 +741,7 @@ int main(void)
         cmocka_unit_test(test_diverging),
         cmocka_unit_test(test_missing_and_unknown),
         cmocka_unit_test(test_corrupt_files),
+        cmocka_unit_test(test_exr_window_larger_than_file),
     };
     return cmocka_run_group_tests(tests, setup_dir, remove_dir);
 }

@@ -249,6 +249,23 @@ pn_status image_read_exr(const char *path, image *out, errbuf *err)
                       path, (long long)w, (long long)h, PN_IMAGE_MAX_DIM);
         goto done;
     }
+    {
+        /* every chunk takes its 8-byte offset-table entry and at least a 4-byte coordinate, a 4-byte size and a
+         * byte of data: a file too small for the chunks its data window implies is refused before the image is
+         * allocated (a 543-byte file claiming 16384 x 16384 allocated and zeroed 3 GB first) */
+        int32_t chunks = 0;
+        struct stat sb;
+        if ((rv = exr_get_chunk_count(ctxt, 0, &chunks)) != EXR_ERR_SUCCESS) {
+            st = read_failure(&s, rv, path, err);
+            goto done;
+        }
+        if (fstat(s.fd, &sb) == 0 && (uint64_t)sb.st_size < 17u * (uint64_t)(chunks > 0 ? chunks : 0)) {
+            st = pn_error(err, PN_ERROR_PARSE, "'%s': EXR file is truncated: %lld bytes cannot hold the %d chunks "
+                          "of its %lldx%lld data window", path, (long long)sb.st_size, (int)chunks, (long long)w,
+                          (long long)h);
+            goto done;
+        }
+    }
     st = image_alloc(out, (uint32_t)w, (uint32_t)h, rgb ? 3u : 1u, path, err);
     if (st != PN_OK)
         goto done;
