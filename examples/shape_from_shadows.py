@@ -11,9 +11,11 @@ object alone would leave ambiguous; their derivatives are the indirect boundary 
     PYTHONPATH=build/python python examples/shape_from_shadows.py [--quick]
 
 Defaults: 400 iterations at 128x128, 8 samples per pixel for the render and for each
-derivative term (direct_projective, octree guiding), uniform Adam at lr 0.3 on
-u = (I + 20 L) V, remeshing at iterations 75, 150 and 225 to 0.7, 0.49 and 0.34 times
-the initial edge length; about 9 minutes on 2 cores. --quick: 40 iterations at
+derivative term (direct_projective, octree guiding, each guide kept for ten
+iterations: --guiding-reuse 9), uniform Adam at lr 0.3 on u = (I + 20 L) V,
+remeshing at iterations 75, 150 and 225 to 0.7, 0.49 and 0.34 times the initial
+edge length; about 3.5 minutes on 2 cores (Chamfer to Spot 0.045; with a fresh
+guide every iteration, --guiding-reuse 0: 7 minutes, 0.063). --quick: 40 iterations at
 64x64, a smoke check that does not converge.
 
 Writes into --out: target.png, initial.png, final.png, montage.png, loss.png
@@ -64,9 +66,9 @@ def main(argv=None):
                    help="uniform Adam's learning rate on u, decaying to a tenth after the last "
                         "remesh (default: %(default)s)")
     p.add_argument("--lam", type=float, default=20.0, help="large-step smoothing weight lambda (default: %(default)s)")
-    p.add_argument("--guiding-reuse", type=int, default=0,
+    p.add_argument("--guiding-reuse", type=int, default=9,
                    help="derivative renders each indirect-term guide serves after the one that builds it "
-                        "(the integrator's guiding_reuse; default: %(default)s, a guide per iteration)")
+                        "(the integrator's guiding_reuse; 0: a guide per iteration; default: %(default)s)")
     args = common.resolve(p.parse_args(argv), quick=QUICK, **DEFAULTS)
     t0 = time.perf_counter()
 
