@@ -403,6 +403,23 @@ static void test_ply_errors(void **state)
                      "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
                      "end_header\n\x01\x02",
                      "truncated");
+    /* ASCII values must fit their declared type, as binary ones do: a uchar list length of 300 was read as 300 */
+    snprintf(buf, sizeof buf, "%s0 0 0\n1 0 0\n0 1 0\n300 0 1 2\n", hdr);
+    expect_ply_error(buf, ":13: '300' in element 'face' is out of range for its type uchar");
+    snprintf(buf, sizeof buf, "%s0 0 0\n1 0 0\n0 1 0\n3 0 1 3000000000\n", hdr);
+    expect_ply_error(buf, "'3000000000' in element 'face' is out of range for its type int");
+    /* a list longer than the rest of the file is truncation, refused before allocating for it (a 4e9 uint
+     * length asked for 16 GB, and the message said "out of memory") */
+    const char *uhdr = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                       "property float z\nelement face 1\nproperty list uint int vertex_indices\nend_header\n";
+    snprintf(buf, sizeof buf, "%s0 0 0\n1 0 0\n0 1 0\n4000000000 0 1 2\n", uhdr);
+    expect_ply_error(buf, "truncated in element 'face'");
+    expect_ply_error("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                     "property float y\nproperty float z\nelement face 1\nproperty list uint int vertex_indices\n"
+                     "end_header\n\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01"
+                     "\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01\x01"
+                     "\xff\xff\xff\xff\x01\x01\x01\x01",
+                     "truncated in element 'face'");
 }
 
 /* ---- procedural meshes ---------------------------------------------------- */

@@ -14,6 +14,12 @@ typedef enum ply_type {
 } ply_type;
 
 static const size_t ply_type_size[PLY_TYPE_COUNT] = {1, 1, 2, 2, 4, 4, 4, 8};
+/* The range of each integer type, which an ASCII value must fit as a binary one does. */
+static const double ply_type_min[PLY_TYPE_COUNT] = {-128.0, 0.0, -32768.0, 0.0, -2147483648.0, 0.0, 0.0, 0.0};
+static const double ply_type_max[PLY_TYPE_COUNT] = {127.0, 255.0, 32767.0, 65535.0, 2147483647.0, 4294967295.0,
+                                                    0.0, 0.0};
+static const char *const ply_type_name[PLY_TYPE_COUNT] = {"char", "uchar", "short", "ushort", "int", "uint",
+                                                          "float", "double"};
 
 typedef enum ply_format { PLY_ASCII, PLY_BINARY_LE, PLY_BINARY_BE } ply_format;
 
@@ -228,6 +234,12 @@ static pn_status read_value(ply_reader *r, ply_type t, const ply_elem *e, uint64
             return pn_error(r->err, PN_ERROR_PARSE, "%s:%u: malformed number '%.*s' in element '%s'", r->path,
                             r->line, len, (const char *)r->p, e->name);
         }
+        if (t != PLY_FLOAT && t != PLY_DOUBLE && (x < ply_type_min[t] || x > ply_type_max[t])) {
+            int len = 0;
+            while (r->p + len < r->end && len < 32 && r->p[len] > ' ') ++len;
+            return pn_error(r->err, PN_ERROR_PARSE, "%s:%u: '%.*s' in element '%s' is out of range for its type %s",
+                            r->path, r->line, len, (const char *)r->p, e->name, ply_type_name[t]);
+        }
         r->p = uq;
         *out = x;
         return PN_OK;
@@ -363,6 +375,10 @@ static pn_status read_faces(ply_reader *r, const ply_elem *e, ply_mesh *m)
             if (nc < 3)
                 return pn_error(r->err, PN_ERROR_PARSE, "%s: face %llu has %llu vertices (at least 3 needed)",
                                 r->path, (unsigned long long)i, (unsigned long long)nc);
+            /* a list longer than the rest of the file can hold (a value takes its size in binary, a digit and a
+             * separator in ASCII) is truncation, caught before allocating for it */
+            if (nc > (uint64_t)(r->end - r->p) / (r->format == PLY_ASCII ? 1 : ply_type_size[pr->type]))
+                return truncated(r, e, i);
             if (!grow_u32(&m->poly, &m->poly_cap, (size_t)nc) ||
                 !grow_u32(&m->faces, &m->face_cap, m->face_ints + 3 * (size_t)(nc - 2)))
                 return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", r->path);
