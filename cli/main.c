@@ -27,6 +27,7 @@ typedef struct common_opts {
     int has_seed;
     int threads;
     int quiet;
+    uint64_t texture_mib; /* 0: the library's default */
     pn_define defines[MAX_DEFINES];
     size_t define_count;
     char *define_storage[MAX_DEFINES];
@@ -84,6 +85,12 @@ static int parse_common(const char *cmd, int argc, char **argv, common_opts *o, 
             uint64_t v;
             if (!parse_u64(val, 1, 1024, &v)) return usage_error(cmd, "--threads needs an integer in [1, 1024], got '%s'", val ? val : "");
             o->threads = (int)v;
+            ++i;
+        } else if (strcmp(a, "--texture-budget") == 0) {
+            uint64_t v;
+            if (!parse_u64(val, 1, 1u << 24, &v))
+                return usage_error(cmd, "--texture-budget needs a size in MiB in [1, 16777216], got '%s'", val ? val : "");
+            o->texture_mib = v;
             ++i;
         } else if (strcmp(a, "-D") == 0 || strncmp(a, "-D", 2) == 0) {
             const char *def = a[2] ? a + 2 : val;
@@ -176,14 +183,15 @@ static float robust_range(const float *rgb, uint32_t w, uint32_t h)
     return r > 0.0f ? r : mx;
 }
 
-static pn_context *make_context(int threads, int quiet, progress_state *ps)
+static pn_context *make_context(const common_opts *o, progress_state *ps)
 {
     pn_context *ctx = NULL;
-    if (pn_context_create(threads, &ctx) != PN_OK) {
+    if (pn_context_create(o->threads, &ctx) != PN_OK) {
         fprintf(stderr, "penumbra: cannot create a context\n");
         return NULL;
     }
-    if (!quiet && isatty(2)) {
+    pn_context_set_texture_budget(ctx, o->texture_mib << 20);
+    if (!o->quiet && isatty(2)) {
         ps->start = now_seconds();
         ps->last_percent = -1;
         pn_context_set_progress(ctx, progress_bar, ps);
@@ -235,6 +243,8 @@ static const char render_help[] =
     "  --spp N             samples per pixel (default: the scene's sampler)\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
+    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
+    "                      may hold, at 12 bytes a texel (default: 1024)\n"
     "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
@@ -248,7 +258,7 @@ static int cmd_render(int argc, char **argv)
     if (!o.scene) return free_opts(&o), usage_error("render", "%s", "missing SCENE");
     if (!o.output) return free_opts(&o), usage_error("render", "%s", "missing -o OUT");
     progress_state ps;
-    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    pn_context *ctx = make_context(&o, &ps);
     if (!ctx) return free_opts(&o), 1;
     pn_scene *sc = NULL;
     pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
@@ -282,7 +292,7 @@ static int cmd_render(int argc, char **argv)
 
 /* ---- info ------------------------------------------------------------------ */
 static const char info_help[] =
-    "usage: penumbra info SCENE.xml [-D name=value ...]\n"
+    "usage: penumbra info SCENE.xml [-D name=value ...] [--texture-budget MIB]\n"
     "\n"
     "Loads a scene and lists its sensor, integrator, shapes, BSDFs, emitters,\n"
     "textures and differentiable parameters (key, number of floats, kind), the\n"
@@ -299,6 +309,7 @@ static int cmd_info(int argc, char **argv)
     if (!o.scene) return free_opts(&o), usage_error("info", "%s", "missing SCENE");
     pn_context *ctx = NULL;
     if (pn_context_create(1, &ctx) != PN_OK) return free_opts(&o), 1;
+    pn_context_set_texture_budget(ctx, o.texture_mib << 20);
     pn_scene *sc = NULL;
     pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
     if (st != PN_OK) {
@@ -442,7 +453,7 @@ static int cmd_demo(int argc, char **argv)
     if (rc) return free_opts(&o), rc;
     if (o.scene) return free_opts(&o), usage_error("demo", "unexpected argument '%s'", o.scene);
     progress_state ps;
-    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    pn_context *ctx = make_context(&o, &ps);
     if (!ctx) return free_opts(&o), 1;
     pn_scene *sc = NULL;
     pn_status st = pn_scene_load_builtin(ctx, "demo", &sc);
@@ -710,6 +721,8 @@ static const char fd_help[] =
     "  --spp N             samples per pixel of each render (default: the scene's sampler)\n"
     "  --seed S            the seed both renders share (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
+    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
+    "                      may hold, at 12 bytes a texel (default: 1024)\n"
     "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
@@ -741,7 +754,7 @@ static int cmd_fd(int argc, char **argv)
     if (!rc && !o.output) rc = usage_error("fd", "%s", "missing -o OUT");
     if (rc) return free_deriv(&d), free_opts(&o), rc;
     progress_state ps;
-    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    pn_context *ctx = make_context(&o, &ps);
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *base = NULL, *work = NULL, *tangent = NULL, *plus = NULL, *minus = NULL;
@@ -846,6 +859,8 @@ static const char forward_help[] =
     "                      reflections), as --sppc\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
+    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
+    "                      may hold, at 12 bytes a texel (default: 1024)\n"
     "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
@@ -863,7 +878,7 @@ static int cmd_forward(int argc, char **argv)
     if (!rc && !o.output) rc = usage_error("forward", "%s", "missing -o OUT");
     if (rc) return free_deriv(&d), free_opts(&o), rc;
     progress_state ps;
-    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    pn_context *ctx = make_context(&o, &ps);
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *tangent = NULL, *rgb = NULL;
@@ -928,6 +943,8 @@ static const char backward_help[] =
     "                      the integrator's, else --spp; 0 switches a term off)\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
     "  --threads T         worker threads (default: all cores)\n"
+    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
+    "                      may hold, at 12 bytes a texel (default: 1024)\n"
     "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
@@ -1027,7 +1044,7 @@ static int cmd_backward(int argc, char **argv)
     if (!rc && !o.output) rc = usage_error("backward", "%s", "missing -o DIR");
     if (rc) return free_deriv(&d), free_opts(&o), rc;
     progress_state ps;
-    pn_context *ctx = make_context(o.threads, o.quiet, &ps);
+    pn_context *ctx = make_context(&o, &ps);
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *adjoint = NULL, *image = NULL, *target = NULL;

@@ -203,13 +203,19 @@ static int get_defines(PyObject *list, pn_define **out, size_t *count)
 
 enum load_kind { LOAD_FILE, LOAD_STRING, LOAD_BUILTIN };
 
-/* The three loaders: the text (path, XML or name), base_dir, defines, threads. */
+/* The three loaders: the text (path, XML or name), base_dir, defines, threads,
+ * the texture budget in MiB (0: the library's default). */
 static PyObject *load(enum load_kind kind, PyObject *args)
 {
     const char *text, *base_dir = NULL;
     PyObject *defs = Py_None;
     int threads = 0;
-    if (!PyArg_ParseTuple(args, "s|zOi", &text, &base_dir, &defs, &threads)) return NULL;
+    unsigned long long texture_mib = 0;
+    if (!PyArg_ParseTuple(args, "s|zOiK", &text, &base_dir, &defs, &threads, &texture_mib)) return NULL;
+    if (texture_mib > (1ull << 24)) {
+        PyErr_SetString(PyExc_ValueError, "texture_budget must be in [1, 16777216] MiB");
+        return NULL;
+    }
     pn_define *d;
     size_t nd;
     if (get_defines(defs, &d, &nd) != 0) return NULL;
@@ -218,6 +224,7 @@ static PyObject *load(enum load_kind kind, PyObject *args)
         PyMem_Free(d);
         return NULL;
     }
+    pn_context_set_texture_budget(s->ctx, (uint64_t)texture_mib << 20);
     pn_status st = PN_OK;
     Py_BEGIN_ALLOW_THREADS
     switch (kind) {

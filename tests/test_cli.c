@@ -437,6 +437,33 @@ static void forward_backward_argument_errors(void **state)
     assert_null(strstr(listing, ".npy")); /* ls full lists nothing */
 }
 
+/* --texture-budget MIB bounds the texels a scene may hold (12 bytes each): a 512 x 512 texture (3 MiB) is
+ * refused under 2 MiB, naming the file and the line, and loads under 4; the value is checked. */
+static void texture_budget_option(void **state)
+{
+    (void)state;
+    char path[512];
+    snprintf(path, sizeof path, "%s/big.pfm", dir_);
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    fputs("PF\n512 512\n-1.0\n", f);
+    static float row[512 * 3];
+    for (int y = 0; y < 512; ++y) assert_int_equal(fwrite(row, sizeof row, 1, f), 1);
+    fclose(f);
+    write_file("tex.xml", "<scene version=\"3.0.0\">\n<bsdf type=\"diffuse\">\n"
+                          "<texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"big.pfm\"/>"
+                          "</texture></bsdf></scene>\n");
+    assert_int_equal(run("info tex.xml --texture-budget 2"), 1);
+    assert_non_null(strstr(out_, "tex.xml:3:"));
+    assert_non_null(strstr(out_, "big.pfm"));
+    assert_non_null(strstr(out_, "texture budget (2.0 MiB of 2.0 MiB left"));
+    assert_int_equal(run("info tex.xml --texture-budget 4"), 0);
+    assert_int_equal(run("info tex.xml"), 0);
+    assert_int_equal(run("info tex.xml --texture-budget 0"), 2);
+    assert_int_equal(run("render tex.xml -o x.exr --texture-budget x"), 2);
+    assert_non_null(strstr(out_, "--texture-budget needs a size in MiB"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -448,6 +475,7 @@ int main(void)
         cmocka_unit_test(fd_is_exact_for_linear_parameter),
         cmocka_unit_test(fd_argument_errors),
         cmocka_unit_test(forward_backward_argument_errors),
+        cmocka_unit_test(texture_budget_option),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

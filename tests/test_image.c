@@ -722,6 +722,112 @@ static void test_corrupt_files(void **state)
     unlink(path);
 }
 
+/* Reads path back whole into buf (at most cap bytes); returns its size. */
+static size_t read_back(const char *path, unsigned char *buf, size_t cap)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    size_t n = fread(buf, 1, cap, f);
+    fclose(f);
+    return n;
+}
+
+/* stb reads zeros past the end of a Radiance file: a truncated one decoded
+ * (black from the cut on) without an error, and one cut inside a run-length
+ * scanline, or holding a run of length 0, never finished decoding. */
+static void test_hdr_truncated(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("cut.hdr", path, sizeof path);
+    enum { W = 16, H = 4 }; /* widths 8..32767 are written run-length encoded */
+    float px[W * H * 3];
+    for (int i = 0; i < W * H * 3; i++)
+        px[i] = (float)((i * 37) % 11) * 0.25f + (i % 4 == 0 ? 0.5f : 0.0f);
+    assert_true(stbi_write_hdr(path, W, H, 3, px) != 0);
+    static unsigned char full[4096];
+    size_t n = read_back(path, full, sizeof full);
+    assert_true(n > 64 && n < sizeof full);
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    assert_float_equal(img.data[3 * W * H - 1], px[3 * W * H - 1], 0.05f);
+    image_free(&img);
+    /* every cut inside the pixel data, one byte short included, and a file ending after its header */
+    size_t data = 0;
+    for (size_t i = 0; i + 1 < n && !data; i++)
+        if (full[i] == '\n' && full[i + 1] == '-')
+            data = i + 1;
+    assert_true(data > 0);
+    while (full[data] != '\n')
+        data++;
+    data++;
+    for (size_t cut = data; cut < n; cut += cut + 7 < n ? 7 : 1) {
+        write_bytes(path, full, cut);
+        expect_error(path, PN_ERROR_PARSE);
+    }
+    /* a run of length 0 (a dump count of 0 in the first scanline) */
+    memcpy(full + data, "\x02\x02\x00\x10\x00", 5);
+    write_bytes(path, full, n);
+    expect_error(path, PN_ERROR_PARSE);
+
+    /* flat pixels (width 2): one byte short */
+    assert_true(stbi_write_hdr(path, 2, 1, 3, px) != 0);
+    n = read_back(path, full, sizeof full);
+    write_bytes(path, full, n - 1);
+    expect_error(path, PN_ERROR_PARSE);
+    write_bytes(path, full, n);
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    image_free(&img);
+    unlink(path);
+}
+
+/* image_read_limited refuses an image above the caller's pixel count from
+ * its header, for every reader: a PNG's header claiming 16384 x 16384 (a
+ * few hundred bytes that stb would decode into gigabytes) is refused before
+ * any decoding. */
+static void test_read_limited(void **state)
+{
+    (void)state;
+    char path[512];
+    image img = {0, 0, 0, NULL};
+    errbuf err = {{0}};
+    image_limit lim = {15, "the test's budget"};
+    tmp_path("lim.pfm", path, sizeof path);
+    write_lit(path, "PF\n4 4\n-1.0\n");
+    {
+        FILE *f = fopen(path, "ab");
+        float z[48] = {0};
+        assert_int_equal(fwrite(z, sizeof(float), 48, f), 48);
+        fclose(f);
+    }
+    assert_int_equal(image_read_limited(path, false, &lim, &img, &err), PN_ERROR_SCENE);
+    assert_non_null(strstr(err.msg, "4x4 image exceeds the test's budget"));
+    assert_null(img.data);
+    lim.max_pixels = 16;
+    assert_int_equal(image_read_limited(path, false, &lim, &img, &err), PN_OK);
+    image_free(&img);
+    unlink(path);
+
+    tmp_path("big.png", path, sizeof path);
+    write_lit(path, "\x89PNG\r\n\x1a\n\x00\x00\x00\x0dIHDR\x00\x00\x40\x00\x00\x00\x40\x00\x08\x00\x00\x00\x00"
+                    "\x00\x00\x00\x00\x00\x00\x00\x00IEND\x00\x00\x00\x00");
+    lim.max_pixels = 1u << 20;
+    assert_int_equal(image_read_limited(path, false, &lim, &img, &err), PN_ERROR_SCENE);
+    assert_non_null(strstr(err.msg, "16384x16384 image exceeds"));
+    expect_error(path, PN_ERROR_PARSE); /* without the limit: no image data */
+    unlink(path);
+
+    tmp_path("lim.exr", path, sizeof path);
+    float px[2 * 3 * 3] = {0};
+    image src = {3, 2, 3, px};
+    assert_int_equal(image_write(path, &src, &err), PN_OK);
+    lim.max_pixels = 5;
+    assert_int_equal(image_read_limited(path, false, &lim, &img, &err), PN_ERROR_SCENE);
+    assert_non_null(strstr(err.msg, "3x2 image exceeds"));
+    unlink(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -742,6 +848,8 @@ int main(void)
         cmocka_unit_test(test_missing_and_unknown),
         cmocka_unit_test(test_corrupt_files),
         cmocka_unit_test(test_exr_window_larger_than_file),
+        cmocka_unit_test(test_hdr_truncated),
+        cmocka_unit_test(test_read_limited),
     };
     return cmocka_run_group_tests(tests, setup_dir, remove_dir);
 }

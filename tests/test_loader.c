@@ -49,7 +49,7 @@ static pn_status load(const char *xml, scene *s, errbuf *err)
 {
     memset(s, 0, sizeof *s);
     memset(err, 0, sizeof *err);
-    return scene_load_xml_string(s, xml, DATA, NULL, 0, err);
+    return scene_load_xml_string(s, xml, DATA, NULL, 0, PN_DEFAULT_TEXTURE_BUDGET, err);
 }
 
 /* Loads xml expecting success, with a useful message if it fails. */
@@ -86,7 +86,7 @@ static void test_complete_scene(void **state)
     scene s;
     memset(&s, 0, sizeof s);
     errbuf err;
-    pn_status st = scene_load_xml_file(&s, DATA "/scene.xml", NULL, 0, &err);
+    pn_status st = scene_load_xml_file(&s, DATA "/scene.xml", NULL, 0, PN_DEFAULT_TEXTURE_BUDGET, &err);
     if (st != PN_OK) print_error("%s\n", err.msg);
     assert_int_equal(st, PN_OK);
     assert_string_equal(s.path, DATA "/scene.xml");
@@ -259,17 +259,17 @@ static void test_substitution(void **state)
     pn_define defs[2] = {{"spp", "32"}, {"unused", "x"}};
     errbuf err;
     memset(&s, 0, sizeof s);
-    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 1, &err), PN_OK);
+    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 1, PN_DEFAULT_TEXTURE_BUDGET, &err), PN_OK);
     assert_int_equal(s.sensor.spp, 32);
     assert_near(s.shapes[1].radius, 0.32f, 0.0f, "radius from override");
     scene_clear(&s);
     /* a parameter the scene never names is refused (it was ignored: a typo went unnoticed), and so is one
      * given twice (the first won) */
-    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 2, &err), PN_ERROR_INVALID_ARGUMENT);
+    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, defs, 2, PN_DEFAULT_TEXTURE_BUDGET, &err), PN_ERROR_INVALID_ARGUMENT);
     assert_non_null(strstr(err.msg, "'unused'"));
     assert_null(s.shapes);
     pn_define twice[2] = {{"spp", "32"}, {"spp", "64"}};
-    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, twice, 2, &err), PN_ERROR_INVALID_ARGUMENT);
+    assert_int_equal(scene_load_xml_string(&s, subst_xml, DATA, twice, 2, PN_DEFAULT_TEXTURE_BUDGET, &err), PN_ERROR_INVALID_ARGUMENT);
     assert_non_null(strstr(err.msg, "given twice"));
     assert_null(s.shapes);
 
@@ -717,7 +717,7 @@ static void test_files(void **state)
     scene s;
     errbuf err;
     memset(&s, 0, sizeof s);
-    assert_int_equal(scene_load_xml_file(&s, DATA "/no_such_scene.xml", NULL, 0, &err), PN_ERROR_IO);
+    assert_int_equal(scene_load_xml_file(&s, DATA "/no_such_scene.xml", NULL, 0, PN_DEFAULT_TEXTURE_BUDGET, &err), PN_ERROR_IO);
     assert_non_null(strstr(err.msg, "no_such_scene.xml"));
 
     expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"missing.obj\"/></shape></scene>",
@@ -751,14 +751,46 @@ static void test_files(void **state)
     /* only regular files are read: a device or folder would stream without end or fail late (info /dev/zero
      * grew until the kernel killed it) */
     memset(&s, 0, sizeof s);
-    assert_int_equal(scene_load_xml_file(&s, "/dev/zero", NULL, 0, &err), PN_ERROR_IO);
+    assert_int_equal(scene_load_xml_file(&s, "/dev/zero", NULL, 0, PN_DEFAULT_TEXTURE_BUDGET, &err), PN_ERROR_IO);
     assert_non_null(strstr(err.msg, "not a regular file"));
-    assert_int_equal(scene_load_xml_file(&s, DATA, NULL, 0, &err), PN_ERROR_IO);
+    assert_int_equal(scene_load_xml_file(&s, DATA, NULL, 0, PN_DEFAULT_TEXTURE_BUDGET, &err), PN_ERROR_IO);
     assert_non_null(strstr(err.msg, "not a regular file"));
     expect_error(HEAD "<shape type=\"obj\">\n<string name=\"filename\" value=\"/dev/zero\"/></shape></scene>",
                  PN_ERROR_IO, "<string>:2:", "not a regular file");
     expect_error(HEAD "<shape type=\"ply\">\n<string name=\"filename\" value=\"/dev/zero\"/></shape></scene>",
                  PN_ERROR_IO, "<string>:2:", "not a regular file");
+}
+
+/* The texture budget (12 bytes a texel, textures and environment maps together): the 2 x 1 tex.pfm takes 24
+ * bytes; a texture that would exceed what is left is refused naming the file and the scene's line (a 780 KB
+ * PNG decoded to 4 GB, and any number of textures could be loaded). */
+static void test_texture_budget(void **state)
+{
+    (void)state;
+    static const char one[] = HEAD "<texture type=\"bitmap\" id=\"a\">\n<string name=\"filename\" value=\"tex.pfm\"/>"
+                              "</texture></scene>";
+    static const char two[] = HEAD "<texture type=\"bitmap\" id=\"a\"><string name=\"filename\" value=\"tex.pfm\"/>"
+                              "</texture>\n<emitter type=\"envmap\"><string name=\"filename\" value=\"tex.pfm\"/>"
+                              "</emitter></scene>";
+    scene s;
+    errbuf err;
+    memset(&s, 0, sizeof s);
+    assert_int_equal(scene_load_xml_string(&s, one, DATA, NULL, 0, 24, &err), PN_OK);
+    scene_clear(&s);
+    memset(&s, 0, sizeof s);
+    assert_int_equal(scene_load_xml_string(&s, one, DATA, NULL, 0, 23, &err), PN_ERROR_SCENE);
+    assert_non_null(strstr(err.msg, "<string>:2:"));
+    assert_non_null(strstr(err.msg, "tex.pfm"));
+    assert_non_null(strstr(err.msg, "texture budget"));
+    assert_null(s.textures);
+    /* the budget is the scene's: the second texture finds 24 of 47 bytes used */
+    memset(&s, 0, sizeof s);
+    assert_int_equal(scene_load_xml_string(&s, two, DATA, NULL, 0, 48, &err), PN_OK);
+    scene_clear(&s);
+    memset(&s, 0, sizeof s);
+    assert_int_equal(scene_load_xml_string(&s, two, DATA, NULL, 0, 47, &err), PN_ERROR_SCENE);
+    assert_non_null(strstr(err.msg, "<string>:3:"));
+    assert_non_null(strstr(err.msg, "texture budget"));
 }
 
 int main(void)
@@ -780,6 +812,7 @@ int main(void)
         cmocka_unit_test(test_limits),
         cmocka_unit_test(test_unsupported_content),
         cmocka_unit_test(test_files),
+        cmocka_unit_test(test_texture_budget),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -232,7 +232,7 @@ static void test_texture_load(void **state)
     texture t;
     memset(&t, 0, sizeof t);
     t.filter = TEX_FILTER_NEAREST;
-    assert_int_equal(texture_load(&t, path, true, &err), PN_OK);
+    assert_int_equal(texture_load(&t, path, true, NULL, &err), PN_OK);
     assert_int_equal(t.width, 3);
     assert_int_equal(t.height, 2);
     assert_true(t.raw);
@@ -243,7 +243,7 @@ static void test_texture_load(void **state)
     free(t.data);
     assert_int_equal(unlink(path), 0);
     /* A missing file: I/O error naming it, no data. */
-    assert_int_equal(texture_load(&t, path, false, &err), PN_ERROR_IO);
+    assert_int_equal(texture_load(&t, path, false, NULL, &err), PN_ERROR_IO);
     assert_null(t.data);
     assert_non_null(strstr(err.msg, path));
     assert_int_equal(rmdir(dir), 0);

@@ -73,6 +73,17 @@ int pn_context_threads(const pn_context *ctx);
 /* Sets the number of worker threads of the renders that follow (<= 0:
  * every available core; at most 1024). Results do not depend on it. */
 void pn_context_set_threads(pn_context *ctx, int threads);
+/* The texel memory a scene loaded through the context may hold, its bitmap
+ * textures and environment maps together, counted at 12 bytes a texel (float
+ * RGB, whatever the file's format): a texture that would exceed what is left
+ * is refused from its file's header, before it is decoded, with
+ * PN_ERROR_SCENE naming the file and the scene's line. 0 restores the
+ * default, PN_DEFAULT_TEXTURE_BUDGET (1 GiB: an 8192 x 8192 texture and
+ * more). Scenes already loaded keep their textures. */
+#define PN_DEFAULT_TEXTURE_BUDGET ((uint64_t)1 << 30)
+void pn_context_set_texture_budget(pn_context *ctx, uint64_t bytes);
+/* The context's texture budget in bytes (0 for a NULL context). */
+uint64_t pn_context_texture_budget(const pn_context *ctx);
 /* Installs (or, with fn = NULL, removes) the progress callback. `user` is borrowed. */
 void pn_context_set_progress(pn_context *ctx, pn_progress_fn fn, void *user);
 

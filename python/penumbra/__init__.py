@@ -22,6 +22,7 @@ Errors raise ``ValueError`` (bad arguments, shapes, keys' values),
 message names file:line:column), :class:`CancelledError` (a progress
 callback stopped the render) and :class:`Error` otherwise.
 """
+import numbers
 import os
 import sys
 import time
@@ -108,33 +109,44 @@ class Scene:
             self.width, self.height, info["integrator"], info["shape_count"], info["triangle_count"])
 
 
-def _load(kind, text, base_dir, threads, defaults):
-    return Scene(getattr(_core, kind)(text, base_dir, _defines(defaults), int(threads)))
+def _load(kind, text, base_dir, threads, texture_budget, defaults):
+    mib = 0
+    if texture_budget is not None:
+        if isinstance(texture_budget, bool) or not isinstance(texture_budget, numbers.Integral) \
+                or not 1 <= texture_budget <= 1 << 24:
+            raise ValueError("texture_budget must be an integer number of MiB in [1, 16777216], got %r"
+                             % (texture_budget,))
+        mib = int(texture_budget)
+    return Scene(getattr(_core, kind)(text, base_dir, _defines(defaults), int(threads), mib))
 
 
-def load_file(path, threads=0, **defaults):
+def load_file(path, threads=0, texture_budget=None, **defaults):
     """Loads a Mitsuba 3 XML scene (the subset of docs/scene-format.md).
 
-    ``threads`` <= 0 renders on every core. Keyword arguments override the
-    file's ``<default name=... value=...>`` elements, as ``-D name=value`` on
-    the command line (booleans become "true"/"false").
+    ``threads`` <= 0 renders on every core. ``texture_budget``: the MiB of
+    texels the scene's bitmap textures and environment maps may hold in all,
+    at 12 bytes a texel (None: 1024, as ``--texture-budget``); a texture
+    beyond it raises SceneError before it is decoded. Keyword arguments
+    override the file's ``<default name=... value=...>`` elements, as
+    ``-D name=value`` on the command line (booleans become "true"/"false").
     Raises FileNotFoundError, SceneError (with file:line:column).
     """
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(2, "No such scene file", path)
-    return _load("load_file", path, None, threads, defaults)
+    return _load("load_file", path, None, threads, texture_budget, defaults)
 
 
-def load_string(xml, base_dir=None, threads=0, **defaults):
+def load_string(xml, base_dir=None, threads=0, texture_budget=None, **defaults):
     """Loads a scene from an XML string; relative file names resolve against
     ``base_dir`` (default: the working directory). As :func:`load_file`."""
-    return _load("load_string", xml, None if base_dir is None else os.fspath(base_dir), threads, defaults)
+    return _load("load_string", xml, None if base_dir is None else os.fspath(base_dir), threads,
+                 texture_budget, defaults)
 
 
 def load_builtin(name, threads=0):
     """Builds a scene compiled into the library: "demo" or "demo-heavy"."""
-    return _load("load_builtin", name, None, threads, {})
+    return _load("load_builtin", name, None, threads, None, {})
 
 
 def _check_scene(scene):

@@ -16,12 +16,23 @@ pn_status pn_context_create(int threads, pn_context **out)
     pn_context *ctx = calloc(1, sizeof *ctx);
     if (!ctx) return PN_ERROR_OUT_OF_MEMORY;
     pn_context_set_threads(ctx, threads);
+    ctx->texture_budget = PN_DEFAULT_TEXTURE_BUDGET;
     if (accel_device_create(&ctx->accel_device, &ctx->err) != PN_OK) {
         free(ctx);
         return PN_ERROR_INTERNAL;
     }
     *out = ctx;
     return PN_OK;
+}
+
+void pn_context_set_texture_budget(pn_context *ctx, uint64_t bytes)
+{
+    if (ctx) ctx->texture_budget = bytes ? bytes : PN_DEFAULT_TEXTURE_BUDGET;
+}
+
+uint64_t pn_context_texture_budget(const pn_context *ctx)
+{
+    return ctx ? ctx->texture_budget : 0;
 }
 
 void pn_context_destroy(pn_context *ctx)

@@ -60,7 +60,7 @@ pn_status pn_scene_load_file(pn_context *ctx, const char *path, const pn_define 
     *out = NULL;
     struct pn_scene *sc = new_scene(ctx);
     if (!sc) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
-    pn_status st = scene_load_xml_file(&sc->s, path, defines, define_count, &ctx->err);
+    pn_status st = scene_load_xml_file(&sc->s, path, defines, define_count, ctx->texture_budget, &ctx->err);
     return finish_load(ctx, sc, st, out);
 }
 
@@ -73,7 +73,7 @@ pn_status pn_scene_load_string(pn_context *ctx, const char *xml, const char *bas
     *out = NULL;
     struct pn_scene *sc = new_scene(ctx);
     if (!sc) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
-    pn_status st = scene_load_xml_string(&sc->s, xml, base_dir, defines, define_count, &ctx->err);
+    pn_status st = scene_load_xml_string(&sc->s, xml, base_dir, defines, define_count, ctx->texture_budget, &ctx->err);
     return finish_load(ctx, sc, st, out);
 }
 

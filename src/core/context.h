@@ -8,6 +8,7 @@
 struct pn_context {
     errbuf err;
     int threads;
+    uint64_t texture_budget; /* bytes of texels a scene loaded through it may hold */
     pn_progress_fn progress;
     void *progress_user;
     void *accel_device;

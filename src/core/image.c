@@ -4,6 +4,8 @@
 #define _POSIX_C_SOURCE 200809L
 #include "core/image.h"
 
+#include "core/file.h"
+
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -32,6 +34,18 @@ static pn_status check_size(uint64_t w, uint64_t h, uint64_t c, const char *path
         return pn_error(err, PN_ERROR_PARSE, "'%s': %llu channels are not supported", path,
                         (unsigned long long)c);
     return PN_OK;
+}
+
+/* check_size, then the caller's pixel limit (lim: NULL for none), before
+ * anything the size implies is allocated or decoded. */
+static pn_status check_limits(uint64_t w, uint64_t h, uint64_t c, const image_limit *lim, const char *path,
+                              errbuf *err)
+{
+    pn_status st = check_size(w, h, c, path, err);
+    if (st == PN_OK && lim && w * h > lim->max_pixels)
+        st = pn_error(err, PN_ERROR_SCENE, "'%s': a %llux%llu image exceeds %s", path, (unsigned long long)w,
+                      (unsigned long long)h, lim->what ? lim->what : "the size allowed");
+    return st;
 }
 
 pn_status image_alloc(image *out, uint32_t w, uint32_t h, uint32_t c, const char *path,
@@ -228,7 +242,7 @@ static bool parse_u64(const char *s, uint64_t *out)
     return true;
 }
 
-static pn_status read_pfm(const char *path, image *out, errbuf *err)
+static pn_status read_pfm(const char *path, const image_limit *lim, image *out, errbuf *err)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
@@ -255,7 +269,7 @@ static pn_status read_pfm(const char *path, image *out, errbuf *err)
                       path);
         goto done;
     }
-    st = check_size(w, h, c, path, err);
+    st = check_limits(w, h, c, lim, path, err);
     if (st != PN_OK)
         goto done;
     {
@@ -416,7 +430,7 @@ static pn_status npy_parse_header(const char *hdr, const char *path, int *itemsi
     return PN_OK;
 }
 
-static pn_status read_npy(const char *path, image *out, errbuf *err)
+static pn_status read_npy(const char *path, const image_limit *lim, image *out, errbuf *err)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
@@ -466,7 +480,7 @@ static pn_status read_npy(const char *path, image *out, errbuf *err)
         goto done;
     }
     uint32_t keep = c == 4 ? 3u : (uint32_t)c; /* RGBA drops alpha */
-    st = check_size(w, h, c, path, err);
+    st = check_limits(w, h, c, lim, path, err);
     if (st == PN_OK)
         st = image_alloc(out, (uint32_t)w, (uint32_t)h, keep, path, err);
     if (st != PN_OK)
@@ -528,7 +542,90 @@ static pn_status write_npy(const char *path, const image *img, errbuf *err)
 
 /* ---- PNG / JPEG / HDR through stb -------------------------------------- */
 
-static pn_status read_stb(const char *path, bool raw, image *out, errbuf *err)
+typedef enum hdr_data { HDR_COMPLETE, HDR_TRUNCATED, HDR_EMPTY_RUN } hdr_data;
+
+/* The end of the text line that starts at p (past its '\n'), or n if none. */
+static size_t hdr_line_end(const unsigned char *d, size_t n, size_t p)
+{
+    while (p < n && d[p] != '\n')
+        p++;
+    return p < n ? p + 1 : n + 1;
+}
+
+/* stb's Radiance reader takes bytes past the end of the file as zeros, so a
+ * truncated file decodes without an error (black from the cut on) and one
+ * cut inside a run-length scanline, or holding a run of length 0, never ends.
+ * This walks the w x h pixel data of d[0, n) the way stb reads it: the
+ * identifier line, header lines up to an empty one, the resolution line,
+ * then flat RGBE pixels (widths outside [8, 32768)) or scanlines, each
+ * "2 2 hi lo" and four channels of runs (count > 128: one value repeated
+ * count - 128 times) and dumps (count literal values); a scanline without
+ * that prefix makes stb read the rest of the file as flat pixels from the
+ * first one on. Counts that overrun a scanline are left to stb to report. */
+static hdr_data hdr_walk(const unsigned char *d, size_t n, uint64_t w, uint64_t h)
+{
+    size_t p = hdr_line_end(d, n, 0);
+    for (;;) {
+        if (p >= n)
+            return HDR_TRUNCATED;
+        bool empty = d[p] == '\n' || d[p] == '\0';
+        p = hdr_line_end(d, n, p);
+        if (empty)
+            break;
+    }
+    p = hdr_line_end(d, n, p);
+    if (p > n)
+        return HDR_TRUNCATED;
+    if (w < 8 || w >= 32768)
+        return (uint64_t)(n - p) >= 4 * w * h ? HDR_COMPLETE : HDR_TRUNCATED;
+    for (uint64_t j = 0; j < h; j++) {
+        if (n - p < 4)
+            return HDR_TRUNCATED;
+        if (d[p] != 2 || d[p + 1] != 2 || (d[p + 2] & 0x80))
+            return (uint64_t)(n - p) >= 4 * w * h ? HDR_COMPLETE : HDR_TRUNCATED;
+        if ((((uint64_t)d[p + 2] << 8) | d[p + 3]) != w)
+            return HDR_COMPLETE; /* stb: "invalid decoded scanline length" */
+        p += 4;
+        for (int k = 0; k < 4; k++)
+            for (uint64_t i = 0; i < w;) {
+                if (p >= n)
+                    return HDR_TRUNCATED;
+                unsigned count = d[p++];
+                size_t bytes = count > 128 ? 1 : count;
+                count = count > 128 ? count - 128 : count;
+                if (count == 0)
+                    return HDR_EMPTY_RUN;
+                if (count > w - i)
+                    return HDR_COMPLETE; /* stb: "bad RLE data" */
+                if (n - p < bytes)
+                    return HDR_TRUNCATED;
+                p += bytes;
+                i += count;
+            }
+    }
+    return HDR_COMPLETE;
+}
+
+/* Refuses a Radiance file whose pixel data is incomplete (see hdr_walk). */
+static pn_status hdr_check(const char *path, uint64_t w, uint64_t h, errbuf *err)
+{
+    char *data = NULL;
+    size_t n = 0;
+    /* at most 4 bytes a pixel flat; runs add a byte per 128 and 4 a scanline */
+    pn_status st = file_read_all(path, "HDR image", (size_t)(5 * w * h + 4 * h + (1u << 20)), &data, &n, err);
+    if (st != PN_OK)
+        return st;
+    hdr_data r = hdr_walk((const unsigned char *)data, n, w, h);
+    free(data);
+    if (r == HDR_TRUNCATED)
+        return pn_error(err, PN_ERROR_PARSE, "'%s': HDR file is truncated (%zu bytes do not hold its %llux%llu "
+                        "pixels)", path, n, (unsigned long long)w, (unsigned long long)h);
+    if (r == HDR_EMPTY_RUN)
+        return pn_error(err, PN_ERROR_PARSE, "'%s': corrupt HDR file (a run-length count of 0)", path);
+    return PN_OK;
+}
+
+static pn_status read_stb(const char *path, bool raw, const image_limit *lim, image *out, errbuf *err)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
@@ -541,7 +638,7 @@ static pn_status read_stb(const char *path, bool raw, image *out, errbuf *err)
                       stbi_failure_reason());
         goto done;
     }
-    st = check_size(w > 0 ? (uint64_t)w : 0, h > 0 ? (uint64_t)h : 0, 1, path, err);
+    st = check_limits(w > 0 ? (uint64_t)w : 0, h > 0 ? (uint64_t)h : 0, 1, lim, path, err);
     if (st != PN_OK)
         goto done;
     int want = comp <= 2 ? 1 : 3; /* gray(+alpha) -> 1, RGB(A) -> 3 */
@@ -549,6 +646,8 @@ static pn_status read_stb(const char *path, bool raw, image *out, errbuf *err)
     int rw = 0, rh = 0, rc = 0;
     if (stbi_is_hdr_from_file(f)) {
         /* Radiance HDR is linear already: no sRGB decoding, raw or not. */
+        if ((st = hdr_check(path, (uint64_t)w, (uint64_t)h, err)) != PN_OK)
+            goto done;
         float *p = stbi_loadf_from_file(f, &rw, &rh, &rc, want);
         if (p && rw == w && rh == h)
             st = image_alloc(out, (uint32_t)w, (uint32_t)h, (uint32_t)want, path, err);
@@ -769,6 +868,11 @@ pn_status image_write_diverging_png(const char *path, uint32_t w, uint32_t h, co
 
 pn_status image_read(const char *path, bool raw, image *out, errbuf *err)
 {
+    return image_read_limited(path, raw, NULL, out, err);
+}
+
+pn_status image_read_limited(const char *path, bool raw, const image_limit *lim, image *out, errbuf *err)
+{
     if (!out)
         return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "image_read: no output image");
     out->width = out->height = out->channels = 0;
@@ -778,14 +882,14 @@ pn_status image_read(const char *path, bool raw, image *out, errbuf *err)
     char buf[8];
     const char *ext = extension(path, buf);
     if (strcmp(ext, "exr") == 0)
-        return image_read_exr(path, out, err);
+        return image_read_exr(path, lim, out, err);
     if (strcmp(ext, "pfm") == 0)
-        return read_pfm(path, out, err);
+        return read_pfm(path, lim, out, err);
     if (strcmp(ext, "npy") == 0)
-        return read_npy(path, out, err);
+        return read_npy(path, lim, out, err);
     if (strcmp(ext, "png") == 0 || strcmp(ext, "jpg") == 0 || strcmp(ext, "jpeg") == 0 ||
         strcmp(ext, "hdr") == 0)
-        return read_stb(path, raw, out, err);
+        return read_stb(path, raw, lim, out, err);
     return pn_error(err, PN_ERROR_UNSUPPORTED,
                     "'%s': unknown image format (expected .exr, .pfm, .npy, .png, .jpg, .jpeg or .hdr)",
                     path);

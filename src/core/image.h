@@ -33,6 +33,16 @@ typedef struct image {
  * unknown extension or a valid file outside the subset. Messages name the file.
  * Thread-safe, except that stb's failure-reason text may be shared. */
 pn_status image_read(const char *path, bool raw, image *out, errbuf *err);
+/* A caller's bound on the pixels of an image read: checked from the file's
+ * header, before the image is decoded or allocated. `what` ends the message
+ * "'path': a WxH image exceeds <what>" (NULL: "the size allowed"). */
+typedef struct image_limit {
+    uint64_t max_pixels;
+    const char *what;
+} image_limit;
+/* image_read within `lim` (NULL: only the limits above); a larger image is
+ * PN_ERROR_SCENE. */
+pn_status image_read_limited(const char *path, bool raw, const image_limit *lim, image *out, errbuf *err);
 /* Writes by extension: .exr (float32, ZIP; RGB, Y for 1 channel, RGBA for 4),
  * .png (sRGB-encoded, 8-bit, clamped; gray/RGB/RGBA with alpha stored linearly),
  * .pfm (1 or 3 channels, little-endian), .npy (float32, shape H x W x C, or
@@ -63,7 +73,7 @@ void image_diverging_color(float t, unsigned char out[3]);
  * (uninitialised). Errors name path. */
 pn_status image_alloc(image *out, uint32_t w, uint32_t h, uint32_t c, const char *path,
                       errbuf *err);
-pn_status image_read_exr(const char *path, image *out, errbuf *err);
+pn_status image_read_exr(const char *path, const image_limit *lim, image *out, errbuf *err);
 pn_status image_write_exr(const char *path, const image *img, errbuf *err);
 
 #endif

@@ -187,7 +187,7 @@ static exr_result_t decode_all(exr_context_t ctxt, exr_storage_t storage,
     return rv != EXR_ERR_SUCCESS ? rv : drv;
 }
 
-pn_status image_read_exr(const char *path, image *out, errbuf *err)
+pn_status image_read_exr(const char *path, const image_limit *lim, image *out, errbuf *err)
 {
     out->width = out->height = out->channels = 0;
     out->data = NULL;
@@ -247,6 +247,11 @@ pn_status image_read_exr(const char *path, image *out, errbuf *err)
         st = pn_error(err, PN_ERROR_PARSE,
                       "'%s': image size %lldx%lld is out of range (sides 1..%u, at most 2^28 pixels)",
                       path, (long long)w, (long long)h, PN_IMAGE_MAX_DIM);
+        goto done;
+    }
+    if (lim && (uint64_t)w * (uint64_t)h > lim->max_pixels) {
+        st = pn_error(err, PN_ERROR_SCENE, "'%s': a %lldx%lld image exceeds %s", path, (long long)w, (long long)h,
+                      lim->what ? lim->what : "the size allowed");
         goto done;
     }
     {

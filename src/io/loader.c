@@ -125,10 +125,11 @@ static pn_status check_scene(loader *ld)
 }
 
 static pn_status load_text(scene *out, const char *text, size_t len, const char *file, const char *base_dir,
-                           const pn_define *defines, size_t define_count, errbuf *err)
+                           const pn_define *defines, size_t define_count, uint64_t texture_bytes, errbuf *err)
 {
     loader ld;
     memset(&ld, 0, sizeof ld);
+    ld.textures.bytes = texture_bytes;
     ld.s = out;
     ld.file = file;
     ld.base_dir = base_dir;
@@ -152,17 +153,17 @@ static pn_status load_text(scene *out, const char *text, size_t len, const char 
 }
 
 pn_status scene_load_xml_string(scene *out, const char *xml, const char *base_dir, const pn_define *defines,
-                                size_t define_count, errbuf *err)
+                                size_t define_count, uint64_t texture_bytes, errbuf *err)
 {
     errbuf local;
     if (!err) err = &local;
     if (!out || !xml || (define_count && !defines))
         return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "scene_load_xml_string: NULL argument");
-    return load_text(out, xml, strlen(xml), "<string>", base_dir, defines, define_count, err);
+    return load_text(out, xml, strlen(xml), "<string>", base_dir, defines, define_count, texture_bytes, err);
 }
 
 pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *defines, size_t define_count,
-                              errbuf *err)
+                              uint64_t texture_bytes, errbuf *err)
 {
     errbuf local;
     if (!err) err = &local;
@@ -185,7 +186,7 @@ pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *def
         memcpy(dir, path, n);
         dir[n] = '\0';
     }
-    st = load_text(out, text, len, path, dir, defines, define_count, err);
+    st = load_text(out, text, len, path, dir, defines, define_count, texture_bytes, err);
     free(text);
     free(dir);
     if (st == PN_OK && !(out->path = ld_dup_str(path))) {

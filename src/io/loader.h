@@ -4,18 +4,22 @@
 #define PN_IO_LOADER_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "core/error.h"
 #include "scene/scene.h"
 
-/* Loads path into *out (zero-initialised by the caller). On failure *out is
+/* Loads path into *out (zero-initialised by the caller). The scene's textures
+ * and environment maps may hold texture_bytes bytes of texels in all (see
+ * texture_load; PN_DEFAULT_TEXTURE_BUDGET in penumbra.h). On failure *out is
  * cleared and err holds "file:line:column: message". */
 pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *defines,
-                              size_t define_count, errbuf *err);
+                              size_t define_count, uint64_t texture_bytes, errbuf *err);
 /* As above from a string; messages name the file "<string>"; relative file
  * names resolve against base_dir (NULL: the working directory). */
 pn_status scene_load_xml_string(scene *out, const char *xml, const char *base_dir,
-                                const pn_define *defines, size_t define_count, errbuf *err);
+                                const pn_define *defines, size_t define_count, uint64_t texture_bytes,
+                                errbuf *err);
 
 /* Sets one property of the scene's integrator as the scene file would
  * (<integer>, <float>, <boolean> or <string> by the value's form: "true",

@@ -32,6 +32,7 @@
 #include "core/error.h"
 #include "io/xml.h"
 #include "scene/scene.h"
+#include "textures/texture.h"
 
 /* Samples per pixel of the sampler and of each derivative term. */
 #define LD_MAX_SPP (1ll << 20)
@@ -96,6 +97,7 @@ typedef struct loader {
     uint32_t *id_slots;        /* open-addressing index of ids by name: id index + 1, 0 empty */
     uint32_t id_slot_count;    /* a power of two, at least twice id_count (0: none yet) */
     const xml_node *sensor_node, *integrator_node, *env_node; /* the first of each, for messages */
+    texture_budget textures;   /* texel memory allowed to the scene and used so far */
 } loader;
 
 /* ---- helpers (io/props.c) ------------------------------------------------- */

@@ -34,7 +34,7 @@ static pn_status read_envmap(loader *ld, props *ps, emitter *e)
     }
     texture *tex = &ld->s->textures[t];
     /* Environment maps hold radiance: linear values, never sRGB-decoded. */
-    if ((st = texture_load(tex, path, true, ld->err)) != PN_OK) {
+    if ((st = texture_load(tex, path, true, &ld->textures, ld->err)) != PN_OK) {
         st = ld_rewrap(ld, ps->owner, st, ps->what);
         goto done;
     }

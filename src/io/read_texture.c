@@ -64,7 +64,7 @@ static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx)
         goto done;
     }
     texture *t = &ld->s->textures[*idx];
-    if ((st = texture_load(t, path, raw, ld->err)) != PN_OK) {
+    if ((st = texture_load(t, path, raw, &ld->textures, ld->err)) != PN_OK) {
         st = ld_rewrap(ld, n, st, "bitmap texture");
         goto done;
     }

@@ -4,6 +4,8 @@
 #include "textures/texture.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 
 #include "core/image.h"
@@ -223,12 +225,21 @@ void d_texture_eval_data(const texture *t, vec2 uv, vec3 adjoint, float *d_data)
             accumulate(t, d_data, fp.i[a], fp.j[b], adjoint, wx[a] * wy[b]);
 }
 
-pn_status texture_load(texture *t, const char *path, bool raw, errbuf *err)
+pn_status texture_load(texture *t, const char *path, bool raw, texture_budget *budget, errbuf *err)
 {
     image img;
     t->data = NULL;
     t->width = t->height = 0;
-    pn_status st = image_read(path, raw, &img, err);
+    char what[192];
+    image_limit lim = {UINT64_MAX, what};
+    if (budget) {
+        uint64_t left = budget->used < budget->bytes ? budget->bytes - budget->used : 0;
+        lim.max_pixels = left / TEXTURE_TEXEL_BYTES;
+        snprintf(what, sizeof what, "the scene's texture budget (%.1f MiB of %.1f MiB left, at %u bytes a texel; "
+                 "raise it with --texture-budget or texture_budget=)", (double)left / 1048576.0,
+                 (double)budget->bytes / 1048576.0, TEXTURE_TEXEL_BYTES);
+    }
+    pn_status st = image_read_limited(path, raw, budget ? &lim : NULL, &img, err);
     if (st != PN_OK)
         return st;
     uint32_t w = img.width, h = img.height, c = img.channels;
@@ -260,5 +271,7 @@ pn_status texture_load(texture *t, const char *path, bool raw, errbuf *err)
     t->width = w;
     t->height = h;
     t->raw = raw;
+    if (budget)
+        budget->used += (uint64_t)TEXTURE_TEXEL_BYTES * n;
     return PN_OK;
 }

@@ -12,11 +12,21 @@
  * and offset are applied first. */
 vec3 texture_eval(const texture *t, vec2 uv);
 
+/* The texel memory a scene may hold: `bytes` in all (TEXTURE_TEXEL_BYTES
+ * a texel, whatever the file's format), `used` by the textures loaded. */
+typedef struct texture_budget {
+    uint64_t bytes, used;
+} texture_budget;
+#define TEXTURE_TEXEL_BYTES 12u
+
 /* Reads the image at path (core/image.h: sRGB-decoded unless raw) into t's
  * width, height, data (3 floats per texel; 1-channel images are expanded to
  * gray RGB) and raw. The other fields are left as they are; t->data must not
- * own memory on entry. On failure t->data is NULL and the message names path. */
-pn_status texture_load(texture *t, const char *path, bool raw, errbuf *err);
+ * own memory on entry. With a budget (NULL: none), an image larger than what
+ * is left of it is refused from its header, before it is decoded, with
+ * PN_ERROR_SCENE, and the texture's texels are added to budget->used. On
+ * failure t->data is NULL and the message names path. */
+pn_status texture_load(texture *t, const char *path, bool raw, texture_budget *budget, errbuf *err);
 
 /* The value of p at uv: p->value, or its texture's value. */
 static inline vec3 tparam_eval(const scene *s, const tparam *p, vec2 uv)

@@ -142,6 +142,20 @@ def test_errors(tmp_path, shadow_scene):
     assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
 
 
+def test_texture_budget(tmp_path):
+    # a 512 x 512 texture takes 3 MiB at 12 bytes a texel: refused within 2 MiB, before it is decoded
+    pn.write_image(tmp_path / "big.pfm", np.zeros((512, 512, 3), np.float32))
+    xml = ("<scene version='3.0.0'><bsdf type='diffuse'>\n<texture type='bitmap' name='reflectance'>"
+           "<string name='filename' value='big.pfm'/></texture></bsdf></scene>")
+    with pytest.raises(pn.SceneError, match=r"<string>:2:.*big.pfm.*texture budget"):
+        pn.load_string(xml, base_dir=tmp_path, texture_budget=2)
+    assert pn.load_string(xml, base_dir=tmp_path, texture_budget=4) is not None
+    assert pn.load_string(xml, base_dir=tmp_path) is not None
+    for bad in (0, -1, 1.5, True, 1 << 25):
+        with pytest.raises(ValueError, match="texture_budget"):
+            pn.load_string(xml, base_dir=tmp_path, texture_budget=bad)
+
+
 def test_set_mesh_replaces_topology(shadow_scene):
     params = pn.traverse(shadow_scene)
     v = params["occ.vertex_positions"]
