@@ -38,6 +38,8 @@ if(TARGET penumbra_python)
   foreach(src ${PN_PY_TESTS})
     get_filename_component(name ${src} NAME_WE)
     add_test(NAME python_${name} COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${src})
-    set_tests_properties(python_${name} PROPERTIES TIMEOUT 900 ENVIRONMENT "${PN_PY_ENV}")
+    # pytest exits 5 when it collected nothing, as when a module skips itself
+    # (test_torch.py without torch): ctest reports that as skipped, not failed
+    set_tests_properties(python_${name} PROPERTIES TIMEOUT 900 ENVIRONMENT "${PN_PY_ENV}" SKIP_RETURN_CODE 5)
   endforeach()
 endif()
