@@ -226,7 +226,7 @@ static void print_stats(pn_context *ctx, const char *what)
     if (rs.boundary_gaps & PN_GAP_FLAT_CREASES)
         fprintf(stderr, "\nwarning: shading creases of meshes with face_normals=true are not differentiated");
     if (rs.boundary_gaps & PN_GAP_POINT_SHADOWS)
-        fprintf(stderr, "\nwarning: shadow edges of point and directional lights have no boundary term (use a small area light)");
+        fprintf(stderr, "\nwarning: shadow edges of point, spot and directional lights have no boundary term (use a small area light)");
     fputc('\n', stderr);
 }
 

@@ -63,6 +63,32 @@ static bsdf_closure rough(bsdf_kind kind, microfacet_kind dist, float alpha, boo
     return c;
 }
 
+/* A roughplastic closure (diffuse reflectance (0.2, 0.5, 0.8)). Its coating
+ * tables live in a pool of bsdfs, one per parameter set, since the closure
+ * borrows them. */
+static bsdf_closure rough_plastic(microfacet_kind dist, float alpha, float int_ior, bool visible)
+{
+    static bsdf pool[16];
+    static int used = 0;
+    int i = 0;
+    while (i < used && !(pool[i].distribution == dist && pool[i].alpha.value.x == alpha &&
+                         pool[i].int_ior == int_ior && pool[i].sample_visible == visible))
+        ++i;
+    if (i == used) {
+        assert_true(used < 16);
+        bsdf *b = &pool[used++];
+        memset(b, 0, sizeof *b);
+        bsdf_set_defaults(b, BSDF_ROUGHPLASTIC);
+        b->distribution = dist;
+        b->alpha.value = v3s(alpha);
+        b->int_ior = int_ior;
+        b->sample_visible = visible;
+        b->reflectance.value = v3(0.2f, 0.5f, 0.8f);
+        bsdf_precompute(b);
+    }
+    return bsdf_resolve(NULL, &pool[i], v2(0.0f, 0.0f));
+}
+
 static vec3 dir(float cos_theta, float phi)
 {
     float s = safe_sqrtf(1.0f - cos_theta * cos_theta);
@@ -267,6 +293,17 @@ static int build_chi2_cases(chi2_case *cases)
         tc->wi = dir(pcos[w], 0.3f);
         snprintf(tc->name, sizeof tc->name, "plastic (diffuse lobe) cos_i=%.2f", (double)pcos[w]);
     }
+    const float ralphas[2] = {0.08f, 0.4f};
+    for (int d = 0; d < 2; ++d)
+        for (int a = 0; a < 2; ++a)
+            for (int w = 0; w < 3; ++w) {
+                chi2_case *tc = &cases[n++];
+                microfacet_kind dist = d ? MICROFACET_BECKMANN : MICROFACET_GGX;
+                tc->c = rough_plastic(dist, ralphas[a], 1.49f, (w & 1) == 0);
+                tc->wi = dir(pcos[w], 0.3f);
+                snprintf(tc->name, sizeof tc->name, "roughplastic %s alpha=%.2f cos_i=%.2f", d ? "beckmann" : "ggx",
+                         (double)ralphas[a], (double)pcos[w]);
+            }
     return n;
 }
 
@@ -335,6 +372,12 @@ static int build_all_closures(bsdf_closure *out)
     out[n++] = pn;
     out[n++] = closure(BSDF_CONDUCTOR);
     out[n++] = closure(BSDF_DIELECTRIC);
+    out[n++] = rough_plastic(MICROFACET_BECKMANN, 0.1f, 1.49f, true);
+    out[n++] = rough_plastic(MICROFACET_GGX, 0.3f, 1.7f, false);
+    bsdf_closure rpn = rough_plastic(MICROFACET_GGX, 0.05f, 1.3f, true);
+    rpn.nonlinear = true;
+    rpn.twosided = true;
+    out[n++] = rpn;
     return n;
 }
 
@@ -596,6 +639,99 @@ static albedo directional_albedo(const bsdf_closure *c, vec3 wi, int n, bool imp
     return a;
 }
 
+/* ---- roughplastic's coating tables --------------------------------------- */
+
+/* The coating's expectation over visible normals at cos_theta_i = mu, by a
+ * midpoint rule over the normal's spherical coordinates: the density
+ * D(m) G1(wi, m) max(0, wi.m) / cos_i times (1 - F) G1(wt, m) for the
+ * refracted wt (transmit) or F G1(wo, m) for the reflected wo. An
+ * independent route from bsdf_precompute's (Gauss-Legendre over the
+ * visible-normal sampler's square). */
+static double coating_reference(microfacet_kind dist, float alpha, float eta, double mu, bool transmit)
+{
+    microfacet d = microfacet_make(dist, alpha, true);
+    vec3 wi = v3((float)sqrt(1.0 - mu * mu), 0.0f, (float)mu);
+    const int nt = 600, np = 240;
+    double sum = 0.0, dt = 0.5 * PI_D / nt, dp = 2.0 * PI_D / np;
+    for (int a = 0; a < nt; ++a) {
+        double th = (a + 0.5) * dt;
+        for (int b = 0; b < np; ++b) {
+            double ph = (b + 0.5) * dp;
+            vec3 m = v3((float)(sin(th) * cos(ph)), (float)(sin(th) * sin(ph)), (float)cos(th));
+            float im = v3_dot(wi, m);
+            if (!(im > 0.0f)) continue;
+            double dens = (double)(microfacet_D(&d, m) * microfacet_G1(&d, wi, m) * im) / mu;
+            fresnel_dielectric_result fr = fresnel_dielectric(im, eta);
+            double f = 0.0;
+            if (transmit) {
+                vec3 wt = v3_add(v3_scale(wi, -fr.eta_ti), v3_scale(m, im * fr.eta_ti + fr.cos_t));
+                if (wt.z < 0.0f) f = (double)((1.0f - fr.F) * microfacet_G1(&d, wt, m));
+            } else {
+                vec3 wo = v3_reflect(wi, m);
+                if (wo.z > 0.0f) f = (double)(fr.F * microfacet_G1(&d, wo, m));
+            }
+            sum += dens * f * sin(th) * dt * dp;
+        }
+    }
+    return sum;
+}
+
+/* bsdf_precompute's transmittance table and internal reflectance against
+ * coating_reference within 3e-4 (they agree to 5e-5: the midpoint rule's
+ * error on lobes of width 0.3 at these steps and float rounding); the smooth limit (alpha 0.005) against the smooth plastic's
+ * 1 - F and Fdr fit; and the whole BSDF's directional albedo at most 1. */
+static void test_roughplastic_tables(void **state)
+{
+    (void)state;
+    const int last = PN_ROUGH_TRANSMITTANCE_RES - 1;
+    for (int k = 0; k < 2; ++k) {
+        microfacet_kind dist = k ? MICROFACET_BECKMANN : MICROFACET_GGX;
+        float eta = k ? 1.49f : 1.7f;
+        bsdf b;
+        memset(&b, 0, sizeof b);
+        bsdf_set_defaults(&b, BSDF_ROUGHPLASTIC);
+        b.distribution = dist;
+        b.alpha.value = v3s(0.3f);
+        b.int_ior = eta * b.ext_ior;
+        bsdf_precompute(&b);
+        const int knots[] = {3, 20, 40, 62};
+        for (size_t i = 0; i < sizeof knots / sizeof knots[0]; ++i) {
+            double mu = (double)knots[i] / last;
+            double ref = coating_reference(dist, 0.3f, eta, mu, true);
+            CHECK_CLOSE(b.rough_transmittance[knots[i]], ref, 0.0, 3e-4, "roughplastic transmittance");
+        }
+        double sum = 0.0;
+        for (int i = 0; i <= last; ++i) {
+            double mu = fmax(1e-6, (double)i / last);
+            sum += coating_reference(dist, 0.3f, 1.0f / eta, mu, false) * mu;
+        }
+        CHECK_CLOSE(b.rough_internal_reflectance, 2.0 * sum / (last + 1), 0.0, 3e-4, "roughplastic Fdr_int");
+
+        /* nearly smooth: t = 1 - F(mu) away from grazing (where masking takes over), and Fdr_int the smooth
+         * plastic's fit within 3%: Mitsuba's rule, a mean over 64 cosines with both ends, is ~2% from the
+         * integral, the fit within 0.6% of it */
+        b.alpha.value = v3s(0.005f);
+        bsdf_precompute(&b);
+        for (int i = 13; i <= last; i += 10) {
+            double mu = (double)i / last;
+            CHECK_CLOSE(b.rough_transmittance[i], 1.0 - (double)fresnel_dielectric((float)mu, eta).F, 0.0, 5e-3,
+                        "smooth-limit transmittance");
+        }
+        CHECK_CLOSE(b.rough_internal_reflectance, fresnel_diffuse_reflectance(1.0f / eta), 3e-2, 0.0,
+                    "smooth-limit Fdr_int");
+    }
+    /* white base and coating: the directional albedo stays at most 1 (3 standard errors) */
+    const float alphas[3] = {0.05f, 0.3f, 0.7f};
+    for (int a = 0; a < 3; ++a)
+        for (int w = 0; w < 3; ++w) {
+            bsdf_closure c = rough_plastic(MICROFACET_GGX, alphas[a], 1.49f, true);
+            c.reflectance = v3s(1.0f);
+            albedo al = directional_albedo(&c, dir(0.15f + 0.4f * (float)w, 0.0f), 200000, false, 31u + (uint64_t)w);
+            if (!(al.mean <= 1.0 + 3.0 * al.se))
+                fail_msg("roughplastic alpha %.2f: albedo %.4f +- %.4f above 1", (double)alphas[a], al.mean, al.se);
+        }
+}
+
 static void test_energy(void **state)
 {
     (void)state;
@@ -824,6 +960,7 @@ int main(void)
         cmocka_unit_test(test_twosided),    cmocka_unit_test(test_resolve),
         cmocka_unit_test(test_degenerate),  cmocka_unit_test(test_energy),
         cmocka_unit_test(test_chi2),
+        cmocka_unit_test(test_roughplastic_tables),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -30,6 +30,38 @@ static vec3 rand_rgb(rng *r, double lo, double hi)
     return v3(a, b, (float)urand(r, lo, hi));
 }
 
+/* roughplastic's coating tables for four (distribution, alpha, eta)
+ * combinations, computed once (bsdf_precompute takes milliseconds). */
+static const bsdf *rough_plastic_bsdf(uint32_t i)
+{
+    static bsdf b[4];
+    static bool done = false;
+    if (!done) {
+        for (int k = 0; k < 4; ++k) {
+            memset(&b[k], 0, sizeof b[k]);
+            bsdf_set_defaults(&b[k], BSDF_ROUGHPLASTIC);
+            b[k].distribution = (k & 1) ? MICROFACET_BECKMANN : MICROFACET_GGX;
+            b[k].alpha.value = v3s((k & 2) ? 0.4f : 0.12f);
+            b[k].int_ior = (k & 2) ? 1.9f : 1.4f;
+            bsdf_precompute(&b[k]);
+        }
+        done = true;
+    }
+    return &b[i & 3u];
+}
+
+/* Points the closure at one of rough_plastic_bsdf's tables, with the alpha,
+ * distribution and eta they were computed for. */
+static void use_rough_plastic_tables(bsdf_closure *c, uint32_t i)
+{
+    const bsdf *b = rough_plastic_bsdf(i);
+    c->alpha = b->alpha.value.x;
+    c->distribution = b->distribution;
+    c->eta_rel = b->int_ior / b->ext_ior;
+    c->rough_t = b->rough_transmittance;
+    c->rough_fdr_int = b->rough_internal_reflectance;
+}
+
 /* A random closure of `kind` with every parameter set (also those the kind
  * ignores, so their partials are checked to be zero). Roughness 0.1 - 0.8,
  * log-uniform: below ~0.1 the lobe is narrower than any finite-difference
@@ -56,6 +88,7 @@ static bsdf_closure random_closure(bsdf_kind kind, rng *r)
     } else {
         c.eta_rel = (float)urand(r, 1.15, 2.0);
     }
+    if (kind == BSDF_ROUGHPLASTIC) use_rough_plastic_tables(&c, rng_next_u32(r));
     return c;
 }
 
@@ -236,7 +269,7 @@ static dvec central(dvec p, dvec m, double h)
 static double coordinate_step(const bsdf_closure *c)
 {
     double h = 1e-3;
-    if (c->kind == BSDF_ROUGHCONDUCTOR || c->kind == BSDF_ROUGHDIELECTRIC)
+    if (c->kind == BSDF_ROUGHCONDUCTOR || c->kind == BSDF_ROUGHDIELECTRIC || c->kind == BSDF_ROUGHPLASTIC)
         h = fmin(h, 0.03 * (double)c->alpha * (double)c->alpha);
     return h;
 }
@@ -275,6 +308,17 @@ static bool away_from_tir(const bsdf_closure *c, vec3 wi, vec3 wo)
     return fabsf(ct2) > 0.03f;
 }
 
+/* roughplastic: the coating's transmittance is interpolated linearly
+ * between 64 cosines, so the value has a kink at each; keep cos_i and cos_o
+ * 4h from them. */
+static bool away_from_knots(const bsdf_closure *c, coords g, double h)
+{
+    if (c->kind != BSDF_ROUGHPLASTIC) return true;
+    const double n = PN_ROUGH_TRANSMITTANCE_RES - 1;
+    double xi = fabs(g.ci) * n, xo = fabs(g.co) * n;
+    return fabs(xi - round(xi)) > (4.0 * h + 1e-4) * n && fabs(xo - round(xo)) > (4.0 * h + 1e-4) * n;
+}
+
 /* Whether the non-delta value of `kind` depends on parameter p at all (the
  * partial of a parameter it does not read must be exactly zero). */
 static bool eval_uses(bsdf_kind kind, int p)
@@ -284,6 +328,7 @@ static bool eval_uses(bsdf_kind kind, int p)
     case BSDF_ROUGHCONDUCTOR: return p == P_SPEC_R || p == P_ALPHA || p == P_ETA || p == P_K;
     case BSDF_ROUGHDIELECTRIC: return p == P_SPEC_R || p == P_SPEC_T || p == P_ALPHA;
     case BSDF_PLASTIC: return p == P_REFL; /* specular_reflectance: delta lobe only */
+    case BSDF_ROUGHPLASTIC: return p == P_REFL || p == P_SPEC_R;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_KIND_COUNT:
@@ -307,7 +352,7 @@ static void check_eval_config(const bsdf_closure *c, vec3 wi0, vec3 wo0, eval_co
     }
     vec3 wi, wo;
     make_dirs(g, &wi, &wo);
-    if (!away_from_tir(c, wi, wo)) {
+    if (!away_from_tir(c, wi, wo) || !away_from_knots(c, g, h)) {
         ++n->skipped;
         return;
     }
@@ -350,6 +395,8 @@ static void check_eval_config(const bsdf_closure *c, vec3 wi0, vec3 wo0, eval_co
     for (int k = 0; k < 3; ++k)
         compare(&n->coord, cname[k], c, d_coord(&d, k), fd1[k], fd2[k], 2e-3, 3.0 * (1e-6 * vmax + 1.5e-7 * gmax) / h);
     for (int p = 0; p < P_COUNT; ++p) {
+        /* roughplastic's alpha is no parameter: its coating tables depend on it */
+        if (c->kind == BSDF_ROUGHPLASTIC && p == P_ALPHA) continue;
         double hp = param_step(c, p);
         double pmax = vmax_abs(v);
         bsdf_closure cp1 = param_add(*c, p, hp), cm1 = param_add(*c, p, -hp);
@@ -371,7 +418,8 @@ static void report(const char *what, const stats *s)
                   s->failed, s->worst);
 }
 
-static const bsdf_kind smooth_kinds[] = {BSDF_DIFFUSE, BSDF_ROUGHCONDUCTOR, BSDF_ROUGHDIELECTRIC, BSDF_PLASTIC};
+static const bsdf_kind smooth_kinds[] = {BSDF_DIFFUSE, BSDF_ROUGHCONDUCTOR, BSDF_ROUGHDIELECTRIC, BSDF_PLASTIC,
+                                         BSDF_ROUGHPLASTIC};
 
 static void test_eval_fd(void **state)
 {
@@ -534,10 +582,10 @@ static void test_twosided_mirror(void **state)
 {
     (void)state;
     rng r = rng_make(0x5eed0003u, 0, 0, 0);
-    const bsdf_kind kinds[] = {BSDF_DIFFUSE, BSDF_ROUGHCONDUCTOR, BSDF_PLASTIC};
+    const bsdf_kind kinds[] = {BSDF_DIFFUSE, BSDF_ROUGHCONDUCTOR, BSDF_PLASTIC, BSDF_ROUGHPLASTIC};
     int nonzero = 0;
-    for (int it = 0; it < 600; ++it) {
-        bsdf_closure c = random_closure(kinds[it % 3], &r);
+    for (int it = 0; it < 800; ++it) {
+        bsdf_closure c = random_closure(kinds[it % 4], &r);
         c.twosided = true;
         vec3 wi = square_to_cosine_hemisphere(v2(rng_next_float(&r), rng_next_float(&r)));
         bsdf_sample_rec rec;
@@ -558,7 +606,7 @@ static void test_twosided_mirror(void **state)
             assert_memory_equal(&a, &b, sizeof a);
         }
     }
-    assert_true(nonzero > 300);
+    assert_true(nonzero > 400);
 }
 
 /* Grazing and axis-aligned directions, wo = +-wi, mirror and refraction
@@ -591,6 +639,11 @@ static void test_degenerate(void **state)
                     c.specular_transmittance = v3s(1.0f);
                     c.nonlinear = ei == 0;
                     c.eta = v3(0.0f, 0.2f, 1.5f); /* channel 0 a perfect mirror */
+                    if (c.kind == BSDF_ROUGHPLASTIC) { /* tables for alpha 0.12 or 0.4, not alphas[ai] */
+                        const bsdf *rp = rough_plastic_bsdf((uint32_t)flags);
+                        c.rough_t = rp->rough_transmittance;
+                        c.rough_fdr_int = rp->rough_internal_reflectance;
+                    }
                     c.k = v3(0.0f, 3.0f, 0.0f);   /* channel 2 without absorption */
                     for (size_t i = 0; i < sizeof wis / sizeof wis[0]; ++i) {
                         vec3 wi = wis[i];

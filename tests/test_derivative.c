@@ -223,6 +223,29 @@ static void plane_along_normal_point_light(void **state)
     assert_false(c.gaps & PN_GAP_FLAT_CREASES);
 }
 
+/* The plane under a spot light aimed obliquely at it, its profile falling
+ * from 5 to 35 degrees (the cone's edge continuous: no boundary), moving
+ * along its normal: the derivative takes the falloff's gradient as each
+ * point's angle to the axis changes; and the intensity (linear). */
+static void plane_along_normal_spot_light(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "40", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='spot' id='light'><rgb name='intensity' value='8'/><float name='cutoff_angle' value='35'/>"
+        "<float name='beam_width' value='5'/><transform name='to_world'>"
+        "<lookat origin='0.3,0.2,1' target='0,-0.2,0' up='0,1,0'/></transform></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='diffuse' id='mat'><rgb name='reflectance' value='0.7'/></bsdf></shape></scene>";
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+    assert_true(c.gaps & PN_GAP_POINT_SHADOWS);
+    c = run_check(xml, "light.intensity.value", TAN_CONST, NULL, 0.1f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+}
+
 /* The same under an area light that encloses the scene (an inward-facing
  * emissive sphere, so no light edge moves; black, so that no light bounces
  * back from it: otherwise the plane's edges would cast moving shadows on it,
@@ -299,6 +322,29 @@ static void sphere_under_envmap(void **state)
     assert_true(c.sum_rel < 0.05 && c.block_rmse < 0.2 && c.adj_rel < 1e-4);
     c = run_check(xml, "env.data", TAN_CONST, NULL, 0.01f, 64);
     assert_true(c.sum_rel < 1e-3 && c.adj_rel < 1e-5);
+}
+
+/* The same with a rough plastic (GGX, alpha 0.25; its coating's transmittance
+ * interpolated from a table, whose slope the cosines' derivatives take):
+ * the moving sphere (measured sum error 0.11%, block RMSE 2.9% at 1024 spp),
+ * and the diffuse reflectance (the image is linear in it, but the lobe
+ * choice depends on it through the sampling weight, so the two FD renders
+ * draw different samples: measured 9e-4). */
+static void roughplastic_sphere_under_envmap(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+            "20", "0,0,4", "0,0,0", "0,1,0", "box")
+        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
+        "<shape type='sphere' id='ball'><float name='radius' value='2'/>"
+        "<bsdf type='roughplastic' id='mat'><string name='distribution' value='ggx'/><float name='alpha' value='0.25'/>"
+        "<rgb name='diffuse_reflectance' value='0.6 0.4 0.2'/></bsdf></shape></scene>";
+    const float dir[3] = {1.0f, 0.0f, 0.0f};
+    check c = run_check(xml, "ball.center", TAN_VEC, dir, 0.003f, 1024);
+    assert_true(c.sum_rel < 0.01 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+    c = run_check(xml, "mat.diffuse_reflectance.value", TAN_CONST, NULL, 0.01f, 64);
+    assert_true(c.sum_rel < 3e-3 && c.adj_rel < 1e-5);
 }
 
 /* A smooth-normal mesh sphere (an icosphere without stored normals, so
@@ -456,10 +502,12 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(linear_parameters),
         cmocka_unit_test(plane_along_normal_point_light),
+        cmocka_unit_test(plane_along_normal_spot_light),
         cmocka_unit_test(plane_along_normal_area_light),
         cmocka_unit_test(roughconductor_alpha),
         cmocka_unit_test(textured_plane_sliding),
         cmocka_unit_test(sphere_under_envmap),
+        cmocka_unit_test(roughplastic_sphere_under_envmap),
         cmocka_unit_test(mesh_sphere_rotating_under_envmap),
         cmocka_unit_test(sphere_through_near_mirror),
         cmocka_unit_test(delta_lobes),

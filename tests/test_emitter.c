@@ -14,6 +14,7 @@
 #include "chi2.h"
 #include "emitters/emitter.h"
 #include "emitters/kinds.h"
+#include "io/loader.h"
 #include "math/rng.h"
 
 #define PI_D 3.14159265358979323846
@@ -914,6 +915,67 @@ static void test_point_light(void **state)
     scene_clear(&s);
 }
 
+/* A spot light as the loader builds it from xml (its derived cosines and frame). */
+static void load_spot(const char *xml, scene *s)
+{
+    errbuf err;
+    memset(s, 0, sizeof *s);
+    pn_status st = scene_load_xml_string(s, xml, NULL, NULL, 0, PN_DEFAULT_TEXTURE_BUDGET, &err);
+    if (st != PN_OK) fail_msg("%s", err.msg);
+}
+
+/* Mitsuba's spot profile: 1 within beam_width, linear in the angle down to 0 at cutoff_angle, nothing beyond;
+ * weight I falloff / dist^2; the falloff's gradient against central differences; a rotated and scaled frame. */
+static void test_spot_light(void **state)
+{
+    (void)state;
+    scene s;
+    load_spot("<scene version='3.0.0'><emitter type='spot'><rgb name='intensity' value='2'/>"
+              "<float name='cutoff_angle' value='30'/><float name='beam_width' value='10'/></emitter></scene>",
+              &s);
+    const emitter *e = &s.emitters[0];
+    assert_int_equal(e->kind, EMITTER_SPOT);
+    emitter_sample es;
+    assert_true(emitter_sample_direction(&s, e, v3(0.0f, 0.0f, 2.0f), v2(0.5f, 0.5f), &es));
+    assert_true(es.delta && es.pdf == 1.0f);
+    assert_true(close_rel(es.weight, v3s(0.5f), 1e-6f)); /* on the axis: 2 / 2^2 */
+    const double deg = 3.14159265358979323846 / 180.0;
+    vec3 at20 = v3((float)(2.0 * sin(20.0 * deg)), 0.0f, (float)(2.0 * cos(20.0 * deg)));
+    assert_true(emitter_sample_direction(&s, e, at20, v2(0.5f, 0.5f), &es));
+    assert_true(close_rel(es.weight, v3s(0.25f), 1e-5f)); /* (30 - 20) / (30 - 10) of 0.5 */
+    assert_true(fabsf(spot_falloff(e, v3(0.0f, (float)sin(5.0 * deg), (float)cos(5.0 * deg)), NULL) - 1.0f) == 0.0f);
+    assert_false(emitter_sample_direction(&s, e, v3((float)sin(31.0 * deg), 0.0f, (float)cos(31.0 * deg)),
+                                          v2(0.5f, 0.5f), &es));
+    assert_false(emitter_sample_direction(&s, e, v3(0.0f, 0.0f, -1.0f), v2(0.5f, 0.5f), &es)); /* behind it */
+    /* the gradient in the transition, against central differences (step 1e-3) */
+    const vec3 us[3] = {at20, v3(0.3f, -0.5f, 1.2f), v3(-0.2f, 0.1f, 0.45f)};
+    for (int i = 0; i < 3; ++i) {
+        vec3 g;
+        float f = spot_falloff(e, us[i], &g);
+        assert_true(f > 0.0f && f < 1.0f);
+        for (int k = 0; k < 3; ++k) {
+            vec3 du = v3(k == 0 ? 1e-3f : 0.0f, k == 1 ? 1e-3f : 0.0f, k == 2 ? 1e-3f : 0.0f);
+            double fd = ((double)spot_falloff(e, v3_add(us[i], du), NULL) -
+                         (double)spot_falloff(e, v3_sub(us[i], du), NULL)) / 2e-3;
+            if (!(fabs((double)v3_get(g, k) - fd) <= 2e-3 * fabs(fd) + 2e-3))
+                fail_msg("spot gradient %d.%d: %g vs fd %g", i, k, (double)v3_get(g, k), fd);
+        }
+    }
+    scene_clear(&s);
+    /* rotated to shine along -y and scaled by 3: angles are those of the rotated axis, distances the world's */
+    load_spot("<scene version='3.0.0'><emitter type='spot'><transform name='to_world'><scale value='3'/>"
+              "<rotate x='1' angle='90'/><translate y='1'/></transform></emitter></scene>",
+              &s);
+    e = &s.emitters[0];
+    assert_true(fabsf(e->cutoff_angle - 20.0f) == 0.0f && fabsf(e->beam_width - 15.0f) == 0.0f);
+    assert_true(emitter_sample_direction(&s, e, v3(0.0f, -1.0f, 0.0f), v2(0.5f, 0.5f), &es));
+    assert_true(close_rel(es.weight, v3s(0.25f), 1e-5f)); /* on the axis, 2 below the light at y = 1 */
+    vec3 off = v3((float)(2.0 * sin(17.5 * deg)), (float)(1.0 - 2.0 * cos(17.5 * deg)), 0.0f);
+    assert_true(emitter_sample_direction(&s, e, off, v2(0.5f, 0.5f), &es));
+    assert_true(close_rel(es.weight, v3s(0.125f), 1e-4f)); /* halfway through the transition 15..20 */
+    scene_clear(&s);
+}
+
 static void test_directional_light(void **state)
 {
     (void)state;
@@ -992,6 +1054,7 @@ int main(void)
         cmocka_unit_test(test_envmap_integral),
         cmocka_unit_test(test_envmap_black_and_invalid),
         cmocka_unit_test(test_point_light),
+        cmocka_unit_test(test_spot_light),
         cmocka_unit_test(test_directional_light),
         cmocka_unit_test(test_area_back_side),
     };

@@ -761,6 +761,40 @@ static void test_files(void **state)
                  PN_ERROR_IO, "<string>:2:", "not a regular file");
 }
 
+/* roughplastic: Mitsuba's defaults (Beckmann, alpha 0.1, polypropylene in air), its coating tables computed at
+ * load, its parameters those of plastic; a textured alpha and equal IORs are refused. */
+static void test_roughplastic(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<bsdf type=\"roughplastic\" id=\"rp\"/>\n"
+                 "<bsdf type=\"roughplastic\" id=\"rq\"><string name=\"distribution\" value=\"ggx\"/>"
+                 "<float name=\"alpha\" value=\"0.3\"/><rgb name=\"diffuse_reflectance\" value=\"0.1 0.2 0.3\"/>"
+                 "<boolean name=\"nonlinear\" value=\"true\"/><float name=\"int_ior\" value=\"1.7\"/></bsdf></scene>",
+            &s);
+    assert_int_equal(s.bsdf_count, 2);
+    const bsdf *rp = &s.bsdfs[0], *rq = &s.bsdfs[1];
+    assert_int_equal(rp->kind, BSDF_ROUGHPLASTIC);
+    assert_int_equal(rp->distribution, MICROFACET_BECKMANN);
+    assert_near(rp->alpha.value.x, 0.1f, 0.0f, "alpha default");
+    assert_near(rp->int_ior, 1.49f, 0.0f, "polypropylene");
+    assert_near(rp->reflectance.value.y, 0.5f, 0.0f, "diffuse default");
+    /* the tables: transmittance near 1 - F(1) = 0.961 at normal incidence, an internal reflectance in (0, 1) */
+    assert_true(rp->rough_transmittance[PN_ROUGH_TRANSMITTANCE_RES - 1] > 0.9f);
+    assert_true(rp->rough_internal_reflectance > 0.3f && rp->rough_internal_reflectance < 0.8f);
+    assert_int_equal(rq->distribution, MICROFACET_GGX);
+    assert_true(rq->nonlinear);
+    assert_vec(rq->reflectance.value, 0.1f, 0.2f, 0.3f, 0.0f, "diffuse");
+    assert_true(rq->rough_internal_reflectance != rp->rough_internal_reflectance);
+    scene_clear(&s);
+    expect_error(HEAD "<bsdf type=\"roughplastic\">\n<texture type=\"bitmap\" name=\"alpha\">"
+                 "<string name=\"filename\" value=\"tex.pfm\"/></texture></bsdf></scene>",
+                 PN_ERROR_UNSUPPORTED, "textured alpha", NULL);
+    expect_error(HEAD "<bsdf type=\"roughplastic\">\n<float name=\"int_ior\" value=\"1.2\"/>"
+                 "<float name=\"ext_ior\" value=\"1.2\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:2:", "must differ");
+}
+
 /* The texture budget (12 bytes a texel, textures and environment maps together): the 2 x 1 tex.pfm takes 24
  * bytes; a texture that would exceed what is left is refused naming the file and the scene's line (a 780 KB
  * PNG decoded to 4 GB, and any number of textures could be loaded). */
@@ -813,6 +847,7 @@ int main(void)
         cmocka_unit_test(test_unsupported_content),
         cmocka_unit_test(test_files),
         cmocka_unit_test(test_texture_budget),
+        cmocka_unit_test(test_roughplastic),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

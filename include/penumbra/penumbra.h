@@ -231,7 +231,9 @@ typedef struct pn_render_stats {
 } pn_render_stats;
 
 /* pn_render_stats.boundary_gaps: shading creases of meshes with face normals
- * (face_normals=true), and the shadow edges of point and directional lights. */
+ * (face_normals=true), and the shadow edges of point, spot and directional
+ * lights (and a spot's cone edge when its beam_width is not below its
+ * cutoff_angle: its profile is then a step). */
 #define PN_GAP_FLAT_CREASES 1u
 #define PN_GAP_POINT_SHADOWS 2u
 

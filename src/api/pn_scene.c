@@ -169,7 +169,8 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         out->type = bsdf_kind_names[bs->kind];
         switch (bs->kind) {
         case BSDF_DIFFUSE: rgb_str(a, sizeof a, "reflectance", &bs->reflectance); b[0] = 0; break;
-        case BSDF_PLASTIC: rgb_str(a, sizeof a, "diffuse_reflectance", &bs->reflectance); snprintf(b, sizeof b, " ior %g", (double)(bs->int_ior / bs->ext_ior)); break;
+        case BSDF_PLASTIC:
+        case BSDF_ROUGHPLASTIC: rgb_str(a, sizeof a, "diffuse_reflectance", &bs->reflectance); snprintf(b, sizeof b, " ior %g", (double)(bs->int_ior / bs->ext_ior)); break;
         case BSDF_CONDUCTOR:
         case BSDF_ROUGHCONDUCTOR:
             snprintf(a, sizeof a, "eta=(%g %g %g) k=(%g %g %g)", (double)bs->eta.x, (double)bs->eta.y,
@@ -209,6 +210,11 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
             snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g)", (double)e->intensity.x,
                      (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
                      (double)e->position.y, (double)e->position.z);
+            break;
+        case EMITTER_SPOT:
+            snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g), cutoff %g, beam %g degrees",
+                     (double)e->intensity.x, (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
+                     (double)e->position.y, (double)e->position.z, (double)e->cutoff_angle, (double)e->beam_width);
             break;
         case EMITTER_KIND_COUNT: sc->detail[0] = 0; break;
         }

@@ -9,6 +9,11 @@
 #include "bsdfs/microfacet.h"
 #include "textures/texture.h"
 
+void bsdf_precompute(bsdf *b)
+{
+    if (b->kind == BSDF_ROUGHPLASTIC) roughplastic_precompute(b);
+}
+
 bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
 {
     bsdf_closure c;
@@ -47,6 +52,13 @@ bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
         c.reflectance = tparam_eval(s, &b->reflectance, uv);
         c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
         break;
+    case BSDF_ROUGHPLASTIC:
+        c.reflectance = tparam_eval(s, &b->reflectance, uv);
+        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        c.alpha = b->alpha.value.x;
+        c.rough_t = b->rough_transmittance;
+        c.rough_fdr_int = b->rough_internal_reflectance;
+        break;
     case BSDF_KIND_COUNT:
         break;
     }
@@ -64,6 +76,7 @@ static bool mirrors_to_upper(const bsdf_closure *c, vec3 wi)
     case BSDF_CONDUCTOR:
     case BSDF_ROUGHCONDUCTOR:
     case BSDF_PLASTIC:
+    case BSDF_ROUGHPLASTIC:
         return true;
     case BSDF_DIELECTRIC:
     case BSDF_ROUGHDIELECTRIC:
@@ -84,6 +97,7 @@ vec3 bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHCONDUCTOR: return roughconductor_eval(c, wi, wo);
     case BSDF_ROUGHDIELECTRIC: return roughdielectric_eval(c, wi, wo);
     case BSDF_PLASTIC: return plastic_eval(c, wi, wo);
+    case BSDF_ROUGHPLASTIC: return roughplastic_eval(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_KIND_COUNT:
@@ -103,6 +117,7 @@ float bsdf_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHCONDUCTOR: return roughconductor_pdf(c, wi, wo);
     case BSDF_ROUGHDIELECTRIC: return roughdielectric_pdf(c, wi, wo);
     case BSDF_PLASTIC: return plastic_pdf(c, wi, wo);
+    case BSDF_ROUGHPLASTIC: return roughplastic_pdf(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_KIND_COUNT:
@@ -124,6 +139,7 @@ bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_
     case BSDF_DIELECTRIC: ok = dielectric_sample(c, wi, u1, out); break;
     case BSDF_ROUGHDIELECTRIC: ok = roughdielectric_sample(c, wi, u1, u2, out); break;
     case BSDF_PLASTIC: ok = plastic_sample(c, wi, u1, u2, out); break;
+    case BSDF_ROUGHPLASTIC: ok = roughplastic_sample(c, wi, u1, u2, out); break;
     case BSDF_KIND_COUNT: break;
     }
     if (!ok || !(out->pdf > 0.0f) || !v3_is_finite(out->weight) || !v3_is_finite(out->wo)) {
@@ -141,6 +157,7 @@ bool bsdf_has_smooth(const bsdf_closure *c)
     case BSDF_ROUGHCONDUCTOR:
     case BSDF_ROUGHDIELECTRIC:
     case BSDF_PLASTIC:
+    case BSDF_ROUGHPLASTIC:
         return true;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
@@ -197,6 +214,7 @@ vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
     case BSDF_ROUGHCONDUCTOR: v = d_roughconductor_eval(c, wi, wo, d); break;
     case BSDF_ROUGHDIELECTRIC: v = d_roughdielectric_eval(c, wi, wo, d); break;
     case BSDF_PLASTIC: v = d_plastic_eval(c, wi, wo, d); break;
+    case BSDF_ROUGHPLASTIC: v = d_roughplastic_eval(c, wi, wo, d); break;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_KIND_COUNT:
@@ -225,6 +243,7 @@ vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bs
     case BSDF_DIFFUSE:
     case BSDF_ROUGHCONDUCTOR:
     case BSDF_ROUGHDIELECTRIC:
+    case BSDF_ROUGHPLASTIC:
     case BSDF_KIND_COUNT:
         break; /* no delta lobe */
     }

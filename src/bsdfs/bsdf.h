@@ -27,6 +27,8 @@ typedef struct bsdf_closure {
     vec3 eta, k;                 /* conductors (eta = k = 0: perfect mirror) */
     float eta_rel;               /* dielectrics, plastic: int_ior / ext_ior */
     bool nonlinear;
+    const float *rough_t;        /* roughplastic: the bsdf's transmittance table (borrowed) */
+    float rough_fdr_int;         /* roughplastic: internal diffuse reflectance */
 } bsdf_closure;
 
 typedef struct bsdf_sample_rec {
@@ -37,6 +39,10 @@ typedef struct bsdf_sample_rec {
     bool delta;       /* sampled a specular (Dirac) lobe */
 } bsdf_sample_rec;
 
+/* Computes the data a kind derives from its parameters once rather than at
+ * every hit (roughplastic's coating tables, from alpha, the distribution and
+ * the IORs); the loader calls it, and it must run again when they change. */
+void bsdf_precompute(bsdf *b);
 /* Looks up the textured parameters of b at surface uv. */
 bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv);
 /* f(wi, wo) |cos theta_o| for the non-delta lobes. */

@@ -45,4 +45,13 @@ vec3 d_plastic_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec,
 /* Probability that plastic_sample picks the specular lobe for cos_theta_i. */
 float plastic_specular_probability(const bsdf_closure *c, float cos_theta_i);
 
+/* roughplastic.c: rough dielectric coating over a diffuse base (no delta
+ * lobe). roughplastic_precompute fills b's coating tables from its alpha,
+ * distribution and IORs; it must run whenever they change. */
+void roughplastic_precompute(bsdf *b);
+vec3 roughplastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_roughplastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
+float roughplastic_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool roughplastic_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+
 #endif

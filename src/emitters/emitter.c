@@ -15,7 +15,8 @@ bool emitter_commit(scene *s, emitter *e)
     case EMITTER_ENVMAP: ok = envmap_commit(s, e); break;
     case EMITTER_CONSTANT:
     case EMITTER_DIRECTIONAL:
-    case EMITTER_POINT: break;
+    case EMITTER_POINT:
+    case EMITTER_SPOT: break;
     case EMITTER_KIND_COUNT: ok = false; break;
     }
     e->has_derived = true;
@@ -32,6 +33,7 @@ bool emitter_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u
     case EMITTER_ENVMAP: ok = envmap_sample_direction(s, e, ref, u, out); break;
     case EMITTER_DIRECTIONAL: ok = directional_sample_direction(e, ref, out); break;
     case EMITTER_POINT: ok = point_sample_direction(e, ref, out); break;
+    case EMITTER_SPOT: ok = spot_sample_direction(e, ref, out); break;
     case EMITTER_KIND_COUNT: break;
     }
     /* A failed sample is a zero-weight sample with pdf 0 (header contract);
@@ -51,6 +53,7 @@ float emitter_pdf_area_hit(const scene *s, const emitter *e, vec3 ref, const sur
     case EMITTER_ENVMAP:
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
+    case EMITTER_SPOT:
     case EMITTER_KIND_COUNT: break;
     }
     return 0.0f;
@@ -64,6 +67,7 @@ float emitter_pdf_env(const scene *s, const emitter *e, vec3 d)
     case EMITTER_AREA:
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
+    case EMITTER_SPOT:
     case EMITTER_KIND_COUNT: break;
     }
     return 0.0f;
@@ -77,6 +81,7 @@ vec3 emitter_eval_area(const scene *s, const emitter *e, const surface_hit *h, v
     case EMITTER_ENVMAP:
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
+    case EMITTER_SPOT:
     case EMITTER_KIND_COUNT: break;
     }
     return v3s(0.0f);
@@ -90,6 +95,7 @@ vec3 emitter_eval_env(const scene *s, const emitter *e, vec3 d)
     case EMITTER_AREA:
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
+    case EMITTER_SPOT:
     case EMITTER_KIND_COUNT: break;
     }
     return v3s(0.0f);

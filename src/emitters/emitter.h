@@ -52,5 +52,10 @@ void d_envmap_eval_data(const scene *s, const emitter *e, vec3 d, vec3 adjoint, 
  * d_dot, and the adjoint onto the direction (returned). */
 vec3 envmap_eval_dir_tangent(const scene *s, const emitter *e, vec3 d, vec3 d_dot);
 vec3 d_envmap_eval_dir(const scene *s, const emitter *e, vec3 d, vec3 adjoint);
+/* A spot light's falloff profile (in [0, 1]) toward the point at u from the
+ * light (u = x - position, world space, any length), and its gradient with
+ * respect to u into *grad (NULL: not wanted; zero where the profile is flat
+ * or zero). */
+float spot_falloff(const emitter *e, vec3 u, vec3 *grad);
 
 #endif

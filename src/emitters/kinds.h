@@ -30,8 +30,9 @@ vec3 envmap_uv_to_direction(vec2 uv);
  * without the scale. */
 vec3 envmap_lookup(const texture *t, vec2 uv);
 
-/* directional.c and point.c: delta lights. */
+/* directional.c, point.c and spot.c: delta lights. */
 bool directional_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
 bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
+bool spot_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
 
 #endif

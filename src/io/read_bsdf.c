@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bsdfs/bsdf.h"
 #include "io/loader_internal.h"
 
 /* ---- shared property readers ---------------------------------------------- */
@@ -191,6 +192,22 @@ static pn_status read_plastic(loader *ld, props *ps, bsdf *b)
     return ld_get_bool(ld, ps, "nonlinear", &b->nonlinear);
 }
 
+/* roughplastic: plastic's properties and the microfacet ones (read first);
+ * alpha a number (the coating's tables depend on it), the IORs distinct. */
+static pn_status read_roughplastic(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st = read_plastic(ld, ps, b);
+    if (st != PN_OK) return st;
+    if (b->alpha.tex != PN_NONE)
+        return ld_fail(ld, ld_find_prop(ps, "alpha")->node, PN_ERROR_UNSUPPORTED,
+                       "a textured alpha of the %s is not supported (Mitsuba takes a number)", ps->what);
+    if (b->int_ior == b->ext_ior)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the interior and exterior indices of refraction of the %s "
+                       "must differ", ps->what);
+    bsdf_precompute(b);
+    return PN_OK;
+}
+
 /* twosided: the single nested (or referenced) bsdf becomes two-sided and
  * takes the wrapper's id (*idx: the inner bsdf). A referenced bsdf is copied
  * so that other users of it stay one-sided. */
@@ -239,11 +256,12 @@ static const struct bsdf_entry {
     {"dielectric", BSDF_DIELECTRIC, false, read_dielectric},
     {"roughdielectric", BSDF_ROUGHDIELECTRIC, true, read_dielectric},
     {"plastic", BSDF_PLASTIC, false, read_plastic},
+    {"roughplastic", BSDF_ROUGHPLASTIC, true, read_roughplastic},
     {"twosided", BSDF_DIFFUSE, false, NULL}, /* kind unused: the nested bsdf has its own */
 };
 
 /* Mitsuba 3 bsdfs outside the subset. */
-static const char *const unsupported_bsdfs[] = {"thindielectric", "roughplastic", "principled",
+static const char *const unsupported_bsdfs[] = {"thindielectric", "principled",
                                                 "principledthin", "blendbsdf", "mask", "bumpmap",
                                                 "normalmap", "null", "measured", "polarizer",
                                                 "retarder", "pplastic", "hair", "circular", NULL};

@@ -86,6 +86,38 @@ static pn_status read_point(loader *ld, props *ps, emitter *e)
     return get_placement(ld, ps, "intensity", &e->intensity, "position", PROP_POINT, &e->position, &e->to_world);
 }
 
+/* spot: intensity, cutoff_angle (20 degrees), beam_width (3/4 of the
+ * cutoff), placed and oriented by to_world (it shines along local +z). */
+static pn_status read_spot(loader *ld, props *ps, emitter *e)
+{
+    pn_status st;
+    e->to_world = mat4_identity();
+    e->cutoff_angle = 20.0f;
+    if ((st = ld_get_color(ld, ps, "intensity", &e->intensity)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", &e->to_world)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "cutoff_angle", &e->cutoff_angle)) != PN_OK)
+        return st;
+    e->beam_width = 0.75f * e->cutoff_angle;
+    if ((st = ld_get_float(ld, ps, "beam_width", &e->beam_width)) != PN_OK) return st;
+    if (!(e->cutoff_angle > 0.0f && e->cutoff_angle <= 180.0f))
+        return ld_fail(ld, ld_find_prop(ps, "cutoff_angle")->node, PN_ERROR_SCENE,
+                       "cutoff_angle of the %s must be in (0, 180] degrees", ps->what);
+    if (!(e->beam_width >= 0.0f))
+        return ld_fail(ld, ld_find_prop(ps, "beam_width")->node, PN_ERROR_SCENE, "beam_width of the %s must be >= 0",
+                       ps->what);
+    if (!mat4_inverse(e->to_world, &e->to_local))
+        return ld_fail(ld, ld_find_prop(ps, "to_world")->node, PN_ERROR_SCENE, "singular to_world of the %s",
+                       ps->what);
+    e->position = mat4_point(e->to_world, v3s(0.0f));
+    const float rad = 0.017453292519943295f;
+    e->cutoff_rad = e->cutoff_angle * rad;
+    e->cos_cutoff = cosf(e->cutoff_rad);
+    e->cos_beam = cosf(e->beam_width * rad);
+    /* beam_width >= cutoff_angle: a hard cone edge, no transition (boundary_gaps reports it) */
+    e->inv_transition = e->beam_width < e->cutoff_angle ? 1.0f / (e->cutoff_rad - e->beam_width * rad) : 0.0f;
+    return PN_OK;
+}
+
 /* The reader of e's kind, which takes its properties into e (holding the
  * kind's defaults and, for an area emitter, its shape). */
 static pn_status read_kind(loader *ld, props *ps, emitter *e)
@@ -96,6 +128,7 @@ static pn_status read_kind(loader *ld, props *ps, emitter *e)
     case EMITTER_ENVMAP: return read_envmap(ld, ps, e);
     case EMITTER_DIRECTIONAL: return read_directional(ld, ps, e);
     case EMITTER_POINT: return read_point(ld, ps, e);
+    case EMITTER_SPOT: return read_spot(ld, ps, e);
     case EMITTER_KIND_COUNT: break;
     }
     return ld_fail(ld, ps->owner, PN_ERROR_INTERNAL, "no reader for the %s", ps->what);
@@ -113,13 +146,14 @@ static emitter_place place_of(emitter_kind kind)
     case EMITTER_ENVMAP: return INFINITE;
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
+    case EMITTER_SPOT:
     case EMITTER_KIND_COUNT: break;
     }
     return TOP_LEVEL;
 }
 
 /* Mitsuba 3 emitters outside the subset. */
-static const char *const unsupported_emitters[] = {"spot", "projector", "directionalarea", "sunsky",
+static const char *const unsupported_emitters[] = {"projector", "directionalarea", "sunsky",
                                                    "sky", "sun", NULL};
 
 static pn_status check_place(loader *ld, const xml_node *n, const char *type, emitter_place place, int32_t shape_idx)

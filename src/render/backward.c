@@ -323,12 +323,18 @@ static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex
         }
         break;
     }
-    case EMITTER_POINT: {
+    case EMITTER_POINT:
+    case EMITTER_SPOT: {
         float dist = es->dist;
         vec3 I = e->intensity;
-        /* weight = I / dist^2, dist = |p_L - x|: d weight/dx = I 2 wo / dist^3 */
-        b->p = v3_add(b->p, v3_scale(wo, 2.0f * v3_dot(weight_bar, I) / (dist * dist * dist)));
-        add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_INTENSITY][nr->emitter], v3_scale(weight_bar, 1.0f / (dist * dist)));
+        /* weight = I f / dist^2, dist = |p_L - x|, f the spot's falloff toward x (1 for a point light):
+         * d weight/dx = I (2 f wo / dist^3 + grad f / dist^2) */
+        vec3 grad = v3s(0.0f);
+        float f = e->kind == EMITTER_SPOT ? spot_falloff(e, v3_sub(h->p, e->position), &grad) : 1.0f;
+        float ib = v3_dot(weight_bar, I);
+        b->p = v3_add(b->p, v3_add(v3_scale(wo, 2.0f * f * ib / (dist * dist * dist)),
+                                   v3_scale(grad, ib / (dist * dist))));
+        add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_INTENSITY][nr->emitter], v3_scale(weight_bar, f / (dist * dist)));
         /* wo = (p_L - x)/dist moves with x: wo_bar onto x */
         vec3 wo_bar = v3_add(v3_scale(h->ns, co_bar), v3_scale(wi, cio_bar));
         vec3 proj = v3_sub(wo_bar, v3_scale(wo, v3_dot(wo, wo_bar)));

@@ -1259,7 +1259,8 @@ static unsigned boundary_gaps(const bpass *p)
     for (uint32_t i = 0; i < s->shape_count; ++i)
         gaps |= shape_boundary_gaps(&s->shapes[i]);
     for (uint32_t i = 0; p->ni > 0 && i < s->emitter_count; ++i)
-        if (s->emitters[i].kind == EMITTER_POINT || s->emitters[i].kind == EMITTER_DIRECTIONAL)
+        if (s->emitters[i].kind == EMITTER_POINT || s->emitters[i].kind == EMITTER_DIRECTIONAL ||
+            s->emitters[i].kind == EMITTER_SPOT)
             gaps |= PN_GAP_POINT_SHADOWS;
     return gaps;
 }

@@ -156,14 +156,17 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const path_vert
                               1.0f / es.pdf);
         break;
     }
-    case EMITTER_POINT: {
-        /* wo = (p_L - x)/dist moves with x; weight = I / dist^2 */
+    case EMITTER_POINT:
+    case EMITTER_SPOT: {
+        /* wo = (p_L - x)/dist moves with x; weight = I fo / dist^2, fo the spot's falloff toward x (1 for a
+         * point light), whose tangent is grad fo . x_dot */
         float dist = es.dist;
         wo_dot = v3_scale(v3_sub(v3_scale(wo, v3_dot(wo, ht->p)), ht->p), 1.0f / dist);
-        vec3 I = e->intensity;
-        weight_dot = v3_scale(I, 2.0f * v3_dot(wo, ht->p) / (dist * dist * dist));
+        vec3 I = e->intensity, grad = v3s(0.0f);
+        float fo = e->kind == EMITTER_SPOT ? spot_falloff(e, v3_sub(h->p, e->position), &grad) : 1.0f;
+        weight_dot = v3_scale(I, (2.0f * fo * v3_dot(wo, ht->p) / dist + v3_dot(grad, ht->p)) / (dist * dist));
         if (is_param(f, PARAM_EMITTER_INTENSITY, (int32_t)idx))
-            weight_dot = v3_add(weight_dot, v3_scale(tan3(f), 1.0f / (dist * dist)));
+            weight_dot = v3_add(weight_dot, v3_scale(tan3(f), fo / (dist * dist)));
         break;
     }
     case EMITTER_DIRECTIONAL:

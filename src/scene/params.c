@@ -146,7 +146,8 @@ static pn_status add_bsdf(builder *b, const char *name, int32_t i)
     const char *refl_name = "reflectance";
     switch (bs->kind) {
     case BSDF_DIFFUSE: refl = true; break;
-    case BSDF_PLASTIC: refl = spec = true; refl_name = "diffuse_reflectance"; break;
+    case BSDF_PLASTIC:
+    case BSDF_ROUGHPLASTIC: refl = spec = true; refl_name = "diffuse_reflectance"; break;
     case BSDF_CONDUCTOR: spec = ior = true; break;
     case BSDF_ROUGHCONDUCTOR: spec = ior = alpha = true; break;
     case BSDF_DIELECTRIC: spec = trans = true; break;
@@ -174,7 +175,8 @@ static pn_status add_emitter(builder *b, const char *name, int32_t i)
     switch (e->kind) {
     case EMITTER_AREA:
     case EMITTER_CONSTANT: return add_tparam(b, name, "radiance", &e->radiance, PARAM_EMITTER_RADIANCE, i, 3);
-    case EMITTER_POINT: return add(b, name, "intensity.value", PARAM_EMITTER_INTENSITY, i, 3);
+    case EMITTER_POINT:
+    case EMITTER_SPOT: return add(b, name, "intensity.value", PARAM_EMITTER_INTENSITY, i, 3);
     case EMITTER_DIRECTIONAL: return add(b, name, "irradiance.value", PARAM_EMITTER_IRRADIANCE, i, 3);
     case EMITTER_ENVMAP: {
         pn_status st = add(b, name, "scale", PARAM_EMITTER_SCALE, i, 1);

@@ -64,7 +64,7 @@ void bsdf_set_defaults(bsdf *b, bsdf_kind kind)
     b->eta = v3s(0.0f);
     b->k = v3s(0.0f);
     b->ext_ior = 1.000277f; /* air */
-    b->int_ior = kind == BSDF_PLASTIC ? 1.49f : 1.5046f; /* polypropylene / bk7 */
+    b->int_ior = kind == BSDF_PLASTIC || kind == BSDF_ROUGHPLASTIC ? 1.49f : 1.5046f; /* polypropylene / bk7 */
     b->nonlinear = false;
 }
 

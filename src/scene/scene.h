@@ -18,10 +18,11 @@
 #define PN_BSDF_KINDS(X)                                                        \
     X(DIFFUSE, "diffuse") X(CONDUCTOR, "conductor")                             \
     X(ROUGHCONDUCTOR, "roughconductor") X(DIELECTRIC, "dielectric")             \
-    X(ROUGHDIELECTRIC, "roughdielectric") X(PLASTIC, "plastic")
+    X(ROUGHDIELECTRIC, "roughdielectric") X(PLASTIC, "plastic")                 \
+    X(ROUGHPLASTIC, "roughplastic")
 #define PN_EMITTER_KINDS(X)                                                     \
     X(AREA, "area") X(CONSTANT, "constant") X(ENVMAP, "envmap")                 \
-    X(DIRECTIONAL, "directional") X(POINT, "point")
+    X(DIRECTIONAL, "directional") X(POINT, "point") X(SPOT, "spot")
 #define PN_INTEGRATOR_KINDS(X)                                                  \
     X(PATH, "path") X(DIRECT, "direct") X(PRB_PROJECTIVE, "prb_projective")     \
     X(DIRECT_PROJECTIVE, "direct_projective")
@@ -90,6 +91,7 @@ typedef struct tparam {
 /* ---- BSDFs ------------------------------------------------------------ */
 typedef enum microfacet_kind { MICROFACET_GGX, MICROFACET_BECKMANN } microfacet_kind;
 
+#define PN_ROUGH_TRANSMITTANCE_RES 64
 typedef struct bsdf {
     bsdf_kind kind;
     char *id;                  /* NULL when anonymous */
@@ -102,7 +104,13 @@ typedef struct bsdf {
     bool sample_visible;
     vec3 eta, k;               /* conductor complex IOR (per channel); eta = k = 0 means perfect mirror */
     float int_ior, ext_ior;    /* dielectric / plastic: relative eta = int_ior / ext_ior */
-    bool nonlinear;            /* plastic */
+    bool nonlinear;            /* plastic, roughplastic */
+    /* roughplastic: its coating's directional transmittance at cosines
+     * i / (PN_ROUGH_TRANSMITTANCE_RES - 1) and its internal diffuse
+     * reflectance, functions of alpha, distribution and eta computed at
+     * load (roughplastic_precompute) */
+    float rough_transmittance[PN_ROUGH_TRANSMITTANCE_RES];
+    float rough_internal_reflectance;
 } bsdf;
 
 /* ---- shapes ----------------------------------------------------------- */
@@ -142,12 +150,14 @@ typedef struct emitter {
     emitter_kind kind;
     char *id;
     tparam radiance;           /* area, constant, envmap (scale folded in): emitted radiance */
-    vec3 intensity;            /* point: W/sr */
+    vec3 intensity;            /* point, spot: W/sr (spot: on its axis) */
     vec3 irradiance;           /* directional: W/m^2 */
     int32_t shape;             /* area: the shape it sits on */
-    vec3 position;             /* point */
+    vec3 position;             /* point, spot */
     vec3 direction;            /* directional: direction the light travels */
-    mat4 to_world, to_local;   /* envmap orientation */
+    mat4 to_world, to_local;   /* envmap orientation; spot frame (shining along local +z) */
+    float cutoff_angle, beam_width; /* spot, degrees as in the scene file */
+    float cos_cutoff, cos_beam, cutoff_rad, inv_transition; /* spot, derived at load */
     int32_t tex;               /* envmap: its texture (lat-long) */
     float scale;               /* envmap scale */
     /* derived at commit */
