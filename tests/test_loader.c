@@ -14,6 +14,7 @@
 #include <cmocka.h>
 
 #include "io/loader.h"
+#include "textures/texture.h"
 
 #define DATA PN_TEST_DATA "/loader"
 #define HEAD_ "<scene version=\"3.0.0\">\n"
@@ -704,8 +705,8 @@ static void test_unsupported_content(void **state)
     expect_error(HEAD "<texture type=\"bitmap\"><string name=\"filename\" value=\"tex.pfm\"/>\n"
                       "<transform name=\"to_uv\"><rotate z=\"1\" angle=\"30\"/></transform></texture></scene>",
                  PN_ERROR_UNSUPPORTED, "<string>:3:", "to_uv");
-    expect_error(HEAD "<texture type=\"checkerboard\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:",
-                 "checkerboard");
+    expect_error(HEAD "<texture type=\"mesh_attribute\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:",
+                 "mesh_attribute");
     expect_error(HEAD "<shape type=\"sphere\">\n<transform name=\"to_world\"><lookat origin=\"0 0 0\" "
                       "target=\"0 1 0\" up=\"0 1 0\"/></transform></shape></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "lookat");
@@ -795,6 +796,35 @@ static void test_roughplastic(void **state)
                  PN_ERROR_SCENE, "<string>:2:", "must differ");
 }
 
+/* checkerboard: Mitsuba's pattern (color0 where u and v are on the same side of 1/2 after to_uv, repeating)
+ * from a 2 x 2 nearest texture; colors must be numbers. */
+static void test_checkerboard(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<bsdf type=\"diffuse\"><texture type=\"checkerboard\" name=\"reflectance\" id=\"chk\">"
+                 "<rgb name=\"color0\" value=\"1 0 0\"/><rgb name=\"color1\" value=\"0 0 1\"/>"
+                 "<transform name=\"to_uv\"><scale x=\"2\" y=\"2\"/></transform></texture></bsdf>"
+                 "<bsdf type=\"diffuse\"><texture type=\"checkerboard\" name=\"reflectance\"/></bsdf></scene>",
+            &s);
+    assert_int_equal(s.texture_count, 2);
+    const texture *t = &s.textures[0];
+    assert_string_equal(t->id, "chk");
+    /* uv scaled by 2: (0.1, 0.1) -> (0.2, 0.2) color0; (0.3, 0.1) -> (0.6, 0.2) color1; (0.6, 0.6) -> (1.2, 1.2)
+     * repeats to (0.2, 0.2) color0; (0.1, 0.4) -> (0.2, 0.8) color1 */
+    assert_vec(texture_eval(t, v2(0.1f, 0.1f)), 1.0f, 0.0f, 0.0f, 0.0f, "color0");
+    assert_vec(texture_eval(t, v2(0.3f, 0.1f)), 0.0f, 0.0f, 1.0f, 0.0f, "color1");
+    assert_vec(texture_eval(t, v2(0.6f, 0.6f)), 1.0f, 0.0f, 0.0f, 0.0f, "color0 repeated");
+    assert_vec(texture_eval(t, v2(0.1f, 0.4f)), 0.0f, 0.0f, 1.0f, 0.0f, "color1 below");
+    /* Mitsuba's defaults 0.4 and 0.2 */
+    assert_vec(texture_eval(&s.textures[1], v2(0.8f, 0.9f)), 0.4f, 0.4f, 0.4f, 0.0f, "default color0");
+    assert_vec(texture_eval(&s.textures[1], v2(0.2f, 0.9f)), 0.2f, 0.2f, 0.2f, 0.0f, "default color1");
+    scene_clear(&s);
+    expect_error(HEAD "<bsdf type=\"diffuse\"><texture type=\"checkerboard\" name=\"reflectance\">\n"
+                 "<string name=\"color0\" value=\"red\"/></texture></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "color0");
+}
+
 /* The texture budget (12 bytes a texel, textures and environment maps together): the 2 x 1 tex.pfm takes 24
  * bytes; a texture that would exceed what is left is refused naming the file and the scene's line (a 780 KB
  * PNG decoded to 4 GB, and any number of textures could be loaded). */
@@ -848,6 +878,7 @@ int main(void)
         cmocka_unit_test(test_files),
         cmocka_unit_test(test_texture_budget),
         cmocka_unit_test(test_roughplastic),
+        cmocka_unit_test(test_checkerboard),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

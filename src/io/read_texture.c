@@ -1,4 +1,5 @@
-/* Texture readers (bitmap) and the textured parameters of other plugins. */
+/* Texture readers (bitmap, checkerboard) and the textured parameters of
+ * other plugins. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -10,13 +11,71 @@
 typedef pn_status (*texture_reader)(loader *ld, props *ps, int32_t *idx);
 
 static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx);
+static pn_status read_checkerboard(loader *ld, props *ps, int32_t *idx);
 
 static const struct texture_entry {
     const char *type;
     texture_reader read;
 } texture_readers[] = {
     {"bitmap", read_bitmap},
+    {"checkerboard", read_checkerboard},
 };
+
+/* to_uv as a texture holds it: Mitsuba uses the 2-D part (rows and columns
+ * 0, 1 and 3), of which only scale and translation are representable here. */
+static pn_status get_to_uv(loader *ld, props *ps, const char *what, texture *t)
+{
+    mat4 to_uv = mat4_identity();
+    pn_status st = ld_get_transform(ld, ps, "to_uv", &to_uv);
+    if (st != PN_OK) return st;
+    if (to_uv.m[0][1] != 0.0f || to_uv.m[1][0] != 0.0f || to_uv.m[3][0] != 0.0f || to_uv.m[3][1] != 0.0f)
+        return ld_fail(ld, ld_find_prop(ps, "to_uv")->node, PN_ERROR_UNSUPPORTED,
+                       "to_uv of a %s texture may only scale and translate (no rotation or shear)", what);
+    t->uv_scale[0] = to_uv.m[0][0];
+    t->uv_scale[1] = to_uv.m[1][1];
+    t->uv_offset[0] = to_uv.m[0][3];
+    t->uv_offset[1] = to_uv.m[1][3];
+    return PN_OK;
+}
+
+/* checkerboard (Mitsuba's): color0 where u and v (after to_uv, repeating)
+ * are on the same side of 1/2, color1 elsewhere; held as a 2 x 2 texture
+ * with nearest lookups and repeat wrapping, which is that pattern exactly
+ * (its texels are its parameter, ID.data). The colors must be numbers. */
+static pn_status read_checkerboard(loader *ld, props *ps, int32_t *idx)
+{
+    vec3 c0 = v3s(0.4f), c1 = v3s(0.2f);
+    pn_status st;
+    if ((st = ld_get_color(ld, ps, "color0", &c0)) != PN_OK || (st = ld_get_color(ld, ps, "color1", &c1)) != PN_OK)
+        return st;
+    texture tmp;
+    memset(&tmp, 0, sizeof tmp);
+    if ((st = get_to_uv(ld, ps, "checkerboard", &tmp)) != PN_OK || (st = ld_check_unused(ld, ps)) != PN_OK)
+        return st;
+    float *data = malloc(12 * sizeof(float));
+    if (!data) return ld_oom(ld, ps->owner);
+    /* texel (i, j) covers u in [i/2, (i+1)/2), v in [j/2, (j+1)/2): row-major, top row (v < 1/2) first */
+    const vec3 texel[4] = {c0, c1, c1, c0};
+    for (int k = 0; k < 4; ++k) {
+        data[3 * k] = texel[k].x;
+        data[3 * k + 1] = texel[k].y;
+        data[3 * k + 2] = texel[k].z;
+    }
+    *idx = scene_add_texture(ld->s);
+    if (*idx < 0) {
+        free(data);
+        return ld_oom(ld, ps->owner);
+    }
+    texture *t = &ld->s->textures[*idx];
+    *t = tmp;
+    t->data = data;
+    t->width = t->height = 2;
+    t->filter = TEX_FILTER_NEAREST;
+    t->wrap = TEX_WRAP_REPEAT;
+    t->raw = true;
+    ld->textures.used += 4u * TEXTURE_TEXEL_BYTES;
+    return PN_OK;
+}
 
 static pn_status bitmap_modes(loader *ld, props *ps, const char *filter, const char *wrap, tex_filter *tf,
                               tex_wrap *tw)
@@ -41,23 +100,17 @@ static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx)
     char *path = NULL;
     const char *filter = "bilinear", *wrap = "repeat";
     bool raw = false;
-    mat4 to_uv = mat4_identity();
+    texture place; /* to_uv's scale and offset */
+    memset(&place, 0, sizeof place);
     tex_filter tf = TEX_FILTER_BILINEAR;
     tex_wrap tw = TEX_WRAP_REPEAT;
     pn_status st;
     if ((st = ld_get_filename(ld, ps, &path)) != PN_OK ||
         (st = ld_get_string(ld, ps, "filter_type", &filter)) != PN_OK ||
         (st = ld_get_string(ld, ps, "wrap_mode", &wrap)) != PN_OK || (st = ld_get_bool(ld, ps, "raw", &raw)) != PN_OK ||
-        (st = ld_get_transform(ld, ps, "to_uv", &to_uv)) != PN_OK || (st = ld_check_unused(ld, ps)) != PN_OK ||
+        (st = get_to_uv(ld, ps, "bitmap", &place)) != PN_OK || (st = ld_check_unused(ld, ps)) != PN_OK ||
         (st = bitmap_modes(ld, ps, filter, wrap, &tf, &tw)) != PN_OK)
         goto done;
-    /* Mitsuba uses the 2-D part of to_uv (rows and columns 0, 1 and 3); only
-     * its scale and translation are representable here. */
-    if (to_uv.m[0][1] != 0.0f || to_uv.m[1][0] != 0.0f || to_uv.m[3][0] != 0.0f || to_uv.m[3][1] != 0.0f) {
-        st = ld_fail(ld, ld_find_prop(ps, "to_uv")->node, PN_ERROR_UNSUPPORTED,
-                     "to_uv of a bitmap texture may only scale and translate (no rotation or shear)");
-        goto done;
-    }
     *idx = scene_add_texture(ld->s);
     if (*idx < 0) {
         st = ld_oom(ld, n);
@@ -71,10 +124,8 @@ static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx)
     t->filter = tf;
     t->wrap = tw;
     t->raw = raw;
-    t->uv_scale[0] = to_uv.m[0][0];
-    t->uv_scale[1] = to_uv.m[1][1];
-    t->uv_offset[0] = to_uv.m[0][3];
-    t->uv_offset[1] = to_uv.m[1][3];
+    memcpy(t->uv_scale, place.uv_scale, sizeof t->uv_scale);
+    memcpy(t->uv_offset, place.uv_offset, sizeof t->uv_offset);
 done:
     free(path);
     return st;
