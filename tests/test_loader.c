@@ -559,9 +559,9 @@ static void test_error_positions(void **state)
                  "<string>:3:", "nested <sensor> is not used by the sphere shape");
     expect_error("<scene>\n</scene>", PN_ERROR_SCENE, "<string>:1:1:", "version");
     expect_error("<scene version=\"0.6.0\">\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:1:", "0.6.0");
-    expect_error(HEAD "<include filename=\"x.xml\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "<include>");
+    expect_error(HEAD "<include filename=\"x.xml\"/>\n</scene>", PN_ERROR_IO, "<string>:2:", "file not found");
     expect_error(HEAD "<alias id=\"a\" as=\"b\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "<alias>");
-    expect_error(HEAD "<path value=\"x\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "<path>");
+    expect_error(HEAD "<path value=\"x\"/>\n</scene>", PN_ERROR_IO, "<string>:2:", "folder not found");
     expect_error(HEAD "<shape type=\"sphere\" colour=\"red\"/>\n</scene>", PN_ERROR_SCENE, "<string>:2:",
                  "'colour'");
     expect_error(HEAD "<shape type=\"sphere\">hello</shape>\n</scene>", PN_ERROR_SCENE, "<string>:2:",

@@ -77,7 +77,7 @@ static pn_status load_root(loader *ld, const xml_node *root)
     for (uint32_t i = 0; i < root->child_count; ++i) {
         const xml_node *c = root->children[i];
         const char *tag = c->tag;
-        if (strcmp(tag, "default") == 0) continue;
+        if (strcmp(tag, "default") == 0 || strcmp(tag, "path") == 0) continue; /* read with the XML */
         if ((st = ld_check_unsupported_tag(ld, c)) != PN_OK) return st;
         int cat = ld_category_of(tag);
         if (cat >= 0) st = read_top_level(ld, c, (obj_cat)cat);
@@ -134,9 +134,10 @@ static pn_status load_text(scene *out, const char *text, size_t len, const char 
     ld.file = file;
     ld.base_dir = base_dir;
     ld.err = err;
-    xml_node *root = NULL;
-    pn_status st = xml_parse(text, len, file, defines, define_count, &root, err);
-    if (st == PN_OK) st = load_root(&ld, root);
+    xml_doc doc;
+    pn_status st = xml_parse_scene(text, len, file, base_dir, defines, define_count, &doc, err);
+    ld.doc = &doc;
+    if (st == PN_OK) st = load_root(&ld, doc.root);
     if (st == PN_OK) st = check_scene(&ld);
     if (st == PN_OK) {
         out->env_emitter = PN_NONE;
@@ -144,7 +145,7 @@ static pn_status load_text(scene *out, const char *text, size_t len, const char 
             if (out->emitters[i].kind == EMITTER_CONSTANT || out->emitters[i].kind == EMITTER_ENVMAP)
                 out->env_emitter = (int32_t)i;
     }
-    xml_free(root);
+    xml_doc_free(&doc);
     for (uint32_t i = 0; i < ld.id_count; ++i) free(ld.ids[i].id);
     free(ld.ids);
     free(ld.id_slots);

@@ -91,6 +91,7 @@ typedef struct loader {
     scene *s;
     const char *file;          /* name used in messages */
     const char *base_dir;      /* relative file names resolve here (NULL: cwd) */
+    const xml_doc *doc;        /* the <path> folders (NULL: none) */
     errbuf *err;
     id_entry *ids;
     uint32_t id_count, id_cap;

@@ -1,6 +1,7 @@
 /* The loader's property machinery (io/loader_internal.h): messages, strict
  * number parsing, ids, the property list of an object element and its typed
  * getters. */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <float.h>
 #include <math.h>
@@ -8,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "io/loader_internal.h"
 
@@ -15,8 +17,7 @@
 const char *const ld_cat_names[CAT_COUNT] = {LD_OBJ_CATEGORIES(LD_CAT_NAME)};
 
 /* Tags of Mitsuba 3 that are valid there but outside penumbra's subset. */
-static const char *const unsupported_tags[] = {"include", "alias", "path", "medium", "phase",
-                                               "volume", "tensor"};
+static const char *const unsupported_tags[] = {"alias", "medium", "phase", "volume", "tensor"};
 
 char *ld_dup_str(const char *s)
 {
@@ -53,7 +54,7 @@ pn_status ld_fail(loader *ld, const xml_node *n, pn_status st, const char *fmt, 
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    return pn_error(ld->err, st, "%s:%u:%u: %s", ld->file, n->line, n->column, msg);
+    return pn_error(ld->err, st, "%s:%u:%u: %s", n->file ? n->file : ld->file, n->line, n->column, msg);
 }
 
 /* Puts the element's position and `what` in front of a message that a mesh
@@ -63,7 +64,7 @@ pn_status ld_rewrap(loader *ld, const xml_node *n, pn_status st, const char *wha
     char inner[sizeof ld->err->msg];
     memcpy(inner, ld->err->msg, sizeof inner);
     inner[sizeof inner - 1] = '\0';
-    return pn_error(ld->err, st, "%s:%u:%u: %s: %s", ld->file, n->line, n->column, what, inner);
+    return pn_error(ld->err, st, "%s:%u:%u: %s: %s", n->file ? n->file : ld->file, n->line, n->column, what, inner);
 }
 
 pn_status ld_oom(loader *ld, const xml_node *n)
@@ -640,15 +641,48 @@ pn_status ld_check_unused(loader *ld, const props *ps)
     return PN_OK;
 }
 
-static char *resolve_path(const loader *ld, const char *name)
+static char *join_dir(const char *dir, size_t dir_len, const char *name)
 {
-    if (name[0] == '/' || !ld->base_dir || !ld->base_dir[0]) return ld_dup_str(name);
-    size_t a = strlen(ld->base_dir), b = strlen(name);
-    char *r = malloc(a + b + 2);
+    if (name[0] == '/' || !dir || !dir_len) return ld_dup_str(name);
+    size_t b = strlen(name);
+    char *r = malloc(dir_len + b + 2);
     if (!r) return NULL;
-    memcpy(r, ld->base_dir, a);
-    r[a] = '/';
-    memcpy(r + a + 1, name, b + 1);
+    memcpy(r, dir, dir_len);
+    r[dir_len] = '/';
+    memcpy(r + dir_len + 1, name, b + 1);
+    return r;
+}
+
+static bool is_file(const char *path)
+{
+    struct stat sb;
+    return stat(path, &sb) == 0 && S_ISREG(sb.st_mode);
+}
+
+/* Mitsuba's search order for a relative file name: the <path> folders, the
+ * latest first, then the scene file's folder; then the folder of the
+ * included file that names it (where Mitsuba would not find it). When no
+ * candidate exists, the one in the scene's folder, for the message. */
+static char *resolve_path(const loader *ld, const xml_node *n, const char *name)
+{
+    if (name[0] == '/') return ld_dup_str(name);
+    uint32_t np = ld->doc ? ld->doc->path_count : 0;
+    for (uint32_t k = 0; k < np; ++k) {
+        const char *dir = ld->doc->paths[np - 1u - k];
+        char *r = join_dir(dir, strlen(dir), name);
+        if (!r || is_file(r)) return r;
+        free(r);
+    }
+    const char *base = ld->base_dir;
+    char *r = join_dir(base, base ? strlen(base) : 0, name);
+    if (!r || is_file(r) || !n->file || n->file == ld->file) return r;
+    const char *slash = strrchr(n->file, '/');
+    char *own = join_dir(n->file, slash ? (slash == n->file ? 1u : (size_t)(slash - n->file)) : 0, name);
+    if (own && is_file(own)) {
+        free(r);
+        return own;
+    }
+    free(own);
     return r;
 }
 
@@ -659,7 +693,7 @@ pn_status ld_get_filename(loader *ld, props *ps, char **out)
     if (st != PN_OK) return st;
     if (!name) return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s needs a <string name=\"filename\">", ps->what);
     if (!name[0]) return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "empty filename in the %s", ps->what);
-    *out = resolve_path(ld, name);
+    *out = resolve_path(ld, ld_find_prop(ps, "filename")->node, name);
     if (!*out) return ld_oom(ld, ps->owner);
     return PN_OK;
 }

@@ -1,6 +1,9 @@
 /* expat -> xml_node tree, with Mitsuba's $name substitution and <default>
  * handling done as elements open, so that a <default> only affects the
- * elements after it, as in Mitsuba. */
+ * elements after it, as in Mitsuba. An <include> is read when it opens, by
+ * a nested parse that shares the definitions and the caps, and its content
+ * is spliced into its place once the whole scene is read. */
+#define _POSIX_C_SOURCE 200809L
 #include "io/xml.h"
 
 #include <expat.h>
@@ -10,8 +13,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+
+#include "core/file.h"
 
 #define XML_MAX_DEPTH 256
+/* <path> elements in all: every relative file name is looked up in each. */
+#define XML_MAX_PATHS 256
 
 typedef struct define_entry {
     char *name;
@@ -19,17 +27,35 @@ typedef struct define_entry {
     bool used;                 /* substituted somewhere, or named by a <default> */
 } define_entry;
 
+/* What the documents of one scene (the main one and its includes) share. */
+typedef struct parse_shared {
+    define_entry *defs;
+    size_t def_count, def_cap;
+    size_t expanded, expand_cap; /* bytes substituted for $names so far, and the most allowed */
+    xml_doc *doc;              /* NULL: <include> and <path> are plain elements (xml_parse) */
+    const char *main_dir;      /* the main document's folder (NULL: the working directory) */
+    uint32_t include_count;
+    size_t bytes_read;         /* of the main document and its includes */
+} parse_shared;
+
 typedef struct parse_ctx {
     XML_Parser parser;
     const char *file;
+    const char *dir;           /* this document's folder (NULL: the working directory) */
     errbuf *err;
     pn_status status;          /* first error raised inside a handler */
     xml_node *root;
     xml_node *stack[XML_MAX_DEPTH];
     int depth;
-    define_entry *defs;
-    size_t def_count, def_cap;
-    size_t expanded, expand_cap; /* bytes substituted for $names so far, and the most allowed */
+    int depth_base;            /* elements above stack[0] (an include's ancestors) */
+    int root_level;            /* the stack index of the document's root: 0, or 1 below its <include> */
+    parse_shared *sh;
+    const struct parse_ctx *outer; /* the including document's parse (NULL: the main document) */
+    const xml_node *include;   /* the <include> that reads this document */
+    int include_depth;
+    bool has_identity;         /* dev, ino: the file, for include cycles */
+    dev_t dev;
+    ino_t ino;
 } parse_ctx;
 
 /* The most bytes $name substitutions may add over a whole document: 16
@@ -50,6 +76,15 @@ static char *dup_range(const char *s, size_t n)
 
 static char *dup_str(const char *s) { return dup_range(s, strlen(s)); }
 
+/* " (included from a.xml:3)" for each include that led to c's document. */
+static void include_chain(const parse_ctx *c, char *buf, size_t size)
+{
+    buf[0] = '\0';
+    size_t len = 0;
+    for (const parse_ctx *p = c; p->outer && len + 1 < size; p = p->outer)
+        len += (size_t)snprintf(buf + len, size - len, " (included from %s:%u)", p->outer->file, p->include->line);
+}
+
 /* Records the first error and stops expat; later handler calls are no-ops. */
 #if defined(__GNUC__)
 __attribute__((format(printf, 5, 6)))
@@ -57,12 +92,13 @@ __attribute__((format(printf, 5, 6)))
 static void fail(parse_ctx *c, pn_status st, uint32_t line, uint32_t col, const char *fmt, ...)
 {
     if (c->status != PN_OK) return;
-    char msg[1536];
+    char msg[1536], chain[256];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    c->status = pn_error(c->err, st, "%s:%u:%u: %s", c->file, line, col, msg);
+    include_chain(c, chain, sizeof chain);
+    c->status = pn_error(c->err, st, "%s:%u:%u: %s%s", c->file, line, col, msg, chain);
     XML_StopParser(c->parser, XML_FALSE);
 }
 
@@ -75,8 +111,8 @@ static void oom(parse_ctx *c)
 
 static define_entry *lookup(const parse_ctx *c, const char *name, size_t n)
 {
-    for (size_t i = 0; i < c->def_count; ++i)
-        if (strlen(c->defs[i].name) == n && memcmp(c->defs[i].name, name, n) == 0) return &c->defs[i];
+    for (size_t i = 0; i < c->sh->def_count; ++i)
+        if (strlen(c->sh->defs[i].name) == n && memcmp(c->sh->defs[i].name, name, n) == 0) return &c->sh->defs[i];
     return NULL;
 }
 
@@ -87,12 +123,12 @@ static bool add_define(parse_ctx *c, const char *name, const char *value)
         had->used = true;
         return true;
     }
-    if (c->def_count == c->def_cap) {
-        size_t cap = c->def_cap ? 2 * c->def_cap : 16;
-        define_entry *d = realloc(c->defs, cap * sizeof *d);
+    if (c->sh->def_count == c->sh->def_cap) {
+        size_t cap = c->sh->def_cap ? 2 * c->sh->def_cap : 16;
+        define_entry *d = realloc(c->sh->defs, cap * sizeof *d);
         if (!d) return false;
-        c->defs = d;
-        c->def_cap = cap;
+        c->sh->defs = d;
+        c->sh->def_cap = cap;
     }
     char *n = dup_str(name), *v = dup_str(value);
     if (!n || !v) {
@@ -100,10 +136,10 @@ static bool add_define(parse_ctx *c, const char *name, const char *value)
         free(v);
         return false;
     }
-    c->defs[c->def_count].name = n;
-    c->defs[c->def_count].value = v;
-    c->defs[c->def_count].used = false;
-    c->def_count++;
+    c->sh->defs[c->sh->def_count].name = n;
+    c->sh->defs[c->sh->def_count].value = v;
+    c->sh->defs[c->sh->def_count].used = false;
+    c->sh->def_count++;
     return true;
 }
 
@@ -119,10 +155,10 @@ static define_entry *match_define(const parse_ctx *c, const char *p)
 {
     define_entry *best = NULL;
     size_t best_len = 0;
-    for (size_t i = 0; i < c->def_count; ++i) {
-        size_t n = strlen(c->defs[i].name);
-        if (n > best_len && strncmp(p, c->defs[i].name, n) == 0) {
-            best = &c->defs[i];
+    for (size_t i = 0; i < c->sh->def_count; ++i) {
+        size_t n = strlen(c->sh->defs[i].name);
+        if (n > best_len && strncmp(p, c->sh->defs[i].name, n) == 0) {
+            best = &c->sh->defs[i];
             best_len = n;
         }
     }
@@ -159,15 +195,15 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
             piece_len = strlen(d->value);
             p += 1 + strlen(d->name);
             d->used = true;
-            if (piece_len > c->expand_cap - c->expanded) {
+            if (piece_len > c->sh->expand_cap - c->sh->expanded) {
                 fail(c, PN_ERROR_SCENE, line, col,
                      "attribute '%s' of <%s>: $%s makes the scene's substitutions exceed %zu bytes (%u times the "
                      "scene and its -D values, and 1 MiB): a chain of <default>s that multiplies its value?",
-                     attr, tag, d->name, c->expand_cap, XML_EXPAND_FACTOR);
+                     attr, tag, d->name, c->sh->expand_cap, XML_EXPAND_FACTOR);
                 free(out);
                 return NULL;
             }
-            c->expanded += piece_len;
+            c->sh->expanded += piece_len;
         } else {
             ++p;
         }
@@ -197,14 +233,220 @@ static bool append_child(xml_node *parent, xml_node *child)
     return true;
 }
 
+static pn_status parse_document(parse_ctx *c, const char *text, size_t len);
+
+/* A malloc'ed "dir/name" (dir NULL or empty: name). */
+static char *join_path(const char *dir, const char *name)
+{
+    if (!dir || !dir[0] || name[0] == '/') return dup_str(name);
+    size_t a = strlen(dir), b = strlen(name);
+    char *r = malloc(a + b + 2);
+    if (!r) return NULL;
+    memcpy(r, dir, a);
+    r[a] = '/';
+    memcpy(r + a + 1, name, b + 1);
+    return r;
+}
+
+/* The malloc'ed folder part of path (NULL when it has none, or out of memory). */
+static char *dir_of(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    if (!slash) return NULL;
+    return dup_range(path, slash == path ? 1 : (size_t)(slash - path));
+}
+
+static bool push_string(char ***list, uint32_t *count, char *s)
+{
+    char **l = realloc(*list, (*count + 1u) * sizeof *l);
+    if (!l) return false;
+    *list = l;
+    l[(*count)++] = s;
+    return true;
+}
+
+/* The first of dir/name, then each <path> folder (the latest first), then
+ * the main document's folder that names an existing entry of the kind
+ * wanted (a folder or a regular file); NULL if none does (*oom_out set when
+ * out of memory). */
+static char *find_in_paths(const parse_ctx *c, const char *name, bool folder, bool *oom_out)
+{
+    const xml_doc *d = c->sh->doc;
+    *oom_out = false;
+    for (int64_t k = -1; k <= (int64_t)d->path_count; ++k) {
+        const char *dir = k < 0 ? c->dir : k < (int64_t)d->path_count ? d->paths[d->path_count - 1u - (uint32_t)k]
+                                                                     : c->sh->main_dir;
+        if (k == (int64_t)d->path_count && c->dir == c->sh->main_dir) break;
+        char *p = join_path(dir, name);
+        if (!p) {
+            *oom_out = true;
+            return NULL;
+        }
+        struct stat sb;
+        if (stat(p, &sb) == 0 && (folder ? S_ISDIR(sb.st_mode) : S_ISREG(sb.st_mode))) return p;
+        free(p);
+        if (name[0] == '/') break;
+    }
+    return NULL;
+}
+
+/* <path value="d"/>: records folder d for the includes and file names that
+ * follow. n is at stack index c->depth - 1. */
+static void read_path(parse_ctx *c, xml_node *n)
+{
+    int at = c->depth - 1;
+    if (at != c->root_level + 1 || strcmp(c->stack[c->root_level]->tag, "scene") != 0) {
+        fail(c, PN_ERROR_SCENE, n->line, n->column, "<path> must be a child of <scene>");
+        return;
+    }
+    const char *v = xml_attr_get(n, "value");
+    for (uint32_t i = 0; i < n->attr_count; ++i)
+        if (strcmp(n->attrs[i].name, "value") != 0) {
+            fail(c, PN_ERROR_SCENE, n->line, n->column, "unexpected attribute '%s' on <path>", n->attrs[i].name);
+            return;
+        }
+    if (!v || !v[0]) {
+        fail(c, PN_ERROR_SCENE, n->line, n->column, "<path> needs a non-empty 'value' attribute (a folder)");
+        return;
+    }
+    xml_doc *d = c->sh->doc;
+    if (d->path_count >= XML_MAX_PATHS) {
+        fail(c, PN_ERROR_SCENE, n->line, n->column, "more than %d <path> elements", XML_MAX_PATHS);
+        return;
+    }
+    bool no_mem;
+    char *p = find_in_paths(c, v, true, &no_mem);
+    if (no_mem) {
+        oom(c);
+        return;
+    }
+    if (!p) {
+        fail(c, PN_ERROR_IO, n->line, n->column, "<path value=\"%s\">: folder not found (relative to %s)", v,
+             c->dir && c->dir[0] ? c->dir : "the working directory");
+        return;
+    }
+    if (!push_string(&d->paths, &d->path_count, p)) {
+        free(p);
+        oom(c);
+    }
+}
+
+/* <include filename="f"/>: parses f with the include node n (at stack index
+ * c->depth - 1) as the parent of its root element. */
+static void read_include(parse_ctx *c, xml_node *n)
+{
+    const char *name = xml_attr_get(n, "filename");
+    for (uint32_t i = 0; i < n->attr_count; ++i)
+        if (strcmp(n->attrs[i].name, "filename") != 0) {
+            fail(c, PN_ERROR_SCENE, n->line, n->column, "unexpected attribute '%s' on <include>", n->attrs[i].name);
+            return;
+        }
+    if (!name || !name[0]) {
+        fail(c, PN_ERROR_SCENE, n->line, n->column, "<include> needs a non-empty 'filename' attribute");
+        return;
+    }
+    parse_shared *sh = c->sh;
+    if (c->include_depth >= XML_MAX_INCLUDE_DEPTH) {
+        fail(c, PN_ERROR_SCENE, n->line, n->column,
+             "<include filename=\"%s\">: includes nested deeper than %d levels", name, XML_MAX_INCLUDE_DEPTH);
+        return;
+    }
+    if (sh->include_count >= XML_MAX_INCLUDES) {
+        fail(c, PN_ERROR_SCENE, n->line, n->column, "<include filename=\"%s\">: more than %d includes in the scene",
+             name, XML_MAX_INCLUDES);
+        return;
+    }
+    sh->include_count++;
+    bool no_mem;
+    char *path = find_in_paths(c, name, false, &no_mem);
+    if (no_mem) {
+        oom(c);
+        return;
+    }
+    if (!path) {
+        fail(c, PN_ERROR_IO, n->line, n->column, "<include filename=\"%s\">: file not found (relative to %s%s)",
+             name, c->dir && c->dir[0] ? c->dir : "the working directory",
+             sh->doc->path_count ? " and the <path> folders" : "");
+        return;
+    }
+    if (!push_string(&sh->doc->files, &sh->doc->file_count, path)) {
+        free(path);
+        oom(c);
+        return;
+    }
+    struct stat sb;
+    if (stat(path, &sb) != 0) {
+        fail(c, PN_ERROR_IO, n->line, n->column, "<include filename=\"%s\">: cannot read '%s'", name, path);
+        return;
+    }
+    for (const parse_ctx *p = c; p; p = p->outer)
+        if (p->has_identity && p->dev == sb.st_dev && p->ino == sb.st_ino) {
+            fail(c, PN_ERROR_SCENE, n->line, n->column, "<include filename=\"%s\">: '%s' includes itself (an include cycle)",
+                 name, path);
+            return;
+        }
+    char *text = NULL;
+    size_t len = 0;
+    pn_status st = file_read_all(path, "included scene file", PN_MAX_SCENE_FILE_BYTES - sh->bytes_read, &text, &len,
+                                 c->err);
+    if (st != PN_OK) {
+        char inner[sizeof c->err->msg];
+        memcpy(inner, c->err->msg, sizeof inner);
+        fail(c, st, n->line, n->column, "<include>: %s (the scene and its includes may hold %zu bytes in all)", inner,
+             PN_MAX_SCENE_FILE_BYTES);
+        return;
+    }
+    sh->bytes_read += len;
+    size_t more = len > (SIZE_MAX - sh->expand_cap) / XML_EXPAND_FACTOR ? SIZE_MAX - sh->expand_cap
+                                                                          : XML_EXPAND_FACTOR * len;
+    sh->expand_cap += more;
+    parse_ctx *nc = calloc(1, sizeof *nc);
+    char *dir = dir_of(path);
+    if (!nc || (strchr(path, '/') && !dir)) {
+        free(nc);
+        free(dir);
+        free(text);
+        oom(c);
+        return;
+    }
+    nc->file = path;
+    nc->dir = dir;
+    nc->err = c->err;
+    nc->status = PN_OK;
+    nc->stack[0] = n;
+    nc->depth = 1;
+    nc->depth_base = c->depth_base + c->depth - 1;
+    nc->root_level = 1;
+    nc->sh = sh;
+    nc->outer = c;
+    nc->include = n;
+    nc->include_depth = c->include_depth + 1;
+    nc->has_identity = true;
+    nc->dev = sb.st_dev;
+    nc->ino = sb.st_ino;
+    st = parse_document(nc, text, len);
+    free(text);
+    free(dir);
+    free(nc);
+    if (st != PN_OK && c->status == PN_OK) { /* the message is the nested parse's */
+        c->status = st;
+        XML_StopParser(c->parser, XML_FALSE);
+    }
+}
+
 static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **attrs)
 {
     parse_ctx *c = user;
     if (c->status != PN_OK) return;
     uint32_t line = (uint32_t)XML_GetCurrentLineNumber(c->parser);
     uint32_t col = (uint32_t)XML_GetCurrentColumnNumber(c->parser) + 1u;
-    if (c->depth >= XML_MAX_DEPTH) {
+    if (c->depth_base + c->depth >= XML_MAX_DEPTH) {
         fail(c, PN_ERROR_PARSE, line, col, "elements nested deeper than %d levels", XML_MAX_DEPTH);
+        return;
+    }
+    if (c->sh->doc && c->depth > 0 && c->stack[c->depth - 1] != c->include &&
+        strcmp(c->stack[c->depth - 1]->tag, "include") == 0) {
+        fail(c, PN_ERROR_SCENE, line, col, "<%s> cannot be inside <include>", tag);
         return;
     }
     xml_node *n = calloc(1, sizeof *n);
@@ -212,6 +454,7 @@ static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **a
         oom(c);
         return;
     }
+    n->file = c->file;
     n->line = line;
     n->column = col;
     /* Attach first so that the tree owns n whatever fails below. */
@@ -255,6 +498,10 @@ static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **a
             return;
         }
         if (!add_define(c, name, value)) oom(c);
+    } else if (c->sh->doc && strcmp(tag, "include") == 0) {
+        read_include(c, n);
+    } else if (c->sh->doc && strcmp(tag, "path") == 0) {
+        read_path(c, n);
     }
 }
 
@@ -283,86 +530,192 @@ static void XMLCALL on_text(void *user, const XML_Char *s, int len)
     }
 }
 
-pn_status xml_parse(const char *text, size_t len, const char *file, const pn_define *defines,
-                    size_t define_count, xml_node **root, errbuf *err)
+/* Runs c's expat parser over text; c->status on return. */
+static pn_status parse_document(parse_ctx *c, const char *text, size_t len)
+{
+    c->parser = XML_ParserCreate(NULL); /* honour the encoding declaration */
+    if (!c->parser) return c->status = pn_error(c->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", c->file);
+    XML_SetUserData(c->parser, c);
+    XML_SetElementHandler(c->parser, on_start, on_end);
+    XML_SetCharacterDataHandler(c->parser, on_text);
+    /* Feed in chunks: XML_Parse takes an int length. */
+    size_t off = 0;
+    do {
+        size_t chunk = len - off > (1u << 30) ? (1u << 30) : len - off;
+        int last = off + chunk == len;
+        if (XML_Parse(c->parser, text + off, (int)chunk, last) == XML_STATUS_ERROR) {
+            if (c->status == PN_OK) {
+                char chain[256];
+                include_chain(c, chain, sizeof chain);
+                c->status = pn_error(c->err, PN_ERROR_PARSE, "%s:%lu:%lu: malformed XML: %s%s", c->file,
+                                     (unsigned long)XML_GetCurrentLineNumber(c->parser),
+                                     (unsigned long)XML_GetCurrentColumnNumber(c->parser) + 1ul,
+                                     XML_ErrorString(XML_GetErrorCode(c->parser)), chain);
+            }
+            break;
+        }
+        off += chunk;
+    } while (off < len);
+    XML_ParserFree(c->parser);
+    c->parser = NULL;
+    return c->status;
+}
+
+static void free_shell(xml_node *n)
+{
+    for (uint32_t i = 0; i < n->attr_count; ++i) {
+        free(n->attrs[i].name);
+        free(n->attrs[i].value);
+    }
+    free(n->attrs);
+    free(n->children);
+    free(n->tag);
+    free(n);
+}
+
+/* The elements an <include> stands for: its document's root, or the root's
+ * children when it is a <scene>. */
+static uint32_t included_count(const xml_node *inc)
+{
+    const xml_node *r = inc->children[0];
+    return strcmp(r->tag, "scene") == 0 ? r->child_count : 1u;
+}
+
+/* Replaces every <include> below n by the elements it stands for, innermost
+ * first; false when out of memory (the tree stays whole). */
+static bool splice_includes(xml_node *n)
+{
+    uint32_t count = 0;
+    bool any = false;
+    for (uint32_t i = 0; i < n->child_count; ++i) {
+        xml_node *ch = n->children[i];
+        if (!splice_includes(ch)) return false;
+        bool inc = strcmp(ch->tag, "include") == 0 && ch->child_count == 1;
+        any = any || inc;
+        count += inc ? included_count(ch) : 1u;
+    }
+    if (!any) return true;
+    xml_node **out = count ? malloc(count * sizeof *out) : NULL;
+    if (count && !out) return false;
+    uint32_t k = 0;
+    for (uint32_t i = 0; i < n->child_count; ++i) {
+        xml_node *ch = n->children[i];
+        if (!(strcmp(ch->tag, "include") == 0 && ch->child_count == 1)) {
+            out[k++] = ch;
+            continue;
+        }
+        xml_node *r = ch->children[0];
+        if (strcmp(r->tag, "scene") == 0) {
+            for (uint32_t j = 0; j < r->child_count; ++j) out[k++] = r->children[j];
+            free_shell(r);
+        } else {
+            out[k++] = r;
+        }
+        free_shell(ch);
+    }
+    free(n->children);
+    n->children = out;
+    n->child_count = count;
+    return true;
+}
+
+static void free_defs(parse_shared *sh)
+{
+    for (size_t i = 0; i < sh->def_count; ++i) {
+        free(sh->defs[i].name);
+        free(sh->defs[i].value);
+    }
+    free(sh->defs);
+}
+
+/* xml_parse, and with doc (not NULL) xml_parse_scene's includes and paths. */
+static pn_status parse_main(const char *text, size_t len, const char *file, const char *dir, const pn_define *defines,
+                            size_t define_count, xml_doc *doc, xml_node **root, errbuf *err)
 {
     *root = NULL;
+    parse_shared sh;
+    memset(&sh, 0, sizeof sh);
+    sh.doc = doc;
+    sh.main_dir = dir;
+    sh.bytes_read = len;
     parse_ctx c;
     memset(&c, 0, sizeof c);
     c.file = file;
+    c.dir = dir;
     c.err = err;
     c.status = PN_OK;
+    c.sh = &sh;
     size_t base = len;
     for (size_t i = 0; i < define_count; ++i)
         if (defines[i].value) base += strlen(defines[i].value);
-    c.expand_cap = base > (SIZE_MAX - XML_EXPAND_SLACK) / XML_EXPAND_FACTOR ? SIZE_MAX
-                                                                             : XML_EXPAND_FACTOR * base + XML_EXPAND_SLACK;
-    c.parser = XML_ParserCreate(NULL); /* honour the encoding declaration */
-    if (!c.parser) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", file);
+    sh.expand_cap = base > (SIZE_MAX - XML_EXPAND_SLACK) / XML_EXPAND_FACTOR ? SIZE_MAX
+                                                                              : XML_EXPAND_FACTOR * base + XML_EXPAND_SLACK;
     for (size_t i = 0; i < define_count; ++i) {
         if (!defines[i].name || !defines[i].value) {
-            XML_ParserFree(c.parser);
-            free(c.defs);
+            free_defs(&sh);
             return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "define %zu has a NULL name or value", i);
         }
         for (size_t j = 0; j < i; ++j)
             if (strcmp(defines[j].name, defines[i].name) == 0) {
-                XML_ParserFree(c.parser);
-                for (size_t k = 0; k < c.def_count; ++k) {
-                    free(c.defs[k].name);
-                    free(c.defs[k].value);
-                }
-                free(c.defs);
+                free_defs(&sh);
                 return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "%s: parameter '%s' is given twice (-D %s=%s and -D %s=%s)",
                                 file, defines[i].name, defines[j].name, defines[j].value, defines[i].name,
                                 defines[i].value);
             }
         if (!add_define(&c, defines[i].name, defines[i].value)) {
-            c.status = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", file);
-            break;
+            free_defs(&sh);
+            return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", file);
         }
     }
-    if (c.status == PN_OK) {
-        XML_SetUserData(c.parser, &c);
-        XML_SetElementHandler(c.parser, on_start, on_end);
-        XML_SetCharacterDataHandler(c.parser, on_text);
-        /* Feed in chunks: XML_Parse takes an int length. */
-        size_t off = 0;
-        do {
-            size_t chunk = len - off > (1u << 30) ? (1u << 30) : len - off;
-            int last = off + chunk == len;
-            if (XML_Parse(c.parser, text + off, (int)chunk, last) == XML_STATUS_ERROR) {
-                if (c.status == PN_OK)
-                    c.status = pn_error(err, PN_ERROR_PARSE, "%s:%lu:%lu: malformed XML: %s", file,
-                                        (unsigned long)XML_GetCurrentLineNumber(c.parser),
-                                        (unsigned long)XML_GetCurrentColumnNumber(c.parser) + 1ul,
-                                        XML_ErrorString(XML_GetErrorCode(c.parser)));
-                break;
-            }
-            off += chunk;
-        } while (off < len);
-        if (c.status == PN_OK && !c.root)
-            c.status = pn_error(err, PN_ERROR_PARSE, "%s:1:1: malformed XML: no element found", file);
-        /* the caller's parameters come first in c.defs: one the scene never names is most likely a typo */
-        for (size_t i = 0; c.status == PN_OK && i < define_count; ++i)
-            if (!c.defs[i].used)
-                c.status = pn_error(err, PN_ERROR_INVALID_ARGUMENT,
-                                    "%s: parameter '%s' (-D %s=...) is not used by the scene: it has no <default "
-                                    "name=\"%s\"> and no $%s",
-                                    file, c.defs[i].name, c.defs[i].name, c.defs[i].name, c.defs[i].name);
+    struct stat sb; /* the main document's identity, for a file that includes itself ("<string>": none) */
+    if (doc && file[0] != '<' && stat(file, &sb) == 0) {
+        c.has_identity = true;
+        c.dev = sb.st_dev;
+        c.ino = sb.st_ino;
     }
-    XML_ParserFree(c.parser);
-    for (size_t i = 0; i < c.def_count; ++i) {
-        free(c.defs[i].name);
-        free(c.defs[i].value);
-    }
-    free(c.defs);
+    parse_document(&c, text, len);
+    if (c.status == PN_OK && !c.root)
+        c.status = pn_error(err, PN_ERROR_PARSE, "%s:1:1: malformed XML: no element found", file);
+    /* the caller's parameters come first in the definitions: one the scene never names is most likely a typo */
+    for (size_t i = 0; c.status == PN_OK && i < define_count; ++i)
+        if (!sh.defs[i].used)
+            c.status = pn_error(err, PN_ERROR_INVALID_ARGUMENT,
+                                "%s: parameter '%s' (-D %s=...) is not used by the scene: it has no <default "
+                                "name=\"%s\"> and no $%s",
+                                file, sh.defs[i].name, sh.defs[i].name, sh.defs[i].name, sh.defs[i].name);
+    if (c.status == PN_OK && doc && !splice_includes(c.root))
+        c.status = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory while parsing", file);
+    free_defs(&sh);
     if (c.status != PN_OK) {
         xml_free(c.root);
         return c.status;
     }
     *root = c.root;
     return PN_OK;
+}
+
+pn_status xml_parse(const char *text, size_t len, const char *file, const pn_define *defines,
+                    size_t define_count, xml_node **root, errbuf *err)
+{
+    return parse_main(text, len, file, NULL, defines, define_count, NULL, root, err);
+}
+
+pn_status xml_parse_scene(const char *text, size_t len, const char *file, const char *dir, const pn_define *defines,
+                          size_t define_count, xml_doc *doc, errbuf *err)
+{
+    memset(doc, 0, sizeof *doc);
+    return parse_main(text, len, file, dir, defines, define_count, doc, &doc->root, err);
+}
+
+void xml_doc_free(xml_doc *doc)
+{
+    if (!doc) return;
+    xml_free(doc->root);
+    for (uint32_t i = 0; i < doc->file_count; ++i) free(doc->files[i]);
+    for (uint32_t i = 0; i < doc->path_count; ++i) free(doc->paths[i]);
+    free(doc->files);
+    free(doc->paths);
+    memset(doc, 0, sizeof *doc);
 }
 
 void xml_free(xml_node *n)
