@@ -27,6 +27,7 @@ typedef struct common_opts {
     int has_seed;
     int threads;
     int quiet;
+    int strict;
     uint64_t texture_mib; /* 0: the library's default */
     pn_define defines[MAX_DEFINES];
     size_t define_count;
@@ -108,6 +109,8 @@ static int parse_common(const char *cmd, int argc, char **argv, common_opts *o, 
             o->define_count++;
         } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
             o->quiet = 1;
+        } else if (strcmp(a, "--strict") == 0) {
+            o->strict = 1;
         } else if (a[0] == '-' && a[1]) {
             return usage_error(cmd, "unknown option '%s'", a);
         } else if (!o->scene) {
@@ -117,6 +120,17 @@ static int parse_common(const char *cmd, int argc, char **argv, common_opts *o, 
         }
     }
     return 0;
+}
+
+/* Loads o's scene, strictly with --strict; its warnings go to stderr
+ * unless -q. */
+static pn_status load_scene(pn_context *ctx, const common_opts *o, pn_scene **sc)
+{
+    pn_context_set_strict(ctx, o->strict);
+    pn_status st = pn_scene_load_file(ctx, o->scene, o->defines, o->define_count, sc);
+    size_t n = pn_context_warning_count(ctx);
+    for (size_t i = 0; i < n && !o->quiet; ++i) fprintf(stderr, "penumbra: warning: %s\n", pn_context_warning(ctx, i));
+    return st;
 }
 
 /* ---- progress bar ---------------------------------------------------------- */
@@ -245,7 +259,9 @@ static const char render_help[] =
     "  --threads T         worker threads (default: all cores)\n"
     "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
     "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
+    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
+    "                      is an error)\n"
+    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 static int cmd_render(int argc, char **argv)
@@ -261,7 +277,7 @@ static int cmd_render(int argc, char **argv)
     pn_context *ctx = make_context(&o, &ps);
     if (!ctx) return free_opts(&o), 1;
     pn_scene *sc = NULL;
-    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    pn_status st = load_scene(ctx, &o, &sc);
     if (st != PN_OK) {
         rc = fail(ctx, st);
     } else {
@@ -292,7 +308,7 @@ static int cmd_render(int argc, char **argv)
 
 /* ---- info ------------------------------------------------------------------ */
 static const char info_help[] =
-    "usage: penumbra info SCENE.xml [-D name=value ...] [--texture-budget MIB]\n"
+    "usage: penumbra info SCENE.xml [-D name=value ...] [--texture-budget MIB] [--strict] [-q]\n"
     "\n"
     "Loads a scene and lists its sensor, integrator, shapes, BSDFs, emitters,\n"
     "textures and differentiable parameters (key, number of floats, kind), the\n"
@@ -311,7 +327,7 @@ static int cmd_info(int argc, char **argv)
     if (pn_context_create(1, &ctx) != PN_OK) return free_opts(&o), 1;
     pn_context_set_texture_budget(ctx, o.texture_mib << 20);
     pn_scene *sc = NULL;
-    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    pn_status st = load_scene(ctx, &o, &sc);
     if (st != PN_OK) {
         rc = fail(ctx, st);
     } else {
@@ -723,7 +739,9 @@ static const char fd_help[] =
     "  --threads T         worker threads (default: all cores)\n"
     "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
     "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
+    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
+    "                      is an error)\n"
+    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 /* Sets the parameter to base + step * tangent, commits and renders. */
@@ -758,7 +776,7 @@ static int cmd_fd(int argc, char **argv)
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *base = NULL, *work = NULL, *tangent = NULL, *plus = NULL, *minus = NULL;
-    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    pn_status st = load_scene(ctx, &o, &sc);
     uint32_t index = 0;
     pn_param_info pi;
     if (st != PN_OK) rc = fail(ctx, st);
@@ -861,7 +879,9 @@ static const char forward_help[] =
     "  --threads T         worker threads (default: all cores)\n"
     "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
     "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
+    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
+    "                      is an error)\n"
+    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 static int cmd_forward(int argc, char **argv)
@@ -882,7 +902,7 @@ static int cmd_forward(int argc, char **argv)
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *tangent = NULL, *rgb = NULL;
-    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    pn_status st = load_scene(ctx, &o, &sc);
     uint32_t index = 0;
     pn_param_info pi;
     if (st != PN_OK) rc = fail(ctx, st);
@@ -945,7 +965,9 @@ static const char backward_help[] =
     "  --threads T         worker threads (default: all cores)\n"
     "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
     "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       override a <default> of the scene (repeatable; a name the scene does not use is an error)\n"
+    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
+    "                      is an error)\n"
+    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 /* mkdir -p: creates each missing folder of path. 0, or 1 with a message. */
@@ -1050,7 +1072,7 @@ static int cmd_backward(int argc, char **argv)
     float *adjoint = NULL, *image = NULL, *target = NULL;
     float **grads = NULL;
     uint32_t count = 0;
-    pn_status st = pn_scene_load_file(ctx, o.scene, o.defines, o.define_count, &sc);
+    pn_status st = load_scene(ctx, &o, &sc);
     if (st != PN_OK) rc = fail(ctx, st);
     pn_scene_info info;
     memset(&info, 0, sizeof info);

@@ -84,6 +84,19 @@ void pn_context_set_threads(pn_context *ctx, int threads);
 void pn_context_set_texture_budget(pn_context *ctx, uint64_t bytes);
 /* The context's texture budget in bytes (0 for a NULL context). */
 uint64_t pn_context_texture_budget(const pn_context *ctx);
+/* Strict loading (strict != 0): what is otherwise a warning of a scene load
+ * (a property the plugin does not use, a top-level area emitter no shape
+ * references) fails the load with PN_ERROR_SCENE instead. Off by default. */
+void pn_context_set_strict(pn_context *ctx, int strict);
+/* Whether loads through the context are strict (0 for a NULL context). */
+int pn_context_strict(const pn_context *ctx);
+/* The warnings of the last scene load through the context (failed or not;
+ * loading a file or string clears them first): each "file:line:column:
+ * message", at most 101 (the 101st says that more were not kept). Strings
+ * are owned by the context and valid until its next load. Index out of
+ * range: NULL. */
+size_t pn_context_warning_count(const pn_context *ctx);
+const char *pn_context_warning(const pn_context *ctx, size_t index);
 /* Installs (or, with fn = NULL, removes) the progress callback. `user` is borrowed. */
 void pn_context_set_progress(pn_context *ctx, pn_progress_fn fn, void *user);
 
@@ -98,7 +111,11 @@ typedef struct pn_define {
 } pn_define;
 
 /* Loads a Mitsuba 3 XML scene (the subset described in docs/scene-format.md).
- * Relative file names inside it resolve against the scene file's folder.
+ * Relative file names inside it (meshes, textures, <include>s) are looked
+ * up as Mitsuba does: in its <path> folders, the latest first, then in the
+ * scene file's folder (an include first in the including file's folder).
+ * Warnings (pn_context_warning) are kept on the context, or are errors with
+ * pn_context_set_strict.
  * `defines` may be NULL when `define_count` is 0.
  * Errors: PN_ERROR_IO (missing file), PN_ERROR_PARSE (malformed XML or mesh),
  * PN_ERROR_SCENE / PN_ERROR_UNSUPPORTED (invalid or unsupported content); the

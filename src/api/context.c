@@ -35,10 +35,31 @@ uint64_t pn_context_texture_budget(const pn_context *ctx)
     return ctx ? ctx->texture_budget : 0;
 }
 
+void pn_context_set_strict(pn_context *ctx, int strict)
+{
+    if (ctx) ctx->strict = strict != 0;
+}
+
+int pn_context_strict(const pn_context *ctx) { return ctx && ctx->strict; }
+
+size_t pn_context_warning_count(const pn_context *ctx)
+{
+    if (!ctx) return 0;
+    return ctx->warnings.count + (ctx->warnings.dropped ? 1u : 0u);
+}
+
+const char *pn_context_warning(const pn_context *ctx, size_t index)
+{
+    if (!ctx || index >= pn_context_warning_count(ctx)) return NULL;
+    if (index < ctx->warnings.count) return ctx->warnings.msgs[index];
+    return "(further warnings not kept)";
+}
+
 void pn_context_destroy(pn_context *ctx)
 {
     if (!ctx) return;
     accel_device_free(ctx->accel_device);
+    warnings_clear(&ctx->warnings);
     free(ctx);
 }
 

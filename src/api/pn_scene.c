@@ -60,7 +60,8 @@ pn_status pn_scene_load_file(pn_context *ctx, const char *path, const pn_define 
     *out = NULL;
     struct pn_scene *sc = new_scene(ctx);
     if (!sc) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
-    pn_status st = scene_load_xml_file(&sc->s, path, defines, define_count, ctx->texture_budget, &ctx->err);
+    scene_load_opts o = {defines, define_count, ctx->texture_budget, ctx->strict, &ctx->warnings};
+    pn_status st = scene_load_xml_file_opts(&sc->s, path, &o, &ctx->err);
     return finish_load(ctx, sc, st, out);
 }
 
@@ -73,7 +74,8 @@ pn_status pn_scene_load_string(pn_context *ctx, const char *xml, const char *bas
     *out = NULL;
     struct pn_scene *sc = new_scene(ctx);
     if (!sc) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
-    pn_status st = scene_load_xml_string(&sc->s, xml, base_dir, defines, define_count, ctx->texture_budget, &ctx->err);
+    scene_load_opts o = {defines, define_count, ctx->texture_budget, ctx->strict, &ctx->warnings};
+    pn_status st = scene_load_xml_string_opts(&sc->s, xml, base_dir, &o, &ctx->err);
     return finish_load(ctx, sc, st, out);
 }
 

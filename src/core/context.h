@@ -9,6 +9,8 @@ struct pn_context {
     errbuf err;
     int threads;
     uint64_t texture_budget; /* bytes of texels a scene loaded through it may hold */
+    bool strict;             /* loads turn warnings into errors */
+    warning_list warnings;   /* of the last load */
     pn_progress_fn progress;
     void *progress_user;
     void *accel_device;

@@ -2,6 +2,8 @@
 
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 pn_status pn_error(errbuf *e, pn_status status, const char *fmt, ...)
 {
@@ -12,6 +14,33 @@ pn_status pn_error(errbuf *e, pn_status status, const char *fmt, ...)
         va_end(ap);
     }
     return status;
+}
+
+bool warnings_add(warning_list *w, const char *msg)
+{
+    if (w->count == PN_MAX_WARNINGS) {
+        w->dropped++;
+        return true;
+    }
+    size_t n = strlen(msg);
+    char *m = malloc(n + 1);
+    if (!m) return false;
+    memcpy(m, msg, n + 1);
+    w->msgs[w->count++] = m;
+    return true;
+}
+
+void warnings_clear(warning_list *w)
+{
+    for (size_t i = 0; i < w->count; ++i) free(w->msgs[i]);
+    memset(w, 0, sizeof *w);
+}
+
+void warnings_move(warning_list *dst, warning_list *src)
+{
+    warnings_clear(dst);
+    *dst = *src;
+    memset(src, 0, sizeof *src);
 }
 
 const char *pn_status_string(pn_status status)

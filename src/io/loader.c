@@ -65,6 +65,30 @@ static pn_status read_top_level(loader *ld, const xml_node *c, obj_cat cat)
     return ld_fail(ld, c, PN_ERROR_INTERNAL, "<%s>: no reader", c->tag);
 }
 
+static bool is_area(const xml_node *n)
+{
+    const char *type = xml_attr_get(n, "type");
+    return type && strcmp(type, "area") == 0;
+}
+
+/* A top-level area emitter that no shape references emits nothing: Mitsuba
+ * keeps it out of the scene's emitters; here it is a warning. */
+static pn_status check_area_emitters(loader *ld, const xml_node *root)
+{
+    for (uint32_t i = 0; i < root->child_count; ++i) {
+        const xml_node *c = root->children[i];
+        if (strcmp(c->tag, "emitter") != 0 || !is_area(c)) continue;
+        const char *id = xml_attr_get(c, "id");
+        const id_entry *e = id ? ld_find_id(ld, id) : NULL;
+        if (e && e->state == ID_BUILT) continue;
+        pn_status st = ld_warn(ld, c, "the area emitter%s%s%s is not referenced by any shape, so it emits nothing (an area "
+                                      "emitter is nested in a <shape> or named by a <ref> in one)",
+                               id ? " '" : "", id ? id : "", id ? "'" : "");
+        if (st != PN_OK) return st;
+    }
+    return PN_OK;
+}
+
 static pn_status load_root(loader *ld, const xml_node *root)
 {
     if (strcmp(root->tag, "scene") != 0)
@@ -74,12 +98,14 @@ static pn_status load_root(loader *ld, const xml_node *root)
     if ((st = ld_check_attrs(ld, root, allowed)) != PN_OK || (st = check_version(ld, root)) != PN_OK) return st;
     sensor_set_defaults(&ld->s->sensor);
     integrator_set_defaults(&ld->s->integrator, INTEGRATOR_PATH);
+    if ((st = ld_index_ids(ld, root)) != PN_OK) return st;
     for (uint32_t i = 0; i < root->child_count; ++i) {
         const xml_node *c = root->children[i];
         const char *tag = c->tag;
         if (strcmp(tag, "default") == 0 || strcmp(tag, "path") == 0) continue; /* read with the XML */
         if ((st = ld_check_unsupported_tag(ld, c)) != PN_OK) return st;
         int cat = ld_category_of(tag);
+        if (cat == CAT_EMITTER && is_area(c)) continue; /* built by the shape that references it */
         if (cat >= 0) st = read_top_level(ld, c, (obj_cat)cat);
         else if (ld_is_value_tag(tag) || strcmp(tag, "transform") == 0 || strcmp(tag, "ref") == 0)
             st = ld_fail(ld, c, PN_ERROR_SCENE, "<%s> cannot appear directly in <scene>", tag);
@@ -87,7 +113,7 @@ static pn_status load_root(loader *ld, const xml_node *root)
             st = ld_fail(ld, c, PN_ERROR_SCENE, "unknown element <%s> in <scene>", tag);
         if (st != PN_OK) return st;
     }
-    return PN_OK;
+    return check_area_emitters(ld, root);
 }
 
 static bool tparam_ok(const scene *s, tparam t)
@@ -125,17 +151,20 @@ static pn_status check_scene(loader *ld)
 }
 
 static pn_status load_text(scene *out, const char *text, size_t len, const char *file, const char *base_dir,
-                           const pn_define *defines, size_t define_count, uint64_t texture_bytes, errbuf *err)
+                           const scene_load_opts *opts, errbuf *err)
 {
     loader ld;
     memset(&ld, 0, sizeof ld);
-    ld.textures.bytes = texture_bytes;
+    ld.textures.bytes = opts->texture_bytes;
     ld.s = out;
     ld.file = file;
     ld.base_dir = base_dir;
     ld.err = err;
+    ld.strict = opts->strict;
+    ld.warnings = opts->warnings;
+    if (ld.warnings) warnings_clear(ld.warnings);
     xml_doc doc;
-    pn_status st = xml_parse_scene(text, len, file, base_dir, defines, define_count, &doc, err);
+    pn_status st = xml_parse_scene(text, len, file, base_dir, opts->defines, opts->define_count, &doc, err);
     ld.doc = &doc;
     if (st == PN_OK) st = load_root(&ld, doc.root);
     if (st == PN_OK) st = check_scene(&ld);
@@ -153,22 +182,21 @@ static pn_status load_text(scene *out, const char *text, size_t len, const char 
     return st;
 }
 
-pn_status scene_load_xml_string(scene *out, const char *xml, const char *base_dir, const pn_define *defines,
-                                size_t define_count, uint64_t texture_bytes, errbuf *err)
+pn_status scene_load_xml_string_opts(scene *out, const char *xml, const char *base_dir, const scene_load_opts *opts,
+                                     errbuf *err)
 {
     errbuf local;
     if (!err) err = &local;
-    if (!out || !xml || (define_count && !defines))
+    if (!out || !xml || !opts || (opts->define_count && !opts->defines))
         return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "scene_load_xml_string: NULL argument");
-    return load_text(out, xml, strlen(xml), "<string>", base_dir, defines, define_count, texture_bytes, err);
+    return load_text(out, xml, strlen(xml), "<string>", base_dir, opts, err);
 }
 
-pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *defines, size_t define_count,
-                              uint64_t texture_bytes, errbuf *err)
+pn_status scene_load_xml_file_opts(scene *out, const char *path, const scene_load_opts *opts, errbuf *err)
 {
     errbuf local;
     if (!err) err = &local;
-    if (!out || !path || (define_count && !defines))
+    if (!out || !path || !opts || (opts->define_count && !opts->defines))
         return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "scene_load_xml_file: NULL argument");
     char *text = NULL;
     size_t len = 0;
@@ -187,7 +215,7 @@ pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *def
         memcpy(dir, path, n);
         dir[n] = '\0';
     }
-    st = load_text(out, text, len, path, dir, defines, define_count, texture_bytes, err);
+    st = load_text(out, text, len, path, dir, opts, err);
     free(text);
     free(dir);
     if (st == PN_OK && !(out->path = ld_dup_str(path))) {
@@ -197,3 +225,16 @@ pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *def
     return st;
 }
 
+pn_status scene_load_xml_string(scene *out, const char *xml, const char *base_dir, const pn_define *defines,
+                                size_t define_count, uint64_t texture_bytes, errbuf *err)
+{
+    scene_load_opts o = {defines, define_count, texture_bytes, true, NULL};
+    return scene_load_xml_string_opts(out, xml, base_dir, &o, err);
+}
+
+pn_status scene_load_xml_file(scene *out, const char *path, const pn_define *defines, size_t define_count,
+                              uint64_t texture_bytes, errbuf *err)
+{
+    scene_load_opts o = {defines, define_count, texture_bytes, true, NULL};
+    return scene_load_xml_file_opts(out, path, &o, err);
+}

@@ -3,12 +3,32 @@
 #ifndef PN_IO_LOADER_H
 #define PN_IO_LOADER_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
 #include "core/error.h"
 #include "scene/scene.h"
 
+/* How a scene is loaded. */
+typedef struct scene_load_opts {
+    const pn_define *defines;
+    size_t define_count;
+    uint64_t texture_bytes;    /* see texture_load; PN_DEFAULT_TEXTURE_BUDGET in penumbra.h */
+    bool strict;               /* warnings (an unused property, ...) are errors */
+    warning_list *warnings;    /* cleared, then filled (NULL: as strict) */
+} scene_load_opts;
+
+/* Loads path into *out (zero-initialised by the caller). On failure *out is
+ * cleared and err holds "file:line:column: message"; the warnings gathered
+ * until then stay in opts->warnings. */
+pn_status scene_load_xml_file_opts(scene *out, const char *path, const scene_load_opts *opts, errbuf *err);
+/* As above from a string, named "<string>" in messages; relative file names
+ * (and includes) resolve against base_dir (NULL: the working directory). */
+pn_status scene_load_xml_string_opts(scene *out, const char *xml, const char *base_dir, const scene_load_opts *opts,
+                                     errbuf *err);
+
+/* Strict loads (scene_load_opts.strict) without a warning list: */
 /* Loads path into *out (zero-initialised by the caller). The scene's textures
  * and environment maps may hold texture_bytes bytes of texels in all (see
  * texture_load; PN_DEFAULT_TEXTURE_BUDGET in penumbra.h). On failure *out is

@@ -67,8 +67,9 @@ typedef struct prop {
     vec3 v;                    /* rgb, point, vector */
     mat4 m;                    /* transform */
     obj_cat cat;               /* OBJECT and REF */
-    int32_t ref;               /* REF: index of the referenced object */
+    int32_t ref;               /* REF: index of the referenced object (PN_NONE: not built, see ld_collect) */
     const char *ref_id;
+    const xml_node *ref_node;  /* REF: the element that declares it */
 } prop;
 
 /* The children of one object element. */
@@ -79,11 +80,17 @@ typedef struct props {
     char what[96];             /* "diffuse bsdf", for messages */
 } props;
 
+/* Every id of the document is indexed before anything is read (ld_index_ids),
+ * so that a <ref> may name an object declared later, as in Mitsuba. */
+typedef enum id_state { ID_DECLARED, ID_BUILDING, ID_BUILT } id_state;
+
 typedef struct id_entry {
     char *id;
     obj_cat cat;
-    int32_t index;
+    int32_t index;             /* PN_NONE until built */
     uint32_t line;
+    const xml_node *node;      /* the declaring element (NULL: registered without the index) */
+    id_state state;
 } id_entry;
 
 /* The state of one load. */
@@ -92,6 +99,8 @@ typedef struct loader {
     const char *file;          /* name used in messages */
     const char *base_dir;      /* relative file names resolve here (NULL: cwd) */
     const xml_doc *doc;        /* the <path> folders (NULL: none) */
+    bool strict;               /* warnings are errors */
+    warning_list *warnings;    /* where ld_warn puts them (NULL: strict) */
     errbuf *err;
     id_entry *ids;
     uint32_t id_count, id_cap;
@@ -118,6 +127,12 @@ pn_status ld_fail(loader *ld, const xml_node *n, pn_status st, const char *fmt, 
 /* Puts the element's position and `what` in front of a message that a mesh
  * or image reader left in ld->err. */
 pn_status ld_rewrap(loader *ld, const xml_node *n, pn_status st, const char *what);
+/* A warning at element n, "file:line:column: message", kept in
+ * ld->warnings; with ld->strict (or no list) it is PN_ERROR_SCENE instead. */
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+pn_status ld_warn(loader *ld, const xml_node *n, const char *fmt, ...);
 /* PN_ERROR_OUT_OF_MEMORY at n. */
 pn_status ld_oom(loader *ld, const xml_node *n);
 
@@ -144,8 +159,14 @@ pn_status ld_read_xyz(loader *ld, const xml_node *n, float def, bool allow_scala
 pn_status ld_parse_transform(loader *ld, const xml_node *n, mat4 *out);
 
 /* ---- ids (io/props.c) ----------------------------------------------------- */
+/* Indexes the id of every object element below root (a repeated id is an
+ * error naming the first). */
+pn_status ld_index_ids(loader *ld, const xml_node *root);
 /* The entry of a declared id, or NULL. */
-const id_entry *ld_find_id(const loader *ld, const char *id);
+id_entry *ld_find_id(const loader *ld, const char *id);
+/* Whether object element n was already built (through a reference that
+ * came before it); *idx then gets its index. */
+bool ld_already_built(const loader *ld, const xml_node *n, int32_t *idx);
 /* Records id (NULL: nothing) as naming object `index` of category cat. */
 pn_status ld_register_id(loader *ld, const xml_node *n, const char *id, obj_cat cat, int32_t index);
 /* An object element's attributes (type, id, name only): *type (required)
@@ -162,7 +183,11 @@ bool ld_is_value_tag(const char *tag);
 
 /* ---- property lists (io/props.c) ------------------------------------------ */
 /* Collects the children of `owner` (an object element described by `what`,
- * e.g. "diffuse bsdf") into ps; free with ld_props_free, also on failure. */
+ * e.g. "diffuse bsdf") into ps; free with ld_props_free, also on failure.
+ * A <ref> to a bsdf or texture not built yet builds it (a reference back to
+ * an object being built is a cycle, an error); a ref to anything else not
+ * built yet has ref PN_NONE (an area emitter is built by the shape that
+ * takes it). */
 pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props *ps);
 void ld_props_free(props *ps);
 /* The property called name, or NULL (does not mark it used). */
@@ -198,8 +223,12 @@ uint32_t ld_take_objects(props *ps, obj_cat cat, prop **a, prop **b);
 /* Takes the single nested object of a category (none: *node = NULL); a
  * second one, or a reference, is an error. */
 pn_status ld_take_nested(loader *ld, props *ps, obj_cat cat, const xml_node **node);
-/* Fails on the first property that no getter took. */
-pn_status ld_check_unused(loader *ld, const props *ps);
+/* Fails on the first nested object or <ref> that no reader took; a value
+ * property no getter took is a warning (ld_warn), as penumbra reads the
+ * properties it renders with and Mitsuba's plugins take others (the
+ * perspective sensor's focus_distance, ...). Marks them used, so each is
+ * reported once. */
+pn_status ld_check_unused(loader *ld, props *ps);
 
 /* ---- reading one object element (io/object.c) ------------------------------ */
 /* An object element whose plugin type has been found in its family's table. */

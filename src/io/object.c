@@ -53,6 +53,8 @@ pn_status ld_build_object(loader *ld, const ld_family *f, const ld_object *o, vo
     props ps;
     int32_t idx = PN_NONE;
     pn_status st;
+    id_entry *e = o->id ? ld_find_id(ld, o->id) : NULL;
+    if (e && e->node == o->node) e->state = ID_BUILDING; /* a <ref> to it from inside is a cycle */
     if ((st = ld_collect(ld, o->node, what, &ps)) == PN_OK && (st = f->build(ld, &ps, o, ctx, &idx)) == PN_OK &&
         (st = ld_check_unused(ld, &ps)) == PN_OK && (st = ld_register_id(ld, o->node, o->id, f->cat, idx)) == PN_OK &&
         out)
@@ -64,6 +66,11 @@ pn_status ld_build_object(loader *ld, const ld_family *f, const ld_object *o, vo
 pn_status ld_read_object(loader *ld, const xml_node *n, const ld_family *f, const xml_node **first, void *ctx,
                          int32_t *out)
 {
+    int32_t idx;
+    if (ld_already_built(ld, n, &idx)) { /* through a <ref> that came first */
+        if (out) *out = idx;
+        return PN_OK;
+    }
     ld_object o;
     pn_status st = ld_find_plugin(ld, n, f, first, &o);
     return st != PN_OK ? st : ld_build_object(ld, f, &o, ctx, out);

@@ -67,6 +67,22 @@ pn_status ld_rewrap(loader *ld, const xml_node *n, pn_status st, const char *wha
     return pn_error(ld->err, st, "%s:%u:%u: %s: %s", n->file ? n->file : ld->file, n->line, n->column, what, inner);
 }
 
+pn_status ld_warn(loader *ld, const xml_node *n, const char *fmt, ...)
+{
+    char msg[1536];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    const char *file = n->file ? n->file : ld->file;
+    if (ld->strict || !ld->warnings)
+        return pn_error(ld->err, PN_ERROR_SCENE, "%s:%u:%u: %s (an error in strict loading)", file, n->line,
+                        n->column, msg);
+    char full[2048];
+    snprintf(full, sizeof full, "%s:%u:%u: %s; ignored", file, n->line, n->column, msg);
+    return warnings_add(ld->warnings, full) ? PN_OK : ld_oom(ld, n);
+}
+
 pn_status ld_oom(loader *ld, const xml_node *n)
 {
     return ld_fail(ld, n, PN_ERROR_OUT_OF_MEMORY, "out of memory");
@@ -230,7 +246,7 @@ static uint32_t id_hash(const char *s)
     return h;
 }
 
-const id_entry *ld_find_id(const loader *ld, const char *id)
+id_entry *ld_find_id(const loader *ld, const char *id)
 {
     if (!ld->id_slot_count) return NULL;
     uint32_t mask = ld->id_slot_count - 1u;
@@ -261,41 +277,89 @@ static bool id_index_grow(loader *ld, uint32_t slots)
     return true;
 }
 
-/* Fails if n's id attribute (if any) is taken; *id gets it (or NULL). */
+/* Adds an entry for id (not yet in the index). */
+static id_entry *add_id(loader *ld, const xml_node *n, const char *id, obj_cat cat)
+{
+    if (ld->id_count == UINT32_MAX / 4u) return NULL;
+    if (ld->id_count == ld->id_cap) { /* doubling, so that loading stays linear in the objects */
+        uint32_t cap = ld->id_cap ? 2u * ld->id_cap : 64u;
+        id_entry *e = realloc(ld->ids, cap * sizeof *e);
+        if (!e) return NULL;
+        ld->ids = e;
+        ld->id_cap = cap;
+    }
+    if (2u * (ld->id_count + 1u) > ld->id_slot_count &&
+        !id_index_grow(ld, ld->id_slot_count ? 2u * ld->id_slot_count : 128u))
+        return NULL;
+    id_entry *e = &ld->ids[ld->id_count];
+    if (!(e->id = ld_dup_str(id))) return NULL;
+    e->cat = cat;
+    e->index = PN_NONE;
+    e->line = n->line;
+    e->node = NULL;
+    e->state = ID_DECLARED;
+    id_index_put(ld, ld->id_count);
+    ld->id_count++;
+    return e;
+}
+
+static pn_status index_ids(loader *ld, const xml_node *n)
+{
+    for (uint32_t i = 0; i < n->child_count; ++i) {
+        const xml_node *c = n->children[i];
+        int cat = ld_category_of(c->tag);
+        const char *id = cat >= 0 ? xml_attr_get(c, "id") : NULL;
+        if (id) {
+            if (!id[0]) return ld_fail(ld, c, PN_ERROR_SCENE, "empty id on <%s>", c->tag);
+            const id_entry *e = ld_find_id(ld, id);
+            if (e) {
+                char where[600] = "";
+                if (e->node && e->node->file && c->file && strcmp(e->node->file, c->file) != 0)
+                    snprintf(where, sizeof where, " of %s", e->node->file);
+                return ld_fail(ld, c, PN_ERROR_SCENE, "duplicate id '%s' (already used by the %s at line %u%s)", id,
+                               ld_cat_names[e->cat], e->line, where);
+            }
+            id_entry *ne = add_id(ld, c, id, (obj_cat)cat);
+            if (!ne) return ld_oom(ld, c);
+            ne->node = c;
+        }
+        pn_status st = index_ids(ld, c);
+        if (st != PN_OK) return st;
+    }
+    return PN_OK;
+}
+
+pn_status ld_index_ids(loader *ld, const xml_node *root) { return index_ids(ld, root); }
+
+bool ld_already_built(const loader *ld, const xml_node *n, int32_t *idx)
+{
+    const char *id = xml_attr_get(n, "id");
+    const id_entry *e = id ? ld_find_id(ld, id) : NULL;
+    if (!e || e->node != n || e->state != ID_BUILT) return false;
+    *idx = e->index;
+    return true;
+}
+
+/* Fails on an empty id; *id gets n's id attribute (or NULL). Repeated ids
+ * were refused by ld_index_ids. */
 static pn_status check_new_id(loader *ld, const xml_node *n, const char **id)
 {
     *id = xml_attr_get(n, "id");
-    if (!*id) return PN_OK;
-    if (!(*id)[0]) return ld_fail(ld, n, PN_ERROR_SCENE, "empty id on <%s>", n->tag);
-    const id_entry *e = ld_find_id(ld, *id);
-    if (e)
-        return ld_fail(ld, n, PN_ERROR_SCENE, "duplicate id '%s' (already used by the %s at line %u)", *id,
-                       ld_cat_names[e->cat], e->line);
+    if (*id && !(*id)[0]) return ld_fail(ld, n, PN_ERROR_SCENE, "empty id on <%s>", n->tag);
     return PN_OK;
 }
 
 pn_status ld_register_id(loader *ld, const xml_node *n, const char *id, obj_cat cat, int32_t index)
 {
     if (!id) return PN_OK;
-    if (ld->id_count == UINT32_MAX / 4u) return ld_fail(ld, n, PN_ERROR_SCENE, "too many ids");
-    if (ld->id_count == ld->id_cap) { /* doubling, so that loading stays linear in the objects */
-        uint32_t cap = ld->id_cap ? 2u * ld->id_cap : 64u;
-        id_entry *e = realloc(ld->ids, cap * sizeof *e);
-        if (!e) return ld_oom(ld, n);
-        ld->ids = e;
-        ld->id_cap = cap;
-    }
-    if (2u * (ld->id_count + 1u) > ld->id_slot_count &&
-        !id_index_grow(ld, ld->id_slot_count ? 2u * ld->id_slot_count : 128u))
-        return ld_oom(ld, n);
-    id_entry *e = ld->ids;
-    e[ld->id_count].id = ld_dup_str(id);
-    if (!e[ld->id_count].id) return ld_oom(ld, n);
-    e[ld->id_count].cat = cat;
-    e[ld->id_count].index = index;
-    e[ld->id_count].line = n->line;
-    id_index_put(ld, ld->id_count);
-    ld->id_count++;
+    id_entry *e = ld_find_id(ld, id);
+    if (e && e->node && e->node != n && e->state == ID_BUILT)
+        return ld_fail(ld, n, PN_ERROR_SCENE, "duplicate id '%s' (already used by the %s at line %u)", id,
+                       ld_cat_names[e->cat], e->line);
+    if (!e && !(e = add_id(ld, n, id, cat))) return ld_oom(ld, n);
+    e->cat = cat;
+    e->index = index;
+    e->state = ID_BUILT;
     return PN_OK;
 }
 
@@ -414,6 +478,31 @@ void ld_props_free(props *ps)
     ps->n = 0;
 }
 
+/* The object <ref id="id"> (element c) names, into p; a bsdf or texture
+ * not built yet is built now. */
+static pn_status resolve_ref(loader *ld, const xml_node *c, const char *id, prop *p)
+{
+    id_entry *e = ld_find_id(ld, id);
+    if (!e) return ld_fail(ld, c, PN_ERROR_SCENE, "<ref id=\"%s\">: unknown id (no object has id=\"%s\")", id, id);
+    if (e->state == ID_BUILDING)
+        return ld_fail(ld, c, PN_ERROR_SCENE,
+                       "<ref id=\"%s\">: a reference cycle (the %s '%s' at line %u contains this reference to itself)",
+                       id, ld_cat_names[e->cat], id, e->line);
+    if (e->state == ID_DECLARED && e->node && (e->cat == CAT_BSDF || e->cat == CAT_TEXTURE)) {
+        const xml_node *n = e->node;
+        int32_t idx;
+        pn_status st = e->cat == CAT_BSDF ? ld_read_bsdf(ld, n, &idx) : ld_read_texture(ld, n, &idx);
+        if (st != PN_OK) return st;
+        e = ld_find_id(ld, id); /* the table may have moved */
+    }
+    p->kind = PROP_REF;
+    p->cat = e->cat;
+    p->ref = e->state == ID_BUILT ? e->index : PN_NONE;
+    p->ref_id = e->id;
+    p->ref_node = e->node;
+    return PN_OK;
+}
+
 /* Collects the children of `owner` (an object element described by `what`). */
 pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props *ps)
 {
@@ -447,16 +536,7 @@ pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props 
             if ((st = ld_check_attrs(ld, c, allowed)) != PN_OK || (st = ld_need_attr(ld, c, "id", &id)) != PN_OK ||
                 (st = ld_no_children(ld, c)) != PN_OK)
                 return st;
-            const id_entry *e = ld_find_id(ld, id);
-            if (!e)
-                return ld_fail(ld, c, PN_ERROR_SCENE,
-                               "<ref id=\"%s\">: unknown id (objects must be declared before they are "
-                               "referenced)",
-                               id);
-            p.kind = PROP_REF;
-            p.cat = e->cat;
-            p.ref = e->index;
-            p.ref_id = e->id;
+            if ((st = resolve_ref(ld, c, id, &p)) != PN_OK) return st;
             p.name = xml_attr_get(c, "name");
         } else if (strcmp(tag, "transform") == 0) {
             static const char *const allowed[] = {"name", NULL};
@@ -618,10 +698,10 @@ pn_status ld_take_nested(loader *ld, props *ps, obj_cat cat, const xml_node **no
     return PN_OK;
 }
 
-pn_status ld_check_unused(loader *ld, const props *ps)
+pn_status ld_check_unused(loader *ld, props *ps)
 {
     for (uint32_t i = 0; i < ps->n; ++i) {
-        const prop *p = &ps->p[i];
+        prop *p = &ps->p[i];
         if (p->used) continue;
         if (p->kind == PROP_OBJECT)
             return ld_fail(ld, p->node, PN_ERROR_SCENE, "nested <%s%s%s%s> is not used by the %s%s",
@@ -635,8 +715,10 @@ pn_status ld_check_unused(loader *ld, const props *ps)
             return ld_fail(ld, p->node, PN_ERROR_SCENE, "<ref id=\"%s\"%s%s%s> (a %s) is not used by the %s",
                            p->ref_id, p->name ? " name=\"" : "", p->name ? p->name : "",
                            p->name ? "\"" : "", ld_cat_names[p->cat], ps->what);
-        return ld_fail(ld, p->node, PN_ERROR_SCENE, "unknown or unused property '%s' (<%s>) of the %s",
-                       p->name, p->node->tag, ps->what);
+        p->used = true;
+        pn_status st = ld_warn(ld, p->node, "unknown or unused property '%s' (<%s>) of the %s", p->name,
+                               p->node->tag, ps->what);
+        if (st != PN_OK) return st;
     }
     return PN_OK;
 }

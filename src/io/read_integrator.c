@@ -226,6 +226,7 @@ pn_status scene_set_integrator_option(scene *s, const char *name, const char *va
     ld.s = s;
     ld.file = "integrator option";
     ld.err = err;
+    ld.strict = true; /* an option the integrator does not have is an error */
     props ps;
     char what[96];
     snprintf(what, sizeof what, "%s integrator", integrator_kind_names[s->integrator.kind]);

@@ -2,6 +2,7 @@
  * family reads the properties every shape has and its bsdf and emitter. */
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "io/loader_internal.h"
 #include "io/mesh_io.h"
@@ -165,9 +166,20 @@ static pn_status shape_emitter(loader *ld, props *ps, int32_t idx)
         return ld_fail(ld, b->node, PN_ERROR_SCENE, "the %s takes one emitter (a second one is given here)",
                        ps->what);
     if (ne == 0) return PN_OK;
-    if (a->kind == PROP_REF)
-        return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED, "a shape's emitter must be nested, not referenced");
-    return ld_read_emitter(ld, a->node, idx);
+    if (a->kind == PROP_OBJECT) return ld_read_emitter(ld, a->node, idx);
+    /* A top-level area emitter is built by the shape that references it; a
+     * second shape cannot take it (Mitsuba: "an endpoint can be only be
+     * attached to a single shape"). */
+    const char *type = a->ref_node ? xml_attr_get(a->ref_node, "type") : NULL;
+    if (!a->ref_node || !type || strcmp(type, "area") != 0)
+        return ld_fail(ld, a->node, PN_ERROR_SCENE, "<ref id=\"%s\">: a shape takes an area emitter, not a %s emitter",
+                       a->ref_id, type ? type : "built-in");
+    if (a->ref != PN_NONE)
+        return ld_fail(ld, a->node, PN_ERROR_SCENE,
+                       "<ref id=\"%s\">: the area emitter at line %u is already attached to another shape (an area "
+                       "emitter belongs to one shape, as in Mitsuba)",
+                       a->ref_id, a->ref_node->line);
+    return ld_read_emitter(ld, a->ref_node, idx);
 }
 
 static pn_status build_shape(loader *ld, props *ps, const ld_object *o, void *ctx, int32_t *idx)
