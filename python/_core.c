@@ -211,7 +211,8 @@ static PyObject *load(enum load_kind kind, PyObject *args)
     PyObject *defs = Py_None;
     int threads = 0;
     unsigned long long texture_mib = 0;
-    if (!PyArg_ParseTuple(args, "s|zOiK", &text, &base_dir, &defs, &threads, &texture_mib)) return NULL;
+    int strict = 0;
+    if (!PyArg_ParseTuple(args, "s|zOiKp", &text, &base_dir, &defs, &threads, &texture_mib, &strict)) return NULL;
     if (texture_mib > (1ull << 24)) {
         PyErr_SetString(PyExc_ValueError, "texture_budget must be in [1, 16777216] MiB");
         return NULL;
@@ -225,6 +226,7 @@ static PyObject *load(enum load_kind kind, PyObject *args)
         return NULL;
     }
     pn_context_set_texture_budget(s->ctx, (uint64_t)texture_mib << 20);
+    pn_context_set_strict(s->ctx, strict);
     pn_status st = PN_OK;
     Py_BEGIN_ALLOW_THREADS
     switch (kind) {
@@ -674,7 +676,26 @@ LOCKED(set_progress)
 LOCKED(set_threads)
 LOCKED(mesh_faces)
 
+/* warnings() -> [str]: the warnings of the load that made the scene */
+static PyObject *Scene_warnings(SceneObject *s, PyObject *unused)
+{
+    (void)unused;
+    size_t n = pn_context_warning_count(s->ctx);
+    PyObject *l = PyList_New((Py_ssize_t)n);
+    if (!l) return NULL;
+    for (size_t i = 0; i < n; ++i) {
+        PyObject *m = PyUnicode_FromString(pn_context_warning(s->ctx, i));
+        if (!m) {
+            Py_DECREF(l);
+            return NULL;
+        }
+        PyList_SET_ITEM(l, (Py_ssize_t)i, m);
+    }
+    return l;
+}
+
 static PyMethodDef Scene_methods[] = {
+    {"warnings", (PyCFunction)Scene_warnings, METH_NOARGS, "warnings() -> [str], the warnings of the scene's load"},
     {"info", (PyCFunction)Scene_info, METH_NOARGS, "info() -> dict of the scene's summary figures"},
     {"params", (PyCFunction)Scene_params, METH_NOARGS, "params() -> [(key, size, kind)]"},
     {"param_get", (PyCFunction)Scene_param_get, METH_VARARGS, "param_get(key) -> bytearray of float32"},
@@ -788,8 +809,8 @@ static PyObject *mod_write_diverging_png(PyObject *self, PyObject *args)
 }
 
 static PyMethodDef module_methods[] = {
-    {"load_file", mod_load_file, METH_VARARGS, "load_file(path, base_dir, defines, threads) -> Scene"},
-    {"load_string", mod_load_string, METH_VARARGS, "load_string(xml, base_dir, defines, threads) -> Scene"},
+    {"load_file", mod_load_file, METH_VARARGS, "load_file(path, base_dir, defines, threads, texture_mib, strict) -> Scene"},
+    {"load_string", mod_load_string, METH_VARARGS, "load_string(xml, base_dir, defines, threads, texture_mib, strict) -> Scene"},
     {"load_builtin", mod_load_builtin, METH_VARARGS, "load_builtin(name, base_dir, defines, threads) -> Scene"},
     {"write_image", mod_write_image, METH_VARARGS, "write_image(path, width, height, channels, data)"},
     {"read_image", mod_read_image, METH_VARARGS, "read_image(path) -> (width, height, bytearray)"},

@@ -26,6 +26,7 @@ import numbers
 import os
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -33,7 +34,7 @@ from . import _core
 from ._core import CancelledError, Error, SceneError
 
 __all__ = [
-    "Scene", "SceneParameters", "Error", "SceneError", "CancelledError",
+    "Scene", "SceneParameters", "Error", "SceneError", "SceneWarning", "CancelledError",
     "load_file", "load_string", "load_builtin", "traverse", "render", "forward", "backward",
     "mesh", "set_mesh", "set_integrator_options", "stats", "read_image", "write_image",
     "write_derivative_png", "ProgressBar",
@@ -109,7 +110,13 @@ class Scene:
             self.width, self.height, info["integrator"], info["shape_count"], info["triangle_count"])
 
 
-def _load(kind, text, base_dir, threads, texture_budget, defaults):
+class SceneWarning(UserWarning):
+    """A scene file's content that penumbra ignores (a property it does not
+    use, ...), reported with file:line:column; ``strict=True`` makes it a
+    :class:`SceneError`."""
+
+
+def _load(kind, text, base_dir, threads, texture_budget, defaults, strict=False):
     mib = 0
     if texture_budget is not None:
         if isinstance(texture_budget, bool) or not isinstance(texture_budget, numbers.Integral) \
@@ -117,10 +124,13 @@ def _load(kind, text, base_dir, threads, texture_budget, defaults):
             raise ValueError("texture_budget must be an integer number of MiB in [1, 16777216], got %r"
                              % (texture_budget,))
         mib = int(texture_budget)
-    return Scene(getattr(_core, kind)(text, base_dir, _defines(defaults), int(threads), mib))
+    handle = getattr(_core, kind)(text, base_dir, _defines(defaults), int(threads), mib, bool(strict))
+    for message in handle.warnings():
+        warnings.warn(message, SceneWarning, stacklevel=3)
+    return Scene(handle)
 
 
-def load_file(path, threads=0, texture_budget=None, **defaults):
+def load_file(path, threads=0, texture_budget=None, strict=False, **defaults):
     """Loads a Mitsuba 3 XML scene (the subset of docs/scene-format.md).
 
     ``threads`` <= 0 renders on every core. ``texture_budget``: the MiB of
@@ -128,20 +138,24 @@ def load_file(path, threads=0, texture_budget=None, **defaults):
     at 12 bytes a texel (None: 1024, as ``--texture-budget``); a texture
     beyond it raises SceneError before it is decoded. Keyword arguments
     override the file's ``<default name=... value=...>`` elements, as
-    ``-D name=value`` on the command line (booleans become "true"/"false").
+    ``-D name=value`` on the command line (booleans become "true"/"false"),
+    or define a ``$name`` that has no default; one the scene does not use
+    raises ValueError. Content penumbra ignores (a property it does not use)
+    is reported with ``warnings.warn`` as a :class:`SceneWarning`, or raises
+    SceneError with ``strict=True`` (as ``--strict``).
     Raises FileNotFoundError, SceneError (with file:line:column).
     """
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(2, "No such scene file", path)
-    return _load("load_file", path, None, threads, texture_budget, defaults)
+    return _load("load_file", path, None, threads, texture_budget, defaults, strict)
 
 
-def load_string(xml, base_dir=None, threads=0, texture_budget=None, **defaults):
+def load_string(xml, base_dir=None, threads=0, texture_budget=None, strict=False, **defaults):
     """Loads a scene from an XML string; relative file names resolve against
     ``base_dir`` (default: the working directory). As :func:`load_file`."""
     return _load("load_string", xml, None if base_dir is None else os.fspath(base_dir), threads,
-                 texture_budget, defaults)
+                 texture_budget, defaults, strict)
 
 
 def load_builtin(name, threads=0):
