@@ -295,3 +295,22 @@ def test_a_signal_cancels_a_render():
         signal.signal(signal.SIGINT, old)
     assert seen and max(seen) < 0.5
     assert pn.render(scene, spp=1).shape == (128, 128, 3)
+
+
+def test_mitsuba_compat(tmp_path):
+    # an unused property is a SceneWarning naming file:line; strict=True makes it a SceneError
+    (tmp_path / "part.xml").write_text('<bsdf type="diffuse" id="grey"/>\n')
+    xml = ('<scene version="3.0.0">\n'
+           '  <include filename="part.xml"/>\n'
+           '  <shape type="sphere"><float name="radius" value="$r"/>\n'
+           '    <float name="unused_knob" value="1"/><ref id="grey"/></shape>\n'
+           '</scene>\n')
+    path = tmp_path / "s.xml"
+    path.write_text(xml)
+    with pytest.warns(pn.SceneWarning, match=r"s\.xml:4:.*'unused_knob'"):
+        s = pn.load_file(path, r=2)  # $r has no <default>: the keyword defines it, as in Mitsuba
+    assert pn.traverse(s)["shape_0.radius"][0] == 2.0
+    with pytest.raises(pn.SceneError, match=r"s\.xml:4:.*strict"):
+        pn.load_file(path, strict=True, r=2)
+    with pytest.raises(ValueError, match="'typo'"):
+        pn.load_file(path, r=2, typo=1)
