@@ -215,6 +215,9 @@ static void test_reference_errors(void **state)
     expect_error(NULL, HEAD "<emitter type=\"area\" id=\"l\"/>\n<shape type=\"sphere\"><ref id=\"l\"/></shape>\n"
                             "<shape type=\"sphere\">\n<ref id=\"l\"/></shape></scene>",
                  false, PN_ERROR_SCENE, "<string>:5:", "already attached to another shape");
+    expect_error(NULL, HEAD "<shape type=\"sphere\"><ref id=\"l\"/></shape>\n<shape type=\"sphere\">\n"
+                            "<emitter type=\"area\" id=\"l\"/></shape></scene>",
+                 false, PN_ERROR_SCENE, "<string>:4:", "already attached to another shape");
     expect_error(NULL, HEAD "<emitter type=\"point\" id=\"p\"/>\n<shape type=\"sphere\">\n<ref id=\"p\"/></shape></scene>",
                  false, PN_ERROR_SCENE, "<string>:4:", "not a point emitter");
     /* the emitter's own errors are reported where it is declared */

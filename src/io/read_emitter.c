@@ -163,6 +163,11 @@ static const ld_family emitter_family = {
 
 pn_status ld_read_emitter(loader *ld, const xml_node *n, int32_t shape_idx)
 {
+    int32_t built;
+    if (ld_already_built(ld, n, &built)) /* by a shape's <ref> to it */
+        return ld_fail(ld, n, PN_ERROR_SCENE,
+                       "this area emitter is already attached to another shape, which references it (an area emitter "
+                       "belongs to one shape, as in Mitsuba)");
     ld_object o;
     pn_status st = ld_find_plugin(ld, n, &emitter_family, NULL, &o);
     if (st == PN_OK) st = check_place(ld, n, o.type, place_of((emitter_kind)o.index), shape_idx);
