@@ -28,6 +28,7 @@ typedef struct common_opts {
     int threads;
     int quiet;
     int strict;
+    uint32_t sensor; /* --sensor: which of the scene's sensors renders */
     uint64_t texture_mib; /* 0: the library's default */
     pn_define defines[MAX_DEFINES];
     size_t define_count;
@@ -111,6 +112,11 @@ static int parse_common(const char *cmd, int argc, char **argv, common_opts *o, 
             o->quiet = 1;
         } else if (strcmp(a, "--strict") == 0) {
             o->strict = 1;
+        } else if (strcmp(a, "--sensor") == 0) {
+            uint64_t v;
+            if (!parse_u64(val, 0, 1023, &v)) return usage_error(cmd, "--sensor needs an index in [0, 1023], got '%s'", val ? val : "");
+            o->sensor = (uint32_t)v;
+            ++i;
         } else if (a[0] == '-' && a[1]) {
             return usage_error(cmd, "unknown option '%s'", a);
         } else if (!o->scene) {
@@ -122,14 +128,15 @@ static int parse_common(const char *cmd, int argc, char **argv, common_opts *o, 
     return 0;
 }
 
-/* Loads o's scene, strictly with --strict; its warnings go to stderr
- * unless -q. */
+/* Loads o's scene, strictly with --strict, and chooses its --sensor; its
+ * warnings go to stderr unless -q. */
 static pn_status load_scene(pn_context *ctx, const common_opts *o, pn_scene **sc)
 {
     pn_context_set_strict(ctx, o->strict);
     pn_status st = pn_scene_load_file(ctx, o->scene, o->defines, o->define_count, sc);
     size_t n = pn_context_warning_count(ctx);
     for (size_t i = 0; i < n && !o->quiet; ++i) fprintf(stderr, "penumbra: warning: %s\n", pn_context_warning(ctx, i));
+    if (st == PN_OK) st = pn_scene_set_sensor(ctx, *sc, o->sensor);
     return st;
 }
 
@@ -262,6 +269,7 @@ static const char render_help[] =
     "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
     "                      is an error)\n"
     "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
+    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 static int cmd_render(int argc, char **argv)
@@ -308,7 +316,7 @@ static int cmd_render(int argc, char **argv)
 
 /* ---- info ------------------------------------------------------------------ */
 static const char info_help[] =
-    "usage: penumbra info SCENE.xml [-D name=value ...] [--texture-budget MIB] [--strict] [-q]\n"
+    "usage: penumbra info SCENE.xml [-D name=value ...] [--texture-budget MIB] [--strict] [--sensor I] [-q]\n"
     "\n"
     "Loads a scene and lists its sensor, integrator, shapes, BSDFs, emitters,\n"
     "textures and differentiable parameters (key, number of floats, kind), the\n"
@@ -334,6 +342,7 @@ static int cmd_info(int argc, char **argv)
         pn_scene_info in;
         pn_scene_get_info(sc, &in);
         printf("scene       %s\n", o.scene);
+        if (in.sensor_count > 1) printf("sensor      %u of %u (--sensor)\n", in.sensor, in.sensor_count);
         printf("film        %u x %u, %u spp, seed %llu\n", in.width, in.height, in.spp, (unsigned long long)in.seed);
         printf("integrator  %s (max_depth %d)\n", in.integrator, in.max_depth);
         printf("triangles   %llu\n", (unsigned long long)in.triangle_count);
@@ -742,6 +751,7 @@ static const char fd_help[] =
     "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
     "                      is an error)\n"
     "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
+    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 /* Sets the parameter to base + step * tangent, commits and renders. */
@@ -882,6 +892,7 @@ static const char forward_help[] =
     "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
     "                      is an error)\n"
     "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
+    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 static int cmd_forward(int argc, char **argv)
@@ -968,6 +979,7 @@ static const char backward_help[] =
     "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
     "                      is an error)\n"
     "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
+    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
     "  -q, --quiet         no progress bar or statistics\n";
 
 /* mkdir -p: creates each missing folder of path. 0, or 1 with a message. */

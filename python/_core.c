@@ -254,11 +254,12 @@ static PyObject *info_locked(SceneObject *s, PyObject *unused)
     if (scene_check(s)) return NULL;
     pn_scene_info in;
     if (pn_scene_get_info(s->scene, &in) != PN_OK) return raise_status(PN_ERROR_INTERNAL, "no scene info");
-    return Py_BuildValue("{s:I,s:I,s:I,s:K,s:I,s:I,s:I,s:I,s:K,s:s,s:i,s:i}", "width", in.width, "height", in.height,
+    return Py_BuildValue("{s:I,s:I,s:I,s:K,s:I,s:I,s:I,s:I,s:K,s:s,s:i,s:i,s:I,s:I}", "width", in.width, "height", in.height,
                          "spp", in.spp, "seed", (unsigned long long)in.seed, "shape_count", in.shape_count,
                          "bsdf_count", in.bsdf_count, "emitter_count", in.emitter_count, "texture_count",
                          in.texture_count, "triangle_count", (unsigned long long)in.triangle_count, "integrator",
-                         in.integrator, "max_depth", in.max_depth, "threads", pn_context_threads(s->ctx));
+                         in.integrator, "max_depth", in.max_depth, "threads", pn_context_threads(s->ctx),
+                         "sensor_count", in.sensor_count, "sensor", in.sensor);
 }
 
 /* A list of (key, size, kind) for every parameter. */
@@ -634,6 +635,16 @@ static PyObject *set_threads_locked(SceneObject *s, PyObject *args)
     Py_RETURN_NONE;
 }
 
+static PyObject *set_sensor_locked(SceneObject *s, PyObject *args)
+{
+    unsigned int index;
+    if (!PyArg_ParseTuple(args, "I", &index)) return NULL;
+    if (scene_check(s)) return NULL;
+    pn_status st = pn_scene_set_sensor(s->ctx, s->scene, index);
+    if (st != PN_OK) return raise_status(st, pn_context_message(s->ctx));
+    Py_RETURN_NONE;
+}
+
 static PyObject *set_progress_locked(SceneObject *s, PyObject *fn)
 {
     if (fn != Py_None && !PyCallable_Check(fn)) return PyErr_Format(PyExc_TypeError, "progress must be callable or None");
@@ -674,6 +685,7 @@ LOCKED(stats)
 LOCKED(describe)
 LOCKED(set_progress)
 LOCKED(set_threads)
+LOCKED(set_sensor)
 LOCKED(mesh_faces)
 
 /* warnings() -> [str]: the warnings of the load that made the scene */
@@ -711,6 +723,7 @@ static PyMethodDef Scene_methods[] = {
     {"describe", (PyCFunction)Scene_describe, METH_VARARGS, "describe(kind, index) -> (id, type, detail)"},
     {"mesh_faces", (PyCFunction)Scene_mesh_faces, METH_VARARGS, "mesh_faces(name) -> bytearray of uint32"},
     {"set_threads", (PyCFunction)Scene_set_threads, METH_VARARGS, "set_threads(n): worker threads (<= 0: all cores)"},
+    {"set_sensor", (PyCFunction)Scene_set_sensor, METH_VARARGS, "set_sensor(i): the sensor that renders"},
     {"set_progress", (PyCFunction)Scene_set_progress, METH_O, "set_progress(callable(phase, fraction) or None)"},
     {NULL, NULL, 0, NULL},
 };

@@ -464,6 +464,33 @@ static void texture_budget_option(void **state)
     assert_non_null(strstr(out_, "--texture-budget needs a size in MiB"));
 }
 
+/* --sensor I renders the scene's sensor I (its own film), info says which; out of range is an error. */
+static void sensor_option(void **state)
+{
+    (void)state;
+    write_file("two.xml", "<scene version=\"3.0.0\"><sensor type=\"perspective\"><film type=\"hdrfilm\">"
+                          "<integer name=\"width\" value=\"8\"/><integer name=\"height\" value=\"4\"/></film></sensor>"
+                          "<sensor type=\"perspective\"><film type=\"hdrfilm\"><integer name=\"width\" value=\"6\"/>"
+                          "<integer name=\"height\" value=\"2\"/></film></sensor><emitter type=\"constant\"/></scene>\n");
+    assert_int_equal(run("info two.xml --sensor 1"), 0);
+    assert_non_null(strstr(out_, "sensor      1 of 2"));
+    assert_non_null(strstr(out_, "film        6 x 2"));
+    assert_int_equal(run("render two.xml --sensor 1 --spp 1 -q -o s1.pfm"), 0);
+    char path[512];
+    snprintf(path, sizeof path, "%s/s1.pfm", dir_);
+    pn_context *ctx = NULL;
+    assert_int_equal(pn_context_create(1, &ctx), PN_OK);
+    uint32_t w = 0, h = 0;
+    float *img = NULL;
+    assert_int_equal(pn_image_read(ctx, path, &w, &h, &img), PN_OK);
+    assert_true(w == 6 && h == 2);
+    free(img);
+    pn_context_destroy(ctx);
+    assert_int_equal(run("render two.xml --sensor 2 --spp 1 -q -o s2.pfm"), 1);
+    assert_non_null(strstr(out_, "the scene has 2"));
+    assert_int_equal(run("render two.xml --sensor x -o s2.pfm"), 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -476,6 +503,7 @@ int main(void)
         cmocka_unit_test(fd_argument_errors),
         cmocka_unit_test(forward_backward_argument_errors),
         cmocka_unit_test(texture_budget_option),
+        cmocka_unit_test(sensor_option),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -670,8 +670,6 @@ static void test_limits(void **state)
     expect_error(HEAD "<integrator type=\"path\">\n<integer name=\"rr_depth\" value=\"-1\"/></integrator></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "rr_depth");
     expect_error(HEAD "<integrator type=\"volpath\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "volpath");
-    expect_error(HEAD "<sensor type=\"perspective\"/>\n<sensor type=\"perspective\"/></scene>", PN_ERROR_UNSUPPORTED,
-                 "<string>:3:", "more than one sensor");
     expect_error(HEAD "<sensor type=\"thinlens\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "thinlens");
     expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"stratified\"/>\n</sensor></scene>",
                  PN_ERROR_UNSUPPORTED, "<string>:2:", "stratified");
@@ -825,6 +823,31 @@ static void test_checkerboard(void **state)
                  PN_ERROR_SCENE, "<string>:3:", "color0");
 }
 
+/* Several sensors: each from the defaults with its own film and sampler, kept in file order; the first is the
+ * one rendered. */
+static void test_sensors(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<sensor type=\"perspective\"><film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/>"
+                 "<integer name=\"height\" value=\"30\"/></film></sensor>\n"
+                 "<sensor type=\"perspective\"><float name=\"fov\" value=\"60\"/>"
+                 "<sampler type=\"independent\"><integer name=\"sample_count\" value=\"7\"/></sampler></sensor></scene>",
+            &s);
+    assert_int_equal(s.sensor_count, 2);
+    assert_int_equal(s.sensor_index, 0);
+    assert_int_equal(s.sensor.width, 40);
+    assert_int_equal(s.sensors[0].height, 30);
+    assert_int_equal(s.sensors[1].width, 768); /* the defaults again, not the first sensor's film */
+    assert_int_equal(s.sensors[1].spp, 7);
+    assert_near(s.sensors[1].fov, 60.0f, 0.0f, "fov");
+    assert_int_not_equal(s.sensors[0].spp, 7);
+    scene_clear(&s);
+    load_ok(HEAD "<shape type=\"sphere\"/></scene>", &s);
+    assert_int_equal(s.sensor_count, 0); /* no sensor: the default one renders */
+    scene_clear(&s);
+}
+
 /* The texture budget (12 bytes a texel, textures and environment maps together): the 2 x 1 tex.pfm takes 24
  * bytes; a texture that would exceed what is left is refused naming the file and the scene's line (a 780 KB
  * PNG decoded to 4 GB, and any number of textures could be loaded). */
@@ -879,6 +902,7 @@ int main(void)
         cmocka_unit_test(test_texture_budget),
         cmocka_unit_test(test_roughplastic),
         cmocka_unit_test(test_checkerboard),
+        cmocka_unit_test(test_sensors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

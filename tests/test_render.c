@@ -281,6 +281,58 @@ static void determinism(void **state)
     pn_context_destroy(c1);
 }
 
+/* Several sensors: pn_scene_set_sensor(1) renders what the scene holding only that sensor renders, bit for bit,
+ * at its own film size; back to 0 likewise; an index beyond them is an error. */
+#define TWO_SENSOR_BODY                                                                                          \
+    "<emitter type='constant'/><shape type='sphere'><bsdf type='diffuse'/></shape>"
+#define SENSOR_A                                                                                                 \
+    "<sensor type='perspective'><transform name='to_world'><lookat origin='0,0,4' target='0,0,0' up='0,1,0'/>"   \
+    "</transform><film type='hdrfilm'><integer name='width' value='12'/><integer name='height' value='8'/></film>" \
+    "</sensor>"
+#define SENSOR_B                                                                                                 \
+    "<sensor type='perspective'><float name='fov' value='50'/><transform name='to_world'>"                      \
+    "<lookat origin='3,1,2' target='0,0,0' up='0,1,0'/></transform><film type='hdrfilm'>"                       \
+    "<integer name='width' value='10'/><integer name='height' value='6'/></film></sensor>"
+static void several_sensors(void **state)
+{
+    (void)state;
+    pn_scene *both = NULL, *only_b = NULL, *only_a = NULL;
+    assert_int_equal(pn_scene_load_string(ctx_, "<scene version='3.0.0'>" SENSOR_A SENSOR_B TWO_SENSOR_BODY "</scene>",
+                                          NULL, NULL, 0, &both), PN_OK);
+    assert_int_equal(pn_scene_load_string(ctx_, "<scene version='3.0.0'>" SENSOR_B TWO_SENSOR_BODY "</scene>", NULL,
+                                          NULL, 0, &only_b), PN_OK);
+    assert_int_equal(pn_scene_load_string(ctx_, "<scene version='3.0.0'>" SENSOR_A TWO_SENSOR_BODY "</scene>", NULL,
+                                          NULL, 0, &only_a), PN_OK);
+    pn_scene_info in;
+    pn_scene_get_info(both, &in);
+    assert_int_equal(in.sensor_count, 2);
+    assert_int_equal(in.sensor, 0);
+    assert_int_equal(in.width, 12);
+    pn_render_options ro;
+    memset(&ro, 0, sizeof ro);
+    ro.spp = 4;
+    float a[12 * 8 * 3], b[12 * 8 * 3], ref[12 * 8 * 3];
+    assert_int_equal(pn_scene_set_sensor(ctx_, both, 1), PN_OK);
+    pn_scene_get_info(both, &in);
+    assert_true(in.sensor == 1 && in.width == 10 && in.height == 6);
+    assert_int_equal(pn_render(ctx_, both, &ro, b), PN_OK);
+    assert_int_equal(pn_render(ctx_, only_b, &ro, ref), PN_OK);
+    assert_memory_equal(b, ref, 10 * 6 * 3 * sizeof(float));
+    assert_int_equal(pn_scene_set_sensor(ctx_, both, 0), PN_OK);
+    assert_int_equal(pn_render(ctx_, both, &ro, a), PN_OK);
+    assert_int_equal(pn_render(ctx_, only_a, &ro, ref), PN_OK);
+    assert_memory_equal(a, ref, sizeof a);
+    assert_int_equal(pn_scene_set_sensor(ctx_, both, 2), PN_ERROR_INVALID_ARGUMENT);
+    assert_non_null(strstr(pn_context_message(ctx_), "has 2"));
+    /* a scene without a sensor has the default one */
+    pn_scene_get_info(only_a, &in);
+    assert_int_equal(in.sensor_count, 1);
+    assert_int_equal(pn_scene_set_sensor(ctx_, only_a, 1), PN_ERROR_INVALID_ARGUMENT);
+    pn_scene_destroy(both);
+    pn_scene_destroy(only_a);
+    pn_scene_destroy(only_b);
+}
+
 /* Rendering arguments are checked. */
 static void bad_arguments(void **state)
 {
@@ -301,6 +353,7 @@ int main(void)
         cmocka_unit_test(furnace_roughconductor), cmocka_unit_test(point_light_plane),
         cmocka_unit_test(area_light_plane),  cmocka_unit_test(estimators_agree),
         cmocka_unit_test(determinism),       cmocka_unit_test(bad_arguments),
+        cmocka_unit_test(several_sensors),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

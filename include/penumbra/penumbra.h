@@ -190,9 +190,11 @@ void pn_scene_destroy(pn_scene *scene);
 
 /* Summary figures of a scene. */
 typedef struct pn_scene_info {
-    uint32_t width, height;      /* film resolution */
+    uint32_t width, height;      /* film resolution (of the sensor rendered) */
     uint32_t spp;                /* the sampler's sample_count */
     uint64_t seed;               /* the sampler's seed */
+    uint32_t sensor_count;       /* the scene's <sensor>s (1 when it has none: the default one) */
+    uint32_t sensor;             /* the one rendered, 0 .. sensor_count - 1 (pn_scene_set_sensor) */
     uint32_t shape_count, bsdf_count, emitter_count, texture_count;
     uint64_t triangle_count;     /* over all meshes */
     const char *integrator;      /* "path", "direct", "prb_projective", "direct_projective" */
@@ -201,6 +203,12 @@ typedef struct pn_scene_info {
 
 /* Fills *info. Strings point into the scene and live as long as it. */
 pn_status pn_scene_get_info(const pn_scene *scene, pn_scene_info *info);
+
+/* Chooses which of the scene's sensors (in file order, 0 the first, which
+ * loading chooses) the renders that follow see, with its film and sampler.
+ * A kept guide (guiding_reuse) is dropped when the sensor changes.
+ * Errors: PN_ERROR_INVALID_ARGUMENT (index >= sensor_count). */
+pn_status pn_scene_set_sensor(pn_context *ctx, pn_scene *scene, uint32_t index);
 
 typedef enum pn_object_kind { PN_OBJECT_SHAPE, PN_OBJECT_BSDF, PN_OBJECT_EMITTER, PN_OBJECT_TEXTURE } pn_object_kind;
 

@@ -65,16 +65,33 @@ class Scene:
     """A loaded, committed scene and its rendering context.
 
     Made by :func:`load_file`, :func:`load_string` or :func:`load_builtin`.
-    ``width``, ``height`` are the film's; ``info`` holds the summary figures
-    (spp, seed, shape_count, triangle_count, integrator, max_depth, threads).
+    ``width``, ``height`` are the film's (of the sensor that renders);
+    ``sensor_count`` the scene's sensors; ``info`` holds the summary figures
+    (spp, seed, shape_count, triangle_count, integrator, max_depth, threads,
+    sensor_count, sensor).
     """
 
     def __init__(self, handle):
         self._h = handle
         self._dirty = False
-        info = handle.info()
+        self._sync()
+
+    def _sync(self):
+        info = self._h.info()
         self.width = info["width"]
         self.height = info["height"]
+        self.sensor_count = info["sensor_count"]
+        self.sensor = info["sensor"]
+
+    def set_sensor(self, index):
+        """Makes sensor ``index`` (0: the first in the file, which loading
+        chooses) the one that renders from now on, with its film and
+        sampler. The render functions' ``sensor=`` chooses one for a call."""
+        index = int(index)
+        if not 0 <= index < self.sensor_count:
+            raise ValueError("sensor %d does not exist: the scene has %d" % (index, self.sensor_count))
+        self._h.set_sensor(index)
+        self._sync()
 
     @property
     def info(self):
@@ -324,8 +341,13 @@ class _Call:
     """Sets the per-call state of a scene (threads, progress, integrator
     options) around one render."""
 
-    def __init__(self, scene, threads, progress, integrator):
+    def __init__(self, scene, threads, progress, integrator, sensor=None):
         _check_scene(scene)
+        self.scene = scene
+        self.restore = None
+        if sensor is not None and int(sensor) != scene.sensor:
+            self.restore = scene.sensor
+            scene.set_sensor(sensor)
         self.h = scene._ready()
         if integrator:
             set_integrator_options(scene, **integrator)
@@ -343,10 +365,12 @@ class _Call:
 
     def __exit__(self, *exc):
         self.h.set_progress(None)
+        if self.restore is not None:
+            self.scene.set_sensor(self.restore)
         return False
 
 
-def render(scene, params=None, spp=None, seed=0, threads=None, progress=None):
+def render(scene, params=None, spp=None, seed=0, threads=None, progress=None, sensor=None):
     """Renders the primal image with the scene's integrator.
 
     params: None, or the scene's :class:`SceneParameters` (accepted where
@@ -355,13 +379,16 @@ def render(scene, params=None, spp=None, seed=0, threads=None, progress=None):
     spp: samples per pixel (None: the scene's sampler). seed: the sampler's
     seed (None: the scene's). threads: worker threads from now on (None:
     keep; <= 0: all cores). progress: True for a bar on stderr, or a
-    callable(phase, fraction) that may return True to cancel.
-    Returns a (height, width, 3) float32 array of linear RGB.
+    callable(phase, fraction) that may return True to cancel. sensor: which
+    of the scene's sensors renders this call (None: ``scene.sensor``, the
+    first unless :meth:`Scene.set_sensor` chose another; as Mitsuba's).
+    Returns a (height, width, 3) float32 array of linear RGB, of that
+    sensor's film.
     """
     if params is not None and not (isinstance(params, SceneParameters) and params._scene is scene):
         raise TypeError("params must be None or traverse(scene) of this scene (spp and seed are keywords)")
     seed, has_seed = _seed(seed)
-    with _Call(scene, threads, progress, None) as h:
+    with _Call(scene, threads, progress, None, sensor) as h:
         return _image(scene, h.render(_spp(spp), seed, has_seed))
 
 
@@ -371,15 +398,16 @@ def _dopts(spp, seed, sppc, sppp, sppi):
 
 
 def forward(scene, key, tangent, spp=None, seed=0, sppc=None, sppp=None, sppi=None, threads=None, progress=None,
-            **integrator):
+            sensor=None, **integrator):
     """Forward mode: the derivative image dI/dpi . tangent.
 
     key: the parameter (see :func:`traverse`); tangent: its direction, of the
     parameter's size (any shape). spp: the default budget of the three terms
     (None: the scene's); sppc, sppp, sppi: the continuous, primary boundary
     and indirect boundary terms' samples per pixel (None: the scene's
-    integrator values, else spp; 0 switches the term off). Further keywords
-    set integrator options (:func:`set_integrator_options`; they stay set).
+    integrator values, else spp; 0 switches the term off). sensor: as for
+    :func:`render`. Further keywords set integrator options
+    (:func:`set_integrator_options`; they stay set).
     Returns a (height, width, 3) float32 array.
     """
     params = SceneParameters(scene)
@@ -389,12 +417,12 @@ def forward(scene, key, tangent, spp=None, seed=0, sppc=None, sppp=None, sppi=No
         raise ValueError("the tangent of %s needs %d values (shape %s), got shape %s"
                          % (key, size, params.shape(key), np.shape(tangent)))
     opts = _dopts(spp, seed, sppc, sppp, sppi)
-    with _Call(scene, threads, progress, integrator) as h:
+    with _Call(scene, threads, progress, integrator, sensor) as h:
         return _image(scene, h.forward(key, t.reshape(-1), opts))
 
 
 def backward(scene, adjoint, keys=None, spp=None, seed=0, sppc=None, sppp=None, sppi=None, threads=None,
-             progress=None, **integrator):
+             progress=None, sensor=None, **integrator):
     """Reverse mode: the gradients of sum(adjoint * I) with respect to the parameters.
 
     adjoint: (height, width, 3) (or that many values), dLoss/dImage. keys:
@@ -404,9 +432,15 @@ def backward(scene, adjoint, keys=None, spp=None, seed=0, sppc=None, sppp=None, 
     """
     params = SceneParameters(scene)
     a = _float32(adjoint, "adjoint")
-    n = scene.width * scene.height * 3
+    width, height = scene.width, scene.height
+    if sensor is not None and int(sensor) != scene.sensor:
+        current = scene.sensor
+        scene.set_sensor(sensor)
+        width, height = scene.width, scene.height
+        scene.set_sensor(current)
+    n = width * height * 3
     if a.size != n:
-        raise ValueError("the adjoint must be a (%d, %d, 3) image, got shape %s" % (scene.height, scene.width,
+        raise ValueError("the adjoint must be a (%d, %d, 3) image, got shape %s" % (height, width,
                                                                                       np.shape(adjoint)))
     if isinstance(keys, str):
         keys = [keys]
@@ -415,7 +449,7 @@ def backward(scene, adjoint, keys=None, spp=None, seed=0, sppc=None, sppp=None, 
         for k in keys:
             params.size(k)  # KeyError for an unknown key
     opts = _dopts(spp, seed, sppc, sppp, sppi)
-    with _Call(scene, threads, progress, integrator) as h:
+    with _Call(scene, threads, progress, integrator, sensor) as h:
         raw = h.backward(a.reshape(-1), keys, opts)
     return {k: np.frombuffer(v, dtype=np.float32).reshape(params.shape(k)) for k, v in raw.items()}
 

@@ -107,6 +107,22 @@ void pn_scene_destroy(pn_scene *sc)
     free(sc);
 }
 
+pn_status pn_scene_set_sensor(pn_context *ctx, pn_scene *sc, uint32_t index)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!sc) return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_scene_set_sensor: no scene");
+    scene *s = &sc->s;
+    uint32_t count = s->sensor_count > 0 ? s->sensor_count : 1;
+    if (index >= count)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sensor %u does not exist: the scene has %u (0 .. %u)",
+                        index, count, count - 1);
+    if (index == s->sensor_index) return PN_OK;
+    s->sensor = s->sensors[index];
+    s->sensor_index = index;
+    boundary_guides_reset(sc->guides); /* a guide is built for one camera */
+    return PN_OK;
+}
+
 pn_status pn_scene_get_info(const pn_scene *sc, pn_scene_info *info)
 {
     if (!sc || !info) return PN_ERROR_INVALID_ARGUMENT;
@@ -116,6 +132,8 @@ pn_status pn_scene_get_info(const pn_scene *sc, pn_scene_info *info)
     info->height = s->sensor.height;
     info->spp = s->sensor.spp;
     info->seed = s->sensor.seed;
+    info->sensor_count = s->sensor_count > 0 ? s->sensor_count : 1;
+    info->sensor = s->sensor_index;
     info->shape_count = s->shape_count;
     info->bsdf_count = s->bsdf_count;
     info->emitter_count = s->emitter_count;

@@ -1,6 +1,7 @@
 /* Readers of the sensor and its parts (film, rfilter, sampler), each part
  * registered in its table; all of them write the scene's one sensor. */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "io/loader_internal.h"
@@ -210,7 +211,21 @@ static const part_entry sensor_readers[] = {
 };
 static const ld_family sensor_family = PART_FAMILY(CAT_SENSOR, sensor_readers, PN_ERROR_UNSUPPORTED);
 
+/* Each <sensor> is read from the defaults and kept in the scene's list; the
+ * scene renders the first (pn_scene_set_sensor chooses another). */
 pn_status ld_read_sensor(loader *ld, const xml_node *n)
 {
-    return ld_read_object(ld, n, &sensor_family, &ld->sensor_node, NULL, NULL);
+    scene *s = ld->s;
+    if (s->sensor_count >= 1024) return ld_fail(ld, n, PN_ERROR_SCENE, "more than 1024 sensors");
+    sensor_set_defaults(&s->sensor);
+    pn_status st = ld_read_object(ld, n, &sensor_family, NULL, NULL, NULL);
+    if (st != PN_OK) return st;
+    if (!ld->sensor_node) ld->sensor_node = n;
+    sensor *grown = realloc(s->sensors, ((size_t)s->sensor_count + 1) * sizeof *grown);
+    if (!grown) return ld_oom(ld, n);
+    s->sensors = grown;
+    s->sensors[s->sensor_count++] = s->sensor;
+    s->sensor = s->sensors[0];
+    s->sensor_index = 0;
+    return PN_OK;
 }

@@ -150,6 +150,7 @@ void scene_clear(scene *s)
         free(s->textures[i].id);
         free(s->textures[i].data);
     }
+    free(s->sensors);
     free(s->shapes);
     free(s->bsdfs);
     free(s->emitters);

@@ -208,7 +208,9 @@ typedef struct scene {
     bsdf *bsdfs;       uint32_t bsdf_count;
     emitter *emitters; uint32_t emitter_count;
     texture *textures; uint32_t texture_count;
-    sensor sensor;
+    sensor sensor;             /* the one rendered: a copy of sensors[sensor_index] (defaults without any) */
+    sensor *sensors;           /* every <sensor> of the scene, in file order */
+    uint32_t sensor_count, sensor_index;
     integrator integrator;
     char *path;                /* file it was loaded from, or NULL */
     /* derived at commit */

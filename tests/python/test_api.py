@@ -142,6 +142,32 @@ def test_errors(tmp_path, shadow_scene):
     assert pn.render(shadow_scene, spp=1).shape == (32, 32, 3)
 
 
+def test_several_sensors():
+    body = ("<emitter type='constant'/><shape type='sphere'><bsdf type='diffuse'/></shape>")
+    a = ("<sensor type='perspective'><transform name='to_world'><lookat origin='0,0,4' target='0,0,0' up='0,1,0'/>"
+         "</transform><film type='hdrfilm'><integer name='width' value='12'/><integer name='height' value='8'/>"
+         "</film></sensor>")
+    b = ("<sensor type='perspective'><float name='fov' value='50'/><transform name='to_world'>"
+         "<lookat origin='3,1,2' target='0,0,0' up='0,1,0'/></transform><film type='hdrfilm'>"
+         "<integer name='width' value='10'/><integer name='height' value='6'/></film></sensor>")
+    both = pn.load_string("<scene version='3.0.0'>" + a + b + body + "</scene>")
+    only_b = pn.load_string("<scene version='3.0.0'>" + b + body + "</scene>")
+    assert (both.sensor_count, both.sensor, both.width) == (2, 0, 12)
+    # sensor= for one call (as Mitsuba's mi.render(scene, sensor=1)), then back to the scene's
+    img = pn.render(both, spp=2, sensor=1)
+    assert img.shape == (6, 10, 3)
+    assert np.array_equal(img, pn.render(only_b, spp=2))
+    assert both.sensor == 0 and pn.render(both, spp=1).shape == (8, 12, 3)
+    both.set_sensor(1)
+    assert (both.sensor, both.width, both.height) == (1, 10, 6)
+    g = pn.backward(both, np.ones((6, 10, 3)), spp=1, sensor=1)
+    assert all(np.all(np.isfinite(v)) for v in g.values())
+    with pytest.raises(ValueError, match="has 2"):
+        both.set_sensor(2)
+    with pytest.raises(ValueError):
+        pn.render(both, spp=1, sensor=5)
+
+
 def test_texture_budget(tmp_path):
     # a 512 x 512 texture takes 3 MiB at 12 bytes a texel: refused within 2 MiB, before it is decoded
     pn.write_image(tmp_path / "big.pfm", np.zeros((512, 512, 3), np.float32))
