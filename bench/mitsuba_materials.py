@@ -66,6 +66,7 @@ MATERIALS = {
                       "<string name='distribution' value='ggx'/><float name='alpha' value='0.2'/></bsdf>",
     "roughdielectric": "<bsdf type='roughdielectric'><string name='distribution' value='ggx'/>"
                        "<float name='alpha' value='0.2'/></bsdf>",
+    "thindielectric": "<bsdf type='thindielectric'/>",
     "checkerboard": "<bsdf type='diffuse'><texture type='checkerboard' name='reflectance'>"
                     "<rgb name='color0' value='0.8 0.2 0.1'/><rgb name='color1' value='0.1 0.3 0.7'/>"
                     "<transform name='to_uv'><scale x='6' y='3'/></transform></texture></bsdf>",

@@ -331,6 +331,7 @@ static bool eval_uses(bsdf_kind kind, int p)
     case BSDF_ROUGHPLASTIC: return p == P_REFL || p == P_SPEC_R;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
+    case BSDF_THINDIELECTRIC:
     case BSDF_KIND_COUNT:
         return false;
     }
@@ -476,6 +477,8 @@ static const delta_case delta_cases[] = {
     {BSDF_DIELECTRIC, 0.0f, true, "dielectric reflection"},
     {BSDF_DIELECTRIC, 0.99999994f, false, "dielectric refraction"},
     {BSDF_PLASTIC, 0.0f, true, "plastic specular"},
+    {BSDF_THINDIELECTRIC, 0.0f, true, "thindielectric reflection"},
+    {BSDF_THINDIELECTRIC, 0.99999994f, false, "thindielectric transmission"},
 };
 
 static vec3 wi_of(double ci) { return v3((float)sqrt(1.0 - ci * ci), 0.0f, (float)ci); }

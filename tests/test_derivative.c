@@ -414,6 +414,19 @@ static void delta_lobes(void **state)
         "<shape type='sphere' id='ball'><float name='radius' value='2'/><bsdf type='dielectric'/></shape></scene>";
     c = run_check(glass, "ball.center", TAN_VEC, dir, 0.003f, 256);
     assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.15 && c.adj_rel < 1e-3);
+    /* the same shell of thin glass: reflections move, transmissions pass straight, and the slab's reflectance
+     * changes with the cosines. The derivative is small (the view through the shell barely changes), and each
+     * finite-difference render flips the lobe choice of the samples whose random number lies near R: that noise
+     * grows as 1/h (the FD sum goes -6.7, -8.0, -9.3, -9.3, -9.7 at h = 0.001 .. 0.05, 1024 spp, the forward
+     * -9.72), so the step is 0.05, on a sphere of radius 2 whose image changes smoothly. Measured at 1024 spp:
+     * sum error 3.0% (of a sum whose signs cancel to a third of its absolute value), block RMSE 3.8% */
+    static const char thin[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='4'/></integrator>" CAMERA(
+            "20", "0,0,4", "0,0,0", "0,1,0", "box")
+        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
+        "<shape type='sphere' id='ball'><float name='radius' value='2'/><bsdf type='thindielectric'/></shape></scene>";
+    c = run_check(thin, "ball.center", TAN_VEC, dir, 0.05f, 1024);
+    assert_true(c.sum_rel < 0.08 && c.block_rmse < 0.1 && c.adj_rel < 1e-3);
 }
 
 /* The gradient of an L2 loss against finite differences of the loss: with

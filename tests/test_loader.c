@@ -789,6 +789,11 @@ static void test_roughplastic(void **state)
     expect_error(HEAD "<bsdf type=\"roughplastic\">\n<texture type=\"bitmap\" name=\"alpha\">"
                  "<string name=\"filename\" value=\"tex.pfm\"/></texture></bsdf></scene>",
                  PN_ERROR_UNSUPPORTED, "textured alpha", NULL);
+    load_ok(HEAD "<bsdf type=\"thindielectric\"><rgb name=\"specular_transmittance\" value=\"0.5\"/></bsdf></scene>", &s);
+    assert_int_equal(s.bsdfs[0].kind, BSDF_THINDIELECTRIC);
+    assert_near(s.bsdfs[0].int_ior, 1.5046f, 0.0f, "bk7");
+    assert_near(s.bsdfs[0].specular_transmittance.value.y, 0.5f, 0.0f, "transmittance");
+    scene_clear(&s);
     expect_error(HEAD "<bsdf type=\"roughplastic\">\n<float name=\"int_ior\" value=\"1.2\"/>"
                  "<float name=\"ext_ior\" value=\"1.2\"/></bsdf></scene>",
                  PN_ERROR_SCENE, "<string>:2:", "must differ");

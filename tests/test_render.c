@@ -101,6 +101,26 @@ static void furnace_dielectric(void **state)
     free(img);
 }
 
+/* A thin dielectric shell in the furnace: reflection and straight transmission sum to one at every bounce and
+ * radiance is not rescaled, so the image is 1 everywhere (tolerance 1.5%). With a transmittance T = 0.5, the
+ * centre, seen at normal incidence (the rays stay on the axis; the central pixels are within 15 degrees, where R
+ * barely changes), sees R + b^2 / (1 - R), b = (1 - R) T, with the slab's R = 2r / (1 + r), r = 0.0406 for bk7
+ * in air: 0.3085 (tolerance 0.01: noise and the off-axis pixels). */
+static void furnace_thindielectric(void **state)
+{
+    (void)state;
+    uint32_t w, h;
+    float *img = render_xml(&w, &h, 64, SPHERE_FURNACE, "<bsdf type='thindielectric'/>");
+    assert_true(fabs(centre_mean(img, w, h, 1) - 1.0) < 0.015);
+    free(img);
+    img = render_xml(&w, &h, 64, SPHERE_FURNACE,
+                     "<bsdf type='thindielectric'><rgb name='specular_transmittance' value='0.5'/></bsdf>");
+    double m = centre_mean(img, w, h, 1);
+    print_message("thin shell, transmittance 0.5: centre %.4f\n", m);
+    assert_true(fabs(m - 0.3085) < 0.01);
+    free(img);
+}
+
 /* Energy conservation of the rough conductor: with a Fresnel factor of 1
  * (material none) the reflected radiance of the convex sphere is the
  * directional albedo of single-scattering Smith GGX. At alpha 0.3 it is
@@ -354,6 +374,7 @@ int main(void)
         cmocka_unit_test(area_light_plane),  cmocka_unit_test(estimators_agree),
         cmocka_unit_test(determinism),       cmocka_unit_test(bad_arguments),
         cmocka_unit_test(several_sensors),
+        cmocka_unit_test(furnace_thindielectric),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

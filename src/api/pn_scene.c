@@ -199,6 +199,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
             break;
         case BSDF_DIELECTRIC:
         case BSDF_ROUGHDIELECTRIC:
+        case BSDF_THINDIELECTRIC:
             snprintf(a, sizeof a, "ior %g", (double)(bs->int_ior / bs->ext_ior));
             b[0] = 0;
             break;

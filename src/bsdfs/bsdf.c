@@ -40,6 +40,7 @@ bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
         c.alpha = tparam_eval(s, &b->alpha, uv).x;
         break;
     case BSDF_DIELECTRIC:
+    case BSDF_THINDIELECTRIC:
         c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
         c.specular_transmittance = tparam_eval(s, &b->specular_transmittance, uv);
         break;
@@ -80,6 +81,7 @@ static bool mirrors_to_upper(const bsdf_closure *c, vec3 wi)
         return true;
     case BSDF_DIELECTRIC:
     case BSDF_ROUGHDIELECTRIC:
+    case BSDF_THINDIELECTRIC:
     case BSDF_KIND_COUNT:
         return false;
     }
@@ -100,6 +102,7 @@ vec3 bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHPLASTIC: return roughplastic_eval(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
+    case BSDF_THINDIELECTRIC:
     case BSDF_KIND_COUNT:
         return v3s(0.0f); /* delta lobes only */
     }
@@ -120,6 +123,7 @@ float bsdf_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHPLASTIC: return roughplastic_pdf(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
+    case BSDF_THINDIELECTRIC:
     case BSDF_KIND_COUNT:
         return 0.0f;
     }
@@ -140,6 +144,7 @@ bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_
     case BSDF_ROUGHDIELECTRIC: ok = roughdielectric_sample(c, wi, u1, u2, out); break;
     case BSDF_PLASTIC: ok = plastic_sample(c, wi, u1, u2, out); break;
     case BSDF_ROUGHPLASTIC: ok = roughplastic_sample(c, wi, u1, u2, out); break;
+    case BSDF_THINDIELECTRIC: ok = thindielectric_sample(c, wi, u1, out); break;
     case BSDF_KIND_COUNT: break;
     }
     if (!ok || !(out->pdf > 0.0f) || !v3_is_finite(out->weight) || !v3_is_finite(out->wo)) {
@@ -161,6 +166,7 @@ bool bsdf_has_smooth(const bsdf_closure *c)
         return true;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
+    case BSDF_THINDIELECTRIC:
     case BSDF_KIND_COUNT:
         return false;
     }
@@ -217,6 +223,7 @@ vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
     case BSDF_ROUGHPLASTIC: v = d_roughplastic_eval(c, wi, wo, d); break;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
+    case BSDF_THINDIELECTRIC:
     case BSDF_KIND_COUNT:
         break; /* delta lobes only */
     }
@@ -240,6 +247,7 @@ vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bs
     case BSDF_CONDUCTOR: v = d_conductor_delta(c, wi, &r, d); break;
     case BSDF_DIELECTRIC: v = d_dielectric_delta(c, wi, &r, d); break;
     case BSDF_PLASTIC: v = d_plastic_delta(c, wi, &r, d); break;
+    case BSDF_THINDIELECTRIC: v = d_thindielectric_delta(c, wi, &r, d); break;
     case BSDF_DIFFUSE:
     case BSDF_ROUGHCONDUCTOR:
     case BSDF_ROUGHDIELECTRIC:

@@ -30,6 +30,10 @@ bool roughconductor_sample(const bsdf_closure *c, vec3 wi, vec2 u2, bsdf_sample_
 bool dielectric_sample(const bsdf_closure *c, vec3 wi, float u1, bsdf_sample_rec *out);
 vec3 d_dielectric_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
 
+/* thindielectric.c: a thin slab, delta reflection and straight transmission. */
+bool thindielectric_sample(const bsdf_closure *c, vec3 wi, float u1, bsdf_sample_rec *out);
+vec3 d_thindielectric_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
+
 /* roughdielectric.c: Walter et al. 2007 rough interface. */
 vec3 roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
 vec3 d_roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);

@@ -255,13 +255,14 @@ static const struct bsdf_entry {
     {"roughconductor", BSDF_ROUGHCONDUCTOR, true, read_conductor},
     {"dielectric", BSDF_DIELECTRIC, false, read_dielectric},
     {"roughdielectric", BSDF_ROUGHDIELECTRIC, true, read_dielectric},
+    {"thindielectric", BSDF_THINDIELECTRIC, false, read_dielectric},
     {"plastic", BSDF_PLASTIC, false, read_plastic},
     {"roughplastic", BSDF_ROUGHPLASTIC, true, read_roughplastic},
     {"twosided", BSDF_DIFFUSE, false, NULL}, /* kind unused: the nested bsdf has its own */
 };
 
 /* Mitsuba 3 bsdfs outside the subset. */
-static const char *const unsupported_bsdfs[] = {"thindielectric", "principled",
+static const char *const unsupported_bsdfs[] = {"principled",
                                                 "principledthin", "blendbsdf", "mask", "bumpmap",
                                                 "normalmap", "null", "measured", "polarizer",
                                                 "retarder", "pplastic", "hair", "circular", NULL};

@@ -150,7 +150,8 @@ static pn_status add_bsdf(builder *b, const char *name, int32_t i)
     case BSDF_ROUGHPLASTIC: refl = spec = true; refl_name = "diffuse_reflectance"; break;
     case BSDF_CONDUCTOR: spec = ior = true; break;
     case BSDF_ROUGHCONDUCTOR: spec = ior = alpha = true; break;
-    case BSDF_DIELECTRIC: spec = trans = true; break;
+    case BSDF_DIELECTRIC:
+    case BSDF_THINDIELECTRIC: spec = trans = true; break;
     case BSDF_ROUGHDIELECTRIC: spec = trans = alpha = true; break;
     case BSDF_KIND_COUNT: break;
     }

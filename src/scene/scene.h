@@ -19,7 +19,7 @@
     X(DIFFUSE, "diffuse") X(CONDUCTOR, "conductor")                             \
     X(ROUGHCONDUCTOR, "roughconductor") X(DIELECTRIC, "dielectric")             \
     X(ROUGHDIELECTRIC, "roughdielectric") X(PLASTIC, "plastic")                 \
-    X(ROUGHPLASTIC, "roughplastic")
+    X(ROUGHPLASTIC, "roughplastic") X(THINDIELECTRIC, "thindielectric")
 #define PN_EMITTER_KINDS(X)                                                     \
     X(AREA, "area") X(CONSTANT, "constant") X(ENVMAP, "envmap")                 \
     X(DIRECTIONAL, "directional") X(POINT, "point") X(SPOT, "spot")
