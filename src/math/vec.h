@@ -107,7 +107,7 @@ static inline vec3 mat4_normal_inv(mat4 inv, vec3 n)
 static inline bool mat4_inverse(mat4 a, mat4 *out)
 {
     double m[16], inv[16];
-    for (int i = 0; i < 16; ++i) m[i] = a.m[i / 4][i % 4];
+    for (int i = 0; i < 16; ++i) m[i] = (double)a.m[i / 4][i % 4];
     inv[0] = m[5] * m[10] * m[15] - m[5] * m[11] * m[14] - m[9] * m[6] * m[15] + m[9] * m[7] * m[14] + m[13] * m[6] * m[11] - m[13] * m[7] * m[10];
     inv[4] = -m[4] * m[10] * m[15] + m[4] * m[11] * m[14] + m[8] * m[6] * m[15] - m[8] * m[7] * m[14] - m[12] * m[6] * m[11] + m[12] * m[7] * m[10];
     inv[8] = m[4] * m[9] * m[15] - m[4] * m[11] * m[13] - m[8] * m[5] * m[15] + m[8] * m[7] * m[13] + m[12] * m[5] * m[11] - m[12] * m[7] * m[9];
