@@ -23,8 +23,11 @@ if(PN_WERROR)
   list(APPEND PN_WARNINGS -Werror)
 endif()
 if(PN_ASAN)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # float-cast-overflow is not part of GCC's "undefined"; no recovery, so
+  # that a UBSan report fails its test instead of only printing
+  set(PN_SANITIZE -fsanitize=address,undefined,float-cast-overflow)
+  add_compile_options(${PN_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(${PN_SANITIZE})
 endif()
 
 find_package(PkgConfig REQUIRED)
