@@ -12,6 +12,9 @@ set(CMAKE_C_FLAGS_RELEASE "-O2 -g -fno-math-errno")
 
 option(PN_WERROR "Treat warnings as errors" OFF)
 option(PN_ASAN "Build with AddressSanitizer and UBSan" OFF)
+# libFuzzer harnesses (tests/fuzz/, scripts/run-fuzzers): only the library and
+# them are built, all instrumented for coverage and the sanitizers
+option(PN_FUZZ "Build the fuzz harnesses (clang)" OFF)
 # The Python module (python/): built when CPython's headers are found; a
 # wheel build (scikit-build-core sets SKBUILD) builds only the library and it.
 option(PN_PYTHON "Build the Python module penumbra._core" ON)
@@ -28,6 +31,19 @@ if(PN_ASAN)
   set(PN_SANITIZE -fsanitize=address,undefined,float-cast-overflow)
   add_compile_options(${PN_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(${PN_SANITIZE})
+endif()
+if(PN_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PN_FUZZ needs clang (libFuzzer): configure with CC=clang")
+  endif()
+  if(PN_ASAN)
+    message(FATAL_ERROR "PN_FUZZ already builds with the sanitizers: leave PN_ASAN off")
+  endif()
+  # the harness executables add -fsanitize=fuzzer (libFuzzer's main) when linked
+  set(PN_SANITIZE -fsanitize=address,undefined,float-cast-overflow)
+  add_compile_options(-fsanitize=fuzzer-no-link ${PN_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(${PN_SANITIZE})
+  set(PN_PYTHON OFF)
 endif()
 
 find_package(PkgConfig REQUIRED)
@@ -65,6 +81,10 @@ if(PN_PYTHON)
   endif()
 endif()
 if(SKBUILD)
+  return()
+endif()
+if(PN_FUZZ)
+  add_subdirectory(tests/fuzz)
   return()
 endif()
 

@@ -1,0 +1,53 @@
+/* XML scenes through pn_scene_load_string, which also commits them. File
+ * names resolve against a scratch folder that LLVMFuzzerInitialize fills with
+ * one small file of each kind a scene can name (mesh.obj, mesh.ply, tex.pfm,
+ * tex.png, tex.exr, tex.npy), written by the project's own writers, so that
+ * references resolve and the fuzzer reaches the readers behind them. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/image.h"
+#include "fuzz.h"
+#include "penumbra/penumbra.h"
+
+static pn_context *ctx;
+static char base_dir[512];
+
+static void write_text(const char *name, const char *text)
+{
+    fuzz_write(fuzz_path(name), (const uint8_t *)text, strlen(text));
+}
+
+int LLVMFuzzerInitialize(int *argc, char ***argv)
+{
+    (void)argc;
+    (void)argv;
+    if (pn_context_create(1, &ctx) != PN_OK) abort();
+    write_text("mesh.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1\n");
+    write_text("mesh.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                           "property float z\nproperty float u\nproperty float v\nelement face 1\n"
+                           "property list uchar int vertex_indices\nend_header\n"
+                           "0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 1\n3 0 1 2\n");
+    float px[2 * 2 * 3] = {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f, 0.7f, 0.8f, 0.9f, 1.0f, 0.5f, 0.25f};
+    image img = {2, 2, 3, px};
+    const char *names[] = {"tex.pfm", "tex.png", "tex.exr", "tex.npy"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) {
+        errbuf err;
+        if (image_write(fuzz_path(names[i]), &img, &err) != PN_OK) abort();
+    }
+    /* fuzz_path("") is the folder with a trailing '/' */
+    strncpy(base_dir, fuzz_path(""), sizeof base_dir - 1);
+    return 0;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    char *xml = malloc(size + 1);
+    if (!xml) return 0;
+    memcpy(xml, data, size);
+    xml[size] = '\0';
+    pn_scene *sc = NULL;
+    if (pn_scene_load_string(ctx, xml, base_dir, NULL, 0, &sc) == PN_OK) pn_scene_destroy(sc);
+    free(xml);
+    return 0;
+}
