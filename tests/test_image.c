@@ -186,6 +186,42 @@ static void test_exr_window_larger_than_file(void **state)
     unlink(path);
 }
 
+/* A PNG whose IDAT chunk claims 2^31 - 1 bytes in a file of about a hundred:
+ * refused as truncated before stb, which would grow its buffer to the stated
+ * length first (the fuzzer found a 1.2 GB realloc from an 86-byte file). The
+ * message names the chunk: stb's own failure ("outofdata") does not. */
+static void test_png_chunk_longer_than_file(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("chunk.png", path, sizeof path);
+    image img = make_image(4, 4, 3);
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    image_free(&img);
+    unsigned char buf[4096];
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    unsigned char *idat = NULL;
+    for (size_t i = 4; i + 4 <= n && !idat; i++)
+        if (memcmp(buf + i, "IDAT", 4) == 0) idat = buf + i - 4; /* its big-endian length */
+    assert_non_null(idat);
+    memcpy(idat, "\x7f\xff\xff\xff", 4);
+    write_bytes(path, buf, n);
+    expect_error(path, PN_ERROR_PARSE);
+    image back = {0, 0, 0, NULL};
+    assert_int_equal(image_read(path, false, &back, &err), PN_ERROR_PARSE);
+    if (!strstr(err.msg, "truncated") || !strstr(err.msg, "IDAT")) fail_msg("%s", err.msg);
+    /* the same chunk cut short by the end of the file, with its length intact */
+    write_lit(path, "\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR\0\0\0\x04\0\0\0\x04\x08\0\0\0\0\0\0\0\0"
+                    "\0\0\0\x20IDATx^");
+    assert_int_equal(image_read(path, false, &back, &err), PN_ERROR_PARSE);
+    if (!strstr(err.msg, "truncated")) fail_msg("%s", err.msg);
+    unlink(path);
+}
+
 static void test_exr_rgba_drops_alpha(void **state)
 {
     (void)state;
@@ -850,6 +886,7 @@ int main(void)
         cmocka_unit_test(test_exr_window_larger_than_file),
         cmocka_unit_test(test_hdr_truncated),
         cmocka_unit_test(test_read_limited),
+        cmocka_unit_test(test_png_chunk_longer_than_file),
     };
     return cmocka_run_group_tests(tests, setup_dir, remove_dir);
 }

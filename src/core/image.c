@@ -625,12 +625,42 @@ static pn_status hdr_check(const char *path, uint64_t w, uint64_t h, errbuf *err
     return PN_OK;
 }
 
+/* stb grows its IDAT buffer to each chunk's stated length before reading the
+ * chunk, so a PNG's chunks (length, type, data, CRC) must fit in the file,
+ * checked before stb sees it; f is left at the start. Not a PNG: PN_OK. */
+static pn_status png_chunks_fit(FILE *f, const char *path, errbuf *err)
+{
+    unsigned char b[8];
+    struct stat sb;
+    pn_status st = PN_OK;
+    if (fread(b, 1, 8, f) == 8 && memcmp(b, "\x89PNG\r\n\x1a\n", 8) == 0 && fstat(fileno(f), &sb) == 0) {
+        uint64_t at = 8, size = (uint64_t)sb.st_size;
+        while (at + 8 <= size && fseek(f, (long)at, SEEK_SET) == 0 && fread(b, 1, 8, f) == 8) {
+            uint64_t len = (uint64_t)b[0] << 24 | (uint64_t)b[1] << 16 | (uint64_t)b[2] << 8 | b[3];
+            if (at + 12 + len > size) {
+                st = pn_error(err, PN_ERROR_PARSE, "'%s': PNG is truncated: its chunk '%.4s' at byte %llu "
+                              "holds %llu bytes and a CRC, the file ends %llu bytes after the chunk's type", path,
+                              (const char *)b + 4, (unsigned long long)at, (unsigned long long)len,
+                              (unsigned long long)(size - at - 8));
+                break;
+            }
+            if (memcmp(b + 4, "IEND", 4) == 0)
+                break;
+            at += 12 + len;
+        }
+    }
+    rewind(f);
+    return st;
+}
+
 static pn_status read_stb(const char *path, bool raw, const image_limit *lim, image *out, errbuf *err)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
         return open_error(err, path);
-    pn_status st = PN_OK;
+    pn_status st = png_chunks_fit(f, path, err);
+    if (st != PN_OK)
+        goto done;
     int w = 0, h = 0, comp = 0;
     /* Header first, so an absurd size is refused before stb allocates. */
     if (!stbi_info_from_file(f, &w, &h, &comp)) {
