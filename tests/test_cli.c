@@ -113,7 +113,7 @@ static void write_npy(const char *name, float first, float v)
     snprintf(path, sizeof path, "%s/%s", dir_, name);
     FILE *f = fopen(path, "wb");
     assert_non_null(f);
-    char header[64] = "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 2, 3), }";
+    char header[96] = "{'descr': '<f4', 'fortran_order': False, 'shape': (1, 2, 3), }";
     size_t hl = strlen(header);
     while ((10 + hl + 1) % 16) header[hl++] = ' ';
     header[hl++] = '\n';
