@@ -431,6 +431,32 @@ static double srgb_encode(double v)
     return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055;
 }
 
+/* An NPY whose shape claims 16384 x 16384 floats over 8 bytes of data: refused as
+ * truncated before the image is allocated. Checked with the address space limited
+ * to 1 GiB, where allocating its 1 GB first (as the reader did) fails as out of
+ * memory instead. */
+static void test_npy_shape_larger_than_file(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("shape.npy", path, sizeof path);
+    const float px[2] = {1, 2};
+    write_npy_raw(path, "{'descr': '<f4', 'fortran_order': False, 'shape': (16384, 16384), }", px, sizeof px);
+    struct rlimit old, lim;
+    getrlimit(RLIMIT_AS, &old);
+    lim = old;
+    lim.rlim_cur = (rlim_t)1 << 30;
+    setrlimit(RLIMIT_AS, &lim);
+    image back = {0, 0, 0, NULL};
+    errbuf err = {{0}};
+    pn_status st = image_read(path, false, &back, &err);
+    setrlimit(RLIMIT_AS, &old);
+    if (st != PN_ERROR_PARSE) fail_msg("status %d (%s)", (int)st, err.msg);
+    assert_non_null(strstr(err.msg, "truncated"));
+    assert_null(back.data);
+    unlink(path);
+}
+
 static void test_srgb8_values(void **state)
 {
     (void)state;
@@ -887,6 +913,7 @@ int main(void)
         cmocka_unit_test(test_hdr_truncated),
         cmocka_unit_test(test_read_limited),
         cmocka_unit_test(test_png_chunk_longer_than_file),
+        cmocka_unit_test(test_npy_shape_larger_than_file),
     };
     return cmocka_run_group_tests(tests, setup_dir, remove_dir);
 }

@@ -481,6 +481,17 @@ static pn_status read_npy(const char *path, const image_limit *lim, image *out, 
     }
     uint32_t keep = c == 4 ? 3u : (uint32_t)c; /* RGBA drops alpha */
     st = check_limits(w, h, c, lim, path, err);
+    if (st == PN_OK) {
+        /* the data the shape promises must be in the file, checked before allocating (a 16384 x 16384 header
+         * over 8 bytes allocated 1 GB first) */
+        long at = ftell(f);
+        struct stat sb;
+        uint64_t need = w * h * c * (uint64_t)itemsize;
+        if (at >= 0 && fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) && (uint64_t)sb.st_size - (uint64_t)at < need)
+            st = pn_error(err, PN_ERROR_PARSE, "'%s': NPY data is truncated: %llu bytes after the header, %llu expected "
+                          "for shape (%llu, %llu, %llu)", path, (unsigned long long)((uint64_t)sb.st_size - (uint64_t)at),
+                          (unsigned long long)need, (unsigned long long)h, (unsigned long long)w, (unsigned long long)c);
+    }
     if (st == PN_OK)
         st = image_alloc(out, (uint32_t)w, (uint32_t)h, keep, path, err);
     if (st != PN_OK)
