@@ -2,6 +2,7 @@
  * magic "\x93NUMPY", version bytes, little-endian header length of 2 bytes
  * (v1) or 4 bytes (v2, v3), an ASCII Python dict literal padded with spaces
  * to a multiple of 64 bytes and ending in '\n', then the raw data). */
+#define _POSIX_C_SOURCE 200809L
 #include "npy.h"
 
 #include <ctype.h>
@@ -147,6 +148,18 @@ int npy_read_floats(const char *path, float **data, size_t *count, char *err, si
         n *= (uint64_t)dim;
         p = end;
         while (*p == 'L') ++p; /* Python 2 long suffix */
+    }
+    {
+        /* the elements the shape promises must be in the file, checked before allocating (a shape of 2^31
+         * over 8 bytes allocated 8 GB first) */
+        long at = ftell(f);
+        struct stat sb;
+        if (at >= 0 && fstat(fileno(f), &sb) == 0 && S_ISREG(sb.st_mode) &&
+            (uint64_t)sb.st_size - (uint64_t)at < n * esize) {
+            failf(err, errlen, "'%s': truncated .npy file: %llu bytes of data for %llu values of %zu bytes", path,
+                  (unsigned long long)((uint64_t)sb.st_size - (uint64_t)at), (unsigned long long)n, esize);
+            goto done;
+        }
     }
     out = malloc((n ? (size_t)n : 1) * sizeof(float));
     if (!out) {

@@ -340,6 +340,23 @@ static void fd_argument_errors(void **state)
     assert_non_null(strstr(out_, "translate:"));
     assert_int_equal(run("%s --param ball.center --tangent translate:1,0", base), 2);
     assert_int_equal(run("%s --param ball.radius --tangent inf", base), 2);
+    {
+        /* a .npy whose shape claims 2^31 float64 values over 8 bytes: refused before its 16 GB are allocated, with a
+         * message giving both counts */
+        static const char head[] = "\x93NUMPY\x01\x00\x46\x00{'descr': '<f8', 'fortran_order': False, "
+                                   "'shape': (2147483648,), }";
+        char path[512];
+        snprintf(path, sizeof path, "%s/huge.npy", dir_);
+        FILE *f = fopen(path, "wb");
+        assert_non_null(f);
+        fwrite(head, 1, sizeof head - 1, f);
+        for (size_t i = sizeof head - 1; i < 10 + 0x45; ++i) fputc(' ', f);
+        fputc('\n', f);
+        fwrite("\0\0\0\0\0\0\xf0\x3f", 1, 8, f);
+        fclose(f);
+        assert_int_equal(run("%s --param mat.reflectance.value --tangent huge.npy", base), 1);
+        if (!strstr(out_, "8 bytes of data for 2147483648 values")) fail_msg("%s", out_);
+    }
     assert_int_equal(run("%s --param mat.nothing --tangent 1", base), 1);
     assert_non_null(strstr(out_, "no parameter 'mat.nothing'"));
     assert_non_null(strstr(out_, "mat.reflectance.value")); /* the keys are listed */
