@@ -5,6 +5,8 @@ BUILD ?= build
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 WERROR ?= 0
 CMAKE_FLAGS ?=
+# extra ctest arguments for `make test` and `make asan`, e.g. CTEST_ARGS='-E ^test_boundary_'
+CTEST_ARGS ?=
 # the interpreter the Python module is built for and tested with
 PYTHON ?= python3
 PYTHON_PATH := $(shell $(PYTHON) -c 'import sys; print(sys.executable)' 2>/dev/null)
@@ -27,7 +29,7 @@ configure: deps
 	fi
 
 test: all
-	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
 
 demo: all
 	$(BUILD)/penumbra demo
