@@ -186,6 +186,42 @@ static void test_exr_window_larger_than_file(void **state)
     unlink(path);
 }
 
+/* A PNG whose IDAT chunk claims 2^31 - 1 bytes in a file of about a hundred:
+ * refused as truncated before stb, which would grow its buffer to the stated
+ * length first (the fuzzer found a 1.2 GB realloc from an 86-byte file). The
+ * message names the chunk: stb's own failure ("outofdata") does not. */
+static void test_png_chunk_longer_than_file(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("chunk.png", path, sizeof path);
+    image img = make_image(4, 4, 3);
+    errbuf err;
+    assert_int_equal(image_write(path, &img, &err), PN_OK);
+    image_free(&img);
+    unsigned char buf[4096];
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    unsigned char *idat = NULL;
+    for (size_t i = 4; i + 4 <= n && !idat; i++)
+        if (memcmp(buf + i, "IDAT", 4) == 0) idat = buf + i - 4; /* its big-endian length */
+    assert_non_null(idat);
+    memcpy(idat, "\x7f\xff\xff\xff", 4);
+    write_bytes(path, buf, n);
+    expect_error(path, PN_ERROR_PARSE);
+    image back = {0, 0, 0, NULL};
+    assert_int_equal(image_read(path, false, &back, &err), PN_ERROR_PARSE);
+    if (!strstr(err.msg, "truncated") || !strstr(err.msg, "IDAT")) fail_msg("%s", err.msg);
+    /* the same chunk cut short by the end of the file, with its length intact */
+    write_lit(path, "\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR\0\0\0\x04\0\0\0\x04\x08\0\0\0\0\0\0\0\0"
+                    "\0\0\0\x20IDATx^");
+    assert_int_equal(image_read(path, false, &back, &err), PN_ERROR_PARSE);
+    if (!strstr(err.msg, "truncated")) fail_msg("%s", err.msg);
+    unlink(path);
+}
+
 static void test_exr_rgba_drops_alpha(void **state)
 {
     (void)state;
@@ -393,6 +429,32 @@ static void test_npy_f8_and_header(void **state)
 static double srgb_encode(double v)
 {
     return v <= 0.0031308 ? 12.92 * v : 1.055 * pow(v, 1.0 / 2.4) - 0.055;
+}
+
+/* An NPY whose shape claims 16384 x 16384 floats over 8 bytes of data: refused as
+ * truncated before the image is allocated. Checked with the address space limited
+ * to 1 GiB, where allocating its 1 GB first (as the reader did) fails as out of
+ * memory instead. */
+static void test_npy_shape_larger_than_file(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("shape.npy", path, sizeof path);
+    const float px[2] = {1, 2};
+    write_npy_raw(path, "{'descr': '<f4', 'fortran_order': False, 'shape': (16384, 16384), }", px, sizeof px);
+    struct rlimit old, lim;
+    getrlimit(RLIMIT_AS, &old);
+    lim = old;
+    lim.rlim_cur = (rlim_t)1 << 30;
+    setrlimit(RLIMIT_AS, &lim);
+    image back = {0, 0, 0, NULL};
+    errbuf err = {{0}};
+    pn_status st = image_read(path, false, &back, &err);
+    setrlimit(RLIMIT_AS, &old);
+    if (st != PN_ERROR_PARSE) fail_msg("status %d (%s)", (int)st, err.msg);
+    assert_non_null(strstr(err.msg, "truncated"));
+    assert_null(back.data);
+    unlink(path);
 }
 
 static void test_srgb8_values(void **state)
@@ -850,6 +912,8 @@ int main(void)
         cmocka_unit_test(test_exr_window_larger_than_file),
         cmocka_unit_test(test_hdr_truncated),
         cmocka_unit_test(test_read_limited),
+        cmocka_unit_test(test_png_chunk_longer_than_file),
+        cmocka_unit_test(test_npy_shape_larger_than_file),
     };
     return cmocka_run_group_tests(tests, setup_dir, remove_dir);
 }
