@@ -828,6 +828,19 @@ static void test_checkerboard(void **state)
                  PN_ERROR_SCENE, "<string>:3:", "color0");
 }
 
+/* A shape without a bsdf gets Mitsuba's default, diffuse 0.5, or diffuse 0 when it emits (Mitsuba's shapes do
+ * so; with 0.5 a light reflected the scene back, 0.3% of the image in bench/mitsuba_materials.py). */
+static void test_default_bsdfs(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<shape type=\"rectangle\"><emitter type=\"area\"/></shape><shape type=\"sphere\"/></scene>", &s);
+    assert_near(s.bsdfs[s.shapes[0].bsdf].reflectance.value.y, 0.0f, 0.0f, "emitter's default bsdf");
+    assert_near(s.bsdfs[s.shapes[1].bsdf].reflectance.value.y, 0.5f, 0.0f, "default bsdf");
+    assert_int_equal(s.bsdfs[s.shapes[0].bsdf].kind, BSDF_DIFFUSE);
+    scene_clear(&s);
+}
+
 /* Several sensors: each from the defaults with its own film and sampler, kept in file order; the first is the
  * one rendered. */
 static void test_sensors(void **state)
@@ -908,6 +921,7 @@ int main(void)
         cmocka_unit_test(test_roughplastic),
         cmocka_unit_test(test_checkerboard),
         cmocka_unit_test(test_sensors),
+        cmocka_unit_test(test_default_bsdfs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

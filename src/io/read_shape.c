@@ -137,7 +137,8 @@ static const char *const unsupported_shapes[] = {"serialized", "cylinder", "shap
                                                  "ellipsoids", "ellipsoidsmesh", "merge", NULL};
 
 /* The bsdf of shape idx: one nested or referenced; Mitsuba's default is
- * diffuse 0.5. */
+ * diffuse 0.5, and diffuse 0 on a shape that emits (read its emitter
+ * first). */
 static pn_status shape_bsdf(loader *ld, props *ps, int32_t idx)
 {
     prop *a, *b;
@@ -152,6 +153,7 @@ static pn_status shape_bsdf(loader *ld, props *ps, int32_t idx)
         bi = scene_add_bsdf(ld->s);
         if (bi < 0) return ld_oom(ld, ps->owner);
         bsdf_set_defaults(&ld->s->bsdfs[bi], BSDF_DIFFUSE);
+        if (ld->s->shapes[idx].emitter != PN_NONE) ld->s->bsdfs[bi].reflectance.value = v3s(0.0f);
     }
     ld->s->shapes[idx].bsdf = bi;
     return PN_OK;
@@ -195,9 +197,9 @@ static pn_status build_shape(loader *ld, props *ps, const ld_object *o, void *ct
     if ((st = ld_copy_id(ld, o, &sh->id)) != PN_OK ||
         (st = ld_get_bool(ld, ps, "flip_normals", &sh->flip_normals)) != PN_OK ||
         (st = ld_get_transform(ld, ps, "to_world", &to_world)) != PN_OK ||
-        (st = r->read(ld, ps, sh, to_world)) != PN_OK || (st = shape_bsdf(ld, ps, *idx)) != PN_OK)
+        (st = r->read(ld, ps, sh, to_world)) != PN_OK || (st = shape_emitter(ld, ps, *idx)) != PN_OK)
         return st;
-    return shape_emitter(ld, ps, *idx);
+    return shape_bsdf(ld, ps, *idx);
 }
 
 static const ld_family shape_family = {
