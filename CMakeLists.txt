@@ -29,7 +29,9 @@ if(PN_ASAN)
   # float-cast-overflow is not part of GCC's "undefined"; no recovery, so
   # that a UBSan report fails its test instead of only printing
   set(PN_SANITIZE -fsanitize=address,undefined,float-cast-overflow)
-  add_compile_options(${PN_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  # -O1 (after the Debug -O0, so it wins): the sanitizers' usual level, several
+  # times faster than -O0 and still exact in its reports
+  add_compile_options(${PN_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -O1)
   add_link_options(${PN_SANITIZE})
 endif()
 if(PN_FUZZ)
@@ -51,6 +53,7 @@ find_package(embree 3 REQUIRED)
 pkg_check_modules(EXPAT REQUIRED IMPORTED_TARGET expat)
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 
 file(GLOB PN_SOURCES CONFIGURE_DEPENDS
@@ -64,7 +67,7 @@ target_compile_options(penumbra PRIVATE ${PN_WARNINGS})
 # core library (OpenEXRCore), so link that one directly.
 target_include_directories(penumbra PRIVATE ${OPENEXR_INCLUDE_DIRS})
 target_link_libraries(penumbra PUBLIC embree PkgConfig::EXPAT OpenEXRCore
-  PkgConfig::STB Threads::Threads m)
+  PkgConfig::STB ZLIB::ZLIB Threads::Threads m)
 
 if(PN_PYTHON)
   if(PN_REQUIRE_PYTHON)

@@ -13,6 +13,8 @@
 
 #include <cmocka.h>
 
+#include <zlib.h>
+
 #include "io/loader.h"
 #include "textures/texture.h"
 
@@ -841,6 +843,52 @@ static void test_default_bsdfs(void **state)
     scene_clear(&s);
 }
 
+/* <shape type="serialized">: the file's face-normals flag unless face_normals says otherwise; shape_index beyond
+ * the file is an error at the element. (The format itself: test_mesh_io.) */
+static void test_serialized_shape(void **state)
+{
+    (void)state;
+    unsigned char raw[128], file[256];
+    size_t n = 0;
+    const uint32_t head[5] = {0x1010u, 3, 0, 1, 0}; /* flags (face normals, float), 3 vertices, 1 triangle */
+    memcpy(raw, head, 20);
+    n = 20;
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    memcpy(raw + n, pos, sizeof pos);
+    n += sizeof pos;
+    const uint32_t tri[3] = {0, 1, 2};
+    memcpy(raw + n, tri, sizeof tri);
+    n += sizeof tri;
+    file[0] = 0x1C;
+    file[1] = 0x04;
+    file[2] = 3;
+    file[3] = 0;
+    uLongf clen = sizeof file - 4;
+    assert_int_equal(compress2(file + 4, &clen, raw, n, 6), Z_OK);
+    char path[64];
+    snprintf(path, sizeof path, "/tmp/pn_serialized_%d.serialized", (int)getpid());
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(file, 1, 4 + clen, f), 4 + clen);
+    fclose(f);
+    char xml[512];
+    scene s;
+    snprintf(xml, sizeof xml, HEAD "<shape type=\"serialized\"><string name=\"filename\" value=\"%s\"/></shape>"
+                                   "<shape type=\"serialized\"><string name=\"filename\" value=\"%s\"/>"
+                                   "<boolean name=\"face_normals\" value=\"false\"/></shape></scene>", path, path);
+    load_ok(xml, &s);
+    assert_int_equal(s.shape_count, 2);
+    assert_int_equal(s.shapes[0].face_count, 1);
+    assert_true(s.shapes[0].face_normals);
+    assert_false(s.shapes[1].face_normals);
+    scene_clear(&s);
+    snprintf(xml, sizeof xml, HEAD "<shape type=\"serialized\">\n<string name=\"filename\" value=\"%s\"/>"
+                                   "<integer name=\"shape_index\" value=\"1\"/></shape></scene>", path);
+    /* this file has no end-of-file table (one shape): what lies there is taken for one and does not fit */
+    expect_error(xml, PN_ERROR_PARSE, "<string>:2:", "shape table");
+    remove(path);
+}
+
 /* Several sensors: each from the defaults with its own film and sampler, kept in file order; the first is the
  * one rendered. */
 static void test_sensors(void **state)
@@ -921,6 +969,7 @@ int main(void)
         cmocka_unit_test(test_roughplastic),
         cmocka_unit_test(test_checkerboard),
         cmocka_unit_test(test_sensors),
+        cmocka_unit_test(test_serialized_shape),
         cmocka_unit_test(test_default_bsdfs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -16,6 +16,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include <zlib.h>
+
 #include "io/mesh_io.h"
 #include "scene/procedural.h"
 
@@ -422,6 +424,147 @@ static void test_ply_errors(void **state)
                      "truncated in element 'face'");
 }
 
+/* ---- serialized ------------------------------------------------------------ */
+/* Appends n little-endian bytes of v to buf at *len. */
+static void put_le(unsigned char *buf, size_t *len, uint64_t v, int n)
+{
+    for (int i = 0; i < n; ++i) buf[(*len)++] = (unsigned char)(v >> (8 * i));
+}
+
+static void put_real(unsigned char *buf, size_t *len, double v, bool dbl)
+{
+    uint64_t u;
+    if (dbl) {
+        memcpy(&u, &v, 8);
+        put_le(buf, len, u, 8);
+    } else {
+        float f = (float)v;
+        uint32_t w;
+        memcpy(&w, &f, 4);
+        put_le(buf, len, w, 4);
+    }
+}
+
+/* One serialized shape (header and zlib stream) at out + *len: a triangle
+ * whose vertex i is (i + k, 2i, 3i) with normal +z and uv (0.25 i, 0.5), the
+ * normals, uv and colours as flags say. */
+static void put_serialized_shape(unsigned char *out, size_t *len, uint16_t version, uint32_t flags, int k)
+{
+    unsigned char raw[1024];
+    size_t n = 0;
+    bool dbl = (flags & 0x2000u) != 0;
+    put_le(raw, &n, flags, 4);
+    if (version == 4) {
+        memcpy(raw + n, "tri", 4);
+        n += 4;
+    }
+    put_le(raw, &n, 3, 8);
+    put_le(raw, &n, 1, 8);
+    for (int i = 0; i < 3; ++i) {
+        put_real(raw, &n, i + k, dbl);
+        put_real(raw, &n, 2 * i, dbl);
+        put_real(raw, &n, 3 * i, dbl);
+    }
+    if (flags & 1u)
+        for (int i = 0; i < 3; ++i) put_real(raw, &n, 0, dbl), put_real(raw, &n, 0, dbl), put_real(raw, &n, 1, dbl);
+    if (flags & 2u)
+        for (int i = 0; i < 3; ++i) put_real(raw, &n, 0.25 * i, dbl), put_real(raw, &n, 0.5, dbl);
+    if (flags & 8u)
+        for (int i = 0; i < 9; ++i) put_real(raw, &n, 0.5, dbl);
+    for (uint32_t i = 0; i < 3; ++i) put_le(raw, &n, i, 4);
+    put_le(out, len, 0x041C, 2);
+    put_le(out, len, version, 2);
+    uLongf clen = 2048;
+    assert_int_equal(compress2(out + *len, &clen, raw, n, 6), Z_OK);
+    *len += clen;
+}
+
+/* Mitsuba's serialized meshes, versions 3 and 4: single and double precision, normals, uv and colours, several
+ * shapes reached through the end-of-file table; and broken files refused with a message, none allocating for
+ * counts the file cannot hold. */
+static void test_serialized(void **state)
+{
+    (void)state;
+    static unsigned char buf[16384];
+    char path[64];
+    errbuf err;
+    const uint32_t flag_sets[4] = {0x1000u, 0x1003u, 0x200Bu, 0x1012u};
+    for (uint16_t version = 3; version <= 4; ++version)
+        for (int f = 0; f < 4; ++f) {
+            size_t len = 0, offs[3];
+            for (int k = 0; k < 3; ++k) {
+                offs[k] = len;
+                put_serialized_shape(buf, &len, version, flag_sets[f], 10 * k);
+            }
+            for (int k = 0; k < 3; ++k) put_le(buf, &len, offs[k], version == 4 ? 8 : 4);
+            put_le(buf, &len, 3, 4);
+            write_temp(buf, len, path);
+            for (uint32_t k = 0; k < 3; ++k) {
+                shape s = blank();
+                bool fn = false;
+                pn_status st = mesh_read_serialized(path, k, &s, &fn, &err);
+                if (st != PN_OK) fail_msg("version %u flags %x shape %u: %s", version, flag_sets[f], k, err.msg);
+                assert_int_equal(s.vertex_count, 3);
+                assert_int_equal(s.face_count, 1);
+                expect_faces(&s, (const uint32_t[]){0, 1, 2}, 1);
+                assert_true(s.positions[3] == 1.0f + 10.0f * (float)k && s.positions[7] == 4.0f &&
+                            s.positions[8] == 6.0f);
+                assert_int_equal(s.normals != NULL, (flag_sets[f] & 1u) != 0);
+                if (s.normals) assert_true(s.normals[2] == 1.0f && s.normals[0] == 0.0f);
+                assert_int_equal(s.texcoords != NULL, (flag_sets[f] & 2u) != 0);
+                if (s.texcoords) assert_true(s.texcoords[2] == 0.25f && s.texcoords[3] == 0.5f); /* as stored */
+                assert_int_equal(fn, (flag_sets[f] & 0x10u) != 0);
+                mesh_free_arrays(&s);
+            }
+            shape s = blank();
+            assert_int_equal(mesh_read_serialized(path, 3, &s, NULL, &err), PN_ERROR_PARSE);
+            assert_non_null(strstr(err.msg, "out of range (the file holds 3 shapes)"));
+            /* cut inside the last shape's stream */
+            write_temp(buf, offs[2] + 20, path);
+            assert_int_equal(mesh_read_serialized(path, 0, &s, NULL, &err), PN_OK);
+            mesh_free_arrays(&s);
+            s = blank();
+            unlink(path);
+            char cut[64];
+            write_temp(buf, offs[0] + 30, cut);
+            assert_int_equal(mesh_read_serialized(cut, 0, &s, NULL, &err), PN_ERROR_PARSE);
+            assert_non_null(strstr(err.msg, "truncated or corrupt"));
+            assert_null(s.positions);
+            unlink(cut);
+        }
+    /* bad magic, an unsupported version, a count no compressed stream of this size could hold */
+    shape s = blank();
+    size_t len = 0;
+    put_le(buf, &len, 0x1234, 2);
+    put_le(buf, &len, 4, 2);
+    write_temp(buf, len, path);
+    assert_int_equal(mesh_read_serialized(path, 0, &s, NULL, &err), PN_ERROR_PARSE);
+    assert_non_null(strstr(err.msg, "not a serialized mesh"));
+    unlink(path);
+    len = 0;
+    put_le(buf, &len, 0x041C, 2);
+    put_le(buf, &len, 5, 2);
+    write_temp(buf, len, path);
+    assert_int_equal(mesh_read_serialized(path, 0, &s, NULL, &err), PN_ERROR_UNSUPPORTED);
+    assert_non_null(strstr(err.msg, "version 5"));
+    unlink(path);
+    unsigned char raw[32];
+    size_t n = 0;
+    put_le(raw, &n, 0x1000u, 4);
+    put_le(raw, &n, 1000000000u, 8); /* 10^9 vertices in a few bytes: 12 GB asked for before the check */
+    put_le(raw, &n, 1, 8);
+    len = 0;
+    put_le(buf, &len, 0x041C, 2);
+    put_le(buf, &len, 3, 2);
+    uLongf clen = 256;
+    assert_int_equal(compress2(buf + len, &clen, raw, n, 6), Z_OK);
+    len += clen;
+    write_temp(buf, len, path);
+    assert_int_equal(mesh_read_serialized(path, 0, &s, NULL, &err), PN_ERROR_PARSE);
+    assert_non_null(strstr(err.msg, "cannot fit"));
+    unlink(path);
+}
+
 /* ---- procedural meshes ---------------------------------------------------- */
 static double tri_area(const shape *s, uint32_t f, double n[3])
 {
@@ -670,7 +813,7 @@ int main(void)
         cmocka_unit_test(test_obj_uv_seam),      cmocka_unit_test(test_obj_mixed_lines),
         cmocka_unit_test(test_obj_errors),       cmocka_unit_test(test_ply_ascii_extras),
         cmocka_unit_test(test_ply_binary_le),    cmocka_unit_test(test_ply_binary_be),
-        cmocka_unit_test(test_ply_errors),       cmocka_unit_test(test_rectangle),
+        cmocka_unit_test(test_ply_errors),       cmocka_unit_test(test_serialized),       cmocka_unit_test(test_rectangle),
         cmocka_unit_test(test_cube),             cmocka_unit_test(test_disk),
         cmocka_unit_test(test_torus_knot),       cmocka_unit_test(test_transform),
         cmocka_unit_test(test_validate),

@@ -19,6 +19,12 @@ pn_status mesh_read_obj(const char *path, shape *out, errbuf *err);
  * polygons fan-triangulated. */
 pn_status mesh_read_ply(const char *path, shape *out, errbuf *err);
 
+/* Mitsuba's serialized format, versions 3 and 4 (io/serialized.c): shape
+ * `shape_index` of the file; *face_normals (may be NULL) gets the file's
+ * face-normals flag. Counts that the compressed bytes cannot hold are
+ * refused before allocating; version 5 is PN_ERROR_UNSUPPORTED. */
+pn_status mesh_read_serialized(const char *path, uint32_t shape_index, shape *out, bool *face_normals, errbuf *err);
+
 /* A mesh format's parser: fills out from the file's text[size] (with a NUL
  * after it); path names the file in messages. */
 typedef pn_status (*mesh_parser)(const char *path, const char *text, size_t size, shape *out, errbuf *err);

@@ -45,6 +45,29 @@ done:
     return st;
 }
 
+/* serialized: filename, shape_index (0), face_normals (the file's flag
+ * unless given); texture coordinates are taken as stored (Mitsuba's). */
+static pn_status read_serialized(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    char *path = NULL;
+    long long index = 0;
+    bool file_face_normals = false;
+    pn_status st;
+    if ((st = ld_get_filename(ld, ps, &path)) != PN_OK ||
+        (st = ld_get_int(ld, ps, "shape_index", 0, INT32_MAX, &index)) != PN_OK)
+        goto done;
+    if ((st = mesh_read_serialized(path, (uint32_t)index, sh, &file_face_normals, ld->err)) != PN_OK) {
+        st = ld_rewrap(ld, ps->owner, st, ps->what);
+        goto done;
+    }
+    sh->face_normals = file_face_normals;
+    if ((st = ld_get_bool(ld, ps, "face_normals", &sh->face_normals)) != PN_OK) goto done;
+    st = finish_mesh(ld, ps, sh, to_world, path);
+done:
+    free(path);
+    return st;
+}
+
 static pn_status read_obj(loader *ld, props *ps, shape *sh, mat4 to_world)
 {
     return read_mesh_file(ld, ps, sh, to_world, true);
@@ -125,6 +148,7 @@ static const struct shape_entry {
 } shape_readers[] = {
     {"obj", SHAPE_MESH, read_obj},
     {"ply", SHAPE_MESH, read_ply},
+    {"serialized", SHAPE_MESH, read_serialized},
     {"rectangle", SHAPE_MESH, read_rectangle},
     {"cube", SHAPE_MESH, read_cube},
     {"disk", SHAPE_MESH, read_disk},
@@ -132,7 +156,7 @@ static const struct shape_entry {
 };
 
 /* Mitsuba 3 shapes outside the subset. */
-static const char *const unsupported_shapes[] = {"serialized", "cylinder", "shapegroup", "instance",
+static const char *const unsupported_shapes[] = {"cylinder", "shapegroup", "instance",
                                                  "bsplinecurve", "linearcurve", "sdfgrid",
                                                  "ellipsoids", "ellipsoidsmesh", "merge", NULL};
 
