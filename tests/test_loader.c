@@ -193,7 +193,9 @@ static void test_complete_scene(void **state)
     assert_int_equal(s.emitter_count, 2);
     const emitter *env = &s.emitters[1];
     assert_int_equal(env->kind, EMITTER_CONSTANT);
-    assert_vec(env->radiance.value, 0.125f, 0.125f, 0.125f, 0.0f, "constant radiance");
+    /* a flat emission spectrum: 0.125 times the sRGB of a flat spectrum, as Mitsuba's RGB variants (test_spectra) */
+    assert_vec(env->radiance.value, 0.125f * 1.204794f, 0.125f * 0.948291f, 0.125f * 0.908916f, 1e-6f,
+               "constant radiance");
     assert_int_equal(s.env_emitter, 1);
     scene_clear(&s);
 }
@@ -690,9 +692,6 @@ static void test_unsupported_content(void **state)
                  "<string>:3:", "only an area emitter");
     expect_error(HEAD "<emitter type=\"constant\"/>\n<emitter type=\"constant\"/></scene>", PN_ERROR_UNSUPPORTED,
                  "<string>:3:", "second infinite emitter");
-    expect_error(HEAD "<shape type=\"sphere\"><emitter type=\"area\">\n"
-                      "<spectrum name=\"radiance\" value=\"400:1, 700:2\"/></emitter></shape></scene>",
-                 PN_ERROR_UNSUPPORTED, "<string>:3:", "spectrum");
     expect_error(HEAD "<bsdf type=\"twosided\">\n<bsdf type=\"diffuse\"/>\n<bsdf type=\"diffuse\"/></bsdf></scene>",
                  PN_ERROR_UNSUPPORTED, "<string>:4:", "twosided");
     expect_error(HEAD "<bsdf type=\"conductor\">\n<string name=\"material\" value=\"Unobtainium\"/></bsdf></scene>",
@@ -889,6 +888,44 @@ static void test_serialized_shape(void **state)
     remove(path);
 }
 
+/* <spectrum> at wavelengths, as Mitsuba's RGB variants read it: the Cornell box's red wall gives Mitsuba's own
+ * colour (mi.spectrum_list_to_srgb: 0.49132, 0.049228, 0.050922); a flat reflectance stays grey within 1% (D65 is
+ * sRGB's white); an emitter's spectrum is not weighted by D65 and not clamped to 1, and a flat emission is
+ * value * the sRGB of a flat spectrum (1.204794, 0.948291, 0.908916), as Mitsuba; malformed pairs are errors. */
+static void test_spectra(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<bsdf type=\"diffuse\"><spectrum name=\"reflectance\" value=\"400:0.04, 404:0.046, 408:0.048, "
+                 "412:0.053, 416:0.049, 420:0.05, 424:0.053, 428:0.055, 432:0.057, 436:0.056, 440:0.059, 444:0.057, "
+                 "448:0.061, 452:0.061, 456:0.06, 460:0.062, 464:0.062, 468:0.062, 472:0.061, 476:0.062, 480:0.06, "
+                 "484:0.059, 488:0.057, 492:0.058, 496:0.058, 500:0.058, 504:0.056, 508:0.055, 512:0.056, 516:0.059, "
+                 "520:0.057, 524:0.055, 528:0.059, 532:0.059, 536:0.058, 540:0.059, 544:0.061, 548:0.061, 552:0.063, "
+                 "556:0.063, 560:0.067, 564:0.068, 568:0.072, 572:0.08, 576:0.09, 580:0.099, 584:0.124, 588:0.154, "
+                 "592:0.192, 596:0.255, 600:0.287, 604:0.349, 608:0.402, 612:0.443, 616:0.487, 620:0.513, 624:0.558, "
+                 "628:0.584, 632:0.62, 636:0.606, 640:0.609, 644:0.651, 648:0.612, 652:0.61, 656:0.65, 660:0.638, "
+                 "664:0.627, 668:0.62, 672:0.63, 676:0.628, 680:0.642, 684:0.639, 688:0.657, 692:0.639, 696:0.635, "
+                 "700:0.642\"/></bsdf>\n"
+                 "<bsdf type=\"diffuse\"><spectrum name=\"reflectance\" value=\"400:0.78, 500:0.78, 600:0.78, 700:0.78\"/></bsdf>\n"
+                 "<shape type=\"rectangle\"><emitter type=\"area\"><spectrum name=\"radiance\" "
+                 "value=\"400:0, 500:8, 600:15.6, 700:18.4\"/></emitter></shape>\n"
+                 "<shape type=\"rectangle\"><emitter type=\"area\"><spectrum name=\"radiance\" value=\"2\"/></emitter></shape>"
+                 "</scene>",
+            &s);
+    assert_vec(s.bsdfs[0].reflectance.value, 0.49132f, 0.049228f, 0.050922f, 1e-4f, "red wall");
+    for (int k = 0; k < 3; ++k) assert_near(v3_get(s.bsdfs[1].reflectance.value, k), 0.78f, 0.0078f, "flat");
+    /* Mitsuba: 20.7108, 10.8546, 2.77115 */
+    assert_vec(s.emitters[0].radiance.value, 20.7108f, 10.8546f, 2.77115f, 2e-3f, "light");
+    assert_vec(s.emitters[1].radiance.value, 2.0f * 1.204794f, 2.0f * 0.948291f, 2.0f * 0.908916f, 1e-5f, "flat light");
+    scene_clear(&s);
+    expect_error(HEAD "<bsdf type=\"diffuse\">\n<spectrum name=\"reflectance\" value=\"500:0.5, 400:0.5\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "wavelength above the last");
+    expect_error(HEAD "<bsdf type=\"diffuse\">\n<spectrum name=\"reflectance\" value=\"500:0.5\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "at least two");
+    expect_error(HEAD "<bsdf type=\"diffuse\">\n<spectrum name=\"reflectance\" value=\"500:x, 600:1\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "pair 1");
+}
+
 /* Several sensors: each from the defaults with its own film and sampler, kept in file order; the first is the
  * one rendered. */
 static void test_sensors(void **state)
@@ -969,6 +1006,7 @@ int main(void)
         cmocka_unit_test(test_roughplastic),
         cmocka_unit_test(test_checkerboard),
         cmocka_unit_test(test_sensors),
+        cmocka_unit_test(test_spectra),
         cmocka_unit_test(test_serialized_shape),
         cmocka_unit_test(test_default_bsdfs),
     };

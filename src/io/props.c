@@ -11,6 +11,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "io/cie.h"
 #include "io/loader_internal.h"
 
 #define LD_CAT_NAME(e, s) s,
@@ -392,8 +393,60 @@ pn_status ld_check_unsupported_tag(loader *ld, const xml_node *n)
     return PN_OK;
 }
 
-/* Parses one property element (integer ... vector, spectrum) into p. */
-static pn_status parse_value_prop(loader *ld, const xml_node *c, prop *p)
+/* A <spectrum> value as Mitsuba's RGB variants read it: one number (a flat
+ * spectrum: grey for a reflectance, value * the sRGB of a flat spectrum for
+ * an emitter's property) or "nm:value" pairs separated by commas, at
+ * increasing wavelengths, integrated to linear sRGB (io/cie.h). */
+static pn_status parse_spectrum(loader *ld, const xml_node *c, const char *name, const char *value, bool emissive,
+                                vec3 *out)
+{
+    double d[1];
+    if (!strchr(value, ':')) {
+        if (ld_parse_numbers(value, d, 1) != 1)
+            return ld_fail(ld, c, PN_ERROR_SCENE, "invalid value '%s' in <spectrum name=\"%s\">", value, name);
+        *out = emissive ? spectrum_uniform_emission_srgb(d[0]) : v3s((float)d[0]);
+        return PN_OK;
+    }
+    enum { MAX_PAIRS = 4096 };
+    double *nm = malloc(2 * MAX_PAIRS * sizeof(double));
+    if (!nm) return ld_oom(ld, c);
+    double *val = nm + MAX_PAIRS;
+    size_t n = 0;
+    pn_status st = PN_OK;
+    const char *p = value;
+    while (*p && st == PN_OK) {
+        char *end;
+        while (*p == ' ' || *p == '\t' || *p == '\n' || *p == '\r' || *p == ',') ++p;
+        if (!*p) break;
+        double w = strtod(p, &end);
+        if (end == p || *end != ':' || n >= MAX_PAIRS) {
+            st = ld_fail(ld, c, PN_ERROR_SCENE, "invalid wavelength:value pair at '%.20s' in <spectrum name=\"%s\">%s",
+                         p, name, n >= MAX_PAIRS ? " (more than 4096 pairs)" : "");
+            break;
+        }
+        p = end + 1;
+        double v = strtod(p, &end);
+        if (end == p || !isfinite(w) || !isfinite(v) || (n > 0 && !(w > nm[n - 1]))) {
+            st = ld_fail(ld, c, PN_ERROR_SCENE,
+                         "<spectrum name=\"%s\">: pair %zu needs a finite value and a wavelength above the last",
+                         name, n + 1);
+            break;
+        }
+        nm[n] = w;
+        val[n] = v;
+        ++n;
+        p = end;
+    }
+    if (st == PN_OK && n < 2)
+        st = ld_fail(ld, c, PN_ERROR_SCENE, "<spectrum name=\"%s\">: at least two wavelength:value pairs", name);
+    if (st == PN_OK) *out = spectrum_to_srgb(nm, val, n, emissive);
+    free(nm);
+    return st;
+}
+
+/* Parses one property element (integer ... vector, spectrum) into p;
+ * emissive: the property belongs to an emitter (spectra are emissions). */
+static pn_status parse_value_prop(loader *ld, const xml_node *c, prop *p, bool emissive)
 {
     const char *tag = c->tag;
     pn_status st = ld_no_children(ld, c);
@@ -446,15 +499,8 @@ static pn_status parse_value_prop(loader *ld, const xml_node *c, prop *p)
                            "invalid value '%s' in <rgb name=\"%s\">: expected 1 or 3 numbers", value, p->name);
         }
     } else if (strcmp(tag, "spectrum") == 0) {
-        /* Only a constant spectrum maps onto RGB without a spectral model. */
         p->kind = PROP_RGB;
-        double d[1];
-        if (strchr(value, ':') || ld_parse_numbers(value, d, 1) != 1)
-            return ld_fail(ld, c, PN_ERROR_UNSUPPORTED,
-                           "<spectrum name=\"%s\" value=\"%s\">: only a single constant value is "
-                           "supported (use <rgb>)",
-                           p->name, value);
-        p->v = v3s((float)d[0]);
+        return parse_spectrum(ld, c, p->name, value, emissive, &p->v);
     } else {
         p->kind = strcmp(tag, "point") == 0 ? PROP_POINT : PROP_VECTOR;
         return ld_read_xyz(ld, c, 0.0f, false, &p->v);
@@ -546,7 +592,8 @@ pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props 
                 return st;
             p.kind = PROP_TRANSFORM;
         } else if (ld_is_value_tag(tag)) {
-            if ((st = ld_need_attr(ld, c, "name", &p.name)) != PN_OK || (st = parse_value_prop(ld, c, &p)) != PN_OK)
+            if ((st = ld_need_attr(ld, c, "name", &p.name)) != PN_OK ||
+                (st = parse_value_prop(ld, c, &p, strcmp(owner->tag, "emitter") == 0)) != PN_OK)
                 return st;
         } else if (strcmp(tag, "scene") == 0) {
             return ld_fail(ld, c, PN_ERROR_SCENE, "<scene> cannot be nested");
