@@ -3,6 +3,14 @@
 # their data through PN_TEST_DATA (tests/data) and PN_SHARED_DATA (../shared/data).
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 file(GLOB PN_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+# The library again, with the counting and failing allocator of
+# core/alloc.c (PN_ALLOC_FAULTS), for test_alloc_sweep only.
+add_library(penumbra_faults STATIC ${PN_SOURCES})
+target_include_directories(penumbra_faults PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src ${OPENEXR_INCLUDE_DIRS})
+target_compile_options(penumbra_faults PRIVATE ${PN_WARNINGS})
+target_compile_definitions(penumbra_faults PUBLIC PN_ALLOC_FAULTS)
+target_link_libraries(penumbra_faults PUBLIC embree PkgConfig::EXPAT OpenEXRCore
+  PkgConfig::STB Threads::Threads m)
 foreach(src ${PN_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -12,7 +20,11 @@ foreach(src ${PN_TESTS})
     PN_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     PN_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
     PN_CLI="$<TARGET_FILE:penumbra_cli>")
-  target_link_libraries(${name} PRIVATE penumbra PkgConfig::CMOCKA)
+  if(name STREQUAL "test_alloc_sweep")
+    target_link_libraries(${name} PRIVATE penumbra_faults PkgConfig::CMOCKA)
+  else()
+    target_link_libraries(${name} PRIVATE penumbra PkgConfig::CMOCKA)
+  endif()
   add_dependencies(${name} penumbra_cli)
   add_test(NAME ${name} COMMAND ${name})
   # No program takes more than about 115 CPU-s (under 60 s alone on 2 cores:

@@ -1,0 +1,42 @@
+/* The library's allocator: every allocation in src/ goes through these, so
+ * that a test can make any one of them fail (tests/test_alloc_sweep.c).
+ * In a normal build they are the C library's functions, inlined: no state,
+ * no cost. Built with PN_ALLOC_FAULTS (the penumbra_faults library, for the
+ * sweep only) they are the functions of core/alloc.c, which count
+ * allocations and live blocks and fail a chosen one (core/alloc_faults.h).
+ * A block from one family is released by the same family: mem_free for
+ * these, stbi_image_free, XML_ParserFree and Embree's own for theirs. */
+#ifndef PN_CORE_ALLOC_H
+#define PN_CORE_ALLOC_H
+
+#include <stdlib.h>
+#include <string.h>
+
+#ifdef PN_ALLOC_FAULTS
+void *mem_malloc(size_t size);
+void *mem_calloc(size_t count, size_t size);
+/* realloc(NULL, n) counts as an allocation; a failure leaves p allocated. */
+void *mem_realloc(void *p, size_t size);
+void mem_free(void *p);
+#else
+static inline void *mem_malloc(size_t size) { return malloc(size); }
+static inline void *mem_calloc(size_t count, size_t size) { return calloc(count, size); }
+static inline void *mem_realloc(void *p, size_t size) { return realloc(p, size); }
+static inline void mem_free(void *p) { free(p); }
+#endif
+
+/* A copy of the first n bytes of s with a NUL appended; NULL when out of memory. */
+static inline char *mem_strndup(const char *s, size_t n)
+{
+    char *r = (char *)mem_malloc(n + 1u);
+    if (r) {
+        memcpy(r, s, n);
+        r[n] = '\0';
+    }
+    return r;
+}
+
+/* A copy of the string s; NULL when out of memory. */
+static inline char *mem_strdup(const char *s) { return mem_strndup(s, strlen(s)); }
+
+#endif
