@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "accel/accel.h"
+#include "core/alloc.h"
 #include "shapes/shape.h"
 
 struct accel {
@@ -93,13 +94,13 @@ typedef struct accel_full {
 pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
 {
     *out = NULL;
-    accel_full *af = calloc(1, sizeof *af);
+    accel_full *af = mem_calloc(1, sizeof *af);
     if (!af) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
     accel *a = &af->a;
     a->src = s;
-    a->geom_to_shape = calloc(s->shape_count ? s->shape_count : 1u, sizeof(unsigned));
-    a->shape_to_geom = malloc((s->shape_count ? s->shape_count : 1u) * sizeof(unsigned));
-    af->spheres = calloc(s->shape_count ? s->shape_count : 1u, sizeof(sphere_data));
+    a->geom_to_shape = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(unsigned));
+    a->shape_to_geom = mem_malloc((s->shape_count ? s->shape_count : 1u) * sizeof(unsigned));
+    af->spheres = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(sphere_data));
     if (!a->geom_to_shape || !a->shape_to_geom || !af->spheres) {
         accel_free(a);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
@@ -172,10 +173,10 @@ void accel_free(accel *a)
     if (!a) return;
     accel_full *af = (accel_full *)a;
     if (a->scene) rtcReleaseScene(a->scene);
-    free(a->geom_to_shape);
-    free(a->shape_to_geom);
-    free(af->spheres);
-    free(af);
+    mem_free(a->geom_to_shape);
+    mem_free(a->shape_to_geom);
+    mem_free(af->spheres);
+    mem_free(af);
 }
 
 /* Embree refits a geometry's hierarchy (RTC_BUILD_QUALITY_REFIT) only in

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include "accel/accel.h"
+#include "core/alloc.h"
 #include "core/context.h"
 #include "core/image.h"
 
@@ -13,12 +14,12 @@ pn_status pn_context_create(int threads, pn_context **out)
 {
     if (!out) return PN_ERROR_INVALID_ARGUMENT;
     *out = NULL;
-    pn_context *ctx = calloc(1, sizeof *ctx);
+    pn_context *ctx = mem_calloc(1, sizeof *ctx);
     if (!ctx) return PN_ERROR_OUT_OF_MEMORY;
     pn_context_set_threads(ctx, threads);
     ctx->texture_budget = PN_DEFAULT_TEXTURE_BUDGET;
     if (accel_device_create(&ctx->accel_device, &ctx->err) != PN_OK) {
-        free(ctx);
+        mem_free(ctx);
         return PN_ERROR_INTERNAL;
     }
     *out = ctx;
@@ -60,7 +61,7 @@ void pn_context_destroy(pn_context *ctx)
     if (!ctx) return;
     accel_device_free(ctx->accel_device);
     warnings_clear(&ctx->warnings);
-    free(ctx);
+    mem_free(ctx);
 }
 
 const char *pn_context_message(const pn_context *ctx) { return ctx ? ctx->err.msg : ""; }
@@ -120,7 +121,7 @@ pn_status pn_image_read(pn_context *ctx, const char *path, uint32_t *width, uint
         *data = img.data;
     } else {
         size_t n = (size_t)img.width * img.height;
-        float *rgb = malloc(n * 3u * sizeof(float));
+        float *rgb = mem_malloc(n * 3u * sizeof(float));
         if (!rgb) {
             image_free(&img);
             return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory reading '%s'", path);
@@ -134,7 +135,7 @@ pn_status pn_image_read(pn_context *ctx, const char *path, uint32_t *width, uint
     return PN_OK;
 }
 
-void pn_free(void *ptr) { free(ptr); }
+void pn_free(void *ptr) { mem_free(ptr); }
 
 pn_status pn_image_write_diverging_png(pn_context *ctx, const char *path, uint32_t width, uint32_t height,
                                        const float *rgb, float range, float *range_used)

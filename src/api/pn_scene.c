@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "api/pn_scene.h"
+#include "core/alloc.h"
 #include "io/loader.h"
 #include "render/boundary.h"
 #include "scene/builtin.h"
@@ -41,11 +42,11 @@ static pn_status finish_load(pn_context *ctx, struct pn_scene *sc, pn_status st,
 
 static struct pn_scene *new_scene(pn_context *ctx)
 {
-    struct pn_scene *sc = calloc(1, sizeof *sc);
+    struct pn_scene *sc = mem_calloc(1, sizeof *sc);
     if (!sc) return NULL;
     sc->ctx = ctx;
     if (!(sc->guides = boundary_guides_create())) {
-        free(sc);
+        mem_free(sc);
         return NULL;
     }
     return sc;
@@ -104,7 +105,7 @@ void pn_scene_destroy(pn_scene *sc)
     boundary_guides_free(sc->guides);
     param_table_free(&sc->params);
     scene_clear(&sc->s);
-    free(sc);
+    mem_free(sc);
 }
 
 pn_status pn_scene_set_sensor(pn_context *ctx, pn_scene *sc, uint32_t index)
@@ -260,7 +261,7 @@ static pn_status copy_array(const void *src, size_t bytes, void **out)
 {
     *out = NULL;
     if (!src) return PN_OK;
-    *out = malloc(bytes ? bytes : 1);
+    *out = mem_malloc(bytes ? bytes : 1);
     if (!*out) return PN_ERROR_OUT_OF_MEMORY;
     memcpy(*out, src, bytes);
     return PN_OK;
@@ -330,17 +331,17 @@ pn_status pn_scene_set_mesh(pn_context *ctx, pn_scene *sc, const char *name, con
     if (copy_array(positions, nv * 3u * sizeof(float), &p) != PN_OK ||
         copy_array(faces, nf * 3u * sizeof(uint32_t), &f) != PN_OK ||
         copy_array(texcoords, nv * 2u * sizeof(float), &t) != PN_OK) {
-        free(p);
-        free(f);
-        free(t);
+        mem_free(p);
+        mem_free(f);
+        mem_free(t);
         return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "pn_scene_set_mesh('%s'): out of memory", name);
     }
     shape *sh = &sc->s.shapes[si];
-    free(sh->positions);
-    free(sh->faces);
-    free(sh->texcoords);
-    free(sh->normals);
-    free(sh->topo);
+    mem_free(sh->positions);
+    mem_free(sh->faces);
+    mem_free(sh->texcoords);
+    mem_free(sh->normals);
+    mem_free(sh->topo);
     sh->positions = p;
     sh->faces = f;
     sh->texcoords = t;

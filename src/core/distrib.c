@@ -4,11 +4,13 @@
 #include <math.h>
 #include <stdlib.h>
 
+#include "core/alloc.h"
+
 bool distrib1d_init(distrib1d *d, const float *w, uint32_t n)
 {
     d->n = n;
-    d->cdf = malloc(sizeof(float) * (n + 1u));
-    d->pmf = malloc(sizeof(float) * (n ? n : 1u));
+    d->cdf = mem_malloc(sizeof(float) * (n + 1u));
+    d->pmf = mem_malloc(sizeof(float) * (n ? n : 1u));
     d->sum = 0.0;
     if (!d->cdf || !d->pmf || n == 0) {
         distrib1d_free(d);
@@ -39,8 +41,8 @@ bool distrib1d_init(distrib1d *d, const float *w, uint32_t n)
 
 void distrib1d_free(distrib1d *d)
 {
-    free(d->cdf);
-    free(d->pmf);
+    mem_free(d->cdf);
+    mem_free(d->pmf);
     d->cdf = d->pmf = NULL;
     d->n = 0;
 }
@@ -66,11 +68,11 @@ bool distrib2d_init(distrib2d *d, const float *wts, uint32_t w, uint32_t h)
 {
     d->w = w;
     d->h = h;
-    d->rows = calloc(h ? h : 1u, sizeof(distrib1d));
-    float *marg = malloc(sizeof(float) * (h ? h : 1u));
+    d->rows = mem_calloc(h ? h : 1u, sizeof(distrib1d));
+    float *marg = mem_malloc(sizeof(float) * (h ? h : 1u));
     if (!d->rows || !marg || w == 0 || h == 0) {
-        free(marg);
-        free(d->rows);
+        mem_free(marg);
+        mem_free(d->rows);
         d->rows = NULL;
         return false;
     }
@@ -81,7 +83,7 @@ bool distrib2d_init(distrib2d *d, const float *wts, uint32_t w, uint32_t h)
             marg[y] = 0.0f;
     }
     bool ok = distrib1d_init(&d->marginal, marg, h);
-    free(marg);
+    mem_free(marg);
     if (!ok) distrib2d_free(d);
     return ok;
 }
@@ -90,7 +92,7 @@ void distrib2d_free(distrib2d *d)
 {
     if (d->rows)
         for (uint32_t y = 0; y < d->h; ++y) distrib1d_free(&d->rows[y]);
-    free(d->rows);
+    mem_free(d->rows);
     d->rows = NULL;
     distrib1d_free(&d->marginal);
 }

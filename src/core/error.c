@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 pn_status pn_error(errbuf *e, pn_status status, const char *fmt, ...)
 {
     if (e) {
@@ -23,7 +25,7 @@ bool warnings_add(warning_list *w, const char *msg)
         return true;
     }
     size_t n = strlen(msg);
-    char *m = malloc(n + 1);
+    char *m = mem_malloc(n + 1);
     if (!m) return false;
     memcpy(m, msg, n + 1);
     w->msgs[w->count++] = m;
@@ -32,7 +34,7 @@ bool warnings_add(warning_list *w, const char *msg)
 
 void warnings_clear(warning_list *w)
 {
-    for (size_t i = 0; i < w->count; ++i) free(w->msgs[i]);
+    for (size_t i = 0; i < w->count; ++i) mem_free(w->msgs[i]);
     memset(w, 0, sizeof *w);
 }
 

@@ -8,6 +8,8 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "core/alloc.h"
+
 pn_status file_read_all(const char *path, const char *what, size_t max_bytes, char **data, size_t *size, errbuf *err)
 {
     *data = NULL;
@@ -30,7 +32,7 @@ pn_status file_read_all(const char *path, const char *what, size_t max_bytes, ch
                         (long long)sb.st_size, max_bytes);
     }
     size_t n = (size_t)sb.st_size;
-    char *buf = malloc(n + 1);
+    char *buf = mem_malloc(n + 1);
     if (!buf) {
         fclose(f);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s '%s': out of memory for its %zu bytes", what, path, n);
@@ -40,7 +42,7 @@ pn_status file_read_all(const char *path, const char *what, size_t max_bytes, ch
     int bad = ferror(f) || got != n;
     fclose(f);
     if (bad) {
-        free(buf);
+        mem_free(buf);
         return pn_error(err, PN_ERROR_IO, "cannot read %s '%s' (read %zu of its %zu bytes)", what, path, got, n);
     }
     buf[n] = '\0';

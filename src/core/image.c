@@ -16,6 +16,8 @@
 #include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
 
+#include "core/alloc.h"
+
 /* ---- common ----------------------------------------------------------- */
 
 static pn_status open_error(errbuf *err, const char *path)
@@ -56,7 +58,7 @@ pn_status image_alloc(image *out, uint32_t w, uint32_t h, uint32_t c, const char
     pn_status st = check_size(w, h, c, path, err);
     if (st != PN_OK)
         return st;
-    out->data = malloc((size_t)w * h * c * sizeof(float));
+    out->data = mem_malloc((size_t)w * h * c * sizeof(float));
     if (!out->data)
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "'%s': no memory for a %ux%u image", path, w,
                         h);
@@ -70,7 +72,7 @@ void image_free(image *img)
 {
     if (!img)
         return;
-    free(img->data);
+    mem_free(img->data);
     img->data = NULL;
     img->width = img->height = img->channels = 0;
 }
@@ -137,7 +139,7 @@ static void store_f32_le(unsigned char *b, float f)
 static bool write_rows_f32(FILE *f, const image *img, bool bottom_up)
 {
     size_t row = (size_t)img->width * img->channels;
-    unsigned char *buf = malloc(row * 4);
+    unsigned char *buf = mem_malloc(row * 4);
     if (!buf)
         return false;
     bool ok = true;
@@ -148,7 +150,7 @@ static bool write_rows_f32(FILE *f, const image *img, bool bottom_up)
             store_f32_le(buf + 4 * i, src[i]);
         ok = fwrite(buf, 4, row, f) == row;
     }
-    free(buf);
+    mem_free(buf);
     return ok;
 }
 
@@ -296,7 +298,7 @@ static pn_status read_pfm(const char *path, const image_limit *lim, image *out, 
         goto done;
     {
         size_t row = (size_t)w * c;
-        unsigned char *buf = malloc(row * 4);
+        unsigned char *buf = mem_malloc(row * 4);
         if (!buf) {
             st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "'%s': no memory", path);
             goto done;
@@ -311,7 +313,7 @@ static pn_status read_pfm(const char *path, const image_limit *lim, image *out, 
             for (size_t i = 0; i < row; i++)
                 dst[i] = load_f32(buf + 4 * i, little);
         }
-        free(buf);
+        mem_free(buf);
     }
 done:
     fclose(f);
@@ -457,7 +459,7 @@ static pn_status read_npy(const char *path, const image_limit *lim, image *out, 
                       (unsigned long long)hlen);
         goto done;
     }
-    hdr = malloc((size_t)hlen + 1);
+    hdr = mem_malloc((size_t)hlen + 1);
     if (!hdr || fread(hdr, 1, (size_t)hlen, f) != (size_t)hlen) {
         st = pn_error(err, hdr ? PN_ERROR_PARSE : PN_ERROR_OUT_OF_MEMORY,
                       "'%s': truncated NPY header", path);
@@ -497,7 +499,7 @@ static pn_status read_npy(const char *path, const image_limit *lim, image *out, 
     if (st != PN_OK)
         goto done;
     size_t row = (size_t)w * (size_t)c;
-    buf = malloc(row * (size_t)itemsize);
+    buf = mem_malloc(row * (size_t)itemsize);
     if (!buf) {
         st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "'%s': no memory", path);
         goto done;
@@ -515,8 +517,8 @@ static pn_status read_npy(const char *path, const image_limit *lim, image *out, 
             }
     }
 done:
-    free(buf);
-    free(hdr);
+    mem_free(buf);
+    mem_free(hdr);
     fclose(f);
     if (st != PN_OK)
         image_free(out);
@@ -627,7 +629,7 @@ static pn_status hdr_check(const char *path, uint64_t w, uint64_t h, errbuf *err
     if (st != PN_OK)
         return st;
     hdr_data r = hdr_walk((const unsigned char *)data, n, w, h);
-    free(data);
+    mem_free(data);
     if (r == HDR_TRUNCATED)
         return pn_error(err, PN_ERROR_PARSE, "'%s': HDR file is truncated (%zu bytes do not hold its %llux%llu "
                         "pixels)", path, n, (unsigned long long)w, (unsigned long long)h);
@@ -766,7 +768,7 @@ static pn_status write_png8(const char *path, uint32_t w, uint32_t h, uint32_t c
 static pn_status write_png(const char *path, const image *img, errbuf *err)
 {
     size_t n = (size_t)img->width * img->height * img->channels;
-    unsigned char *px = malloc(n);
+    unsigned char *px = mem_malloc(n);
     if (!px)
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "'%s': no memory", path);
     if (img->channels == 4) {
@@ -780,7 +782,7 @@ static pn_status write_png(const char *path, const image *img, errbuf *err)
         image_to_srgb8(img->data, n, px);
     }
     pn_status st = write_png8(path, img->width, img->height, img->channels, px, err);
-    free(px);
+    mem_free(px);
     return st;
 }
 
@@ -888,7 +890,7 @@ pn_status image_write_diverging_png(const char *path, uint32_t w, uint32_t h, co
         if (!(range > 0.0f))
             range = 1.0f;
     }
-    unsigned char *px = malloc(3 * n);
+    unsigned char *px = mem_malloc(3 * n);
     if (!px)
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "'%s': no memory", path);
     diverging_map m;
@@ -901,7 +903,7 @@ pn_status image_write_diverging_png(const char *path, uint32_t w, uint32_t h, co
         diverging_eval(&m, t, px + 3 * i);
     }
     st = write_png8(path, w, h, 3, px, err);
-    free(px);
+    mem_free(px);
     return st;
 }
 

@@ -6,6 +6,8 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 
+#include "core/alloc.h"
+
 typedef struct job {
     struct pn_context *ctx;
     const char *phase;
@@ -76,8 +78,8 @@ pn_status parallel_run_part(struct pn_context *ctx, const char *phase, uint32_t 
     }
     int n = ctx->threads > 0 ? ctx->threads : 1;
     if ((uint32_t)n > count) n = count > 0 ? (int)count : 1;
-    pthread_t *th = calloc((size_t)n, sizeof(pthread_t));
-    worker_arg *args = calloc((size_t)n, sizeof(worker_arg));
+    pthread_t *th = mem_calloc((size_t)n, sizeof(pthread_t));
+    worker_arg *args = mem_calloc((size_t)n, sizeof(worker_arg));
     pn_status st = PN_OK;
     if (!th || !args) {
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory starting threads");
@@ -95,8 +97,8 @@ pn_status parallel_run_part(struct pn_context *ctx, const char *phase, uint32_t 
         for (int i = 1; i <= started; ++i) pthread_join(th[i], NULL);
         if (atomic_load(&j.cancelled)) st = pn_error(&ctx->err, PN_ERROR_CANCELLED, "%s cancelled", phase);
     }
-    free(th);
-    free(args);
+    mem_free(th);
+    mem_free(args);
     pthread_mutex_destroy(&j.lock);
     return st;
 }

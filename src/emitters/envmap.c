@@ -20,6 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "emitters/kinds.h"
 
 vec2 envmap_direction_to_uv(vec3 v)
@@ -109,7 +110,7 @@ bool envmap_commit(scene *s, emitter *e)
     const texture *t = env_texture(s, e);
     if (!t || !(e->scale > 0.0f)) return true;
     uint32_t w = t->width, h = t->height, rows = patch_rows(t);
-    float *wts = malloc(sizeof(float) * (size_t)w * rows);
+    float *wts = mem_malloc(sizeof(float) * (size_t)w * rows);
     if (!wts) return false;
     double dtheta = (double)PN_PI / (double)rows;
     for (uint32_t j = 0; j < rows; ++j) {
@@ -128,7 +129,7 @@ bool envmap_commit(scene *s, emitter *e)
     bool any = false;
     for (size_t i = 0; i < (size_t)w * rows && !any; ++i) any = isfinite(wts[i]) && wts[i] > 0.0f;
     bool ok = !any || distrib2d_init(&e->env_distrib, wts, w, rows);
-    free(wts);
+    mem_free(wts);
     if (!any || !ok) memset(&e->env_distrib, 0, sizeof e->env_distrib);
     return ok;
 }

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "core/file.h"
 #include "io/loader_internal.h"
 #include "io/xml.h"
@@ -175,9 +176,9 @@ static pn_status load_text(scene *out, const char *text, size_t len, const char 
                 out->env_emitter = (int32_t)i;
     }
     xml_doc_free(&doc);
-    for (uint32_t i = 0; i < ld.id_count; ++i) free(ld.ids[i].id);
-    free(ld.ids);
-    free(ld.id_slots);
+    for (uint32_t i = 0; i < ld.id_count; ++i) mem_free(ld.ids[i].id);
+    mem_free(ld.ids);
+    mem_free(ld.id_slots);
     if (st != PN_OK) scene_clear(out);
     return st;
 }
@@ -207,17 +208,17 @@ pn_status scene_load_xml_file_opts(scene *out, const char *path, const scene_loa
     const char *slash = strrchr(path, '/');
     if (slash) {
         size_t n = slash == path ? 1 : (size_t)(slash - path);
-        dir = malloc(n + 1);
+        dir = mem_malloc(n + 1);
         if (!dir) {
-            free(text);
+            mem_free(text);
             return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
         }
         memcpy(dir, path, n);
         dir[n] = '\0';
     }
     st = load_text(out, text, len, path, dir, opts, err);
-    free(text);
-    free(dir);
+    mem_free(text);
+    mem_free(dir);
     if (st == PN_OK && !(out->path = ld_dup_str(path))) {
         scene_clear(out);
         st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "core/file.h"
 
 #define NO_INDEX UINT32_MAX
@@ -21,13 +22,13 @@ pn_status mesh_read_file(const char *path, mesh_parser parse, shape *out, errbuf
     pn_status st = file_read_all(path, "mesh file", PN_MAX_MESH_FILE_BYTES, &text, &size, err);
     if (st != PN_OK) return st;
     st = parse(path, text, size, out, err);
-    free(text);
+    mem_free(text);
     return st;
 }
 
 void mesh_take_arrays(shape *out, uint32_t nv, float *pos, float *nrm, float *uv, uint32_t *faces, size_t face_ints)
 {
-    uint32_t *trimmed = realloc(faces, face_ints * sizeof(uint32_t));
+    uint32_t *trimmed = mem_realloc(faces, face_ints * sizeof(uint32_t));
     out->kind = SHAPE_MESH;
     out->vertex_count = nv;
     out->face_count = (uint32_t)(face_ints / 3);
@@ -47,7 +48,7 @@ static bool reserve(void **data, size_t *cap, size_t count, size_t extra, size_t
         if (nc > SIZE_MAX / 2 / elem) return false;
         nc *= 2;
     }
-    void *p = realloc(*data, nc * elem);
+    void *p = mem_realloc(*data, nc * elem);
     if (!p) return false;
     *data = p;
     *cap = nc;
@@ -79,7 +80,7 @@ static size_t key_hash(uint32_t p, uint32_t t, uint32_t n)
 
 static bool vmap_rehash(vmap *m, size_t slot_count)
 {
-    uint32_t *s = malloc(slot_count * sizeof *s);
+    uint32_t *s = mem_malloc(slot_count * sizeof *s);
     if (!s) return false;
     memset(s, 0xff, slot_count * sizeof *s);
     size_t mask = slot_count - 1;
@@ -90,7 +91,7 @@ static bool vmap_rehash(vmap *m, size_t slot_count)
         while (s[i] != NO_INDEX) i = (i + 1) & mask;
         s[i] = (uint32_t)v;
     }
-    free(m->slots);
+    mem_free(m->slots);
     m->slots = s;
     m->mask = mask;
     return true;
@@ -338,13 +339,13 @@ static pn_status parse_line(obj_parser *ps)
 
 static void parser_free(obj_parser *ps)
 {
-    free(ps->v.data);
-    free(ps->vt.data);
-    free(ps->vn.data);
-    free(ps->faces.data);
-    free(ps->map.slots);
-    free(ps->map.keys.data);
-    free(ps->corners.data);
+    mem_free(ps->v.data);
+    mem_free(ps->vt.data);
+    mem_free(ps->vn.data);
+    mem_free(ps->faces.data);
+    mem_free(ps->map.slots);
+    mem_free(ps->map.keys.data);
+    mem_free(ps->corners.data);
 }
 
 /* The OBJ parser (mesh_parser). */
@@ -377,13 +378,13 @@ static pn_status parse_obj(const char *path, const char *text, size_t size, shap
     }
 
     size_t nv = ps.map.keys.count / 3;
-    float *pos = malloc(3 * nv * sizeof(float));
-    float *uv = ps.has_vt == 1 ? malloc(2 * nv * sizeof(float)) : NULL;
-    float *nrm = ps.has_vn == 1 ? malloc(3 * nv * sizeof(float)) : NULL;
+    float *pos = mem_malloc(3 * nv * sizeof(float));
+    float *uv = ps.has_vt == 1 ? mem_malloc(2 * nv * sizeof(float)) : NULL;
+    float *nrm = ps.has_vn == 1 ? mem_malloc(3 * nv * sizeof(float)) : NULL;
     if (!pos || (ps.has_vt == 1 && !uv) || (ps.has_vn == 1 && !nrm)) {
-        free(pos);
-        free(uv);
-        free(nrm);
+        mem_free(pos);
+        mem_free(uv);
+        mem_free(nrm);
         parser_free(&ps);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
     }

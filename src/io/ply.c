@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 typedef enum ply_type {
     PLY_CHAR, PLY_UCHAR, PLY_SHORT, PLY_USHORT, PLY_INT, PLY_UINT, PLY_FLOAT, PLY_DOUBLE, PLY_TYPE_COUNT
 } ply_type;
@@ -105,7 +107,7 @@ static int split(char *buf, char **tok)
 
 static pn_status add_prop(ply_reader *r, ply_elem *e, ply_prop pr, uint32_t line)
 {
-    ply_prop *np = realloc(e->props, (e->prop_count + 1) * sizeof *np);
+    ply_prop *np = mem_realloc(e->props, (e->prop_count + 1) * sizeof *np);
     if (!np) return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s:%u: out of memory", r->path, line);
     e->props = np;
     e->props[e->prop_count++] = pr;
@@ -153,7 +155,7 @@ static pn_status parse_header(ply_reader *r, const char *text, size_t size, size
             unsigned long long count = strtoull(tok[2], &e_end, 10);
             if (*e_end || tok[2][0] == '-' || tok[2][0] == '+' || count > UINT32_MAX)
                 return pn_error(r->err, PN_ERROR_PARSE, "%s:%u: bad element count '%s'", r->path, line, tok[2]);
-            ply_elem *ne = realloc(r->elems, (r->elem_count + 1) * sizeof *ne);
+            ply_elem *ne = mem_realloc(r->elems, (r->elem_count + 1) * sizeof *ne);
             if (!ne) return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", r->path);
             r->elems = ne;
             ply_elem *e = &r->elems[r->elem_count++];
@@ -344,7 +346,7 @@ static bool grow_u32(uint32_t **a, size_t *cap, size_t need)
         if (nc > SIZE_MAX / 8) return false;
         nc *= 2;
     }
-    uint32_t *p = realloc(*a, nc * sizeof *p);
+    uint32_t *p = mem_realloc(*a, nc * sizeof *p);
     if (!p) return false;
     *a = p;
     *cap = nc;
@@ -442,9 +444,9 @@ static pn_status read_body(ply_reader *r, ply_mesh *m)
 
     m->nv = (uint32_t)ve->count;
     size_t nv = m->nv;
-    m->pos = malloc(3 * nv * sizeof(float) + 1);
-    if (has[ROLE_NX] && has[ROLE_NY] && has[ROLE_NZ]) m->nrm = malloc(3 * nv * sizeof(float) + 1);
-    if (has[ROLE_U] && has[ROLE_V]) m->uv = malloc(2 * nv * sizeof(float) + 1);
+    m->pos = mem_malloc(3 * nv * sizeof(float) + 1);
+    if (has[ROLE_NX] && has[ROLE_NY] && has[ROLE_NZ]) m->nrm = mem_malloc(3 * nv * sizeof(float) + 1);
+    if (has[ROLE_U] && has[ROLE_V]) m->uv = mem_malloc(2 * nv * sizeof(float) + 1);
     if (!m->pos || (has[ROLE_NX] && has[ROLE_NY] && has[ROLE_NZ] && !m->nrm) || (has[ROLE_U] && has[ROLE_V] && !m->uv))
         return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", r->path);
 
@@ -487,14 +489,14 @@ static pn_status parse_ply(const char *path, const char *text, size_t size, shap
         r.end = (const unsigned char *)text + size;
         st = read_body(&r, &m);
     }
-    for (uint32_t i = 0; i < r.elem_count; ++i) free(r.elems[i].props);
-    free(r.elems);
-    free(m.poly);
+    for (uint32_t i = 0; i < r.elem_count; ++i) mem_free(r.elems[i].props);
+    mem_free(r.elems);
+    mem_free(m.poly);
     if (st != PN_OK) {
-        free(m.pos);
-        free(m.nrm);
-        free(m.uv);
-        free(m.faces);
+        mem_free(m.pos);
+        mem_free(m.nrm);
+        mem_free(m.uv);
+        mem_free(m.faces);
         return st;
     }
     mesh_take_arrays(out, m.nv, m.pos, m.nrm, m.uv, m.faces, m.face_ints);

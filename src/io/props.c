@@ -11,6 +11,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "core/alloc.h"
 #include "io/cie.h"
 #include "io/loader_internal.h"
 
@@ -23,7 +24,7 @@ static const char *const unsupported_tags[] = {"alias", "medium", "phase", "volu
 char *ld_dup_str(const char *s)
 {
     size_t n = strlen(s);
-    char *r = malloc(n + 1);
+    char *r = mem_malloc(n + 1);
     if (r) memcpy(r, s, n + 1);
     return r;
 }
@@ -269,9 +270,9 @@ static void id_index_put(loader *ld, uint32_t i)
 /* Rebuilds the index with `slots` slots; false when out of memory. */
 static bool id_index_grow(loader *ld, uint32_t slots)
 {
-    uint32_t *t = calloc(slots, sizeof *t);
+    uint32_t *t = mem_calloc(slots, sizeof *t);
     if (!t) return false;
-    free(ld->id_slots);
+    mem_free(ld->id_slots);
     ld->id_slots = t;
     ld->id_slot_count = slots;
     for (uint32_t i = 0; i < ld->id_count; ++i) id_index_put(ld, i);
@@ -284,7 +285,7 @@ static id_entry *add_id(loader *ld, const xml_node *n, const char *id, obj_cat c
     if (ld->id_count == UINT32_MAX / 4u) return NULL;
     if (ld->id_count == ld->id_cap) { /* doubling, so that loading stays linear in the objects */
         uint32_t cap = ld->id_cap ? 2u * ld->id_cap : 64u;
-        id_entry *e = realloc(ld->ids, cap * sizeof *e);
+        id_entry *e = mem_realloc(ld->ids, cap * sizeof *e);
         if (!e) return NULL;
         ld->ids = e;
         ld->id_cap = cap;
@@ -408,7 +409,7 @@ static pn_status parse_spectrum(loader *ld, const xml_node *c, const char *name,
         return PN_OK;
     }
     enum { MAX_PAIRS = 4096 };
-    double *nm = malloc(2 * MAX_PAIRS * sizeof(double));
+    double *nm = mem_malloc(2 * MAX_PAIRS * sizeof(double));
     if (!nm) return ld_oom(ld, c);
     double *val = nm + MAX_PAIRS;
     size_t n = 0;
@@ -440,7 +441,7 @@ static pn_status parse_spectrum(loader *ld, const xml_node *c, const char *name,
     if (st == PN_OK && n < 2)
         st = ld_fail(ld, c, PN_ERROR_SCENE, "<spectrum name=\"%s\">: at least two wavelength:value pairs", name);
     if (st == PN_OK) *out = spectrum_to_srgb(nm, val, n, emissive);
-    free(nm);
+    mem_free(nm);
     return st;
 }
 
@@ -519,7 +520,7 @@ bool ld_is_value_tag(const char *tag)
 
 void ld_props_free(props *ps)
 {
-    free(ps->p);
+    mem_free(ps->p);
     ps->p = NULL;
     ps->n = 0;
 }
@@ -556,7 +557,7 @@ pn_status ld_collect(loader *ld, const xml_node *owner, const char *what, props 
     ps->owner = owner;
     snprintf(ps->what, sizeof ps->what, "%s", what);
     if (owner->child_count) {
-        ps->p = calloc(owner->child_count, sizeof *ps->p);
+        ps->p = mem_calloc(owner->child_count, sizeof *ps->p);
         if (!ps->p) return ld_oom(ld, owner);
     }
     for (uint32_t i = 0; i < owner->child_count; ++i) {
@@ -774,7 +775,7 @@ static char *join_dir(const char *dir, size_t dir_len, const char *name)
 {
     if (name[0] == '/' || !dir || !dir_len) return ld_dup_str(name);
     size_t b = strlen(name);
-    char *r = malloc(dir_len + b + 2);
+    char *r = mem_malloc(dir_len + b + 2);
     if (!r) return NULL;
     memcpy(r, dir, dir_len);
     r[dir_len] = '/';
@@ -800,7 +801,7 @@ static char *resolve_path(const loader *ld, const xml_node *n, const char *name)
         const char *dir = ld->doc->paths[np - 1u - k];
         char *r = join_dir(dir, strlen(dir), name);
         if (!r || is_file(r)) return r;
-        free(r);
+        mem_free(r);
     }
     const char *base = ld->base_dir;
     char *r = join_dir(base, base ? strlen(base) : 0, name);
@@ -808,10 +809,10 @@ static char *resolve_path(const loader *ld, const xml_node *n, const char *name)
     const char *slash = strrchr(n->file, '/');
     char *own = join_dir(n->file, slash ? (slash == n->file ? 1u : (size_t)(slash - n->file)) : 0, name);
     if (own && is_file(own)) {
-        free(r);
+        mem_free(r);
         return own;
     }
-    free(own);
+    mem_free(own);
     return r;
 }
 

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "bsdfs/bsdf.h"
+#include "core/alloc.h"
 #include "io/loader_internal.h"
 
 /* ---- shared property readers ---------------------------------------------- */
@@ -234,7 +235,7 @@ static pn_status read_twosided(loader *ld, props *ps, const ld_object *o, int32_
     bsdf *bs = &ld->s->bsdfs[inner];
     bs->twosided = true;
     if (o->id) {
-        free(bs->id);
+        mem_free(bs->id);
         bs->id = NULL;
         if ((st = ld_copy_id(ld, o, &bs->id)) != PN_OK) return st;
     }
@@ -282,7 +283,7 @@ static pn_status build_bsdf(loader *ld, props *ps, const ld_object *o, void *ctx
         return st;
     *idx = scene_add_bsdf(ld->s);
     if (*idx < 0) {
-        free(b.id);
+        mem_free(b.id);
         return ld_oom(ld, o->node);
     }
     ld->s->bsdfs[*idx] = b;

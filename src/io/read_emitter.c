@@ -2,6 +2,7 @@
  * dispatched by read_kind. */
 #include <stdlib.h>
 
+#include "core/alloc.h"
 #include "io/loader_internal.h"
 #include "textures/texture.h"
 
@@ -47,7 +48,7 @@ static pn_status read_envmap(loader *ld, props *ps, emitter *e)
     e->radiance.tex = t;
     e->radiance.value = v3s(e->scale);
 done:
-    free(path);
+    mem_free(path);
     return st;
 }
 

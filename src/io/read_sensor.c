@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "io/loader_internal.h"
 
 #define MAX_FILM_DIM 16384
@@ -221,7 +222,7 @@ pn_status ld_read_sensor(loader *ld, const xml_node *n)
     pn_status st = ld_read_object(ld, n, &sensor_family, NULL, NULL, NULL);
     if (st != PN_OK) return st;
     if (!ld->sensor_node) ld->sensor_node = n;
-    sensor *grown = realloc(s->sensors, ((size_t)s->sensor_count + 1) * sizeof *grown);
+    sensor *grown = mem_realloc(s->sensors, ((size_t)s->sensor_count + 1) * sizeof *grown);
     if (!grown) return ld_oom(ld, n);
     s->sensors = grown;
     s->sensors[s->sensor_count++] = s->sensor;

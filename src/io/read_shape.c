@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "io/loader_internal.h"
 #include "io/mesh_io.h"
 #include "scene/procedural.h"
@@ -41,7 +42,7 @@ static pn_status read_mesh_file(loader *ld, props *ps, shape *sh, mat4 to_world,
     if (obj && flip_tex) mesh_flip_texcoords(sh);
     st = finish_mesh(ld, ps, sh, to_world, path);
 done:
-    free(path);
+    mem_free(path);
     return st;
 }
 

@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "io/loader_internal.h"
 #include "textures/texture.h"
 
@@ -52,7 +53,7 @@ static pn_status read_checkerboard(loader *ld, props *ps, int32_t *idx)
     memset(&tmp, 0, sizeof tmp);
     if ((st = get_to_uv(ld, ps, "checkerboard", &tmp)) != PN_OK || (st = ld_check_unused(ld, ps)) != PN_OK)
         return st;
-    float *data = malloc(12 * sizeof(float));
+    float *data = mem_malloc(12 * sizeof(float));
     if (!data) return ld_oom(ld, ps->owner);
     /* texel (i, j) covers u in [i/2, (i+1)/2), v in [j/2, (j+1)/2): row-major, top row (v < 1/2) first */
     const vec3 texel[4] = {c0, c1, c1, c0};
@@ -63,7 +64,7 @@ static pn_status read_checkerboard(loader *ld, props *ps, int32_t *idx)
     }
     *idx = scene_add_texture(ld->s);
     if (*idx < 0) {
-        free(data);
+        mem_free(data);
         return ld_oom(ld, ps->owner);
     }
     texture *t = &ld->s->textures[*idx];
@@ -127,7 +128,7 @@ static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx)
     memcpy(t->uv_scale, place.uv_scale, sizeof t->uv_scale);
     memcpy(t->uv_offset, place.uv_offset, sizeof t->uv_offset);
 done:
-    free(path);
+    mem_free(path);
     return st;
 }
 

@@ -15,6 +15,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "core/alloc.h"
 #include "core/file.h"
 
 #define XML_MAX_DEPTH 256
@@ -67,7 +68,7 @@ typedef struct parse_ctx {
 
 static char *dup_range(const char *s, size_t n)
 {
-    char *r = malloc(n + 1);
+    char *r = mem_malloc(n + 1);
     if (!r) return NULL;
     memcpy(r, s, n);
     r[n] = '\0';
@@ -125,15 +126,15 @@ static bool add_define(parse_ctx *c, const char *name, const char *value)
     }
     if (c->sh->def_count == c->sh->def_cap) {
         size_t cap = c->sh->def_cap ? 2 * c->sh->def_cap : 16;
-        define_entry *d = realloc(c->sh->defs, cap * sizeof *d);
+        define_entry *d = mem_realloc(c->sh->defs, cap * sizeof *d);
         if (!d) return false;
         c->sh->defs = d;
         c->sh->def_cap = cap;
     }
     char *n = dup_str(name), *v = dup_str(value);
     if (!n || !v) {
-        free(n);
-        free(v);
+        mem_free(n);
+        mem_free(v);
         return false;
     }
     c->sh->defs[c->sh->def_count].name = n;
@@ -171,7 +172,7 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
                         uint32_t line, uint32_t col)
 {
     size_t cap = strlen(v) + 1, len = 0;
-    char *out = malloc(cap);
+    char *out = mem_malloc(cap);
     if (!out) {
         oom(c);
         return NULL;
@@ -188,7 +189,7 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
                      "undefined parameter '$%.*s' in attribute '%s' of <%s> (define it with "
                      "<default name=\"%.*s\" value=\"...\"/> or -D %.*s=...)",
                      (int)(n - 1), p + 1, attr, tag, (int)(n - 1), p + 1, (int)(n - 1), p + 1);
-                free(out);
+                mem_free(out);
                 return NULL;
             }
             piece = d->value;
@@ -200,7 +201,7 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
                      "attribute '%s' of <%s>: $%s makes the scene's substitutions exceed %zu bytes (%u times the "
                      "scene and its -D values, and 1 MiB): a chain of <default>s that multiplies its value?",
                      attr, tag, d->name, c->sh->expand_cap, XML_EXPAND_FACTOR);
-                free(out);
+                mem_free(out);
                 return NULL;
             }
             c->sh->expanded += piece_len;
@@ -209,9 +210,9 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
         }
         if (len + piece_len + 1 > cap) {
             while (len + piece_len + 1 > cap) cap *= 2;
-            char *o = realloc(out, cap);
+            char *o = mem_realloc(out, cap);
             if (!o) {
-                free(out);
+                mem_free(out);
                 oom(c);
                 return NULL;
             }
@@ -226,7 +227,7 @@ static char *substitute(parse_ctx *c, const char *v, const char *tag, const char
 
 static bool append_child(xml_node *parent, xml_node *child)
 {
-    xml_node **ch = realloc(parent->children, (parent->child_count + 1u) * sizeof *ch);
+    xml_node **ch = mem_realloc(parent->children, (parent->child_count + 1u) * sizeof *ch);
     if (!ch) return false;
     parent->children = ch;
     ch[parent->child_count++] = child;
@@ -240,7 +241,7 @@ static char *join_path(const char *dir, const char *name)
 {
     if (!dir || !dir[0] || name[0] == '/') return dup_str(name);
     size_t a = strlen(dir), b = strlen(name);
-    char *r = malloc(a + b + 2);
+    char *r = mem_malloc(a + b + 2);
     if (!r) return NULL;
     memcpy(r, dir, a);
     r[a] = '/';
@@ -258,7 +259,7 @@ static char *dir_of(const char *path)
 
 static bool push_string(char ***list, uint32_t *count, char *s)
 {
-    char **l = realloc(*list, (*count + 1u) * sizeof *l);
+    char **l = mem_realloc(*list, (*count + 1u) * sizeof *l);
     if (!l) return false;
     *list = l;
     l[(*count)++] = s;
@@ -284,7 +285,7 @@ static char *find_in_paths(const parse_ctx *c, const char *name, bool folder, bo
         }
         struct stat sb;
         if (stat(p, &sb) == 0 && (folder ? S_ISDIR(sb.st_mode) : S_ISREG(sb.st_mode))) return p;
-        free(p);
+        mem_free(p);
         if (name[0] == '/') break;
     }
     return NULL;
@@ -326,7 +327,7 @@ static void read_path(parse_ctx *c, xml_node *n)
         return;
     }
     if (!push_string(&d->paths, &d->path_count, p)) {
-        free(p);
+        mem_free(p);
         oom(c);
     }
 }
@@ -370,7 +371,7 @@ static void read_include(parse_ctx *c, xml_node *n)
         return;
     }
     if (!push_string(&sh->doc->files, &sh->doc->file_count, path)) {
-        free(path);
+        mem_free(path);
         oom(c);
         return;
     }
@@ -400,12 +401,12 @@ static void read_include(parse_ctx *c, xml_node *n)
     size_t more = len > (SIZE_MAX - sh->expand_cap) / XML_EXPAND_FACTOR ? SIZE_MAX - sh->expand_cap
                                                                           : XML_EXPAND_FACTOR * len;
     sh->expand_cap += more;
-    parse_ctx *nc = calloc(1, sizeof *nc);
+    parse_ctx *nc = mem_calloc(1, sizeof *nc);
     char *dir = dir_of(path);
     if (!nc || (strchr(path, '/') && !dir)) {
-        free(nc);
-        free(dir);
-        free(text);
+        mem_free(nc);
+        mem_free(dir);
+        mem_free(text);
         oom(c);
         return;
     }
@@ -425,9 +426,9 @@ static void read_include(parse_ctx *c, xml_node *n)
     nc->dev = sb.st_dev;
     nc->ino = sb.st_ino;
     st = parse_document(nc, text, len);
-    free(text);
-    free(dir);
-    free(nc);
+    mem_free(text);
+    mem_free(dir);
+    mem_free(nc);
     if (st != PN_OK && c->status == PN_OK) { /* the message is the nested parse's */
         c->status = st;
         XML_StopParser(c->parser, XML_FALSE);
@@ -449,7 +450,7 @@ static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **a
         fail(c, PN_ERROR_SCENE, line, col, "<%s> cannot be inside <include>", tag);
         return;
     }
-    xml_node *n = calloc(1, sizeof *n);
+    xml_node *n = mem_calloc(1, sizeof *n);
     if (!n) {
         oom(c);
         return;
@@ -461,7 +462,7 @@ static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **a
     if (c->depth == 0) {
         c->root = n;
     } else if (!append_child(c->stack[c->depth - 1], n)) {
-        free(n);
+        mem_free(n);
         oom(c);
         return;
     }
@@ -469,7 +470,7 @@ static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **a
     n->tag = dup_str(tag);
     uint32_t count = 0;
     while (attrs[2 * count]) ++count;
-    n->attrs = count ? calloc(count, sizeof *n->attrs) : NULL;
+    n->attrs = count ? mem_calloc(count, sizeof *n->attrs) : NULL;
     if (!n->tag || (count && !n->attrs)) {
         oom(c);
         return;
@@ -564,13 +565,13 @@ static pn_status parse_document(parse_ctx *c, const char *text, size_t len)
 static void free_shell(xml_node *n)
 {
     for (uint32_t i = 0; i < n->attr_count; ++i) {
-        free(n->attrs[i].name);
-        free(n->attrs[i].value);
+        mem_free(n->attrs[i].name);
+        mem_free(n->attrs[i].value);
     }
-    free(n->attrs);
-    free(n->children);
-    free(n->tag);
-    free(n);
+    mem_free(n->attrs);
+    mem_free(n->children);
+    mem_free(n->tag);
+    mem_free(n);
 }
 
 /* The elements an <include> stands for: its document's root, or the root's
@@ -595,7 +596,7 @@ static bool splice_includes(xml_node *n)
         count += inc ? included_count(ch) : 1u;
     }
     if (!any) return true;
-    xml_node **out = count ? malloc(count * sizeof *out) : NULL;
+    xml_node **out = count ? mem_malloc(count * sizeof *out) : NULL;
     if (count && !out) return false;
     uint32_t k = 0;
     for (uint32_t i = 0; i < n->child_count; ++i) {
@@ -613,7 +614,7 @@ static bool splice_includes(xml_node *n)
         }
         free_shell(ch);
     }
-    free(n->children);
+    mem_free(n->children);
     n->children = out;
     n->child_count = count;
     return true;
@@ -622,10 +623,10 @@ static bool splice_includes(xml_node *n)
 static void free_defs(parse_shared *sh)
 {
     for (size_t i = 0; i < sh->def_count; ++i) {
-        free(sh->defs[i].name);
-        free(sh->defs[i].value);
+        mem_free(sh->defs[i].name);
+        mem_free(sh->defs[i].value);
     }
-    free(sh->defs);
+    mem_free(sh->defs);
 }
 
 /* xml_parse, and with doc (not NULL) xml_parse_scene's includes and paths. */
@@ -711,10 +712,10 @@ void xml_doc_free(xml_doc *doc)
 {
     if (!doc) return;
     xml_free(doc->root);
-    for (uint32_t i = 0; i < doc->file_count; ++i) free(doc->files[i]);
-    for (uint32_t i = 0; i < doc->path_count; ++i) free(doc->paths[i]);
-    free(doc->files);
-    free(doc->paths);
+    for (uint32_t i = 0; i < doc->file_count; ++i) mem_free(doc->files[i]);
+    for (uint32_t i = 0; i < doc->path_count; ++i) mem_free(doc->paths[i]);
+    mem_free(doc->files);
+    mem_free(doc->paths);
     memset(doc, 0, sizeof *doc);
 }
 
@@ -723,13 +724,13 @@ void xml_free(xml_node *n)
     if (!n) return;
     for (uint32_t i = 0; i < n->child_count; ++i) xml_free(n->children[i]);
     for (uint32_t i = 0; i < n->attr_count; ++i) {
-        free(n->attrs[i].name);
-        free(n->attrs[i].value);
+        mem_free(n->attrs[i].name);
+        mem_free(n->attrs[i].value);
     }
-    free(n->children);
-    free(n->attrs);
-    free(n->tag);
-    free(n);
+    mem_free(n->children);
+    mem_free(n->attrs);
+    mem_free(n->tag);
+    mem_free(n);
 }
 
 const char *xml_attr_get(const xml_node *n, const char *name)

@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "emitters/emitter.h"
 #include "math/warp.h"
 #include "render/derivative.h"
@@ -24,7 +25,7 @@
 
 static int32_t *fill(uint32_t n)
 {
-    int32_t *a = malloc(sizeof(int32_t) * (n ? n : 1u));
+    int32_t *a = mem_malloc(sizeof(int32_t) * (n ? n : 1u));
     if (a)
         for (uint32_t i = 0; i < n; ++i) a[i] = -1;
     return a;
@@ -79,15 +80,15 @@ pn_status param_index_build(param_index *ix, const scene *s, const param_table *
 
 void param_index_free(param_index *ix)
 {
-    free(ix->shape_positions);
-    free(ix->shape_normals);
-    free(ix->shape_texcoords);
-    free(ix->sphere_center);
-    free(ix->sphere_radius);
-    free(ix->texture_data);
+    mem_free(ix->shape_positions);
+    mem_free(ix->shape_normals);
+    mem_free(ix->shape_texcoords);
+    mem_free(ix->sphere_center);
+    mem_free(ix->sphere_radius);
+    mem_free(ix->texture_data);
     for (int k = 0; k < PARAM_KIND_COUNT; ++k) {
-        free(ix->bsdf_slot[k]);
-        free(ix->emitter_slot[k]);
+        mem_free(ix->bsdf_slot[k]);
+        mem_free(ix->emitter_slot[k]);
     }
     memset(ix, 0, sizeof *ix);
 }
@@ -460,23 +461,23 @@ pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab,
 {
     memset(w, 0, sizeof *w);
     w->gb.count = tab->count;
-    w->gb.g = calloc(tab->count ? tab->count : 1u, sizeof(float *));
-    w->acc = calloc(tab->count ? tab->count : 1u, sizeof(double *));
-    w->derived_bar = calloc(s->shape_count ? s->shape_count : 1u, sizeof(float *));
-    w->vs = malloc(sizeof(path_vertex) * (MAX_RECORDED + 1));
+    w->gb.g = mem_calloc(tab->count ? tab->count : 1u, sizeof(float *));
+    w->acc = mem_calloc(tab->count ? tab->count : 1u, sizeof(double *));
+    w->derived_bar = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(float *));
+    w->vs = mem_malloc(sizeof(path_vertex) * (MAX_RECORDED + 1));
     if (!w->gb.g || !w->acc || !w->derived_bar || !w->vs) goto oom;
     for (uint32_t i = 0; i < tab->count; ++i) {
-        w->gb.g[i] = calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(float));
+        w->gb.g[i] = mem_calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(float));
         if (!w->gb.g[i]) goto oom;
         if (tab->items[i].size <= PN_SMALL_PARAM) {
-            w->acc[i] = calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(double));
+            w->acc[i] = mem_calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(double));
             if (!w->acc[i]) goto oom;
         }
     }
     for (uint32_t i = 0; i < s->shape_count; ++i) {
         const shape *sh = &s->shapes[i];
         if (sh->derived_normals) {
-            w->derived_bar[i] = calloc((size_t)sh->vertex_count * 3u, sizeof(float));
+            w->derived_bar[i] = mem_calloc((size_t)sh->vertex_count * 3u, sizeof(float));
             if (!w->derived_bar[i]) goto oom;
         }
     }
@@ -491,15 +492,15 @@ oom:
 void bwd_worker_free(bwd_worker *w)
 {
     if (w->gb.g)
-        for (uint32_t i = 0; i < w->gb.count; ++i) free(w->gb.g[i]);
+        for (uint32_t i = 0; i < w->gb.count; ++i) mem_free(w->gb.g[i]);
     if (w->acc)
-        for (uint32_t i = 0; i < w->gb.count; ++i) free(w->acc[i]);
-    free(w->gb.g);
-    free(w->acc);
+        for (uint32_t i = 0; i < w->gb.count; ++i) mem_free(w->acc[i]);
+    mem_free(w->gb.g);
+    mem_free(w->acc);
     if (w->derived_bar)
-        for (uint32_t i = 0; i < w->shape_count; ++i) free(w->derived_bar[i]);
-    free(w->derived_bar);
-    free(w->vs);
+        for (uint32_t i = 0; i < w->shape_count; ++i) mem_free(w->derived_bar[i]);
+    mem_free(w->derived_bar);
+    mem_free(w->vs);
     memset(w, 0, sizeof *w);
 }
 

@@ -27,6 +27,7 @@
 #include <string.h>
 
 #include "bsdfs/bsdf.h"
+#include "core/alloc.h"
 #include "core/clock.h"
 #include "core/parallel.h"
 #include "math/warp.h"
@@ -144,10 +145,10 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
     const scene *s = p->s;
     uint32_t cap = 0;
     for (uint32_t i = 0; i < bs->count; ++i) cap += shape_silhouette_cap(&bs->shapes[i]);
-    p->sil = malloc(sizeof(sil_item) * (cap ? cap : 1u));
-    float *w = malloc(sizeof(float) * (cap ? cap : 1u));
+    p->sil = mem_malloc(sizeof(sil_item) * (cap ? cap : 1u));
+    float *w = mem_malloc(sizeof(float) * (cap ? cap : 1u));
     if (!p->sil || !w) {
-        free(w);
+        mem_free(w);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for silhouettes");
     }
     uint32_t n = 0;
@@ -161,7 +162,7 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
     for (uint32_t i = 0; i < n && !any; ++i) any = isfinite(w[i]) && w[i] > 0.0f;
     bool ok = !any || distrib1d_init(&p->sil_distrib, w, n);
     p->sil_count = any && ok ? n : 0;
-    free(w);
+    mem_free(w);
     return ok ? PN_OK : pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for silhouettes");
 }
 
@@ -642,7 +643,7 @@ static void point_item(void *user, uint32_t item, int worker)
         if (!(u[3] > 0.0f) || !isfinite(u[3])) continue;
         if (j->n[item] == j->cap[item]) {
             uint64_t cap = j->cap[item] ? 2 * j->cap[item] : 4096;
-            float *q = realloc(j->pts[item], sizeof(float) * 4u * (size_t)cap);
+            float *q = mem_realloc(j->pts[item], sizeof(float) * 4u * (size_t)cap);
             if (!q) {
                 j->oom = true;
                 return;
@@ -691,7 +692,7 @@ static void octree_budget(const bpass *p, int *min_depth, uint32_t *max_leaves)
 static pn_status octree_from_points(struct pn_context *ctx, bpass *p, const float *all4, uint64_t total,
                                     guide_octree *oct, guide_grid *grid)
 {
-    float *all = malloc(sizeof(float) * 3u * (size_t)(total ? total : 1u));
+    float *all = mem_malloc(sizeof(float) * 3u * (size_t)(total ? total : 1u));
     if (!all) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     double vsum = 0.0;
     for (uint64_t q = 0; q < total; ++q) vsum += (double)all4[4 * q + 3];
@@ -713,7 +714,7 @@ static pn_status octree_from_points(struct pn_context *ctx, bpass *p, const floa
         st = guide_grid_build_projective(ctx, grid, res[0], res[1], res[2], total, 0.0f, stored_seed, (void *)all4);
         if (st != PN_OK) guide_octree_free(oct);
     }
-    free(all);
+    mem_free(all);
     return st;
 }
 
@@ -726,15 +727,15 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
     j.p = p;
     j.count = seeds;
     j.slices = pass_slice_count(seeds);
-    j.pts = calloc(j.slices, sizeof(float *));
-    j.n = calloc(j.slices, sizeof(uint64_t));
-    j.cap = calloc(j.slices, sizeof(uint64_t));
+    j.pts = mem_calloc(j.slices, sizeof(float *));
+    j.n = mem_calloc(j.slices, sizeof(uint64_t));
+    j.cap = mem_calloc(j.slices, sizeof(uint64_t));
     pn_status st = (j.pts && j.n && j.cap) ? parallel_run(ctx, "projection", j.slices, point_item, &j)
                                           : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     if (st == PN_OK && j.oom) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projected samples");
     uint64_t total = 0;
     for (uint32_t i = 0; st == PN_OK && i < j.slices; ++i) total += j.n[i];
-    float *all4 = st == PN_OK ? malloc(sizeof(float) * 4u * (size_t)(total ? total : 1u)) : NULL;
+    float *all4 = st == PN_OK ? mem_malloc(sizeof(float) * 4u * (size_t)(total ? total : 1u)) : NULL;
     if (st == PN_OK && !all4) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     if (st == PN_OK) {
         uint64_t at = 0;
@@ -744,11 +745,11 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
         }
         st = octree_from_points(ctx, p, all4, total, oct, grid);
     }
-    free(all4);
-    for (uint32_t i = 0; j.pts && i < j.slices; ++i) free(j.pts[i]);
-    free(j.pts);
-    free(j.n);
-    free(j.cap);
+    mem_free(all4);
+    for (uint32_t i = 0; j.pts && i < j.slices; ++i) mem_free(j.pts[i]);
+    mem_free(j.pts);
+    mem_free(j.n);
+    mem_free(j.cap);
     return st;
 }
 
@@ -870,17 +871,17 @@ static pn_status bpass_alloc(struct pn_context *ctx, bpass *p)
 {
     const boundary_job *job = p->job;
     size_t npix = (size_t)p->film.W * p->film.H;
-    p->nonfinite = calloc(p->threads, sizeof(uint64_t));
-    p->counters = calloc(p->threads, sizeof(path_counters));
-    p->guided = calloc(p->threads, sizeof *p->guided);
+    p->nonfinite = mem_calloc(p->threads, sizeof(uint64_t));
+    p->counters = mem_calloc(p->threads, sizeof(path_counters));
+    p->guided = mem_calloc(p->threads, sizeof *p->guided);
     bool ok = p->nonfinite && p->counters && p->guided;
     if (ok && job->mode == PASS_FORWARD) {
-        p->img_total = calloc(npix * 3u, sizeof(double));
-        p->img = calloc(p->slots, sizeof(float *));
+        p->img_total = mem_calloc(npix * 3u, sizeof(double));
+        p->img = mem_calloc(p->slots, sizeof(float *));
         ok = p->img_total && p->img;
-        for (uint32_t i = 0; ok && i < p->slots; ++i) ok = (p->img[i] = calloc(npix * 3u, sizeof(float))) != NULL;
+        for (uint32_t i = 0; ok && i < p->slots; ++i) ok = (p->img[i] = mem_calloc(npix * 3u, sizeof(float))) != NULL;
     } else if (ok) {
-        p->workers = calloc(p->slots, sizeof(bwd_worker));
+        p->workers = mem_calloc(p->slots, sizeof(bwd_worker));
         ok = p->workers != NULL;
         for (uint32_t i = 0; ok && i < p->slots; ++i)
             if (bwd_worker_init(&p->workers[i], p->s, job->ix->tab, &ctx->err) != PN_OK) return PN_ERROR_OUT_OF_MEMORY;
@@ -891,16 +892,16 @@ static pn_status bpass_alloc(struct pn_context *ctx, bpass *p)
 static void bpass_free(bpass *p)
 {
     if (p->img)
-        for (uint32_t i = 0; i < p->slots; ++i) free(p->img[i]);
-    free(p->img);
-    free(p->img_total);
+        for (uint32_t i = 0; i < p->slots; ++i) mem_free(p->img[i]);
+    mem_free(p->img);
+    mem_free(p->img_total);
     if (p->workers)
         for (uint32_t i = 0; i < p->slots; ++i) bwd_worker_free(&p->workers[i]);
-    free(p->workers);
-    free(p->nonfinite);
-    free(p->counters);
-    free(p->guided);
-    free(p->sil);
+    mem_free(p->workers);
+    mem_free(p->nonfinite);
+    mem_free(p->counters);
+    mem_free(p->guided);
+    mem_free(p->sil);
     if (p->sil_count) distrib1d_free(&p->sil_distrib);
 }
 
@@ -943,33 +944,33 @@ struct boundary_guides {
     layout_slab *slabs;
 };
 
-boundary_guides *boundary_guides_create(void) { return calloc(1, sizeof(boundary_guides)); }
+boundary_guides *boundary_guides_create(void) { return mem_calloc(1, sizeof(boundary_guides)); }
 
 void boundary_guides_reset(boundary_guides *g)
 {
     if (!g) return;
     bguides_free(&g->g);
     for (uint32_t i = 0; i < g->slab_count; ++i) {
-        free(g->slabs[i].cdf);
-        free(g->slabs[i].key);
+        mem_free(g->slabs[i].cdf);
+        mem_free(g->slabs[i].key);
     }
-    free(g->slabs);
-    free(g->cdf);
+    mem_free(g->slabs);
+    mem_free(g->cdf);
     memset(g, 0, sizeof *g);
 }
 
 void boundary_guides_free(boundary_guides *g)
 {
     boundary_guides_reset(g);
-    free(g);
+    mem_free(g);
 }
 
 /* Records the layout of bs (over s) into kg; false when out of memory. */
 static bool layout_record(boundary_guides *kg, const boundary_space *bs, const scene *s)
 {
     kg->slab_count = bs->count;
-    kg->cdf = malloc(sizeof(float) * (bs->count + 1u));
-    kg->slabs = calloc(bs->count ? bs->count : 1u, sizeof(layout_slab));
+    kg->cdf = mem_malloc(sizeof(float) * (bs->count + 1u));
+    kg->slabs = mem_calloc(bs->count ? bs->count : 1u, sizeof(layout_slab));
     if (!kg->cdf || !kg->slabs) return false;
     memcpy(kg->cdf, bs->cdf, sizeof(float) * (bs->count + 1u));
     for (uint32_t k = 0; k < bs->count; ++k) {
@@ -978,11 +979,11 @@ static bool layout_record(boundary_guides *kg, const boundary_space *bs, const s
         uint32_t bound;
         const float *cdf = shape_bspace_pieces(&s->shapes[b->shape], b, &ls->pieces, &bound);
         ls->shape = b->shape;
-        ls->key = malloc(sizeof(uint32_t) * (ls->pieces ? ls->pieces : 1u));
+        ls->key = mem_malloc(sizeof(uint32_t) * (ls->pieces ? ls->pieces : 1u));
         if (!ls->key) return false;
         for (uint32_t i = 0; i < ls->pieces; ++i) ls->key[i] = shape_bspace_piece_key(b, i);
         if (cdf) {
-            if (!(ls->cdf = malloc(sizeof(float) * (ls->pieces + 1u)))) return false;
+            if (!(ls->cdf = mem_malloc(sizeof(float) * (ls->pieces + 1u)))) return false;
             memcpy(ls->cdf, cdf, sizeof(float) * (ls->pieces + 1u));
         }
     }
@@ -1003,12 +1004,12 @@ typedef struct guide_warp {
 
 static void warp_free(guide_warp *w)
 {
-    for (uint32_t k = 0; w->piece_now && k < w->kg->slab_count; ++k) free(w->piece_now[k]);
-    for (uint32_t k = 0; w->piece_then && k < w->bs->count; ++k) free(w->piece_then[k]);
-    free(w->piece_now);
-    free(w->piece_then);
-    free(w->slab_now);
-    free(w->slab_then);
+    for (uint32_t k = 0; w->piece_now && k < w->kg->slab_count; ++k) mem_free(w->piece_now[k]);
+    for (uint32_t k = 0; w->piece_then && k < w->bs->count; ++k) mem_free(w->piece_then[k]);
+    mem_free(w->piece_now);
+    mem_free(w->piece_then);
+    mem_free(w->slab_now);
+    mem_free(w->slab_then);
 }
 
 /* Matches the kept layout with bs: slabs by shape, pieces by key. */
@@ -1019,10 +1020,10 @@ static bool warp_build(guide_warp *w, const boundary_guides *kg, const boundary_
     w->bs = bs;
     w->s = s;
     uint32_t nk = kg->slab_count ? kg->slab_count : 1u, nb = bs->count ? bs->count : 1u;
-    w->slab_now = malloc(sizeof(uint32_t) * nk);
-    w->slab_then = malloc(sizeof(uint32_t) * nb);
-    w->piece_now = calloc(nk, sizeof(uint32_t *));
-    w->piece_then = calloc(nb, sizeof(uint32_t *));
+    w->slab_now = mem_malloc(sizeof(uint32_t) * nk);
+    w->slab_then = mem_malloc(sizeof(uint32_t) * nb);
+    w->piece_now = mem_calloc(nk, sizeof(uint32_t *));
+    w->piece_then = mem_calloc(nb, sizeof(uint32_t *));
     if (!w->slab_now || !w->slab_then || !w->piece_now || !w->piece_then) return false;
     for (uint32_t k = 0; k < kg->slab_count; ++k) w->slab_now[k] = UINT32_MAX;
     for (uint32_t j = 0; j < bs->count; ++j) {
@@ -1041,11 +1042,11 @@ static bool warp_build(guide_warp *w, const boundary_guides *kg, const boundary_
         const layout_slab *ls = &kg->slabs[k];
         uint32_t n, bound;
         shape_bspace_pieces(&s->shapes[b->shape], b, &n, &bound);
-        uint32_t *at = malloc(sizeof(uint32_t) * bound);
-        w->piece_then[j] = malloc(sizeof(uint32_t) * (n ? n : 1u));
-        w->piece_now[k] = malloc(sizeof(uint32_t) * (ls->pieces ? ls->pieces : 1u));
+        uint32_t *at = mem_malloc(sizeof(uint32_t) * bound);
+        w->piece_then[j] = mem_malloc(sizeof(uint32_t) * (n ? n : 1u));
+        w->piece_now[k] = mem_malloc(sizeof(uint32_t) * (ls->pieces ? ls->pieces : 1u));
         if (!at || !w->piece_then[j] || !w->piece_now[k]) {
-            free(at);
+            mem_free(at);
             return false;
         }
         for (uint32_t i = 0; i < bound; ++i) at[i] = UINT32_MAX;
@@ -1059,7 +1060,7 @@ static bool warp_build(guide_warp *w, const boundary_guides *kg, const boundary_
             w->piece_now[k][i] = now;
             if (now != UINT32_MAX) w->piece_then[j][now] = i;
         }
-        free(at);
+        mem_free(at);
     }
     return true;
 }

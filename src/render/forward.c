@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "emitters/emitter.h"
 #include "math/warp.h"
 #include "render/derivative.h"
@@ -20,7 +21,7 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
     memset(f, 0, sizeof *f);
     f->p = p;
     f->tangent = tangent;
-    f->st = calloc(s->shape_count ? s->shape_count : 1u, sizeof(shape_tangent));
+    f->st = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(shape_tangent));
     if (!f->st) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for tangents");
     shape_tangent *st = p->object >= 0 && (uint32_t)p->object < s->shape_count ? &f->st[p->object] : NULL;
     switch (p->kind) {
@@ -29,7 +30,7 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
         st->positions = tangent;
         if (sh->derived_normals) {
             /* smooth normals computed from the positions move with them */
-            f->normals_dot = malloc(sizeof(float) * 3u * sh->vertex_count);
+            f->normals_dot = mem_malloc(sizeof(float) * 3u * sh->vertex_count);
             if (!f->normals_dot) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for tangents");
             if (!mesh_derived_normals_tangent(sh, tangent, f->normals_dot))
                 return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for normal tangents");
@@ -61,8 +62,8 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
 
 void fwd_spec_free(fwd_spec *f)
 {
-    free(f->st);
-    free(f->normals_dot);
+    mem_free(f->st);
+    mem_free(f->normals_dot);
     memset(f, 0, sizeof *f);
 }
 

@@ -4,21 +4,23 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 pn_status grad_total_init(grad_total *t, const scene *s, const param_index *ix, float *const *grads, errbuf *err)
 {
     memset(t, 0, sizeof *t);
     const param_table *tab = ix->tab;
     t->tab = tab;
     t->shape_count = s->shape_count;
-    t->g = calloc(tab->count ? tab->count : 1u, sizeof(double *));
-    t->derived = calloc(s->shape_count ? s->shape_count : 1u, sizeof(double *));
+    t->g = mem_calloc(tab->count ? tab->count : 1u, sizeof(double *));
+    t->derived = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(double *));
     bool ok = t->g && t->derived;
     for (uint32_t k = 0; ok && k < tab->count; ++k)
-        if (grads[k]) ok = (t->g[k] = calloc(tab->items[k].size ? tab->items[k].size : 1u, sizeof(double))) != NULL;
+        if (grads[k]) ok = (t->g[k] = mem_calloc(tab->items[k].size ? tab->items[k].size : 1u, sizeof(double))) != NULL;
     for (uint32_t si = 0; ok && si < s->shape_count; ++si) {
         int32_t pk = ix->shape_positions[si];
         if (s->shapes[si].derived_normals && pk >= 0 && grads[pk])
-            ok = (t->derived[si] = calloc((size_t)s->shapes[si].vertex_count * 3u, sizeof(double))) != NULL;
+            ok = (t->derived[si] = mem_calloc((size_t)s->shapes[si].vertex_count * 3u, sizeof(double))) != NULL;
     }
     if (!ok) {
         grad_total_free(t);
@@ -30,11 +32,11 @@ pn_status grad_total_init(grad_total *t, const scene *s, const param_index *ix, 
 void grad_total_free(grad_total *t)
 {
     if (t->g && t->tab)
-        for (uint32_t k = 0; k < t->tab->count; ++k) free(t->g[k]);
+        for (uint32_t k = 0; k < t->tab->count; ++k) mem_free(t->g[k]);
     if (t->derived)
-        for (uint32_t si = 0; si < t->shape_count; ++si) free(t->derived[si]);
-    free(t->g);
-    free(t->derived);
+        for (uint32_t si = 0; si < t->shape_count; ++si) mem_free(t->derived[si]);
+    mem_free(t->g);
+    mem_free(t->derived);
     memset(t, 0, sizeof *t);
 }
 
@@ -79,7 +81,7 @@ static bool derived_to_positions(const grad_total *t, const scene *s, uint32_t s
 {
     const shape *sh = &s->shapes[si];
     size_t n = (size_t)sh->vertex_count * 3u;
-    float *nb = malloc(sizeof(float) * n), *pb = calloc(n, sizeof(float));
+    float *nb = mem_malloc(sizeof(float) * n), *pb = mem_calloc(n, sizeof(float));
     bool ok = nb && pb;
     if (ok) {
         for (size_t e = 0; e < n; ++e) nb[e] = (float)t->derived[si][e];
@@ -87,8 +89,8 @@ static bool derived_to_positions(const grad_total *t, const scene *s, uint32_t s
     }
     if (ok)
         for (size_t e = 0; e < n; ++e) out[e] += pb[e];
-    free(nb);
-    free(pb);
+    mem_free(nb);
+    mem_free(pb);
     return ok;
 }
 

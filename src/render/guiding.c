@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "core/parallel.h"
 #include "math/rng.h"
 #include "math/vec.h"
@@ -76,7 +77,7 @@ pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, u
     if (st0 != PN_OK) return st0;
     build_job j;
     j.g = g;
-    j.mass = calloc((size_t)n, sizeof(float));
+    j.mass = mem_calloc((size_t)n, sizeof(float));
     j.spc = spc ? spc : 1;
     j.items = (uint32_t)(ctx->threads > 0 ? ctx->threads : 1);
     j.seed = seed;
@@ -86,7 +87,7 @@ pn_status guide_grid_build(struct pn_context *ctx, guide_grid *g, uint32_t nx, u
     if (!j.mass) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the guiding grid");
     pn_status st = parallel_run(ctx, "guiding", j.items, build_item, &j);
     if (st == PN_OK) st = grid_cells_init(ctx, g, j.mass, n);
-    free(j.mass);
+    mem_free(j.mass);
     return st;
 }
 
@@ -140,11 +141,11 @@ pn_status guide_grid_build_projective(struct pn_context *ctx, guide_grid *g, uin
     j.count = count;
     j.f = f;
     j.user = user;
-    j.cell = malloc(sizeof(uint32_t) * (size_t)(count ? count : 1u));
-    j.value = malloc(sizeof(float) * (size_t)(count ? count : 1u));
-    double *sum = calloc((size_t)n, sizeof(double));
-    uint32_t *cnt = calloc((size_t)n, sizeof(uint32_t));
-    float *mass = malloc(sizeof(float) * (size_t)n);
+    j.cell = mem_malloc(sizeof(uint32_t) * (size_t)(count ? count : 1u));
+    j.value = mem_malloc(sizeof(float) * (size_t)(count ? count : 1u));
+    double *sum = mem_calloc((size_t)n, sizeof(double));
+    uint32_t *cnt = mem_calloc((size_t)n, sizeof(uint32_t));
+    float *mass = mem_malloc(sizeof(float) * (size_t)n);
     if (!j.cell || !j.value || !sum || !cnt || !mass)
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the guiding grid");
     if (st == PN_OK) st = parallel_run(ctx, "projection", j.items, proj_item, &j);
@@ -158,11 +159,11 @@ pn_status guide_grid_build_projective(struct pn_context *ctx, guide_grid *g, uin
         for (uint64_t c = 0; c < n; ++c) mass[c] = cnt[c] ? (float)(sum[c] / (double)cnt[c]) : 0.0f;
         st = grid_cells_init(ctx, g, mass, n);
     }
-    free(j.cell);
-    free(j.value);
-    free(sum);
-    free(cnt);
-    free(mass);
+    mem_free(j.cell);
+    mem_free(j.value);
+    mem_free(sum);
+    mem_free(cnt);
+    mem_free(mass);
     return st;
 }
 
@@ -217,7 +218,7 @@ static int32_t oct_push(oct_build *b, const float lo[3], const float hi[3])
 {
     if (b->count == b->cap) {
         uint32_t cap = b->cap ? 2 * b->cap : 1024;
-        oct_node *n = realloc(b->nodes, sizeof(oct_node) * cap);
+        oct_node *n = mem_realloc(b->nodes, sizeof(oct_node) * cap);
         if (!n) return -1;
         b->nodes = n;
         b->cap = cap;
@@ -312,16 +313,16 @@ static bool oct_refine(oct_build *b, oct_open *cur, uint32_t cur_n, const float 
             want = (uint32_t)room;
             b->truncated = true;
         }
-        oct_open *next = malloc(sizeof(oct_open) * 8u * (size_t)(want ? want : 1u));
+        oct_open *next = mem_malloc(sizeof(oct_open) * 8u * (size_t)(want ? want : 1u));
         uint32_t next_n = 0;
         ok = next != NULL;
         for (uint32_t i = 0; ok && i < want; ++i) ok = oct_split_node(b, cur[i], pts, idx, scratch, next, &next_n);
-        free(cur);
+        mem_free(cur);
         cur = next;
         cur_n = next_n;
         if (b->truncated) break;
     }
-    free(cur);
+    mem_free(cur);
     return ok;
 }
 
@@ -377,11 +378,11 @@ static void leaf_item(void *user, uint32_t item, int worker)
  * non-positive and non-finite values are skipped. */
 static bool oct_floor_masses(const guide_octree *o, float *mass, uint32_t spp, const float *samples, uint64_t count)
 {
-    double *sum = calloc(o->leaf_count ? o->leaf_count : 1u, sizeof(double));
-    uint32_t *cnt = calloc(o->leaf_count ? o->leaf_count : 1u, sizeof(uint32_t));
+    double *sum = mem_calloc(o->leaf_count ? o->leaf_count : 1u, sizeof(double));
+    uint32_t *cnt = mem_calloc(o->leaf_count ? o->leaf_count : 1u, sizeof(uint32_t));
     if (!sum || !cnt) {
-        free(sum);
-        free(cnt);
+        mem_free(sum);
+        mem_free(cnt);
         return false;
     }
     for (uint64_t i = 0; i < count; ++i) {
@@ -400,8 +401,8 @@ static bool oct_floor_masses(const guide_octree *o, float *mass, uint32_t spp, c
         float fl = (float)(vol * sum[l] / (double)cnt[l] / (double)(spp + 1u));
         if (fl > mass[l] && isfinite(fl)) mass[l] = fl;
     }
-    free(sum);
-    free(cnt);
+    mem_free(sum);
+    mem_free(cnt);
     return true;
 }
 
@@ -419,8 +420,8 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     memset(&b, 0, sizeof b);
     b.max_leaves = max_leaves > o->root_slabs ? max_leaves : o->root_slabs;
     b.leaves = o->root_slabs;
-    uint32_t *idx = malloc(sizeof(uint32_t) * (np ? np : 1u)), *scratch = malloc(sizeof(uint32_t) * (np ? np : 1u));
-    uint32_t *slab_count = calloc(o->root_slabs, sizeof(uint32_t));
+    uint32_t *idx = mem_malloc(sizeof(uint32_t) * (np ? np : 1u)), *scratch = mem_malloc(sizeof(uint32_t) * (np ? np : 1u));
+    uint32_t *slab_count = mem_calloc(o->root_slabs, sizeof(uint32_t));
     pn_status st = PN_OK;
     if (!idx || !scratch || !slab_count) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
     for (uint32_t s = 0; st == PN_OK && s < o->root_slabs; ++s) {
@@ -433,29 +434,29 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
             uint32_t s = (uint32_t)(points[3 * (size_t)i] * (float)o->root_slabs);
             slab_count[s < o->root_slabs ? s : o->root_slabs - 1]++;
         }
-        uint32_t *off = calloc(o->root_slabs + 1u, sizeof(uint32_t));
+        uint32_t *off = mem_calloc(o->root_slabs + 1u, sizeof(uint32_t));
         if (!off) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
         for (uint32_t s = 0; st == PN_OK && s < o->root_slabs; ++s) off[s + 1] = off[s] + slab_count[s];
         if (st == PN_OK) {
-            uint32_t *fillp = calloc(o->root_slabs, sizeof(uint32_t));
+            uint32_t *fillp = mem_calloc(o->root_slabs, sizeof(uint32_t));
             for (uint32_t i = 0; fillp && i < np; ++i) {
                 uint32_t s = (uint32_t)(points[3 * (size_t)i] * (float)o->root_slabs);
                 if (s >= o->root_slabs) s = o->root_slabs - 1;
                 idx[off[s] + fillp[s]++] = i;
             }
             if (!fillp) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
-            free(fillp);
-            oct_open *roots = st == PN_OK ? malloc(sizeof(oct_open) * o->root_slabs) : NULL;
+            mem_free(fillp);
+            oct_open *roots = st == PN_OK ? mem_malloc(sizeof(oct_open) * o->root_slabs) : NULL;
             if (st == PN_OK && !roots) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
             for (uint32_t s = 0; roots && s < o->root_slabs; ++s) roots[s] = (oct_open){(int32_t)s, off[s], slab_count[s]};
             if (roots && !oct_refine(&b, roots, o->root_slabs, points, idx, scratch, min_depth, max_depth))
                 st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
         }
-        free(off);
+        mem_free(off);
     }
-    free(idx);
-    free(scratch);
-    free(slab_count);
+    mem_free(idx);
+    mem_free(scratch);
+    mem_free(slab_count);
     o->nodes = b.nodes;
     o->node_count = b.count;
     if (truncated) *truncated = b.truncated;
@@ -467,10 +468,10 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     uint32_t nl = 0;
     for (uint32_t i = 0; i < o->node_count; ++i)
         if (o->nodes[i].child < 0) ++nl;
-    o->leaf_node = malloc(sizeof(uint32_t) * (nl ? nl : 1u));
-    float *mass = calloc(nl ? nl : 1u, sizeof(float));
+    o->leaf_node = mem_malloc(sizeof(uint32_t) * (nl ? nl : 1u));
+    float *mass = mem_calloc(nl ? nl : 1u, sizeof(float));
     if (!o->leaf_node || !mass) {
-        free(mass);
+        mem_free(mass);
         guide_octree_free(o);
         return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
     }
@@ -491,7 +492,7 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     if (st == PN_OK && samples && !oct_floor_masses(o, mass, j.spp, samples, sample_count))
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
     if (st == PN_OK) st = masses_init(ctx, &o->leaves, &o->empty, mass, o->leaf_count);
-    free(mass);
+    mem_free(mass);
     if (st != PN_OK) guide_octree_free(o);
     return st;
 }
@@ -499,8 +500,8 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
 void guide_octree_free(guide_octree *o)
 {
     if (!o->empty && o->leaves.cdf) distrib1d_free(&o->leaves);
-    free(o->nodes);
-    free(o->leaf_node);
+    mem_free(o->nodes);
+    mem_free(o->leaf_node);
     memset(o, 0, sizeof *o);
 }
 

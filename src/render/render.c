@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "core/clock.h"
 #include "core/parallel.h"
 #include "render/derivative.h"
@@ -101,7 +102,7 @@ static bool merge_blocks(const pass *p, float *rgb)
 {
     const pass_film *fm = &p->film;
     size_t npix = (size_t)fm->W * fm->H;
-    double *acc = calloc(npix * 4u, sizeof(double));
+    double *acc = mem_calloc(npix * 4u, sizeof(double));
     if (!acc) return false;
     for (uint32_t i = 0; i < pass_film_tile_count(fm); ++i) {
         const film_block *b = &p->blocks[i];
@@ -121,7 +122,7 @@ static bool merge_blocks(const pass *p, float *rgb)
         double w = acc[4 * i + 3];
         for (int k = 0; k < 3; ++k) rgb[3 * i + (size_t)k] = w > 0.0 ? (float)(acc[4 * i + (size_t)k] / w) : 0.0f;
     }
-    free(acc);
+    mem_free(acc);
     return true;
 }
 
@@ -129,7 +130,7 @@ static pn_status alloc_blocks(struct pn_context *ctx, pass *p)
 {
     const pass_film *fm = &p->film;
     uint32_t ntiles = pass_film_tile_count(fm);
-    p->blocks = calloc(ntiles, sizeof(film_block));
+    p->blocks = mem_calloc(ntiles, sizeof(film_block));
     if (!p->blocks) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating the film");
     for (uint32_t i = 0; i < ntiles; ++i) {
         film_block *b = &p->blocks[i];
@@ -139,7 +140,7 @@ static pn_status alloc_blocks(struct pn_context *ctx, pass *p)
         b->y0 -= fm->border;
         b->w = PN_TILE + 2 * fm->border;
         b->h = PN_TILE + 2 * fm->border;
-        b->data = calloc((size_t)b->w * (size_t)b->h * 4u, sizeof(float));
+        b->data = mem_calloc((size_t)b->w * (size_t)b->h * 4u, sizeof(float));
         if (!b->data) return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating film tiles");
     }
     return PN_OK;
@@ -159,9 +160,9 @@ static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mod
     p.seed = seed;
     uint32_t ntiles = pass_film_tile_count(&p.film);
     int nw = ctx->threads > 0 ? ctx->threads : 1;
-    p.counters = calloc((size_t)nw, sizeof(path_counters));
-    p.nonfinite = calloc((size_t)nw, sizeof(uint64_t));
-    p.samples = calloc((size_t)nw, sizeof(uint64_t));
+    p.counters = mem_calloc((size_t)nw, sizeof(path_counters));
+    p.nonfinite = mem_calloc((size_t)nw, sizeof(uint64_t));
+    p.samples = mem_calloc((size_t)nw, sizeof(uint64_t));
     pn_status st = PN_OK;
     if (!p.counters || !p.nonfinite || !p.samples)
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating the film");
@@ -179,11 +180,11 @@ static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mod
         ctx->stats.seconds = clock_seconds() - t0;
     }
     if (p.blocks)
-        for (uint32_t i = 0; i < ntiles; ++i) free(p.blocks[i].data);
-    free(p.blocks);
-    free(p.counters);
-    free(p.nonfinite);
-    free(p.samples);
+        for (uint32_t i = 0; i < ntiles; ++i) mem_free(p.blocks[i].data);
+    mem_free(p.blocks);
+    mem_free(p.counters);
+    mem_free(p.nonfinite);
+    mem_free(p.samples);
     return st;
 }
 
@@ -315,11 +316,11 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
     j.ix = ix;
     j.total = total;
     j.max_depth = derivative_max_depth(&s->integrator);
-    double *wsum = calloc((size_t)p->film.W * p->film.H, sizeof(double));
-    j.workers = calloc(slots, sizeof(bwd_worker));
-    p->counters = calloc(slots, sizeof(path_counters));
-    p->samples = calloc(slots, sizeof(uint64_t));
-    j.dropped = calloc(slots, sizeof(uint64_t));
+    double *wsum = mem_calloc((size_t)p->film.W * p->film.H, sizeof(double));
+    j.workers = mem_calloc(slots, sizeof(bwd_worker));
+    p->counters = mem_calloc(slots, sizeof(path_counters));
+    p->samples = mem_calloc(slots, sizeof(uint64_t));
+    j.dropped = mem_calloc(slots, sizeof(uint64_t));
     pn_status st = PN_OK;
     if (!wsum || !j.workers || !p->counters || !p->samples || !j.dropped)
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the backward pass");
@@ -340,10 +341,10 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
     }
     if (j.workers)
         for (uint32_t i = 0; i < slots; ++i) bwd_worker_free(&j.workers[i]);
-    free(j.workers);
-    free(wsum);
-    free(p->counters);
-    free(p->samples);
-    free(j.dropped);
+    mem_free(j.workers);
+    mem_free(wsum);
+    mem_free(p->counters);
+    mem_free(p->samples);
+    mem_free(j.dropped);
     return st;
 }

@@ -6,20 +6,22 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 void boundary_space_free(boundary_space *bs)
 {
     for (uint32_t i = 0; i < bs->count; ++i) shape_bspace_free(&bs->shapes[i]);
-    free(bs->shapes);
-    free(bs->cdf);
+    mem_free(bs->shapes);
+    mem_free(bs->cdf);
     memset(bs, 0, sizeof *bs);
 }
 
 pn_status boundary_space_build(boundary_space *bs, const scene *s, errbuf *err)
 {
     memset(bs, 0, sizeof *bs);
-    bs->shapes = calloc(s->shape_count ? s->shape_count : 1u, sizeof *bs->shapes);
+    bs->shapes = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof *bs->shapes);
     if (!bs->shapes) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
-    double *w = malloc((s->shape_count ? s->shape_count : 1u) * sizeof *w);
+    double *w = mem_malloc((s->shape_count ? s->shape_count : 1u) * sizeof *w);
     if (!w) {
         boundary_space_free(bs);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
@@ -34,7 +36,7 @@ pn_status boundary_space_build(boundary_space *bs, const scene *s, errbuf *err)
         double wi = 0.0;
         pn_status st = shape_bspace_build(bsh, sh, &wi, err);
         if (st != PN_OK) {
-            free(w);
+            mem_free(w);
             boundary_space_free(bs);
             return st;
         }
@@ -46,9 +48,9 @@ pn_status boundary_space_build(boundary_space *bs, const scene *s, errbuf *err)
         sum += wi;
         ++bs->count;
     }
-    bs->cdf = malloc(((size_t)bs->count + 1) * sizeof *bs->cdf);
+    bs->cdf = mem_malloc(((size_t)bs->count + 1) * sizeof *bs->cdf);
     if (!bs->cdf) {
-        free(w);
+        mem_free(w);
         boundary_space_free(bs);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
     }
@@ -60,7 +62,7 @@ pn_status boundary_space_build(boundary_space *bs, const scene *s, errbuf *err)
         bs->cdf[k + 1] = (float)(acc / sum);
     }
     if (bs->count) bs->cdf[bs->count] = 1.0f;
-    free(w);
+    mem_free(w);
     return PN_OK;
 }
 

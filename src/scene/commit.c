@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "emitters/emitter.h"
 #include "shapes/shape.h"
 #include "shapes/topology.h"
@@ -72,7 +73,7 @@ static pn_status commit_shape(shape *sh, uint32_t i, errbuf *err)
 /* Replaces the topology of mesh sh by one built from its current arrays. */
 static pn_status build_topology(shape *sh, errbuf *err)
 {
-    free(sh->topo);
+    mem_free(sh->topo);
     sh->topo = NULL;
     return mesh_topology_create(sh->positions, sh->vertex_count, sh->faces, sh->face_count, &sh->topo, err);
 }
@@ -136,7 +137,7 @@ void commit_state_free(commit_state *cs)
     free_projector(cs);
     boundary_space_free(&cs->bs);
     accel_free(cs->accel);
-    free(cs->shape_changes);
+    mem_free(cs->shape_changes);
     memset(cs, 0, sizeof *cs);
 }
 
@@ -152,7 +153,7 @@ static pn_status commit_full(pn_context *ctx, scene *s, commit_state *cs)
     errbuf *err = &ctx->err;
     commit_state_free(cs);
     /* one block: the change masks, then the refresh's moved flags */
-    cs->shape_changes = calloc(2u * (size_t)(s->shape_count ? s->shape_count : 1u), 1);
+    cs->shape_changes = mem_calloc(2u * (size_t)(s->shape_count ? s->shape_count : 1u), 1);
     if (!cs->shape_changes) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory committing the scene");
     cs->moved = cs->shape_changes + s->shape_count;
     cs->shape_count = s->shape_count;

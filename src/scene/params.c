@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "scene/params.h"
 
 /* ---- building ---------------------------------------------------------- */
@@ -22,7 +23,7 @@ typedef struct builder {
 static char *dup_str(const char *a, const char *b)
 {
     size_t la = strlen(a), lb = strlen(b);
-    char *r = malloc(la + lb + 2);
+    char *r = mem_malloc(la + lb + 2);
     if (!r) return NULL;
     memcpy(r, a, la);
     r[la] = '.';
@@ -40,7 +41,7 @@ static pn_status add(builder *b, const char *base, const char *suffix, param_kin
                         (unsigned long long)size);
     if (b->t.count == b->cap) {
         uint32_t cap = b->cap ? 2 * b->cap : 16;
-        param *p = realloc(b->t.items, cap * sizeof *p);
+        param *p = mem_realloc(b->t.items, cap * sizeof *p);
         if (!p) return pn_error(b->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
         b->t.items = p;
         b->cap = cap;
@@ -85,7 +86,7 @@ static int cmp_str(const void *a, const void *b)
 static pn_status family_names(const char *prefix, char *const *ids, size_t stride, uint32_t n, char **names,
                               errbuf *err)
 {
-    const char **sorted = malloc((n ? n : 1) * sizeof *sorted);
+    const char **sorted = mem_malloc((n ? n : 1) * sizeof *sorted);
     if (!sorted) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
     uint32_t m = 0;
     for (uint32_t i = 0; i < n; ++i) {
@@ -98,7 +99,7 @@ static pn_status family_names(const char *prefix, char *const *ids, size_t strid
         const char *id = *(char *const *)((const char *)ids + i * stride);
         char buf[96];
         if (id) {
-            names[i] = malloc(strlen(id) + 1);
+            names[i] = mem_malloc(strlen(id) + 1);
             if (names[i]) strcpy(names[i], id);
         } else {
             int len = snprintf(buf, sizeof buf - 8, "%s_%u", prefix, i);
@@ -107,12 +108,12 @@ static pn_status family_names(const char *prefix, char *const *ids, size_t strid
                 buf[len++] = '_';
                 buf[len] = 0;
             }
-            names[i] = malloc((size_t)len + 1);
+            names[i] = mem_malloc((size_t)len + 1);
             if (names[i]) memcpy(names[i], buf, (size_t)len + 1);
         }
         if (!names[i]) st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
     }
-    free(sorted);
+    mem_free(sorted);
     return st;
 }
 
@@ -197,12 +198,12 @@ typedef pn_status (*add_fn)(builder *b, const char *name, int32_t i);
 static pn_status add_family(builder *b, const char *prefix, char *const *ids, size_t stride, uint32_t n, add_fn fn)
 {
     if (n == 0) return PN_OK;
-    char **names = calloc(n, sizeof *names);
+    char **names = mem_calloc(n, sizeof *names);
     if (!names) return pn_error(b->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
     pn_status st = family_names(prefix, ids, stride, n, names, b->err);
     for (uint32_t i = 0; i < n && st == PN_OK; ++i) st = fn(b, names[i], (int32_t)i);
-    for (uint32_t i = 0; i < n; ++i) free(names[i]);
-    free(names);
+    for (uint32_t i = 0; i < n; ++i) mem_free(names[i]);
+    mem_free(names);
     return st;
 }
 
@@ -230,8 +231,8 @@ pn_status param_table_build(param_table *t, const scene *s, errbuf *err)
 
 void param_table_free(param_table *t)
 {
-    for (uint32_t i = 0; i < t->count; ++i) free(t->items[i].key);
-    free(t->items);
+    for (uint32_t i = 0; i < t->count; ++i) mem_free(t->items[i].key);
+    mem_free(t->items);
     t->items = NULL;
     t->count = 0;
 }

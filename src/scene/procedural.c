@@ -8,12 +8,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 void mesh_free_arrays(shape *sh)
 {
-    free(sh->positions);
-    free(sh->normals);
-    free(sh->texcoords);
-    free(sh->faces);
+    mem_free(sh->positions);
+    mem_free(sh->normals);
+    mem_free(sh->texcoords);
+    mem_free(sh->faces);
     sh->positions = sh->normals = sh->texcoords = NULL;
     sh->faces = NULL;
     sh->vertex_count = sh->face_count = 0;
@@ -24,15 +26,15 @@ static pn_status alloc_mesh(shape *out, size_t nv, size_t nf, const char *what, 
 {
     if (nv > UINT32_MAX || nf > UINT32_MAX)
         return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "%s: too many vertices or faces", what);
-    float *p = malloc(3 * nv * sizeof(float));
-    float *n = malloc(3 * nv * sizeof(float));
-    float *t = malloc(2 * nv * sizeof(float));
-    uint32_t *f = malloc(3 * nf * sizeof(uint32_t));
+    float *p = mem_malloc(3 * nv * sizeof(float));
+    float *n = mem_malloc(3 * nv * sizeof(float));
+    float *t = mem_malloc(2 * nv * sizeof(float));
+    uint32_t *f = mem_malloc(3 * nf * sizeof(uint32_t));
     if (!p || !n || !t || !f) {
-        free(p);
-        free(n);
-        free(t);
-        free(f);
+        mem_free(p);
+        mem_free(n);
+        mem_free(t);
+        mem_free(f);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", what);
     }
     out->kind = SHAPE_MESH;
@@ -240,7 +242,7 @@ void mesh_transform(shape *sh, mat4 to_world)
     mat4 inv;
     if (!mat4_inverse(to_world, &inv)) {
         /* a singular map flattens the mesh: vertex normals mean nothing, use face normals */
-        free(sh->normals);
+        mem_free(sh->normals);
         sh->normals = NULL;
         return;
     }

@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 pn_status projector_build(projector *p, const boundary_space *bs, const scene *s, errbuf *err)
 {
     memset(p, 0, sizeof *p);
@@ -15,8 +17,8 @@ pn_status projector_build(projector *p, const boundary_space *bs, const scene *s
     /* an integrator that was zeroed rather than given its defaults
      * (integrator_set_defaults) gets 30 steps */
     p->walk_steps = s->integrator.proj_walk_steps > 0 ? s->integrator.proj_walk_steps : 30;
-    p->shapes = calloc(bs->count ? bs->count : 1u, sizeof(proj_shape));
-    p->bshape_of = malloc(sizeof(int32_t) * (s->shape_count ? s->shape_count : 1u));
+    p->shapes = mem_calloc(bs->count ? bs->count : 1u, sizeof(proj_shape));
+    p->bshape_of = mem_malloc(sizeof(int32_t) * (s->shape_count ? s->shape_count : 1u));
     if (!p->shapes || !p->bshape_of) {
         projector_free(p);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
@@ -38,8 +40,8 @@ void projector_free(projector *p)
 {
     if (p->shapes)
         for (uint32_t i = 0; i < p->bs->count; ++i) shape_proj_free(&p->shapes[i], &p->bs->shapes[i]);
-    free(p->shapes);
-    free(p->bshape_of);
+    mem_free(p->shapes);
+    mem_free(p->bshape_of);
     memset(p, 0, sizeof *p);
 }
 

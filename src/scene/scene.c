@@ -4,6 +4,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 #define PN_NAME_ITEM(e, s) s,
 const char *const shape_kind_names[SHAPE_KIND_COUNT] = {PN_SHAPE_KINDS(PN_NAME_ITEM)};
 const char *const bsdf_kind_names[BSDF_KIND_COUNT] = {PN_BSDF_KINDS(PN_NAME_ITEM)};
@@ -18,7 +20,7 @@ const char *const proj_mode_names[PROJ_MODE_COUNT] = {PN_PROJ_MODES(PN_NAME_ITEM
 static int32_t grow(void **arr, uint32_t *count, size_t size)
 {
     if (*count >= (uint32_t)INT32_MAX) return -1;
-    void *p = realloc(*arr, size * (*count + 1u));
+    void *p = mem_realloc(*arr, size * (*count + 1u));
     if (!p) return -1;
     *arr = p;
     memset((char *)p + size * *count, 0, size);
@@ -131,30 +133,30 @@ void scene_clear(scene *s)
 {
     for (uint32_t i = 0; i < s->shape_count; ++i) {
         shape *sh = &s->shapes[i];
-        free(sh->id);
-        free(sh->positions);
-        free(sh->normals);
-        free(sh->texcoords);
-        free(sh->faces);
+        mem_free(sh->id);
+        mem_free(sh->positions);
+        mem_free(sh->normals);
+        mem_free(sh->texcoords);
+        mem_free(sh->faces);
         distrib1d_free(&sh->area_distrib);
-        free(sh->face_normals_cache);
-        free(sh->derived_normals);
-        free(sh->topo);
+        mem_free(sh->face_normals_cache);
+        mem_free(sh->derived_normals);
+        mem_free(sh->topo);
     }
-    for (uint32_t i = 0; i < s->bsdf_count; ++i) free(s->bsdfs[i].id);
+    for (uint32_t i = 0; i < s->bsdf_count; ++i) mem_free(s->bsdfs[i].id);
     for (uint32_t i = 0; i < s->emitter_count; ++i) {
-        free(s->emitters[i].id);
+        mem_free(s->emitters[i].id);
         distrib2d_free(&s->emitters[i].env_distrib);
     }
     for (uint32_t i = 0; i < s->texture_count; ++i) {
-        free(s->textures[i].id);
-        free(s->textures[i].data);
+        mem_free(s->textures[i].id);
+        mem_free(s->textures[i].data);
     }
-    free(s->sensors);
-    free(s->shapes);
-    free(s->bsdfs);
-    free(s->emitters);
-    free(s->textures);
-    free(s->path);
+    mem_free(s->sensors);
+    mem_free(s->shapes);
+    mem_free(s->bsdfs);
+    mem_free(s->emitters);
+    mem_free(s->textures);
+    mem_free(s->path);
     memset(s, 0, sizeof *s);
 }

@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "math/warp.h"
 #include "shapes/kinds.h"
 
@@ -12,16 +13,16 @@ static vec3 vtx(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], 
 bool mesh_commit(shape *sh)
 {
     distrib1d_free(&sh->area_distrib);
-    free(sh->face_normals_cache);
+    mem_free(sh->face_normals_cache);
     sh->face_normals_cache = NULL;
     sh->area = 0.0f;
     sh->has_derived = true;
     if (sh->face_count == 0) return true;
-    float *areas = malloc(sizeof(float) * sh->face_count);
-    sh->face_normals_cache = malloc(sizeof(float) * 3u * sh->face_count);
+    float *areas = mem_malloc(sizeof(float) * sh->face_count);
+    sh->face_normals_cache = mem_malloc(sizeof(float) * 3u * sh->face_count);
     if (!areas || !sh->face_normals_cache) {
-        free(areas);
-        free(sh->face_normals_cache);
+        mem_free(areas);
+        mem_free(sh->face_normals_cache);
         sh->face_normals_cache = NULL;
         return false;
     }
@@ -42,8 +43,8 @@ bool mesh_commit(shape *sh)
     /* without positive finite area there is no distribution to build (area
      * sampling then fails); otherwise a failure is the allocation's */
     bool ok = distrib1d_init(&sh->area_distrib, areas, sh->face_count) || !(total > 0.0) || !isfinite(total);
-    free(areas);
-    free(sh->derived_normals);
+    mem_free(areas);
+    mem_free(sh->derived_normals);
     sh->derived_normals = NULL;
     if (!sh->normals && !sh->face_normals) ok = mesh_compute_vertex_normals(sh) && ok;
     return ok;
@@ -75,11 +76,11 @@ static void derived_normal_sums(const shape *sh, double *acc)
  * own (possibly split) vertices, as Mitsuba does, in double precision. */
 bool mesh_compute_vertex_normals(shape *sh)
 {
-    double *acc = calloc((size_t)sh->vertex_count * 3u, sizeof(double));
-    sh->derived_normals = malloc(sizeof(float) * 3u * sh->vertex_count);
+    double *acc = mem_calloc((size_t)sh->vertex_count * 3u, sizeof(double));
+    sh->derived_normals = mem_malloc(sizeof(float) * 3u * sh->vertex_count);
     if (!acc || !sh->derived_normals) {
-        free(acc);
-        free(sh->derived_normals);
+        mem_free(acc);
+        mem_free(sh->derived_normals);
         sh->derived_normals = NULL;
         return false;
     }
@@ -89,7 +90,7 @@ bool mesh_compute_vertex_normals(shape *sh)
         double l = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
         for (int k = 0; k < 3; ++k) sh->derived_normals[3u * v + (uint32_t)k] = l > 0.0 ? (float)(a[k] / l) : 0.0f;
     }
-    free(acc);
+    mem_free(acc);
     return true;
 }
 
@@ -151,7 +152,7 @@ static vec3 project_scaled(vec3 v, vec3 n, float s) { return v3_scale(v3_fma(v, 
 bool mesh_derived_normals_tangent(const shape *sh, const float *pos_dot, float *n_dot)
 {
     size_t n3 = (size_t)sh->vertex_count * 3u;
-    double *acc = calloc(n3 * 2u, sizeof(double));
+    double *acc = mem_calloc(n3 * 2u, sizeof(double));
     if (!acc) return false;
     double *accd = acc + n3;
     derived_normal_sums(sh, acc);
@@ -183,14 +184,14 @@ bool mesh_derived_normals_tangent(const shape *sh, const float *pos_dot, float *
         double dn = nv[0] * ad[0] + nv[1] * ad[1] + nv[2] * ad[2];
         for (int k = 0; k < 3; ++k) n_dot[3u * v + (uint32_t)k] = (float)((ad[k] - nv[k] * dn) / l);
     }
-    free(acc);
+    mem_free(acc);
     return true;
 }
 
 bool d_mesh_derived_normals(const shape *sh, const float *n_bar, float *pos_bar)
 {
     size_t n3 = (size_t)sh->vertex_count * 3u;
-    double *acc = calloc(n3, sizeof(double));
+    double *acc = mem_calloc(n3, sizeof(double));
     if (!acc) return false;
     derived_normal_sums(sh, acc);
     /* acc becomes acc_bar = (n_bar - n_v (n_v.n_bar)) / |acc| in place */
@@ -234,7 +235,7 @@ bool d_mesh_derived_normals(const shape *sh, const float *n_bar, float *pos_bar)
             o[2] += pb[k].z;
         }
     }
-    free(acc);
+    mem_free(acc);
     return true;
 }
 

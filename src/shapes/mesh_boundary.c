@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "math/warp.h"
 #include "penumbra/penumbra.h"
 #include "shapes/boundary_kinds.h"
@@ -115,11 +116,11 @@ static int edge_key_cmp(const void *pa, const void *pb)
  * order is then left as it was). */
 static bool sort_edges_spatially(bedge *edges, uint32_t n, const shape *sh)
 {
-    edge_key *keys = malloc(sizeof *keys * (n ? n : 1u));
-    bedge *tmp = malloc(sizeof *tmp * (n ? n : 1u));
+    edge_key *keys = mem_malloc(sizeof *keys * (n ? n : 1u));
+    bedge *tmp = mem_malloc(sizeof *tmp * (n ? n : 1u));
     if (!keys || !tmp) {
-        free(keys);
-        free(tmp);
+        mem_free(keys);
+        mem_free(tmp);
         return false;
     }
     vec3 lo = v3s(INFINITY), hi = v3s(-INFINITY);
@@ -143,8 +144,8 @@ static bool sort_edges_spatially(bedge *edges, uint32_t n, const shape *sh)
     qsort(keys, n, sizeof *keys, edge_key_cmp);
     for (uint32_t i = 0; i < n; ++i) tmp[i] = edges[keys[i].index];
     memcpy(edges, tmp, sizeof *tmp * n);
-    free(keys);
-    free(tmp);
+    mem_free(keys);
+    mem_free(tmp);
     return true;
 }
 
@@ -213,11 +214,11 @@ pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *
     /* A closed orientable surface: its concave edges can never be silhouettes
      * (the occluder itself hides them from every side). */
     bool closed = topo->boundary_edges == 0 && topo->nonmanifold_edges == 0;
-    bedge *edges = malloc(topo->edge_count * sizeof *edges);
-    float *lengths = malloc(topo->edge_count * sizeof *lengths);
+    bedge *edges = mem_malloc(topo->edge_count * sizeof *edges);
+    float *lengths = mem_malloc(topo->edge_count * sizeof *lengths);
     if (!edges || !lengths) {
-        free(edges);
-        free(lengths);
+        mem_free(edges);
+        mem_free(lengths);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
     }
     uint32_t n = 0;
@@ -231,23 +232,23 @@ pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *
         ++n;
     }
     if (n == 0 || !(total > 0.0)) {
-        free(edges);
-        free(lengths);
+        mem_free(edges);
+        mem_free(lengths);
         return PN_OK;
     }
     if (!sort_edges_spatially(edges, n, sh)) {
-        free(edges);
-        free(lengths);
+        mem_free(edges);
+        mem_free(lengths);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
     }
     for (uint32_t i = 0; i < n; ++i) lengths[i] = edges[i].length;
     bool ok = distrib1d_init(&bsh->edge_distrib, lengths, n);
-    free(lengths);
+    mem_free(lengths);
     if (!ok) {
-        free(edges);
+        mem_free(edges);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "boundary space: out of memory");
     }
-    bedge *shrunk = realloc(edges, n * sizeof *edges);
+    bedge *shrunk = mem_realloc(edges, n * sizeof *edges);
     bsh->edges = shrunk ? shrunk : edges;
     bsh->edge_count = n;
     bsh->total_length = (float)total;
@@ -257,7 +258,7 @@ pn_status mesh_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *
 
 void mesh_bspace_free(bshape *b)
 {
-    free(b->as.mesh.edges);
+    mem_free(b->as.mesh.edges);
     distrib1d_free(&b->as.mesh.edge_distrib);
 }
 

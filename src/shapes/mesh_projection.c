@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "shapes/boundary_kinds.h"
 #include "shapes/topology.h"
 
@@ -23,8 +24,8 @@ static int edge_slot(int a, int b)
 pn_status mesh_proj_build(proj_mesh *m, const bshape *b, const shape *sh, errbuf *err)
 {
     size_t n = (size_t)sh->face_count * 3u;
-    m->adj = malloc(sizeof(uint32_t) * (n ? n : 1u));
-    m->cand = malloc(sizeof(uint32_t) * (n ? n : 1u));
+    m->adj = mem_malloc(sizeof(uint32_t) * (n ? n : 1u));
+    m->cand = mem_malloc(sizeof(uint32_t) * (n ? n : 1u));
     if (!m->adj || !m->cand) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     for (size_t i = 0; i < n; ++i) m->adj[i] = m->cand[i] = UINT32_MAX;
     /* the topology is built once, at the scene's first commit */
@@ -67,8 +68,8 @@ pn_status mesh_proj_build(proj_mesh *m, const bshape *b, const shape *sh, errbuf
 
 void mesh_proj_free(proj_mesh *m)
 {
-    free(m->adj);
-    free(m->cand);
+    mem_free(m->adj);
+    mem_free(m->cand);
 }
 
 /* cos of the angle between face f's normal and the direction to x_a

@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/alloc.h"
+
 #define EMPTY UINT32_MAX
 
 /* Position bits, with -0 turned into +0 by adding +0.0f (x + 0 = x for
@@ -38,7 +40,7 @@ static bool weld(const float *pos, uint32_t nv, uint32_t *weld_of, uint32_t *wel
 {
     size_t cap = 16;
     while (cap < 2 * (size_t)nv) cap *= 2;
-    uint32_t *slot = malloc(cap * sizeof *slot);   /* original vertex that owns the slot */
+    uint32_t *slot = mem_malloc(cap * sizeof *slot);   /* original vertex that owns the slot */
     if (!slot) return false;
     memset(slot, 0xff, cap * sizeof *slot);
     size_t mask = cap - 1;
@@ -61,7 +63,7 @@ static bool weld(const float *pos, uint32_t nv, uint32_t *weld_of, uint32_t *wel
             i = (i + 1) & mask;
         }
     }
-    free(slot);
+    mem_free(slot);
     *welded_count = n;
     return true;
 }
@@ -94,8 +96,8 @@ static void counting_sort(half *src, half *dst, size_t m, uint32_t n, uint32_t *
 
 void mesh_topology_free(mesh_topology *t)
 {
-    free(t->weld);
-    free(t->edges);
+    mem_free(t->weld);
+    mem_free(t->edges);
     memset(t, 0, sizeof *t);
 }
 
@@ -110,7 +112,7 @@ pn_status mesh_topology_build(const float *positions, uint32_t vertex_count, con
             return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "mesh topology: face %zu has vertex index %u out of range (%u vertices)",
                             i / 3, faces[i], vertex_count);
 
-    out->weld = malloc(((size_t)vertex_count + 1) * sizeof(uint32_t));
+    out->weld = mem_malloc(((size_t)vertex_count + 1) * sizeof(uint32_t));
     if (!out->weld || !weld(positions, vertex_count, out->weld, &out->welded_count)) {
         mesh_topology_free(out);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "mesh topology: out of memory");
@@ -118,12 +120,12 @@ pn_status mesh_topology_build(const float *positions, uint32_t vertex_count, con
     const uint32_t *w = out->weld;
 
     size_t m = 3 * (size_t)face_count;
-    half *h = malloc((m + 1) * sizeof *h), *tmp = malloc((m + 1) * sizeof *tmp);
-    uint32_t *count = malloc(((size_t)out->welded_count + 1) * sizeof *count);
+    half *h = mem_malloc((m + 1) * sizeof *h), *tmp = mem_malloc((m + 1) * sizeof *tmp);
+    uint32_t *count = mem_malloc(((size_t)out->welded_count + 1) * sizeof *count);
     if (!h || !tmp || !count) {
-        free(h);
-        free(tmp);
-        free(count);
+        mem_free(h);
+        mem_free(tmp);
+        mem_free(count);
         mesh_topology_free(out);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "mesh topology: out of memory");
     }
@@ -148,15 +150,15 @@ pn_status mesh_topology_build(const float *positions, uint32_t vertex_count, con
     /* LSD radix over (v0, v1): by v1, then stably by v0 */
     counting_sort(h, tmp, nh, out->welded_count, count, false);
     counting_sort(tmp, h, nh, out->welded_count, count, true);
-    free(tmp);
-    free(count);
+    mem_free(tmp);
+    mem_free(count);
 
     size_t ne = 0;
     for (size_t i = 0; i < nh; ++i)
         if (i == 0 || h[i].v0 != h[i - 1].v0 || h[i].v1 != h[i - 1].v1) ++ne;
-    out->edges = ne > UINT32_MAX ? NULL : malloc((ne + 1) * sizeof *out->edges);
+    out->edges = ne > UINT32_MAX ? NULL : mem_malloc((ne + 1) * sizeof *out->edges);
     if (!out->edges) {
-        free(h);
+        mem_free(h);
         mesh_topology_free(out);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "mesh topology: out of memory");
     }
@@ -180,7 +182,7 @@ pn_status mesh_topology_build(const float *positions, uint32_t vertex_count, con
         }
         i = j;
     }
-    free(h);
+    mem_free(h);
     out->edge_count = (uint32_t)ne;
     return PN_OK;
 }
@@ -195,7 +197,7 @@ pn_status mesh_topology_create(const float *positions, uint32_t vertex_count, co
     /* the struct, then the edges, then the weld table: each part stays
      * aligned for its type (a mesh_edge holds only 4-byte fields) */
     size_t edges = (size_t)t.edge_count * sizeof *t.edges, weld = (size_t)vertex_count * sizeof *t.weld;
-    mesh_topology *one = malloc(sizeof *one + edges + weld);
+    mesh_topology *one = mem_malloc(sizeof *one + edges + weld);
     if (!one) {
         mesh_topology_free(&t);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "mesh topology: out of memory");

@@ -36,7 +36,7 @@ pn_status mesh_topology_build(const float *positions, uint32_t vertex_count, con
 void mesh_topology_free(mesh_topology *t);
 
 /* mesh_topology_build into one allocation: the struct followed by its
- * arrays, so that free(*out) releases all of it (the form a shape keeps,
+ * arrays, so that mem_free(*out) releases all of it (the form a shape keeps,
  * shape.topo). *out is NULL on failure. */
 pn_status mesh_topology_create(const float *positions, uint32_t vertex_count, const uint32_t *faces,
                                uint32_t face_count, mesh_topology **out, errbuf *err);

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "core/alloc.h"
 #include "core/image.h"
 
 /* Folds u into one period of the wrap mode before scaling to texels, so that
@@ -247,7 +248,7 @@ pn_status texture_load(texture *t, const char *path, bool raw, texture_budget *b
     if (c == 3) {
         t->data = img.data;
     } else {
-        float *rgb = malloc(3 * n * sizeof(float));
+        float *rgb = mem_malloc(3 * n * sizeof(float));
         if (!rgb) {
             image_free(&img);
             return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "'%s': no memory for the texture", path);
@@ -263,7 +264,7 @@ pn_status texture_load(texture *t, const char *path, bool raw, texture_budget *b
         if (!isfinite(t->data[i])) {
             size_t px = i / 3;
             float v = t->data[i];
-            free(t->data);
+            mem_free(t->data);
             t->data = NULL;
             return pn_error(err, PN_ERROR_PARSE, "'%s': texel (%zu, %zu) is %s: textures and environment maps must be "
                             "finite", path, px % w, px / w, isnan(v) ? "NaN" : "infinite");
