@@ -534,7 +534,10 @@ static void XMLCALL on_text(void *user, const XML_Char *s, int len)
 /* Runs c's expat parser over text; c->status on return. */
 static pn_status parse_document(parse_ctx *c, const char *text, size_t len)
 {
-    c->parser = XML_ParserCreate(NULL); /* honour the encoding declaration */
+    /* expat allocates through the library's allocator too; NULL encoding:
+     * honour the encoding declaration */
+    static const XML_Memory_Handling_Suite mem = {mem_malloc, mem_realloc, mem_free};
+    c->parser = XML_ParserCreate_MM(NULL, &mem, NULL);
     if (!c->parser) return c->status = pn_error(c->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", c->file);
     XML_SetUserData(c->parser, c);
     XML_SetElementHandler(c->parser, on_start, on_end);
@@ -545,7 +548,9 @@ static pn_status parse_document(parse_ctx *c, const char *text, size_t len)
         size_t chunk = len - off > (1u << 30) ? (1u << 30) : len - off;
         int last = off + chunk == len;
         if (XML_Parse(c->parser, text + off, (int)chunk, last) == XML_STATUS_ERROR) {
-            if (c->status == PN_OK) {
+            if (c->status == PN_OK && XML_GetErrorCode(c->parser) == XML_ERROR_NO_MEMORY) {
+                c->status = pn_error(c->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", c->file);
+            } else if (c->status == PN_OK) {
                 char chain[256];
                 include_chain(c, chain, sizeof chain);
                 c->status = pn_error(c->err, PN_ERROR_PARSE, "%s:%lu:%lu: malformed XML: %s%s", c->file,
