@@ -64,6 +64,14 @@ uint32_t distrib1d_sample(const distrib1d *d, float u, float *u_remap)
     return lo;
 }
 
+/* Whether a weight counts (distrib1d_init): finite and positive. */
+static bool any_positive(const float *w, uint32_t n)
+{
+    for (uint32_t i = 0; i < n; ++i)
+        if (isfinite(w[i]) && w[i] > 0.0f) return true;
+    return false;
+}
+
 bool distrib2d_init(distrib2d *d, const float *wts, uint32_t w, uint32_t h)
 {
     d->w = w;
@@ -77,10 +85,17 @@ bool distrib2d_init(distrib2d *d, const float *wts, uint32_t w, uint32_t h)
         return false;
     }
     for (uint32_t y = 0; y < h; ++y) {
-        if (distrib1d_init(&d->rows[y], wts + (size_t)y * w, w))
+        const float *row = wts + (size_t)y * w;
+        if (distrib1d_init(&d->rows[y], row, w)) {
             marg[y] = (float)d->rows[y].sum;
-        else
+        } else if (any_positive(row, w)) {
+            /* out of memory, not an empty row: no distribution */
+            mem_free(marg);
+            distrib2d_free(d);
+            return false;
+        } else {
             marg[y] = 0.0f;
+        }
     }
     bool ok = distrib1d_init(&d->marginal, marg, h);
     mem_free(marg);

@@ -27,7 +27,9 @@ typedef struct distrib2d {
     distrib1d *rows;      /* h conditionals over columns (w) */
 } distrib2d;
 
-/* Weights are row-major, w * h. Continuous density over [0,1]^2. */
+/* Weights are row-major, w * h. Continuous density over [0,1]^2. Returns
+ * false on allocation failure (of any row's distribution too) or when every
+ * weight is zero; a row of zeros alone is never sampled. */
 bool distrib2d_init(distrib2d *d, const float *wts, uint32_t w, uint32_t h);
 void distrib2d_free(distrib2d *d);
 /* Samples a point in [0,1)^2 and returns its density w.r.t. area on [0,1]^2. */
