@@ -23,6 +23,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include "render/boundary.h"
 
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -625,7 +626,7 @@ typedef struct point_job {
     uint32_t slices;
     float **pts;             /* per slice: x, y, z, value */
     uint64_t *n, *cap;
-    bool oom;                /* a slice could not grow its list */
+    atomic_bool oom;         /* a slice could not grow its list (set by any worker) */
 } point_job;
 
 static void point_item(void *user, uint32_t item, int worker)
@@ -645,7 +646,7 @@ static void point_item(void *user, uint32_t item, int worker)
             uint64_t cap = j->cap[item] ? 2 * j->cap[item] : 4096;
             float *q = mem_realloc(j->pts[item], sizeof(float) * 4u * (size_t)cap);
             if (!q) {
-                j->oom = true;
+                atomic_store(&j->oom, true);
                 return;
             }
             j->pts[item] = q;
@@ -724,6 +725,7 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
 {
     point_job j;
     memset(&j, 0, sizeof j);
+    atomic_init(&j.oom, false);
     j.p = p;
     j.count = seeds;
     j.slices = pass_slice_count(seeds);
@@ -732,7 +734,8 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
     j.cap = mem_calloc(j.slices, sizeof(uint64_t));
     pn_status st = (j.pts && j.n && j.cap) ? parallel_run(ctx, "projection", j.slices, point_item, &j)
                                           : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
-    if (st == PN_OK && j.oom) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projected samples");
+    if (st == PN_OK && atomic_load(&j.oom))
+        st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projected samples");
     uint64_t total = 0;
     for (uint32_t i = 0; st == PN_OK && i < j.slices; ++i) total += j.n[i];
     float *all4 = st == PN_OK ? mem_malloc(sizeof(float) * 4u * (size_t)(total ? total : 1u)) : NULL;
