@@ -219,7 +219,7 @@ pn_status scene_load_xml_file_opts(scene *out, const char *path, const scene_loa
     st = load_text(out, text, len, path, dir, opts, err);
     mem_free(text);
     mem_free(dir);
-    if (st == PN_OK && !(out->path = ld_dup_str(path))) {
+    if (st == PN_OK && !(out->path = mem_strdup(path))) {
         scene_clear(out);
         st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
     }

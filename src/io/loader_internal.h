@@ -111,8 +111,6 @@ typedef struct loader {
 } loader;
 
 /* ---- helpers (io/props.c) ------------------------------------------------- */
-/* A malloc'ed copy of s, or NULL when out of memory. */
-char *ld_dup_str(const char *s);
 /* ASCII case-insensitive equality. */
 bool ld_str_ieq(const char *a, const char *b);
 /* Appends item to the NUL-terminated list in buf[size], after ", " unless

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "core/alloc.h"
 #include "io/loader_internal.h"
 
 /* The error for a type that no entry of f's table names; supported: the
@@ -78,6 +79,6 @@ pn_status ld_read_object(loader *ld, const xml_node *n, const ld_family *f, cons
 
 pn_status ld_copy_id(loader *ld, const ld_object *o, char **id)
 {
-    if (o->id && !(*id = ld_dup_str(o->id))) return ld_oom(ld, o->node);
+    if (o->id && !(*id = mem_strdup(o->id))) return ld_oom(ld, o->node);
     return PN_OK;
 }

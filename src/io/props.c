@@ -21,14 +21,6 @@ const char *const ld_cat_names[CAT_COUNT] = {LD_OBJ_CATEGORIES(LD_CAT_NAME)};
 /* Tags of Mitsuba 3 that are valid there but outside penumbra's subset. */
 static const char *const unsupported_tags[] = {"alias", "medium", "phase", "volume", "tensor"};
 
-char *ld_dup_str(const char *s)
-{
-    size_t n = strlen(s);
-    char *r = mem_malloc(n + 1);
-    if (r) memcpy(r, s, n + 1);
-    return r;
-}
-
 bool ld_str_ieq(const char *a, const char *b)
 {
     for (; *a && *b; ++a, ++b) {
@@ -294,7 +286,7 @@ static id_entry *add_id(loader *ld, const xml_node *n, const char *id, obj_cat c
         !id_index_grow(ld, ld->id_slot_count ? 2u * ld->id_slot_count : 128u))
         return NULL;
     id_entry *e = &ld->ids[ld->id_count];
-    if (!(e->id = ld_dup_str(id))) return NULL;
+    if (!(e->id = mem_strdup(id))) return NULL;
     e->cat = cat;
     e->index = PN_NONE;
     e->line = n->line;
@@ -773,7 +765,7 @@ pn_status ld_check_unused(loader *ld, props *ps)
 
 static char *join_dir(const char *dir, size_t dir_len, const char *name)
 {
-    if (name[0] == '/' || !dir || !dir_len) return ld_dup_str(name);
+    if (name[0] == '/' || !dir || !dir_len) return mem_strdup(name);
     size_t b = strlen(name);
     char *r = mem_malloc(dir_len + b + 2);
     if (!r) return NULL;
@@ -795,7 +787,7 @@ static bool is_file(const char *path)
  * candidate exists, the one in the scene's folder, for the message. */
 static char *resolve_path(const loader *ld, const xml_node *n, const char *name)
 {
-    if (name[0] == '/') return ld_dup_str(name);
+    if (name[0] == '/') return mem_strdup(name);
     uint32_t np = ld->doc ? ld->doc->path_count : 0;
     for (uint32_t k = 0; k < np; ++k) {
         const char *dir = ld->doc->paths[np - 1u - k];

@@ -66,17 +66,6 @@ typedef struct parse_ctx {
 #define XML_EXPAND_FACTOR 16u
 #define XML_EXPAND_SLACK ((size_t)1 << 20)
 
-static char *dup_range(const char *s, size_t n)
-{
-    char *r = mem_malloc(n + 1);
-    if (!r) return NULL;
-    memcpy(r, s, n);
-    r[n] = '\0';
-    return r;
-}
-
-static char *dup_str(const char *s) { return dup_range(s, strlen(s)); }
-
 /* " (included from a.xml:3)" for each include that led to c's document. */
 static void include_chain(const parse_ctx *c, char *buf, size_t size)
 {
@@ -131,7 +120,7 @@ static bool add_define(parse_ctx *c, const char *name, const char *value)
         c->sh->defs = d;
         c->sh->def_cap = cap;
     }
-    char *n = dup_str(name), *v = dup_str(value);
+    char *n = mem_strdup(name), *v = mem_strdup(value);
     if (!n || !v) {
         mem_free(n);
         mem_free(v);
@@ -239,7 +228,7 @@ static pn_status parse_document(parse_ctx *c, const char *text, size_t len);
 /* A malloc'ed "dir/name" (dir NULL or empty: name). */
 static char *join_path(const char *dir, const char *name)
 {
-    if (!dir || !dir[0] || name[0] == '/') return dup_str(name);
+    if (!dir || !dir[0] || name[0] == '/') return mem_strdup(name);
     size_t a = strlen(dir), b = strlen(name);
     char *r = mem_malloc(a + b + 2);
     if (!r) return NULL;
@@ -254,7 +243,7 @@ static char *dir_of(const char *path)
 {
     const char *slash = strrchr(path, '/');
     if (!slash) return NULL;
-    return dup_range(path, slash == path ? 1 : (size_t)(slash - path));
+    return mem_strndup(path, slash == path ? 1 : (size_t)(slash - path));
 }
 
 static bool push_string(char ***list, uint32_t *count, char *s)
@@ -467,7 +456,7 @@ static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **a
         return;
     }
     c->stack[c->depth++] = n;
-    n->tag = dup_str(tag);
+    n->tag = mem_strdup(tag);
     uint32_t count = 0;
     while (attrs[2 * count]) ++count;
     n->attrs = count ? mem_calloc(count, sizeof *n->attrs) : NULL;
@@ -476,7 +465,7 @@ static void XMLCALL on_start(void *user, const XML_Char *tag, const XML_Char **a
         return;
     }
     for (uint32_t i = 0; i < count; ++i) {
-        n->attrs[i].name = dup_str(attrs[2 * i]);
+        n->attrs[i].name = mem_strdup(attrs[2 * i]);
         if (!n->attrs[i].name) {
             oom(c);
             return;

@@ -10,14 +10,6 @@
 #include "scene/builtin.h"
 #include "scene/procedural.h"
 
-static char *dup_str(const char *s)
-{
-    size_t n = strlen(s) + 1;
-    char *p = mem_malloc(n);
-    if (p) memcpy(p, s, n);
-    return p;
-}
-
 static mat4 translate_scale(vec3 t, vec3 s)
 {
     mat4 m = mat4_identity();
@@ -76,12 +68,12 @@ static pn_status build_demo(scene *s, uint32_t knot_segments, uint32_t knot_side
     if (knot_b < 0 || floor_b < 0) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
     bsdf_set_defaults(&s->bsdfs[knot_b], BSDF_DIFFUSE);
     s->bsdfs[knot_b].reflectance.value = v3(0.6f, 0.45f, 0.3f);
-    s->bsdfs[knot_b].id = dup_str("knot-bsdf");
+    s->bsdfs[knot_b].id = mem_strdup("knot-bsdf");
     bsdf_set_defaults(&s->bsdfs[floor_b], BSDF_ROUGHCONDUCTOR);
     s->bsdfs[floor_b].distribution = MICROFACET_GGX;
     s->bsdfs[floor_b].alpha.value = v3s(0.005f);
     s->bsdfs[floor_b].specular_reflectance.value = v3s(0.9f);
-    s->bsdfs[floor_b].id = dup_str("floor-bsdf");
+    s->bsdfs[floor_b].id = mem_strdup("floor-bsdf");
 
     pn_status st;
     int32_t knot = scene_add_shape(s);
@@ -90,7 +82,7 @@ static pn_status build_demo(scene *s, uint32_t knot_segments, uint32_t knot_side
     if (st != PN_OK) return st;
     mesh_transform(&s->shapes[knot], translate_scale(v3(0.0f, 0.9f, -0.6f), v3s(1.0f)));
     s->shapes[knot].bsdf = knot_b;
-    s->shapes[knot].id = dup_str("knot");
+    s->shapes[knot].id = mem_strdup("knot");
 
     int32_t fl = scene_add_shape(s);
     if (fl < 0) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
@@ -99,7 +91,7 @@ static pn_status build_demo(scene *s, uint32_t knot_segments, uint32_t knot_side
     /* rectangle faces +z; rotate by -90 degrees about x so it faces +y */
     mesh_transform(&s->shapes[fl], mat4_mul(translate_scale(v3(0.0f, 0.0f, 0.0f), v3(4.0f, 1.0f, 4.0f)), rot_x(-90.0f)));
     s->shapes[fl].bsdf = floor_b;
-    s->shapes[fl].id = dup_str("floor");
+    s->shapes[fl].id = mem_strdup("floor");
 
     /* The uniform emitter: a vertical panel behind the knot facing the camera (+z). */
     int32_t em_b = scene_add_bsdf(s);
@@ -113,18 +105,18 @@ static pn_status build_demo(scene *s, uint32_t knot_segments, uint32_t knot_side
     mesh_transform(&s->shapes[panel], translate_scale(v3(0.0f, 1.5f, -3.0f), v3(3.5f, 1.5f, 1.0f)));
     s->shapes[panel].bsdf = em_b;
     s->shapes[panel].emitter = em;
-    s->shapes[panel].id = dup_str("emitter");
+    s->shapes[panel].id = mem_strdup("emitter");
     emitter_set_defaults(&s->emitters[em], EMITTER_AREA);
     s->emitters[em].shape = panel;
     s->emitters[em].radiance.value = v3s(1.0f);
-    s->emitters[em].id = dup_str("emitter-light");
+    s->emitters[em].id = mem_strdup("emitter-light");
 
     /* a dim sky so that the knot's front is not black */
     int32_t sky = scene_add_emitter(s);
     if (sky < 0) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory");
     emitter_set_defaults(&s->emitters[sky], EMITTER_CONSTANT);
     s->emitters[sky].radiance.value = v3(0.12f, 0.14f, 0.18f);
-    s->emitters[sky].id = dup_str("sky");
+    s->emitters[sky].id = mem_strdup("sky");
     return PN_OK;
 }
 
