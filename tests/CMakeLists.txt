@@ -32,7 +32,19 @@ foreach(src ${PN_TESTS})
   # so); 900 s, eight times that, leaves room for a machine shared by several
   # builds and test runs, and still ends a hang.
   set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+  if(name STREQUAL "test_alloc_sweep" AND PN_ASAN)
+    # about ten times slower there: only the 1-thread sweeps (every
+    # allocation point, about 300 CPU-s), with a timeout to match
+    target_compile_definitions(${name} PRIVATE PN_UNDER_SANITIZER)
+    set_tests_properties(${name} PROPERTIES TIMEOUT 2700)
+  endif()
 endforeach()
+
+# The sweep sees only allocations that go through core/alloc.h: no call of
+# the C library's allocator elsewhere in src/ (comments aside).
+add_test(NAME alloc_layer_only COMMAND sh -c
+  "! grep -rnE '(^|[^_[:alnum:]])(malloc|calloc|realloc|free|strdup|strndup)[[:space:]]*[(]' --include=*.c --include=*.h src | grep -vE '^src/core/alloc[.](c|h):|^[^:]*:[0-9]+:[[:space:]]*([*]|/[*])'"
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The Python tests (tests/python/test_*.py), one ctest test per file, run
 # with the build tree's package (build/python) by the interpreter CMake
