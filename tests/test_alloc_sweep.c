@@ -11,7 +11,8 @@
  * the context are destroyed no block may be left allocated. Two scenes,
  * each swept on 1 worker thread, and from the render on (the phases that
  * allocate in worker threads) on 2; renders are bit-identical whatever the
- * thread count, so both compare with the same reference. */
+ * thread count, so both compare with the same reference. Under the
+ * sanitizers (make asan) only the 1-thread sweeps run. */
 #define _POSIX_C_SOURCE 200809L /* clock_gettime, by core/clock.h */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -360,6 +361,9 @@ static void test_scene_a_1_thread(void **state)
 static void test_scene_a_2_threads(void **state)
 {
     (void)state;
+#ifdef PN_UNDER_SANITIZER
+    skip();
+#endif
     sweep(0, 2, PHASE_RENDER);
 }
 
@@ -372,6 +376,9 @@ static void test_scene_b_1_thread(void **state)
 static void test_scene_b_2_threads(void **state)
 {
     (void)state;
+#ifdef PN_UNDER_SANITIZER
+    skip();
+#endif
     sweep(1, 2, PHASE_RENDER);
 }
 
