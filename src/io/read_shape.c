@@ -65,7 +65,7 @@ static pn_status read_serialized(loader *ld, props *ps, shape *sh, mat4 to_world
     if ((st = ld_get_bool(ld, ps, "face_normals", &sh->face_normals)) != PN_OK) goto done;
     st = finish_mesh(ld, ps, sh, to_world, path);
 done:
-    free(path);
+    mem_free(path);
     return st;
 }
 

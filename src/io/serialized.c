@@ -15,6 +15,7 @@
 
 #include <zlib.h>
 
+#include "core/alloc.h"
 #include "core/file.h"
 #include "io/mesh_io.h"
 
@@ -174,10 +175,10 @@ pn_status mesh_read_serialized(const char *path, uint32_t shape_index, shape *ou
                       "compressed bytes", path, (unsigned long long)nv, (unsigned long long)nf, n - off);
         goto done;
     }
-    pos = malloc((size_t)nv * 3 * sizeof(float));
-    if (flags & SER_NORMALS) nrm = malloc((size_t)nv * 3 * sizeof(float));
-    if (flags & SER_TEXCOORDS) uv = malloc((size_t)nv * 2 * sizeof(float));
-    faces = malloc((size_t)nf * 3 * sizeof(uint32_t));
+    pos = mem_malloc((size_t)nv * 3 * sizeof(float));
+    if (flags & SER_NORMALS) nrm = mem_malloc((size_t)nv * 3 * sizeof(float));
+    if (flags & SER_TEXCOORDS) uv = mem_malloc((size_t)nv * 2 * sizeof(float));
+    faces = mem_malloc((size_t)nf * 3 * sizeof(uint32_t));
     if (!pos || !faces || ((flags & SER_NORMALS) && !nrm) || ((flags & SER_TEXCOORDS) && !uv)) {
         st = pn_error(err, PN_ERROR_OUT_OF_MEMORY, "%s: no memory for %llu vertices", path, (unsigned long long)nv);
         goto done;
@@ -201,10 +202,10 @@ corrupt:
     st = pn_error(err, PN_ERROR_PARSE, "%s: shape %u's compressed data is truncated or corrupt", path, shape_index);
 done:
     if (z_open) inflateEnd(&z);
-    free(pos);
-    free(nrm);
-    free(uv);
-    free(faces);
-    free(text);
+    mem_free(pos);
+    mem_free(nrm);
+    mem_free(uv);
+    mem_free(faces);
+    mem_free(text);
     return st;
 }
