@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include <openexr.h>
+#include <zlib.h>
 #include <stb/stb_image_write.h>
 
 #include "core/image.h"
@@ -132,7 +133,7 @@ static void write_exr(const char *name, exr_compression_t comp, exr_pixel_type_t
 
 /* ---- PNG with 16-bit samples (stb writes 8-bit only) -------------------- */
 
-static uint32_t crc32(const unsigned char *p, size_t n, uint32_t crc)
+static uint32_t png_crc32(const unsigned char *p, size_t n, uint32_t crc)
 {
     crc = ~crc;
     for (size_t i = 0; i < n; ++i) {
@@ -140,6 +141,62 @@ static uint32_t crc32(const unsigned char *p, size_t n, uint32_t crc)
         for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
     }
     return ~crc;
+}
+
+/* A serialized file of two triangles (each its own shape, version `version`,
+ * flags as given: normals, uv, double precision) and the offset table. */
+static void write_serialized(const char *name, int version, uint32_t flags)
+{
+    unsigned char out[2048];
+    size_t len = 0, offs[2];
+    for (int k = 0; k < 2; ++k) {
+        unsigned char raw[512];
+        size_t n = 0;
+        memcpy(raw, &flags, 4);
+        n = 4;
+        if (version == 4) {
+            memcpy(raw + n, "mesh", 5);
+            n += 5;
+        }
+        const uint64_t counts[2] = {3, 1};
+        memcpy(raw + n, counts, 16);
+        n += 16;
+        int per = 3 + ((flags & 1u) ? 3 : 0) + ((flags & 2u) ? 2 : 0);
+        for (int i = 0; i < 3 * per; ++i) {
+            double v = (double)((i * 7 + k) % 5) * 0.25;
+            if (flags & 0x2000u) {
+                memcpy(raw + n, &v, 8);
+                n += 8;
+            } else {
+                float f = (float)v;
+                memcpy(raw + n, &f, 4);
+                n += 4;
+            }
+        }
+        const uint32_t tri[3] = {0, 1, 2};
+        memcpy(raw + n, tri, 12);
+        n += 12;
+        offs[k] = len;
+        out[len++] = 0x1C;
+        out[len++] = 0x04;
+        out[len++] = (unsigned char)version;
+        out[len++] = 0;
+        uLongf clen = (uLongf)(sizeof out - len - 64);
+        if (compress2(out + len, &clen, raw, n, 6) != Z_OK) {
+            fprintf(stderr, "fuzz_seeds: compress2 failed\n");
+            exit(1);
+        }
+        len += clen;
+    }
+    for (int k = 0; k < 2; ++k) {
+        uint64_t o = offs[k];
+        memcpy(out + len, &o, version == 4 ? 8 : 4);
+        len += version == 4 ? 8 : 4;
+    }
+    const uint32_t count = 2;
+    memcpy(out + len, &count, 4);
+    len += 4;
+    write_bytes(seed_path("serialized", name), out, len);
 }
 
 static void put_be32(unsigned char *p, uint32_t v)
@@ -155,7 +212,7 @@ static void chunk(FILE *f, const char *type, const unsigned char *data, uint32_t
     unsigned char head[8], tail[4];
     put_be32(head, len);
     memcpy(head + 4, type, 4);
-    put_be32(tail, crc32(data, len, crc32(head + 4, 4, 0)));
+    put_be32(tail, png_crc32(data, len, png_crc32(head + 4, 4, 0)));
     fwrite(head, 1, 8, f);
     fwrite(data, 1, len, f);
     fwrite(tail, 1, 4, f);
@@ -320,5 +377,7 @@ int main(int argc, char **argv)
 
     write_ply_binary("quad_le.ply", 0);
     write_ply_binary("quad_be.ply", 1);
+    write_serialized("two_v4.serialized", 4, 0x1003u);
+    write_serialized("two_v3_double.serialized", 3, 0x2000u);
     return 0;
 }
