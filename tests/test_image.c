@@ -890,6 +890,39 @@ static void test_read_limited(void **state)
     unlink(path);
 }
 
+/* A JPEG's header claiming far more pixels than its coded data can hold: stb decoded the missing part as grey
+ * (a 544-byte file found by fuzz_image_stb gave a 65289 x 255 image, 200 MB); every 8 x 8 block costs at least a
+ * bit, so it is refused as truncated. The 8 x 8 original still reads. */
+static void test_jpeg_truncated(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("big.jpg", path, sizeof path);
+    unsigned char g[64];
+    memset(g, 100, sizeof g);
+    assert_true(stbi_write_jpg(path, 8, 8, 1, g, 90) != 0);
+    static unsigned char buf[4096];
+    size_t n = read_back(path, buf, sizeof buf);
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(path, false, &img, &err), PN_OK);
+    image_free(&img);
+    size_t sof = 0;
+    for (size_t i = 0; i + 8 < n && !sof; i++)
+        if (buf[i] == 0xFF && buf[i + 1] == 0xC0) sof = i;
+    assert_true(sof > 0);
+    /* FF C0, length (2), precision (1), height (2), width (2) */
+    buf[sof + 5] = 0x00;
+    buf[sof + 6] = 0xFF;
+    buf[sof + 7] = 0xFF;
+    buf[sof + 8] = 0x09;
+    write_bytes(path, buf, n);
+    expect_error(path, PN_ERROR_PARSE);
+    assert_int_equal(image_read(path, false, &img, &err), PN_ERROR_PARSE);
+    assert_non_null(strstr(err.msg, "JPEG file is truncated"));
+    unlink(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -912,6 +945,7 @@ int main(void)
         cmocka_unit_test(test_exr_window_larger_than_file),
         cmocka_unit_test(test_hdr_truncated),
         cmocka_unit_test(test_read_limited),
+        cmocka_unit_test(test_jpeg_truncated),
         cmocka_unit_test(test_png_chunk_longer_than_file),
         cmocka_unit_test(test_npy_shape_larger_than_file),
     };

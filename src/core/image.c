@@ -666,6 +666,27 @@ static pn_status png_chunks_fit(FILE *f, const char *path, errbuf *err)
     return st;
 }
 
+/* stb decodes the part of a JPEG that is missing as grey, so a few hundred
+ * bytes claiming 65535 x 255 pixels decode to 200 MB. Every 8 x 8 block of
+ * the first component costs at least a bit in the entropy-coded data
+ * (its DC difference, in any mode, progressive included): a file smaller
+ * than that is truncated, refused before decoding. */
+static pn_status jpeg_fits(FILE *f, const char *path, uint64_t w, uint64_t h, errbuf *err)
+{
+    unsigned char magic[2];
+    struct stat sb;
+    long at = ftell(f);
+    bool jpeg = fread(magic, 1, 2, f) == 2 && magic[0] == 0xFF && magic[1] == 0xD8;
+    if (at >= 0) fseek(f, at, SEEK_SET);
+    if (!jpeg || fstat(fileno(f), &sb) != 0) return PN_OK;
+    uint64_t blocks = ((w + 7) / 8) * ((h + 7) / 8);
+    if ((uint64_t)sb.st_size < blocks / 8)
+        return pn_error(err, PN_ERROR_PARSE, "'%s': JPEG file is truncated: %lld bytes cannot code the %llu blocks of "
+                        "a %llux%llu image", path, (long long)sb.st_size, (unsigned long long)blocks,
+                        (unsigned long long)w, (unsigned long long)h);
+    return PN_OK;
+}
+
 static pn_status read_stb(const char *path, bool raw, const image_limit *lim, image *out, errbuf *err)
 {
     FILE *f = fopen(path, "rb");
@@ -682,6 +703,8 @@ static pn_status read_stb(const char *path, bool raw, const image_limit *lim, im
         goto done;
     }
     st = check_limits(w > 0 ? (uint64_t)w : 0, h > 0 ? (uint64_t)h : 0, 1, lim, path, err);
+    if (st == PN_OK)
+        st = jpeg_fits(f, path, (uint64_t)w, (uint64_t)h, err);
     if (st != PN_OK)
         goto done;
     int want = comp <= 2 ? 1 : 3; /* gray(+alpha) -> 1, RGB(A) -> 3 */
