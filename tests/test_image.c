@@ -923,6 +923,23 @@ static void test_jpeg_truncated(void **state)
     unlink(path);
 }
 
+/* A PNG whose image data cannot inflate to its header's size (deflate expands at most ~1032:1): stb allocated the
+ * whole image first (a 93-byte file found by fuzz_image_stb asked for 537 MB); refused as truncated now. */
+static void test_png_idat_too_small(void **state)
+{
+    (void)state;
+    char path[512];
+    tmp_path("tiny.png", path, sizeof path);
+    write_lit(path, "\x89PNG\r\n\x1a\n\x00\x00\x00\x0dIHDR\x00\x00\x80\x03\x00\x00\x10\x02\x08\x06\x00\x00\x00"
+                    "\x00\x00\x00\x00\x00\x00\x00\x04IDATxxxx\x00\x00\x00\x00\x00\x00\x00\x00IEND\x00\x00\x00\x00");
+    expect_error(path, PN_ERROR_PARSE);
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(path, false, &img, &err), PN_ERROR_PARSE);
+    assert_non_null(strstr(err.msg, "cannot inflate"));
+    unlink(path);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -946,6 +963,7 @@ int main(void)
         cmocka_unit_test(test_hdr_truncated),
         cmocka_unit_test(test_read_limited),
         cmocka_unit_test(test_jpeg_truncated),
+        cmocka_unit_test(test_png_idat_too_small),
         cmocka_unit_test(test_png_chunk_longer_than_file),
         cmocka_unit_test(test_npy_shape_larger_than_file),
     };

@@ -647,9 +647,21 @@ static pn_status png_chunks_fit(FILE *f, const char *path, errbuf *err)
     struct stat sb;
     pn_status st = PN_OK;
     if (fread(b, 1, 8, f) == 8 && memcmp(b, "\x89PNG\r\n\x1a\n", 8) == 0 && fstat(fileno(f), &sb) == 0) {
-        uint64_t at = 8, size = (uint64_t)sb.st_size;
+        uint64_t at = 8, size = (uint64_t)sb.st_size, idat = 0, raw = 0;
         while (at + 8 <= size && fseek(f, (long)at, SEEK_SET) == 0 && fread(b, 1, 8, f) == 8) {
             uint64_t len = (uint64_t)b[0] << 24 | (uint64_t)b[1] << 16 | (uint64_t)b[2] << 8 | b[3];
+            unsigned char ih[13];
+            if (memcmp(b + 4, "IHDR", 4) == 0 && len >= 13 && fread(ih, 1, 13, f) == 13) {
+                /* the bytes the image's scanlines take once inflated: a filter byte and w x channels x depth bits
+                 * a row (an upper bound over the colour types: 4 channels of 16 bits) */
+                uint64_t w = (uint64_t)ih[0] << 24 | (uint64_t)ih[1] << 16 | (uint64_t)ih[2] << 8 | ih[3];
+                uint64_t h = (uint64_t)ih[4] << 24 | (uint64_t)ih[5] << 16 | (uint64_t)ih[6] << 8 | ih[7];
+                static const unsigned channels[7] = {1, 0, 3, 1, 2, 0, 4};
+                unsigned ch = ih[9] < 7 ? channels[ih[9]] : 0;
+                raw = h * (1 + (w * (ch ? ch : 1) * (ih[8] ? ih[8] : 1) + 7) / 8);
+            }
+            if (memcmp(b + 4, "IDAT", 4) == 0)
+                idat += len;
             if (at + 12 + len > size) {
                 st = pn_error(err, PN_ERROR_PARSE, "'%s': PNG is truncated: its chunk '%.4s' at byte %llu "
                               "holds %llu bytes and a CRC, the file ends %llu bytes after the chunk's type", path,
@@ -661,6 +673,11 @@ static pn_status png_chunks_fit(FILE *f, const char *path, errbuf *err)
                 break;
             at += 12 + len;
         }
+        /* deflate expands at most about 1032:1, and stb allocates the whole image before it inflates: a 93-byte
+         * PNG claiming 32771 x 4098 RGBA asked for 537 MB */
+        if (st == PN_OK && raw > 0 && raw / 1032 > idat + 64)
+            st = pn_error(err, PN_ERROR_PARSE, "'%s': PNG is truncated: %llu bytes of image data cannot inflate to the "
+                          "%llu bytes of its scanlines", path, (unsigned long long)idat, (unsigned long long)raw);
     }
     rewind(f);
     return st;
@@ -692,9 +709,7 @@ static pn_status read_stb(const char *path, bool raw, const image_limit *lim, im
     FILE *f = fopen(path, "rb");
     if (!f)
         return open_error(err, path);
-    pn_status st = png_chunks_fit(f, path, err);
-    if (st != PN_OK)
-        goto done;
+    pn_status st = PN_OK;
     int w = 0, h = 0, comp = 0;
     /* Header first, so an absurd size is refused before stb allocates. */
     if (!stbi_info_from_file(f, &w, &h, &comp)) {
@@ -703,6 +718,8 @@ static pn_status read_stb(const char *path, bool raw, const image_limit *lim, im
         goto done;
     }
     st = check_limits(w > 0 ? (uint64_t)w : 0, h > 0 ? (uint64_t)h : 0, 1, lim, path, err);
+    if (st == PN_OK)
+        st = png_chunks_fit(f, path, err);
     if (st == PN_OK)
         st = jpeg_fits(f, path, (uint64_t)w, (uint64_t)h, err);
     if (st != PN_OK)
