@@ -940,6 +940,41 @@ static void test_png_idat_too_small(void **state)
     unlink(path);
 }
 
+/* A file must be what its extension says: stb would decode a BMP, GIF, PSD ... named .png (each with its own ways
+ * to claim a large image from a few bytes; only PNG, JPEG and HDR are checked before decoding), and a JPEG named
+ * .png decoded as the JPEG. */
+static void test_signature_matches_extension(void **state)
+{
+    (void)state;
+    char jpg[512], png[512];
+    tmp_path("real.jpg", jpg, sizeof jpg);
+    tmp_path("fake.png", png, sizeof png);
+    unsigned char g[64];
+    memset(g, 90, sizeof g);
+    assert_true(stbi_write_jpg(jpg, 8, 8, 1, g, 90) != 0);
+    static unsigned char buf[4096];
+    size_t n = read_back(jpg, buf, sizeof buf);
+    write_bytes(png, buf, n);
+    image img;
+    errbuf err;
+    assert_int_equal(image_read(png, false, &img, &err), PN_ERROR_PARSE);
+    assert_non_null(strstr(err.msg, "not a PNG file"));
+    assert_int_equal(image_read(jpg, false, &img, &err), PN_OK);
+    image_free(&img);
+    /* a BMP header named .png, and a PNG named .hdr */
+    write_lit(png, "BM\x3e\x00\x00\x00\x00\x00\x00\x00\x36\x00\x00\x00\x28\x00\x00\x00\xff\xff\x00\x00\xff\xff\x00\x00"
+                   "\x01\x00\x18\x00");
+    assert_int_equal(image_read(png, false, &img, &err), PN_ERROR_PARSE);
+    assert_non_null(strstr(err.msg, "not a PNG file"));
+    unlink(png);
+    tmp_path("fake.hdr", png, sizeof png);
+    assert_true(stbi_write_png(png, 2, 2, 1, g, 2) != 0);
+    assert_int_equal(image_read(png, false, &img, &err), PN_ERROR_PARSE);
+    assert_non_null(strstr(err.msg, "not a Radiance HDR file"));
+    unlink(png);
+    unlink(jpg);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -964,6 +999,7 @@ int main(void)
         cmocka_unit_test(test_read_limited),
         cmocka_unit_test(test_jpeg_truncated),
         cmocka_unit_test(test_png_idat_too_small),
+        cmocka_unit_test(test_signature_matches_extension),
         cmocka_unit_test(test_png_chunk_longer_than_file),
         cmocka_unit_test(test_npy_shape_larger_than_file),
     };

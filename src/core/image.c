@@ -704,12 +704,40 @@ static pn_status jpeg_fits(FILE *f, const char *path, uint64_t w, uint64_t h, er
     return PN_OK;
 }
 
-static pn_status read_stb(const char *path, bool raw, const image_limit *lim, image *out, errbuf *err)
+/* The file must be what its extension says: stb decodes a dozen formats by
+ * their content (BMP, GIF, PSD, TGA, PNM, ...), each with its own ways to
+ * claim a large image from a few bytes, and only PNG, JPEG and Radiance HDR
+ * are checked here before decoding. */
+static pn_status stb_signature(FILE *f, const char *path, const char *ext, errbuf *err)
+{
+    unsigned char b[8] = {0};
+    size_t n = fread(b, 1, sizeof b, f);
+    rewind(f);
+    bool ok;
+    const char *what;
+    if (strcmp(ext, "png") == 0) {
+        ok = n == 8 && memcmp(b, "\x89PNG\r\n\x1a\n", 8) == 0;
+        what = "PNG";
+    } else if (strcmp(ext, "hdr") == 0) {
+        ok = n >= 2 && b[0] == '#' && b[1] == '?';
+        what = "Radiance HDR";
+    } else {
+        ok = n >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF;
+        what = "JPEG";
+    }
+    return ok ? PN_OK : pn_error(err, PN_ERROR_PARSE, "'%s': not a %s file (its first bytes are not the format's "
+                                 "signature)", path, what);
+}
+
+static pn_status read_stb(const char *path, const char *ext, bool raw, const image_limit *lim, image *out,
+                          errbuf *err)
 {
     FILE *f = fopen(path, "rb");
     if (!f)
         return open_error(err, path);
-    pn_status st = PN_OK;
+    pn_status st = stb_signature(f, path, ext, err);
+    if (st != PN_OK)
+        goto done;
     int w = 0, h = 0, comp = 0;
     /* Header first, so an absurd size is refused before stb allocates. */
     if (!stbi_info_from_file(f, &w, &h, &comp)) {
@@ -972,7 +1000,7 @@ pn_status image_read_limited(const char *path, bool raw, const image_limit *lim,
         return read_npy(path, lim, out, err);
     if (strcmp(ext, "png") == 0 || strcmp(ext, "jpg") == 0 || strcmp(ext, "jpeg") == 0 ||
         strcmp(ext, "hdr") == 0)
-        return read_stb(path, raw, lim, out, err);
+        return read_stb(path, ext, raw, lim, out, err);
     return pn_error(err, PN_ERROR_UNSUPPORTED,
                     "'%s': unknown image format (expected .exr, .pfm, .npy, .png, .jpg, .jpeg or .hdr)",
                     path);

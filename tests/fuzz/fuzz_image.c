@@ -1,7 +1,9 @@
 /* Image files through pn_image_read, one harness per reader: built with
- * FUZZ_EXT ".exr" (OpenEXR), ".png" (stb, which tells PNG, JPEG and Radiance
- * HDR apart by their content whatever the name), ".pfm" or ".npy". */
+ * FUZZ_EXT ".exr" (OpenEXR), ".png" (stb: the input is named .jpg when it
+ * starts as a JPEG does and .hdr as a Radiance file does, since a file must
+ * be what its extension says), ".pfm" or ".npy". */
 #include <stdlib.h>
+#include <string.h>
 
 #include "fuzz.h"
 #include "penumbra/penumbra.h"
@@ -22,7 +24,10 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    const char *path = fuzz_path("input" FUZZ_EXT);
+    const char *name = "input" FUZZ_EXT;
+    if (strcmp(FUZZ_EXT, ".png") == 0 && size >= 2 && data[0] == 0xFF && data[1] == 0xD8) name = "input.jpg";
+    if (strcmp(FUZZ_EXT, ".png") == 0 && size >= 2 && data[0] == '#' && data[1] == '?') name = "input.hdr";
+    const char *path = fuzz_path(name);
     fuzz_write(path, data, size);
     uint32_t w = 0, h = 0;
     float *px = NULL;
