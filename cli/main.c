@@ -59,6 +59,18 @@ static int parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out)
     return 1;
 }
 
+/* The help lines of the options parse_common takes, ending every scene command's help. */
+#define COMMON_OPTIONS_HELP                                                                                    \
+    "  --threads T         worker threads (default: all cores)\n"                                               \
+    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"                          \
+    "                      may hold, at 12 bytes a texel (default: 1024)\n"                                     \
+    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not " \
+    "use\n"                                                                                                      \
+    "                      is an error)\n"                                                                      \
+    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"          \
+    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"                         \
+    "  -q, --quiet         no progress bar or statistics\n"
+
 /* Parses the options shared by scene commands. Returns 0 on success, else the exit code. */
 static int parse_common(const char *cmd, int argc, char **argv, common_opts *o, int want_output)
 {
@@ -263,14 +275,7 @@ static const char render_help[] =
     "  -o, --output FILE   output image (required)\n"
     "  --spp N             samples per pixel (default: the scene's sampler)\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
-    "  --threads T         worker threads (default: all cores)\n"
-    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
-    "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
-    "                      is an error)\n"
-    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
-    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
-    "  -q, --quiet         no progress bar or statistics\n";
+    COMMON_OPTIONS_HELP;
 
 static int cmd_render(int argc, char **argv)
 {
@@ -745,14 +750,7 @@ static const char fd_help[] =
     "                      -o X.png writes that map too (a PNG holds no signed values)\n"
     "  --spp N             samples per pixel of each render (default: the scene's sampler)\n"
     "  --seed S            the seed both renders share (default: the scene's sampler seed)\n"
-    "  --threads T         worker threads (default: all cores)\n"
-    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
-    "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
-    "                      is an error)\n"
-    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
-    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
-    "  -q, --quiet         no progress bar or statistics\n";
+    COMMON_OPTIONS_HELP;
 
 /* Sets the parameter to base + step * tangent, commits and renders. */
 static int render_at(pn_context *ctx, pn_scene *sc, uint32_t index, uint32_t size, const float *base,
@@ -886,14 +884,7 @@ static const char forward_help[] =
     "  --sppi N            samples per pixel of the indirect boundary term (shadows,\n"
     "                      reflections), as --sppc\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
-    "  --threads T         worker threads (default: all cores)\n"
-    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
-    "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
-    "                      is an error)\n"
-    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
-    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
-    "  -q, --quiet         no progress bar or statistics\n";
+    COMMON_OPTIONS_HELP;
 
 static int cmd_forward(int argc, char **argv)
 {
@@ -973,14 +964,7 @@ static const char backward_help[] =
     "                      budgets of the continuous, primary and indirect terms (default:\n"
     "                      the integrator's, else --spp; 0 switches a term off)\n"
     "  --seed S            random seed (default: the scene's sampler seed)\n"
-    "  --threads T         worker threads (default: all cores)\n"
-    "  --texture-budget MIB  texel memory the scene's textures and environment maps\n"
-    "                      may hold, at 12 bytes a texel (default: 1024)\n"
-    "  -D name=value       define $name, overriding its <default> if any (repeatable; a name the scene does not use\n"
-    "                      is an error)\n"
-    "  --strict            make the scene's warnings (a property penumbra does not use, ...) errors\n"
-    "  --sensor I          render the scene's sensor I (0: the first, in file order)\n"
-    "  -q, --quiet         no progress bar or statistics\n";
+    COMMON_OPTIONS_HELP;
 
 /* mkdir -p: creates each missing folder of path. 0, or 1 with a message. */
 static int make_dirs(const char *path)

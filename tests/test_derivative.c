@@ -191,6 +191,14 @@ static check run_check(const char *xml, const char *key, tangent_kind tk, const 
     "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"     \
     "<rfilter type='" filter "'/></film></sensor>"
 
+/* A sphere of radius 2 filling the view of a camera 4 away, under the smooth
+ * environment map env.exr, with the given path depth and bsdf element. */
+#define ENVMAP_SPHERE(depth, bsdf)                                                                          \
+    "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='" depth "'/></integrator>" \
+    CAMERA("20", "0,0,4", "0,0,0", "0,1,0", "box")                                                          \
+    "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"                   \
+    "<shape type='sphere' id='ball'><float name='radius' value='2'/>" bsdf "</shape></scene>"
+
 static const char plane_point[] =
     "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
         "40", "0,0,3", "0,0,0", "0,1,0", "box")
@@ -312,11 +320,8 @@ static void sphere_under_envmap(void **state)
 {
     (void)state;
     static const char xml[] =
-        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
-            "20", "0,0,4", "0,0,0", "0,1,0", "box")
-        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
-        "<shape type='sphere' id='ball'><float name='radius' value='2'/>"
-        "<bsdf type='roughconductor' id='mat'><string name='distribution' value='ggx'/><float name='alpha' value='0.2'/></bsdf></shape></scene>";
+        ENVMAP_SPHERE("3", "<bsdf type='roughconductor' id='mat'><string name='distribution' value='ggx'/>"
+                                        "<float name='alpha' value='0.2'/></bsdf>");
     const float dir[3] = {1.0f, 0.0f, 0.0f};
     check c = run_check(xml, "ball.center", TAN_VEC, dir, 0.003f, 1024);
     assert_true(c.sum_rel < 0.05 && c.block_rmse < 0.2 && c.adj_rel < 1e-4);
@@ -334,12 +339,9 @@ static void roughplastic_sphere_under_envmap(void **state)
 {
     (void)state;
     static const char xml[] =
-        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
-            "20", "0,0,4", "0,0,0", "0,1,0", "box")
-        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
-        "<shape type='sphere' id='ball'><float name='radius' value='2'/>"
-        "<bsdf type='roughplastic' id='mat'><string name='distribution' value='ggx'/><float name='alpha' value='0.25'/>"
-        "<rgb name='diffuse_reflectance' value='0.6 0.4 0.2'/></bsdf></shape></scene>";
+        ENVMAP_SPHERE("3", "<bsdf type='roughplastic' id='mat'><string name='distribution' value='ggx'/>"
+                                        "<float name='alpha' value='0.25'/><rgb name='diffuse_reflectance' "
+                                        "value='0.6 0.4 0.2'/></bsdf>");
     const float dir[3] = {1.0f, 0.0f, 0.0f};
     check c = run_check(xml, "ball.center", TAN_VEC, dir, 0.003f, 1024);
     assert_true(c.sum_rel < 0.01 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
@@ -408,10 +410,7 @@ static void delta_lobes(void **state)
     c = run_check(mirror, "ball.center", TAN_VEC, dir, 0.01f, 64);
     assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-4);
     static const char glass[] =
-        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='4'/></integrator>" CAMERA(
-            "20", "0,0,4", "0,0,0", "0,1,0", "box")
-        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
-        "<shape type='sphere' id='ball'><float name='radius' value='2'/><bsdf type='dielectric'/></shape></scene>";
+        ENVMAP_SPHERE("4", "<bsdf type='dielectric'/>");
     c = run_check(glass, "ball.center", TAN_VEC, dir, 0.003f, 256);
     assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.15 && c.adj_rel < 1e-3);
     /* the same shell of thin glass: reflections move, transmissions pass straight, and the slab's reflectance
@@ -421,10 +420,7 @@ static void delta_lobes(void **state)
      * -9.72), so the step is 0.05, on a sphere of radius 2 whose image changes smoothly. Measured at 1024 spp:
      * sum error 3.0% (of a sum whose signs cancel to a third of its absolute value), block RMSE 3.8% */
     static const char thin[] =
-        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='4'/></integrator>" CAMERA(
-            "20", "0,0,4", "0,0,0", "0,1,0", "box")
-        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
-        "<shape type='sphere' id='ball'><float name='radius' value='2'/><bsdf type='thindielectric'/></shape></scene>";
+        ENVMAP_SPHERE("4", "<bsdf type='thindielectric'/>");
     c = run_check(thin, "ball.center", TAN_VEC, dir, 0.05f, 1024);
     assert_true(c.sum_rel < 0.08 && c.block_rmse < 0.1 && c.adj_rel < 1e-3);
 }

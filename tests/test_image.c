@@ -120,6 +120,26 @@ static void expect_error(const char *path, pn_status want)
     assert_non_null(strstr(err.msg, path)); /* the message names the file */
 }
 
+/* Reading path under a 1 GiB address-space limit must fail as truncated, and
+ * then the file is removed: a header promising gigabytes over a few bytes of
+ * data is refused before allocating (out of memory before the fix). */
+static void expect_truncated_within_1gib(const char *path)
+{
+    struct rlimit old, lim;
+    getrlimit(RLIMIT_AS, &old);
+    lim = old;
+    lim.rlim_cur = (rlim_t)1 << 30;
+    setrlimit(RLIMIT_AS, &lim);
+    image back = {0, 0, 0, NULL};
+    errbuf err = {{0}};
+    pn_status st = image_read(path, false, &back, &err);
+    setrlimit(RLIMIT_AS, &old);
+    if (st != PN_ERROR_PARSE) fail_msg("status %d (%s)", (int)st, err.msg);
+    assert_non_null(strstr(err.msg, "truncated"));
+    assert_null(back.data);
+    unlink(path);
+}
+
 /* ---- exact round trips ------------------------------------------------ */
 
 static void test_exr_round_trip(void **state)
@@ -171,19 +191,7 @@ static void test_exr_window_larger_than_file(void **state)
     fseek(f, 0, SEEK_SET);
     fwrite(buf, 1, n, f);
     fclose(f);
-    struct rlimit old, lim;
-    getrlimit(RLIMIT_AS, &old);
-    lim = old;
-    lim.rlim_cur = (rlim_t)1 << 30;
-    setrlimit(RLIMIT_AS, &lim);
-    image back = {0, 0, 0, NULL};
-    memset(&err, 0, sizeof err);
-    pn_status st = image_read(path, false, &back, &err);
-    setrlimit(RLIMIT_AS, &old);
-    if (st != PN_ERROR_PARSE) fail_msg("status %d (%s)", (int)st, err.msg);
-    assert_non_null(strstr(err.msg, "truncated"));
-    assert_null(back.data);
-    unlink(path);
+    expect_truncated_within_1gib(path);
 }
 
 /* A PNG whose IDAT chunk claims 2^31 - 1 bytes in a file of about a hundred:
@@ -442,19 +450,7 @@ static void test_npy_shape_larger_than_file(void **state)
     tmp_path("shape.npy", path, sizeof path);
     const float px[2] = {1, 2};
     write_npy_raw(path, "{'descr': '<f4', 'fortran_order': False, 'shape': (16384, 16384), }", px, sizeof px);
-    struct rlimit old, lim;
-    getrlimit(RLIMIT_AS, &old);
-    lim = old;
-    lim.rlim_cur = (rlim_t)1 << 30;
-    setrlimit(RLIMIT_AS, &lim);
-    image back = {0, 0, 0, NULL};
-    errbuf err = {{0}};
-    pn_status st = image_read(path, false, &back, &err);
-    setrlimit(RLIMIT_AS, &old);
-    if (st != PN_ERROR_PARSE) fail_msg("status %d (%s)", (int)st, err.msg);
-    assert_non_null(strstr(err.msg, "truncated"));
-    assert_null(back.data);
-    unlink(path);
+    expect_truncated_within_1gib(path);
 }
 
 static void test_srgb8_values(void **state)
@@ -930,6 +926,7 @@ static void test_png_idat_too_small(void **state)
     (void)state;
     char path[512];
     tmp_path("tiny.png", path, sizeof path);
+    /* IHDR 32771 x 4098 RGBA 8-bit, then a 4-byte IDAT ("xxxx", not even a zlib stream) and IEND; CRCs zero */
     write_lit(path, "\x89PNG\r\n\x1a\n\x00\x00\x00\x0dIHDR\x00\x00\x80\x03\x00\x00\x10\x02\x08\x06\x00\x00\x00"
                     "\x00\x00\x00\x00\x00\x00\x00\x04IDATxxxx\x00\x00\x00\x00\x00\x00\x00\x00IEND\x00\x00\x00\x00");
     expect_error(path, PN_ERROR_PARSE);

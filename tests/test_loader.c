@@ -606,6 +606,7 @@ static void test_expansion_cap(void **state)
 {
     (void)state;
     char xml[2048];
+    /* d0 is ten characters; each d(k+1) is ten copies of d(k) */
     size_t n = (size_t)snprintf(xml, sizeof xml, HEAD_ "<default name=\"d0\" value=\"xxxxxxxxxx\"/>\n");
     for (int i = 1; i < 9; ++i) {
         n += (size_t)snprintf(xml + n, sizeof xml - n, "<default name=\"d%d\" value=\"", i);

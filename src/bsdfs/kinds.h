@@ -46,6 +46,15 @@ vec3 d_plastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
 float plastic_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 bool plastic_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
 vec3 d_plastic_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
+/* The plastics' share of the specular lobe in their lobe choice, as
+ * Mitsuba's s / (s + d) of the mean specular and diffuse reflectances (of
+ * the values at this point; Mitsuba takes whole-texture means, which changes
+ * which lobe is sampled, never the estimate's expectation). */
+static inline float plastic_specular_weight(const bsdf_closure *c)
+{
+    float s = v3_avg(c->specular_reflectance), d = v3_avg(c->reflectance);
+    return s + d > 0.0f ? s / (s + d) : 0.0f;
+}
 /* Probability that plastic_sample picks the specular lobe for cos_theta_i. */
 float plastic_specular_probability(const bsdf_closure *c, float cos_theta_i);
 

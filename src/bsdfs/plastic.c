@@ -24,11 +24,8 @@ static vec3 diffuse_part(const bsdf_closure *c, float cos_i, float cos_o)
 float plastic_specular_probability(const bsdf_closure *c, float cos_theta_i)
 {
     /* Mitsuba: steer by the Fresnel term and the mean reflectances,
-     * p_s ~ F_i s / (s + d), p_d ~ (1 - F_i) d / (s + d). The means are of
-     * the values at this point (Mitsuba uses whole-texture means); this only
-     * changes which lobe is sampled, never the estimate's expectation. */
-    float s = v3_avg(c->specular_reflectance), d = v3_avg(c->reflectance);
-    float sw = s + d > 0.0f ? s / (s + d) : 0.0f;
+     * p_s ~ F_i s / (s + d), p_d ~ (1 - F_i) d / (s + d) */
+    float sw = plastic_specular_weight(c);
     float f_i = fresnel_dielectric(cos_theta_i, c->eta_rel).F;
     float ps = f_i * sw, pd = (1.0f - f_i) * (1.0f - sw);
     return ps + pd > 0.0f ? ps / (ps + pd) : 0.0f;

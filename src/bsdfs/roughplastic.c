@@ -118,13 +118,10 @@ static microfacet distribution(const bsdf_closure *c)
 }
 
 /* Probability of sampling the coating's lobe, as Mitsuba: (1 - t_i) s over
- * (1 - t_i) s + t_i (1 - s), s the specular share of the mean reflectances
- * (of the values at this point; Mitsuba takes whole-texture means, which
- * changes which lobe is sampled, never the expectation). */
+ * (1 - t_i) s + t_i (1 - s), s = plastic_specular_weight. */
 static float specular_probability(const bsdf_closure *c, float cos_theta_i)
 {
-    float s = v3_avg(c->specular_reflectance), d = v3_avg(c->reflectance);
-    float sw = s + d > 0.0f ? s / (s + d) : 0.0f;
+    float sw = plastic_specular_weight(c);
     float t_i = transmittance(c, cos_theta_i, NULL);
     float ps = (1.0f - t_i) * sw, pd = t_i * (1.0f - sw);
     return ps + pd > 0.0f ? ps / (ps + pd) : 0.0f;

@@ -39,4 +39,17 @@ static inline char *mem_strndup(const char *s, size_t n)
 /* A copy of the string s; NULL when out of memory. */
 static inline char *mem_strdup(const char *s) { return mem_strndup(s, strlen(s)); }
 
+/* A mem_malloc'ed copy of the first a_len bytes of a, then sep, then b (a
+ * folder and a file name, a key's parts); NULL when out of memory. */
+static inline char *mem_join(const char *a, size_t a_len, char sep, const char *b)
+{
+    size_t lb = strlen(b);
+    char *r = mem_malloc(a_len + lb + 2);
+    if (!r) return NULL;
+    memcpy(r, a, a_len);
+    r[a_len] = sep;
+    memcpy(r + a_len + 1, b, lb + 1);
+    return r;
+}
+
 #endif

@@ -7,6 +7,7 @@
 #include "core/file.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -619,20 +620,22 @@ static hdr_data hdr_walk(const unsigned char *d, size_t n, uint64_t w, uint64_t 
     return HDR_COMPLETE;
 }
 
-/* Refuses a Radiance file whose pixel data is incomplete (see hdr_walk). */
-static pn_status hdr_check(const char *path, uint64_t w, uint64_t h, errbuf *err)
+/* Reads a Radiance file whole into *data (n bytes), which stb then decodes
+ * from memory, refusing it when its pixel data is incomplete (see hdr_walk). */
+static pn_status hdr_read_checked(const char *path, uint64_t w, uint64_t h, char **data, size_t *n, errbuf *err)
 {
-    char *data = NULL;
-    size_t n = 0;
     /* at most 4 bytes a pixel flat; runs add a byte per 128 and 4 a scanline */
-    pn_status st = file_read_all(path, "HDR image", (size_t)(5 * w * h + 4 * h + (1u << 20)), &data, &n, err);
+    pn_status st = file_read_all(path, "HDR image", (size_t)(5 * w * h + 4 * h + (1u << 20)), data, n, err);
     if (st != PN_OK)
         return st;
-    hdr_data r = hdr_walk((const unsigned char *)data, n, w, h);
-    mem_free(data);
+    hdr_data r = hdr_walk((const unsigned char *)*data, *n, w, h);
+    if (r != HDR_COMPLETE) {
+        mem_free(*data);
+        *data = NULL;
+    }
     if (r == HDR_TRUNCATED)
         return pn_error(err, PN_ERROR_PARSE, "'%s': HDR file is truncated (%zu bytes do not hold its %llux%llu "
-                        "pixels)", path, n, (unsigned long long)w, (unsigned long long)h);
+                        "pixels)", path, *n, (unsigned long long)w, (unsigned long long)h);
     if (r == HDR_EMPTY_RUN)
         return pn_error(err, PN_ERROR_PARSE, "'%s': corrupt HDR file (a run-length count of 0)", path);
     return PN_OK;
@@ -690,12 +693,8 @@ static pn_status png_chunks_fit(FILE *f, const char *path, errbuf *err)
  * than that is truncated, refused before decoding. */
 static pn_status jpeg_fits(FILE *f, const char *path, uint64_t w, uint64_t h, errbuf *err)
 {
-    unsigned char magic[2];
     struct stat sb;
-    long at = ftell(f);
-    bool jpeg = fread(magic, 1, 2, f) == 2 && magic[0] == 0xFF && magic[1] == 0xD8;
-    if (at >= 0) fseek(f, at, SEEK_SET);
-    if (!jpeg || fstat(fileno(f), &sb) != 0) return PN_OK;
+    if (fstat(fileno(f), &sb) != 0) return PN_OK;
     uint64_t blocks = ((w + 7) / 8) * ((h + 7) / 8);
     if ((uint64_t)sb.st_size < blocks / 8)
         return pn_error(err, PN_ERROR_PARSE, "'%s': JPEG file is truncated: %lld bytes cannot code the %llu blocks of "
@@ -746,20 +745,25 @@ static pn_status read_stb(const char *path, const char *ext, bool raw, const ima
         goto done;
     }
     st = check_limits(w > 0 ? (uint64_t)w : 0, h > 0 ? (uint64_t)h : 0, 1, lim, path, err);
-    if (st == PN_OK)
+    /* the signature says which format stb will decode: each has its check of the data against the header */
+    bool png = strcmp(ext, "png") == 0, hdr = strcmp(ext, "hdr") == 0;
+    if (st == PN_OK && png)
         st = png_chunks_fit(f, path, err);
-    if (st == PN_OK)
+    if (st == PN_OK && !png && !hdr)
         st = jpeg_fits(f, path, (uint64_t)w, (uint64_t)h, err);
     if (st != PN_OK)
         goto done;
     int want = comp <= 2 ? 1 : 3; /* gray(+alpha) -> 1, RGB(A) -> 3 */
     size_t n = (size_t)w * (size_t)h * (size_t)want;
     int rw = 0, rh = 0, rc = 0;
-    if (stbi_is_hdr_from_file(f)) {
-        /* Radiance HDR is linear already: no sRGB decoding, raw or not. */
-        if ((st = hdr_check(path, (uint64_t)w, (uint64_t)h, err)) != PN_OK)
+    if (hdr) {
+        /* Radiance HDR is linear already: no sRGB decoding, raw or not. Read once, checked, decoded from memory. */
+        char *bytes = NULL;
+        size_t nb = 0;
+        if ((st = hdr_read_checked(path, (uint64_t)w, (uint64_t)h, &bytes, &nb, err)) != PN_OK)
             goto done;
-        float *p = stbi_loadf_from_file(f, &rw, &rh, &rc, want);
+        float *p = nb <= INT_MAX ? stbi_loadf_from_memory((const stbi_uc *)bytes, (int)nb, &rw, &rh, &rc, want) : NULL;
+        mem_free(bytes);
         if (p && rw == w && rh == h)
             st = image_alloc(out, (uint32_t)w, (uint32_t)h, (uint32_t)want, path, err);
         if (p && st == PN_OK && out->data)

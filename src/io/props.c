@@ -766,13 +766,7 @@ pn_status ld_check_unused(loader *ld, props *ps)
 static char *join_dir(const char *dir, size_t dir_len, const char *name)
 {
     if (name[0] == '/' || !dir || !dir_len) return mem_strdup(name);
-    size_t b = strlen(name);
-    char *r = mem_malloc(dir_len + b + 2);
-    if (!r) return NULL;
-    memcpy(r, dir, dir_len);
-    r[dir_len] = '/';
-    memcpy(r + dir_len + 1, name, b + 1);
-    return r;
+    return mem_join(dir, dir_len, '/', name);
 }
 
 static bool is_file(const char *path)

@@ -229,13 +229,7 @@ static pn_status parse_document(parse_ctx *c, const char *text, size_t len);
 static char *join_path(const char *dir, const char *name)
 {
     if (!dir || !dir[0] || name[0] == '/') return mem_strdup(name);
-    size_t a = strlen(dir), b = strlen(name);
-    char *r = mem_malloc(a + b + 2);
-    if (!r) return NULL;
-    memcpy(r, dir, a);
-    r[a] = '/';
-    memcpy(r + a + 1, name, b + 1);
-    return r;
+    return mem_join(dir, strlen(dir), '/', name);
 }
 
 /* The malloc'ed folder part of path (NULL when it has none, or out of memory). */

@@ -20,16 +20,8 @@ typedef struct builder {
     errbuf *err;
 } builder;
 
-static char *dup_str(const char *a, const char *b)
-{
-    size_t la = strlen(a), lb = strlen(b);
-    char *r = mem_malloc(la + lb + 2);
-    if (!r) return NULL;
-    memcpy(r, a, la);
-    r[la] = '.';
-    memcpy(r + la + 1, b, lb + 1);
-    return r;
-}
+/* "a.b" */
+static char *dup_str(const char *a, const char *b) { return mem_join(a, strlen(a), '.', b); }
 
 /* Appends `<base>.<suffix>`; entries of size 0 (empty arrays) are skipped. */
 static pn_status add(builder *b, const char *base, const char *suffix, param_kind kind, int32_t object,
