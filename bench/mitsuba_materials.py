@@ -16,7 +16,9 @@ mitsuba numpy`), and run from the repository root after `make`:
 (penumbra's module must be built for the same Python version.)
 """
 import argparse
+import os
 import sys
+import tempfile
 
 import numpy as np
 
@@ -41,7 +43,7 @@ LIGHT
     MATERIAL
   </shape>
   <shape type='rectangle'><transform name='to_world'><scale value='3'/></transform>
-    <bsdf type='diffuse'><rgb name='reflectance' value='0.5 0.5 0.5'/></bsdf>
+    FLOOR
   </shape>
 </scene>"""
 
@@ -73,7 +75,47 @@ MATERIALS = {
     "spot light, roughplastic": "<bsdf type='roughplastic'><string name='distribution' value='ggx'/>"
                                 "<float name='alpha' value='0.3'/>"
                                 "<rgb name='diffuse_reflectance' value='0.7 0.3 0.1'/></bsdf>",
+    "roughconductor aniso ggx": "<bsdf type='roughconductor'><string name='material' value='Cu'/>"
+                                "<string name='distribution' value='ggx'/><float name='alpha_u' value='0.05'/>"
+                                "<float name='alpha_v' value='0.4'/></bsdf>",
+    "roughconductor aniso beckmann": "<bsdf type='roughconductor'><string name='material' value='Al'/>"
+                                     "<float name='alpha_u' value='0.3'/><float name='alpha_v' value='0.08'/>"
+                                     "<boolean name='sample_visible' value='false'/></bsdf>",
+    # on the floor (a uv-mapped mesh: the tangent follows dp/du), the sphere diffuse
+    "floor: roughconductor aniso": "<bsdf type='roughconductor'><string name='material' value='Ag'/>"
+                                   "<string name='distribution' value='ggx'/><float name='alpha_u' value='0.03'/>"
+                                   "<float name='alpha_v' value='0.3'/></bsdf>",
+    "blendbsdf": "<bsdf type='blendbsdf'><float name='weight' value='0.3'/>"
+                 "<bsdf type='diffuse'><rgb name='reflectance' value='0.2 0.6 0.3'/></bsdf>"
+                 "<bsdf type='roughconductor'><string name='material' value='Au'/>"
+                 "<string name='distribution' value='ggx'/><float name='alpha' value='0.15'/></bsdf></bsdf>",
+    # the weight a bitmap (WEIGHT_EXR, written by main): a checkerboard's scalar lookups in Mitsuba swap
+    # color0 and color1 (its eval_1 and eval disagree), penumbra's do not
+    "blendbsdf bitmap weight, nested": "<bsdf type='blendbsdf'><texture type='bitmap' name='weight'>"
+                                       "<string name='filename' value='WEIGHT_EXR'/></texture>"
+                                       "<bsdf type='roughplastic'><rgb name='diffuse_reflectance' value='0.7 0.2 0.1'/>"
+                                       "</bsdf><bsdf type='blendbsdf'><float name='weight' value='0.5'/>"
+                                       "<bsdf type='diffuse'><rgb name='reflectance' value='0.2 0.3 0.6'/></bsdf>"
+                                       "<bsdf type='roughconductor'><string name='material' value='Cu'/>"
+                                       "<float name='alpha_u' value='0.05'/><float name='alpha_v' value='0.3'/></bsdf>"
+                                       "</bsdf></bsdf>",
+    # a delta lobe in a blend: Mitsuba weighs the delta sample by the mixture of its discrete probability
+    # and the other bsdf's density, which biases its estimate (see docs/benchmarks.md)
+    "blendbsdf with delta lobes": "<bsdf type='blendbsdf'><float name='weight' value='0.5'/>"
+                                  "<bsdf type='plastic'/><bsdf type='conductor'/></bsdf>",
+    "mask 0.4 roughplastic": "<bsdf type='mask'><float name='opacity' value='0.4'/>"
+                             "<bsdf type='roughplastic'><rgb name='diffuse_reflectance' value='0.7 0.3 0.1'/></bsdf>"
+                             "</bsdf>",
+    "mask bitmap opacity": "<bsdf type='mask'><texture type='bitmap' name='opacity'>"
+                           "<string name='filename' value='WEIGHT_EXR'/></texture>"
+                           "<bsdf type='diffuse'><rgb name='reflectance' value='0.2 0.6 0.3'/></bsdf></bsdf>",
+    # the sphere's inside seen through its front: the nested diffuse from below (Mitsuba refuses
+    # twosided around a mask, which transmits; a twosided nested in the mask is its way)
+    "mask 0.5 of twosided": "<bsdf type='mask'><float name='opacity' value='0.5'/><bsdf type='twosided'>"
+                            "<bsdf type='diffuse'><rgb name='reflectance' value='0.8 0.4 0.2'/></bsdf></bsdf></bsdf>",
 }
+
+DIFFUSE = "<bsdf type='diffuse'><rgb name='reflectance' value='0.5 0.5 0.5'/></bsdf>"
 
 
 def main(argv=None):
@@ -82,13 +124,20 @@ def main(argv=None):
     p.add_argument("--only", help="run the materials whose name contains this text")
     args = p.parse_args(argv)
     mi.set_variant("scalar_rgb")
+    tmp = tempfile.mkdtemp(prefix="pn_mi_materials_")
+    weight_exr = os.path.join(tmp, "weight.exr")
+    u, v = np.meshgrid(np.linspace(0, 1, 64), np.linspace(0, 1, 32))
+    mi.Bitmap((0.5 + 0.4 * np.sin(6.283185 * 3 * u) * np.cos(6.283185 * v)).astype(np.float32)[..., None]).write(
+        weight_exr)
     print("%-28s %-26s %-26s %-10s %s" % ("material", "penumbra mean RGB", "Mitsuba mean RGB", "max diff",
                                           "seed-to-seed (penumbra)"))
     for name, mat in MATERIALS.items():
         if args.only and args.only not in name:
             continue
         light = SPOT_LIGHT if name.startswith("spot light") else AREA_LIGHT
-        xml = SCENE.replace("MATERIAL", mat).replace("LIGHT", light)
+        floor = name.startswith("floor:")
+        xml = SCENE.replace("MATERIAL", DIFFUSE if floor else mat).replace("FLOOR", mat if floor else DIFFUSE)
+        xml = xml.replace("LIGHT", light).replace("WEIGHT_EXR", weight_exr)
         scene = pn.load_string(xml, spp=str(args.spp))
         a = pn.render(scene, seed=1).reshape(-1, 3).mean(axis=0)
         b = pn.render(scene, seed=2).reshape(-1, 3).mean(axis=0)

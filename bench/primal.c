@@ -37,13 +37,13 @@ static void make_rays(const struct pn_scene *sc, size_t n, ray_set *rs)
     while (rs->n < n && tries < 20 * n) {
         ++tries;
         float fx = rng_next_float(&r) * (float)sc->s.sensor.width, fy = rng_next_float(&r) * (float)sc->s.sensor.height;
-        vec3 d;
+        vec3 o, d;
         float tmin, tmax;
-        camera_ray(&cam, fx, fy, &d, &tmin, &tmax);
+        camera_ray(&cam, fx, fy, v2(0.5f, 0.5f), &o, &d, &tmin, &tmax);
         ray_hit h;
-        if (!accel_intersect(sc->cs.accel, cam.origin, d, tmin, tmax, &h)) continue;
+        if (!accel_intersect(sc->cs.accel, o, d, tmin, tmax, &h)) continue;
         surface_hit sh;
-        shape_fill_hit(&sc->s.shapes[h.shape], h.shape, cam.origin, d, h.t, h.prim, h.bary, &sh);
+        shape_fill_hit(&sc->s.shapes[h.shape], h.shape, o, d, h.t, h.prim, h.bary, &sh);
         vec3 nf = v3_dot(sh.ng, d) < 0.0f ? sh.ng : v3_neg(sh.ng);
         frame f = frame_from_normal(nf);
         vec3 w = frame_to_world(f, square_to_cosine_hemisphere(v2(rng_next_float(&r), rng_next_float(&r))));

@@ -13,6 +13,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "group.h"
 #include "npy.h"
 #include "penumbra/penumbra.h"
 #include "tangent.h"
@@ -137,6 +138,8 @@ static int parse_common(const char *cmd, int argc, char **argv, common_opts *o, 
             return usage_error(cmd, "unexpected argument '%s'", a);
         }
     }
+    /* in a process group, rank 0 alone prints progress, warnings and figures */
+    if (group_rank() != 0) o->quiet = 1;
     return 0;
 }
 
@@ -216,10 +219,18 @@ static float robust_range(const float *rgb, uint32_t w, uint32_t h)
     return r > 0.0f ? r : mx;
 }
 
-static pn_context *make_context(const common_opts *o, progress_state *ps)
+/* A context for o's options; with `share`, its renders share the work of
+ * the process group (cli/group.h), whose ranks on one machine then split
+ * its cores between them unless --threads says otherwise. */
+static pn_context *make_context(const common_opts *o, progress_state *ps, int share)
 {
     pn_context *ctx = NULL;
-    if (pn_context_create(o->threads, &ctx) != PN_OK) {
+    int threads = o->threads;
+    if (share && !threads && group_local_size() > 1) {
+        long cores = sysconf(_SC_NPROCESSORS_ONLN);
+        threads = cores > group_local_size() ? (int)(cores / group_local_size()) : 1;
+    }
+    if (pn_context_create(threads, &ctx) != PN_OK) {
         fprintf(stderr, "penumbra: cannot create a context\n");
         return NULL;
     }
@@ -229,12 +240,17 @@ static pn_context *make_context(const common_opts *o, progress_state *ps)
         ps->last_percent = -1;
         pn_context_set_progress(ctx, progress_bar, ps);
     }
+    if (share) group_attach(ctx);
     return ctx;
 }
 
 static int fail(pn_context *ctx, pn_status st)
 {
-    fprintf(stderr, "penumbra: %s: %s\n", pn_status_string(st), pn_context_message(ctx));
+    if (group_size() > 1)
+        fprintf(stderr, "penumbra (rank %d of %d): %s: %s\n", group_rank(), group_size(), pn_status_string(st),
+                pn_context_message(ctx));
+    else
+        fprintf(stderr, "penumbra: %s: %s\n", pn_status_string(st), pn_context_message(ctx));
     return 1;
 }
 
@@ -260,6 +276,9 @@ static void print_stats(pn_context *ctx, const char *what)
         fprintf(stderr, "\nwarning: shading creases of meshes with face_normals=true are not differentiated");
     if (rs.boundary_gaps & PN_GAP_POINT_SHADOWS)
         fprintf(stderr, "\nwarning: shadow edges of point, spot and directional lights have no boundary term (use a small area light)");
+    if (rs.boundary_gaps & PN_GAP_MASKS)
+        fprintf(stderr, "\nwarning: the boundary terms take masked surfaces (bsdf 'mask') as opaque; their opacity edges "
+                        "have no boundary term");
     fputc('\n', stderr);
 }
 
@@ -287,7 +306,7 @@ static int cmd_render(int argc, char **argv)
     if (!o.scene) return free_opts(&o), usage_error("render", "%s", "missing SCENE");
     if (!o.output) return free_opts(&o), usage_error("render", "%s", "missing -o OUT");
     progress_state ps;
-    pn_context *ctx = make_context(&o, &ps);
+    pn_context *ctx = make_context(&o, &ps, 1);
     if (!ctx) return free_opts(&o), 1;
     pn_scene *sc = NULL;
     pn_status st = load_scene(ctx, &o, &sc);
@@ -308,7 +327,8 @@ static int cmd_render(int argc, char **argv)
         } else if ((st = pn_render(ctx, sc, &ro, rgb)) != PN_OK) {
             rc = fail(ctx, st);
         } else {
-            rc = write_image(ctx, o.output, info.width, info.height, rgb);
+            /* in a process group every rank holds the image; rank 0 writes it */
+            rc = group_rank() == 0 ? write_image(ctx, o.output, info.width, info.height, rgb) : 0;
             if (!rc && !o.quiet) print_stats(ctx, o.output);
         }
         free(rgb);
@@ -483,7 +503,7 @@ static int cmd_demo(int argc, char **argv)
     if (rc) return free_opts(&o), rc;
     if (o.scene) return free_opts(&o), usage_error("demo", "unexpected argument '%s'", o.scene);
     progress_state ps;
-    pn_context *ctx = make_context(&o, &ps);
+    pn_context *ctx = make_context(&o, &ps, 0);
     if (!ctx) return free_opts(&o), 1;
     pn_scene *sc = NULL;
     pn_status st = pn_scene_load_builtin(ctx, "demo", &sc);
@@ -741,6 +761,7 @@ static const char fd_help[] =
     "                        translate:x,y,z  every 3-vector of positions or a point moves by (x,y,z)\n"
     "                        scale:s          positions or a point: (v - c) * s, c the mean of the\n"
     "                                         vertices (scaling about it; zero for a lone point)\n"
+    "                                         (curve control_points: positions move, radii stay)\n"
     "                        r,g,b            rgb, point or texel parameters: every 3-vector gets it\n"
     "                        NUMBER           every float gets it\n"
     "                        FILE.npy         exactly size float32/float64 values, any shape\n"
@@ -780,7 +801,7 @@ static int cmd_fd(int argc, char **argv)
     if (!rc && !o.output) rc = usage_error("fd", "%s", "missing -o OUT");
     if (rc) return free_deriv(&d), free_opts(&o), rc;
     progress_state ps;
-    pn_context *ctx = make_context(&o, &ps);
+    pn_context *ctx = make_context(&o, &ps, 1);
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *base = NULL, *work = NULL, *tangent = NULL, *plus = NULL, *minus = NULL;
@@ -842,7 +863,7 @@ static int cmd_fd(int argc, char **argv)
         size_t n = (size_t)3 * info.width * info.height;
         double inv = 1.0 / (2.0 * d.eps);
         for (size_t i = 0; i < n; ++i) plus[i] = (float)(((double)plus[i] - (double)minus[i]) * inv);
-        rc = write_derivative(ctx, o.output, d.png, info.width, info.height, plus, o.quiet);
+        rc = group_rank() == 0 ? write_derivative(ctx, o.output, d.png, info.width, info.height, plus, o.quiet) : 0;
         if (!rc && !o.quiet) print_stats(ctx, "fd (last of 2 renders)");
     }
     free(base);
@@ -870,6 +891,7 @@ static const char forward_help[] =
     "                        translate:x,y,z  every 3-vector of positions or a point moves by (x,y,z)\n"
     "                        scale:s          positions or a point: (v - c) * s, c the mean of the\n"
     "                                         vertices (scaling about it; zero for a lone point)\n"
+    "                                         (curve control_points: positions move, radii stay)\n"
     "                        r,g,b            rgb, point or texel parameters: every 3-vector gets it\n"
     "                        NUMBER           every float gets it\n"
     "                        FILE.npy         exactly size float32/float64 values, any shape\n"
@@ -900,7 +922,7 @@ static int cmd_forward(int argc, char **argv)
     if (!rc && !o.output) rc = usage_error("forward", "%s", "missing -o OUT");
     if (rc) return free_deriv(&d), free_opts(&o), rc;
     progress_state ps;
-    pn_context *ctx = make_context(&o, &ps);
+    pn_context *ctx = make_context(&o, &ps, 1);
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *tangent = NULL, *rgb = NULL;
@@ -930,7 +952,7 @@ static int cmd_forward(int argc, char **argv)
         if ((st = pn_render_forward(ctx, sc, index, tangent, &dopt, rgb)) != PN_OK) rc = fail(ctx, st);
     }
     if (!rc) {
-        rc = write_derivative(ctx, o.output, d.png, info.width, info.height, rgb, o.quiet);
+        rc = group_rank() == 0 ? write_derivative(ctx, o.output, d.png, info.width, info.height, rgb, o.quiet) : 0;
         if (!rc && !o.quiet) print_stats(ctx, o.output);
     }
     free(tangent);
@@ -1062,7 +1084,7 @@ static int cmd_backward(int argc, char **argv)
     if (!rc && !o.output) rc = usage_error("backward", "%s", "missing -o DIR");
     if (rc) return free_deriv(&d), free_opts(&o), rc;
     progress_state ps;
-    pn_context *ctx = make_context(&o, &ps);
+    pn_context *ctx = make_context(&o, &ps, 1);
     if (!ctx) return free_deriv(&d), free_opts(&o), 1;
     pn_scene *sc = NULL;
     float *adjoint = NULL, *image = NULL, *target = NULL;
@@ -1116,7 +1138,7 @@ static int cmd_backward(int argc, char **argv)
                 adjoint[i] = (float)(2.0 * r * inv);
             }
             loss *= inv;
-            printf("loss (l2, mean over pixels and channels) %.9g\nloss=%.9g\n", loss, loss);
+            if (group_rank() == 0) printf("loss (l2, mean over pixels and channels) %.9g\nloss=%.9g\n", loss, loss);
         }
     }
     if (!rc) {
@@ -1131,9 +1153,9 @@ static int cmd_backward(int argc, char **argv)
         progress_reset(&ps);
         if ((st = pn_render_backward(ctx, sc, adjoint, &dopt, grads)) != PN_OK) rc = fail(ctx, st);
     }
-    if (!rc) rc = make_dirs(o.output);
+    if (!rc && group_rank() == 0) rc = make_dirs(o.output);
     if (!rc && !o.quiet) printf("gradients in %s:\n", o.output);
-    for (uint32_t i = 0; !rc && i < count; ++i) {
+    for (uint32_t i = 0; !rc && group_rank() == 0 && i < count; ++i) {
         if (!grads[i]) continue;
         pn_param_info pi;
         if ((st = pn_scene_param_info(sc, i, &pi)) != PN_OK) rc = fail(ctx, st);
@@ -1170,9 +1192,13 @@ static const char main_help[] =
     "  demo      render the built-in demonstration scene\n"
     "  help      this text; 'penumbra COMMAND --help' for a command's options\n"
     "\n"
-    "  --version prints the version.\n";
+    "  --version prints the version.\n"
+    "\n"
+    "Built with MPI and started by mpirun or srun, render, forward, backward and fd\n"
+    "share each render's work between the ranks; rank 0 writes the outputs\n"
+    "(docs/cluster.md).\n";
 
-int main(int argc, char **argv)
+static int run_command(int argc, char **argv)
 {
     if (argc < 2) {
         fputs(main_help, stderr);
@@ -1194,4 +1220,10 @@ int main(int argc, char **argv)
     fprintf(stderr, "penumbra: unknown command '%s'\n\n", cmd);
     fputs(main_help, stderr);
     return 2;
+}
+
+int main(int argc, char **argv)
+{
+    if (group_init(&argc, &argv)) return 1;
+    return group_finish(run_command(argc, argv));
 }

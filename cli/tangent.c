@@ -5,6 +5,7 @@
 #include <ctype.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -68,15 +69,19 @@ int tangent_parse(const char *spec, const char *kind, uint32_t size, const float
     if (!t) return failf(1, err, errlen, "out of memory for a tangent of %u floats", size);
     int rc = 0;
     float v[3];
+    /* curve control points: 4 floats each (x, y, z, radius); the forms that
+     * move positions leave the radii */
+    bool cp = is_kind(kind, "control_points", NULL) && size % 4 == 0;
+    uint32_t stride = cp ? 4u : 3u;
     if (strncmp(spec, "translate:", 10) == 0) {
-        if (!is_kind(kind, "positions", "point") || size % 3)
+        if (!cp && (!is_kind(kind, "positions", "point") || size % 3))
             rc = failf(2, err, errlen, "translate: applies to positions and points, not to a %s parameter", kind);
         else if (!parse_numbers(spec + 10, v, 3))
             rc = failf(2, err, errlen, "cannot parse '%s': expected translate:x,y,z with three finite numbers", spec);
         else
-            for (uint32_t i = 0; i < size; ++i) t[i] = v[i % 3];
+            for (uint32_t i = 0; i < size; ++i) t[i] = i % stride < 3 ? v[i % stride] : 0.0f;
     } else if (strncmp(spec, "scale:", 6) == 0) {
-        if (!is_kind(kind, "positions", "point") || size % 3) {
+        if (!cp && (!is_kind(kind, "positions", "point") || size % 3)) {
             rc = failf(2, err, errlen, "scale: applies to positions and points, not to a %s parameter", kind);
         } else if (!parse_numbers(spec + 6, v, 1)) {
             rc = failf(2, err, errlen, "cannot parse '%s': expected scale:s with one finite number", spec);
@@ -84,10 +89,12 @@ int tangent_parse(const char *spec, const char *kind, uint32_t size, const float
             /* d/ds of c + (1 + s) (p - c) at s = 0, scaled: the motion of
              * scaling about the vertices' mean c */
             double c[3] = {0.0, 0.0, 0.0};
-            uint32_t m = size / 3;
-            for (uint32_t i = 0; i < size; ++i) c[i % 3] += (double)values[i];
+            uint32_t m = size / stride;
+            for (uint32_t i = 0; i < size; ++i)
+                if (i % stride < 3) c[i % stride] += (double)values[i];
             for (int k = 0; k < 3; ++k) c[k] /= (double)m;
-            for (uint32_t i = 0; i < size; ++i) t[i] = (float)(((double)values[i] - c[i % 3]) * (double)v[0]);
+            for (uint32_t i = 0; i < size; ++i)
+                t[i] = i % stride < 3 ? (float)(((double)values[i] - c[i % stride]) * (double)v[0]) : 0.0f;
         }
     } else if (ends_with_npy(spec)) {
         float *data = NULL;

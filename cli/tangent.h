@@ -11,6 +11,8 @@
  *   translate:x,y,z  positions, point: every 3-vector moves by (x, y, z)
  *   scale:s          positions, point: (v - c) * s with c the mean of the
  *                    3-vectors (a lone point has tangent 0)
+ *                    (control_points, 4 floats per point: both move the
+ *                    positions x, y, z and leave the radii)
  *   r,g,b            rgb, point, texels: every 3-vector gets (r, g, b)
  *   a number         every float gets it
  *   FILE.npy         exactly `size` float32 (or float64) values, any shape

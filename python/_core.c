@@ -95,6 +95,8 @@ typedef struct {
     pn_scene *scene;
     PyThread_type_lock lock;
     PyObject *progress; /* callable(phase, fraction) or NULL */
+    PyObject *comm;     /* callable(send, counts) -> bytes-like, the group's allgatherv, or NULL */
+    uint32_t comm_size; /* the group's ranks */
     unsigned long callback_thread; /* the thread running the progress callback, or 0 */
     volatile int cancel;           /* set when the calling thread got a signal (Ctrl-C) */
 } SceneObject;
@@ -145,12 +147,53 @@ static int progress_trampoline(void *user, const char *phase, double fraction)
     return stop;
 }
 
+/* The library's pn_comm allgatherv, from the render's thread: calls the
+ * Python callable comm(send: bytes, counts: [int]) with the GIL held, which
+ * must return every rank's bytes concatenated in rank order (what mpi4py's
+ * Allgatherv fills; penumbra/__init__.py makes the callable). An exception
+ * or a result of the wrong size fails the render (PN_ERROR_IO); the
+ * exception is printed, since the render's error carries no Python object. */
+static int comm_trampoline(void *user, const void *send, size_t bytes, void *recv, const size_t *counts)
+{
+    SceneObject *s = user;
+    PyGILState_STATE g = PyGILState_Ensure();
+    int bad = 1;
+    size_t total = 0;
+    uint32_t size = s->comm_size;
+    PyObject *list = NULL, *sb = NULL, *r = NULL;
+    if (s->comm && size > 0 && (list = PyList_New((Py_ssize_t)size)) != NULL) {
+        for (uint32_t k = 0; k < size; ++k) {
+            total += counts[k];
+            PyList_SET_ITEM(list, (Py_ssize_t)k, PyLong_FromSize_t(counts[k]));
+        }
+        sb = PyBytes_FromStringAndSize((const char *)send, (Py_ssize_t)bytes);
+        if (sb) r = PyObject_CallFunctionObjArgs(s->comm, sb, list, NULL);
+        Py_buffer v;
+        if (r && PyObject_GetBuffer(r, &v, PyBUF_SIMPLE) == 0) {
+            if ((size_t)v.len == total) {
+                if (total) memcpy(recv, v.buf, total);
+                bad = 0;
+            } else {
+                PyErr_Format(PyExc_ValueError, "the group's allgatherv returned %zd bytes, expected %zu", v.len, total);
+            }
+            PyBuffer_Release(&v);
+        }
+    }
+    if (PyErr_Occurred()) PyErr_Print();
+    Py_XDECREF(r);
+    Py_XDECREF(sb);
+    Py_XDECREF(list);
+    PyGILState_Release(g);
+    return bad;
+}
+
 static void Scene_dealloc(SceneObject *s)
 {
     pn_scene_destroy(s->scene);
     pn_context_destroy(s->ctx);
     if (s->lock) PyThread_free_lock(s->lock);
     Py_XDECREF(s->progress);
+    Py_XDECREF(s->comm);
     Py_TYPE(s)->tp_free((PyObject *)s);
 }
 
@@ -162,6 +205,8 @@ static SceneObject *scene_new(int threads)
     s->ctx = NULL;
     s->scene = NULL;
     s->progress = NULL;
+    s->comm = NULL;
+    s->comm_size = 0;
     s->callback_thread = 0;
     s->cancel = 0;
     s->lock = PyThread_allocate_lock();
@@ -635,6 +680,31 @@ static PyObject *set_threads_locked(SceneObject *s, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* set_comm(rank, size, fn): the renders that follow share their work with
+ * the group (fn: callable(send, counts) -> bytes, with an attribute `size`);
+ * set_comm(0, 1, None) renders alone again. */
+static PyObject *set_comm_locked(SceneObject *s, PyObject *args)
+{
+    unsigned int rank, size;
+    PyObject *fn;
+    if (!PyArg_ParseTuple(args, "IIO", &rank, &size, &fn)) return NULL;
+    if (fn != Py_None && !PyCallable_Check(fn)) return PyErr_Format(PyExc_TypeError, "comm must be callable or None");
+    pn_status st;
+    if (fn == Py_None || size <= 1) {
+        st = pn_context_set_comm(s->ctx, NULL);
+        fn = NULL;
+    } else {
+        pn_comm c = {rank, size, comm_trampoline, s};
+        st = pn_context_set_comm(s->ctx, &c);
+    }
+    if (st != PN_OK) return raise_status(st, pn_context_message(s->ctx));
+    Py_XDECREF(s->comm);
+    s->comm = fn;
+    s->comm_size = fn ? size : 0;
+    Py_XINCREF(s->comm);
+    Py_RETURN_NONE;
+}
+
 static PyObject *set_sensor_locked(SceneObject *s, PyObject *args)
 {
     unsigned int index;
@@ -686,6 +756,7 @@ LOCKED(describe)
 LOCKED(set_progress)
 LOCKED(set_threads)
 LOCKED(set_sensor)
+LOCKED(set_comm)
 LOCKED(mesh_faces)
 
 /* warnings() -> [str]: the warnings of the load that made the scene */
@@ -724,6 +795,8 @@ static PyMethodDef Scene_methods[] = {
     {"mesh_faces", (PyCFunction)Scene_mesh_faces, METH_VARARGS, "mesh_faces(name) -> bytearray of uint32"},
     {"set_threads", (PyCFunction)Scene_set_threads, METH_VARARGS, "set_threads(n): worker threads (<= 0: all cores)"},
     {"set_sensor", (PyCFunction)Scene_set_sensor, METH_VARARGS, "set_sensor(i): the sensor that renders"},
+    {"set_comm", (PyCFunction)Scene_set_comm, METH_VARARGS,
+     "set_comm(rank, size, fn or None): share renders with a process group (fn: its allgatherv)"},
     {"set_progress", (PyCFunction)Scene_set_progress, METH_O, "set_progress(callable(phase, fraction) or None)"},
     {NULL, NULL, 0, NULL},
 };

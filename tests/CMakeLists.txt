@@ -67,3 +67,11 @@ if(TARGET penumbra_python)
     set_tests_properties(python_${name} PROPERTIES TIMEOUT 900 ENVIRONMENT "${PN_PY_ENV}" SKIP_RETURN_CODE 5)
   endforeach()
 endif()
+
+# Renders over MPI (tests/mpi_check.sh) when the penumbra command is built
+# with it: 1, 2 and 3 ranks against one process, and a failing rank.
+if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
+  add_test(NAME mpi_ranks COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/mpi_check.sh ${MPIEXEC_EXECUTABLE}
+    $<TARGET_FILE:penumbra_cli> ${CMAKE_CURRENT_SOURCE_DIR}/data)
+  set_tests_properties(mpi_ranks PROPERTIES TIMEOUT 900)
+endif()

@@ -8,7 +8,7 @@
  * working again, that phase repeated and the rest of the run must give
  * images and gradients bitwise equal to the reference's: a failure may
  * leave nothing behind that changes a later result. After the scene and
- * the context are destroyed no block may be left allocated. Two scenes,
+ * the context are destroyed no block may be left allocated. Three scenes,
  * each swept on 1 worker thread, and from the render on (the phases that
  * allocate in worker threads) on 2; renders are bit-identical whatever the
  * thread count, so both compare with the same reference. Under the
@@ -21,7 +21,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <zlib.h>
 
 #include <cmocka.h>
 
@@ -31,8 +34,9 @@
 #include "core/clock.h"
 
 /* Two scenes between them read every kind of input the loader knows (XML
- * with defaults and defines, OBJ and PLY meshes, PFM, PNG and EXR images,
- * procedural shapes) and use the projective integrator with each guide
+ * with defaults and defines, a referenced sampler, OBJ and PLY meshes, curve
+ * files, PFM, PNG and EXR images, procedural shapes, a thin lens) and use the
+ * projective integrator with each guide
  * (octree, grid), so that the derivative renders build boundary spaces,
  * projectors and guides. The images $tex and $env are written by the test. */
 static const char scene_a[] =
@@ -55,6 +59,8 @@ static const char scene_a[] =
     "<bsdf type='diffuse'/></shape>"
     "<shape type='sphere'><point name='center' x='-0.5' y='0.3' z='0.3'/><float name='radius' value='0.2'/>"
     "<bsdf type='diffuse'><rgb name='reflectance' value='0.2,0.5,0.3'/></bsdf></shape>"
+    "<shape type='bsplinecurve'><string name='filename' value='curves/strand.txt'/>"
+    "<transform name='to_world'><scale value='0.3'/><translate y='-0.4' z='0.4'/></transform></shape>"
     "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='3'/></transform>"
     "<bsdf type='diffuse'><ref name='reflectance' id='checker'/></bsdf></shape></scene>";
 
@@ -64,9 +70,11 @@ static const char scene_b[] =
     "<string name='guiding' value='grid'/><boolean name='guiding_proj' value='true'/>"
     "<integer name='grid_res_x' value='16'/><integer name='grid_res_y' value='2'/>"
     "<integer name='grid_res_z' value='2'/></integrator>"
-    "<sensor type='perspective'><float name='fov' value='40'/>"
+    "<sampler type='independent' id='smp'><integer name='sample_count' value='2'/></sampler>"
+    "<sensor type='thinlens'><float name='fov' value='40'/>"
+    "<float name='aperture_radius' value='0.05'/><float name='focus_distance' value='3.6'/>"
     "<transform name='to_world'><lookat origin='0.5,-2,3' target='0,0,0' up='0,0,1'/></transform>"
-    "<sampler type='independent'><integer name='sample_count' value='2'/></sampler>"
+    "<ref id='smp'/>"
     "<film type='hdrfilm'><integer name='width' value='16'/><integer name='height' value='12'/>"
     "<rfilter type='gaussian'/></film></sensor>"
     "<emitter type='envmap'><string name='filename' value='$env'/><float name='scale' value='0.5'/></emitter>"
@@ -84,15 +92,59 @@ static const char scene_b[] =
     "<bsdf type='diffuse'><texture type='bitmap' name='reflectance'><string name='filename' value='$tex'/>"
     "</texture></bsdf></shape></scene>";
 
-/* Where the test writes scene_b's images (PN_TMP_DIR, else /tmp). */
-static char tex_path[512], env_path[512];
+/* Scene c, loaded from files that the test writes (c_main, which includes
+ * c_parts and reads c_mesh), reads what the loader learned later: an
+ * <include>, a serialized mesh, a $name defined only by the caller (spp), a
+ * BSDF referenced before it is declared, a top-level area emitter
+ * referenced from its shape, <spectrum> given per wavelength and flat,
+ * thindielectric, a checkerboard, a spot light, two sensors (the update
+ * also switches to the second) and a guide kept between the derivative
+ * renders (guiding_reuse). (Not roughplastic: its coating tables, which
+ * allocate nothing, take 0.04 s a load, and this scene is loaded a
+ * thousand times.) */
+static const char scene_c_main[] =
+    "<scene version='3.0.0'>"
+    "<integrator type='prb_projective'><integer name='max_depth' value='3'/><integer name='rr_depth' value='2'/>"
+    "<string name='guiding' value='octree'/><boolean name='guiding_proj' value='true'/>"
+    "<integer name='octree_leaf_spp' value='1'/><integer name='guiding_reuse' value='3'/></integrator>"
+    "<sensor type='perspective'><float name='fov' value='35'/>"
+    "<transform name='to_world'><lookat origin='0,-1.5,4' target='0,0,0' up='0,1,0'/></transform>"
+    "<sampler type='independent'><integer name='sample_count' value='$spp'/></sampler>"
+    "<film type='hdrfilm'><integer name='width' value='16'/><integer name='height' value='12'/>"
+    "<rfilter type='box'/></film></sensor>"
+    "<sensor type='perspective'><float name='fov' value='40'/>"
+    "<transform name='to_world'><lookat origin='1,-2,3' target='0,0,0' up='0,0,1'/></transform>"
+    "<sampler type='independent'><integer name='sample_count' value='$spp'/><integer name='seed' value='5'/>"
+    "</sampler><film type='hdrfilm'><integer name='width' value='16'/><integer name='height' value='12'/>"
+    "</film></sensor>"
+    "<include filename='c_parts.xml'/>"
+    "<emitter type='area' id='lamp'><spectrum name='radiance' value='6'/></emitter>"
+    "<shape type='rectangle'><transform name='to_world'><scale value='0.3'/><rotate x='1' angle='180'/>"
+    "<translate x='0.5' z='2.5'/></transform><ref id='lamp'/></shape>"
+    "<emitter type='spot'><transform name='to_world'><lookat origin='-1,-1,2' target='0,0,0'/></transform>"
+    "<rgb name='intensity' value='4'/><float name='cutoff_angle' value='40'/></emitter>"
+    "<shape type='serialized' id='obj'><string name='filename' value='c_mesh.serialized'/>"
+    "<transform name='to_world'><scale value='0.4'/><translate x='0.1' z='0.4'/></transform>"
+    "<ref id='coat'/></shape>"
+    "<shape type='sphere'><point name='center' x='-0.5' y='0.3' z='0.3'/><float name='radius' value='0.2'/>"
+    "<bsdf type='thindielectric'/></shape>"
+    "<bsdf type='plastic' id='coat'><spectrum name='diffuse_reflectance' "
+    "value='400:0.2, 500:0.6, 600:0.4, 700:0.3'/></bsdf></scene>";
+static const char scene_c_parts[] =
+    "<scene version='3.0.0'><shape type='rectangle'><transform name='to_world'><scale value='3'/></transform>"
+    "<bsdf type='diffuse'><texture type='checkerboard' name='reflectance'>"
+    "<transform name='to_uv'><scale x='4' y='4'/></transform></texture></bsdf></shape></scene>";
+
+/* Where the test writes scene_b's images and scene c's files (PN_TMP_DIR, else /tmp). */
+static char tex_path[512], env_path[512], c_main_path[512], c_parts_path[512], c_mesh_path[512];
 
 typedef struct scene_case {
     const char *xml;
     const char *moved; /* the parameter moved and differentiated */
 } scene_case;
 
-static const scene_case scenes[2] = {{scene_a, "ball.vertex_positions"}, {scene_b, "box.vertex_positions"}};
+static const scene_case scenes[3] = {
+    {scene_a, "ball.vertex_positions"}, {scene_b, "box.vertex_positions"}, {scene_c_main, "obj.vertex_positions"}};
 
 typedef enum phase {
     PHASE_CONTEXT, PHASE_LOAD, PHASE_RENDER, PHASE_UPDATE, PHASE_FORWARD, PHASE_BACKWARD, PHASE_COUNT
@@ -152,6 +204,10 @@ static pn_status run_phase(run *r, phase p)
     case PHASE_CONTEXT:
         return pn_context_create(r->threads, &r->ctx);
     case PHASE_LOAD: {
+        if (r->scene->xml == scene_c_main) {
+            pn_define spp = {"spp", "2"};
+            return pn_scene_load_file(r->ctx, c_main_path, &spp, 1, &r->sc);
+        }
         pn_define defs[2] = {{"tex", tex_path}, {"env", env_path}};
         return pn_scene_load_string(r->ctx, r->scene->xml, PN_TEST_DATA, defs, r->scene->xml == scene_b ? 2 : 0,
                                     &r->sc);
@@ -161,7 +217,8 @@ static pn_status run_phase(run *r, phase p)
         return pn_render(r->ctx, r->sc, &ro, r->out.img);
     }
     case PHASE_UPDATE: {
-        pn_status st = pn_scene_param_set(r->sc, r->param, r->moved);
+        pn_status st = r->scene->xml == scene_c_main ? pn_scene_set_sensor(r->ctx, r->sc, 1) : PN_OK;
+        if (st == PN_OK) st = pn_scene_param_set(r->sc, r->param, r->moved);
         return st != PN_OK ? st : pn_scene_commit(r->ctx, r->sc);
     }
     case PHASE_FORWARD: {
@@ -315,7 +372,7 @@ static int sweep_one(int threads, const scene_case *sc, uint64_t n, const output
  * thread count, and swept on 1 thread). */
 static void sweep(int which, int threads, phase from)
 {
-    static outputs refs[2]; /* the first reference of each scene, which every thread count must give */
+    static outputs refs[3]; /* the first reference of each scene, which every thread count must give */
     const scene_case *sc = &scenes[which];
     outputs mine;
     uint64_t marks[PHASE_COUNT];
@@ -382,8 +439,67 @@ static void test_scene_b_2_threads(void **state)
     sweep(1, 2, PHASE_RENDER);
 }
 
-/* scene_b's images, written before any sweep: a 4x2 PNG texture and an
- * 8x4 EXR environment. */
+static void test_scene_c_1_thread(void **state)
+{
+    (void)state;
+    sweep(2, 1, PHASE_CONTEXT);
+}
+
+static void test_scene_c_2_threads(void **state)
+{
+    (void)state;
+#ifdef PN_UNDER_SANITIZER
+    skip();
+#endif
+    sweep(2, 2, PHASE_RENDER);
+}
+
+/* Writes `size` bytes to `path`; false on failure. */
+static bool write_file(const char *path, const void *data, size_t size)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f) return false;
+    bool ok = fwrite(data, 1, size, f) == size;
+    return fclose(f) == 0 && ok;
+}
+
+/* An octahedron (6 vertices, 8 faces, with uv) in Mitsuba's serialized
+ * format, version 4 (header, then one zlib stream: flags, counts, float
+ * positions, uv, indices). */
+static bool write_serialized(const char *path)
+{
+    static const float pos[18] = {1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 1, 0, 0, -1};
+    static const uint32_t tri[24] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+    unsigned char raw[512], file[600];
+    /* flags: uv (0x0002), single-precision (0x1000); then the name, here empty */
+    const uint32_t flags = 0x1002u;
+    size_t n = 0;
+    memcpy(raw + n, &flags, 4);
+    n += 4;
+    raw[n++] = '\0';
+    const uint64_t counts[2] = {6, 8};
+    memcpy(raw + n, counts, sizeof counts);
+    n += sizeof counts;
+    memcpy(raw + n, pos, sizeof pos);
+    n += sizeof pos;
+    for (int i = 0; i < 6; ++i) {
+        const float uv[2] = {0.5f + 0.5f * pos[3 * i], 0.5f + 0.5f * pos[3 * i + 1]};
+        memcpy(raw + n, uv, sizeof uv);
+        n += sizeof uv;
+    }
+    memcpy(raw + n, tri, sizeof tri);
+    n += sizeof tri;
+    file[0] = 0x1C;
+    file[1] = 0x04;
+    file[2] = 4;
+    file[3] = 0;
+    uLongf clen = sizeof file - 4;
+    if (compress2(file + 4, &clen, raw, n, 6) != Z_OK) return false;
+    return write_file(path, file, 4 + clen);
+}
+
+/* scene_b's images, written before any sweep (a 4x2 PNG texture and an
+ * 8x4 EXR environment), and scene c's files. */
 static int write_images(void **state)
 {
     (void)state;
@@ -391,6 +507,15 @@ static int write_images(void **state)
     if (!dir) dir = "/tmp";
     snprintf(tex_path, sizeof tex_path, "%s/pn_alloc_sweep_%ld_tex.png", dir, (long)getpid());
     snprintf(env_path, sizeof env_path, "%s/pn_alloc_sweep_%ld_env.exr", dir, (long)getpid());
+    /* scene c's include and mesh are found beside its main file */
+    snprintf(c_main_path, sizeof c_main_path, "%s/pn_alloc_sweep_%ld_c/c_main.xml", dir, (long)getpid());
+    snprintf(c_parts_path, sizeof c_parts_path, "%s/pn_alloc_sweep_%ld_c/c_parts.xml", dir, (long)getpid());
+    snprintf(c_mesh_path, sizeof c_mesh_path, "%s/pn_alloc_sweep_%ld_c/c_mesh.serialized", dir, (long)getpid());
+    char c_dir[512];
+    snprintf(c_dir, sizeof c_dir, "%s/pn_alloc_sweep_%ld_c", dir, (long)getpid());
+    if (mkdir(c_dir, 0700) != 0 || !write_file(c_main_path, scene_c_main, strlen(scene_c_main)) ||
+        !write_file(c_parts_path, scene_c_parts, strlen(scene_c_parts)) || !write_serialized(c_mesh_path))
+        return -1;
     float tex[4 * 2 * 3], env[8 * 4 * 3];
     for (size_t i = 0; i < sizeof tex / sizeof tex[0]; ++i) tex[i] = (float)((i * 7u) % 11u) / 10.0f;
     for (size_t i = 0; i < sizeof env / sizeof env[0]; ++i) env[i] = 0.2f + (float)((i * 5u) % 13u) / 6.0f;
@@ -407,6 +532,16 @@ static int remove_images(void **state)
     (void)state;
     remove(tex_path);
     remove(env_path);
+    remove(c_main_path);
+    remove(c_parts_path);
+    remove(c_mesh_path);
+    char c_dir[512];
+    snprintf(c_dir, sizeof c_dir, "%s", c_main_path);
+    char *slash = strrchr(c_dir, '/');
+    if (slash) {
+        *slash = '\0';
+        rmdir(c_dir);
+    }
     return 0;
 }
 
@@ -417,6 +552,8 @@ int main(void)
         cmocka_unit_test(test_scene_a_2_threads),
         cmocka_unit_test(test_scene_b_1_thread),
         cmocka_unit_test(test_scene_b_2_threads),
+        cmocka_unit_test(test_scene_c_1_thread),
+        cmocka_unit_test(test_scene_c_2_threads),
     };
     /* PN_SWEEP_ONLY=test_scene_b_1_thread (a pattern): run only those */
     if (getenv("PN_SWEEP_ONLY")) cmocka_set_test_filter(getenv("PN_SWEEP_ONLY"));

@@ -934,6 +934,127 @@ static void test_xb_motion(void **state)
     scene_clear(&s);
 }
 
+/* The silhouettes of b seen along dir (parallel) into items / w; returns the count. */
+static uint32_t parallel_silhouettes(const scene *s, const boundary_space *bs, vec3 dir, sil_item *items, float *w)
+{
+    uint32_t n = 0;
+    for (uint32_t i = 0; i < bs->count; ++i)
+        n += shape_silhouettes_parallel(&s->shapes[bs->shapes[i].shape], &bs->shapes[i], i, dir, items + n, w + n);
+    return n;
+}
+
+/* Seen along a direction (an orthographic camera), the outline's points
+ * have d = dir, n_b across d and the edge, and are valid samples of the
+ * space with that normal (a sphere's: on its great circle across dir); and
+ * the edges are those seen from a point far back along -dir. Seen from a
+ * lens disk, the edges drawn include every silhouette edge of every lens
+ * point (the primary term through a thin lens is unbiased only then). */
+static void test_parallel_and_lens_silhouettes(void **state)
+{
+    (void)state;
+    scene s;
+    make_mixed(&s);
+    boundary_space bs;
+    build(&bs, &s);
+    uint32_t cap = 0;
+    for (uint32_t i = 0; i < bs.count; ++i) cap += shape_silhouette_cap(&bs.shapes[i]);
+    sil_item *items = malloc(sizeof *items * cap), *far = malloc(sizeof *far * cap);
+    float *w = malloc(sizeof *w * cap), *wf = malloc(sizeof *wf * cap);
+    assert_true(items && far && w && wf);
+    rng r = rng_make(16, 1, 2, 3);
+    int points = 0, compared = 0;
+    for (int c = 0; c < 6; ++c) {
+        vec3 dir = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        uint32_t n = parallel_silhouettes(&s, &bs, dir, items, w);
+        assert_true(n > 0);
+        /* from 100 back, the same edges, but for those that the rays' spread there (objects
+         * within 6 of the origin: 0.06 rad) can turn edge-on */
+        uint32_t nf = 0;
+        for (uint32_t i = 0; i < bs.count; ++i)
+            nf += shape_silhouettes(&s.shapes[bs.shapes[i].shape], &bs.shapes[i], i, v3_scale(dir, -100.0f), far + nf,
+                                    wf + nf);
+        for (uint32_t k = 0; k < n; ++k) {
+            assert_true(w[k] > 0.0f);
+            const bshape *b = &bs.shapes[items[k].bshape];
+            const shape *sh = &s.shapes[b->shape];
+            bool found = false;
+            for (uint32_t q = 0; q < nf && !found; ++q)
+                found = far[q].bshape == items[k].bshape && far[q].item == items[k].item;
+            if (b->kind == SHAPE_MESH) {
+                const bedge *e = &b->as.mesh.edges[items[k].item];
+                bool near_edge_on = e->f1 != UINT32_MAX && fminf(fabsf(v3_dot(dir, e->n0)), fabsf(v3_dot(dir, e->n1))) < 0.07f;
+                if (!near_edge_on) {
+                    assert_true(found);
+                    ++compared;
+                }
+            }
+            bsample a;
+            memset(&a, 0, sizeof a);
+            a.shape = b->shape;
+            a.bshape = items[k].bshape;
+            a.kind = b->kind;
+            vec3 t;
+            float len;
+            if (!shape_silhouette_point_parallel(sh, b, items[k].item, dir, 0.05f + 0.9f * rng_next_float(&r), &a, &t,
+                                                 &len))
+                continue;
+            assert_true(len > 0.0f);
+            assert_true(v3_length(v3_sub(a.d, dir)) < 1e-6f);
+            assert_true(fabsf(v3_dot(a.nb, a.d)) < 1e-5f && fabsf(v3_dot(a.nb, t)) < 1e-5f);
+            if (b->kind == SHAPE_SPHERE) {
+                assert_true(fabsf(v3_dot(v3_normalize(v3_sub(a.xb, sh->center)), dir)) < 1e-5f);
+                assert_true(fabsf(v3_length(v3_sub(a.xb, sh->center)) - sh->radius) < 1e-5f * (1.0f + sh->radius));
+                continue;
+            }
+            const bedge *e = &b->as.mesh.edges[a.as.mesh.edge];
+            if (e->f1 != UINT32_MAX && fabsf(v3_dot(a.d, e->n0) * v3_dot(a.d, e->n1)) < 1e-4f) continue;
+            float u[3];
+            assert_true(boundary_sample_invert(&bs, &s, &a, BDIR_SPHERE, u));
+            bsample q;
+            boundary_sample_eval(&bs, &s, u[0], u[1], u[2], BDIR_SPHERE, &q);
+            assert_true(q.valid);
+            assert_int_equal(q.as.mesh.face, a.as.mesh.face);
+            assert_true(v3_length(v3_sub(q.nb, a.nb)) < 1e-4f);
+            ++points;
+        }
+    }
+    assert_true(points > 10 && compared > 10);
+    /* lens disks of radius 0.5 and 2, 12 from the origin (outside the sphere) */
+    int lens_checked = 0;
+    for (int c = 0; c < 4; ++c) {
+        vec3 centre = v3_scale(square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r))), 12.0f);
+        vec3 axis = v3_normalize(v3_neg(centre));
+        float a = c % 2 ? 2.0f : 0.5f;
+        uint32_t n = 0;
+        for (uint32_t i = 0; i < bs.count; ++i)
+            n += shape_silhouettes_disk(&s.shapes[bs.shapes[i].shape], &bs.shapes[i], i, centre, axis, a, items + n,
+                                        w + n);
+        for (uint32_t k = 0; k < n; ++k) assert_true(w[k] > 0.0f);
+        frame fr = frame_from_normal(axis);
+        for (int j = 0; j < 16; ++j) {
+            vec2 dk = square_to_uniform_disk_concentric(v2(rng_next_float(&r), rng_next_float(&r)));
+            vec3 y = v3_add(centre, v3_add(v3_scale(fr.s, a * dk.x), v3_scale(fr.t, a * dk.y)));
+            uint32_t ny = 0;
+            for (uint32_t i = 0; i < bs.count; ++i)
+                ny += shape_silhouettes(&s.shapes[bs.shapes[i].shape], &bs.shapes[i], i, y, far + ny, wf + ny);
+            for (uint32_t q = 0; q < ny; ++q) {
+                bool found = false;
+                for (uint32_t k = 0; k < n && !found; ++k)
+                    found = far[q].bshape == items[k].bshape && far[q].item == items[k].item;
+                assert_true(found);
+                ++lens_checked;
+            }
+        }
+    }
+    assert_true(lens_checked > 100);
+    free(items);
+    free(far);
+    free(w);
+    free(wf);
+    boundary_space_free(&bs);
+    scene_clear(&s);
+}
+
 /* The silhouettes seen from a camera point follow the sample space's rule:
  * every point of them, seen from there, is a valid sample of the space with
  * the same boundary normal and (meshes) the same sensor-side face, and on a
@@ -1015,6 +1136,7 @@ int main(void)
         cmocka_unit_test(test_degenerate),
         cmocka_unit_test(test_xb_motion),
         cmocka_unit_test(test_silhouettes_follow_the_space),
+        cmocka_unit_test(test_parallel_and_lens_silhouettes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

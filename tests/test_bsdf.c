@@ -63,6 +63,61 @@ static bsdf_closure rough(bsdf_kind kind, microfacet_kind dist, float alpha, boo
     return c;
 }
 
+/* An anisotropic rough conductor: alpha_u along the frame's x, alpha_v along y. */
+static bsdf_closure rough_aniso(microfacet_kind dist, float au, float av, bool visible)
+{
+    bsdf_closure c = rough(BSDF_ROUGHCONDUCTOR, dist, au, visible);
+    c.anisotropic = true;
+    c.alpha_v = av;
+    return c;
+}
+
+/* Blend trees, in a scene the closures point to: bsdf 2 = blend(diffuse 0,
+ * roughconductor 1; weight 0.4); bsdf 5 = blend(blend(diffuse 0,
+ * anisotropic roughconductor 3; 0.7) 4, roughdielectric 6; 0.3). */
+static scene g_blend_scene;
+static bsdf g_blend_bsdfs[8];
+
+static bsdf_closure blend_closure(int top)
+{
+    if (!g_blend_scene.bsdfs) {
+        bsdf *b = g_blend_bsdfs;
+        bsdf_set_defaults(&b[0], BSDF_DIFFUSE);
+        b[0].reflectance.value = v3(0.2f, 0.5f, 0.8f);
+        bsdf_set_defaults(&b[1], BSDF_ROUGHCONDUCTOR);
+        b[1].distribution = MICROFACET_GGX;
+        b[1].alpha.value = v3s(0.2f);
+        b[1].eta = v3(0.143f, 0.374f, 1.442f);
+        b[1].k = v3(3.983f, 2.385f, 1.603f);
+        bsdf_set_defaults(&b[2], BSDF_BLENDBSDF);
+        b[2].nested[0] = 0;
+        b[2].nested[1] = 1;
+        b[2].weight.value = v3s(0.4f);
+        bsdf_set_defaults(&b[3], BSDF_ROUGHCONDUCTOR);
+        b[3].anisotropic = true;
+        b[3].alpha.value = v3s(0.05f);
+        b[3].alpha_v.value = v3s(0.3f);
+        bsdf_set_defaults(&b[4], BSDF_BLENDBSDF);
+        b[4].nested[0] = 0;
+        b[4].nested[1] = 3;
+        b[4].weight.value = v3s(0.7f);
+        bsdf_set_defaults(&b[5], BSDF_BLENDBSDF);
+        b[5].nested[0] = 4;
+        b[5].nested[1] = 6;
+        b[5].weight.value = v3s(0.3f);
+        bsdf_set_defaults(&b[6], BSDF_ROUGHDIELECTRIC);
+        b[6].distribution = MICROFACET_GGX;
+        b[6].alpha.value = v3s(0.3f);
+        /* bsdf 7: mask(opacity 0.6) over the blend 2 */
+        bsdf_set_defaults(&b[7], BSDF_MASK);
+        b[7].nested[0] = 2;
+        b[7].weight.value = v3s(0.6f);
+        g_blend_scene.bsdfs = b;
+        g_blend_scene.bsdf_count = 8;
+    }
+    return bsdf_resolve(&g_blend_scene, &g_blend_bsdfs[top], v2(0.5f, 0.5f));
+}
+
 /* A roughplastic closure (diffuse reflectance (0.2, 0.5, 0.8)). Its coating
  * tables live in a pool of bsdfs, one per parameter set, since the closure
  * borrows them. */
@@ -240,7 +295,7 @@ static chi2_result chi2_run(const chi2_case *tc, uint32_t n, uint64_t seed)
     return res;
 }
 
-#define MAX_CASES 96
+#define MAX_CASES 112
 static chi2_case g_cases[MAX_CASES];
 
 static int build_chi2_cases(chi2_case *cases)
@@ -304,6 +359,35 @@ static int build_chi2_cases(chi2_case *cases)
                 snprintf(tc->name, sizeof tc->name, "roughplastic %s alpha=%.2f cos_i=%.2f", d ? "beckmann" : "ggx",
                          (double)ralphas[a], (double)pcos[w]);
             }
+    /* anisotropic roughconductor, wi off both axes (azimuth 0.7 and 2.5) */
+    const float aniso[2][2] = {{0.05f, 0.4f}, {0.3f, 0.1f}};
+    for (int d = 0; d < 2; ++d)
+        for (int a = 0; a < 2; ++a)
+            for (int v = 0; v < 2; ++v) {
+                chi2_case *tc = &cases[n++];
+                microfacet_kind dist = d ? MICROFACET_BECKMANN : MICROFACET_GGX;
+                tc->c = rough_aniso(dist, aniso[a][0], aniso[a][1], v == 1);
+                tc->wi = dir(a ? 0.3f : 0.7f, a ? 2.5f : 0.7f);
+                snprintf(tc->name, sizeof tc->name, "roughconductor %s alpha_u=%.2f alpha_v=%.2f visible=%d cos_i=%.2f",
+                         d ? "beckmann" : "ggx", (double)aniso[a][0], (double)aniso[a][1], v, (double)tc->wi.z);
+            }
+    for (int w = 0; w < 2; ++w) { /* the pass-through is a delta lobe: only the nested one is binned */
+        chi2_case *tc = &cases[n++];
+        tc->c = blend_closure(7);
+        tc->wi = dir(w ? 0.35f : 0.8f, 1.3f);
+        snprintf(tc->name, sizeof tc->name, "mask 0.6 of blendbsdf(diffuse, roughconductor) cos_i=%.2f",
+                 (double)tc->wi.z);
+    }
+    for (int top = 0; top < 2; ++top)
+        for (int w = 0; w < 2; ++w) {
+            chi2_case *tc = &cases[n++];
+            tc->c = blend_closure(top ? 5 : 2);
+            tc->wi = dir(w ? 0.35f : 0.8f, 1.3f);
+            snprintf(tc->name, sizeof tc->name, "%s cos_i=%.2f",
+                     top ? "blendbsdf(blendbsdf(diffuse, aniso roughconductor), roughdielectric)"
+                         : "blendbsdf(diffuse, roughconductor)",
+                     (double)tc->wi.z);
+        }
     return n;
 }
 
@@ -378,16 +462,56 @@ static int build_all_closures(bsdf_closure *out)
     rpn.nonlinear = true;
     rpn.twosided = true;
     out[n++] = rpn;
+    for (int d = 0; d < 2; ++d)
+        for (int v = 0; v < 2; ++v) out[n++] = rough_aniso(d ? MICROFACET_BECKMANN : MICROFACET_GGX, 0.08f, 0.5f, v == 1);
+    out[n++] = blend_closure(2);
+    out[n++] = blend_closure(5);
+    out[n++] = blend_closure(7);
     return n;
 }
 
-static bool is_opaque(bsdf_kind k) { return k != BSDF_DIELECTRIC && k != BSDF_ROUGHDIELECTRIC; }
+static bool is_opaque(bsdf_kind k)
+{
+    return k != BSDF_DIELECTRIC && k != BSDF_ROUGHDIELECTRIC && k != BSDF_BLENDBSDF && k != BSDF_MASK;
+}
+
+/* Anisotropic roughness with alpha_u = alpha_v is the isotropic lobe: value,
+ * pdf and sampled directions agree (to float rounding of the two code paths). */
+static void test_anisotropic_reduces(void **state)
+{
+    (void)state;
+    rng r = rng_make(11, 2, 3, 4);
+    long checked = 0;
+    for (int d = 0; d < 2; ++d)
+        for (int v = 0; v < 2; ++v) {
+            microfacet_kind dist = d ? MICROFACET_BECKMANN : MICROFACET_GGX;
+            bsdf_closure iso = rough(BSDF_ROUGHCONDUCTOR, dist, 0.25f, v == 1);
+            bsdf_closure an = rough_aniso(dist, 0.25f, 0.25f, v == 1);
+            for (int s = 0; s < 2000; ++s) {
+                vec3 wi = square_to_uniform_hemisphere(rng2(&r));
+                if (wi.z < 0.05f) continue;
+                vec2 u2 = rng2(&r);
+                bsdf_sample_rec ri, ra;
+                bool oi = bsdf_sample(&iso, wi, 0.5f, u2, &ri), oa = bsdf_sample(&an, wi, 0.5f, u2, &ra);
+                assert_true(oi == oa);
+                if (!oi) continue;
+                CHECK_CLOSE(ra.wo.x, ri.wo.x, 0.0, 2e-4, "sampled wo.x");
+                CHECK_CLOSE(ra.wo.z, ri.wo.z, 0.0, 2e-4, "sampled wo.z");
+                vec3 fi = bsdf_eval(&iso, wi, ri.wo), fa = bsdf_eval(&an, wi, ri.wo);
+                CHECK_CLOSE(fa.y, fi.y, 1e-4, 1e-7, "eval");
+                CHECK_CLOSE(bsdf_pdf(&an, wi, ri.wo), bsdf_pdf(&iso, wi, ri.wo), 1e-4, 1e-7, "pdf");
+                ++checked;
+            }
+        }
+    assert_true(checked > 6000);
+}
 
 static void test_consistency(void **state)
 {
     (void)state;
-    bsdf_closure cs[40];
+    bsdf_closure cs[48];
     int n = build_all_closures(cs);
+    assert_true(n <= (int)(sizeof cs / sizeof cs[0]));
     rng r = rng_make(7, 1, 2, 3);
     long checked = 0;
     for (int i = 0; i < n; ++i) {
@@ -960,6 +1084,7 @@ int main(void)
         cmocka_unit_test(test_twosided),    cmocka_unit_test(test_resolve),
         cmocka_unit_test(test_degenerate),  cmocka_unit_test(test_energy),
         cmocka_unit_test(test_chi2),
+        cmocka_unit_test(test_anisotropic_reduces),
         cmocka_unit_test(test_roughplastic_tables),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -332,6 +332,8 @@ static bool eval_uses(bsdf_kind kind, int p)
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
+    case BSDF_BLENDBSDF:
+    case BSDF_MASK:
     case BSDF_KIND_COUNT:
         return false;
     }
@@ -461,6 +463,151 @@ static void test_eval_fd(void **state)
     }
 }
 
+/* ---- anisotropic roughconductor ------------------------------------------
+ * Its value depends on (cos_i, cos_o, cos_io, tan_i, tan_o), which are not
+ * independent (two unit directions in a fixed frame have four degrees of
+ * freedom), so the partials are those of one smooth extension and only
+ * their combination along a real motion is meaningful. The test moves wi
+ * (and then wo) along great circles, in the two directions tangent to the
+ * sphere, and compares the central difference of bsdf_eval with
+ *   d/dh = cos_i' dv/dcos_i + tan_i' dv/dtan_i + cos_io' dv/dcos_io
+ * (cos_i' = e.z, tan_i' = e.x, cos_io' = e.wo for a motion e of wi). A
+ * rotation of the frame is such a joint motion of both directions. */
+
+static vec3 great_circle(vec3 w, vec3 e, double h)
+{
+    double c = cos(h), s = sin(h);
+    return v3((float)(c * (double)w.x + s * (double)e.x), (float)(c * (double)w.y + s * (double)e.y),
+              (float)(c * (double)w.z + s * (double)e.z));
+}
+
+static void test_eval_fd_anisotropic(void **state)
+{
+    (void)state;
+    rng r = rng_make(0x5eed0002u, 7, 0, 0);
+    stats dir, par;
+    memset(&dir, 0, sizeof dir);
+    memset(&par, 0, sizeof par);
+    long configs = 0, zero = 0;
+    for (int it = 0; it < 24000; ++it) {
+        bsdf_closure c = random_closure(BSDF_ROUGHCONDUCTOR, &r);
+        c.anisotropic = true;
+        c.alpha_v = (float)exp(urand(&r, log(0.1), log(0.8)));
+        vec3 wi = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        vec3 wo = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        if (it % 2 == 0) {
+            bsdf_sample_rec rec;
+            if (bsdf_sample(&c, wi, 0.5f, v2(rng_next_float(&r), rng_next_float(&r)), &rec)) wo = rec.wo;
+        }
+        double amin = fmin((double)c.alpha, (double)c.alpha_v);
+        double h = fmin(1e-3, 0.03 * amin * amin);
+        double m = 4.0 * h + 1e-3;
+        if (fabs((double)wi.z) < m || fabs((double)wo.z) < m) continue;
+        bsdf_eval_d d;
+        vec3 v = d_bsdf_eval(&c, wi, wo, &d);
+        vec3 v_ref = bsdf_eval(&c, wi, wo);
+        assert_true(v.x == v_ref.x && v.y == v_ref.y && v.z == v_ref.z);
+        ++configs;
+        if (v3_is_zero(v_ref)) {
+            ++zero;
+            const float *pd = (const float *)&d;
+            for (size_t i = 0; i < sizeof d / sizeof(float); ++i) assert_true(pd[i] == 0.0f);
+            continue;
+        }
+        assert_true(v3_is_zero(d.reflectance) && v3_is_zero(d.specular_transmittance));
+        /* Float rounding of the primal: ~1e-6 of the value, except in
+         * Beckmann's tail, where exp(-q) turns the rounding of its exponent
+         * q (a few ulp of q) into q times that relative error of the value
+         * (q reaches 80 before the cut-off); the floors below scale with it. */
+        vec3 mh = v3_normalize(v3_add(wi, wo));
+        double qb = 0.0;
+        if (c.distribution == MICROFACET_BECKMANN)
+            qb = ((double)(mh.x * mh.x) / ((double)c.alpha * (double)c.alpha) +
+                 (double)(mh.y * mh.y) / ((double)c.alpha_v * (double)c.alpha_v)) / (double)(mh.z * mh.z);
+        double vrel = 1e-6 * (1.0 + qb);
+        /* the four motions: wi along its two tangents, then wo along its */
+        for (int k = 0; k < 4; ++k) {
+            bool move_i = k < 2;
+            vec3 w = move_i ? wi : wo;
+            frame tf = frame_from_normal(w);
+            vec3 e = (k & 1) ? tf.t : tf.s;
+            vec3 other = move_i ? wo : wi;
+            dvec vals[4];
+            const double hs[4] = {h, -h, 0.5 * h, -0.5 * h};
+            double vmax = vmax_abs(v);
+            for (int q = 0; q < 4; ++q) {
+                vec3 wm = great_circle(w, e, hs[q]);
+                vec3 f = move_i ? bsdf_eval(&c, wm, wo) : bsdf_eval(&c, wi, wm);
+                vals[q] = dv_of(f);
+                vmax = fmax(vmax, vmax_abs(f));
+            }
+            dvec fd1 = central(vals[0], vals[1], h), fd2 = central(vals[2], vals[3], 0.5 * h);
+            vec3 a = move_i ? v3_add(v3_add(v3_scale(d.cos_i, e.z), v3_scale(d.tan_i, e.x)),
+                                     v3_scale(d.cos_io, v3_dot(e, other)))
+                            : v3_add(v3_add(v3_scale(d.cos_o, e.z), v3_scale(d.tan_o, e.x)),
+                                     v3_scale(d.cos_io, v3_dot(e, other)));
+            double gmax = 0.0;
+            for (int j = 0; j < 3; ++j) gmax = fmax(gmax, fabs(fd2.v[j]));
+            /* The three terms of the analytic sum can be far larger than the
+             * sum (near the lobe's peak, where the directional derivative
+             * vanishes), and each carries float rounding of ~1e-6 of itself
+             * (measured against a double-precision evaluation: at most
+             * 1.2e-6 of the terms' sum over 2e5 Beckmann configurations), so
+             * 3e-6 of that sum joins the floor. */
+            vec3 ci_t = move_i ? d.cos_i : d.cos_o, ti_t = move_i ? d.tan_i : d.tan_o;
+            double terms = 0.0;
+            for (int j = 0; j < 3; ++j)
+                terms = fmax(terms, fabs((double)v3_get(ci_t, j) * (double)e.z) +
+                                        fabs((double)v3_get(ti_t, j) * (double)e.x) +
+                                        fabs((double)v3_get(d.cos_io, j) * (double)v3_dot(e, other)));
+            compare(&dir, move_i ? "aniso d/dwi" : "aniso d/dwo", &c, a, fd1, fd2, 2e-3,
+                    3.0 * (vrel * vmax + 1.5e-7 * gmax) / h + 3e-6 * terms);
+        }
+        /* parameters: specular_reflectance, alpha_u, alpha_v, eta, k */
+        for (int p = 0; p < 5; ++p) {
+            double hp;
+            bsdf_closure cp[4];
+            for (int q = 0; q < 4; ++q) cp[q] = c;
+            const double sc[4] = {1.0, -1.0, 0.5, -0.5};
+            vec3 an;
+            const char *nm;
+            switch (p) {
+            case 0: hp = param_step(&c, P_SPEC_R); an = d.specular_reflectance; nm = "aniso specular_reflectance";
+                for (int q = 0; q < 4; ++q) cp[q] = param_add(c, P_SPEC_R, sc[q] * hp);
+                break;
+            case 1: hp = 3e-4 * (double)c.alpha; an = d.alpha; nm = "aniso alpha_u";
+                for (int q = 0; q < 4; ++q) cp[q].alpha += (float)(sc[q] * hp);
+                break;
+            case 2: hp = 3e-4 * (double)c.alpha_v; an = d.alpha_v; nm = "aniso alpha_v";
+                for (int q = 0; q < 4; ++q) cp[q].alpha_v += (float)(sc[q] * hp);
+                break;
+            case 3: hp = param_step(&c, P_ETA); an = d.eta; nm = "aniso eta";
+                for (int q = 0; q < 4; ++q) cp[q] = param_add(c, P_ETA, sc[q] * hp);
+                break;
+            default: hp = param_step(&c, P_K); an = d.k; nm = "aniso k";
+                for (int q = 0; q < 4; ++q) cp[q] = param_add(c, P_K, sc[q] * hp);
+                break;
+            }
+            vec3 f[4];
+            double pmax = vmax_abs(v);
+            for (int q = 0; q < 4; ++q) {
+                f[q] = bsdf_eval(&cp[q], wi, wo);
+                pmax = fmax(pmax, vmax_abs(f[q]));
+            }
+            dvec f1 = central(dv_of(f[0]), dv_of(f[1]), hp), f2 = central(dv_of(f[2]), dv_of(f[3]), 0.5 * hp);
+            compare(&par, nm, &c, an, f1, f2, 2e-3, 3.0 * vrel * pmax / hp);
+        }
+    }
+    report("eval aniso directions", &dir);
+    report("eval aniso params", &par);
+    print_message("  configs %ld (zero %ld)\n", configs, zero);
+    assert_int_equal(dir.failed, 0);
+    assert_int_equal(par.failed, 0);
+    assert_true(configs - zero > 3000);
+    assert_true(dir.kinks * 50 < dir.checked);
+    assert_true(par.kinks * 50 < par.checked);
+}
+
 /* ---- d_bsdf_delta -------------------------------------------------------- */
 
 typedef struct delta_case {
@@ -569,6 +716,361 @@ static void test_delta_fd(void **state)
         assert_true(sc.kinks * 50 < sc.checked);
         assert_true(sp.kinks * 50 < sp.checked);
     }
+}
+
+/* ---- blendbsdf -------------------------------------------------------------
+ * A tree of two blends: bsdf 3 = blend(diffuse 0, roughconductor 1),
+ * bsdf 4 = blend(3, plastic 2), its top sometimes two-sided. The top
+ * value's partials in the coordinates come from d_bsdf_eval (and must equal
+ * the sum over the visitor's nodes); each node's parameters' partials from
+ * the visitor, against central differences of bsdf_eval after changing
+ * that bsdf in the scene. The plastic's delta lobe the same way through
+ * d_bsdf_delta_visit, with the lobe choice held by fixed random numbers. */
+
+enum { BL_N = 5 };
+typedef struct blend_scene {
+    scene s;
+    bsdf b[BL_N];
+} blend_scene;
+
+static void blend_scene_make(blend_scene *t, rng *r)
+{
+    memset(t, 0, sizeof *t);
+    bsdf_set_defaults(&t->b[0], BSDF_DIFFUSE);
+    t->b[0].reflectance.value = rand_rgb(r, 0.1, 0.9);
+    bsdf_set_defaults(&t->b[1], BSDF_ROUGHCONDUCTOR);
+    t->b[1].distribution = rng_next_float(r) < 0.5f ? MICROFACET_GGX : MICROFACET_BECKMANN;
+    t->b[1].alpha.value = v3s((float)urand(r, 0.15, 0.6));
+    t->b[1].eta = rand_rgb(r, 0.15, 2.5);
+    t->b[1].k = rand_rgb(r, 0.3, 5.0);
+    bsdf_set_defaults(&t->b[2], BSDF_PLASTIC);
+    t->b[2].reflectance.value = rand_rgb(r, 0.1, 0.9);
+    bsdf_set_defaults(&t->b[3], BSDF_BLENDBSDF);
+    t->b[3].nested[0] = 0;
+    t->b[3].nested[1] = 1;
+    t->b[3].weight.value = v3s((float)urand(r, 0.1, 0.9));
+    bsdf_set_defaults(&t->b[4], BSDF_BLENDBSDF);
+    t->b[4].nested[0] = 3;
+    t->b[4].nested[1] = 2;
+    t->b[4].weight.value = v3s((float)urand(r, 0.1, 0.9));
+    t->b[4].twosided = rng_next_float(r) < 0.5f;
+    t->s.bsdfs = t->b;
+    t->s.bsdf_count = BL_N;
+}
+
+static bsdf_closure blend_top(blend_scene *t)
+{
+    t->s.bsdfs = t->b;
+    return bsdf_resolve(&t->s, &t->b[4], v2(0.25f, 0.25f));
+}
+
+/* the parameters checked: (bsdf, which) */
+enum { BP_REFL0, BP_ALPHA1, BP_SPEC1, BP_REFL2, BP_SPEC2, BP_W3, BP_W4, BP_COUNT };
+static const int bp_bsdf[BP_COUNT] = {0, 1, 1, 2, 2, 3, 4};
+static const char *const bp_name[BP_COUNT] = {"diffuse reflectance", "roughconductor alpha",
+                                              "roughconductor specular_reflectance", "plastic diffuse_reflectance",
+                                              "plastic specular_reflectance", "inner weight", "outer weight"};
+
+static void bp_add(blend_scene *t, int p, double h)
+{
+    float f = (float)h;
+    bsdf *b = &t->b[bp_bsdf[p]];
+    switch (p) {
+    case BP_REFL0:
+    case BP_REFL2: b->reflectance.value = v3_add(b->reflectance.value, v3s(f)); break;
+    case BP_SPEC1:
+    case BP_SPEC2: b->specular_reflectance.value = v3_add(b->specular_reflectance.value, v3s(f)); break;
+    case BP_ALPHA1: b->alpha.value.x += f; break;
+    default: b->weight.value.x += f; break;
+    }
+}
+
+static double bp_step(const blend_scene *t, int p)
+{
+    return p == BP_ALPHA1 ? 3e-4 * (double)t->b[1].alpha.value.x : 1e-3;
+}
+
+static vec3 bp_partial(const bsdf_eval_d *d, int p)
+{
+    switch (p) {
+    case BP_REFL0:
+    case BP_REFL2: return d->reflectance;
+    case BP_SPEC1:
+    case BP_SPEC2: return d->specular_reflectance;
+    case BP_ALPHA1: return d->alpha;
+    default: return d->weight;
+    }
+}
+
+typedef struct node_acc {
+    bsdf_eval_d d[BL_N];
+    int visits[BL_N];
+    vec3 ci, co, cio;
+} node_acc;
+
+static void collect_node(void *ctx, const bsdf_closure *node, const bsdf_eval_d *d)
+{
+    node_acc *a = ctx;
+    assert_true(node->index >= 0 && node->index < BL_N);
+    a->d[node->index] = *d;
+    ++a->visits[node->index];
+    a->ci = v3_add(a->ci, d->cos_i);
+    a->co = v3_add(a->co, d->cos_o);
+    a->cio = v3_add(a->cio, d->cos_io);
+}
+
+static void check_close3(vec3 a, vec3 b, double tol)
+{
+    for (int j = 0; j < 3; ++j)
+        assert_true(fabs((double)v3_get(a, j) - (double)v3_get(b, j)) <= tol * (1.0 + fabs((double)v3_get(b, j))));
+}
+
+static void test_blend_fd(void **state)
+{
+    (void)state;
+    rng r = rng_make(0x5eed0003u, 1, 0, 0);
+    stats sc, sp, sd;
+    memset(&sc, 0, sizeof sc);
+    memset(&sp, 0, sizeof sp);
+    memset(&sd, 0, sizeof sd);
+    long configs = 0, deltas = 0;
+    blend_scene t;
+    for (int it = 0; it < 8000; ++it) {
+        blend_scene_make(&t, &r);
+        bsdf_closure c = blend_top(&t);
+        vec3 wi = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        vec3 wo = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        float u1 = rng_next_float(&r);
+        vec2 u2 = v2(rng_next_float(&r), rng_next_float(&r));
+        bsdf_sample_rec rec;
+        bool sampled = bsdf_sample(&c, wi, u1, u2, &rec);
+        if (sampled && !rec.delta && it % 2 == 0) wo = rec.wo;
+        /* the delta lobe (the plastic's specular) */
+        if (sampled && rec.delta) {
+            node_acc acc;
+            memset(&acc, 0, sizeof acc);
+            vec3 v = d_bsdf_delta_visit(&c, wi, &rec, collect_node, &acc);
+            vec3 ref = v3_scale(rec.weight, rec.pdf);
+            check_close3(v, ref, 1e-6);
+            bsdf_eval_d dtop;
+            d_bsdf_delta(&c, wi, &rec, &dtop);
+            check_close3(acc.ci, dtop.cos_i, 1e-5);
+            ++deltas;
+            for (int p = 0; p < BP_COUNT; ++p) {
+                if (p == BP_REFL0 || p == BP_ALPHA1 || p == BP_SPEC1 || p == BP_REFL2) {
+                    /* not on the plastic's delta branch: untouched */
+                    assert_true(v3_is_zero(bp_partial(&acc.d[bp_bsdf[p]], p)));
+                    continue;
+                }
+                double hp = bp_step(&t, p);
+                dvec vals[4];
+                const double sc4[4] = {1.0, -1.0, 0.5, -0.5};
+                bool same = true;
+                double pmax = vmax_abs(v);
+                for (int q = 0; q < 4 && same; ++q) {
+                    blend_scene tq = t;
+                    bp_add(&tq, p, sc4[q] * hp);
+                    bsdf_closure cq = blend_top(&tq);
+                    bsdf_sample_rec rq;
+                    same = bsdf_sample(&cq, wi, u1, u2, &rq) && rq.delta && rq.choice == rec.choice;
+                    vec3 vq = v3_scale(rq.weight, rq.pdf);
+                    vals[q] = dv_of(vq);
+                    pmax = fmax(pmax, vmax_abs(vq));
+                }
+                if (!same) {
+                    ++sd.kinks;
+                    continue;
+                }
+                compare(&sd, bp_name[p], &c, bp_partial(&acc.d[bp_bsdf[p]], p), central(vals[0], vals[1], hp),
+                        central(vals[2], vals[3], 0.5 * hp), 2e-3, 3e-6 * pmax / hp);
+            }
+            continue;
+        }
+        coords g = coords_of(wi, wo);
+        double h = fmin(1e-3, 0.03 * (double)t.b[1].alpha.value.x * (double)t.b[1].alpha.value.x);
+        if (!stencil_ok(g, h)) continue;
+        vec3 wr, wor;
+        make_dirs(g, &wr, &wor);
+        bsdf_eval_d d;
+        vec3 v = d_bsdf_eval(&c, wr, wor, &d);
+        vec3 vref = bsdf_eval(&c, wr, wor);
+        assert_true(v.x == vref.x && v.y == vref.y && v.z == vref.z);
+        if (v3_is_zero(v)) continue;
+        ++configs;
+        node_acc acc;
+        memset(&acc, 0, sizeof acc);
+        vec3 vv = d_bsdf_eval_visit(&c, wr, wor, collect_node, &acc);
+        check_close3(vv, v, 1e-6);
+        for (int i = 0; i < BL_N; ++i) assert_int_equal(acc.visits[i], 1);
+        /* the leaves' coordinate partials sum to the top's */
+        check_close3(acc.ci, d.cos_i, 1e-5);
+        check_close3(acc.co, d.cos_o, 1e-5);
+        check_close3(acc.cio, d.cos_io, 1e-5);
+        double vmax = vmax_abs(v), gmax = 0.0;
+        dvec fd1[3], fd2[3];
+        for (int k = 0; k < 3; ++k) {
+            dvec p1, m1, p2, m2;
+            if (!eval_at(&c, coord_add(g, k, h), &p1, &vmax) || !eval_at(&c, coord_add(g, k, -h), &m1, &vmax) ||
+                !eval_at(&c, coord_add(g, k, 0.5 * h), &p2, &vmax) || !eval_at(&c, coord_add(g, k, -0.5 * h), &m2, &vmax))
+                fail_msg("stencil rebuild failed after stencil_ok");
+            fd1[k] = central(p1, m1, h);
+            fd2[k] = central(p2, m2, 0.5 * h);
+            for (int j = 0; j < 3; ++j) gmax = fmax(gmax, fabs(fd2[k].v[j]));
+        }
+        static const char *const cname[3] = {"blend d/dcos_i", "blend d/dcos_o", "blend d/dcos_io"};
+        for (int k = 0; k < 3; ++k)
+            compare(&sc, cname[k], &c, d_coord(&d, k), fd1[k], fd2[k], 2e-3, 3.0 * (1e-6 * vmax + 1.5e-7 * gmax) / h);
+        for (int p = 0; p < BP_COUNT; ++p) {
+            double hp = bp_step(&t, p), pmax = vmax_abs(v);
+            dvec vals[4];
+            const double sc4[4] = {1.0, -1.0, 0.5, -0.5};
+            for (int q = 0; q < 4; ++q) {
+                blend_scene tq = t;
+                bp_add(&tq, p, sc4[q] * hp);
+                bsdf_closure cq = blend_top(&tq);
+                vec3 vq = bsdf_eval(&cq, wr, wor);
+                vals[q] = dv_of(vq);
+                pmax = fmax(pmax, vmax_abs(vq));
+            }
+            compare(&sp, bp_name[p], &c, bp_partial(&acc.d[bp_bsdf[p]], p), central(vals[0], vals[1], hp),
+                    central(vals[2], vals[3], 0.5 * hp), 2e-3, 3e-6 * pmax / hp);
+        }
+        /* the top weight's partial is d_bsdf_eval's too */
+        check_close3(d.weight, acc.d[4].weight, 1e-6);
+    }
+    report("blend coords", &sc);
+    report("blend params", &sp);
+    report("blend delta params", &sd);
+    print_message("  configs %ld, delta samples %ld\n", configs, deltas);
+    assert_int_equal(sc.failed, 0);
+    assert_int_equal(sp.failed, 0);
+    assert_int_equal(sd.failed, 0);
+    assert_true(configs > 2000 && deltas > 300);
+    assert_true(sc.kinks * 50 < sc.checked && sp.kinks * 50 < sp.checked && sd.kinks * 20 < sd.checked);
+}
+
+/* ---- mask ------------------------------------------------------------------
+ * mask(opacity o) over a roughconductor (bsdf 0) and over a plastic (bsdf
+ * 2, whose specular lobe is delta), a third of them two-sided: the value o f and its partials in the
+ * coordinates and o, and the delta lobes (the pass-through, 1 - o, and the
+ * plastic's, o times its own) in o, against central differences. */
+static void test_mask_fd(void **state)
+{
+    (void)state;
+    rng r = rng_make(0x5eed0004u, 1, 0, 0);
+    stats sc, so, sd;
+    memset(&sc, 0, sizeof sc);
+    memset(&so, 0, sizeof so);
+    memset(&sd, 0, sizeof sd);
+    long configs = 0, nulls = 0, nested_deltas = 0;
+    for (int it = 0; it < 16000; ++it) {
+        bsdf b[4];
+        bsdf_set_defaults(&b[0], BSDF_ROUGHCONDUCTOR);
+        b[0].distribution = MICROFACET_GGX;
+        b[0].alpha.value = v3s((float)urand(&r, 0.2, 0.6));
+        b[0].eta = rand_rgb(&r, 0.15, 2.5);
+        b[0].k = rand_rgb(&r, 0.3, 5.0);
+        bsdf_set_defaults(&b[1], BSDF_MASK);
+        b[1].nested[0] = 0;
+        b[1].weight.value = v3s((float)urand(&r, 0.1, 0.9));
+        bsdf_set_defaults(&b[2], BSDF_PLASTIC);
+        bsdf_set_defaults(&b[3], BSDF_MASK);
+        b[3].nested[0] = 2;
+        b[3].weight.value = b[1].weight.value;
+        /* two-sided masks mirror wi and wo below the surface for the nested bsdf */
+        b[1].twosided = b[3].twosided = it % 3 == 0;
+        scene s;
+        memset(&s, 0, sizeof s);
+        s.bsdfs = b;
+        s.bsdf_count = 4;
+        int top = it % 2 ? 3 : 1;
+        bsdf_closure c = bsdf_resolve(&s, &b[top], v2(0.5f, 0.5f));
+        vec3 wi = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        float u1 = rng_next_float(&r);
+        vec2 u2 = v2(rng_next_float(&r), rng_next_float(&r));
+        bsdf_sample_rec rec;
+        double ho = 1e-3;
+        if (bsdf_sample(&c, wi, u1, u2, &rec) && rec.delta) {
+            bsdf_eval_d d;
+            vec3 v = d_bsdf_delta(&c, wi, &rec, &d);
+            vec3 ref = v3_scale(rec.weight, rec.pdf);
+            assert_true(fabsf(v.x - ref.x) <= 1e-6f * (1.0f + fabsf(ref.x)));
+            if (rec.choice & 1u) ++nested_deltas;
+            else {
+                ++nulls;
+                assert_true(rec.wo.x == -wi.x && rec.wo.y == -wi.y && rec.wo.z == -wi.z && rec.eta == 1.0f);
+            }
+            dvec vals[4];
+            const double sc4[4] = {1.0, -1.0, 0.5, -0.5};
+            bool same = true;
+            for (int q = 0; q < 4 && same; ++q) {
+                bsdf bq[4];
+                memcpy(bq, b, sizeof bq);
+                bq[top].weight.value.x += (float)(sc4[q] * ho);
+                scene sq = s;
+                sq.bsdfs = bq;
+                bsdf_closure cq = bsdf_resolve(&sq, &bq[top], v2(0.5f, 0.5f));
+                bsdf_sample_rec rq;
+                same = bsdf_sample(&cq, wi, u1, u2, &rq) && rq.delta && rq.choice == rec.choice;
+                vals[q] = dv_of(v3_scale(rq.weight, rq.pdf));
+            }
+            if (!same) {
+                ++sd.kinks;
+                continue;
+            }
+            compare(&sd, "mask delta d/dopacity", &c, d.weight, central(vals[0], vals[1], ho),
+                    central(vals[2], vals[3], 0.5 * ho), 2e-3, 3e-6 * fmax(vmax_abs(v), 1.0) / ho);
+            continue;
+        }
+        if (top != 1) continue;
+        vec3 wo = square_to_uniform_sphere(v2(rng_next_float(&r), rng_next_float(&r)));
+        if (it % 4 == 1 && bsdf_sample(&c, wi, 0.0f, u2, &rec) && !rec.delta) wo = rec.wo;
+        coords g = coords_of(wi, wo);
+        double h = fmin(1e-3, 0.03 * (double)b[0].alpha.value.x * (double)b[0].alpha.value.x);
+        if (!stencil_ok(g, h)) continue;
+        vec3 wr, wor;
+        make_dirs(g, &wr, &wor);
+        bsdf_eval_d d;
+        vec3 v = d_bsdf_eval(&c, wr, wor, &d);
+        if (v3_is_zero(v)) continue;
+        ++configs;
+        double vmax = vmax_abs(v), gmax = 0.0;
+        dvec fd1[3], fd2[3];
+        for (int k = 0; k < 3; ++k) {
+            dvec p1, m1, p2, m2;
+            if (!eval_at(&c, coord_add(g, k, h), &p1, &vmax) || !eval_at(&c, coord_add(g, k, -h), &m1, &vmax) ||
+                !eval_at(&c, coord_add(g, k, 0.5 * h), &p2, &vmax) || !eval_at(&c, coord_add(g, k, -0.5 * h), &m2, &vmax))
+                fail_msg("stencil rebuild failed after stencil_ok");
+            fd1[k] = central(p1, m1, h);
+            fd2[k] = central(p2, m2, 0.5 * h);
+            for (int j = 0; j < 3; ++j) gmax = fmax(gmax, fabs(fd2[k].v[j]));
+        }
+        static const char *const cname[3] = {"mask d/dcos_i", "mask d/dcos_o", "mask d/dcos_io"};
+        for (int k = 0; k < 3; ++k)
+            compare(&sc, cname[k], &c, d_coord(&d, k), fd1[k], fd2[k], 2e-3, 3.0 * (1e-6 * vmax + 1.5e-7 * gmax) / h);
+        dvec vals[4];
+        const double sc4[4] = {1.0, -1.0, 0.5, -0.5};
+        for (int q = 0; q < 4; ++q) {
+            bsdf bq[4];
+            memcpy(bq, b, sizeof bq);
+            bq[1].weight.value.x += (float)(sc4[q] * ho);
+            scene sq = s;
+            sq.bsdfs = bq;
+            bsdf_closure cq = bsdf_resolve(&sq, &bq[1], v2(0.5f, 0.5f));
+            vals[q] = dv_of(bsdf_eval(&cq, wr, wor));
+        }
+        compare(&so, "mask d/dopacity", &c, d.weight, central(vals[0], vals[1], ho), central(vals[2], vals[3], 0.5 * ho),
+                2e-3, 3e-6 * vmax / ho);
+    }
+    report("mask coords", &sc);
+    report("mask opacity", &so);
+    report("mask delta opacity", &sd);
+    print_message("  configs %ld, pass-through samples %ld, nested delta samples %ld\n", configs, nulls, nested_deltas);
+    assert_int_equal(sc.failed, 0);
+    assert_int_equal(so.failed, 0);
+    assert_int_equal(sd.failed, 0);
+    assert_true(configs > 500 && nulls > 1000 && nested_deltas > 100);
+    assert_true(sc.kinks * 50 < sc.checked && sd.kinks * 20 < sd.checked);
 }
 
 /* ---- symmetry, degenerate inputs ------------------------------------------ */
@@ -694,6 +1196,9 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_eval_fd),
+        cmocka_unit_test(test_eval_fd_anisotropic),
+        cmocka_unit_test(test_blend_fd),
+        cmocka_unit_test(test_mask_fd),
         cmocka_unit_test(test_delta_fd),
         cmocka_unit_test(test_twosided_mirror),
         cmocka_unit_test(test_degenerate),

@@ -65,13 +65,14 @@ static int teardown(void **state)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-typedef enum tangent_kind { TAN_CONST, TAN_VEC, TAN_SCALE, TAN_ROT_Y } tangent_kind;
+typedef enum tangent_kind { TAN_CONST, TAN_VEC, TAN_SCALE, TAN_ROT_Y, TAN_ROT_Z } tangent_kind;
 
 typedef struct check {
     double sum_rel;     /* |sum(fwd) - sum(fd)| / |sum(fd)| */
     double block_rmse;  /* relative RMSE of 4x4 block averages */
     double adj_rel;     /* |<a, J t> - <J^T a, t>| / |<a, J t>| */
     double fd_sum;
+    double sum_rel_l1;  /* |sum(fwd) - sum(fd)| / sum(|fd|): for derivatives of both signs */
     unsigned gaps;      /* pn_render_stats.boundary_gaps of the forward render */
 } check;
 
@@ -107,6 +108,7 @@ static check run_check(const char *xml, const char *key, tangent_kind tk, const 
         case TAN_VEC: t[i] = v[i % 3]; break;
         case TAN_SCALE: t[i] = (float)((double)p0[i] - c[i % 3]); break;
         case TAN_ROT_Y: t[i] = i % 3 == 0 ? p0[i + 2] : (i % 3 == 1 ? 0.0f : -p0[i - 2]); break;
+        case TAN_ROT_Z: t[i] = i % 3 == 0 ? -p0[i + 1] : (i % 3 == 1 ? p0[i - 1] : 0.0f); break;
         }
     }
     pn_derivative_options o;
@@ -132,13 +134,15 @@ static check run_check(const char *xml, const char *key, tangent_kind tk, const 
     }
     assert_int_equal(pn_scene_param_set(sc, idx, p0), PN_OK);
     assert_int_equal(pn_scene_commit(ctx_, sc), PN_OK);
-    double sf = 0.0, sd = 0.0;
+    double sf = 0.0, sd = 0.0, l1 = 0.0;
     for (size_t i = 0; i < n; ++i) {
         sf += (double)fw[i];
         sd += ((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
+        l1 += fabs((double)ip[i] - (double)im[i]) / (2.0 * (double)h);
     }
     out.fd_sum = sd;
     out.sum_rel = fabs(sf - sd) / fabs(sd);
+    out.sum_rel_l1 = fabs(sf - sd) / l1;
     double e2 = 0.0, d2 = 0.0;
     for (uint32_t by = 0; by + 4 <= hh; by += 4)
         for (uint32_t bx = 0; bx + 4 <= w; bx += 4)
@@ -170,8 +174,8 @@ static check run_check(const char *xml, const char *key, tangent_kind tk, const 
     for (size_t i = 0; i < n; ++i) ia += (double)adj[i] * (double)fw[i];
     for (uint32_t i = 0; i < pi.size; ++i) ib += (double)g[idx][i] * (double)t[i];
     out.adj_rel = fabs(ia - ib) / fabs(ia);
-    fprintf(stderr, "  %-28s fd sum %10.5g  sum err %.4f  block rmse %.4f  fwd/bwd %.2e\n", key, sd, out.sum_rel,
-            out.block_rmse, out.adj_rel);
+    fprintf(stderr, "  %-28s fd sum %10.5g  sum err %.4f (of L1 %.4f)  block rmse %.4f  fwd/bwd %.2e\n", key, sd,
+            out.sum_rel, out.sum_rel_l1, out.block_rmse, out.adj_rel);
     free(g[idx]);
     free(g);
     free(p0);
@@ -251,6 +255,47 @@ static void plane_along_normal_spot_light(void **state)
     assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
     assert_true(c.gaps & PN_GAP_POINT_SHADOWS);
     c = run_check(xml, "light.intensity.value", TAN_CONST, NULL, 0.1f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+}
+
+/* The plane under a projector casting the smooth texture tex.exr (64 x 32,
+ * so its frustum is twice as wide as tall; fov 110 degrees along y puts the
+ * frustum's edges outside the view), then under a spot light projecting the
+ * same texture along its cone: moving along its normal, the weight changes through the
+ * distance, the cosine and the texture lookup; the projector's irradiance
+ * texels and scale, and the spot's texels, are linear parameters. */
+static void plane_along_normal_textured_lights(void **state)
+{
+    (void)state;
+    static const char projector[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "40", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='projector' id='light'><texture type='bitmap' name='irradiance'>"
+        "<string name='filename' value='tex.exr'/></texture><float name='fov' value='110'/>"
+        "<string name='fov_axis' value='y'/><float name='scale' value='2'/><transform name='to_world'>"
+        "<lookat origin='0.3,0.2,1.5' target='0,-0.2,0' up='0,1,0'/></transform></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='diffuse' id='mat'><rgb name='reflectance' value='0.7'/></bsdf></shape></scene>";
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(projector, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+    assert_true(c.gaps & PN_GAP_POINT_SHADOWS); /* the frustum's edges, and shadows */
+    c = run_check(projector, "light.irradiance.data", TAN_CONST, NULL, 0.05f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+    c = run_check(projector, "light.scale", TAN_CONST, NULL, 0.1f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+    static const char spot[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "40", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='spot' id='light'><rgb name='intensity' value='8'/><float name='cutoff_angle' value='70'/>"
+        "<float name='beam_width' value='10'/><texture type='bitmap' name='texture'>"
+        "<string name='filename' value='tex.exr'/></texture><transform name='to_world'>"
+        "<lookat origin='0.3,0.2,1' target='0,-0.2,0' up='0,1,0'/></transform></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='diffuse' id='mat'><rgb name='reflectance' value='0.7'/></bsdf></shape></scene>";
+    c = run_check(spot, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+    c = run_check(spot, "light.texture.data", TAN_CONST, NULL, 0.05f, 16);
     assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
 }
 
@@ -369,6 +414,138 @@ static void mesh_sphere_rotating_under_envmap(void **state)
     /* tangent of a rotation about y: omega x p = (z, 0, -x), built by the check */
     check c = run_check(xml, "ball.vertex_positions", TAN_ROT_Y, NULL, 0.002f, 1024);
     assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+}
+
+/* An anisotropic rough conductor (alpha_u 0.05 along u, alpha_v 0.4) on a
+ * plane filling the view under a point light, the plane turning about its
+ * normal: the normal, the hit points' depth and the light's directions stay
+ * put, so the whole derivative is the highlight turning with the frame's
+ * tangent dp/du (an isotropic material gives zero). Then the uv moving
+ * (a shear of the texture coordinates turns dp/du too), and the two
+ * roughnesses. A turning highlight brightens on one side and darkens on
+ * the other, so the sum's error is taken against the derivative's L1 norm.
+ * Measured block RMSE 1e-4 to 2e-4 (nearly noise-free: one point light);
+ * with the tangent's derivative left out the turning gives zero. */
+static const char aniso_plane[] =
+    "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+        "40", "0,0,3", "0,0,0", "0,1,0", "box")
+    "<emitter type='point' id='light'><point name='position' x='0.3' y='0.2' z='1'/><rgb name='intensity' value='5'/></emitter>"
+    "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+    "<bsdf type='roughconductor' id='mat'><string name='distribution' value='%s'/>"
+    "<float name='alpha_u' value='0.05'/><float name='alpha_v' value='0.4'/></bsdf></shape></scene>";
+
+static void anisotropic_plane_turning(void **state)
+{
+    (void)state;
+    for (int d = 0; d < 2; ++d) {
+        char xml[2048];
+        snprintf(xml, sizeof xml, aniso_plane, d ? "beckmann" : "ggx");
+        check c = run_check(xml, "plane.vertex_positions", TAN_ROT_Z, NULL, 0.002f, 16);
+        assert_true(fabs(c.fd_sum) > 1.0);
+        assert_true(c.sum_rel_l1 < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-4);
+        const float shear[3] = {0.3f, -0.2f, 0.5f};
+        c = run_check(xml, "plane.vertex_texcoords", TAN_VEC, shear, 0.002f, 16);
+        assert_true(fabs(c.fd_sum) > 1.0);
+        assert_true(c.sum_rel_l1 < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-4);
+        c = run_check(xml, "mat.alpha_u.value", TAN_CONST, NULL, 0.002f, 16);
+        assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-4);
+        c = run_check(xml, "mat.alpha_v.value", TAN_CONST, NULL, 0.005f, 16);
+        assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-4);
+    }
+}
+
+/* The anisotropic conductor on the analytic sphere under the environment
+ * map, moving along the view's horizontal: the frame's tangent is the
+ * azimuth's direction about the centre, which turns as the hit points slide
+ * over the moving sphere. Seen from the side, so that the poles (where
+ * that tangent swirls, a point singularity of the derivative) are out of
+ * view. Noise-dominated: measured sum error 4.5% / 0.9% / 1.6% and block
+ * RMSE 0.18 / 0.13 / 0.10 at 1024 / 2048 / 4096 spp; with the tangent's
+ * derivative left out, 88% and 1.11 at 4096. */
+static void anisotropic_sphere_under_envmap(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>"
+        CAMERA("20", "4,0,0.3", "0,0,0.3", "0,0,1", "box")
+        "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"
+        "<shape type='sphere' id='ball'><float name='radius' value='2'/>"
+        "<bsdf type='roughconductor' id='mat'><string name='distribution' value='ggx'/>"
+        "<float name='alpha_u' value='0.1'/><float name='alpha_v' value='0.35'/></bsdf></shape></scene>";
+    const float dir[3] = {0.0f, 1.0f, 0.0f};
+    check c = run_check(xml, "ball.center", TAN_VEC, dir, 0.003f, 2048);
+    assert_true(c.sum_rel < 0.05 && c.block_rmse < 0.3 && c.adj_rel < 1e-4);
+}
+
+/* A blendbsdf of a diffuse and a rough conductor on the plane under the
+ * point light: the plane moving along its normal, the blend's weight and a
+ * nested bsdf's parameter (its share of the value); then with the weight
+ * a texture, the plane sliding in its plane under a constant environment
+ * (the weight's uv gradient) and the weight's texels. */
+static void blendbsdf_plane(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='3'/></integrator>" CAMERA(
+            "40", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='point' id='light'><point name='position' x='0.3' y='0.2' z='1'/><rgb name='intensity' value='5'/></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='blendbsdf' id='mat'><float name='weight' value='0.4'/>"
+        "<bsdf type='diffuse' id='d'><rgb name='reflectance' value='0.7 0.5 0.3'/></bsdf>"
+        "<bsdf type='roughconductor' id='c'><string name='distribution' value='ggx'/><float name='alpha' value='0.3'/></bsdf>"
+        "</bsdf></shape></scene>";
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+    assert_false(c.gaps & PN_GAP_MASKS);
+    c = run_check(xml, "mat.weight.value", TAN_CONST, NULL, 0.01f, 16);
+    assert_true(c.sum_rel < 1e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+    c = run_check(xml, "d.reflectance.value", TAN_CONST, NULL, 0.01f, 16);
+    assert_true(c.sum_rel < 1e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
+    c = run_check(xml, "c.alpha.value", TAN_CONST, NULL, 0.005f, 16);
+    assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.02 && c.adj_rel < 1e-5);
+    static const char tex[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='constant'><rgb name='radiance' value='1'/></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='1.2'/></transform>"
+        "<bsdf type='blendbsdf' id='mat'><texture type='bitmap' name='weight'><string name='filename' value='tex.exr'/>"
+        "</texture><bsdf type='diffuse'><rgb name='reflectance' value='0.8'/></bsdf>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0.1'/></bsdf></bsdf></shape></scene>";
+    const float dir[3] = {1.0f, 0.5f, 0.0f};
+    c = run_check(tex, "plane.vertex_positions", TAN_VEC, dir, 0.01f, 64);
+    assert_true(c.sum_rel < 5e-3 && c.block_rmse < 0.03 && c.adj_rel < 1e-5);
+    c = run_check(tex, "mat.weight.data", TAN_CONST, NULL, 0.01f, 16);
+    assert_true(c.sum_rel < 1e-3 && c.adj_rel < 1e-5);
+}
+
+/* A mask (opacity 0.6 over a diffuse) plane filling the view in front of a
+ * textured plane, under a constant environment: the back plane sliding in
+ * its plane, seen through the pass-through (the chain continues straight
+ * through the masked hit), and the opacity. No edge moves. Measured: sum
+ * error 3e-4 and block RMSE 9e-4 (sliding), 0.23% and 0.063 (opacity). */
+static void mask_plane(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='4'/></integrator>" CAMERA(
+            "30", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='constant'><rgb name='radiance' value='1'/></emitter>"
+        "<shape type='rectangle' id='front'><transform name='to_world'><scale value='10'/></transform>"
+        "<bsdf type='mask' id='mat'><float name='opacity' value='0.6'/>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0.5'/></bsdf></bsdf></shape>"
+        "<shape type='rectangle' id='back'><transform name='to_world'><scale value='1.5'/><translate z='-1'/></transform>"
+        "<bsdf type='diffuse'><texture type='bitmap' name='reflectance'><string name='filename' value='tex.exr'/>"
+        "</texture></bsdf></shape></scene>";
+    const float dir[3] = {1.0f, 0.5f, 0.0f};
+    check c = run_check(xml, "back.vertex_positions", TAN_VEC, dir, 0.01f, 256);
+    assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.1 && c.adj_rel < 1e-4);
+    /* the render says that the boundary terms take the mask as opaque */
+    assert_true(c.gaps & PN_GAP_MASKS);
+    /* the image's expectation is linear in the opacity, and the FD renders draw
+     * different lobe choices where u1 falls between the two opacities: a wide step */
+    c = run_check(xml, "mat.opacity.value", TAN_CONST, NULL, 0.1f, 256);
+    assert_true(c.sum_rel < 0.02 && c.block_rmse < 0.15 && c.adj_rel < 1e-4);
 }
 
 /* A sphere seen only through a near-mirror (GGX alpha 0.02) plane that fills
@@ -512,6 +689,7 @@ int main(void)
         cmocka_unit_test(linear_parameters),
         cmocka_unit_test(plane_along_normal_point_light),
         cmocka_unit_test(plane_along_normal_spot_light),
+        cmocka_unit_test(plane_along_normal_textured_lights),
         cmocka_unit_test(plane_along_normal_area_light),
         cmocka_unit_test(roughconductor_alpha),
         cmocka_unit_test(textured_plane_sliding),
@@ -519,9 +697,14 @@ int main(void)
         cmocka_unit_test(roughplastic_sphere_under_envmap),
         cmocka_unit_test(mesh_sphere_rotating_under_envmap),
         cmocka_unit_test(sphere_through_near_mirror),
+        cmocka_unit_test(anisotropic_plane_turning),
+        cmocka_unit_test(anisotropic_sphere_under_envmap),
+        cmocka_unit_test(blendbsdf_plane),
+        cmocka_unit_test(mask_plane),
         cmocka_unit_test(delta_lobes),
         cmocka_unit_test(l2_loss_gradient),
         cmocka_unit_test(backward_deterministic),
     };
+    if (getenv("PN_TEST_FILTER")) cmocka_set_test_filter(getenv("PN_TEST_FILTER"));
     return cmocka_run_group_tests(tests, setup, teardown);
 }

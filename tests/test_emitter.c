@@ -976,6 +976,43 @@ static void test_spot_light(void **state)
     scene_clear(&s);
 }
 
+/* Mitsuba's projector: at local l (z > 0) the image's sample uv = (1/2 - l.x / (2 l.z tan_x), 1/2 - l.y / (2 l.z
+ * tan_y)), and the weight pi scale E(uv) / (l.z^2 cos); dark outside the frustum and behind. Here a 2 x 1
+ * image (nearest: left texel (0.25 0.5 0.75), right (1 0 0.125)), so tan_y = tan_x / 2, fov 90 along x. */
+static void test_projector(void **state)
+{
+    (void)state;
+    scene s;
+    load_spot("<scene version='3.0.0'><emitter type='projector'><texture type='bitmap' name='irradiance'>"
+              "<string name='filename' value='" PN_TEST_DATA "/loader/tex.pfm'/><string name='filter_type' "
+              "value='nearest'/></texture><float name='fov' value='90'/><float name='scale' value='2'/>"
+              "<transform name='to_world'><translate z='-1'/></transform></emitter></scene>",
+              &s);
+    assert_true(emitter_commit(&s, &s.emitters[0])); /* tan_x, tan_y */
+    const emitter *e = &s.emitters[0];
+    assert_int_equal(e->kind, EMITTER_PROJECTOR);
+    assert_true(fabsf(e->tan_x - 1.0f) < 1e-6f && fabsf(e->tan_y - 0.5f) < 1e-6f);
+    emitter_sample es;
+    const float pi = 3.14159265f;
+    /* 2 in front (l.z = 2), at l.x = -1: u = 1/2 + 1/4 = 3/4, the right texel; cos = 2 / sqrt(5) */
+    assert_true(emitter_sample_direction(&s, e, v3(-1.0f, 0.0f, 1.0f), v2(0.5f, 0.5f), &es));
+    assert_true(es.delta && es.pdf == 1.0f);
+    float k = pi * 2.0f / (4.0f * 2.0f / sqrtf(5.0f));
+    assert_true(close_rel(es.weight, v3(k, 0.0f, 0.125f * k), 1e-5f));
+    /* l.x = +1: u = 1/4, the left texel */
+    assert_true(emitter_sample_direction(&s, e, v3(1.0f, 0.0f, 1.0f), v2(0.5f, 0.5f), &es));
+    assert_true(close_rel(es.weight, v3(0.25f * k, 0.5f * k, 0.75f * k), 1e-5f));
+    /* beyond the frustum (|l.y| / l.z > tan_y) and behind the projector: dark */
+    assert_false(emitter_sample_direction(&s, e, v3(0.0f, 1.2f, 1.0f), v2(0.5f, 0.5f), &es));
+    assert_false(emitter_sample_direction(&s, e, v3(0.0f, 0.0f, -2.0f), v2(0.5f, 0.5f), &es));
+    /* the delta-light record: the factors that the derivative passes use */
+    delta_light dl;
+    assert_true(emitter_delta_light(&s, e, v3(-1.0f, 0.0f, 1.0f), true, &dl));
+    assert_true(close_rel(dl.tex_factor, v3s(k), 1e-5f) && close_rel(dl.d_scale, v3_scale(dl.weight, 0.5f), 1e-5f));
+    assert_true(fabsf(dl.uv.x - 0.75f) < 1e-6f && fabsf(dl.uv.y - 0.5f) < 1e-6f);
+    scene_clear(&s);
+}
+
 static void test_directional_light(void **state)
 {
     (void)state;
@@ -1055,6 +1092,7 @@ int main(void)
         cmocka_unit_test(test_envmap_black_and_invalid),
         cmocka_unit_test(test_point_light),
         cmocka_unit_test(test_spot_light),
+        cmocka_unit_test(test_projector),
         cmocka_unit_test(test_directional_light),
         cmocka_unit_test(test_area_back_side),
     };

@@ -16,6 +16,7 @@
 #include <zlib.h>
 
 #include "io/loader.h"
+#include "scene/params.h"
 #include "textures/texture.h"
 
 #define DATA PN_TEST_DATA "/loader"
@@ -675,19 +676,95 @@ static void test_limits(void **state)
     expect_error(HEAD "<integrator type=\"path\">\n<integer name=\"rr_depth\" value=\"-1\"/></integrator></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "rr_depth");
     expect_error(HEAD "<integrator type=\"volpath\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "volpath");
-    expect_error(HEAD "<sensor type=\"thinlens\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "thinlens");
+    expect_error(HEAD "<sensor type=\"radiancemeter\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:", "radiancemeter");
     expect_error(HEAD "<sensor type=\"perspective\"><sampler type=\"stratified\"/>\n</sensor></scene>",
                  PN_ERROR_UNSUPPORTED, "<string>:2:", "stratified");
     expect_error(HEAD "<sensor type=\"perspective\">\n<float name=\"fov\" value=\"180\"/></sensor></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "fov");
 }
 
+/* An anisotropic roughconductor: alpha_u and alpha_v kept, and they are its
+ * parameters (Mitsuba's names) in place of alpha. */
+static void test_anisotropic_roughconductor(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<bsdf type=\"roughconductor\" id=\"m\"><float name=\"alpha_u\" value=\"0.05\"/>"
+                 "<float name=\"alpha_v\" value=\"0.3\"/></bsdf></scene>",
+            &s);
+    assert_int_equal(s.bsdf_count, 1);
+    assert_true(s.bsdfs[0].anisotropic);
+    assert_near(s.bsdfs[0].alpha.value.x, 0.05f, 0.0f, "alpha_u");
+    assert_near(s.bsdfs[0].alpha_v.value.x, 0.3f, 0.0f, "alpha_v");
+    param_table t;
+    memset(&t, 0, sizeof t);
+    errbuf err;
+    assert_int_equal(param_table_build(&t, &s, &err), PN_OK);
+    int32_t iu = param_table_find(&t, "m.alpha_u.value"), iv = param_table_find(&t, "m.alpha_v.value");
+    assert_true(iu >= 0 && iv >= 0);
+    assert_true(param_table_find(&t, "m.alpha.value") < 0);
+    assert_true(*param_data(&s, &t.items[iv]) == 0.3f);
+    param_table_free(&t);
+    scene_clear(&s);
+    /* alpha alone stays isotropic */
+    load_ok(HEAD "<bsdf type=\"roughconductor\"><float name=\"alpha\" value=\"0.2\"/></bsdf></scene>", &s);
+    assert_false(s.bsdfs[0].anisotropic);
+    scene_clear(&s);
+}
+
+/* blendbsdf and mask: their nested bsdfs (nested or referenced, shared),
+ * their weight or opacity, and the errors. */
+static void test_nested_bsdfs(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<bsdf type=\"diffuse\" id=\"d\"/>\n"
+                 "<bsdf type=\"blendbsdf\" id=\"b\"><float name=\"weight\" value=\"0.25\"/><ref id=\"d\"/>"
+                 "<bsdf type=\"conductor\"/></bsdf>\n"
+                 "<bsdf type=\"mask\" id=\"m\"><ref id=\"b\"/></bsdf></scene>",
+            &s);
+    assert_int_equal(s.bsdf_count, 4);
+    const bsdf *b = &s.bsdfs[2], *m = &s.bsdfs[3];
+    assert_int_equal(b->kind, BSDF_BLENDBSDF);
+    assert_int_equal(b->nested[0], 0); /* the referenced diffuse, shared */
+    assert_int_equal(s.bsdfs[b->nested[1]].kind, BSDF_CONDUCTOR);
+    assert_near(b->weight.value.x, 0.25f, 0.0f, "weight");
+    assert_int_equal(m->kind, BSDF_MASK);
+    assert_int_equal(m->nested[0], 2);
+    assert_near(m->weight.value.x, 0.5f, 0.0f, "default opacity");
+    param_table t;
+    memset(&t, 0, sizeof t);
+    errbuf err;
+    assert_int_equal(param_table_build(&t, &s, &err), PN_OK);
+    assert_true(param_table_find(&t, "b.weight.value") >= 0 && param_table_find(&t, "m.opacity.value") >= 0);
+    param_table_free(&t);
+    scene_clear(&s);
+    expect_error(HEAD "<bsdf type=\"blendbsdf\">\n<bsdf type=\"diffuse\"/><bsdf type=\"diffuse\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:2:", "needs a weight");
+    expect_error(HEAD "<bsdf type=\"blendbsdf\">\n<float name=\"weight\" value=\"0.5\"/><bsdf type=\"diffuse\"/>"
+                      "</bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:2:", "exactly two nested bsdfs (it has 1)");
+    expect_error(HEAD "<bsdf type=\"mask\">\n<bsdf type=\"diffuse\"/><bsdf type=\"diffuse\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:2:", "exactly one nested bsdf (it has 2)");
+    /* nine masks deep */
+    char xml[2048];
+    size_t len = (size_t)snprintf(xml, sizeof xml, "%s", HEAD);
+    for (int i = 0; i < 9; ++i) len += (size_t)snprintf(xml + len, sizeof xml - len, "<bsdf type=\"mask\">");
+    len += (size_t)snprintf(xml + len, sizeof xml - len, "<bsdf type=\"diffuse\"/>");
+    for (int i = 0; i < 9; ++i) len += (size_t)snprintf(xml + len, sizeof xml - len, "</bsdf>");
+    snprintf(xml + len, sizeof xml - len, "</scene>");
+    expect_error(xml, PN_ERROR_SCENE, "<string>:2:", "nested 9 deep (at most 8)");
+}
+
 static void test_unsupported_content(void **state)
 {
     (void)state;
-    expect_error(HEAD "<bsdf type=\"roughconductor\">\n<float name=\"alpha_u\" value=\"0.1\"/>\n"
+    expect_error(HEAD "<bsdf type=\"roughdielectric\">\n<float name=\"alpha_u\" value=\"0.1\"/>\n"
                       "<float name=\"alpha_v\" value=\"0.2\"/></bsdf></scene>",
                  PN_ERROR_UNSUPPORTED, "<string>:4:", "anisotropic");
+    expect_error(HEAD "<bsdf type=\"roughconductor\">\n<float name=\"alpha_u\" value=\"0.1\"/>\n"
+                      "<float name=\"alpha_v\" value=\"-0.2\"/></bsdf></scene>",
+                 PN_ERROR_SCENE, "<string>:4:", "roughness");
     expect_error(HEAD "<emitter type=\"area\"/>\n</scene>", PN_ERROR_SCENE, "<string>:2:", "area emitter");
     expect_error(HEAD "<shape type=\"sphere\">\n<emitter type=\"point\"/></shape></scene>", PN_ERROR_SCENE,
                  "<string>:3:", "only an area emitter");
@@ -710,6 +787,25 @@ static void test_unsupported_content(void **state)
     expect_error(HEAD "<shape type=\"sphere\">\n<transform name=\"to_world\"><lookat origin=\"0 0 0\" "
                       "target=\"0 1 0\" up=\"0 1 0\"/></transform></shape></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "lookat");
+}
+
+/* <lookat> without 'up' (Mitsuba 3 allows it): the first tangent of the frame around the viewing direction, for
+ * a view along -x the z axis, so the camera of test_scene_file's sensor (up = z) again. */
+static void test_lookat_without_up(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<sensor type=\"perspective\"><transform name=\"to_world\">"
+                 "<lookat origin=\"3 0 0\" target=\"0 0 0\"/></transform></sensor></scene>",
+            &s);
+    static const float cam[3][4] = {{0, 0, -1, 3}, {-1, 0, 0, 0}, {0, 1, 0, 0}};
+    assert_mat(s.sensor.to_world, cam, EPS, "camera to_world without up");
+    scene_clear(&s);
+    load_ok(HEAD "<sensor type=\"perspective\"><transform name=\"to_world\">"
+                 "<lookat origin=\"3 0 0\" target=\"0 0 0\" up=\"0 0 0\"/></transform></sensor></scene>",
+            &s);
+    assert_mat(s.sensor.to_world, cam, EPS, "camera to_world with a zero up");
+    scene_clear(&s);
 }
 
 static void test_files(void **state)
@@ -841,6 +937,45 @@ static void test_default_bsdfs(void **state)
     assert_near(s.bsdfs[s.shapes[1].bsdf].reflectance.value.y, 0.5f, 0.0f, "default bsdf");
     assert_int_equal(s.bsdfs[s.shapes[0].bsdf].kind, BSDF_DIFFUSE);
     scene_clear(&s);
+}
+
+/* <shape type="cylinder">: p0, p1 and radius place Mitsuba's unit cylinder (here a mesh): every vertex on the
+ * cylinder of radius r around the axis, at one of its ends, its normal radial; u = phi / 2pi from the frame's
+ * first tangent, for the axis +z the x axis; a zero radius, coinciding ends and a non-uniform scale are
+ * errors at their element. */
+static void test_cylinder_shape(void **state)
+{
+    (void)state;
+    scene s;
+    load_ok(HEAD "<shape type=\"cylinder\"><point name=\"p0\" x=\"1\" y=\"2\" z=\"3\"/>"
+                 "<point name=\"p1\" x=\"1\" y=\"2\" z=\"5\"/><float name=\"radius\" value=\"0.5\"/>"
+                 "<transform name=\"to_world\"><scale value=\"2\"/></transform></shape></scene>",
+            &s);
+    assert_int_equal(s.shape_count, 1);
+    const shape *c = &s.shapes[0];
+    assert_int_equal(c->kind, SHAPE_MESH);
+    for (uint32_t i = 0; i < c->vertex_count; ++i) {
+        const float *p = c->positions + 3 * i, *n = c->normals + 3 * i, *t = c->texcoords + 2 * i;
+        /* scaled by 2: axis x = 2, y = 4, z from 6 to 10, radius 1 */
+        float dx = p[0] - 2.0f, dy = p[1] - 4.0f;
+        assert_near(sqrtf(dx * dx + dy * dy), 1.0f, 1e-5f, "on the cylinder");
+        assert_true(fabsf(p[2] - 6.0f) < 1e-5f || fabsf(p[2] - 10.0f) < 1e-5f);
+        assert_near(t[1], (p[2] - 6.0f) / 4.0f, 1e-6f, "v along the axis");
+        assert_near(n[0], dx, 1e-5f, "radial normal x");
+        assert_near(n[1], dy, 1e-5f, "radial normal y");
+        assert_near(n[2], 0.0f, 1e-6f, "radial normal z");
+        float phi = atan2f(dy, dx);
+        if (phi < 0.0f) phi += 2.0f * (float)PN_PI;
+        if (t[0] < 1.0f) assert_near(t[0], phi / (2.0f * (float)PN_PI), 1e-5f, "u around the axis");
+    }
+    scene_clear(&s);
+    expect_error(HEAD "<shape type=\"cylinder\">\n<float name=\"radius\" value=\"0\"/></shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "radius");
+    expect_error(HEAD "<shape type=\"cylinder\"><point name=\"p1\" x=\"0\" y=\"0\" z=\"0\"/>\n</shape></scene>",
+                 PN_ERROR_SCENE, "<string>:2:", "coincide");
+    expect_error(HEAD "<shape type=\"cylinder\">\n<transform name=\"to_world\"><scale x=\"2\"/></transform>"
+                      "</shape></scene>",
+                 PN_ERROR_SCENE, "<string>:3:", "uniformly");
 }
 
 /* <shape type="serialized">: the file's face-normals flag unless face_normals says otherwise; shape_index beyond
@@ -1001,7 +1136,10 @@ int main(void)
         cmocka_unit_test(test_expansion_cap),
         cmocka_unit_test(test_many_ids),
         cmocka_unit_test(test_limits),
+        cmocka_unit_test(test_anisotropic_roughconductor),
+        cmocka_unit_test(test_nested_bsdfs),
         cmocka_unit_test(test_unsupported_content),
+        cmocka_unit_test(test_lookat_without_up),
         cmocka_unit_test(test_files),
         cmocka_unit_test(test_texture_budget),
         cmocka_unit_test(test_roughplastic),
@@ -1009,6 +1147,7 @@ int main(void)
         cmocka_unit_test(test_sensors),
         cmocka_unit_test(test_spectra),
         cmocka_unit_test(test_serialized_shape),
+        cmocka_unit_test(test_cylinder_shape),
         cmocka_unit_test(test_default_bsdfs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

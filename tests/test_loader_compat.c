@@ -1,7 +1,8 @@
 /* Mitsuba 3 scenes that load unchanged: <include> and <path>, references to
  * objects declared later, top-level area emitters referenced from shapes,
- * unused properties as warnings (errors when strict), and -D defining a
- * $name without a <default>. Good scenes are checked for their content, bad
+ * unused properties as warnings (errors when strict), -D defining a
+ * $name without a <default>, and samplers, films and filters declared with
+ * an id and referenced. Good scenes are checked for their content, bad
  * ones for their status and "file:line:" (tests/data/compat holds the
  * scene files). */
 #include <setjmp.h>
@@ -11,6 +12,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include <dirent.h>
 
 #include <cmocka.h>
 
@@ -293,6 +296,120 @@ static void test_define_without_default(void **state)
     scene_clear(&s);
 }
 
+/* ---- the compatibility scenes ----------------------------------------------- */
+/* Every scene of tests/data/compat/features (written for Mitsuba 3, one feature each; bench/mitsuba_compat.py
+ * renders them with both renderers) loads unchanged, strictly (no warning), with a shape and a light. */
+static void test_feature_scenes(void **state)
+{
+    (void)state;
+    DIR *d = opendir(DATA "/features");
+    assert_non_null(d);
+    unsigned count = 0;
+    struct dirent *e;
+    while ((e = readdir(d)) != NULL) {
+        size_t n = strlen(e->d_name);
+        if (n < 5 || strcmp(e->d_name + n - 4, ".xml") != 0) continue;
+        char path[512];
+        snprintf(path, sizeof path, DATA "/features/%s", e->d_name);
+        scene s;
+        warning_list w;
+        errbuf err;
+        pn_status st = load(path, NULL, NULL, true, NULL, 0, &s, &w, &err);
+        if (st != PN_OK) {
+            print_error("%s: %s\n", e->d_name, err.msg);
+            fail();
+        }
+        assert_int_equal(w.count, 0);
+        assert_true(s.shape_count > 0 && s.emitter_count > 0);
+        scene_clear(&s);
+        warnings_clear(&w);
+        ++count;
+    }
+    closedir(d);
+    /* the set of bench/mitsuba_compat.py (a scene lost would go unnoticed) */
+    assert_true(count >= 7);
+}
+
+/* ---- sensors and their parts ------------------------------------------------------ */
+/* Top-level samplers, films and filters with an id, referenced from sensors
+ * and films (Mitsuba's documentation scenes share one sampler so); the
+ * orthographic and thinlens sensors. */
+static void test_sensor_parts(void **state)
+{
+    (void)state;
+    scene s;
+    warning_list w;
+    load_ok(DATA "/sensor_parts.xml", NULL, &s, &w);
+    assert_int_equal(s.sensor_count, 2);
+    const sensor *a = &s.sensors[0], *b = &s.sensors[1];
+    assert_int_equal(a->kind, SENSOR_ORTHOGRAPHIC);
+    assert_int_equal(a->spp, 24);
+    assert_int_equal(a->seed, 7);
+    assert_int_equal(a->width, 40);
+    assert_int_equal(a->height, 30);
+    assert_int_equal(a->rfilter, RFILTER_BOX);
+    assert_float_equal(a->near_clip, 0.5f, 0.0f);
+    /* to_world keeps its scale: the film's half-width is 2 */
+    assert_float_equal(a->to_world.m[0][0], -2.0f, 1e-6f);
+    assert_int_equal(b->kind, SENSOR_THINLENS);
+    assert_int_equal(b->spp, 24);
+    assert_int_equal(b->width, 20);
+    assert_int_equal(b->rfilter, RFILTER_TENT);
+    assert_float_equal(b->aperture_radius, 0.1f, 0.0f);
+    assert_float_equal(b->focus_distance, 4.0f, 0.0f);
+    assert_float_equal(b->fov, 30.0f, 0.0f);
+    /* the sampler nothing references is reported */
+    assert_int_equal(w.count, 1);
+    assert_non_null(strstr(w.msgs[0], DATA "/sensor_parts.xml:38:"));
+    assert_non_null(strstr(w.msgs[0], "'spare' is not referenced by any sensor"));
+    warnings_clear(&w);
+    scene_clear(&s);
+    /* a thinlens without focus_distance focuses at far_clip, as Mitsuba */
+    load_ok(NULL, HEAD "<sensor type=\"thinlens\"><float name=\"aperture_radius\" value=\"0\"/>"
+                       "<float name=\"far_clip\" value=\"50\"/></sensor></scene>", &s, &w);
+    assert_float_equal(s.sensor.focus_distance, 50.0f, 0.0f);
+    scene_clear(&s);
+}
+
+static void test_sensor_errors(void **state)
+{
+    (void)state;
+    /* a part at the top level needs an id, and a second one is still an error */
+    expect_error(NULL, HEAD "<sampler type=\"independent\"/>\n</scene>", false, PN_ERROR_SCENE, "<string>:2:",
+                 "declared with an id");
+    expect_error(NULL, HEAD "<film type=\"hdrfilm\" id=\"f\"/>\n<sensor type=\"perspective\"><ref id=\"f\"/>\n"
+                            "<film type=\"hdrfilm\"/></sensor></scene>",
+                 false, PN_ERROR_SCENE, "<string>:4:", "takes one film");
+    /* the referenced part's own errors are reported where it is declared */
+    expect_error(NULL, HEAD "<sampler type=\"independent\" id=\"s\">\n<integer name=\"sample_count\" value=\"0\"/>"
+                            "</sampler>\n<sensor type=\"perspective\"><ref id=\"s\"/></sensor></scene>",
+                 false, PN_ERROR_SCENE, "<string>:3:", "sample_count");
+    expect_error(NULL, HEAD "<sampler type=\"stratified\" id=\"s\"/>\n<sensor type=\"perspective\"><ref id=\"s\"/>"
+                            "</sensor></scene>",
+                 false, PN_ERROR_UNSUPPORTED, "<string>:2:", "stratified");
+    /* Mitsuba's thinlens needs its aperture_radius and refuses a scaling to_world */
+    expect_error(NULL, HEAD "<sensor type=\"thinlens\">\n</sensor></scene>", false, PN_ERROR_SCENE, "<string>:2:",
+                 "aperture_radius");
+    expect_error(NULL, HEAD "<sensor type=\"thinlens\"><float name=\"aperture_radius\" value=\"-1\"/>\n</sensor>"
+                            "</scene>",
+                 false, PN_ERROR_SCENE, "<string>:2:", ">= 0");
+    expect_error(NULL, HEAD "<sensor type=\"thinlens\"><float name=\"aperture_radius\" value=\"0.1\"/>\n"
+                            "<float name=\"focus_distance\" value=\"0\"/></sensor></scene>",
+                 false, PN_ERROR_SCENE, "<string>:3:", "focus_distance");
+    expect_error(NULL, HEAD "<sensor type=\"thinlens\"><float name=\"aperture_radius\" value=\"0.1\"/>\n"
+                            "<transform name=\"to_world\"><scale value=\"2\"/></transform></sensor></scene>",
+                 false, PN_ERROR_SCENE, "<string>:3:", "must not scale");
+    /* the orthographic sensor: a singular to_world, clip planes; it has no fov (a warning) */
+    expect_error(NULL, HEAD "<sensor type=\"orthographic\">\n<transform name=\"to_world\"><scale x=\"0\"/>"
+                            "</transform></sensor></scene>",
+                 false, PN_ERROR_SCENE, "<string>:3:", "singular");
+    expect_error(NULL, HEAD "<sensor type=\"orthographic\">\n<float name=\"near_clip\" value=\"2\"/>"
+                            "<float name=\"far_clip\" value=\"1\"/></sensor></scene>",
+                 false, PN_ERROR_SCENE, "<string>:2:", "near_clip < far_clip");
+    expect_error(NULL, HEAD "<sensor type=\"orthographic\">\n<float name=\"fov\" value=\"30\"/></sensor></scene>",
+                 true, PN_ERROR_SCENE, "<string>:3:", "'fov'");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -303,6 +420,9 @@ int main(void)
         cmocka_unit_test(test_reference_errors),
         cmocka_unit_test(test_unused_properties),
         cmocka_unit_test(test_define_without_default),
+        cmocka_unit_test(test_feature_scenes),
+        cmocka_unit_test(test_sensor_parts),
+        cmocka_unit_test(test_sensor_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

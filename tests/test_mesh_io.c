@@ -684,6 +684,34 @@ static void test_disk(void **state)
     mesh_free_arrays(&s);
 }
 
+static void test_cylinder(void **state)
+{
+    (void)state;
+    shape s = blank();
+    errbuf err;
+    assert_int_equal(mesh_make_cylinder(&s, 2, &err), PN_ERROR_INVALID_ARGUMENT);
+    const uint32_t n = 512;
+    assert_int_equal(mesh_make_cylinder(&s, n, &err), PN_OK);
+    assert_int_equal(s.face_count, 2 * n);
+    /* outward (each face's normal within half a step, pi/512, of its corners' radial normals): the inscribed
+     * n-gon prism's side area, n chords 2 sin(pi/n) for unit height (Mitsuba's analytic one is 2pi) */
+    double area = mesh_area_checked(&s, cos(PI_D / n) - 1e-6);
+    double prism = 2.0 * n * sin(PI_D / n);
+    assert_near(area, prism, 1e-6 * prism);
+    for (uint32_t i = 0; i < s.vertex_count; ++i) {
+        const float *p = s.positions + 3 * i, *t = s.texcoords + 2 * i;
+        /* on the unit cylinder, z in {0, 1} = v, u = phi / 2pi (1 on the seam's closing column) */
+        assert_near(sqrt((double)p[0] * (double)p[0] + (double)p[1] * (double)p[1]), 1.0, 1e-6);
+        assert_true((p[2] == 0.0f || p[2] == 1.0f) && t[1] == p[2]);
+        assert_true(s.normals[3 * i] == p[0] && s.normals[3 * i + 1] == p[1] && s.normals[3 * i + 2] == 0.0f);
+        double phi = atan2((double)p[1], (double)p[0]);
+        if (phi < 0) phi += 2.0 * PI_D;
+        if (t[0] == 1.0f) assert_true(p[1] == 0.0f && p[0] == 1.0f);
+        else assert_near(t[0], phi / (2.0 * PI_D), 1e-6);
+    }
+    mesh_free_arrays(&s);
+}
+
 static void test_torus_knot(void **state)
 {
     (void)state;
@@ -814,7 +842,7 @@ int main(void)
         cmocka_unit_test(test_obj_errors),       cmocka_unit_test(test_ply_ascii_extras),
         cmocka_unit_test(test_ply_binary_le),    cmocka_unit_test(test_ply_binary_be),
         cmocka_unit_test(test_ply_errors),       cmocka_unit_test(test_serialized),       cmocka_unit_test(test_rectangle),
-        cmocka_unit_test(test_cube),             cmocka_unit_test(test_disk),
+        cmocka_unit_test(test_cube),             cmocka_unit_test(test_disk), cmocka_unit_test(test_cylinder),
         cmocka_unit_test(test_torus_knot),       cmocka_unit_test(test_transform),
         cmocka_unit_test(test_validate),
     };

@@ -100,6 +100,62 @@ const char *pn_context_warning(const pn_context *ctx, size_t index);
 /* Installs (or, with fn = NULL, removes) the progress callback. `user` is borrowed. */
 void pn_context_set_progress(pn_context *ctx, pn_progress_fn fn, void *user);
 
+/* ---- several processes ----------------------------------------------------- */
+
+/* A group of processes that render together (MPI ranks, for instance; the
+ * library itself has no MPI dependency: the caller supplies the one
+ * collective it needs). Every process of the group loads the same scene and
+ * makes the same calls with the same arguments, in the same order; each
+ * render then does 1/size of the work and every process receives the whole
+ * result (the image, or the gradients), the same on each:
+ * - primal images (pn_render, and so fd) and the continuous term of
+ *   pn_render_forward: film tiles are dealt to the processes in turn
+ *   (tile t to rank t % size); their blocks are gathered and merged in tile
+ *   order as one process merges them, so the image is bit-identical to the
+ *   single-process image whatever the group's size;
+ * - the boundary terms and the continuous term of pn_render_backward:
+ *   slices of samples (render/pass.h) are dealt in turn (slice i to rank
+ *   i % size); each process sums its slices in slice order in double
+ *   precision and the processes' sums are added in rank order. The grouping
+ *   of that double-precision sum differs from one process's, so results
+ *   equal the single-process ones to within double rounding before the
+ *   conversion to float (in practice every float is identical or one unit
+ *   in the last place apart), and are bit-identical from run to run for a
+ *   given size;
+ * - projective guiding: each process projects its slices of the seeds; the
+ *   projected points are gathered in slice order and every process builds
+ *   the same guide from them.
+ * A render that fails on one process only (out of memory, a progress
+ * callback that cancels) leaves the others waiting in their next
+ * collective: the caller must then end the group (the penumbra command
+ * prints the message and calls MPI_Abort). Failures that every process
+ * meets alike (bad arguments, disagreeing processes) fail on all of them.
+ * Progress callbacks report the calling process's own work.
+ * pn_context_render_stats gives the group's totals (samples, rays, dropped
+ * samples) and the calling process's times. */
+typedef struct pn_comm {
+    uint32_t rank;  /* this process, 0 .. size - 1 */
+    uint32_t size;  /* processes in the group, >= 1 */
+    /* Collective, called by every process of the group in the same order:
+     * `send` holds this process's `bytes` bytes; `recv` receives the bytes
+     * of every process concatenated in rank order, counts[r] of them from
+     * rank r (counts is the same on every process and counts[rank] ==
+     * bytes). Returns 0 on success; anything else fails the render with
+     * PN_ERROR_IO (the other processes are then stuck in the collective:
+     * a caller that can fail should end the group, e.g. with MPI_Abort). */
+    int (*allgatherv)(void *user, const void *send, size_t bytes, void *recv, const size_t *counts);
+    void *user;     /* passed to allgatherv; borrowed */
+} pn_comm;
+
+/* Makes the renders on ctx that follow share their work with the group
+ * `comm` (copied; comm->user is borrowed and must outlive its use). NULL,
+ * or a size of 1, renders alone (the default). The processes must agree on
+ * the scene, its parameters and the options of each render: a render first
+ * compares a summary of them across the group and fails with
+ * PN_ERROR_INVALID_ARGUMENT on every process when they differ.
+ * Errors: PN_ERROR_INVALID_ARGUMENT (size 0, rank >= size, no allgatherv). */
+pn_status pn_context_set_comm(pn_context *ctx, const pn_comm *comm);
+
 /* ---- scenes --------------------------------------------------------------- */
 
 typedef struct pn_scene pn_scene;
@@ -256,11 +312,22 @@ typedef struct pn_render_stats {
 } pn_render_stats;
 
 /* pn_render_stats.boundary_gaps: shading creases of meshes with face normals
- * (face_normals=true), and the shadow edges of point, spot and directional
- * lights (and a spot's cone edge when its beam_width is not below its
- * cutoff_angle: its profile is then a step). */
+ * (face_normals=true), and the shadow edges of point, spot, projector and
+ * directional lights (and a spot's cone edge when its beam_width is not
+ * below its cutoff_angle: its profile is then a step; a projector's frustum
+ * edges); surfaces under a `mask` bsdf, whose silhouettes and shadows the
+ * boundary terms take as opaque and whose opacity edges have no boundary
+ * term. */
 #define PN_GAP_FLAT_CREASES 1u
 #define PN_GAP_POINT_SHADOWS 2u
+#define PN_GAP_MASKS 4u
+/* Silhouettes of linear curves, which no boundary term covers yet, seen
+ * directly (PRIMARY) or after a bounce (INDIRECT: shadows, reflections);
+ * B-splines have both terms. A derivative render of a scene with a linear
+ * curve fails with PN_ERROR_UNSUPPORTED when the term that would miss them
+ * has samples (sppp, sppi): render without those terms. */
+#define PN_GAP_CURVE_PRIMARY 8u
+#define PN_GAP_CURVE_INDIRECT 16u
 
 /* Copies the statistics of the last successful render on `ctx`. */
 void pn_context_render_stats(const pn_context *ctx, pn_render_stats *out);

@@ -337,13 +337,32 @@ class ProgressBar:
         return False
 
 
+def _allgatherv(comm):
+    """The one collective the library needs from a process group (pn_comm in
+    penumbra.h), over an mpi4py communicator: every rank's bytes, in rank
+    order, on every rank."""
+    from mpi4py import MPI
+
+    def gather(send, counts):
+        displs = [0] * len(counts)
+        for r in range(1, len(counts)):
+            displs[r] = displs[r - 1] + counts[r - 1]
+        recv = bytearray(sum(counts))
+        comm.Allgatherv([send, MPI.BYTE], [recv, (list(counts), displs), MPI.BYTE])
+        return recv
+    return gather
+
+
 class _Call:
     """Sets the per-call state of a scene (threads, progress, integrator
-    options) around one render."""
+    options, process group) around one render."""
 
-    def __init__(self, scene, threads, progress, integrator, sensor=None):
+    def __init__(self, scene, threads, progress, integrator, sensor=None, comm=None):
         _check_scene(scene)
         self.scene = scene
+        self.comm = comm
+        if comm is not None and not all(hasattr(comm, a) for a in ("Get_rank", "Get_size", "Allgatherv")):
+            raise TypeError("comm must be an mpi4py communicator (or None)")
         self.restore = None
         if sensor is not None and int(sensor) != scene.sensor:
             self.restore = scene.sensor
@@ -361,16 +380,20 @@ class _Call:
 
     def __enter__(self):
         self.h.set_progress(self.progress)
+        if self.comm is not None:
+            self.h.set_comm(self.comm.Get_rank(), self.comm.Get_size(), _allgatherv(self.comm))
         return self.h
 
     def __exit__(self, *exc):
         self.h.set_progress(None)
+        if self.comm is not None:
+            self.h.set_comm(0, 1, None)
         if self.restore is not None:
             self.scene.set_sensor(self.restore)
         return False
 
 
-def render(scene, params=None, spp=None, seed=0, threads=None, progress=None, sensor=None):
+def render(scene, params=None, spp=None, seed=0, threads=None, progress=None, sensor=None, comm=None):
     """Renders the primal image with the scene's integrator.
 
     params: None, or the scene's :class:`SceneParameters` (accepted where
@@ -382,13 +405,17 @@ def render(scene, params=None, spp=None, seed=0, threads=None, progress=None, se
     callable(phase, fraction) that may return True to cancel. sensor: which
     of the scene's sensors renders this call (None: ``scene.sensor``, the
     first unless :meth:`Scene.set_sensor` chose another; as Mitsuba's).
+    comm: an mpi4py communicator whose ranks share this render (each loads
+    the same scene and makes the same call; each renders its share of the
+    film tiles and receives the whole image, bit-identical to one process's;
+    docs/cluster.md), or None to render alone.
     Returns a (height, width, 3) float32 array of linear RGB, of that
     sensor's film.
     """
     if params is not None and not (isinstance(params, SceneParameters) and params._scene is scene):
         raise TypeError("params must be None or traverse(scene) of this scene (spp and seed are keywords)")
     seed, has_seed = _seed(seed)
-    with _Call(scene, threads, progress, None, sensor) as h:
+    with _Call(scene, threads, progress, None, sensor, comm) as h:
         return _image(scene, h.render(_spp(spp), seed, has_seed))
 
 
@@ -398,15 +425,17 @@ def _dopts(spp, seed, sppc, sppp, sppi):
 
 
 def forward(scene, key, tangent, spp=None, seed=0, sppc=None, sppp=None, sppi=None, threads=None, progress=None,
-            sensor=None, **integrator):
+            sensor=None, comm=None, **integrator):
     """Forward mode: the derivative image dI/dpi . tangent.
 
     key: the parameter (see :func:`traverse`); tangent: its direction, of the
     parameter's size (any shape). spp: the default budget of the three terms
     (None: the scene's); sppc, sppp, sppi: the continuous, primary boundary
     and indirect boundary terms' samples per pixel (None: the scene's
-    integrator values, else spp; 0 switches the term off). sensor: as for
-    :func:`render`. Further keywords set integrator options
+    integrator values, else spp; 0 switches the term off). sensor, comm: as
+    for :func:`render` (with comm, the boundary terms' sample slices are
+    shared too, and every rank receives the whole image: one process's to
+    float rounding). Further keywords set integrator options
     (:func:`set_integrator_options`; they stay set).
     Returns a (height, width, 3) float32 array.
     """
@@ -417,18 +446,19 @@ def forward(scene, key, tangent, spp=None, seed=0, sppc=None, sppp=None, sppi=No
         raise ValueError("the tangent of %s needs %d values (shape %s), got shape %s"
                          % (key, size, params.shape(key), np.shape(tangent)))
     opts = _dopts(spp, seed, sppc, sppp, sppi)
-    with _Call(scene, threads, progress, integrator, sensor) as h:
+    with _Call(scene, threads, progress, integrator, sensor, comm) as h:
         return _image(scene, h.forward(key, t.reshape(-1), opts))
 
 
 def backward(scene, adjoint, keys=None, spp=None, seed=0, sppc=None, sppp=None, sppi=None, threads=None,
-             progress=None, sensor=None, **integrator):
+             progress=None, sensor=None, comm=None, **integrator):
     """Reverse mode: the gradients of sum(adjoint * I) with respect to the parameters.
 
     adjoint: (height, width, 3) (or that many values), dLoss/dImage. keys:
     the parameters wanted (None: all). Budgets and further keywords as
-    :func:`forward`. Returns a dict key -> gradient shaped as the
-    parameter's values.
+    :func:`forward`; with comm, every rank passes the same adjoint and
+    receives the whole gradients (the ranks' sums added in rank order).
+    Returns a dict key -> gradient shaped as the parameter's values.
     """
     params = SceneParameters(scene)
     a = _float32(adjoint, "adjoint")
@@ -449,7 +479,7 @@ def backward(scene, adjoint, keys=None, spp=None, seed=0, sppc=None, sppp=None, 
         for k in keys:
             params.size(k)  # KeyError for an unknown key
     opts = _dopts(spp, seed, sppc, sppp, sppi)
-    with _Call(scene, threads, progress, integrator, sensor) as h:
+    with _Call(scene, threads, progress, integrator, sensor, comm) as h:
         raw = h.backward(a.reshape(-1), keys, opts)
     return {k: np.frombuffer(v, dtype=np.float32).reshape(params.shape(k)) for k, v in raw.items()}
 

@@ -1,7 +1,9 @@
 /* Embree 3 backend. Triangle meshes use Embree's triangle geometry with
  * buffers it owns (copied from the scene, padded as Embree requires);
  * spheres are user geometry intersected by shapes/sphere.c so that their hit
- * distances match the analytic code used elsewhere. */
+ * distances match the analytic code used elsewhere; curves are Embree's round
+ * curves (B-spline or linear), their control points (x, y, z, radius) copied
+ * as they are. */
 #include <embree3/rtcore.h>
 #include <stdlib.h>
 #include <string.h>
@@ -84,6 +86,24 @@ static void sphere_occluded_cb(const struct RTCOccludedFunctionNArguments *args)
     if (sphere_intersect(s->center, s->radius, o, d, r->tnear, r->tfar, &t)) r->tfar = -INFINITY;
 }
 
+/* Curves are seen from outside only: a hit whose geometric normal faces
+ * along the ray (the inside of a tube, through an open end) is passed over,
+ * and the ray goes on to what lies beyond. Mitsuba 3's Embree is built with
+ * curve backface culling (its bsplinecurve: "the backfaces of curves are
+ * always culled"); a system Embree may not be, so the filter does it. */
+static void curve_cull(const struct RTCFilterFunctionNArguments *args)
+{
+    /* RTCRayN and RTCHitN are structures of arrays (rtcore_ray.h): a ray's
+     * direction at floats 4N..6N, a hit's Ng at 0..2N, lane i */
+    const float *ray = (const float *)args->ray, *hit = (const float *)args->hit;
+    unsigned n = args->N;
+    for (unsigned i = 0; i < n; ++i) {
+        if (args->valid[i] != -1) continue;
+        float dn = ray[4 * n + i] * hit[i] + ray[5 * n + i] * hit[n + i] + ray[6 * n + i] * hit[2 * n + i];
+        if (dn > 0.0f) args->valid[i] = 0;
+    }
+}
+
 /* Sphere parameters live in a side array so that Embree's callbacks need no
  * scene lookup; allocated once per build. */
 typedef struct accel_full {
@@ -140,6 +160,24 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
             rtcSetGeometryBoundsFunction(g, sphere_bounds, NULL);
             rtcSetGeometryIntersectFunction(g, sphere_intersect_cb);
             rtcSetGeometryOccludedFunction(g, sphere_occluded_cb);
+            break;
+        }
+        case SHAPE_CURVE: {
+            g = rtcNewGeometry(dev, sh->curve_linear ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
+                                                     : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE);
+            float *vb = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4,
+                                                4 * sizeof(float), sh->cp_count);
+            unsigned *ib = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned),
+                                                   sh->segment_count);
+            if (!vb || !ib) {
+                rtcReleaseGeometry(g);
+                accel_free(a);
+                return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the geometry of shape %u", i);
+            }
+            memcpy(vb, sh->control_points, sizeof(float) * 4 * sh->cp_count);
+            memcpy(ib, sh->segments, sizeof(unsigned) * sh->segment_count);
+            rtcSetGeometryIntersectFilterFunction(g, curve_cull);
+            rtcSetGeometryOccludedFilterFunction(g, curve_cull);
             break;
         }
         case SHAPE_KIND_COUNT: break;
@@ -208,6 +246,15 @@ pn_status accel_refit(accel *a, const scene *s, const uint8_t *moved, errbuf *er
             /* the bounds callback reads the side array again at commit */
             af->spheres[i].center = sh->center;
             af->spheres[i].radius = sh->radius;
+            break;
+        case SHAPE_CURVE:
+            if (moved[i]) {
+                float *vb = rtcGetGeometryBufferData(g, RTC_BUFFER_TYPE_VERTEX, 0);
+                if (!vb) return pn_error(err, PN_ERROR_INTERNAL, "shape %u has no vertex buffer to refit", i);
+                memcpy(vb, sh->control_points, sizeof(float) * 4 * sh->cp_count);
+                rtcUpdateGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0);
+            }
+            if (!a->two_level) rtcSetGeometryBuildQuality(g, RTC_BUILD_QUALITY_REFIT);
             break;
         case SHAPE_KIND_COUNT: break;
         }

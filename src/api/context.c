@@ -157,3 +157,18 @@ pn_status pn_image_write_diverging_png(pn_context *ctx, const char *path, uint32
     if (range_used) *range_used = range;
     return image_write_diverging_png(path, width, height, rgb, range, &ctx->err);
 }
+
+pn_status pn_context_set_comm(pn_context *ctx, const pn_comm *comm)
+{
+    if (!ctx) return PN_ERROR_INVALID_ARGUMENT;
+    if (!comm) {
+        memset(&ctx->comm, 0, sizeof ctx->comm);
+        return PN_OK;
+    }
+    if (comm->size == 0 || comm->rank >= comm->size || !comm->allgatherv)
+        return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT,
+                        "pn_context_set_comm: needs size >= 1, rank < size and an allgatherv (got rank %u of %u)",
+                        comm->rank, comm->size);
+    ctx->comm = *comm;
+    return PN_OK;
+}

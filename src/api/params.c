@@ -15,8 +15,11 @@ static const char *kind_name(param_kind k)
     case PARAM_MESH_NORMALS: return "normals";
     case PARAM_MESH_TEXCOORDS: return "texcoords";
     case PARAM_SPHERE_CENTER: return "point";
+    case PARAM_CURVE_CONTROL_POINTS: return "control_points";
     case PARAM_SPHERE_RADIUS:
     case PARAM_BSDF_ALPHA:
+    case PARAM_BSDF_ALPHA_V:
+    case PARAM_BSDF_WEIGHT:
     case PARAM_EMITTER_SCALE: return "scalar";
     case PARAM_BSDF_REFLECTANCE:
     case PARAM_BSDF_SPECULAR_REFLECTANCE:
@@ -107,11 +110,14 @@ static void record_change(commit_state *cs, const param *p)
     case PARAM_MESH_TEXCOORDS: commit_mark_shape(cs, obj, SHAPE_CHANGED_TEXCOORDS); break;
     case PARAM_SPHERE_CENTER:
     case PARAM_SPHERE_RADIUS: commit_mark_shape(cs, obj, SHAPE_CHANGED_SPHERE); break;
+    case PARAM_CURVE_CONTROL_POINTS: commit_mark_shape(cs, obj, SHAPE_CHANGED_POSITIONS); break;
     /* BSDF values: nothing derived at commit reads them */
     case PARAM_BSDF_REFLECTANCE:
     case PARAM_BSDF_SPECULAR_REFLECTANCE:
     case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
     case PARAM_BSDF_ALPHA:
+    case PARAM_BSDF_ALPHA_V:
+    case PARAM_BSDF_WEIGHT:
     case PARAM_BSDF_ETA:
     case PARAM_BSDF_K: break;
     /* emitter values and texels (an envmap's distribution follows its texture) */

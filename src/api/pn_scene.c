@@ -177,6 +177,10 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
                      sh->vertex_count, sh->face_count, sh->normals && !sh->face_normals ? ", normals" : "",
                      sh->texcoords ? ", uv" : "", (double)sh->area, sh->bsdf,
                      sh->emitter != PN_NONE ? ", emitter" : "");
+        else if (sh->kind == SHAPE_CURVE)
+            snprintf(sc->detail, sizeof sc->detail, "%s, %u control points, %u segments, %u curves, bsdf #%d%s",
+                     sh->curve_linear ? "linear" : "B-spline", sh->cp_count, sh->segment_count, sh->curve_count,
+                     sh->bsdf, sh->emitter != PN_NONE ? ", emitter" : "");
         else
             snprintf(sc->detail, sizeof sc->detail, "center (%g %g %g), radius %g, bsdf #%d%s",
                      (double)sh->center.x, (double)sh->center.y, (double)sh->center.z, (double)sh->radius,
@@ -204,12 +208,25 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
             snprintf(a, sizeof a, "ior %g", (double)(bs->int_ior / bs->ext_ior));
             b[0] = 0;
             break;
+        case BSDF_BLENDBSDF:
+            snprintf(a, sizeof a, "weight %g of bsdfs %d and %d", (double)bs->weight.value.x, (int)bs->nested[0],
+                     (int)bs->nested[1]);
+            b[0] = 0;
+            break;
+        case BSDF_MASK:
+            snprintf(a, sizeof a, "opacity %g of bsdf %d", (double)bs->weight.value.x, (int)bs->nested[0]);
+            b[0] = 0;
+            break;
         case BSDF_KIND_COUNT: a[0] = b[0] = 0; break;
         }
         if (bs->kind == BSDF_ROUGHCONDUCTOR || bs->kind == BSDF_ROUGHDIELECTRIC) {
             size_t l = strlen(b);
             snprintf(b + l, sizeof b - l, " %s alpha=%g", bs->distribution == MICROFACET_GGX ? "ggx" : "beckmann",
                      (double)bs->alpha.value.x);
+            if (bs->anisotropic) {
+                l = strlen(b);
+                snprintf(b + l, sizeof b - l, " alpha_v=%g", (double)bs->alpha_v.value.x);
+            }
         }
         snprintf(sc->detail, sizeof sc->detail, "%s%s%s", a, b, bs->twosided ? " twosided" : "");
         break;
@@ -237,6 +254,23 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
             snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g), cutoff %g, beam %g degrees",
                      (double)e->intensity.x, (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
                      (double)e->position.y, (double)e->position.z, (double)e->cutoff_angle, (double)e->beam_width);
+            if (e->radiance.tex != PN_NONE) {
+                size_t n = strlen(sc->detail);
+                snprintf(sc->detail + n, sizeof sc->detail - n, ", texture #%d", e->radiance.tex);
+            }
+            break;
+        case EMITTER_PROJECTOR:
+            if (e->radiance.tex != PN_NONE)
+                snprintf(sc->detail, sizeof sc->detail, "irradiance texture #%d", e->radiance.tex);
+            else
+                snprintf(sc->detail, sizeof sc->detail, "irradiance (%g %g %g)", (double)e->radiance.value.x,
+                         (double)e->radiance.value.y, (double)e->radiance.value.z);
+            {
+                size_t n = strlen(sc->detail);
+                snprintf(sc->detail + n, sizeof sc->detail - n, " at (%g %g %g), fov %g, scale %g",
+                         (double)e->position.x, (double)e->position.y, (double)e->position.z, (double)e->fov,
+                         (double)e->scale);
+            }
             break;
         case EMITTER_KIND_COUNT: sc->detail[0] = 0; break;
         }

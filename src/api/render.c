@@ -6,10 +6,45 @@
 
 #include "api/pn_scene.h"
 #include "core/clock.h"
+#include "core/comm.h"
 #include "render/boundary.h"
 #include "render/derivative.h"
+#include "render/emitter_outline.h"
 #include "render/gradient.h"
 #include "render/render.h"
+
+/* What the processes of a group must agree on for a render (pn_comm):
+ * the scene's shape, the options and the tangent or adjoint. */
+typedef struct call_summary {
+    uint32_t mode, width, height, sensor, shapes, params, param;
+    uint32_t spp, sppc, sppp, sppi;
+    uint64_t seed, triangles, input;
+} call_summary;
+
+static pn_status agree(pn_context *ctx, const pn_scene *sc, call_summary *c, const char *what)
+{
+    if (comm_size(ctx) == 1) return PN_OK;
+    pn_scene_info in;
+    pn_scene_get_info(sc, &in);
+    c->width = in.width;
+    c->height = in.height;
+    c->sensor = in.sensor;
+    c->shapes = in.shape_count;
+    c->triangles = in.triangle_count;
+    c->params = sc->params.count;
+    return comm_agree(ctx, what, c, sizeof *c);
+}
+
+/* The group's totals of the figures every rank counted for its share. */
+static pn_status group_stats(pn_context *ctx)
+{
+    uint64_t v[3] = {ctx->stats.samples, ctx->stats.rays, ctx->stats.nonfinite};
+    pn_status st = comm_sum_u64(ctx, v, 3);
+    ctx->stats.samples = v[0];
+    ctx->stats.rays = v[1];
+    ctx->stats.nonfinite = v[2];
+    return st;
+}
 
 pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options *options, float *rgb)
 {
@@ -24,10 +59,19 @@ pn_status pn_render(pn_context *ctx, const pn_scene *sc, const pn_render_options
     }
     if (spp == 0 || spp > (1u << 24))
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "samples per pixel must be in [1, %u], got %u", 1u << 24, spp);
+    call_summary c;
+    memset(&c, 0, sizeof c);
+    c.mode = PASS_PRIMAL;
+    c.spp = spp;
+    c.seed = seed;
+    pn_status st = agree(ctx, sc, &c, "pn_render");
+    if (st != PN_OK) return st;
     render_view v;
     v.s = &sc->s;
     v.a = sc->cs.accel;
-    return render_primal(ctx, &v, spp, seed, rgb);
+    st = render_primal(ctx, &v, spp, seed, rgb);
+    if (st == PN_OK) st = group_stats(ctx);
+    return st;
 }
 
 /* A budget: the option if given, else the scene's if it set one (>= 0),
@@ -56,6 +100,18 @@ static pn_status resolve_budgets(pn_context *ctx, const pn_scene *sc, const pn_d
     if (b->sppc > (1u << 24) || b->sppp > (1u << 24) || b->sppi > (1u << 24))
         return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "sppc, sppp and sppi must be at most %u", 1u << 24);
     return PN_OK;
+}
+
+/* The emitter outlines the continuous pass samples (render/emitter_outline.h):
+ * where it runs and the integrator's emitter_outlines is set; *on says
+ * whether o was built (and must be freed). */
+static pn_status outlines_init(pn_context *ctx, const pn_scene *sc, const budgets *b, outline_set *o, bool *on)
+{
+    *on = false;
+    if (b->sppc == 0 || !sc->s.integrator.emitter_outlines) return PN_OK;
+    pn_status st = outline_set_init(o, &sc->s, &sc->cs.bs, &ctx->err);
+    *on = st == PN_OK;
+    return st;
 }
 
 /* The boundary terms with `job`'s mode fields set (fwd or adjoint), over
@@ -89,10 +145,25 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     budgets b;
     pn_status st = resolve_budgets(ctx, sc, options, &b);
     if (st != PN_OK) return st;
+    call_summary c;
+    memset(&c, 0, sizeof c);
+    c.mode = PASS_FORWARD;
+    c.param = index;
+    c.sppc = b.sppc;
+    c.sppp = b.sppp;
+    c.sppi = b.sppi;
+    c.seed = b.seed;
+    if (comm_size(ctx) > 1) c.input = comm_fingerprint(tangent, sizeof(float) * p->size);
+    st = agree(ctx, sc, &c, "pn_render_forward");
+    if (st != PN_OK) return st;
     size_t n = (size_t)sc->s.sensor.width * sc->s.sensor.height * 3u;
     double t0 = clock_seconds();
     fwd_spec f;
     st = fwd_spec_init(&f, &sc->s, p, tangent, &ctx->err);
+    outline_set ol;
+    bool has_ol = false;
+    if (st == PN_OK) st = outlines_init(ctx, sc, &b, &ol, &has_ol);
+    f.outlines = has_ol ? &ol : NULL;
     render_view v;
     v.s = &sc->s;
     v.a = sc->cs.accel;
@@ -111,9 +182,12 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
         job.v = &v;
         job.fwd = &f;
         job.d_rgb = d_rgb;
+        job.outlines = f.outlines;
         st = run_boundary(ctx, sc, &b, &job);
     }
+    if (has_ol) outline_set_free(&ol);
     fwd_spec_free(&f);
+    if (st == PN_OK) st = group_stats(ctx);
     ctx->stats.seconds = clock_seconds() - t0;
     return st;
 }
@@ -133,6 +207,21 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     budgets b;
     pn_status st = resolve_budgets(ctx, sc, options, &b);
     if (st != PN_OK) return st;
+    call_summary c;
+    memset(&c, 0, sizeof c);
+    c.mode = PASS_REVERSE;
+    c.sppc = b.sppc;
+    c.sppp = b.sppp;
+    c.sppi = b.sppi;
+    c.seed = b.seed;
+    if (comm_size(ctx) > 1) {
+        /* the adjoint and which gradients are asked for */
+        uint64_t h[2] = {comm_fingerprint(adjoint, sizeof(float) * npix * 3u), 0};
+        for (uint32_t k = 0; k < sc->params.count; ++k) h[1] = h[1] * 31u + (grads[k] != NULL);
+        c.input = comm_fingerprint(h, sizeof h);
+    }
+    st = agree(ctx, sc, &c, "pn_render_backward");
+    if (st != PN_OK) return st;
     double t0 = clock_seconds();
     render_view v;
     v.s = &sc->s;
@@ -141,10 +230,13 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
     st = param_index_build(&ix, &sc->s, &sc->params, &ctx->err);
     if (st != PN_OK) return st;
     grad_total total;
+    outline_set ol;
+    bool has_ol = false;
     st = grad_total_init(&total, &sc->s, &ix, grads, &ctx->err);
+    if (st == PN_OK) st = outlines_init(ctx, sc, &b, &ol, &has_ol);
     if (st == PN_OK) {
         if (b.sppc > 0)
-            st = render_backward(ctx, &v, &ix, b.sppc, b.seed, adjoint, &total);
+            st = render_backward(ctx, &v, &ix, has_ol ? &ol : NULL, b.sppc, b.seed, adjoint, &total);
         else
             memset(&ctx->stats, 0, sizeof ctx->stats);
     }
@@ -156,8 +248,12 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
         job.adjoint = adjoint;
         job.ix = &ix;
         job.total = &total;
+        job.outlines = has_ol ? &ol : NULL;
         st = run_boundary(ctx, sc, &b, &job);
     }
+    if (has_ol) outline_set_free(&ol);
+    if (st == PN_OK) st = grad_total_reduce(ctx, &total, &sc->s);
+    if (st == PN_OK) st = group_stats(ctx);
     if (st == PN_OK) st = grad_total_write(&total, &sc->s, &ix, grads, &ctx->stats.nonfinite, &ctx->err);
     grad_total_free(&total);
     param_index_free(&ix);

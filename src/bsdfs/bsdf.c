@@ -3,6 +3,7 @@
  * directions to the upper side for opaque kinds, as Mitsuba's "twosided"). */
 #include "bsdfs/bsdf.h"
 
+#include <stdint.h>
 #include <string.h>
 
 #include "bsdfs/kinds.h"
@@ -27,6 +28,13 @@ bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
     c.eta_rel = b->ext_ior > 0.0f ? b->int_ior / b->ext_ior : b->int_ior;
     c.nonlinear = b->nonlinear;
     c.alpha = PN_MIN_ALPHA;
+    c.index = -1;
+    if (s && s->bsdfs) { /* s may be NULL for an untextured bsdf outside any scene */
+        uintptr_t at = (uintptr_t)b, lo = (uintptr_t)s->bsdfs;
+        if (at >= lo && at < lo + sizeof(bsdf) * s->bsdf_count) c.index = (int32_t)((at - lo) / sizeof(bsdf));
+    }
+    c.scene = s;
+    c.uv = uv;
     /* look up only the textures the kind reads */
     switch (b->kind) {
     case BSDF_DIFFUSE:
@@ -38,6 +46,10 @@ bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
     case BSDF_ROUGHCONDUCTOR:
         c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
         c.alpha = tparam_eval(s, &b->alpha, uv).x;
+        if (b->anisotropic) {
+            c.anisotropic = true;
+            c.alpha_v = tparam_eval(s, &b->alpha_v, uv).x;
+        }
         break;
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -60,11 +72,19 @@ bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
         c.rough_t = b->rough_transmittance;
         c.rough_fdr_int = b->rough_internal_reflectance;
         break;
+    case BSDF_BLENDBSDF:
+    case BSDF_MASK: {
+        float w = tparam_eval(s, &b->weight, uv).x;
+        c.weight_clipped = !(w > 0.0f && w < 1.0f);
+        c.weight = w > 0.0f ? (w < 1.0f ? w : 1.0f) : 0.0f; /* NaN -> 0 */
+        break;
+    }
     case BSDF_KIND_COUNT:
         break;
     }
     /* as Mitsuba: roughness below 1e-4 overflows D (NaN -> the minimum too) */
     c.alpha = c.alpha > PN_MIN_ALPHA ? c.alpha : PN_MIN_ALPHA;
+    c.alpha_v = c.alpha_v > PN_MIN_ALPHA ? c.alpha_v : PN_MIN_ALPHA;
     return c;
 }
 
@@ -78,6 +98,8 @@ static bool mirrors_to_upper(const bsdf_closure *c, vec3 wi)
     case BSDF_ROUGHCONDUCTOR:
     case BSDF_PLASTIC:
     case BSDF_ROUGHPLASTIC:
+    case BSDF_BLENDBSDF: /* a twosided blend or mask mirrors for its nested bsdfs, as Mitsuba's twosided */
+    case BSDF_MASK:
         return true;
     case BSDF_DIELECTRIC:
     case BSDF_ROUGHDIELECTRIC:
@@ -100,6 +122,8 @@ vec3 bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHDIELECTRIC: return roughdielectric_eval(c, wi, wo);
     case BSDF_PLASTIC: return plastic_eval(c, wi, wo);
     case BSDF_ROUGHPLASTIC: return roughplastic_eval(c, wi, wo);
+    case BSDF_BLENDBSDF: return blendbsdf_eval(c, wi, wo);
+    case BSDF_MASK: return mask_eval(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -121,6 +145,8 @@ float bsdf_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHDIELECTRIC: return roughdielectric_pdf(c, wi, wo);
     case BSDF_PLASTIC: return plastic_pdf(c, wi, wo);
     case BSDF_ROUGHPLASTIC: return roughplastic_pdf(c, wi, wo);
+    case BSDF_BLENDBSDF: return blendbsdf_pdf(c, wi, wo);
+    case BSDF_MASK: return mask_pdf(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -145,6 +171,8 @@ bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_
     case BSDF_PLASTIC: ok = plastic_sample(c, wi, u1, u2, out); break;
     case BSDF_ROUGHPLASTIC: ok = roughplastic_sample(c, wi, u1, u2, out); break;
     case BSDF_THINDIELECTRIC: ok = thindielectric_sample(c, wi, u1, out); break;
+    case BSDF_BLENDBSDF: ok = blendbsdf_sample(c, wi, u1, u2, out); break;
+    case BSDF_MASK: ok = mask_sample(c, wi, u1, u2, out); break;
     case BSDF_KIND_COUNT: break;
     }
     if (!ok || !(out->pdf > 0.0f) || !v3_is_finite(out->weight) || !v3_is_finite(out->wo)) {
@@ -164,6 +192,8 @@ bool bsdf_has_smooth(const bsdf_closure *c)
     case BSDF_PLASTIC:
     case BSDF_ROUGHPLASTIC:
         return true;
+    case BSDF_BLENDBSDF: return blendbsdf_has_smooth(c);
+    case BSDF_MASK: return mask_has_smooth(c);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -204,6 +234,10 @@ static void drop_non_finite(bsdf_eval_d *d)
     drop_non_finite3(&d->alpha);
     drop_non_finite3(&d->eta);
     drop_non_finite3(&d->k);
+    drop_non_finite3(&d->tan_i);
+    drop_non_finite3(&d->tan_o);
+    drop_non_finite3(&d->alpha_v);
+    drop_non_finite3(&d->weight);
 }
 
 vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
@@ -221,6 +255,8 @@ vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
     case BSDF_ROUGHDIELECTRIC: v = d_roughdielectric_eval(c, wi, wo, d); break;
     case BSDF_PLASTIC: v = d_plastic_eval(c, wi, wo, d); break;
     case BSDF_ROUGHPLASTIC: v = d_roughplastic_eval(c, wi, wo, d); break;
+    case BSDF_BLENDBSDF: v = d_blendbsdf_eval(c, wi, wo, d); break;
+    case BSDF_MASK: v = d_mask_eval(c, wi, wo, d); break;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -248,6 +284,8 @@ vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bs
     case BSDF_DIELECTRIC: v = d_dielectric_delta(c, wi, &r, d); break;
     case BSDF_PLASTIC: v = d_plastic_delta(c, wi, &r, d); break;
     case BSDF_THINDIELECTRIC: v = d_thindielectric_delta(c, wi, &r, d); break;
+    case BSDF_BLENDBSDF: v = d_blendbsdf_delta(c, wi, &r, d); break;
+    case BSDF_MASK: v = d_mask_delta(c, wi, &r, d); break;
     case BSDF_DIFFUSE:
     case BSDF_ROUGHCONDUCTOR:
     case BSDF_ROUGHDIELECTRIC:
@@ -258,4 +296,142 @@ vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bs
     if (flip) unmirror(d);
     drop_non_finite(d);
     return v;
+}
+
+/* ---- the visitors ------------------------------------------------------ */
+
+static void scale_partials(bsdf_eval_d *d, float s)
+{
+    vec3 *p = (vec3 *)d;
+    for (size_t i = 0; i < sizeof *d / sizeof(vec3); ++i) p[i] = v3_scale(p[i], s);
+}
+
+static vec3 visit_eval(const bsdf_closure *c, vec3 wi, vec3 wo, float scale, bool flip, int depth,
+                       bsdf_partials_fn fn, void *ctx)
+{
+    bsdf_eval_d d;
+    if (c->kind == BSDF_MASK && depth < PN_MAX_BSDF_NESTING) {
+        float o = c->weight;
+        bool f = mirrors_to_upper(c, wi);
+        if (f) {
+            wi.z = -wi.z;
+            wo.z = -wo.z;
+        }
+        bsdf_closure n = blendbsdf_nested(c, 0);
+        vec3 v = visit_eval(&n, wi, wo, scale * o, flip != f, depth + 1, fn, ctx);
+        memset(&d, 0, sizeof d);
+        d.weight = c->weight_clipped ? v3s(0.0f) : v3_scale(v, scale);
+        drop_non_finite(&d);
+        fn(ctx, c, &d);
+        return v3_scale(v, o);
+    }
+    if (c->kind != BSDF_BLENDBSDF || depth >= PN_MAX_BSDF_NESTING) {
+        vec3 v = d_bsdf_eval(c, wi, wo, &d);
+        scale_partials(&d, scale);
+        if (flip) unmirror(&d);
+        fn(ctx, c, &d);
+        return v;
+    }
+    bool f = mirrors_to_upper(c, wi);
+    if (f) {
+        wi.z = -wi.z;
+        wo.z = -wo.z;
+    }
+    float w = c->weight;
+    bsdf_closure c0 = blendbsdf_nested(c, 0), c1 = blendbsdf_nested(c, 1);
+    vec3 v0 = visit_eval(&c0, wi, wo, scale * (1.0f - w), flip != f, depth + 1, fn, ctx);
+    vec3 v1 = visit_eval(&c1, wi, wo, scale * w, flip != f, depth + 1, fn, ctx);
+    memset(&d, 0, sizeof d);
+    d.weight = c->weight_clipped ? v3s(0.0f) : v3_scale(v3_sub(v1, v0), scale);
+    drop_non_finite(&d);
+    fn(ctx, c, &d);
+    return v3_add(v3_scale(v0, 1.0f - w), v3_scale(v1, w));
+}
+
+vec3 d_bsdf_eval_visit(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_partials_fn fn, void *ctx)
+{
+    return visit_eval(c, wi, wo, 1.0f, false, 0, fn, ctx);
+}
+
+static vec3 visit_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, float scale, bool flip,
+                        int depth, bsdf_partials_fn fn, void *ctx)
+{
+    bsdf_eval_d d;
+    if (c->kind == BSDF_MASK && depth < PN_MAX_BSDF_NESTING && rec->delta && rec->pdf > 0.0f) {
+        float o = c->weight;
+        memset(&d, 0, sizeof d);
+        vec3 v;
+        if (!(rec->choice & 1u)) { /* the pass-through: 1 - o */
+            d.weight = v3s(c->weight_clipped ? 0.0f : -scale);
+            v = v3s(1.0f - o);
+        } else {
+            if (!(o > 0.0f)) return v3s(0.0f);
+            bsdf_closure n = blendbsdf_nested(c, 0);
+            bsdf_sample_rec r = *rec;
+            bool f = mirrors_to_upper(c, wi);
+            if (f) {
+                wi.z = -wi.z;
+                r.wo.z = -r.wo.z;
+            }
+            r.choice >>= 1;
+            r.pdf /= o;
+            vec3 vn = visit_delta(&n, wi, &r, scale * o, flip != f, depth + 1, fn, ctx);
+            d.weight = c->weight_clipped ? v3s(0.0f) : v3_scale(vn, scale);
+            v = v3_scale(vn, o);
+        }
+        drop_non_finite(&d);
+        fn(ctx, c, &d);
+        return v;
+    }
+    if (c->kind != BSDF_BLENDBSDF || depth >= PN_MAX_BSDF_NESTING) {
+        vec3 v = d_bsdf_delta(c, wi, rec, &d);
+        scale_partials(&d, scale);
+        if (flip) unmirror(&d);
+        fn(ctx, c, &d);
+        return v;
+    }
+    memset(&d, 0, sizeof d);
+    if (!rec->delta || !(rec->pdf > 0.0f)) return v3s(0.0f);
+    bool f = mirrors_to_upper(c, wi);
+    bsdf_sample_rec r = *rec;
+    if (f) {
+        wi.z = -wi.z;
+        r.wo.z = -r.wo.z;
+    }
+    int k = (int)(r.choice & 1u);
+    float w = c->weight, share = k ? w : 1.0f - w;
+    if (!(share > 0.0f)) return v3s(0.0f);
+    bsdf_closure ck = blendbsdf_nested(c, k);
+    r.choice >>= 1;
+    r.pdf /= share;
+    vec3 v = visit_delta(&ck, wi, &r, scale * share, flip != f, depth + 1, fn, ctx);
+    d.weight = c->weight_clipped ? v3s(0.0f) : v3_scale(v, (k ? 1.0f : -1.0f) * scale);
+    drop_non_finite(&d);
+    fn(ctx, c, &d);
+    return v3_scale(v, share);
+}
+
+vec3 d_bsdf_delta_visit(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_partials_fn fn, void *ctx)
+{
+    return visit_delta(c, wi, rec, 1.0f, false, 0, fn, ctx);
+}
+
+bool bsdf_tree_has(const scene *s, const bsdf *b, bsdf_kind kind)
+{
+    for (int depth = 0; depth <= PN_MAX_BSDF_NESTING; ++depth) {
+        if (b->kind == kind) return true;
+        if (b->kind == BSDF_BLENDBSDF) {
+            if (b->nested[0] >= 0 && (uint32_t)b->nested[0] < s->bsdf_count &&
+                bsdf_tree_has(s, &s->bsdfs[b->nested[0]], kind))
+                return true;
+            if (!(b->nested[1] >= 0 && (uint32_t)b->nested[1] < s->bsdf_count)) return false;
+            b = &s->bsdfs[b->nested[1]];
+        } else if (b->kind == BSDF_MASK) {
+            if (!(b->nested[0] >= 0 && (uint32_t)b->nested[0] < s->bsdf_count)) return false;
+            b = &s->bsdfs[b->nested[0]];
+        } else {
+            return false;
+        }
+    }
+    return false;
 }

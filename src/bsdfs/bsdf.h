@@ -21,7 +21,9 @@ typedef struct bsdf_closure {
     vec3 reflectance;            /* diffuse reflectance (diffuse, plastic) */
     vec3 specular_reflectance;
     vec3 specular_transmittance;
-    float alpha;                 /* microfacet roughness */
+    float alpha;                 /* microfacet roughness (alpha_u when anisotropic) */
+    float alpha_v;               /* roughconductor: roughness along the frame's t axis (anisotropic) */
+    bool anisotropic;            /* the value depends on the frame's tangent (see bsdf_eval_d) */
     microfacet_kind distribution;
     bool sample_visible;
     vec3 eta, k;                 /* conductors (eta = k = 0: perfect mirror) */
@@ -29,6 +31,13 @@ typedef struct bsdf_closure {
     bool nonlinear;
     const float *rough_t;        /* roughplastic: the bsdf's transmittance table (borrowed) */
     float rough_fdr_int;         /* roughplastic: internal diffuse reflectance */
+    int32_t index;               /* the bsdf it was resolved from (index into scene.bsdfs; -1: none) */
+    /* blendbsdf: the share of its second bsdf, and what resolving the two
+     * nested bsdfs needs (they are resolved where they are evaluated) */
+    float weight;
+    bool weight_clipped;         /* the weight was clipped to 0 or 1 (its derivative is zero) */
+    const scene *scene;
+    vec2 uv;
 } bsdf_closure;
 
 typedef struct bsdf_sample_rec {
@@ -37,7 +46,11 @@ typedef struct bsdf_sample_rec {
     vec3 weight;      /* f * |cos theta_o| / pdf */
     float eta;        /* relative IOR crossed (1 for reflection) */
     bool delta;       /* sampled a specular (Dirac) lobe */
+    uint32_t choice;  /* blendbsdf: bit d set when the second nested bsdf was chosen at nesting depth d */
 } bsdf_sample_rec;
+
+/* Deepest nesting of blendbsdfs (the loader refuses deeper ones). */
+#define PN_MAX_BSDF_NESTING 8
 
 /* Computes the data a kind derives from its parameters once rather than at
  * every hit (roughplastic's coating tables, from alpha, the distribution and
@@ -60,7 +73,13 @@ bool bsdf_has_smooth(const bsdf_closure *c);
  * through cos_i = wi.z, cos_o = wo.z and cos_io = dot(wi, wo), taken here as
  * independent coordinates (so a rotating shading frame with fixed world
  * directions changes cos_i and cos_o, a moving point light changes cos_o
- * and cos_io). bsdf_eval_d holds the Jacobian of the RGB value: for the
+ * and cos_io). An anisotropic one (microfacets with alpha_u != alpha_v)
+ * depends in addition on tan_i = wi.x and tan_o = wo.x, the directions'
+ * components along the frame's unit tangent s: the t components enter only
+ * squared, as 1 - x^2 - z^2, so these five coordinates determine the value,
+ * and a frame turning about the normal changes tan_i and tan_o only. The
+ * frame's tangent then follows the surface (bsdfs/frame.h). bsdf_eval_d
+ * holds the Jacobian of the RGB value: for the
  * coordinates and alpha, d value_c / d x for each channel c; for the RGB
  * parameters, d value_c / d param_c (the value's channel c depends on the
  * parameter's channel c only). It is assigned, not accumulated. */
@@ -69,6 +88,9 @@ typedef struct bsdf_eval_d {
     vec3 reflectance, specular_reflectance, specular_transmittance;
     vec3 alpha;
     vec3 eta, k;
+    vec3 tan_i, tan_o;           /* anisotropic kinds only; zero otherwise */
+    vec3 alpha_v;
+    vec3 weight;                 /* blendbsdf: d value / d weight */
 } bsdf_eval_d;
 
 /* Returns bsdf_eval(c, wi, wo) and fills *d. Partials that would overflow
@@ -82,5 +104,22 @@ vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
  * outgoing direction follows the normal, so cos_o and cos_io are functions
  * of cos_i and folded in; d->cos_o = d->cos_io = 0) and the parameters. */
 vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
+
+/* ---- nested BSDFs -----------------------------------------------------------
+ * A blendbsdf's value is (1 - w) f_0 + w f_1 of its nested bsdfs (a mask's
+ * o f_0 plus its pass-through, with d->weight its opacity's partial), whose
+ * parameters are other bsdfs' parameters. For a blend, d_bsdf_eval and
+ * d_bsdf_delta fill the coordinates' partials and d->weight only; the
+ * visitors below hand out every node's own partials instead: fn(ctx, node,
+ * d) for each node of the tree (the closure itself when it is no blend),
+ * d holding the node's parameters' partials of the top value, scaled by
+ * the blend weights above it, and, for leaves, their coordinates' partials
+ * in the caller's frame (the sum over the nodes is the top value's
+ * Jacobian). Both return the top value. */
+typedef void (*bsdf_partials_fn)(void *ctx, const bsdf_closure *node, const bsdf_eval_d *d);
+/* True when b is, or nests (blendbsdf, mask), a bsdf of `kind`. */
+bool bsdf_tree_has(const scene *s, const bsdf *b, bsdf_kind kind);
+vec3 d_bsdf_eval_visit(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_partials_fn fn, void *ctx);
+vec3 d_bsdf_delta_visit(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_partials_fn fn, void *ctx);
 
 #endif

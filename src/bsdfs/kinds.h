@@ -67,4 +67,22 @@ vec3 d_roughplastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d
 float roughplastic_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 bool roughplastic_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
 
+/* blendbsdf.c: (1 - w) f_0 + w f_1 of two nested bsdfs. */
+bsdf_closure blendbsdf_nested(const bsdf_closure *c, int k);
+vec3 blendbsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_blendbsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
+float blendbsdf_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool blendbsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+bool blendbsdf_has_smooth(const bsdf_closure *c);
+vec3 d_blendbsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
+
+/* mask.c: opacity times the nested bsdf (nested[0], resolved by
+ * blendbsdf_nested(c, 0)) plus a pass-through of probability 1 - opacity. */
+vec3 mask_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_mask_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
+float mask_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool mask_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+bool mask_has_smooth(const bsdf_closure *c);
+vec3 d_mask_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
+
 #endif

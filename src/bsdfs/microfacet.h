@@ -368,6 +368,49 @@ static inline float beckmann_visible_slope_x(float tan_t, float u)
     return pn_erfinvf(b);
 }
 
+/* Beckmann's visible normals in two halves, so that a caller sampling many
+ * u for one wi (roughplastic's tables) solves for the x slope once per u.x:
+ * the frame of wi stretched to alpha = 1 (its azimuth and tan theta), and
+ * the normal from the slopes (sx, sy) in that frame. */
+typedef struct beckmann_visible_frame {
+    float cos_phi, sin_phi, tan_t;
+} beckmann_visible_frame;
+
+static inline beckmann_visible_frame beckmann_visible_frame_of(vec3 ws)
+{
+    float sin_t = sqrtf(ws.x * ws.x + ws.y * ws.y);
+    beckmann_visible_frame f = {1.0f, 0.0f, 0.0f};
+    if (sin_t > 0.0f) {
+        f.cos_phi = ws.x / sin_t;
+        f.sin_phi = ws.y / sin_t;
+    }
+    f.tan_t = fminf(ws.z > 0.0f ? sin_t / ws.z : 1e7f, 1e7f);
+    return f;
+}
+
+/* The x slope for u.x (the 1e-6 clamp cuts ~1e-6 of the tails, which keeps
+ * the slopes finite) and the y slope for u.y. */
+static inline float beckmann_visible_sx(beckmann_visible_frame f, float ux)
+{
+    return beckmann_visible_slope_x(f.tan_t, clampf(ux, 1e-6f, 1.0f - 1e-6f));
+}
+static inline float beckmann_visible_sy(float uy) { return pn_erfinvf(2.0f * uy - 1.0f); }
+
+/* Rotates the slopes back to wi's azimuth and unstretches them. */
+static inline vec3 beckmann_visible_normal(float alpha, beckmann_visible_frame f, float sx, float sy)
+{
+    float px = alpha * (f.cos_phi * sx - f.sin_phi * sy);
+    float py = alpha * (f.sin_phi * sx + f.cos_phi * sy);
+    return v3_normalize(v3(-px, -py, 1.0f));
+}
+
+/* wi stretched to the alpha = 1 configuration of visible-normal sampling
+ * (zero when wi lies in the surface). */
+static inline vec3 microfacet_stretch(float alpha, vec3 wi)
+{
+    return v3_normalize(v3(alpha * wi.x, alpha * wi.y, fmaxf(wi.z, 0.0f)));
+}
+
 /* Samples a microfacet normal for wi (upper hemisphere) with u in [0,1)^2;
  * *pdf receives microfacet_pdf(d, wi, m) (zero for a failed sample). */
 static inline vec3 microfacet_sample(const microfacet *d, vec3 wi, vec2 u, float *pdf)
@@ -391,8 +434,7 @@ static inline vec3 microfacet_sample(const microfacet *d, vec3 wi, vec2 u, float
         float phi = 2.0f * PN_PI * u.y;
         m = v3(sin_t * cosf(phi), sin_t * sinf(phi), cos_t);
     } else {
-        /* stretch wi to the alpha = 1 configuration */
-        vec3 ws = v3_normalize(v3(a * wi.x, a * wi.y, fmaxf(wi.z, 0.0f)));
+        vec3 ws = microfacet_stretch(a, wi);
         if (ws.z == 0.0f && ws.x == 0.0f && ws.y == 0.0f) {
             *pdf = 0.0f;
             return v3(0.0f, 0.0f, 1.0f);
@@ -413,20 +455,8 @@ static inline vec3 microfacet_sample(const microfacet *d, vec3 wi, vec2 u, float
             break;
         }
         case MICROFACET_BECKMANN: {
-            float sin_t = sqrtf(ws.x * ws.x + ws.y * ws.y);
-            float cos_phi = 1.0f, sin_phi = 0.0f;
-            if (sin_t > 0.0f) {
-                cos_phi = ws.x / sin_t;
-                sin_phi = ws.y / sin_t;
-            }
-            float tan_t = ws.z > 0.0f ? sin_t / ws.z : 1e7f;
-            /* the 1e-6 clamp cuts ~1e-6 of the tails, which keeps the slopes finite */
-            float sx = beckmann_visible_slope_x(fminf(tan_t, 1e7f), clampf(u.x, 1e-6f, 1.0f - 1e-6f));
-            float sy = pn_erfinvf(2.0f * u.y - 1.0f);
-            /* rotate back to wi's azimuth and unstretch */
-            float px = a * (cos_phi * sx - sin_phi * sy);
-            float py = a * (sin_phi * sx + cos_phi * sy);
-            m = v3_normalize(v3(-px, -py, 1.0f));
+            beckmann_visible_frame f = beckmann_visible_frame_of(ws);
+            m = beckmann_visible_normal(a, f, beckmann_visible_sx(f, u.x), beckmann_visible_sy(u.y));
             break;
         }
         }

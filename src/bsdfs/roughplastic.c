@@ -55,12 +55,22 @@ static double coating_expectation(const microfacet *d, double mu, float eta, boo
                                   const double *x, const double *w)
 {
     vec3 wi = v3((float)sqrt(fmax(0.0, 1.0 - mu * mu)), 0.0f, (float)mu);
+    /* Beckmann's x slope (a Newton solve) depends on u.x alone: solved once
+     * per row, and the y slopes once per column; the normals are
+     * microfacet_sample's, bit for bit */
+    bool beckmann = d->kind == MICROFACET_BECKMANN && d->sample_visible;
+    vec3 ws = microfacet_stretch(d->alpha, wi);
+    beckmann_visible_frame f = beckmann_visible_frame_of(ws);
+    float sy[128];
+    if (beckmann)
+        for (int b = 0; b < n; ++b) sy[b] = beckmann_visible_sy((float)(0.5 * x[b] + 0.5));
     double sum = 0.0;
-    for (int a = 0; a < n; ++a)
+    for (int a = 0; a < n; ++a) {
+        float sx = beckmann ? beckmann_visible_sx(f, (float)(0.5 * x[a] + 0.5)) : 0.0f;
         for (int b = 0; b < n; ++b) {
             vec2 u = v2((float)(0.5 * x[a] + 0.5), (float)(0.5 * x[b] + 0.5));
             float pdf_m;
-            vec3 m = microfacet_sample(d, wi, u, &pdf_m);
+            vec3 m = beckmann ? beckmann_visible_normal(d->alpha, f, sx, sy[b]) : microfacet_sample(d, wi, u, &pdf_m);
             float im = v3_dot(wi, m);
             fresnel_dielectric_result fr = fresnel_dielectric(im, eta);
             double value;
@@ -74,6 +84,7 @@ static double coating_expectation(const microfacet *d, double mu, float eta, boo
             }
             sum += value * w[a] * w[b] * 0.25;
         }
+    }
     return sum;
 }
 

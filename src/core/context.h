@@ -15,6 +15,7 @@ struct pn_context {
     void *progress_user;
     void *accel_device;
     pn_render_stats stats;
+    pn_comm comm;            /* the process group (size 0 or 1: none) */
 };
 
 #endif

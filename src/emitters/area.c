@@ -66,3 +66,11 @@ vec3 area_eval(const scene *s, const emitter *e, const surface_hit *h, vec3 w)
     if (h->shape != e->shape || !(v3_dot(h->ng, w) > 0.0f)) return v3s(0.0f);
     return tparam_eval(s, &e->radiance, h->uv);
 }
+
+/* The light's outline is the silhouette of the shape it sits on: the open
+ * boundary of a rectangle or disk, the silhouette edges of a closed mesh,
+ * a sphere's contour (shapes/shape_boundary.h). */
+int32_t area_outline_shape(const scene *s, const emitter *e)
+{
+    return e->shape >= 0 && (uint32_t)e->shape < s->shape_count ? e->shape : PN_NONE;
+}

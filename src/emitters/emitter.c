@@ -13,6 +13,7 @@ bool emitter_commit(scene *s, emitter *e)
     switch (e->kind) {
     case EMITTER_AREA: ok = area_commit(s, e); break;
     case EMITTER_ENVMAP: ok = envmap_commit(s, e); break;
+    case EMITTER_PROJECTOR: ok = projector_commit(s, e); break;
     case EMITTER_CONSTANT:
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
@@ -33,7 +34,8 @@ bool emitter_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u
     case EMITTER_ENVMAP: ok = envmap_sample_direction(s, e, ref, u, out); break;
     case EMITTER_DIRECTIONAL: ok = directional_sample_direction(e, ref, out); break;
     case EMITTER_POINT: ok = point_sample_direction(e, ref, out); break;
-    case EMITTER_SPOT: ok = spot_sample_direction(e, ref, out); break;
+    case EMITTER_SPOT: ok = spot_sample_direction(s, e, ref, out); break;
+    case EMITTER_PROJECTOR: ok = projector_sample_direction(s, e, ref, out); break;
     case EMITTER_KIND_COUNT: break;
     }
     /* A failed sample is a zero-weight sample with pdf 0 (header contract);
@@ -45,6 +47,21 @@ bool emitter_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u
     return true;
 }
 
+int32_t emitter_outline_shape(const scene *s, const emitter *e)
+{
+    switch (e->kind) {
+    case EMITTER_AREA: return area_outline_shape(s, e);
+    case EMITTER_PROJECTOR:
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP:
+    case EMITTER_DIRECTIONAL:
+    case EMITTER_POINT:
+    case EMITTER_SPOT:
+    case EMITTER_KIND_COUNT: break;
+    }
+    return PN_NONE;
+}
+
 float emitter_pdf_area_hit(const scene *s, const emitter *e, vec3 ref, const surface_hit *h)
 {
     switch (e->kind) {
@@ -54,6 +71,7 @@ float emitter_pdf_area_hit(const scene *s, const emitter *e, vec3 ref, const sur
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
     case EMITTER_SPOT:
+    case EMITTER_PROJECTOR:
     case EMITTER_KIND_COUNT: break;
     }
     return 0.0f;
@@ -68,6 +86,7 @@ float emitter_pdf_env(const scene *s, const emitter *e, vec3 d)
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
     case EMITTER_SPOT:
+    case EMITTER_PROJECTOR:
     case EMITTER_KIND_COUNT: break;
     }
     return 0.0f;
@@ -82,6 +101,7 @@ vec3 emitter_eval_area(const scene *s, const emitter *e, const surface_hit *h, v
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
     case EMITTER_SPOT:
+    case EMITTER_PROJECTOR:
     case EMITTER_KIND_COUNT: break;
     }
     return v3s(0.0f);
@@ -96,7 +116,26 @@ vec3 emitter_eval_env(const scene *s, const emitter *e, vec3 d)
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
     case EMITTER_SPOT:
+    case EMITTER_PROJECTOR:
     case EMITTER_KIND_COUNT: break;
     }
     return v3s(0.0f);
+}
+
+bool emitter_delta_light(const scene *s, const emitter *e, vec3 ref, bool partials, delta_light *out)
+{
+    memset(out, 0, sizeof *out);
+    bool ok = false;
+    switch (e->kind) {
+    case EMITTER_POINT: ok = point_delta_light(e, ref, partials, out); break;
+    case EMITTER_SPOT: ok = spot_delta_light(s, e, ref, partials, out); break;
+    case EMITTER_PROJECTOR: ok = projector_delta_light(s, e, ref, partials, out); break;
+    case EMITTER_AREA:
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP:
+    case EMITTER_DIRECTIONAL:
+    case EMITTER_KIND_COUNT: break;
+    }
+    if (!ok) memset(out, 0, sizeof *out);
+    return ok;
 }

@@ -29,6 +29,13 @@ bool emitter_commit(scene *s, emitter *e);
 bool emitter_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u,
                               emitter_sample *out);
 
+/* The shape whose silhouettes bound e's emission as seen from a point (an
+ * area light's own shape), or PN_NONE: infinite and delta emitters have no
+ * outline. Under the fixed-direction parameterisation (DESIGN.md section 2)
+ * a vertex moving relative to an area light sees its solid angle change
+ * only there (render/emitter_outline.h). */
+int32_t emitter_outline_shape(const scene *s, const emitter *e);
+
 /* Solid-angle density with which emitter_sample_direction from ref would have
  * produced the area-light point h (area emitters). */
 float emitter_pdf_area_hit(const scene *s, const emitter *e, vec3 ref, const surface_hit *h);
@@ -52,6 +59,26 @@ void d_envmap_eval_data(const scene *s, const emitter *e, vec3 d, vec3 adjoint, 
  * d_dot, and the adjoint onto the direction (returned). */
 vec3 envmap_eval_dir_tangent(const scene *s, const emitter *e, vec3 d, vec3 d_dot);
 vec3 d_envmap_eval_dir(const scene *s, const emitter *e, vec3 d, vec3 adjoint);
+/* A delta-position light (point, spot, projector) seen from ref, with what
+ * the derivative passes need: its weight is tex(uv) * tex_factor per
+ * channel, tex the light's texture (the emitter's `radiance` slot: a spot's
+ * projected texture, a projector's irradiance; 1 for a point light and a
+ * spot without one) looked up at uv, and equally intensity *
+ * intensity_factor (point, spot). */
+typedef struct delta_light {
+    vec3 weight;           /* what emitter_sample_direction's weight is; zero outside the light's support */
+    vec3 grad[3];          /* gradients of weight.x, .y, .z with respect to ref (partials only) */
+    vec2 uv;               /* the texture lookup (spot with a texture, projector) */
+    vec3 tex_factor;       /* weight = tex(uv) * tex_factor */
+    vec3 intensity_factor; /* point, spot: weight = intensity * intensity_factor; projector 0 */
+    vec3 d_scale;          /* projector: d weight / d scale; others 0 */
+} delta_light;
+
+/* Fills *out for delta-position light e (point, spot, projector) at ref;
+ * with partials, also grad. Returns false (out zero) outside its support
+ * (behind a projector, outside a cone or frustum, at the light itself). */
+bool emitter_delta_light(const scene *s, const emitter *e, vec3 ref, bool partials, delta_light *out);
+
 /* A spot light's falloff profile (in [0, 1]) toward the point at u from the
  * light (u = x - position, world space, any length), and its gradient with
  * respect to u into *grad (NULL: not wanted; zero where the profile is flat

@@ -12,6 +12,7 @@ bool area_commit(scene *s, emitter *e);
 bool area_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u, emitter_sample *out);
 float area_pdf_hit(const scene *s, const emitter *e, vec3 ref, const surface_hit *h);
 vec3 area_eval(const scene *s, const emitter *e, const surface_hit *h, vec3 w);
+int32_t area_outline_shape(const scene *s, const emitter *e);
 
 /* constant.c: the same radiance from every direction. */
 bool constant_sample_direction(const emitter *e, vec3 ref, vec2 u, emitter_sample *out);
@@ -30,9 +31,16 @@ vec3 envmap_uv_to_direction(vec2 uv);
  * without the scale. */
 vec3 envmap_lookup(const texture *t, vec2 uv);
 
-/* directional.c, point.c and spot.c: delta lights. */
+/* directional.c, point.c, spot.c and projector.c: delta lights; the last
+ * three in position, with their emitter_delta_light. */
 bool directional_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
 bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
-bool spot_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
+bool point_delta_light(const emitter *e, vec3 ref, bool partials, delta_light *out);
+bool spot_sample_direction(const scene *s, const emitter *e, vec3 ref, emitter_sample *out);
+bool spot_delta_light(const scene *s, const emitter *e, vec3 ref, bool partials, delta_light *out);
+/* projector_commit derives tan_x, tan_y from the fov and the image's aspect. */
+bool projector_commit(const scene *s, emitter *e);
+bool projector_sample_direction(const scene *s, const emitter *e, vec3 ref, emitter_sample *out);
+bool projector_delta_light(const scene *s, const emitter *e, vec3 ref, bool partials, delta_light *out);
 
 #endif

@@ -20,3 +20,21 @@ bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out)
     out->bary = out->uv = v2(0.0f, 0.0f);
     return true;
 }
+
+/* weight = I / dist^2: grad = 2 I (x_L - ref) / dist^4 */
+bool point_delta_light(const emitter *e, vec3 ref, bool partials, delta_light *out)
+{
+    vec3 d = v3_sub(e->position, ref);
+    float dist2 = v3_length2(d);
+    if (!(dist2 > 0.0f)) return false;
+    float k = 1.0f / dist2;
+    out->weight = v3_scale(e->intensity, k);
+    out->intensity_factor = v3s(k);
+    if (partials) {
+        vec3 gk = v3_scale(d, 2.0f * k * k);
+        out->grad[0] = v3_scale(gk, e->intensity.x);
+        out->grad[1] = v3_scale(gk, e->intensity.y);
+        out->grad[2] = v3_scale(gk, e->intensity.z);
+    }
+    return true;
+}

@@ -58,8 +58,10 @@ static pn_status read_top_level(loader *ld, const xml_node *c, obj_cat cat)
     case CAT_FILM:
     case CAT_SAMPLER:
     case CAT_RFILTER:
-        return ld_fail(ld, c, PN_ERROR_SCENE, "<%s> must be nested in a %s", c->tag,
-                       cat == CAT_RFILTER ? "<film>" : "<sensor>");
+        /* with an id, read by each sensor (film) that references it */
+        if (xml_attr_get(c, "id")) return PN_OK;
+        return ld_fail(ld, c, PN_ERROR_SCENE, "<%s> must be nested in a %s, or declared with an id that one references",
+                       c->tag, cat == CAT_RFILTER ? "<film>" : "<sensor>");
     case CAT_COUNT:
         break;
     }
@@ -90,6 +92,24 @@ static pn_status check_area_emitters(loader *ld, const xml_node *root)
     return PN_OK;
 }
 
+/* A top-level film, sampler or rfilter that nothing references is not
+ * used: a warning, as for an area emitter. */
+static pn_status check_parts(loader *ld, const xml_node *root)
+{
+    for (uint32_t i = 0; i < root->child_count; ++i) {
+        const xml_node *c = root->children[i];
+        int cat = ld_category_of(c->tag);
+        if (cat != CAT_FILM && cat != CAT_SAMPLER && cat != CAT_RFILTER) continue;
+        const char *id = xml_attr_get(c, "id");
+        const id_entry *e = id ? ld_find_id(ld, id) : NULL;
+        if (e && e->state == ID_BUILT) continue;
+        pn_status st = ld_warn(ld, c, "the %s '%s' is not referenced by any %s, so it is not used", c->tag,
+                               id ? id : "", cat == CAT_RFILTER ? "film" : "sensor");
+        if (st != PN_OK) return st;
+    }
+    return PN_OK;
+}
+
 static pn_status load_root(loader *ld, const xml_node *root)
 {
     if (strcmp(root->tag, "scene") != 0)
@@ -114,7 +134,8 @@ static pn_status load_root(loader *ld, const xml_node *root)
             st = ld_fail(ld, c, PN_ERROR_SCENE, "unknown element <%s> in <scene>", tag);
         if (st != PN_OK) return st;
     }
-    return check_area_emitters(ld, root);
+    if ((st = check_area_emitters(ld, root)) != PN_OK) return st;
+    return check_parts(ld, root);
 }
 
 static bool tparam_ok(const scene *s, tparam t)

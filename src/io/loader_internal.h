@@ -206,6 +206,11 @@ pn_status ld_get_color(loader *ld, props *ps, const char *name, vec3 *out); /* r
 /* kind: PROP_POINT or PROP_VECTOR. */
 pn_status ld_get_vec(loader *ld, props *ps, const char *name, prop_kind kind, vec3 *out);
 pn_status ld_get_transform(loader *ld, props *ps, const char *name, mat4 *out);
+/* A field of view as Mitsuba's sensors take it: `fov` (degrees, in (0, 180))
+ * along `fov_axis` (x; y, diagonal, smaller, larger), or `focal_length`
+ * (50mm, 35 mm film equivalent, diagonal) when fov is absent. *fov_axis
+ * receives 'x', 'y', 'd', 's' or 'l'. */
+pn_status ld_get_fov(loader *ld, props *ps, float *fov, char *fov_axis);
 /* The required <string name="filename">, resolved against ld->base_dir into
  * a malloc'ed path. */
 pn_status ld_get_filename(loader *ld, props *ps, char **out);
@@ -218,8 +223,9 @@ pn_status ld_enum_value(loader *ld, props *ps, const char *name, const char *s, 
 /* Finds the nested objects and refs of a category: returns their count, the
  * first two in *a and *b, and marks them used. */
 uint32_t ld_take_objects(props *ps, obj_cat cat, prop **a, prop **b);
-/* Takes the single nested object of a category (none: *node = NULL); a
- * second one, or a reference, is an error. */
+/* Takes the single nested object of a category, or the element that
+ * declares the object a <ref> names (none: *node = NULL); a second one is
+ * an error. */
 pn_status ld_take_nested(loader *ld, props *ps, obj_cat cat, const xml_node **node);
 /* Fails on the first nested object or <ref> that no reader took; a value
  * property no getter took is a warning (ld_warn), as penumbra reads the

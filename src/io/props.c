@@ -731,10 +731,7 @@ pn_status ld_take_nested(loader *ld, props *ps, obj_cat cat, const xml_node **no
     if (c > 1)
         return ld_fail(ld, b->node, PN_ERROR_SCENE, "the %s takes one %s (a second one is given here)", ps->what,
                        ld_cat_names[cat]);
-    if (c == 1 && a->kind == PROP_REF)
-        return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED, "a %s must be nested in the %s, not referenced",
-                       ld_cat_names[cat], ps->what);
-    if (c == 1) *node = a->node;
+    if (c == 1) *node = a->kind == PROP_REF ? a->ref_node : a->node;
     return PN_OK;
 }
 

@@ -136,9 +136,16 @@ static pn_status get_microfacet(loader *ld, props *ps, bsdf *b)
         if ((st = ld_get_tparam(ld, ps, "alpha_u", &u)) != PN_OK ||
             (st = ld_get_tparam(ld, ps, "alpha_v", &v)) != PN_OK)
             return st;
-        if (u.tex != v.tex || u.value.x != v.value.x)
+        if (b->kind == BSDF_ROUGHCONDUCTOR) {
+            /* anisotropic (as in Mitsuba, even when the two are equal: the parameters are alpha_u and alpha_v) */
+            if (v.tex == PN_NONE && !(v.value.x >= 0.0f))
+                return ld_fail(ld, pv->node, PN_ERROR_SCENE, "roughness of the %s must be >= 0", ps->what);
+            b->alpha_v = v;
+            b->anisotropic = true;
+        } else if (u.tex != v.tex || u.value.x != v.value.x) {
             return ld_fail(ld, pv->node, PN_ERROR_UNSUPPORTED,
                            "anisotropic roughness (alpha_u != alpha_v) in the %s is not supported", ps->what);
+        }
         b->alpha = u;
     } else if ((st = ld_get_tparam(ld, ps, "alpha", &b->alpha)) != PN_OK) {
         return st;
@@ -209,6 +216,72 @@ static pn_status read_roughplastic(loader *ld, props *ps, bsdf *b)
     return PN_OK;
 }
 
+/* Nesting depth of blendbsdfs and masks at bsdf i (0 for any other kind). */
+static int blend_depth(const scene *s, int32_t i, int guard)
+{
+    const bsdf *b = &s->bsdfs[i];
+    if ((b->kind != BSDF_BLENDBSDF && b->kind != BSDF_MASK) || guard > PN_MAX_BSDF_NESTING) return 0;
+    int d0 = blend_depth(s, b->nested[0], guard + 1);
+    int d1 = b->kind == BSDF_BLENDBSDF ? blend_depth(s, b->nested[1], guard + 1) : 0;
+    return 1 + (d0 > d1 ? d0 : d1);
+}
+
+/* Takes the nested or referenced bsdf of prop p into *out. */
+static pn_status nested_bsdf(loader *ld, props *ps, prop *p, int32_t *out)
+{
+    if (p->kind != PROP_REF) return ld_read_bsdf(ld, p->node, out);
+    *out = p->ref;
+    if (*out < 0) return ld_fail(ld, p->node, PN_ERROR_SCENE, "the %s refers to a bsdf that is not built", ps->what);
+    return PN_OK;
+}
+
+static pn_status check_nesting(loader *ld, props *ps, const bsdf *b)
+{
+    int depth = 1;
+    for (int k = 0; k < 2; ++k) {
+        if (b->nested[k] < 0) continue;
+        int d = 1 + blend_depth(ld->s, b->nested[k], 0);
+        depth = d > depth ? d : depth;
+    }
+    if (depth > PN_MAX_BSDF_NESTING)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "blendbsdfs and masks nested %d deep (at most %d)", depth,
+                       PN_MAX_BSDF_NESTING);
+    return PN_OK;
+}
+
+/* mask: opacity (float or texture, 0.5) and exactly one nested or
+ * referenced bsdf. */
+static pn_status read_mask(loader *ld, props *ps, bsdf *b)
+{
+    pn_status st = ld_get_tparam(ld, ps, "opacity", &b->weight);
+    if (st != PN_OK) return st;
+    prop *a, *c;
+    uint32_t count = ld_take_objects(ps, CAT_BSDF, &a, &c);
+    if (count != 1)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s needs exactly one nested bsdf (it has %u)", ps->what,
+                       count);
+    if ((st = nested_bsdf(ld, ps, a, &b->nested[0])) != PN_OK) return st;
+    return check_nesting(ld, ps, b);
+}
+
+/* blendbsdf: a weight (float or texture, required as in Mitsuba) and
+ * exactly two nested or referenced bsdfs, shared with their other users. */
+static pn_status read_blendbsdf(loader *ld, props *ps, bsdf *b)
+{
+    if (!ld_has_prop(ps, "weight"))
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s needs a weight (a float or a texture)", ps->what);
+    pn_status st = ld_get_tparam(ld, ps, "weight", &b->weight);
+    if (st != PN_OK) return st;
+    prop *a, *c;
+    uint32_t count = ld_take_objects(ps, CAT_BSDF, &a, &c);
+    if (count != 2)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE,
+                       "the %s needs exactly two nested bsdfs (it has %u)", ps->what, count);
+    if ((st = nested_bsdf(ld, ps, a, &b->nested[0])) != PN_OK || (st = nested_bsdf(ld, ps, c, &b->nested[1])) != PN_OK)
+        return st;
+    return check_nesting(ld, ps, b);
+}
+
 /* twosided: the single nested (or referenced) bsdf becomes two-sided and
  * takes the wrapper's id (*idx: the inner bsdf). A referenced bsdf is copied
  * so that other users of it stay one-sided. */
@@ -259,12 +332,14 @@ static const struct bsdf_entry {
     {"thindielectric", BSDF_THINDIELECTRIC, false, read_dielectric},
     {"plastic", BSDF_PLASTIC, false, read_plastic},
     {"roughplastic", BSDF_ROUGHPLASTIC, true, read_roughplastic},
+    {"blendbsdf", BSDF_BLENDBSDF, false, read_blendbsdf},
+    {"mask", BSDF_MASK, false, read_mask},
     {"twosided", BSDF_DIFFUSE, false, NULL}, /* kind unused: the nested bsdf has its own */
 };
 
 /* Mitsuba 3 bsdfs outside the subset. */
 static const char *const unsupported_bsdfs[] = {"principled",
-                                                "principledthin", "blendbsdf", "mask", "bumpmap",
+                                                "principledthin", "bumpmap",
                                                 "normalmap", "null", "measured", "polarizer",
                                                 "retarder", "pplastic", "hair", "circular", NULL};
 

@@ -88,16 +88,21 @@ static pn_status read_point(loader *ld, props *ps, emitter *e)
 }
 
 /* spot: intensity, cutoff_angle (20 degrees), beam_width (3/4 of the
- * cutoff), placed and oriented by to_world (it shines along local +z). */
+ * cutoff), texture (none; a texture, as Mitsuba requires), placed and
+ * oriented by to_world (it shines along local +z). */
 static pn_status read_spot(loader *ld, props *ps, emitter *e)
 {
     pn_status st;
     e->to_world = mat4_identity();
     e->cutoff_angle = 20.0f;
     if ((st = ld_get_color(ld, ps, "intensity", &e->intensity)) != PN_OK ||
+        (st = ld_get_tparam(ld, ps, "texture", &e->radiance)) != PN_OK ||
         (st = ld_get_transform(ld, ps, "to_world", &e->to_world)) != PN_OK ||
         (st = ld_get_float(ld, ps, "cutoff_angle", &e->cutoff_angle)) != PN_OK)
         return st;
+    if (ld_has_prop(ps, "texture") && e->radiance.tex == PN_NONE)
+        return ld_fail(ld, ld_find_prop(ps, "texture")->node, PN_ERROR_SCENE,
+                       "the %s's texture must be a texture (bitmap or checkerboard), as Mitsuba requires", ps->what);
     e->beam_width = 0.75f * e->cutoff_angle;
     if ((st = ld_get_float(ld, ps, "beam_width", &e->beam_width)) != PN_OK) return st;
     if (!(e->cutoff_angle > 0.0f && e->cutoff_angle <= 180.0f))
@@ -119,6 +124,24 @@ static pn_status read_spot(loader *ld, props *ps, emitter *e)
     return PN_OK;
 }
 
+/* projector: irradiance (1, a color or a texture), scale (1), fov /
+ * fov_axis / focal_length as a sensor's, placed and oriented by to_world
+ * (it shines along local +z). */
+static pn_status read_projector(loader *ld, props *ps, emitter *e)
+{
+    pn_status st;
+    if ((st = ld_get_tparam(ld, ps, "irradiance", &e->radiance)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "scale", &e->scale)) != PN_OK ||
+        (st = ld_get_transform(ld, ps, "to_world", &e->to_world)) != PN_OK ||
+        (st = ld_get_fov(ld, ps, &e->fov, &e->fov_axis)) != PN_OK)
+        return st;
+    if (!mat4_inverse(e->to_world, &e->to_local))
+        return ld_fail(ld, ld_find_prop(ps, "to_world")->node, PN_ERROR_SCENE, "singular to_world of the %s",
+                       ps->what);
+    e->position = mat4_point(e->to_world, v3s(0.0f));
+    return PN_OK;
+}
+
 /* The reader of e's kind, which takes its properties into e (holding the
  * kind's defaults and, for an area emitter, its shape). */
 static pn_status read_kind(loader *ld, props *ps, emitter *e)
@@ -130,6 +153,7 @@ static pn_status read_kind(loader *ld, props *ps, emitter *e)
     case EMITTER_DIRECTIONAL: return read_directional(ld, ps, e);
     case EMITTER_POINT: return read_point(ld, ps, e);
     case EMITTER_SPOT: return read_spot(ld, ps, e);
+    case EMITTER_PROJECTOR: return read_projector(ld, ps, e);
     case EMITTER_KIND_COUNT: break;
     }
     return ld_fail(ld, ps->owner, PN_ERROR_INTERNAL, "no reader for the %s", ps->what);
@@ -148,13 +172,14 @@ static emitter_place place_of(emitter_kind kind)
     case EMITTER_DIRECTIONAL:
     case EMITTER_POINT:
     case EMITTER_SPOT:
+    case EMITTER_PROJECTOR:
     case EMITTER_KIND_COUNT: break;
     }
     return TOP_LEVEL;
 }
 
 /* Mitsuba 3 emitters outside the subset. */
-static const char *const unsupported_emitters[] = {"projector", "directionalarea", "sunsky",
+static const char *const unsupported_emitters[] = {"directionalarea", "sunsky",
                                                    "sky", "sun", NULL};
 
 static pn_status check_place(loader *ld, const xml_node *n, const char *type, emitter_place place, int32_t shape_idx)

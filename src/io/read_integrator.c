@@ -73,7 +73,9 @@ static pn_status read_guiding(loader *ld, props *ps, integrator *it)
     if (!(it->octree_point_threshold >= 0.0f && isfinite(it->octree_point_threshold)))
         return ld_fail(ld, ld_find_prop(ps, "octree_point_threshold")->node, PN_ERROR_SCENE,
                        "octree_point_threshold must be a finite number >= 0");
-    if ((st = ld_get_float(ld, ps, "octree_grid_share", &it->octree_grid_share)) != PN_OK) return st;
+    if ((st = ld_get_float(ld, ps, "octree_grid_share", &it->octree_grid_share)) != PN_OK ||
+        (st = ld_get_bool(ld, ps, "emitter_outlines", &it->emitter_outlines)) != PN_OK)
+        return st;
     if (!(it->octree_grid_share >= 0.0f && it->octree_grid_share < 1.0f))
         return ld_fail(ld, ld_find_prop(ps, "octree_grid_share")->node, PN_ERROR_SCENE,
                        "octree_grid_share must be in [0, 1): the octree needs a share of the samples");

@@ -35,6 +35,16 @@ static pn_status build_part(loader *ld, props *ps, const ld_object *o, void *ctx
 #define PART_FAMILY(cat_, table_, repeat_) \
     {.cat = (cat_), .table = LD_TABLE(table_), .list_label = "", .repeat_status = (repeat_), .build = build_part}
 
+/* Reads part n (nested, or declared elsewhere with an id and referenced)
+ * into the sensor being read. A part that several sensors reference is
+ * read for each of them, so it is not skipped as already built. */
+static pn_status read_part(loader *ld, const xml_node *n, const ld_family *f)
+{
+    ld_object o;
+    pn_status st = ld_find_plugin(ld, n, f, NULL, &o);
+    return st != PN_OK ? st : ld_build_object(ld, f, &o, NULL, NULL);
+}
+
 /* ---- rfilter ------------------------------------------------------------------- */
 static pn_status read_rfilter(loader *ld, props *ps, sensor *c, int kind)
 {
@@ -91,7 +101,7 @@ static pn_status read_hdrfilm(loader *ld, props *ps, sensor *c, int kind)
     c->width = (uint32_t)w;
     c->height = (uint32_t)h;
     if (!rf) return PN_OK;
-    return ld_read_object(ld, rf, &rfilter_family, NULL, NULL, NULL);
+    return read_part(ld, rf, &rfilter_family);
 }
 
 static const part_entry film_readers[] = {
@@ -171,44 +181,129 @@ static pn_status read_focal_length(loader *ld, props *ps, sensor *c, const char 
     return PN_OK;
 }
 
-/* The nested film and sampler are read after the sensor's own properties. */
-static pn_status read_perspective(loader *ld, props *ps, sensor *c, int kind)
+pn_status ld_get_fov(loader *ld, props *ps, float *fov, char *fov_axis)
 {
-    (void)kind;
     const char *axis = NULL, *focal = NULL;
-    const xml_node *film, *sampler;
     pn_status st;
-    if ((st = ld_get_transform(ld, ps, "to_world", &c->to_world)) != PN_OK ||
-        (st = ld_get_float(ld, ps, "near_clip", &c->near_clip)) != PN_OK ||
-        (st = ld_get_float(ld, ps, "far_clip", &c->far_clip)) != PN_OK ||
-        (st = ld_get_string(ld, ps, "fov_axis", &axis)) != PN_OK ||
-        (st = ld_get_string(ld, ps, "focal_length", &focal)) != PN_OK ||
-        (st = ld_take_nested(ld, ps, CAT_FILM, &film)) != PN_OK ||
-        (st = ld_take_nested(ld, ps, CAT_SAMPLER, &sampler)) != PN_OK)
+    if ((st = ld_get_string(ld, ps, "fov_axis", &axis)) != PN_OK ||
+        (st = ld_get_string(ld, ps, "focal_length", &focal)) != PN_OK)
         return st;
+    prop *pf = ld_find_prop(ps, "fov");
+    if (pf && focal)
+        return ld_fail(ld, pf->node, PN_ERROR_SCENE, "the %s takes either fov or focal_length, not both", ps->what);
+    sensor c;
+    memset(&c, 0, sizeof c);
+    if ((st = pf ? read_fov(ld, ps, &c, axis) : read_focal_length(ld, ps, &c, axis, focal)) != PN_OK) return st;
+    *fov = c.fov;
+    *fov_axis = c.fov_axis;
+    return PN_OK;
+}
+
+/* A sensor's to_world, clip range, film and sampler (the nested film and
+ * sampler are read after the sensor's own properties, which must all have
+ * been taken by then). */
+static pn_status read_to_world(loader *ld, props *ps, sensor *c, const char *name)
+{
+    pn_status st = ld_get_transform(ld, ps, "to_world", &c->to_world);
+    if (st != PN_OK) return st;
     mat4 inv;
     if (!mat4_inverse(c->to_world, &inv)) { /* a singular camera (a zero scale) rendered black */
         const prop *pt = ld_find_prop(ps, "to_world");
         return ld_fail(ld, pt ? pt->node : ps->owner, PN_ERROR_SCENE,
-                       "the perspective sensor's to_world is singular (a zero scale?)");
+                       "the %s sensor's to_world is singular (a zero scale?)", name);
     }
-    prop *pf = ld_find_prop(ps, "fov");
-    if (pf && focal)
-        return ld_fail(ld, pf->node, PN_ERROR_SCENE,
-                       "the perspective sensor takes either fov or focal_length, not both");
-    if ((st = pf ? read_fov(ld, ps, c, axis) : read_focal_length(ld, ps, c, axis, focal)) != PN_OK) return st;
-    if (!(c->near_clip > 0.0f && c->far_clip > c->near_clip))
-        return ld_fail(ld, ps->owner, PN_ERROR_SCENE,
-                       "the perspective sensor needs 0 < near_clip < far_clip (got %g, %g)", (double)c->near_clip,
-                       (double)c->far_clip);
-    if ((st = ld_check_unused(ld, ps)) != PN_OK) return st;
-    if (film && (st = ld_read_object(ld, film, &film_family, NULL, NULL, NULL)) != PN_OK) return st;
-    if (sampler && (st = ld_read_object(ld, sampler, &sampler_family, NULL, NULL, NULL)) != PN_OK) return st;
     return PN_OK;
 }
 
+static pn_status read_clip(loader *ld, props *ps, sensor *c, const char *name)
+{
+    pn_status st;
+    if ((st = ld_get_float(ld, ps, "near_clip", &c->near_clip)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "far_clip", &c->far_clip)) != PN_OK)
+        return st;
+    if (!(c->near_clip > 0.0f && c->far_clip > c->near_clip))
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s sensor needs 0 < near_clip < far_clip (got %g, %g)",
+                       name, (double)c->near_clip, (double)c->far_clip);
+    return PN_OK;
+}
+
+static pn_status read_parts(loader *ld, props *ps)
+{
+    const xml_node *film, *sampler;
+    pn_status st;
+    if ((st = ld_take_nested(ld, ps, CAT_FILM, &film)) != PN_OK ||
+        (st = ld_take_nested(ld, ps, CAT_SAMPLER, &sampler)) != PN_OK)
+        return st;
+    if ((st = ld_check_unused(ld, ps)) != PN_OK) return st;
+    if (film && (st = read_part(ld, film, &film_family)) != PN_OK) return st;
+    if (sampler && (st = read_part(ld, sampler, &sampler_family)) != PN_OK) return st;
+    return PN_OK;
+}
+
+/* Mitsuba: "Scale factors in the camera-to-world transformation are not
+ * allowed" for the projective sensors (1e-4 relative tolerance on the
+ * columns' lengths). */
+static pn_status check_no_scale(loader *ld, props *ps, const sensor *c, const char *name)
+{
+    for (int j = 0; j < 3; ++j) {
+        float l = sqrtf(c->to_world.m[0][j] * c->to_world.m[0][j] + c->to_world.m[1][j] * c->to_world.m[1][j] +
+                        c->to_world.m[2][j] * c->to_world.m[2][j]);
+        if (!(fabsf(l - 1.0f) <= 1e-4f)) {
+            const prop *pt = ld_find_prop(ps, "to_world");
+            return ld_fail(ld, pt ? pt->node : ps->owner, PN_ERROR_SCENE,
+                           "the %s sensor's to_world must not scale (its axis %d has length %g)", name, j,
+                           (double)l);
+        }
+    }
+    return PN_OK;
+}
+
+/* perspective and thinlens: the field of view, and the lens of a thinlens. */
+static pn_status read_projective(loader *ld, props *ps, sensor *c, int kind)
+{
+    const char *name = sensor_kind_names[kind];
+    pn_status st;
+    c->kind = (sensor_kind)kind;
+    if ((st = read_to_world(ld, ps, c, name)) != PN_OK || (st = read_clip(ld, ps, c, name)) != PN_OK ||
+        (st = ld_get_fov(ld, ps, &c->fov, &c->fov_axis)) != PN_OK)
+        return st;
+    if (kind == SENSOR_THINLENS) {
+        /* Mitsuba: aperture_radius is required; focus_distance defaults to far_clip */
+        const prop *pa = ld_find_prop(ps, "aperture_radius");
+        if (!pa)
+            return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the thinlens sensor needs an aperture_radius");
+        c->focus_distance = c->far_clip;
+        if ((st = ld_get_float(ld, ps, "aperture_radius", &c->aperture_radius)) != PN_OK ||
+            (st = ld_get_float(ld, ps, "focus_distance", &c->focus_distance)) != PN_OK)
+            return st;
+        if (!(c->aperture_radius >= 0.0f))
+            return ld_fail(ld, pa->node, PN_ERROR_SCENE, "aperture_radius %g must be >= 0",
+                           (double)c->aperture_radius);
+        if (!(c->focus_distance > 0.0f)) {
+            const prop *pd = ld_find_prop(ps, "focus_distance");
+            return ld_fail(ld, pd ? pd->node : ps->owner, PN_ERROR_SCENE, "focus_distance %g must be > 0",
+                           (double)c->focus_distance);
+        }
+        if ((st = check_no_scale(ld, ps, c, name)) != PN_OK) return st;
+    }
+    return read_parts(ld, ps);
+}
+
+/* orthographic: Mitsuba's film [-1, 1] x [-1/aspect, 1/aspect] of camera
+ * space, which to_world (scale included) places; no field of view. */
+static pn_status read_orthographic(loader *ld, props *ps, sensor *c, int kind)
+{
+    const char *name = sensor_kind_names[kind];
+    pn_status st;
+    c->kind = SENSOR_ORTHOGRAPHIC;
+    if ((st = read_to_world(ld, ps, c, name)) != PN_OK || (st = read_clip(ld, ps, c, name)) != PN_OK) return st;
+    return read_parts(ld, ps);
+}
+
 static const part_entry sensor_readers[] = {
-    {"perspective", 0, read_perspective},
+    {"perspective", SENSOR_PERSPECTIVE, read_projective},
+    {"thinlens", SENSOR_THINLENS, read_projective},
+    {"orthographic", SENSOR_ORTHOGRAPHIC, read_orthographic},
 };
 static const ld_family sensor_family = PART_FAMILY(CAT_SENSOR, sensor_readers, PN_ERROR_UNSUPPORTED);
 

@@ -5,11 +5,13 @@
 #include <string.h>
 
 #include "core/alloc.h"
+#include "io/curve_io.h"
 #include "io/loader_internal.h"
 #include "io/mesh_io.h"
 #include "scene/procedural.h"
 
 #define DISK_SEGMENTS 128u
+#define CYLINDER_SEGMENTS 128u
 
 /* A shape reader fills sh's geometry in world space (to_world applied). */
 typedef pn_status (*shape_reader)(loader *ld, props *ps, shape *sh, mat4 to_world);
@@ -140,6 +142,75 @@ static pn_status read_sphere(loader *ld, props *ps, shape *sh, mat4 to_world)
     return PN_OK;
 }
 
+/* ---- cylinders (as meshes) ---------------------------------------------------- */
+/* cylinder: p0 (0,0,0), p1 (0,0,1) and radius (1) place the unit cylinder
+ * as Mitsuba does, to_world * translate(p0) * frame(p1 - p0) * scale(r, r,
+ * |p1 - p0|), where frame maps z onto the axis with the orthonormal frame
+ * of math/vec.h (Mitsuba's). Mitsuba's cylinder is analytic; here it is a
+ * mesh of CYLINDER_SEGMENTS quads, so that its silhouettes and boundary
+ * derivatives are the mesh's. */
+static pn_status read_cylinder(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    vec3 p0 = v3s(0.0f), p1 = v3(0.0f, 0.0f, 1.0f);
+    float radius = 1.0f, scale = 1.0f;
+    pn_status st;
+    if ((st = ld_get_vec(ld, ps, "p0", PROP_POINT, &p0)) != PN_OK ||
+        (st = ld_get_vec(ld, ps, "p1", PROP_POINT, &p1)) != PN_OK ||
+        (st = ld_get_float(ld, ps, "radius", &radius)) != PN_OK)
+        return st;
+    if (!(radius > 0.0f))
+        return ld_fail(ld, ld_find_prop(ps, "radius")->node, PN_ERROR_SCENE, "cylinder radius must be > 0");
+    vec3 d = v3_sub(p1, p0);
+    float length = v3_length(d);
+    if (!(length > 0.0f))
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "cylinder p0 and p1 coincide");
+    if (!similarity_scale(to_world, &scale))
+        return ld_fail(ld, ld_find_prop(ps, "to_world")->node, PN_ERROR_SCENE,
+                       "cylinder to_world may only rotate, translate and scale uniformly (as Mitsuba requires)");
+    frame f = frame_from_normal(v3_scale(d, 1.0f / length));
+    mat4 place = mat4_identity();
+    const vec3 cols[4] = {v3_scale(f.s, radius), v3_scale(f.t, radius), v3_scale(f.n, length), p0};
+    for (int j = 0; j < 4; ++j) {
+        place.m[0][j] = cols[j].x;
+        place.m[1][j] = cols[j].y;
+        place.m[2][j] = cols[j].z;
+    }
+    return finish_procedural(ld, ps, sh, mat4_mul(to_world, place),
+                             mesh_make_cylinder(sh, CYLINDER_SEGMENTS, ld->err));
+}
+
+/* ---- curves -------------------------------------------------------------------- */
+/* bsplinecurve, linearcurve: filename; to_world moves the positions and
+ * leaves the radii (Mitsuba's rule). */
+static pn_status read_curve(loader *ld, props *ps, shape *sh, mat4 to_world, bool linear)
+{
+    char *path = NULL;
+    pn_status st = ld_get_filename(ld, ps, &path);
+    if (st != PN_OK) return st;
+    sh->curve_linear = linear;
+    st = curve_read_file(path, linear ? 2u : 4u, sh, ld->err);
+    mem_free(path);
+    if (st != PN_OK) return ld_rewrap(ld, ps->owner, st, ps->what);
+    for (uint32_t i = 0; i < sh->cp_count; ++i) {
+        float *c = sh->control_points + 4 * (size_t)i;
+        vec3 p = mat4_point(to_world, v3(c[0], c[1], c[2]));
+        c[0] = p.x;
+        c[1] = p.y;
+        c[2] = p.z;
+    }
+    return PN_OK;
+}
+
+static pn_status read_bsplinecurve(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    return read_curve(ld, ps, sh, to_world, false);
+}
+
+static pn_status read_linearcurve(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    return read_curve(ld, ps, sh, to_world, true);
+}
+
 /* ---- the family ---------------------------------------------------------------- */
 /* Plugin type -> reader and the kind of shape it makes. */
 static const struct shape_entry {
@@ -153,12 +224,15 @@ static const struct shape_entry {
     {"rectangle", SHAPE_MESH, read_rectangle},
     {"cube", SHAPE_MESH, read_cube},
     {"disk", SHAPE_MESH, read_disk},
+    {"cylinder", SHAPE_MESH, read_cylinder},
     {"sphere", SHAPE_SPHERE, read_sphere},
+    {"bsplinecurve", SHAPE_CURVE, read_bsplinecurve},
+    {"linearcurve", SHAPE_CURVE, read_linearcurve},
 };
 
 /* Mitsuba 3 shapes outside the subset. */
-static const char *const unsupported_shapes[] = {"cylinder", "shapegroup", "instance",
-                                                 "bsplinecurve", "linearcurve", "sdfgrid",
+static const char *const unsupported_shapes[] = {"shapegroup", "instance",
+                                                 "sdfgrid",
                                                  "ellipsoids", "ellipsoidsmesh", "merge", NULL};
 
 /* The bsdf of shape idx: one nested or referenced; Mitsuba's default is

@@ -45,7 +45,12 @@ static pn_status parse_lookat(loader *ld, const xml_node *n, mat4 *out)
     vec3 p[3];
     static const char *const names[3] = {"origin", "target", "up"};
     for (int i = 0; i < 3; ++i) {
-        const char *v;
+        const char *v = xml_attr_get(n, names[i]);
+        /* 'up' may be left out (below) */
+        if (i == 2 && (!v || !v[0])) {
+            p[2] = v3(0.0f, 0.0f, 0.0f);
+            continue;
+        }
         if ((st = ld_need_attr(ld, n, names[i], &v)) != PN_OK) return st;
         double d[3];
         if (ld_parse_numbers(v, d, 3) != 3)
@@ -59,10 +64,13 @@ static pn_status parse_lookat(loader *ld, const xml_node *n, mat4 *out)
     if (v3_length(d) == 0.0f)
         return ld_fail(ld, n, PN_ERROR_SCENE, "degenerate <lookat>: origin and target coincide");
     vec3 dir = v3_normalize(d);
+    /* as Mitsuba: without 'up' (or with a zero one), the first tangent of
+     * the frame around the viewing direction */
+    if (p[2].x == 0.0f && p[2].y == 0.0f && p[2].z == 0.0f) p[2] = frame_from_normal(dir).s;
     vec3 left = v3_cross(p[2], dir);
     if (!(v3_length(left) > 1e-6f * v3_length(p[2])) || v3_length(p[2]) == 0.0f)
-        return ld_fail(ld, n, PN_ERROR_SCENE, "degenerate <lookat>: 'up' is zero or parallel to the "
-                                            "viewing direction");
+        return ld_fail(ld, n, PN_ERROR_SCENE, "degenerate <lookat>: 'up' is parallel to the viewing "
+                                            "direction");
     left = v3_normalize(left);
     vec3 up = v3_cross(dir, left);
     mat4 m = mat4_identity();

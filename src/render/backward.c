@@ -40,9 +40,10 @@ pn_status param_index_build(param_index *ix, const scene *s, const param_table *
     ix->shape_texcoords = fill(s->shape_count);
     ix->sphere_center = fill(s->shape_count);
     ix->sphere_radius = fill(s->shape_count);
+    ix->curve_points = fill(s->shape_count);
     ix->texture_data = fill(s->texture_count);
     bool ok = ix->shape_positions && ix->shape_normals && ix->shape_texcoords && ix->sphere_center &&
-              ix->sphere_radius && ix->texture_data;
+              ix->sphere_radius && ix->curve_points && ix->texture_data;
     for (int k = 0; k < PARAM_KIND_COUNT && ok; ++k) {
         ix->bsdf_slot[k] = fill(s->bsdf_count);
         ix->emitter_slot[k] = fill(s->emitter_count);
@@ -61,10 +62,13 @@ pn_status param_index_build(param_index *ix, const scene *s, const param_table *
         case PARAM_MESH_TEXCOORDS: ix->shape_texcoords[o] = (int32_t)i; break;
         case PARAM_SPHERE_CENTER: ix->sphere_center[o] = (int32_t)i; break;
         case PARAM_SPHERE_RADIUS: ix->sphere_radius[o] = (int32_t)i; break;
+        case PARAM_CURVE_CONTROL_POINTS: ix->curve_points[o] = (int32_t)i; break;
         case PARAM_BSDF_REFLECTANCE:
         case PARAM_BSDF_SPECULAR_REFLECTANCE:
         case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
         case PARAM_BSDF_ALPHA:
+        case PARAM_BSDF_ALPHA_V:
+        case PARAM_BSDF_WEIGHT:
         case PARAM_BSDF_ETA:
         case PARAM_BSDF_K: ix->bsdf_slot[p->kind][o] = (int32_t)i; break;
         case PARAM_EMITTER_RADIANCE:
@@ -85,6 +89,7 @@ void param_index_free(param_index *ix)
     mem_free(ix->shape_texcoords);
     mem_free(ix->sphere_center);
     mem_free(ix->sphere_radius);
+    mem_free(ix->curve_points);
     mem_free(ix->texture_data);
     for (int k = 0; k < PARAM_KIND_COUNT; ++k) {
         mem_free(ix->bsdf_slot[k]);
@@ -132,14 +137,21 @@ static void slot_adjoint(const scene *s, const param_index *ix, grad_buffers *gb
 }
 
 /* Adjoints of a BSDF value with Jacobian dd, for value adjoint a: onto the
- * coordinates (returned in *ci, *co, *cio) and the closure's parameters. */
+ * coordinates (returned in *ci, *co, *cio, and tan_i, tan_o in tio[0..1])
+ * and the closure's parameters. */
 static void bsdf_value_adjoint(const scene *s, const param_index *ix, grad_buffers *gb, int32_t bi, vec2 uv,
-                               const bsdf_eval_d *dd, vec3 a, float *ci, float *co, float *cio, vec2 *uv_bar)
+                               const bsdf_eval_d *dd, vec3 a, float *ci, float *co, float *cio, float *tio,
+                               vec2 *uv_bar)
 {
     const bsdf *b = &s->bsdfs[bi];
     *ci += v3_dot(a, dd->cos_i);
     *co += v3_dot(a, dd->cos_o);
     *cio += v3_dot(a, dd->cos_io);
+    tio[0] += v3_dot(a, dd->tan_i);
+    tio[1] += v3_dot(a, dd->tan_o);
+    float avbar = v3_dot(a, dd->alpha_v);
+    if (avbar != 0.0f)
+        slot_adjoint(s, ix, gb, &b->alpha_v, ix->bsdf_slot[PARAM_BSDF_ALPHA_V][bi], uv, v3(avbar, 0.0f, 0.0f), uv_bar);
     slot_adjoint(s, ix, gb, &b->reflectance, ix->bsdf_slot[PARAM_BSDF_REFLECTANCE][bi], uv, v3_mul(a, dd->reflectance), uv_bar);
     slot_adjoint(s, ix, gb, &b->specular_reflectance, ix->bsdf_slot[PARAM_BSDF_SPECULAR_REFLECTANCE][bi], uv,
                  v3_mul(a, dd->specular_reflectance), uv_bar);
@@ -150,6 +162,40 @@ static void bsdf_value_adjoint(const scene *s, const param_index *ix, grad_buffe
     if (abar != 0.0f) slot_adjoint(s, ix, gb, &b->alpha, ix->bsdf_slot[PARAM_BSDF_ALPHA][bi], uv, v3(abar, 0.0f, 0.0f), uv_bar);
     add_rgb(gb, ix, ix->bsdf_slot[PARAM_BSDF_ETA][bi], v3_mul(a, dd->eta));
     add_rgb(gb, ix, ix->bsdf_slot[PARAM_BSDF_K][bi], v3_mul(a, dd->k));
+    float wbar = v3_dot(a, dd->weight);
+    if (wbar != 0.0f) slot_adjoint(s, ix, gb, &b->weight, ix->bsdf_slot[PARAM_BSDF_WEIGHT][bi], uv, v3(wbar, 0.0f, 0.0f), uv_bar);
+}
+
+/* bsdf_value_adjoint over every node of a closure's tree (the visitors of
+ * bsdf.h): each node's parameters get their share. */
+typedef struct value_adjoint_ctx {
+    const scene *s;
+    const param_index *ix;
+    grad_buffers *gb;
+    vec2 uv;
+    vec3 a;
+    float *ci, *co, *cio, *tio;
+    vec2 *uv_bar;
+} value_adjoint_ctx;
+
+static void node_adjoint(void *ctx, const bsdf_closure *node, const bsdf_eval_d *d)
+{
+    value_adjoint_ctx *v = ctx;
+    if (node->index < 0) return;
+    bsdf_value_adjoint(v->s, v->ix, v->gb, node->index, v->uv, d, v->a, v->ci, v->co, v->cio, v->tio, v->uv_bar);
+}
+
+/* The adjoint a of the BSDF value at (wi, wo) (or of the delta lobe of rec
+ * when rec is not NULL) onto the coordinates and every parameter. */
+static void bsdf_tree_adjoint(const scene *s, const param_index *ix, grad_buffers *gb, const bsdf_closure *c, vec2 uv,
+                              vec3 wi, vec3 wo, const bsdf_sample_rec *rec, vec3 a, float *ci, float *co, float *cio,
+                              float *tio, vec2 *uv_bar)
+{
+    value_adjoint_ctx v = {s, ix, gb, uv, a, ci, co, cio, tio, uv_bar};
+    if (rec)
+        d_bsdf_delta_visit(c, wi, rec, node_adjoint, &v);
+    else
+        d_bsdf_eval_visit(c, wi, wo, node_adjoint, &v);
 }
 
 /* Adjoint of the infinite emitter's radiance for direction d. */
@@ -178,6 +224,7 @@ shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb
     g.texcoords = gbuf(gb, ix->shape_texcoords[si]);
     g.center = gbuf(gb, ix->sphere_center[si]);
     g.radius = gbuf(gb, ix->sphere_radius[si]);
+    g.control_points = gbuf(gb, ix->curve_points[si]);
     if (sh->normals)
         g.normals = gbuf(gb, ix->shape_normals[si]);
     else if (sh->derived_normals && g.positions)
@@ -192,8 +239,8 @@ shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb
 /* Records the path of the camera ray with the path step: vs[0..n) are its
  * hit vertices (n returned, at most MAX_RECORDED); when its last ray escaped
  * with the infinite emitter counted, vs[n] is the escape and *escaped is set. */
-static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, float tmin, float tmax, rng *r,
-                       path_counters *c, path_vertex *vs, bool *escaped)
+static int record_path(const render_view *v, const outline_set *ol, int max_depth, vec3 o, vec3 d, float tmin,
+                       float tmax, rng *r, path_counters *c, path_vertex *vs, bool *escaped)
 {
     *escaped = false;
     path_state st;
@@ -202,6 +249,7 @@ static int record_path(const render_view *v, int max_depth, vec3 o, vec3 d, floa
     while (n < MAX_RECORDED) {
         path_vertex *x = &vs[n];
         bool more = path_step(v, &st, NULL, x, r, c);
+        path_outline(v, ol, x, n, r, c);
         if (!x->hit) {
             *escaped = !x->hidden && v->s->env_emitter != PN_NONE;
             break;
@@ -258,16 +306,20 @@ static bool path_finite(const path_vertex *vs, int n, vec3 env_E)
 typedef struct sweep {
     const scene *s;
     const param_index *ix;
+    const outline_set *ol;
     grad_buffers *gb;
     float *const *derived_bar;
 } sweep;
 
 /* The adjoints gathered at one vertex, onto its hit (position, shading
- * normal, uv), its viewer direction wi = -d and cos_i = ns.wi. */
+ * normal, uv), its viewer direction wi = -d, cos_i = ns.wi, tan_i = s.wi and
+ * the frame's tangent s (anisotropic BSDFs). */
 typedef struct vertex_bar {
     vec3 p, ns, wi;
     vec2 uv;
     float ci;
+    float ti;
+    vec3 s;
 } vertex_bar;
 
 /* Emission seen at the vertex: E = Le * w with w detached, so dE = dLe *
@@ -298,12 +350,13 @@ static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex
     const emitter *e = &s->emitters[nr->emitter];
     const emitter_sample *es = &nr->es;
     vec3 wo = es->wi, wi = v3_neg(x->d);
-    bsdf_eval_d dd;
-    d_bsdf_eval(&x->bc, x->wi_local, nr->wo_local, &dd);
     vec3 f_bar = v3_scale(v3_mul(Abar, es->weight), nr->mis_over_sel);
     vec3 weight_bar = v3_scale(v3_mul(Abar, nr->f), nr->mis_over_sel);
-    float co_bar = 0.0f, cio_bar = 0.0f;
-    bsdf_value_adjoint(s, ix, gb, s->shapes[h->shape].bsdf, h->uv, &dd, f_bar, &b->ci, &co_bar, &cio_bar, &b->uv);
+    float co_bar = 0.0f, cio_bar = 0.0f, tio[2] = {0.0f, 0.0f};
+    bsdf_tree_adjoint(s, ix, gb, &x->bc, h->uv, x->wi_local, nr->wo_local, NULL, f_bar, &b->ci, &co_bar, &cio_bar, tio,
+                      &b->uv);
+    b->ti += tio[0];
+    float to_bar = tio[1];
     switch (e->kind) {
     case EMITTER_AREA: {
         /* weight = Le(x_L) / pdf; x_L = hit of the fixed direction from x */
@@ -325,19 +378,25 @@ static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex
         break;
     }
     case EMITTER_POINT:
-    case EMITTER_SPOT: {
+    case EMITTER_SPOT:
+    case EMITTER_PROJECTOR: {
         float dist = es->dist;
-        vec3 I = e->intensity;
-        /* weight = I f / dist^2, dist = |p_L - x|, f the spot's falloff toward x (1 for a point light):
-         * d weight/dx = I (2 f wo / dist^3 + grad f / dist^2) */
-        vec3 grad = v3s(0.0f);
-        float f = e->kind == EMITTER_SPOT ? spot_falloff(e, v3_sub(h->p, e->position), &grad) : 1.0f;
-        float ib = v3_dot(weight_bar, I);
-        b->p = v3_add(b->p, v3_add(v3_scale(wo, 2.0f * f * ib / (dist * dist * dist)),
-                                   v3_scale(grad, ib / (dist * dist))));
-        add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_INTENSITY][nr->emitter], v3_scale(weight_bar, f / (dist * dist)));
+        /* the weight follows x (emitter_delta_light: its gradient in x, and its factors for the intensity, the
+         * texture and the scale) */
+        delta_light dl;
+        emitter_delta_light(s, e, h->p, true, &dl);
+        b->p = v3_add(b->p, v3_add(v3_add(v3_scale(dl.grad[0], weight_bar.x), v3_scale(dl.grad[1], weight_bar.y)),
+                                   v3_scale(dl.grad[2], weight_bar.z)));
+        add_rgb(gb, ix, ix->emitter_slot[PARAM_EMITTER_INTENSITY][nr->emitter], v3_mul(weight_bar, dl.intensity_factor));
+        if (e->kind != EMITTER_POINT) {
+            vec2 uv_bar = v2(0.0f, 0.0f); /* the lookup's motion is in grad already */
+            slot_adjoint(s, ix, gb, &e->radiance, ix->emitter_slot[PARAM_EMITTER_RADIANCE][nr->emitter], dl.uv,
+                         v3_mul(weight_bar, dl.tex_factor), &uv_bar);
+        }
+        float *gs = gbuf(gb, ix->emitter_slot[PARAM_EMITTER_SCALE][nr->emitter]);
+        if (gs) gs[0] += v3_dot(weight_bar, dl.d_scale);
         /* wo = (p_L - x)/dist moves with x: wo_bar onto x */
-        vec3 wo_bar = v3_add(v3_scale(h->ns, co_bar), v3_scale(wi, cio_bar));
+        vec3 wo_bar = v3_add(v3_add(v3_scale(h->ns, co_bar), v3_scale(wi, cio_bar)), v3_scale(x->fr.s, to_bar));
         vec3 proj = v3_sub(wo_bar, v3_scale(wo, v3_dot(wo, wo_bar)));
         b->p = v3_sub(b->p, v3_scale(proj, 1.0f / dist));
         break;
@@ -351,9 +410,24 @@ static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex
         break;
     case EMITTER_KIND_COUNT: break;
     }
-    /* cos_o = ns.wo, cos_io = wi.wo (wo fixed but for point lights, done above) */
+    /* cos_o = ns.wo, cos_io = wi.wo, tan_o = s.wo (wo fixed but for point lights, done above) */
     b->ns = v3_add(b->ns, v3_scale(wo, co_bar));
     b->wi = v3_add(b->wi, v3_scale(wo, cio_bar));
+    b->s = v3_add(b->s, v3_scale(wo, to_bar));
+}
+
+/* The emitter-outline sample: its detached value T * value times
+ * v_n = n_b . (xdot_b - xdot), so the share cs = Abar . value goes along n_b
+ * to what moves x_b and, with the opposite sign, onto the vertex. */
+static void outline_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex_bar *b)
+{
+    const bsample *smp = &x->ol.b;
+    float cs = v3_dot(Abar, x->ol.value);
+    if (cs == 0.0f) return;
+    vec3 g = v3_scale(smp->nb, cs);
+    shape_grad sg = shape_buffers(sw->s, sw->ix, sw->gb, sw->derived_bar, smp->shape);
+    shape_xb_adjoint(&sw->s->shapes[smp->shape], &sw->ol->bs->shapes[smp->bshape], smp, g, &sg);
+    b->p = v3_sub(b->p, g);
 }
 
 /* The sampled continuation: w = f / pdf (pdf detached) times 1/q, whose
@@ -364,18 +438,18 @@ static void continuation_adjoint(const sweep *sw, const path_vertex *x, vec3 Aba
 {
     const scene *s = sw->s;
     const surface_hit *h = &x->h;
-    int32_t bi = s->shapes[h->shape].bsdf;
     vec3 wbar = v3_scale(v3_mul(Abar, A_next), x->rr / x->bs.pdf);
-    bsdf_eval_d dd;
-    float co_bar = 0.0f, cio_bar = 0.0f;
+    float co_bar = 0.0f, cio_bar = 0.0f, tio[2] = {0.0f, 0.0f};
     if (!x->bs.delta) {
-        d_bsdf_eval(&x->bc, x->wi_local, x->bs.wo, &dd);
-        bsdf_value_adjoint(s, sw->ix, sw->gb, bi, h->uv, &dd, wbar, &b->ci, &co_bar, &cio_bar, &b->uv);
+        bsdf_tree_adjoint(s, sw->ix, sw->gb, &x->bc, h->uv, x->wi_local, x->bs.wo, NULL, wbar, &b->ci, &co_bar,
+                          &cio_bar, tio, &b->uv);
         b->ns = v3_add(b->ns, v3_scale(x->wo, co_bar));
         b->wi = v3_add(b->wi, v3_scale(x->wo, cio_bar));
+        b->ti += tio[0];
+        b->s = v3_add(b->s, v3_scale(x->wo, tio[1]));
     } else {
-        d_bsdf_delta(&x->bc, x->wi_local, &x->bs, &dd);
-        bsdf_value_adjoint(s, sw->ix, sw->gb, bi, h->uv, &dd, wbar, &b->ci, &co_bar, &cio_bar, &b->uv);
+        bsdf_tree_adjoint(s, sw->ix, sw->gb, &x->bc, h->uv, x->wi_local, x->bs.wo, &x->bs, wbar, &b->ci, &co_bar,
+                          &cio_bar, tio, &b->uv);
         d_delta_direction(v3_neg(x->d), h->ns, x->wo, x->bs.eta, wo_bar, &b->wi, &b->ns);
     }
 }
@@ -406,21 +480,29 @@ static vec3 vertex_adjoint(const sweep *sw, const path_vertex *x, vec3 abar, vec
     const surface_hit *h = &x->h;
     vec3 Abar = v3_mul(abar, x->T);
     vec3 A_in = v3_add(v3_add(x->E, x->N), x->next ? v3_mul(x->w_next, A_next) : v3s(0.0f));
-    vertex_bar b = {*p_bar, v3s(0.0f), v3s(0.0f), v2(0.0f, 0.0f), 0.0f};
+    vertex_bar b = {*p_bar, v3s(0.0f), v3s(0.0f), v2(0.0f, 0.0f), 0.0f, 0.0f, v3s(0.0f)};
     vec3 wi = v3_neg(x->d);
     emission_adjoint(sw, x, Abar, &b);
     if (x->nee) nee_adjoint(sw, x, Abar, &b);
+    if (x->outline) outline_adjoint(sw, x, Abar, &b);
     if (x->next) continuation_adjoint(sw, x, Abar, A_next, *wo_bar, &b);
-    /* cos_i = ns.wi */
+    /* cos_i = ns.wi, tan_i = s.wi */
     b.ns = v3_add(b.ns, v3_scale(wi, b.ci));
     b.wi = v3_add(b.wi, v3_scale(h->ns, b.ci));
+    if (x->shaded) {
+        b.s = v3_add(b.s, v3_scale(wi, b.ti));
+        b.wi = v3_add(b.wi, v3_scale(x->fr.s, b.ti));
+    }
+    shape_grad g = shape_buffers(sw->s, sw->ix, sw->gb, sw->derived_bar, h->shape);
+    /* the frame's tangent follows the normal and the surface (anisotropic BSDFs) */
+    if (x->shaded)
+        d_bsdf_shading_tangent(sw->s, &sw->s->bsdfs[sw->s->shapes[h->shape].bsdf], h, b.s, &b.ns, &b.p, &g);
     hit_adjoint ha;
     memset(&ha, 0, sizeof ha);
     ha.p = b.p;
     ha.ns = b.ns;
     ha.uv = b.uv;
     vec3 o_bar = v3s(0.0f), d_bar = v3_neg(b.wi);
-    shape_grad g = shape_buffers(sw->s, sw->ix, sw->gb, sw->derived_bar, h->shape);
     d_shape_hit(&sw->s->shapes[h->shape], h, x->o, x->d, &ha, &o_bar, &d_bar, &g);
     *p_bar = o_bar;
     *wo_bar = d_bar;
@@ -428,15 +510,15 @@ static vec3 vertex_adjoint(const sweep *sw, const path_vertex *x, vec3 abar, vec
 }
 
 /* Returns false (and writes nothing) when the path had non-finite values. */
-static bool backward_path(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
-                          float tmax, vec3 abar, rng *r, grad_buffers *gb, float *const *derived_bar, path_vertex *vs,
-                          path_counters *c)
+static bool backward_path(const render_view *v, const param_index *ix, const outline_set *ol, int max_depth, vec3 o,
+                          vec3 d, float tmin, float tmax, vec3 abar, rng *r, grad_buffers *gb,
+                          float *const *derived_bar, path_vertex *vs, path_counters *c)
 {
     bool escaped;
-    int n = record_path(v, max_depth, o, d, tmin, tmax, r, c, vs, &escaped);
+    int n = record_path(v, ol, max_depth, o, d, tmin, tmax, r, c, vs, &escaped);
     vec3 env_E = escaped ? v3_scale(vs[n].Le, vs[n].w) : v3s(0.0f);
     if (!path_finite(vs, n, env_E)) return false;
-    sweep sw = {v->s, ix, gb, derived_bar};
+    sweep sw = {v->s, ix, ol, gb, derived_bar};
     vec3 A_next = v3s(0.0f);          /* what arrives at vertex i along its continuation */
     vec3 p_bar = v3s(0.0f);           /* adjoint of vertex i's position from the next ray's origin */
     vec3 wo_bar = v3s(0.0f);          /* adjoint of its outgoing direction (delta lobes only) */
@@ -451,10 +533,10 @@ static bool backward_path(const render_view *v, const param_index *ix, int max_d
 
 /* ---- the pass ------------------------------------------------------- */
 
-bool path_li_backward(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
-                      float tmax, vec3 adjoint, rng *r, bwd_worker *w, path_counters *c)
+bool path_li_backward(const render_view *v, const param_index *ix, const outline_set *ol, int max_depth, vec3 o,
+                      vec3 d, float tmin, float tmax, vec3 adjoint, rng *r, bwd_worker *w, path_counters *c)
 {
-    return backward_path(v, ix, max_depth, o, d, tmin, tmax, adjoint, r, &w->gb, w->derived_bar, w->vs, c);
+    return backward_path(v, ix, ol, max_depth, o, d, tmin, tmax, adjoint, r, &w->gb, w->derived_bar, w->vs, c);
 }
 
 pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab, errbuf *err)

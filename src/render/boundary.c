@@ -28,11 +28,14 @@
 #include <string.h>
 
 #include "bsdfs/bsdf.h"
+#include "bsdfs/frame.h"
 #include "core/alloc.h"
 #include "core/clock.h"
+#include "core/comm.h"
 #include "core/parallel.h"
 #include "math/warp.h"
 #include "render/camera.h"
+#include "render/emitter_outline.h"
 #include "render/film.h"
 #include "render/gradient.h"
 #include "render/guiding.h"
@@ -43,7 +46,6 @@ typedef struct bpass {
     const boundary_job *job;
     const scene *s;
     pass_film film;          /* camera, filter and image size */
-    vec3 forward;            /* camera axis in world space */
     float filt_norm;         /* 1 / (integral of the 1-D filter)^2 */
     sil_item *sil;
     uint32_t sil_count;
@@ -136,10 +138,27 @@ static void xb_adjoint(const bpass *p, bwd_worker *w, const bsample *b, vec3 g)
     shape_xb_adjoint(&p->s->shapes[b->shape], &p->job->bs->shapes[b->bshape], b, g, &sg);
 }
 
+bool boundary_radiance_jump(const render_view *v, const bsample *b, vec3 xa, int depth0, rng *r, path_counters *c,
+                            vec3 *dl)
+{
+    vec3 o;
+    if (!background_origin(v, b, xa, boundary_eps(v->s, b->xb), c, &o)) return false;
+    vec3 Lbg = path_li_ex(v, o, b->d, 0.0f, INFINITY, NULL, depth0, false, r, c);
+    surface_hit hf;
+    foreground_hit(v->s, b, &hf);
+    vec3 Lfg = path_li_ex(v, xa, b->d, 0.0f, INFINITY, &hf, depth0, false, r, c);
+    *dl = v3_sub(Lfg, Lbg);
+    return true;
+}
+
 /* ---- the primary term ----------------------------------------------------- */
 
-/* The silhouettes seen from the camera centre, every shape's
- * (shape_silhouettes), and their distribution by subtended angle. */
+/* The silhouettes seen by the camera, every shape's, and their
+ * distribution: seen from the pinhole by subtended angle
+ * (shape_silhouettes), along the axis of an orthographic camera by length
+ * across it (shape_silhouettes_parallel), and for a thinlens every
+ * silhouette seen from some point of its lens, by the angle subtended at
+ * its centre (shape_silhouettes_disk). */
 static pn_status build_silhouettes(bpass *p, errbuf *err)
 {
     const boundary_space *bs = p->job->bs;
@@ -155,7 +174,16 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
     uint32_t n = 0;
     for (uint32_t i = 0; i < bs->count; ++i) {
         const bshape *b = &bs->shapes[i];
-        n += shape_silhouettes(&s->shapes[b->shape], b, i, p->film.cam.origin, p->sil + n, w + n);
+        const shape *sh = &s->shapes[b->shape];
+        const camera *cam = &p->film.cam;
+        switch (cam->kind) {
+        case SENSOR_PERSPECTIVE: n += shape_silhouettes(sh, b, i, cam->origin, p->sil + n, w + n); break;
+        case SENSOR_THINLENS:
+            n += shape_silhouettes_disk(sh, b, i, cam->origin, cam->forward, cam->aperture, p->sil + n, w + n);
+            break;
+        case SENSOR_ORTHOGRAPHIC: n += shape_silhouettes_parallel(sh, b, i, cam->forward, p->sil + n, w + n); break;
+        case SENSOR_KIND_COUNT: break;
+        }
     }
     /* silhouettes that all subtend no angle leave the primary term nothing
      * to sample; failing to build their distribution otherwise is memory */
@@ -165,18 +193,6 @@ static pn_status build_silhouettes(bpass *p, errbuf *err)
     p->sil_count = any && ok ? n : 0;
     mem_free(w);
     return ok ? PN_OK : pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for silhouettes");
-}
-
-/* |det[dpi/dt, dpi/dn]| of the film projection at x. */
-static float film_jacobian(const bpass *p, vec3 x, vec3 t, vec3 n)
-{
-    const camera *cam = &p->film.cam;
-    vec3 X = mat4_point(cam->to_local, x), tc = mat4_vector(cam->to_local, t), nc = mat4_vector(cam->to_local, n);
-    float kx = -(float)p->film.W / (2.0f * cam->tan_x), ky = -(float)p->film.H / (2.0f * cam->tan_y);
-    float z2 = X.z * X.z;
-    float a = kx * (tc.x * X.z - X.x * tc.z) / z2, b = kx * (nc.x * X.z - X.x * nc.z) / z2;
-    float c = ky * (tc.y * X.z - X.y * tc.z) / z2, d = ky * (nc.y * X.z - X.y * nc.z) / z2;
-    return fabsf(a * d - b * c);
 }
 
 /* The primary visibility ray stops short of x_b by this fraction of its
@@ -208,36 +224,64 @@ static int foreign_hit(const bpass *p, const bsample *b, vec3 o, vec3 w, float t
     return tmin >= tmax ? 0 : -1;
 }
 
-/* Nothing between the camera and x_b but the silhouette's own primitive. */
-static bool primary_visible(const bpass *p, const bsample *b, float dist, path_counters *c)
+/* Nothing between the camera ray's start eye (the pinhole, lens point or
+ * near-plane point) and x_b, at distance dist, but the silhouette's own
+ * primitive. */
+static bool primary_visible(const bpass *p, const bsample *b, vec3 eye, float dist, path_counters *c)
 {
     ray_hit rh;
+    float t0 = camera_near_t(&p->film.cam, b->d);
+    return foreign_hit(p, b, eye, b->d, t0, dist * (1.0f - PRIMARY_OFFSET), c, &rh) == 0;
+}
+
+/* The point at u along silhouette `item` of bsh as the camera sees it from
+ * camera-space lens point al (see build_silhouettes). */
+static bool primary_point(const bpass *p, const shape *sh, const bshape *bsh, uint32_t item, vec3 al, float u,
+                          bsample *b, vec3 *t, float *len)
+{
     const camera *cam = &p->film.cam;
-    return foreign_hit(p, b, cam->origin, b->d, cam->near_clip, dist * (1.0f - PRIMARY_OFFSET), c, &rh) == 0;
+    switch (cam->kind) {
+    case SENSOR_PERSPECTIVE: return shape_silhouette_point(sh, bsh, item, cam->origin, u, b, t, len);
+    case SENSOR_THINLENS:
+        return shape_silhouette_point(sh, bsh, item, mat4_point(cam->to_world, al), u, b, t, len);
+    case SENSOR_ORTHOGRAPHIC: return shape_silhouette_point_parallel(sh, bsh, item, cam->forward, u, b, t, len);
+    case SENSOR_KIND_COUNT: break;
+    }
+    return false;
 }
 
 /* One primary sample: fills b (x_b, d, n_b, ...) and returns the value
- * Delta L * J / pdf (per unit normal velocity); false for a zero sample. */
+ * Delta L * J / pdf (per unit normal velocity); false for a zero sample.
+ * A thinlens first draws its lens point al uniformly (the pixel value
+ * averages over the lens, so the lens density cancels that average): the
+ * term is then the pinhole's, seen from al, with the film mapping of the
+ * rays through al. */
 static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b, vec3 *value, float *fx, float *fy)
 {
     const scene *s = p->s;
+    const camera *cam = &p->film.cam;
     if (p->sil_count == 0) return false;
     float u0 = rng_next_float(r), u1 = rng_next_float(r);
+    vec3 al = v3s(0.0f);
+    if (camera_has_lens(cam)) {
+        vec2 ul;
+        ul.x = rng_next_float(r);
+        ul.y = rng_next_float(r);
+        al = camera_lens_point(cam, ul);
+    }
     uint32_t k = distrib1d_sample(&p->sil_distrib, u0, NULL);
     const sil_item *it = &p->sil[k];
     const bshape *bsh = &p->job->bs->shapes[it->bshape];
     const shape *sh = &s->shapes[bsh->shape];
-    vec3 cam = p->film.cam.origin;
     memset(b, 0, sizeof *b);
     b->shape = bsh->shape;
     b->bshape = it->bshape;
     b->kind = bsh->kind;
     float len, Jt;
     vec3 t;
-    if (!shape_silhouette_point(sh, bsh, it->item, cam, u1, b, &t, &len)) return false;
+    if (!primary_point(p, sh, bsh, it->item, al, u1, b, &t, &len)) return false;
     float pdf_len = p->sil_distrib.pmf[k] / len;
-    if (!camera_project(&p->film.cam, b->xb, fx, fy)) return false;
-    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->film.W || *fy >= (float)p->film.H) return false;
+    if (!camera_project_lens(cam, al, b->xb, fx, fy) || !camera_on_film(cam, *fx, *fy)) return false;
     /* Visible: nothing on the way from the camera to x_b itself (the
      * edge's own faces are met at x_b, not before). Seen from the camera, a
      * tessellated smooth surface near edge-on folds into several silhouette
@@ -250,16 +294,18 @@ static bool primary_sample(const bpass *p, rng *r, path_counters *c, bsample *b,
      * tests sheets_a_hair_apart, sheets_with_a_gap.)
      * An edge lying on a surface (a wall standing on a floor) sees that
      * surface just beyond x_b, which is its background. */
-    float dist = v3_length(v3_sub(b->xb, cam));
-    if (!primary_visible(p, b, dist, c)) return false;
-    Jt = film_jacobian(p, b->xb, t, b->nb);
+    vec3 eye = camera_eye(cam, al, b->xb);
+    float dist = v3_length(v3_sub(b->xb, eye));
+    if (!primary_visible(p, b, eye, dist, c)) return false;
+    Jt = camera_film_jacobian(cam, al, b->xb, t, b->nb);
     if (!(Jt > 0.0f) || !(pdf_len > 0.0f)) return false;
     bool hide = s->integrator.hide_emitters;
-    vec3 dbg = v3_normalize(v3_sub(v3_fma(b->xb, b->nb, PRIMARY_OFFSET * dist), cam));
-    vec3 Lbg = path_li_ex(p->job->v, cam, dbg, 0.0f, INFINITY, NULL, 0, hide, r, c);
+    vec3 q = v3_fma(b->xb, b->nb, PRIMARY_OFFSET * dist), eye_bg = camera_eye(cam, al, q);
+    vec3 dbg = cam->kind == SENSOR_ORTHOGRAPHIC ? b->d : v3_normalize(v3_sub(q, eye_bg));
+    vec3 Lbg = path_li_ex(p->job->v, eye_bg, dbg, camera_near_t(cam, dbg), INFINITY, NULL, 0, hide, r, c);
     surface_hit hf;
     foreground_hit(s, b, &hf);
-    vec3 Lfg = path_li_ex(p->job->v, cam, b->d, 0.0f, INFINITY, &hf, 0, hide, r, c);
+    vec3 Lfg = path_li_ex(p->job->v, eye, b->d, 0.0f, INFINITY, &hf, 0, hide, r, c);
     b->valid = true;
     *value = v3_scale(v3_sub(Lfg, Lbg), Jt / pdf_len);
     return true;
@@ -297,43 +343,41 @@ typedef struct walk_vertex {
 
 /* Importance arriving at walk vertex x from the camera in the ray measure
  * of its light-side direction: W = K f(w_c, w_l) |n_s.w_l| / |n_g.w_l|,
- * with K = W H / (4 tan_x tan_y) |n_g.w_c| / (r^2 cos^3 theta) the
- * film-to-surface change of variables of a pixel. False when the camera
- * does not see x. */
-static bool camera_connect(const bpass *p, const surface_hit *h, const bsdf_closure *bc, frame fr, vec3 wl_local,
-                           float cos_l, path_counters *c, vec3 *W, float *fx, float *fy)
+ * with K = G |n_g.w_c| the film-to-surface change of variables of a pixel
+ * (camera_connect: G = W H / (4 tan_x tan_y) / (r^2 cos^3 theta) for a
+ * pinhole or a lens point drawn from `lens`, W H / film area for an
+ * orthographic camera). *y: the sensor point the connection reaches.
+ * False when the camera does not see x. */
+static bool connect_to_camera(const bpass *p, const surface_hit *h, const bsdf_closure *bc, frame fr, vec3 wl_local,
+                              float cos_l, vec2 lens, path_counters *c, vec3 *W, vec3 *y, float *fx, float *fy)
 {
-    vec3 cam = p->film.cam.origin;
-    vec3 wc = v3_sub(cam, h->p);
+    float G;
+    if (!camera_connect(&p->film.cam, h->p, lens, y, fx, fy, &G)) return false;
+    vec3 wc = v3_sub(*y, h->p);
     float dist = v3_length(wc);
     if (!(dist > 0.0f)) return false;
     wc = v3_scale(wc, 1.0f / dist);
-    if (!camera_project(&p->film.cam, h->p, fx, fy)) return false;
-    if (*fx < 0.0f || *fy < 0.0f || *fx >= (float)p->film.W || *fy >= (float)p->film.H) return false;
-    float cos_cam = -v3_dot(wc, p->forward);
-    if (!(cos_cam > 0.0f) || dist * cos_cam < p->film.cam.near_clip) return false;
     float cos_a = fabsf(v3_dot(h->ng, wc));
     if (!(cos_a > 0.0f)) return false;
     vec3 fe = bsdf_eval(bc, frame_to_local(fr, wc), wl_local);
     if (v3_is_zero(fe)) return false;
     c->rays++;
     if (accel_occluded(p->job->v->a, spawn_origin(h->p, h->ng, wc), wc, 0.0f, dist * (1.0f - 1e-4f))) return false;
-    float K = (float)p->film.W * (float)p->film.H / (4.0f * p->film.cam.tan_x * p->film.cam.tan_y) * cos_a /
-              (dist * dist * cos_cam * cos_cam * cos_cam);
-    *W = v3_scale(fe, K / cos_l);
+    *W = v3_scale(fe, G * cos_a / cos_l);
     return true;
 }
 
-/* Builds the chain of the walk vertices wv[0..m] seen from the camera
- * through wv[m]: each hit rebuilt for the ray of its own link. */
-static bool build_chain(const bpass *p, const walk_vertex *wv, int m0, sensor_vertex *sv)
+/* Builds the chain of the walk vertices wv[0..m] seen from the camera's
+ * sensor point y through wv[m]: each hit rebuilt for the ray of its own
+ * link. */
+static bool build_chain(const bpass *p, const walk_vertex *wv, int m0, vec3 y, sensor_vertex *sv)
 {
     const scene *s = p->s;
     sv->n = m0 + 1;
     for (int k = 0; k <= m0; ++k) {
         int m = m0 - k;
         sensor_link *l = &sv->l[k];
-        l->o = k == 0 ? p->film.cam.origin : wv[m + 1].h.p;
+        l->o = k == 0 ? y : wv[m + 1].h.p;
         vec3 seg = v3_sub(wv[m].h.p, l->o);
         float t = v3_length(seg);
         if (!(t > 0.0f)) return false;
@@ -355,14 +399,14 @@ typedef struct reservoir {
     float fx, fy;
 } reservoir;
 
-static void reservoir_add(reservoir *rs, const bpass *p, const walk_vertex *wv, int m, vec3 W, float fx, float fy,
-                          rng *r, sensor_vertex *sv)
+static void reservoir_add(reservoir *rs, const bpass *p, const walk_vertex *wv, int m, vec3 W, vec3 y, float fx,
+                          float fy, rng *r, sensor_vertex *sv)
 {
     float w = v3_max_comp(v3(fabsf(W.x), fabsf(W.y), fabsf(W.z)));
     if (!(w > 0.0f) || !isfinite(w)) return;
     rs->wsum += w;
     if (!(rng_next_float(r) * rs->wsum < w)) return;
-    if (!build_chain(p, wv, m, sv)) return;
+    if (!build_chain(p, wv, m, y, sv)) return;
     rs->w = w;
     rs->W = W;
     rs->m = m;
@@ -420,22 +464,39 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
     if (md >= 0 && walk > md - 1) walk = md - 1;
     reservoir rs = {0.0f, 0.0f, {0.0f, 0.0f, 0.0f}, -1, 0.0f, 0.0f};
     const float inv_walks = 1.0f / (float)SENSOR_WALKS;
+    /* a light's outline seen from x_a through a smooth lobe is shared with
+     * the continuous pass's outline samples (emitter_outline.h): x_a's BSDF
+     * factor is weighted by 1 - outline_weight, delta lobes are left whole */
+    const struct outline_set *ol = p->job->outlines;
+    bool shared = ol && ol->covered[b->shape];
     for (int j = 0; j < (walk > 1 ? SENSOR_WALKS : 1); ++j) {
         vec3 beta = v3s(1.0f);
         for (int m = 0; m < walk; ++m) {
             walk_vertex *x = &wv[m];
             const shape *sh = &s->shapes[x->h.shape];
             bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], x->h.uv);
-            frame fr = frame_from_normal(x->h.ns);
+            frame fr = bsdf_shading_frame(s, &s->bsdfs[sh->bsdf], &x->h);
             vec3 wl_local = frame_to_local(fr, x->wl);
             float cos_l = fabsf(v3_dot(x->h.ng, x->wl));
             if (!(cos_l > 1e-6f)) break;
-            vec3 Wm;
+            vec3 Wm, y;
             float mx, my;
             /* x_a's direct connection is the same for every walk: once */
-            if ((m > 0 || j == 0) && bsdf_has_smooth(&bc) &&
-                camera_connect(p, &x->h, &bc, fr, wl_local, cos_l, c, &Wm, &mx, &my))
-                reservoir_add(&rs, p, wv, m, v3_scale(v3_mul(Wm, beta), m > 0 ? inv_walks : 1.0f), mx, my, r, sv);
+            if ((m > 0 || j == 0) && bsdf_has_smooth(&bc)) {
+                vec2 lens = v2(0.0f, 0.0f);
+                if (camera_has_lens(&p->film.cam)) {
+                    lens.x = rng_next_float(r);
+                    lens.y = rng_next_float(r);
+                }
+                if (connect_to_camera(p, &x->h, &bc, fr, wl_local, cos_l, lens, c, &Wm, &y, &mx, &my)) {
+                    float keep = 1.0f;
+                    if (shared && m == 0 && j == 0)
+                        keep = 1.0f - outline_weight(&bc, frame_to_local(fr, v3_normalize(v3_sub(y, x->h.p))), wl_local);
+                    if (keep > 0.0f)
+                        reservoir_add(&rs, p, wv, m, v3_scale(v3_mul(Wm, beta), (m > 0 ? inv_walks : 1.0f) * keep), y,
+                                      mx, my, r, sv);
+                }
+            }
             if (m + 1 >= walk) break;
             float u1 = rng_next_float(r);
             vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
@@ -445,6 +506,7 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
             if (!x->bs.delta && (v3_dot(wn, x->h.ng) > 0.0f) != (x->bs.wo.z > 0.0f)) break;
             if (!(fabsf(x->bs.wo.z) > 1e-6f) || !(cos_n > 1e-6f)) break;
             float k = x->bs.eta * x->bs.eta * fabsf(wl_local.z) * cos_n / (fabsf(x->bs.wo.z) * cos_l);
+            if (shared && m == 0 && !x->bs.delta) k *= 1.0f - outline_weight(&bc, x->bs.wo, wl_local);
             beta = v3_mul(beta, v3_scale(x->bs.weight, k));
             if (v3_is_zero(beta) || !v3_is_finite(beta)) break;
             x->wn = wn;
@@ -626,12 +688,14 @@ typedef struct point_job {
     uint32_t slices;
     float **pts;             /* per slice: x, y, z, value */
     uint64_t *n, *cap;
+    uint32_t *own;           /* the slices this process projects (all without a process group) */
     atomic_bool oom;         /* a slice could not grow its list (set by any worker) */
 } point_job;
 
-static void point_item(void *user, uint32_t item, int worker)
+static void point_item(void *user, uint32_t k_own, int worker)
 {
     point_job *j = (point_job *)user;
+    uint32_t item = j->own[k_own];
     uint64_t lo, hi;
     pass_slice_range(j->count, j->slices, item, &lo, &hi);
     for (uint64_t k = lo; k < hi; ++k) {
@@ -655,6 +719,56 @@ static void point_item(void *user, uint32_t item, int worker)
         memcpy(j->pts[item] + 4 * (size_t)j->n[item], u, sizeof u);
         j->n[item]++;
     }
+}
+
+/* All slices' points (x, y, z, value) into all4 (total of them) in slice
+ * order, whichever rank projected them: every rank sends its slices'
+ * points, in slice order, and the ranks' parts are put back in slice
+ * order (j->n holds every slice's count on every rank). */
+static pn_status gather_points(struct pn_context *ctx, const point_job *j, float *all4, uint64_t total)
+{
+    uint32_t size = comm_size(ctx);
+    if (size == 1) {
+        uint64_t at = 0;
+        for (uint32_t i = 0; i < j->slices; ++i) {
+            if (j->n[i]) memcpy(all4 + 4 * (size_t)at, j->pts[i], sizeof(float) * 4u * (size_t)j->n[i]);
+            at += j->n[i];
+        }
+        return PN_OK;
+    }
+    const size_t point = sizeof(float) * 4u;
+    size_t *counts = mem_calloc(size, sizeof(size_t));
+    uint64_t *start = mem_calloc(j->slices, sizeof(uint64_t)); /* of each slice in all4, in points */
+    float *recv = mem_malloc(point * (size_t)(total ? total : 1u));
+    uint64_t mine = 0;
+    pn_status st = counts && start && recv ? PN_OK : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    for (uint32_t i = 0; st == PN_OK && i < j->slices; ++i) {
+        start[i] = i ? start[i - 1] + j->n[i - 1] : 0;
+        counts[i % size] += (size_t)j->n[i] * point;
+        if (comm_owns(ctx, i)) mine += j->n[i];
+    }
+    float *send = st == PN_OK ? mem_malloc(point * (size_t)(mine ? mine : 1u)) : NULL;
+    if (st == PN_OK && !send) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    if (st == PN_OK) {
+        uint64_t at = 0;
+        for (uint32_t i = comm_rank(ctx); i < j->slices; i += size) {
+            if (j->n[i]) memcpy(send + 4 * (size_t)at, j->pts[i], point * (size_t)j->n[i]);
+            at += j->n[i];
+        }
+        st = comm_allgatherv(ctx, send, point * (size_t)mine, recv, counts);
+    }
+    /* rank r's part holds slices r, r + size, ... in that order */
+    const float *from = recv;
+    for (uint32_t r = 0; st == PN_OK && r < size; ++r)
+        for (uint32_t i = r; i < j->slices; i += size) {
+            if (j->n[i]) memcpy(all4 + 4 * (size_t)start[i], from, point * (size_t)j->n[i]);
+            from += 4 * (size_t)j->n[i];
+        }
+    mem_free(send);
+    mem_free(recv);
+    mem_free(start);
+    mem_free(counts);
+    return st;
 }
 
 /* The stored projected samples (x, y, z, value) as seeds of a grid. */
@@ -732,23 +846,25 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
     j.pts = mem_calloc(j.slices, sizeof(float *));
     j.n = mem_calloc(j.slices, sizeof(uint64_t));
     j.cap = mem_calloc(j.slices, sizeof(uint64_t));
-    pn_status st = (j.pts && j.n && j.cap) ? parallel_run(ctx, "projection", j.slices, point_item, &j)
-                                          : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
+    /* with a process group, each rank projects its slices (i % size == rank) */
+    j.own = mem_calloc(j.slices, sizeof(uint32_t));
+    uint32_t own_count = 0;
+    for (uint32_t i = 0; j.own && i < j.slices; ++i)
+        if (comm_owns(ctx, i)) j.own[own_count++] = i;
+    pn_status st = (j.pts && j.n && j.cap && j.own) ? parallel_run(ctx, "projection", own_count, point_item, &j)
+                                                  : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
     if (st == PN_OK && atomic_load(&j.oom))
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projected samples");
+    /* every rank learns every slice's count (the others' are 0 here) */
+    if (st == PN_OK) st = comm_sum_u64(ctx, j.n, j.slices);
     uint64_t total = 0;
     for (uint32_t i = 0; st == PN_OK && i < j.slices; ++i) total += j.n[i];
     float *all4 = st == PN_OK ? mem_malloc(sizeof(float) * 4u * (size_t)(total ? total : 1u)) : NULL;
     if (st == PN_OK && !all4) st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for projection");
-    if (st == PN_OK) {
-        uint64_t at = 0;
-        for (uint32_t i = 0; i < j.slices; ++i) {
-            if (j.n[i]) memcpy(all4 + 4 * (size_t)at, j.pts[i], sizeof(float) * 4u * (size_t)j.n[i]);
-            at += j.n[i];
-        }
-        st = octree_from_points(ctx, p, all4, total, oct, grid);
-    }
+    if (st == PN_OK) st = gather_points(ctx, &j, all4, total);
+    if (st == PN_OK) st = octree_from_points(ctx, p, all4, total, oct, grid);
     mem_free(all4);
+    mem_free(j.own);
     for (uint32_t i = 0; j.pts && i < j.slices; ++i) mem_free(j.pts[i]);
     mem_free(j.pts);
     mem_free(j.n);
@@ -857,7 +973,6 @@ static void bpass_init(bpass *p, const boundary_job *job, int threads)
     p->job = job;
     p->s = s;
     pass_film_init(&p->film, sn);
-    p->forward = v3_normalize(mat4_vector(p->film.cam.to_world, v3(0.0f, 0.0f, 1.0f)));
     float fi = filter_integral(&p->film.filt);
     p->filt_norm = fi > 0.0f ? 1.0f / (fi * fi) : 0.0f;
     p->walk = s->integrator.kind != INTEGRATOR_DIRECT_PROJECTIVE && s->integrator.kind != INTEGRATOR_DIRECT;
@@ -971,10 +1086,11 @@ void boundary_guides_free(boundary_guides *g)
 /* Records the layout of bs (over s) into kg; false when out of memory. */
 static bool layout_record(boundary_guides *kg, const boundary_space *bs, const scene *s)
 {
-    kg->slab_count = bs->count;
     kg->cdf = mem_malloc(sizeof(float) * (bs->count + 1u));
     kg->slabs = mem_calloc(bs->count ? bs->count : 1u, sizeof(layout_slab));
     if (!kg->cdf || !kg->slabs) return false;
+    /* only now: boundary_guides_reset frees slab_count slabs */
+    kg->slab_count = bs->count;
     memcpy(kg->cdf, bs->cdf, sizeof(float) * (bs->count + 1u));
     for (uint32_t k = 0; k < bs->count; ++k) {
         const bshape *b = &bs->shapes[k];
@@ -1241,15 +1357,11 @@ static pn_status prepare_guides(struct pn_context *ctx, bpass *p, bguides *own, 
 
 /* After the render: the kept guide's hit rate, recorded by the render that
  * built it and compared by those that reuse it. */
-static void judge_kept_guide(const bpass *p)
+static void judge_kept_guide(const bpass *p, const uint64_t guided[2])
 {
     boundary_guides *kg = p->s->integrator.guiding_reuse > 0 ? p->job->keep : NULL;
     if (!kg || !kg->built || (!p->guide.grid && !p->guide.oct)) return;
-    uint64_t n = 0, hits = 0;
-    for (uint32_t i = 0; i < p->threads; ++i) {
-        n += p->guided[i][0];
-        hits += p->guided[i][1];
-    }
+    uint64_t n = guided[0], hits = guided[1];
     double rate = n ? (double)hits / (double)n : 0.0;
     if (!p->warp) kg->hit_rate = rate;
     else if (rate < 0.5 * kg->hit_rate) kg->stale = true;
@@ -1260,19 +1372,52 @@ static unsigned boundary_gaps(const bpass *p)
 {
     const scene *s = p->s;
     unsigned gaps = 0;
-    for (uint32_t i = 0; i < s->shape_count; ++i)
+    for (uint32_t i = 0; i < s->shape_count; ++i) {
         gaps |= shape_boundary_gaps(&s->shapes[i]);
+        int32_t bi = s->shapes[i].bsdf;
+        if (bi >= 0 && (uint32_t)bi < s->bsdf_count && bsdf_tree_has(s, &s->bsdfs[bi], BSDF_MASK)) gaps |= PN_GAP_MASKS;
+    }
     for (uint32_t i = 0; p->ni > 0 && i < s->emitter_count; ++i)
         if (s->emitters[i].kind == EMITTER_POINT || s->emitters[i].kind == EMITTER_DIRECTIONAL ||
-            s->emitters[i].kind == EMITTER_SPOT)
+            s->emitters[i].kind == EMITTER_SPOT || s->emitters[i].kind == EMITTER_PROJECTOR)
             gaps |= PN_GAP_POINT_SHADOWS;
     return gaps;
+}
+
+/* Fails when a term with samples would miss silhouettes that no boundary
+ * sample space covers yet (PN_GAP_CURVE_*): a derivative without them would
+ * look plausible and be wrong. */
+static pn_status check_uncovered(const bpass *p, errbuf *err)
+{
+    const scene *s = p->s;
+    bool indirect = s->integrator.max_depth < 0 || s->integrator.max_depth >= 2;
+    for (uint32_t i = 0; i < s->shape_count; ++i) {
+        if (p->film.cam.kind != SENSOR_PERSPECTIVE && p->job->sppp > 0 && !shape_has_sensor_silhouettes(&s->shapes[i]))
+            return pn_error(err, PN_ERROR_UNSUPPORTED,
+                            "shape %u ('%s') is a %s, whose silhouettes seen by the %s sensor have no primary "
+                            "boundary term yet: the derivative would miss them (set sppp=0, or use a perspective "
+                            "sensor)",
+                            i, s->shapes[i].id ? s->shapes[i].id : "", shape_kind_names[s->shapes[i].kind],
+                            sensor_kind_names[s->sensor.kind]);
+        uint32_t g = shape_boundary_gaps(&s->shapes[i]);
+        bool primary = (g & PN_GAP_CURVE_PRIMARY) && p->job->sppp > 0;
+        bool bounced = (g & PN_GAP_CURVE_INDIRECT) && p->job->sppi > 0 && indirect;
+        if (primary || bounced)
+            return pn_error(err, PN_ERROR_UNSUPPORTED,
+                            "shape %u ('%s') is a curve, whose silhouettes have no %s boundary term yet: the "
+                            "derivative would miss them (set sppp=0%s to render the continuous term alone)",
+                            i, s->shapes[i].id ? s->shapes[i].id : "", primary ? "primary" : "indirect",
+                            indirect ? " and sppi=0" : "");
+    }
+    return PN_OK;
 }
 
 pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
 {
     bpass p;
     bpass_init(&p, job, ctx->threads);
+    pn_status cst = check_uncovered(&p, &ctx->err);
+    if (cst != PN_OK) return cst;
     if (p.np == 0 && p.ni == 0) return PN_OK;
     ctx->stats.boundary_gaps |= boundary_gaps(&p);
     p.slices = pass_slice_count(p.np + p.ni);
@@ -1286,15 +1431,30 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     if (st == PN_OK) st = prepare_guides(ctx, &p, &own, &warp);
     if (st == PN_OK)
         st = pass_run_slices(ctx, "boundary", p.slices, boundary_slice, boundary_merge, &p);
+    /* with a process group: the ranks' image totals (added in rank order)
+     * and guided-sample counts, so that every rank judges a kept guide alike */
+    size_t nimg = (size_t)p.film.W * p.film.H * 3u;
+    uint64_t guided[2] = {0, 0};
+    for (uint32_t i = 0; st == PN_OK && i < p.threads; ++i) {
+        guided[0] += p.guided[i][0];
+        guided[1] += p.guided[i][1];
+    }
+    if (st == PN_OK && job->mode == PASS_FORWARD) st = comm_sum_doubles(ctx, p.img_total, nimg);
+    if (st == PN_OK) st = comm_sum_u64(ctx, guided, 2);
     if (st == PN_OK) {
         if (job->mode == PASS_FORWARD)
-            for (size_t e = 0; e < (size_t)p.film.W * p.film.H * 3u; ++e) job->d_rgb[e] += (float)p.img_total[e];
+            for (size_t e = 0; e < nimg; ++e) job->d_rgb[e] += (float)p.img_total[e];
         for (uint32_t i = 0; i < p.threads; ++i) {
             ctx->stats.nonfinite += p.nonfinite[i];
             ctx->stats.rays += p.counters[i].rays;
         }
-        ctx->stats.samples += p.np + p.ni;
-        judge_kept_guide(&p);
+        /* this rank's samples (the group's total is summed by the caller) */
+        for (uint32_t i = comm_rank(ctx); i < p.slices; i += comm_size(ctx)) {
+            uint64_t lo, hi;
+            pass_slice_range(p.np + p.ni, p.slices, i, &lo, &hi);
+            ctx->stats.samples += hi - lo;
+        }
+        judge_kept_guide(&p, guided);
     }
     if (p.warp) warp_free(&warp);
     bguides_free(&own);

@@ -48,6 +48,9 @@ typedef struct boundary_job {
     uint64_t seed;
     boundary_guides *keep;     /* where guides are kept between renders (guiding_reuse); NULL: each render
                                   builds its own */
+    const struct outline_set *outlines; /* the lights whose outlines the continuous pass samples
+                                  (render/emitter_outline.h): the indirect term weights its samples on them
+                                  by 1 - outline_weight; NULL: it samples every outline alone */
     /* PASS_FORWARD: the tangent; d_rgb receives += the terms' image */
     const fwd_spec *fwd;
     float *d_rgb;
@@ -56,6 +59,15 @@ typedef struct boundary_job {
     const param_index *ix;
     struct grad_total *total;
 } boundary_job;
+
+/* The radiance jump Delta L = L_fg - L_bg across boundary sample b (x_b,
+ * d, n_b and the payload set) seen from x_a, as the indirect term estimates
+ * it: the background traced from just beside x_b along d, the foreground
+ * on the silhouette primitive at x_b; both paths start at vertex depth0 of
+ * max_depth's count. False when the background side is blocked right at
+ * x_b (an edge lying on another surface): no jump to count. */
+bool boundary_radiance_jump(const render_view *v, const bsample *b, vec3 xa, int depth0, rng *r, path_counters *c,
+                            vec3 *dl);
 
 /* Runs both terms (those with a non-zero budget). Deterministic for a seed
  * whatever the thread count: samples are keyed by their index and cut into

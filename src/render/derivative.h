@@ -19,6 +19,7 @@ typedef struct fwd_spec {
     const float *tangent;      /* p->size floats */
     shape_tangent *st;         /* per shape; all zero but the moved one */
     float *normals_dot;        /* derived-normal tangents of the moved mesh (owned) */
+    const struct outline_set *outlines; /* lights whose outlines the paths sample (emitter_outline.h); NULL: none */
 } fwd_spec;
 
 /* Builds the per-shape tangents for moving parameter p along `tangent`. */
@@ -40,7 +41,8 @@ typedef struct grad_buffers {
 /* Lookup from scene objects to the parameters that cover them (-1 if none). */
 typedef struct param_index {
     const param_table *tab;
-    int32_t *shape_positions, *shape_normals, *shape_texcoords, *sphere_center, *sphere_radius; /* per shape */
+    int32_t *shape_positions, *shape_normals, *shape_texcoords, *sphere_center, *sphere_radius,
+        *curve_points; /* per shape */
     int32_t *bsdf_slot[PARAM_KIND_COUNT];  /* per bsdf, for the BSDF kinds */
     int32_t *emitter_slot[PARAM_KIND_COUNT];
     int32_t *texture_data;     /* per texture */
@@ -70,10 +72,12 @@ void bwd_worker_flush(bwd_worker *w, const param_table *tab);
 #define PN_SMALL_PARAM 64
 
 /* Adds adjoint . d(radiance)/d(pi) for the camera ray to the worker's
- * buffers (the path recorded by the path step, so its samples are path_li's). Returns false, having
+ * buffers (the path recorded by the path step, so its samples are path_li's;
+ * with the emitter-outline samples over ol's lights when ol is not NULL,
+ * as path_li_forward draws them from fwd_spec.outlines). Returns false, having
  * written nothing, when the path carried non-finite values. */
-bool path_li_backward(const render_view *v, const param_index *ix, int max_depth, vec3 o, vec3 d, float tmin,
-                      float tmax, vec3 adjoint, rng *r, bwd_worker *w, path_counters *c);
+bool path_li_backward(const render_view *v, const param_index *ix, const struct outline_set *ol, int max_depth, vec3 o,
+                      vec3 d, float tmin, float tmax, vec3 adjoint, rng *r, bwd_worker *w, path_counters *c);
 
 /* Gradient buffers of shape si's parameters for d_shape_hit (derived vertex
  * normals go to derived_bar[si], converted to positions after the pass). */
@@ -90,11 +94,12 @@ void d_delta_direction(vec3 wi, vec3 n, vec3 wo, float eta, vec3 wo_bar, vec3 *w
 /* Tangents of the textured/untextured BSDF parameters at a hit. */
 typedef struct closure_dot {
     vec3 reflectance, specular_reflectance, specular_transmittance, eta, k;
-    float alpha;
+    float alpha, alpha_v, weight;
 } closure_dot;
 
 /* The BSDF value's tangent from its Jacobian and the tangents of its
- * coordinates (cos_i, cos_o, cos_io) and parameters. */
+ * coordinates (cos_i, cos_o, cos_io) and parameters; an anisotropic BSDF's
+ * tan_i and tan_o terms are added by bsdf_value_tangent_aniso. */
 static inline vec3 bsdf_value_tangent(const bsdf_eval_d *d, float ci_dot, float co_dot, float cio_dot,
                                       const closure_dot *cd)
 {
@@ -105,7 +110,17 @@ static inline vec3 bsdf_value_tangent(const bsdf_eval_d *d, float ci_dot, float 
     r = v3_add(r, v3_scale(d->alpha, cd->alpha));
     r = v3_add(r, v3_mul(d->eta, cd->eta));
     r = v3_add(r, v3_mul(d->k, cd->k));
+    r = v3_add(r, v3_scale(d->alpha_v, cd->alpha_v));
+    r = v3_add(r, v3_scale(d->weight, cd->weight));
     return r;
+}
+
+/* bsdf_value_tangent plus the terms of tan_i = s.wi and tan_o = s.wo. */
+static inline vec3 bsdf_value_tangent_aniso(const bsdf_eval_d *d, float ci_dot, float co_dot, float cio_dot,
+                                            float ti_dot, float to_dot, const closure_dot *cd)
+{
+    vec3 r = bsdf_value_tangent(d, ci_dot, co_dot, cio_dot, cd);
+    return v3_add(r, v3_add(v3_scale(d->tan_i, ti_dot), v3_scale(d->tan_o, to_dot)));
 }
 
 #endif

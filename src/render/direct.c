@@ -3,6 +3,7 @@
  * samples at the first hit, combined by the power heuristic with the sample
  * counts as weights. */
 #include "bsdfs/bsdf.h"
+#include "bsdfs/frame.h"
 #include "render/integrator.h"
 
 vec3 direct_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng *r, path_counters *c)
@@ -17,7 +18,7 @@ vec3 direct_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng
 
     const shape *sh = &s->shapes[h.shape];
     bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
-    frame fr = frame_from_normal(h.ns);
+    frame fr = bsdf_shading_frame(s, &s->bsdfs[sh->bsdf], &h);
     vec3 wi_local = frame_to_local(fr, v3_neg(d));
     float ne = (float)it->emitter_samples, nb = (float)it->bsdf_samples;
     if (bsdf_has_smooth(&bc) && it->emitter_samples > 0) {

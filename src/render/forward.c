@@ -42,11 +42,14 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
     case PARAM_MESH_TEXCOORDS: st->texcoords = tangent; break;
     case PARAM_SPHERE_CENTER: st->center = v3(tangent[0], tangent[1], tangent[2]); break;
     case PARAM_SPHERE_RADIUS: st->radius = tangent[0]; break;
+    case PARAM_CURVE_CONTROL_POINTS: st->control_points = tangent; break;
     /* material and emitter parameters are looked up where they are evaluated */
     case PARAM_BSDF_REFLECTANCE:
     case PARAM_BSDF_SPECULAR_REFLECTANCE:
     case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
     case PARAM_BSDF_ALPHA:
+    case PARAM_BSDF_ALPHA_V:
+    case PARAM_BSDF_WEIGHT:
     case PARAM_BSDF_ETA:
     case PARAM_BSDF_K:
     case PARAM_EMITTER_RADIANCE:
@@ -99,9 +102,45 @@ static closure_dot closure_tangent(const scene *s, const fwd_spec *f, int32_t bi
     cd.specular_transmittance =
         slot_dot(s, f, &b->specular_transmittance, PARAM_BSDF_SPECULAR_TRANSMITTANCE, bi, uv, uv_dot);
     cd.alpha = slot_dot(s, f, &b->alpha, PARAM_BSDF_ALPHA, bi, uv, uv_dot).x;
+    if (b->anisotropic) cd.alpha_v = slot_dot(s, f, &b->alpha_v, PARAM_BSDF_ALPHA_V, bi, uv, uv_dot).x;
+    if (b->kind == BSDF_BLENDBSDF || b->kind == BSDF_MASK) cd.weight = slot_dot(s, f, &b->weight, PARAM_BSDF_WEIGHT, bi, uv, uv_dot).x;
     if (is_param(f, PARAM_BSDF_ETA, bi)) cd.eta = tan3(f);
     if (is_param(f, PARAM_BSDF_K, bi)) cd.k = tan3(f);
     return cd;
+}
+
+/* The tangent of a BSDF value summed over the nodes of its tree (the
+ * visitors of bsdf.h), each with its own parameters' tangents. */
+typedef struct value_tangent_ctx {
+    const scene *s;
+    const fwd_spec *f;
+    vec2 uv, uv_dot;
+    float ci, co, cio, ti, to;
+    vec3 sum;
+} value_tangent_ctx;
+
+static void node_tangent(void *ctx, const bsdf_closure *node, const bsdf_eval_d *d)
+{
+    value_tangent_ctx *v = ctx;
+    closure_dot cd;
+    if (node->index >= 0) {
+        cd = closure_tangent(v->s, v->f, node->index, v->uv, v->uv_dot);
+    } else {
+        memset(&cd, 0, sizeof cd);
+    }
+    v->sum = v3_add(v->sum, bsdf_value_tangent_aniso(d, v->ci, v->co, v->cio, v->ti, v->to, &cd));
+}
+
+/* The value (returned) and its tangent *dot at (wi, wo), or of the delta
+ * lobe of rec when rec is not NULL. */
+static vec3 bsdf_tree_tangent(const scene *s, const fwd_spec *f, const bsdf_closure *c, vec2 uv, vec2 uv_dot, vec3 wi,
+                              vec3 wo, const bsdf_sample_rec *rec, float ci, float co, float cio, float ti, float to,
+                              vec3 *dot)
+{
+    value_tangent_ctx v = {s, f, uv, uv_dot, ci, co, cio, ti, to, v3s(0.0f)};
+    vec3 r = rec ? d_bsdf_delta_visit(c, wi, rec, node_tangent, &v) : d_bsdf_eval_visit(c, wi, wo, node_tangent, &v);
+    *dot = v.sum;
+    return r;
 }
 
 /* Tangent of the infinite emitter's radiance for escape direction d (the
@@ -128,12 +167,19 @@ typedef struct path_tangent {
     vec3 o_dot, d_dot, T_dot;
 } path_tangent;
 
+/* The tangents at a shaded vertex: of cos_i, of tan_i = s.wi and of the
+ * frame's tangent s (anisotropic BSDFs; zero otherwise). */
+typedef struct frame_dot {
+    float ci, ti;
+    vec3 s;
+} frame_dot;
+
 /* Tangent of the next-event estimate N = f * weight * mis/sel of vertex x
  * (drawn by the path step) times its throughput x->T, whose tangent is
- * T_dot. ci_dot: tangent of cos_i; wi_w, wi_w_dot: the viewer direction
- * -x->d and its tangent. */
+ * T_dot. fd: the vertex's frame tangents; wi_w, wi_w_dot: the viewer
+ * direction -x->d and its tangent. */
 static vec3 nee_forward(const render_view *v, const fwd_spec *f, const path_vertex *x, const hit_tangent *ht,
-                        const closure_dot *cd, vec3 wi_w, vec3 wi_w_dot, float ci_dot, vec3 T_dot)
+                        vec3 wi_w, vec3 wi_w_dot, const frame_dot *fd, vec3 T_dot)
 {
     const scene *s = v->s;
     const surface_hit *h = &x->h;
@@ -141,8 +187,6 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const path_vert
     uint32_t idx = x->n.emitter;
     const emitter *e = &s->emitters[idx];
     const emitter_sample es = x->n.es;
-    bsdf_eval_d dd;
-    vec3 fv = d_bsdf_eval(&x->bc, x->wi_local, x->n.wo_local, &dd);
     float w = x->n.mis_over_sel;
     vec3 wo = es.wi, wo_dot = v3s(0.0f), weight_dot = v3s(0.0f);
     switch (e->kind) {
@@ -158,16 +202,23 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const path_vert
         break;
     }
     case EMITTER_POINT:
-    case EMITTER_SPOT: {
-        /* wo = (p_L - x)/dist moves with x; weight = I fo / dist^2, fo the spot's falloff toward x (1 for a
-         * point light), whose tangent is grad fo . x_dot */
+    case EMITTER_SPOT:
+    case EMITTER_PROJECTOR: {
+        /* wo = (p_L - x)/dist moves with x, and so does the weight (emitter_delta_light: its gradient in x, and
+         * its factors for the intensity, the texture and the scale) */
         float dist = es.dist;
         wo_dot = v3_scale(v3_sub(v3_scale(wo, v3_dot(wo, ht->p)), ht->p), 1.0f / dist);
-        vec3 I = e->intensity, grad = v3s(0.0f);
-        float fo = e->kind == EMITTER_SPOT ? spot_falloff(e, v3_sub(h->p, e->position), &grad) : 1.0f;
-        weight_dot = v3_scale(I, (2.0f * fo * v3_dot(wo, ht->p) / dist + v3_dot(grad, ht->p)) / (dist * dist));
+        delta_light dl;
+        emitter_delta_light(s, e, h->p, true, &dl);
+        weight_dot = v3(v3_dot(dl.grad[0], ht->p), v3_dot(dl.grad[1], ht->p), v3_dot(dl.grad[2], ht->p));
         if (is_param(f, PARAM_EMITTER_INTENSITY, (int32_t)idx))
-            weight_dot = v3_add(weight_dot, v3_scale(tan3(f), fo / (dist * dist)));
+            weight_dot = v3_add(weight_dot, v3_mul(tan3(f), dl.intensity_factor));
+        if (e->kind != EMITTER_POINT)
+            weight_dot = v3_add(weight_dot, v3_mul(slot_dot(s, f, &e->radiance, PARAM_EMITTER_RADIANCE, (int32_t)idx,
+                                                            dl.uv, v2(0.0f, 0.0f)),
+                                                   dl.tex_factor));
+        if (is_param(f, PARAM_EMITTER_SCALE, (int32_t)idx))
+            weight_dot = v3_add(weight_dot, v3_scale(dl.d_scale, f->tangent[0]));
         break;
     }
     case EMITTER_DIRECTIONAL:
@@ -181,7 +232,10 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const path_vert
     }
     float co_dot = v3_dot(ht->ns, wo) + v3_dot(h->ns, wo_dot);
     float cio_dot = v3_dot(wi_w_dot, wo) + v3_dot(wi_w, wo_dot);
-    vec3 f_dot = bsdf_value_tangent(&dd, ci_dot, co_dot, cio_dot, cd);
+    float to_dot = v3_dot(fd->s, wo) + v3_dot(x->fr.s, wo_dot);
+    vec3 f_dot;
+    vec3 fv = bsdf_tree_tangent(s, f, &x->bc, h->uv, ht->uv, x->wi_local, x->n.wo_local, NULL, fd->ci, co_dot, cio_dot,
+                                fd->ti, to_dot, &f_dot);
     vec3 dC = v3_add(v3_add(v3_mul(v3_mul(T_dot, fv), es.weight), v3_mul(v3_mul(T, f_dot), es.weight)),
                      v3_mul(v3_mul(T, fv), weight_dot));
     return v3_scale(dC, w);
@@ -235,25 +289,39 @@ static vec3 emission_forward(const render_view *v, const fwd_spec *f, const path
  * T f' / pdf with w = f / pdf (times Russian roulette's 1/q), the next
  * origin with the hit, the next direction with the normal behind a delta
  * lobe. */
-static void continuation_forward(const path_vertex *x, const hit_tangent *ht, const closure_dot *cd, vec3 wi_w,
-                                 vec3 wi_w_dot, float ci_dot, path_tangent *t)
+static void continuation_forward(const scene *s, const fwd_spec *f, const path_vertex *x, const hit_tangent *ht,
+                                 vec3 wi_w, vec3 wi_w_dot, const frame_dot *fd, path_tangent *t)
 {
+    float ci_dot = fd->ci;
     const bsdf_sample_rec *bs = &x->bs;
-    bsdf_eval_d dd;
     vec3 w_dot, next_d_dot = v3s(0.0f);
     if (!bs->delta) {
-        d_bsdf_eval(&x->bc, x->wi_local, bs->wo, &dd);
-        float co_dot = v3_dot(ht->ns, x->wo), cio_dot = v3_dot(wi_w_dot, x->wo);
-        w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, co_dot, cio_dot, cd), 1.0f / bs->pdf);
+        float co_dot = v3_dot(ht->ns, x->wo), cio_dot = v3_dot(wi_w_dot, x->wo), to_dot = v3_dot(fd->s, x->wo);
+        bsdf_tree_tangent(s, f, &x->bc, x->h.uv, ht->uv, x->wi_local, bs->wo, NULL, ci_dot, co_dot, cio_dot, fd->ti,
+                          to_dot, &w_dot);
+        w_dot = v3_scale(w_dot, 1.0f / bs->pdf);
     } else {
-        d_bsdf_delta(&x->bc, x->wi_local, bs, &dd);
-        w_dot = v3_scale(bsdf_value_tangent(&dd, ci_dot, 0.0f, 0.0f, cd), 1.0f / bs->pdf);
+        bsdf_tree_tangent(s, f, &x->bc, x->h.uv, ht->uv, x->wi_local, bs->wo, bs, ci_dot, 0.0f, 0.0f, 0.0f, 0.0f,
+                          &w_dot);
+        w_dot = v3_scale(w_dot, 1.0f / bs->pdf);
         next_d_dot = delta_direction_dot(wi_w, wi_w_dot, x->h.ns, ht->ns, x->wo, bs->eta);
     }
     t->T_dot = v3_add(v3_mul(t->T_dot, bs->weight), v3_mul(x->T, w_dot));
     if (x->rr != 1.0f) t->T_dot = v3_scale(t->T_dot, x->rr);
     t->o_dot = ht->p;
     t->d_dot = next_d_dot;
+}
+
+/* Tangent of vertex x's emitter-outline sample (emitter_outline.h): its
+ * value times the outline's normal speed relative to the vertex,
+ * n_b . (xdot_b - xdot), xdot = x_dot the hit's own tangent. */
+static vec3 outline_forward(const render_view *v, const fwd_spec *f, const path_vertex *x, vec3 x_dot)
+{
+    const bsample *b = &x->ol.b;
+    const shape *sh = &v->s->shapes[b->shape];
+    vec3 xb_dot = shape_xb_velocity(sh, &f->outlines->bs->shapes[b->bshape], b, &f->st[b->shape]);
+    float vn = v3_dot(b->nb, v3_sub(xb_dot, x_dot));
+    return v3_scale(v3_mul(x->T, x->ol.value), vn);
 }
 
 vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec3 o, vec3 d, float tmin,
@@ -265,8 +333,9 @@ vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec
     path_state st;
     if (!path_start(&st, o, d, tmin, tmax, 0, max_depth, s->integrator.hide_emitters)) return L_dot;
     path_vertex x;
-    for (;;) {
+    for (int depth = 0;; ++depth) {
         path_step(v, &st, NULL, &x, r, c);
+        path_outline(v, f->outlines, &x, depth, r, c);
         if (!x.hit) {
             if (!x.hidden && s->env_emitter != PN_NONE) L_dot = v3_add(L_dot, emission_forward(v, f, &x, NULL, &t));
             break;
@@ -278,13 +347,16 @@ vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec
             L_dot = v3_add(L_dot, emission_forward(v, f, &x, &ht, &t));
         if (!x.shaded) break;
 
-        closure_dot cd = closure_tangent(s, f, sh->bsdf, x.h.uv, ht.uv);
         vec3 wi_w = v3_neg(x.d), wi_w_dot = v3_neg(t.d_dot);
-        float ci_dot = v3_dot(ht.ns, wi_w) + v3_dot(x.h.ns, wi_w_dot);
+        frame_dot fd;
+        fd.ci = v3_dot(ht.ns, wi_w) + v3_dot(x.h.ns, wi_w_dot);
+        fd.s = bsdf_shading_tangent_dot(s, &s->bsdfs[sh->bsdf], &x.h, ht.ns, ht.p, &f->st[x.h.shape]);
+        fd.ti = v3_dot(fd.s, wi_w) + v3_dot(x.fr.s, wi_w_dot);
         if (x.nee_drawn)
-            L_dot = v3_add(L_dot, x.nee ? nee_forward(v, f, &x, &ht, &cd, wi_w, wi_w_dot, ci_dot, t.T_dot) : v3s(0.0f));
+            L_dot = v3_add(L_dot, x.nee ? nee_forward(v, f, &x, &ht, wi_w, wi_w_dot, &fd, t.T_dot) : v3s(0.0f));
+        if (x.outline) L_dot = v3_add(L_dot, outline_forward(v, f, &x, ht.p));
         if (!x.sampled) break;
-        continuation_forward(&x, &ht, &cd, wi_w, wi_w_dot, ci_dot, &t);
+        continuation_forward(s, f, &x, &ht, wi_w, wi_w_dot, &fd, &t);
         /* a path whose throughput vanished still carries its tangent */
         if (v3_is_zero(st.thr) && v3_is_zero(t.T_dot)) break;
     }

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "core/alloc.h"
+#include "core/comm.h"
 
 pn_status grad_total_init(grad_total *t, const scene *s, const param_index *ix, float *const *grads, errbuf *err)
 {
@@ -73,6 +74,17 @@ void grad_total_add(grad_total *t, const scene *s, bwd_worker *w)
     for (uint32_t si = 0; si < s->shape_count; ++si)
         if (w->derived_bar[si])
             add_sparse(t->derived[si], w->derived_bar[si], (size_t)s->shapes[si].vertex_count * 3u);
+}
+
+pn_status grad_total_reduce(struct pn_context *ctx, grad_total *t, const scene *s)
+{
+    pn_status st = PN_OK;
+    /* the same buffers exist on every rank: the same gradients are asked for */
+    for (uint32_t k = 0; st == PN_OK && k < t->tab->count; ++k)
+        if (t->g[k]) st = comm_sum_doubles(ctx, t->g[k], t->tab->items[k].size);
+    for (uint32_t si = 0; st == PN_OK && si < t->shape_count; ++si)
+        if (t->derived[si]) st = comm_sum_doubles(ctx, t->derived[si], (size_t)s->shapes[si].vertex_count * 3u);
+    return st;
 }
 
 /* Position gradients of the derived normals' adjoints, added to the totals'

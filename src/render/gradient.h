@@ -24,6 +24,10 @@ void grad_total_free(grad_total *t);
  * to the totals and clears them, so the worker can take the next slice. */
 void grad_total_add(grad_total *t, const scene *s, bwd_worker *w);
 
+/* With a process group (core/comm.h): every rank's totals summed in rank
+ * order, on every rank. Errors: PN_ERROR_OUT_OF_MEMORY, PN_ERROR_IO. */
+pn_status grad_total_reduce(struct pn_context *ctx, grad_total *t, const scene *s);
+
 /* Writes the totals into grads (assigning; NULL entries skipped): the
  * derived-normal adjoints converted to position gradients, non-finite
  * entries set to zero and counted in *nonfinite. Errors:

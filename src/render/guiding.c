@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "core/alloc.h"
+#include "core/comm.h"
 #include "core/parallel.h"
 #include "math/rng.h"
 #include "math/vec.h"
@@ -347,13 +348,17 @@ typedef struct leaf_job {
     uint64_t seed;
     guide_integrand f;
     void *user;
+    struct pn_context *ctx;
 } leaf_job;
 
 static void leaf_item(void *user, uint32_t item, int worker)
 {
     leaf_job *j = (leaf_job *)user;
     const guide_octree *o = j->o;
-    for (uint32_t l = item; l < o->leaf_count; l += j->items) {
+    /* with a process group, this rank's leaves only: l % size == rank */
+    uint32_t size = comm_size(j->ctx);
+    for (uint64_t l64 = comm_rank(j->ctx) + (uint64_t)item * size; l64 < o->leaf_count; l64 += (uint64_t)j->items * size) {
+        uint32_t l = (uint32_t)l64;
         const oct_node *n = &o->nodes[o->leaf_node[l]];
         double acc = 0.0;
         for (uint32_t k = 0; k < j->spp; ++k) {
@@ -366,6 +371,32 @@ static void leaf_item(void *user, uint32_t item, int worker)
         double vol = (double)(n->hi[0] - n->lo[0]) * (double)(n->hi[1] - n->lo[1]) * (double)(n->hi[2] - n->lo[2]);
         j->mass[l] = (float)(acc / (double)j->spp * vol);
     }
+}
+
+/* With a process group: every rank's leaf masses (rank r computed leaves
+ * r, r + size, ...) to every rank, so that all hold the same octree. Each
+ * mass is computed by one rank alone: the result is the single-process one. */
+static pn_status gather_masses(struct pn_context *ctx, float *mass, uint32_t leaf_count)
+{
+    uint32_t size = comm_size(ctx), rank = comm_rank(ctx);
+    if (size == 1) return PN_OK;
+    uint64_t mine = comm_owned_count(ctx, leaf_count, rank);
+    float *send = mem_malloc(sizeof(float) * (size_t)(mine ? mine : 1u));
+    float *recv = mem_malloc(sizeof(float) * (leaf_count ? leaf_count : 1u));
+    size_t *counts = mem_malloc(sizeof(size_t) * size);
+    pn_status st = send && recv && counts ? PN_OK : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
+    if (st == PN_OK) {
+        for (uint64_t k = 0; k < mine; ++k) send[k] = mass[rank + k * size];
+        for (uint32_t r = 0; r < size; ++r) counts[r] = sizeof(float) * (size_t)comm_owned_count(ctx, leaf_count, r);
+        st = comm_allgatherv(ctx, send, sizeof(float) * (size_t)mine, recv, counts);
+    }
+    const float *at = recv;
+    for (uint32_t r = 0; st == PN_OK && r < size; ++r)
+        for (uint64_t k = 0; k < comm_owned_count(ctx, leaf_count, r); ++k) mass[r + k * size] = *at++;
+    mem_free(send);
+    mem_free(recv);
+    mem_free(counts);
+    return st;
 }
 
 /* Raises the masses of the leaves that hold projected samples to at least
@@ -488,7 +519,9 @@ pn_status guide_octree_build(struct pn_context *ctx, guide_octree *o, const floa
     j.seed = seed;
     j.f = f;
     j.user = user;
+    j.ctx = ctx;
     st = parallel_run(ctx, "guiding", j.items, leaf_item, &j);
+    if (st == PN_OK) st = gather_masses(ctx, mass, o->leaf_count);
     if (st == PN_OK && samples && !oct_floor_masses(o, mass, j.spp, samples, sample_count))
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the octree");
     if (st == PN_OK) st = masses_init(ctx, &o->leaves, &o->empty, mass, o->leaf_count);

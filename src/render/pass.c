@@ -2,6 +2,7 @@
  * boundary terms (see render/pass.h). */
 #include "render/pass.h"
 
+#include "core/comm.h"
 #include "core/parallel.h"
 
 #define PN_PASS_NAME(e, s) s,
@@ -46,27 +47,32 @@ uint32_t pass_slot_count(const struct pn_context *ctx, uint32_t slices)
 typedef struct round_job {
     slice_body body;
     void *user;
-    uint32_t first;            /* slice of slot 0 */
+    const uint32_t *own;       /* the slices this process renders */
+    uint32_t first;            /* index into own of slot 0's slice */
 } round_job;
 
 static void round_item(void *user, uint32_t item, int worker)
 {
     round_job *r = (round_job *)user;
-    r->body(r->user, r->first + item, item, worker);
+    r->body(r->user, r->own[r->first + item], item, worker);
 }
 
 pn_status pass_run_slices(struct pn_context *ctx, const char *phase, uint32_t slices, slice_body body,
                           slice_merge merge, void *user)
 {
+    /* with a process group, this process's slices: i % size == rank */
+    uint32_t own[PN_PASS_SLICES], count = 0;
+    for (uint32_t i = 0; i < slices && count < PN_PASS_SLICES; ++i)
+        if (comm_owns(ctx, i)) own[count++] = i;
     uint32_t slots = pass_slot_count(ctx, slices);
-    round_job r = {body, user, 0};
-    for (r.first = 0; r.first < slices; r.first += slots) {
-        uint32_t n = slices - r.first < slots ? slices - r.first : slots;
-        double f0 = (double)r.first / (double)slices, f1 = (double)(r.first + n) / (double)slices;
+    round_job r = {body, user, own, 0};
+    for (r.first = 0; r.first < count; r.first += slots) {
+        uint32_t n = count - r.first < slots ? count - r.first : slots;
+        double f0 = (double)r.first / (double)count, f1 = (double)(r.first + n) / (double)count;
         pn_status st = parallel_run_part(ctx, phase, n, round_item, &r, f0, f1);
         if (st != PN_OK) return st;
         for (uint32_t k = 0; k < n; ++k)
-            if (!merge(user, r.first + k, k))
+            if (!merge(user, own[r.first + k], k))
                 return pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory merging the %s pass", phase);
     }
     return PN_OK;

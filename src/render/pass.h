@@ -65,16 +65,22 @@ static inline uint64_t pass_pixel_key(const pass_film *f, int x, int y)
 }
 
 /* Camera sample s of pixel (x, y): its random stream, keyed by (seed,
- * pixel, sample), positioned after the film position (fx, fy) it drew,
- * and the camera ray through that position. Every pass over pixels starts
- * its samples here, so they all see the same samples. */
+ * pixel, sample), positioned after the film position (fx, fy) and, for a
+ * camera with a lens, the lens sample it drew, and the camera ray (o, d)
+ * through that position (when d is not NULL). Every pass over pixels
+ * starts its samples here, so they all see the same samples. */
 static inline rng pass_camera_sample(const pass_film *f, uint64_t seed, int x, int y, uint32_t s, float *fx, float *fy,
-                                     vec3 *d, float *tmin, float *tmax)
+                                     vec3 *o, vec3 *d, float *tmin, float *tmax)
 {
     rng r = rng_make(seed, pass_pixel_key(f, x, y), s, 0);
     *fx = (float)x + rng_next_float(&r);
     *fy = (float)y + rng_next_float(&r);
-    if (d) camera_ray(&f->cam, *fx, *fy, d, tmin, tmax);
+    vec2 lens = v2(0.0f, 0.0f);
+    if (camera_has_lens(&f->cam)) {
+        lens.x = rng_next_float(&r);
+        lens.y = rng_next_float(&r);
+    }
+    if (d) camera_ray(&f->cam, *fx, *fy, lens, o, d, tmin, tmax);
     return r;
 }
 
@@ -103,7 +109,9 @@ typedef void (*slice_body)(void *user, uint32_t slice, uint32_t slot, int worker
 typedef bool (*slice_merge)(void *user, uint32_t slice, uint32_t slot);
 
 /* Runs body for slices 0 .. slices-1 in rounds of pass_slot_count slices,
- * merging each round in slice order. Progress is reported under `phase`
+ * merging each round in slice order. With a process group (core/comm.h)
+ * only this process's slices (i % size == rank), still in slice order: the
+ * caller adds the processes' totals (comm_sum_doubles). Progress is reported under `phase`
  * over the whole run. Errors: those of parallel_run, and
  * PN_ERROR_OUT_OF_MEMORY when a merge fails. */
 pn_status pass_run_slices(struct pn_context *ctx, const char *phase, uint32_t slices, slice_body body,

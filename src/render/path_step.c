@@ -104,7 +104,7 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
     x->T = st->thr;
     x->hidden = st->hide;
     st->hide = false;
-    x->shaded = x->nee_drawn = x->nee = x->sampled = x->next = false;
+    x->shaded = x->nee_drawn = x->nee = x->sampled = x->next = x->outline = false;
     x->N = v3s(0.0f);
     x->rr = 1.0f;
     x->w_next = v3s(0.0f);
@@ -113,8 +113,10 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
 
     const surface_hit *h = &x->h;
     x->shaded = true;
-    x->bc = bsdf_resolve(s, &s->bsdfs[s->shapes[h->shape].bsdf], h->uv);
-    frame fr = frame_from_normal(h->ns);
+    const bsdf *b = &s->bsdfs[s->shapes[h->shape].bsdf];
+    x->bc = bsdf_resolve(s, b, h->uv);
+    frame fr = bsdf_shading_frame(s, b, h);
+    x->fr = fr;
     x->wi_local = frame_to_local(fr, v3_neg(x->d));
     if (bsdf_has_smooth(&x->bc)) {
         x->nee_drawn = true;
@@ -134,4 +136,13 @@ void path_shadow_result(path_vertex *x, bool occluded)
 void path_shadow(const render_view *v, path_vertex *x, path_counters *c)
 {
     if (x->nee) path_shadow_result(x, !nee_unoccluded(v, &x->n, c));
+}
+
+void path_outline(const render_view *v, const outline_set *o, path_vertex *x, int depth, const rng *r,
+                  path_counters *c)
+{
+    x->outline = false;
+    if (!o || !x->nee_drawn) return;
+    /* the shading frame in which wi_local is (the BSDF's, with its tangent) */
+    x->outline = outline_sample_at(v, o, &x->h, x->fr, &x->bc, x->wi_local, depth, r, c, &x->ol);
 }

@@ -13,7 +13,10 @@
  *      with its shadow ray, the BSDF sample, Russian roulette, and the next
  *      ray in the state;
  *   3. path_shadow_result: whether the candidate's shadow ray (nee_rec.shadow)
- *      is blocked; path_shadow resolves it with one occlusion query.
+ *      is blocked; path_shadow resolves it with one occlusion query;
+ *   4. path_outline (derivative passes only): the emitter-outline sample
+ *      (render/emitter_outline.h) where a next-event sample was drawn, from
+ *      its own stream, so the path's random numbers stay the primal's.
  * A batch version keeps N path states (structure of arrays) and per round
  * gathers the live states' rays into packets for phase 1, shades every lane
  * (phase 2), gathers the shadow rays of the lanes whose record has `nee` into
@@ -25,6 +28,8 @@
 #define PN_RENDER_PATH_STEP_H
 
 #include "bsdfs/bsdf.h"
+#include "bsdfs/frame.h"
+#include "render/emitter_outline.h"
 #include "render/integrator.h"
 
 /* What a path carries from one vertex to the next. */
@@ -55,6 +60,7 @@ typedef struct path_vertex {
     vec3 E;                    /* Le * w */
     bool shaded;               /* the BSDF was sampled here (depth + 1 < max_depth) */
     bsdf_closure bc;           /* the BSDF at h (when shaded) */
+    frame fr;                  /* its shading frame (bsdfs/frame.h) */
     vec3 wi_local;             /* -d in the shading frame of h */
     bool nee_drawn;            /* a next-event sample was drawn (the BSDF has smooth lobes) */
     bool nee;                  /* and it contributes (after phase 3: unoccluded) */
@@ -66,6 +72,8 @@ typedef struct path_vertex {
     vec3 wo;                   /* bs.wo in world space */
     float rr;                  /* Russian roulette's factor 1/q (1 when it did not act) */
     vec3 w_next;               /* bs.weight * rr (zero unless sampled) */
+    bool outline;              /* phase 4 drew a non-zero emitter-outline sample: T * ol.value * v_n */
+    outline_sample ol;
 } path_vertex;
 
 /* Starts a path along o + t d, t in [tmin, tmax): its first hit is vertex
@@ -85,6 +93,11 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r);
 void path_shadow_result(path_vertex *x, bool occluded);
 /* Phase 3 by one occlusion query. */
 void path_shadow(const render_view *v, path_vertex *x, path_counters *c);
+/* Phase 4: x's emitter-outline sample over the lights of o (x at path depth
+ * `depth`), where x drew a next-event sample; its stream is keyed by r's
+ * state after phase 2, and r is not advanced. */
+void path_outline(const render_view *v, const outline_set *o, path_vertex *x, int depth, const rng *r,
+                  path_counters *c);
 
 /* One whole step: phases 1-3 for the state's ray (or, when `given` is not
  * NULL, for that hit of it). Returns x->next. */

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "bsdfs/bsdf.h"
+#include "bsdfs/frame.h"
 #include "emitters/emitter.h"
 #include "math/warp.h"
 
@@ -26,10 +27,17 @@ bool projection_seed_path(const projector *pj, const render_view *v, const camer
                           path_counters *c, float u[3])
 {
     const scene *s = v->s;
-    vec3 d;
+    vec3 o, d;
     float tmin, tmax;
-    camera_ray(cam, rng_next_float(r) * (float)W, rng_next_float(r) * (float)H, &d, &tmin, &tmax);
-    vec3 o = cam->origin;
+    /* y is drawn before x (as arguments of one call they had no order: this fixes one) */
+    float fy = rng_next_float(r) * (float)H;
+    float fx = rng_next_float(r) * (float)W;
+    vec2 lens = v2(0.0f, 0.0f);
+    if (camera_has_lens(cam)) {
+        lens.x = rng_next_float(r);
+        lens.y = rng_next_float(r);
+    }
+    camera_ray(cam, fx, fy, lens, &o, &d, &tmin, &tmax);
     int max_depth = s->integrator.max_depth < 0 ? 8 : s->integrator.max_depth;
     proj_seed_mode mode = s->integrator.project_seed;
     bool use_nee = mode != PROJ_SEED_BSDF, use_bsdf = mode != PROJ_SEED_EMITTER;
@@ -41,7 +49,7 @@ bool projection_seed_path(const projector *pj, const render_view *v, const camer
         if (!trace_ray(v, o, d, tmin, tmax, &h, c)) break;
         const shape *sh = &s->shapes[h.shape];
         bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
-        frame fr = frame_from_normal(h.ns);
+        frame fr = bsdf_shading_frame(s, &s->bsdfs[sh->bsdf], &h);
         vec3 wi_local = frame_to_local(fr, v3_neg(d));
         if (use_nee && bsdf_has_smooth(&bc) && s->emitter_count > 0) {
             uint32_t ei = (uint32_t)(rng_next_float(r) * (float)s->emitter_count);

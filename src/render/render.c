@@ -13,6 +13,7 @@
 
 #include "core/alloc.h"
 #include "core/clock.h"
+#include "core/comm.h"
 #include "core/parallel.h"
 #include "render/derivative.h"
 #include "render/gradient.h"
@@ -29,6 +30,7 @@ typedef struct pass {
     path_counters *counters; /* per worker */
     uint64_t *nonfinite;     /* per worker */
     uint64_t *samples;       /* per worker */
+    uint32_t tile_first, tile_step; /* the tiles this process renders: first, first + step, ... */
 } pass;
 
 /* The derivative passes use the path tracer for every integrator kind; the
@@ -68,9 +70,10 @@ static void render_tile(void *user, uint32_t item, int worker)
 {
     pass *p = (pass *)user;
     const pass_film *fm = &p->film;
-    film_block *b = &p->blocks[item];
+    uint32_t t = p->tile_first + item * p->tile_step;
+    film_block *b = &p->blocks[t];
     int x0, y0, x1, y1;
-    pass_film_tile(fm, item, &x0, &y0, &x1, &y1);
+    pass_film_tile(fm, t, &x0, &y0, &x1, &y1);
     /* Counters live on the stack during the tile and are added to the
      * worker's slot once: per-ray writes to a shared array would bounce a
      * cache line between cores on every ray. */
@@ -80,9 +83,9 @@ static void render_tile(void *user, uint32_t item, int worker)
         for (int x = x0; x < x1; ++x) {
             for (uint32_t s = 0; s < p->spp; ++s) {
                 float fx, fy, tmin, tmax;
-                vec3 d;
-                rng r = pass_camera_sample(fm, p->seed, x, y, s, &fx, &fy, &d, &tmin, &tmax);
-                vec3 L = radiance(p, fm->cam.origin, d, tmin, tmax, &r, &c);
+                vec3 o, d;
+                rng r = pass_camera_sample(fm, p->seed, x, y, s, &fx, &fy, &o, &d, &tmin, &tmax);
+                vec3 L = radiance(p, o, d, tmin, tmax, &r, &c);
                 ++samples;
                 if (!v3_is_finite(L)) {
                     ++nonfinite;
@@ -146,6 +149,37 @@ static pn_status alloc_blocks(struct pn_context *ctx, pass *p)
     return PN_OK;
 }
 
+/* With a process group: every rank renders tiles rank, rank + size, ...;
+ * the blocks (all of one size) are gathered so that every rank holds all of
+ * them, and merge_blocks then sums them in tile order exactly as one process
+ * does: the image is bit-identical whatever the group's size. */
+static pn_status gather_blocks(struct pn_context *ctx, pass *p)
+{
+    uint32_t size = comm_size(ctx), ntiles = pass_film_tile_count(&p->film);
+    if (size == 1) return PN_OK;
+    size_t floats = (size_t)p->blocks[0].w * (size_t)p->blocks[0].h * 4u, bytes = floats * sizeof(float);
+    uint64_t mine = comm_owned_count(ctx, ntiles, comm_rank(ctx));
+    float *send = mem_malloc(bytes * (size_t)(mine ? mine : 1u));
+    float *recv = mem_malloc(bytes * ntiles);
+    size_t *counts = mem_malloc(sizeof(size_t) * size);
+    pn_status st = send && recv && counts ? PN_OK : pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory gathering the film");
+    if (st == PN_OK) {
+        for (uint64_t k = 0; k < mine; ++k)
+            memcpy(send + k * floats, p->blocks[comm_rank(ctx) + k * size].data, bytes);
+        for (uint32_t r = 0; r < size; ++r) counts[r] = (size_t)comm_owned_count(ctx, ntiles, r) * bytes;
+        st = comm_allgatherv(ctx, send, (size_t)mine * bytes, recv, counts);
+    }
+    /* rank r's k-th block is tile r + k * size */
+    const float *at = recv;
+    for (uint32_t r = 0; st == PN_OK && r < size; ++r)
+        for (uint64_t k = 0; k < comm_owned_count(ctx, ntiles, r); ++k, at += floats)
+            memcpy(p->blocks[r + k * size].data, at, bytes);
+    mem_free(send);
+    mem_free(recv);
+    mem_free(counts);
+    return st;
+}
+
 static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mode mode, const fwd_spec *fwd,
                           uint32_t spp, uint64_t seed, float *rgb)
 {
@@ -167,7 +201,11 @@ static pn_status run_pass(struct pn_context *ctx, const render_view *v, pass_mod
     if (!p.counters || !p.nonfinite || !p.samples)
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory allocating the film");
     if (st == PN_OK) st = alloc_blocks(ctx, &p);
-    if (st == PN_OK) st = parallel_run(ctx, pass_mode_names[mode], ntiles, render_tile, &p);
+    p.tile_first = comm_rank(ctx);
+    p.tile_step = comm_size(ctx);
+    if (st == PN_OK)
+        st = parallel_run(ctx, pass_mode_names[mode], (uint32_t)comm_owned_count(ctx, ntiles, comm_rank(ctx)), render_tile, &p);
+    if (st == PN_OK) st = gather_blocks(ctx, &p);
     if (st == PN_OK && !merge_blocks(&p, rgb))
         st = pn_error(&ctx->err, PN_ERROR_OUT_OF_MEMORY, "out of memory merging the film");
     if (st == PN_OK) {
@@ -204,6 +242,7 @@ pn_status render_forward(struct pn_context *ctx, const render_view *v, const fwd
 typedef struct bwd_job {
     pass p;
     const param_index *ix;
+    const struct outline_set *ol; /* emitter outlines the paths sample, or NULL */
     const float *adjoint;      /* width * height * 3 */
     const double *wsum;        /* film weight per pixel */
     bwd_worker *workers;       /* one per slot */
@@ -243,7 +282,7 @@ static void film_weights(const pass *p, double *wsum)
         for (int x = fm->sx0; x < fm->sx0 + fm->sw; ++x) {
             for (uint32_t k = 0; k < p->spp; ++k) {
                 float fx, fy;
-                pass_camera_sample(fm, p->seed, x, y, k, &fx, &fy, NULL, NULL, NULL);
+                pass_camera_sample(fm, p->seed, x, y, k, &fx, &fy, NULL, NULL, NULL, NULL);
                 footprint fp;
                 film_footprint(&fm->filt, fx, fy, &fp);
                 int n = footprint_pixels(&fp, fm->W, fm->H, idx, w);
@@ -270,13 +309,12 @@ static void backward_slice(void *user, uint32_t slice, uint32_t slot, int worker
             for (int x = x0; x < x1; ++x) {
                 for (uint32_t s = 0; s < p->spp; ++s) {
                     float fx, fy, tmin, tmax;
-                    rng r = pass_camera_sample(fm, p->seed, x, y, s, &fx, &fy, NULL, NULL, NULL);
+                    vec3 o, d;
+                    rng r = pass_camera_sample(fm, p->seed, x, y, s, &fx, &fy, &o, &d, &tmin, &tmax);
                     vec3 a = sample_adjoint(j, fx, fy);
                     if (v3_is_zero(a)) continue;
-                    vec3 d;
-                    camera_ray(&fm->cam, fx, fy, &d, &tmin, &tmax);
                     ++samples;
-                    if (!path_li_backward(p->v, j->ix, j->max_depth, fm->cam.origin, d, tmin, tmax, a, &r,
+                    if (!path_li_backward(p->v, j->ix, j->ol, j->max_depth, o, d, tmin, tmax, a, &r,
                                           &j->workers[slot], &c))
                         ++dropped;
                 }
@@ -296,8 +334,9 @@ static bool backward_merge(void *user, uint32_t slice, uint32_t slot)
     return true;
 }
 
-pn_status render_backward(struct pn_context *ctx, const render_view *v, const param_index *ix, uint32_t spp,
-                          uint64_t seed, const float *adjoint, grad_total *total)
+pn_status render_backward(struct pn_context *ctx, const render_view *v, const param_index *ix,
+                          const struct outline_set *ol, uint32_t spp, uint64_t seed, const float *adjoint,
+                          grad_total *total)
 {
     const scene *s = v->s;
     double t0 = clock_seconds();
@@ -314,6 +353,7 @@ pn_status render_backward(struct pn_context *ctx, const render_view *v, const pa
     uint32_t slots = pass_slot_count(ctx, j.slices);
     j.adjoint = adjoint;
     j.ix = ix;
+    j.ol = ol;
     j.total = total;
     j.max_depth = derivative_max_depth(&s->integrator);
     double *wsum = mem_calloc((size_t)p->film.W * p->film.H, sizeof(double));

@@ -18,11 +18,14 @@ pn_status render_forward(struct pn_context *ctx, const render_view *v, const str
 
 struct param_index;
 struct grad_total;
+struct outline_set;
 /* Reverse mode of the continuous term: adds the gradient of
- * sum(adjoint . I) to `total` (render/gradient.h). Tiles are cut into
- * slices whose gradient buffers are added in slice order, so the result is
- * the same for any thread count. */
-pn_status render_backward(struct pn_context *ctx, const render_view *v, const struct param_index *ix, uint32_t spp,
-                          uint64_t seed, const float *adjoint, struct grad_total *total);
+ * sum(adjoint . I) to `total` (render/gradient.h), with the emitter-outline
+ * samples over ol's lights (NULL: none; the forward pass takes them from
+ * fwd_spec.outlines). Tiles are cut into slices whose gradient buffers are
+ * added in slice order, so the result is the same for any thread count. */
+pn_status render_backward(struct pn_context *ctx, const render_view *v, const struct param_index *ix,
+                          const struct outline_set *ol, uint32_t spp, uint64_t seed, const float *adjoint,
+                          struct grad_total *total);
 
 #endif

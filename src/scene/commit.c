@@ -45,6 +45,21 @@ static pn_status check_and_bound(const scene *s, uint32_t i, vec3 *lo, vec3 *hi,
         *lo = v3_min(*lo, v3_sub(sh->center, v3s(sh->radius)));
         *hi = v3_max(*hi, v3_add(sh->center, v3s(sh->radius)));
         break;
+    case SHAPE_CURVE:
+        /* a segment lies in the convex hull of its control points, grown by the largest radius */
+        for (uint32_t v = 0; v < sh->cp_count; ++v) {
+            const float *c = sh->control_points + 4 * (size_t)v;
+            vec3 p = v3(c[0], c[1], c[2]);
+            if (!v3_is_finite(p) || !isfinite(c[3]) || c[3] < 0.0f)
+                return pn_error(err, PN_ERROR_SCENE, "curve '%s': control point %u is not finite or has a negative radius",
+                                name_of(sh), v);
+            *lo = v3_min(*lo, v3_sub(p, v3s(c[3])));
+            *hi = v3_max(*hi, v3_add(p, v3s(c[3])));
+        }
+        for (uint32_t k = 0; k < sh->segment_count; ++k)
+            if (sh->segments[k] > sh->cp_count - (sh->curve_linear ? 2u : 4u))
+                return pn_error(err, PN_ERROR_SCENE, "curve '%s': segment index out of range", name_of(sh));
+        break;
     case SHAPE_KIND_COUNT: break;
     }
     return PN_OK;

@@ -125,6 +125,7 @@ static pn_status add_shape(builder *b, const char *name, int32_t i)
         st = add(b, name, "center", PARAM_SPHERE_CENTER, i, 3);
         if (st == PN_OK) st = add(b, name, "radius", PARAM_SPHERE_RADIUS, i, 1);
         break;
+    case SHAPE_CURVE: st = add(b, name, "control_points", PARAM_CURVE_CONTROL_POINTS, i, 4ull * sh->cp_count); break;
     case SHAPE_KIND_COUNT: break;
     }
     return st;
@@ -146,6 +147,8 @@ static pn_status add_bsdf(builder *b, const char *name, int32_t i)
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC: spec = trans = true; break;
     case BSDF_ROUGHDIELECTRIC: spec = trans = alpha = true; break;
+    case BSDF_BLENDBSDF: return add_tparam(b, name, "weight", &bs->weight, PARAM_BSDF_WEIGHT, i, 1);
+    case BSDF_MASK: return add_tparam(b, name, "opacity", &bs->weight, PARAM_BSDF_WEIGHT, i, 1);
     case BSDF_KIND_COUNT: break;
     }
     if (refl) st = add_tparam(b, name, refl_name, &bs->reflectance, PARAM_BSDF_REFLECTANCE, i, 3);
@@ -159,7 +162,12 @@ static pn_status add_bsdf(builder *b, const char *name, int32_t i)
         st = add(b, name, "eta", PARAM_BSDF_ETA, i, 3);
         if (st == PN_OK) st = add(b, name, "k", PARAM_BSDF_K, i, 3);
     }
-    if (st == PN_OK && alpha) st = add_tparam(b, name, "alpha", &bs->alpha, PARAM_BSDF_ALPHA, i, 1);
+    if (st == PN_OK && alpha && bs->anisotropic) {
+        st = add_tparam(b, name, "alpha_u", &bs->alpha, PARAM_BSDF_ALPHA, i, 1);
+        if (st == PN_OK) st = add_tparam(b, name, "alpha_v", &bs->alpha_v, PARAM_BSDF_ALPHA_V, i, 1);
+    } else if (st == PN_OK && alpha) {
+        st = add_tparam(b, name, "alpha", &bs->alpha, PARAM_BSDF_ALPHA, i, 1);
+    }
     return st;
 }
 
@@ -170,7 +178,16 @@ static pn_status add_emitter(builder *b, const char *name, int32_t i)
     case EMITTER_AREA:
     case EMITTER_CONSTANT: return add_tparam(b, name, "radiance", &e->radiance, PARAM_EMITTER_RADIANCE, i, 3);
     case EMITTER_POINT:
-    case EMITTER_SPOT: return add(b, name, "intensity.value", PARAM_EMITTER_INTENSITY, i, 3);
+    case EMITTER_SPOT: {
+        /* Mitsuba's traverse: intensity, and texture.data when it has one */
+        pn_status st = add(b, name, "intensity.value", PARAM_EMITTER_INTENSITY, i, 3);
+        if (st != PN_OK || e->radiance.tex == PN_NONE) return st;
+        return add_tparam(b, name, "texture", &e->radiance, PARAM_EMITTER_RADIANCE, i, 3);
+    }
+    case EMITTER_PROJECTOR: {
+        pn_status st = add_tparam(b, name, "irradiance", &e->radiance, PARAM_EMITTER_RADIANCE, i, 3);
+        return st != PN_OK ? st : add(b, name, "scale", PARAM_EMITTER_SCALE, i, 1);
+    }
     case EMITTER_DIRECTIONAL: return add(b, name, "irradiance.value", PARAM_EMITTER_IRRADIANCE, i, 3);
     case EMITTER_ENVMAP: {
         pn_status st = add(b, name, "scale", PARAM_EMITTER_SCALE, i, 1);
@@ -237,10 +254,13 @@ float *param_data(scene *s, const param *p)
     case PARAM_MESH_TEXCOORDS: return s->shapes[p->object].texcoords;
     case PARAM_SPHERE_CENTER: return &s->shapes[p->object].center.x;
     case PARAM_SPHERE_RADIUS: return &s->shapes[p->object].radius;
+    case PARAM_CURVE_CONTROL_POINTS: return s->shapes[p->object].control_points;
     case PARAM_BSDF_REFLECTANCE: return &s->bsdfs[p->object].reflectance.value.x;
     case PARAM_BSDF_SPECULAR_REFLECTANCE: return &s->bsdfs[p->object].specular_reflectance.value.x;
     case PARAM_BSDF_SPECULAR_TRANSMITTANCE: return &s->bsdfs[p->object].specular_transmittance.value.x;
     case PARAM_BSDF_ALPHA: return &s->bsdfs[p->object].alpha.value.x;
+    case PARAM_BSDF_ALPHA_V: return &s->bsdfs[p->object].alpha_v.value.x;
+    case PARAM_BSDF_WEIGHT: return &s->bsdfs[p->object].weight.value.x;
     case PARAM_BSDF_ETA: return &s->bsdfs[p->object].eta.x;
     case PARAM_BSDF_K: return &s->bsdfs[p->object].k.x;
     case PARAM_EMITTER_RADIANCE: return &s->emitters[p->object].radiance.value.x;

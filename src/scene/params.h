@@ -14,12 +14,15 @@ typedef enum param_kind {
     PARAM_MESH_TEXCOORDS,      /* shape */
     PARAM_SPHERE_CENTER,       /* shape */
     PARAM_SPHERE_RADIUS,       /* shape */
+    PARAM_CURVE_CONTROL_POINTS, /* shape: 4 per control point (x, y, z, radius) */
     PARAM_BSDF_REFLECTANCE,    /* bsdf, untextured value */
     PARAM_BSDF_SPECULAR_REFLECTANCE,
     PARAM_BSDF_SPECULAR_TRANSMITTANCE,
     PARAM_BSDF_ALPHA,
     PARAM_BSDF_ETA,
     PARAM_BSDF_K,
+    PARAM_BSDF_ALPHA_V,        /* roughconductor, anisotropic (PARAM_BSDF_ALPHA is then alpha_u) */
+    PARAM_BSDF_WEIGHT,         /* blendbsdf: weight; mask: opacity */
     PARAM_EMITTER_RADIANCE,    /* emitter, untextured value (area, constant) */
     PARAM_EMITTER_INTENSITY,   /* point */
     PARAM_EMITTER_IRRADIANCE,  /* directional */

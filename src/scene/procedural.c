@@ -141,6 +141,40 @@ pn_status mesh_make_disk(shape *out, uint32_t segments, errbuf *err)
     return PN_OK;
 }
 
+pn_status mesh_make_cylinder(shape *out, uint32_t segments, errbuf *err)
+{
+    if (segments < 3)
+        return pn_error(err, PN_ERROR_INVALID_ARGUMENT, "cylinder: needs at least 3 segments, got %u", segments);
+    /* Mitsuba's cylinder: x^2 + y^2 = 1, z in [0, 1], open at both ends,
+     * uv = (phi / 2pi, z), normals radial and outward. Two rings of
+     * segments + 1 vertices (the seam's closing column, at phi = 2pi with
+     * u = 1, has the bits of phi = 0), each with its exact radial normal;
+     * quads split into triangles counter-clockwise seen from outside. */
+    size_t s = segments;
+    pn_status st = alloc_mesh(out, 2 * (s + 1), 2 * s, "cylinder", err);
+    if (st != PN_OK) return st;
+    for (size_t i = 0; i <= s; ++i) {
+        size_t j = i == s ? 0 : i; /* bit-identical seam position */
+        double phi = 2.0 * (double)PN_PI * (double)j / (double)s;
+        float c = (float)cos(phi), sn = (float)sin(phi);
+        for (size_t k = 0; k < 2; ++k) {
+            size_t v = k * (s + 1) + i;
+            set3(out->positions, v, c, sn, (float)k);
+            set3(out->normals, v, c, sn, 0.0f);
+            out->texcoords[2 * v] = (float)((double)i / (double)s);
+            out->texcoords[2 * v + 1] = (float)k;
+        }
+    }
+    for (size_t i = 0; i < s; ++i) {
+        size_t a = i, b = i + 1, c = s + 1 + i, d = s + 2 + i;
+        /* (b - a) runs along +phi and (c - a) along +z: their cross product
+         * points outward */
+        set_face(out->faces, 2 * i, a, b, d);
+        set_face(out->faces, 2 * i + 1, a, d, c);
+    }
+    return PN_OK;
+}
+
 /* Torus-knot centre line, t in [0, 2pi):
  *   c(t) = R * ((1 + cos(q t)/2) cos(p t), (1 + cos(q t)/2) sin(p t), sin(q t)/2)
  * i.e. a curve winding p times around the z axis and q times through the

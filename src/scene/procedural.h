@@ -12,6 +12,9 @@
 pn_status mesh_make_rectangle(shape *out, errbuf *err);
 pn_status mesh_make_cube(shape *out, errbuf *err);
 pn_status mesh_make_disk(shape *out, uint32_t segments, errbuf *err);
+/* cylinder: Mitsuba's open unit cylinder x^2 + y^2 = 1, z in [0, 1], radial
+ * normals, uv = (phi / 2pi, z), tessellated into `segments` quads along phi. */
+pn_status mesh_make_cylinder(shape *out, uint32_t segments, errbuf *err);
 /* A (p, q) torus knot tube of the given radii, for the demo scene. */
 pn_status mesh_make_torus_knot(shape *out, int p, int q, float knot_radius, float tube_radius,
                                uint32_t segments, uint32_t sides, errbuf *err);

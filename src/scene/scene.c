@@ -12,6 +12,7 @@ const char *const bsdf_kind_names[BSDF_KIND_COUNT] = {PN_BSDF_KINDS(PN_NAME_ITEM
 const char *const emitter_kind_names[EMITTER_KIND_COUNT] = {PN_EMITTER_KINDS(PN_NAME_ITEM)};
 const char *const integrator_kind_names[INTEGRATOR_KIND_COUNT] = {PN_INTEGRATOR_KINDS(PN_NAME_ITEM)};
 const char *const rfilter_kind_names[RFILTER_KIND_COUNT] = {PN_RFILTER_KINDS(PN_NAME_ITEM)};
+const char *const sensor_kind_names[SENSOR_KIND_COUNT] = {PN_SENSOR_KINDS(PN_NAME_ITEM)};
 const char *const guiding_mode_names[GUIDING_MODE_COUNT] = {PN_GUIDING_MODES(PN_NAME_ITEM)};
 const char *const proj_seed_mode_names[PROJ_SEED_MODE_COUNT] = {PN_PROJ_SEEDS(PN_NAME_ITEM)};
 const char *const proj_mode_names[PROJ_MODE_COUNT] = {PN_PROJ_MODES(PN_NAME_ITEM)};
@@ -60,6 +61,9 @@ void bsdf_set_defaults(bsdf *b, bsdf_kind kind)
     b->specular_reflectance = tconst(1.0f);
     b->specular_transmittance = tconst(1.0f);
     b->alpha = tconst(0.1f);
+    b->alpha_v = tconst(0.1f);
+    b->weight = tconst(0.5f); /* a mask's default opacity; a blend's weight is required */
+    b->nested[0] = b->nested[1] = PN_NONE;
     b->distribution = MICROFACET_BECKMANN;
     b->sample_visible = true;
     /* material "none": a perfect mirror, flagged by eta = k = 0 */
@@ -95,6 +99,7 @@ void sensor_set_defaults(sensor *c)
     c->fov_axis = 'x';
     c->near_clip = 1e-2f;
     c->far_clip = 1e4f;
+    c->focus_distance = 1e4f;
     c->width = 768;
     c->height = 576;
     c->rfilter = RFILTER_GAUSSIAN;
@@ -127,6 +132,7 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     it->octree_leaf_spp = 32;
     it->octree_point_threshold = 0.1f;
     it->octree_grid_share = 0.3f;
+    it->emitter_outlines = false;
 }
 
 void scene_clear(scene *s)
@@ -142,6 +148,9 @@ void scene_clear(scene *s)
         mem_free(sh->face_normals_cache);
         mem_free(sh->derived_normals);
         mem_free(sh->topo);
+        mem_free(sh->control_points);
+        mem_free(sh->segments);
+        mem_free(sh->curve_first);
     }
     for (uint32_t i = 0; i < s->bsdf_count; ++i) mem_free(s->bsdfs[i].id);
     for (uint32_t i = 0; i < s->emitter_count; ++i) {

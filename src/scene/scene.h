@@ -14,19 +14,22 @@
 #include "math/vec.h"
 
 /* ---- kinds: one X-macro list per family generates the enum and names ---- */
-#define PN_SHAPE_KINDS(X) X(MESH, "mesh") X(SPHERE, "sphere")
+#define PN_SHAPE_KINDS(X) X(MESH, "mesh") X(SPHERE, "sphere") X(CURVE, "curve")
 #define PN_BSDF_KINDS(X)                                                        \
     X(DIFFUSE, "diffuse") X(CONDUCTOR, "conductor")                             \
     X(ROUGHCONDUCTOR, "roughconductor") X(DIELECTRIC, "dielectric")             \
     X(ROUGHDIELECTRIC, "roughdielectric") X(PLASTIC, "plastic")                 \
-    X(ROUGHPLASTIC, "roughplastic") X(THINDIELECTRIC, "thindielectric")
+    X(ROUGHPLASTIC, "roughplastic") X(THINDIELECTRIC, "thindielectric")       \
+    X(BLENDBSDF, "blendbsdf") X(MASK, "mask")
 #define PN_EMITTER_KINDS(X)                                                     \
     X(AREA, "area") X(CONSTANT, "constant") X(ENVMAP, "envmap")                 \
-    X(DIRECTIONAL, "directional") X(POINT, "point") X(SPOT, "spot")
+    X(DIRECTIONAL, "directional") X(POINT, "point") X(SPOT, "spot")           \
+    X(PROJECTOR, "projector")
 #define PN_INTEGRATOR_KINDS(X)                                                  \
     X(PATH, "path") X(DIRECT, "direct") X(PRB_PROJECTIVE, "prb_projective")     \
     X(DIRECT_PROJECTIVE, "direct_projective")
 #define PN_RFILTER_KINDS(X) X(BOX, "box") X(TENT, "tent") X(GAUSSIAN, "gaussian")
+#define PN_SENSOR_KINDS(X) X(PERSPECTIVE, "perspective") X(THINLENS, "thinlens") X(ORTHOGRAPHIC, "orthographic")
 /* The integrator's modes, named as in the scene file. guiding: the structure
  * that guides the indirect boundary term. project_seed: which candidate
  * segments of the primal paths seed projections (NEE, BSDF-sampled or both).
@@ -41,6 +44,7 @@
 #define PN_ENUM_ITEM_EMITTER(e, s) EMITTER_##e,
 #define PN_ENUM_ITEM_INTEGRATOR(e, s) INTEGRATOR_##e,
 #define PN_ENUM_ITEM_RFILTER(e, s) RFILTER_##e,
+#define PN_ENUM_ITEM_SENSOR(e, s) SENSOR_##e,
 #define PN_ENUM_ITEM_GUIDING(e, s) GUIDING_##e,
 #define PN_ENUM_ITEM_PROJ_SEED(e, s) PROJ_SEED_##e,
 #define PN_ENUM_ITEM_PROJ(e, s) PROJ_##e,
@@ -49,6 +53,7 @@ typedef enum bsdf_kind { PN_BSDF_KINDS(PN_ENUM_ITEM_BSDF) BSDF_KIND_COUNT } bsdf
 typedef enum emitter_kind { PN_EMITTER_KINDS(PN_ENUM_ITEM_EMITTER) EMITTER_KIND_COUNT } emitter_kind;
 typedef enum integrator_kind { PN_INTEGRATOR_KINDS(PN_ENUM_ITEM_INTEGRATOR) INTEGRATOR_KIND_COUNT } integrator_kind;
 typedef enum rfilter_kind { PN_RFILTER_KINDS(PN_ENUM_ITEM_RFILTER) RFILTER_KIND_COUNT } rfilter_kind;
+typedef enum sensor_kind { PN_SENSOR_KINDS(PN_ENUM_ITEM_SENSOR) SENSOR_KIND_COUNT } sensor_kind;
 typedef enum guiding_mode { PN_GUIDING_MODES(PN_ENUM_ITEM_GUIDING) GUIDING_MODE_COUNT } guiding_mode;
 typedef enum proj_seed_mode { PN_PROJ_SEEDS(PN_ENUM_ITEM_PROJ_SEED) PROJ_SEED_MODE_COUNT } proj_seed_mode;
 typedef enum proj_mode { PN_PROJ_MODES(PN_ENUM_ITEM_PROJ) PROJ_MODE_COUNT } proj_mode;
@@ -58,6 +63,7 @@ extern const char *const bsdf_kind_names[BSDF_KIND_COUNT];
 extern const char *const emitter_kind_names[EMITTER_KIND_COUNT];
 extern const char *const integrator_kind_names[INTEGRATOR_KIND_COUNT];
 extern const char *const rfilter_kind_names[RFILTER_KIND_COUNT];
+extern const char *const sensor_kind_names[SENSOR_KIND_COUNT];
 extern const char *const guiding_mode_names[GUIDING_MODE_COUNT];
 extern const char *const proj_seed_mode_names[PROJ_SEED_MODE_COUNT];
 extern const char *const proj_mode_names[PROJ_MODE_COUNT];
@@ -99,7 +105,11 @@ typedef struct bsdf {
     tparam reflectance;        /* diffuse: reflectance; plastic: diffuse_reflectance */
     tparam specular_reflectance;   /* conductors, dielectrics, plastic */
     tparam specular_transmittance; /* dielectrics */
-    tparam alpha;              /* roughness (value.x), isotropic */
+    tparam alpha;              /* roughness (value.x); alpha_u when anisotropic */
+    tparam alpha_v;            /* roughconductor: roughness along the bitangent when anisotropic */
+    bool anisotropic;          /* roughconductor given alpha_u and alpha_v */
+    tparam weight;             /* blendbsdf: the share of nested[1]; mask: the opacity (value.x, clipped to [0, 1]) */
+    int32_t nested[2];         /* blendbsdf: its two bsdfs; mask: its bsdf in nested[0] (indices into scene.bsdfs) */
     microfacet_kind distribution;
     bool sample_visible;
     vec3 eta, k;               /* conductor complex IOR (per channel); eta = k = 0 means perfect mirror */
@@ -133,6 +143,12 @@ typedef struct shape {
     /* sphere */
     vec3 center;
     float radius;
+    /* curves (bsplinecurve, linearcurve: shapes/curve.h) */
+    float *control_points;     /* 4 * cp_count: x, y, z (world space) and radius */
+    uint32_t *segments;        /* segment_count: the first control point of each segment */
+    uint32_t *curve_first;     /* curve_count + 1: the first segment of each curve, then segment_count */
+    uint32_t cp_count, segment_count, curve_count;
+    bool curve_linear;         /* linearcurve (else bsplinecurve) */
     /* derived at commit */
     float area;
     distrib1d area_distrib;    /* over faces (meshes) */
@@ -149,28 +165,36 @@ typedef struct shape {
 typedef struct emitter {
     emitter_kind kind;
     char *id;
-    tparam radiance;           /* area, constant, envmap (scale folded in): emitted radiance */
+    tparam radiance;           /* area, constant, envmap (scale folded in): emitted radiance;
+                                  spot: its projected texture (1 when none); projector: its irradiance */
     vec3 intensity;            /* point, spot: W/sr (spot: on its axis) */
     vec3 irradiance;           /* directional: W/m^2 */
     int32_t shape;             /* area: the shape it sits on */
-    vec3 position;             /* point, spot */
+    vec3 position;             /* point, spot, projector */
     vec3 direction;            /* directional: direction the light travels */
-    mat4 to_world, to_local;   /* envmap orientation; spot frame (shining along local +z) */
+    mat4 to_world, to_local;   /* envmap orientation; spot and projector frame (shining along local +z) */
     float cutoff_angle, beam_width; /* spot, degrees as in the scene file */
     float cos_cutoff, cos_beam, cutoff_rad, inv_transition; /* spot, derived at load */
+    float fov;                 /* projector: degrees along fov_axis ('x', 'y', 'd', 's', 'l') */
+    char fov_axis;
     int32_t tex;               /* envmap: its texture (lat-long) */
-    float scale;               /* envmap scale */
+    float scale;               /* envmap, projector scale */
     /* derived at commit */
     distrib2d env_distrib;     /* envmap importance over texels (sin-theta weighted) */
+    float tan_x, tan_y;        /* projector: half-extents of its image at local z = 1 */
     bool has_derived;
 } emitter;
 
 /* ---- sensor, film, integrator ---------------------------------------- */
 typedef struct sensor {
-    mat4 to_world;             /* camera to world; camera looks along +z, +y up... as Mitsuba */
-    float fov;                 /* degrees */
+    sensor_kind kind;
+    mat4 to_world;             /* camera to world; camera looks along +z, +y up... as Mitsuba (orthographic: its
+                                  scale sets the film's extent, [-1, 1] x [-1/aspect, 1/aspect] in camera space) */
+    float fov;                 /* degrees (perspective, thinlens) */
     char fov_axis;             /* 'x', 'y', 'd' (diagonal), 's' (smaller), 'l' (larger) */
     float near_clip, far_clip;
+    float aperture_radius;     /* thinlens: lens radius (0: a pinhole) */
+    float focus_distance;      /* thinlens: camera-space depth of the plane in focus */
     uint32_t width, height;
     rfilter_kind rfilter;
     float rfilter_stddev;      /* gaussian */
@@ -200,6 +224,7 @@ typedef struct integrator {
     uint32_t guiding_reuse;    /* derivative renders one guide serves before it is rebuilt (0: one) */
     proj_mode proj_mode;       /* how seeds are projected onto mesh silhouettes */
     int proj_walk_steps;       /* steps of each mesh walk (1..10000) */
+    bool emitter_outlines;     /* the continuous pass samples area lights' outlines (render/emitter_outline.h) */
 } integrator;
 
 /* ---- the scene -------------------------------------------------------- */

@@ -26,6 +26,12 @@ bool mesh_bspace_invert(const shape *sh, const bshape *b, const bsample *smp, ve
                         float u[3]);
 bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3 c, float u, bsample *out, vec3 *t,
                            float *len);
+uint32_t mesh_silhouettes_parallel(const shape *sh, const bshape *b, uint32_t bi, vec3 dir, sil_item *out,
+                                   float *len);
+uint32_t mesh_silhouettes_disk(const shape *sh, const bshape *b, uint32_t bi, vec3 c, vec3 axis, float a,
+                               sil_item *out, float *weight);
+bool mesh_silhouette_point_parallel(const shape *sh, const bshape *b, uint32_t item, vec3 dir, float u, bsample *out,
+                                    vec3 *t, float *len);
 float mesh_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec3 d, bdir_mode mode);
 
 pn_status mesh_proj_build(proj_mesh *m, const bshape *b, const shape *sh, errbuf *err);
@@ -50,9 +56,26 @@ bool sphere_bspace_invert(const shape *sh, const bsample *smp, vec3 d, float *us
 float sphere_bspace_pdf(const shape *sh, const bshape *b);
 uint32_t sphere_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, float *angle);
 bool sphere_silhouette_point(const shape *sh, vec3 c, float u, bsample *out, vec3 *t, float *len);
+uint32_t sphere_silhouettes_parallel(const shape *sh, uint32_t bi, sil_item *out, float *len);
+uint32_t sphere_silhouettes_disk(const shape *sh, uint32_t bi, vec3 c, float a, sil_item *out, float *weight);
+bool sphere_silhouette_point_parallel(const shape *sh, vec3 dir, float u, bsample *out, vec3 *t, float *len);
 void sphere_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h);
 vec3 sphere_xb_velocity(const shape *sh, const bsample *smp, const shape_tangent *st);
 void sphere_xb_adjoint(const shape *sh, const bsample *smp, vec3 g, const shape_grad *sg);
 bool sphere_project(const shape *sh, vec3 xa, vec3 w, bsample *out);
+
+/* ---- curves (curve_boundary.c) ---------------------------------------------- */
+pn_status curve_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *err);
+void curve_bspace_sample(const shape *sh, const bshape *b, float us, float u1, float u2, bsample *out);
+bool curve_bspace_invert(const shape *sh, const bsample *smp, vec3 d, float *us, float u[3]);
+float curve_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec3 d);
+uint32_t curve_boundary_gaps(const shape *sh);
+uint32_t curve_silhouette_cap(const bshape *b);
+uint32_t curve_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, float *angle);
+bool curve_silhouette_point(const shape *sh, uint32_t item, vec3 c, float u, bsample *out, vec3 *t, float *len);
+void curve_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h);
+bool curve_is_own_prim(const bsample *smp, uint32_t prim);
+vec3 curve_xb_velocity(const shape *sh, const bsample *smp, const shape_tangent *st);
+void curve_xb_adjoint(const shape *sh, const bsample *smp, vec3 g, const shape_grad *sg);
 
 #endif

@@ -21,4 +21,14 @@ void sphere_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, v
 void d_sphere_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hit_adjoint *adj, vec3 *o_bar,
                   vec3 *d_bar, const shape_grad *g);
 
+bool curve_commit(shape *sh);
+void curve_fill_hit(const shape *sh, vec3 o, vec3 d, float t, uint32_t prim, vec2 bary, surface_hit *h);
+void curve_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, vec3 o_dot, vec3 d_dot,
+                       const shape_tangent *st, hit_tangent *out);
+/* The hit at point p of segment seg at local parameter v (p on the surface:
+ * a boundary point), as curve_fill_hit would make it; shape index si. */
+void curve_point_hit(const shape *sh, int32_t si, uint32_t seg, float v, vec3 p, surface_hit *h);
+void d_curve_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hit_adjoint *adj, vec3 *o_bar,
+                 vec3 *d_bar, const shape_grad *g);
+
 #endif

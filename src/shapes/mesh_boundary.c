@@ -281,8 +281,12 @@ static bool mesh_edge_normal(const shape *sh, const bedge *e, const edge_geom *g
     *sinphi = v3_length(m);
     if (!(*sinphi > DEGENERATE_SIN) || !(g->len > 0.0f)) return false;
     float c0 = v3_dot(d, e->n0), c1 = v3_dot(d, e->n1);
-    /* silhouette: one face toward the sensor, one away (3, validity) */
-    if (!open && !(c0 * c1 < 0.0f)) return false;
+    /* silhouette: one face toward the sensor, one away (3, validity); a
+     * face seen exactly edge-on (c = 0, as faces along a mesh's symmetry
+     * axis are from an orthographic camera on it) counts as turned away, so
+     * that the outline running along it is counted once, at the edge it
+     * shares with a face turned toward the sensor */
+    if (!open && (c0 < 0.0f) == (c1 < 0.0f)) return false;
     vec3 n = v3_scale(m, 1.0f / *sinphi);
     float k0 = v3_dot(n, into_face(sh, e->f0, e->corner0, g));
     float k = k0;
@@ -450,24 +454,39 @@ float mesh_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec3
 
 /* ---- silhouettes seen from the camera --------------------------------------- */
 
-/* Candidate edges with one face toward c and one away, or open, each
- * weighted by the angle it subtends at c. */
-uint32_t mesh_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c, sil_item *out, float *angle)
+/* Candidate edges with one face toward the viewer and one away, or open:
+ * seen from point c, or along unit direction dir when parallel (an
+ * orthographic camera). Each is weighted by the angle it subtends at c,
+ * or by its length across dir. */
+static uint32_t silhouettes_seen(const shape *sh, const bshape *b, uint32_t bi, vec3 c, vec3 dir, bool parallel,
+                                 sil_item *out, float *weight)
 {
     uint32_t n = 0;
     for (uint32_t k = 0; k < b->as.mesh.edge_count; ++k) {
         const bedge *e = &b->as.mesh.edges[k];
         vec3 pa = mesh_vertex(sh, e->a), pb = mesh_vertex(sh, e->b);
-        vec3 q = v3_sub(pa, c);
-        bool sil = e->f1 == NO_FACE || v3_dot(e->n0, q) * v3_dot(e->n1, q) < 0.0f;
+        vec3 q = parallel ? dir : v3_sub(pa, c);
+        bool sil = e->f1 == NO_FACE || (v3_dot(e->n0, q) < 0.0f) != (v3_dot(e->n1, q) < 0.0f); /* as mesh_edge_normal */
         if (!sil) continue;
-        float ang = safe_acosf(v3_dot(v3_normalize(q), v3_normalize(v3_sub(pb, c))));
-        if (!(ang > 0.0f)) continue;
+        float w = parallel ? v3_length(v3_cross(v3_sub(pb, pa), dir))
+                           : safe_acosf(v3_dot(v3_normalize(q), v3_normalize(v3_sub(pb, c))));
+        if (!(w > 0.0f)) continue;
         out[n].bshape = bi;
         out[n].item = k;
-        angle[n++] = ang;
+        weight[n++] = w;
     }
     return n;
+}
+
+uint32_t mesh_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c, sil_item *out, float *angle)
+{
+    return silhouettes_seen(sh, b, bi, c, v3s(0.0f), false, out, angle);
+}
+
+uint32_t mesh_silhouettes_parallel(const shape *sh, const bshape *b, uint32_t bi, vec3 dir, sil_item *out,
+                                   float *len)
+{
+    return silhouettes_seen(sh, b, bi, v3s(0.0f), dir, true, out, len);
 }
 
 /* Barycentrics (of the 2nd and 3rd corner) of a point x in the plane of
@@ -483,18 +502,68 @@ static vec2 face_bary(const shape *sh, uint32_t f, vec3 x)
     return v2((d22 * q1 - d12 * q2) / det, (d11 * q2 - d12 * q1) / det);
 }
 
-bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3 c, float u, bsample *out, vec3 *t,
-                           float *len)
+/* Candidate edges that some point y of the disk (centre c, unit normal
+ * axis, radius a) sees with one face toward it and one away, or open. Over
+ * the disk, n . (p_a - y) ranges over n . (p_a - c) +- a |n - (n.axis) axis|:
+ * an edge is left out only when both faces keep one and the same side for
+ * every y (mesh_edge_normal's sides: n . (p_a - y) < 0 toward y, >= 0
+ * away). Each is weighted by the angle it subtends at c (or, seen
+ * end-on from c, by a tenth of its angle from the disk's rim). */
+uint32_t mesh_silhouettes_disk(const shape *sh, const bshape *b, uint32_t bi, vec3 c, vec3 axis, float a,
+                               sil_item *out, float *weight)
+{
+    uint32_t n = 0;
+    for (uint32_t k = 0; k < b->as.mesh.edge_count; ++k) {
+        const bedge *e = &b->as.mesh.edges[k];
+        vec3 pa = mesh_vertex(sh, e->a), pb = mesh_vertex(sh, e->b);
+        vec3 q = v3_sub(pa, c);
+        if (e->f1 != NO_FACE) {
+            float s0 = v3_dot(e->n0, q), s1 = v3_dot(e->n1, q);
+            float r0 = a * v3_length(v3_fma(e->n0, axis, -v3_dot(e->n0, axis)));
+            float r1 = a * v3_length(v3_fma(e->n1, axis, -v3_dot(e->n1, axis)));
+            bool away = s0 - r0 >= 0.0f && s1 - r1 >= 0.0f, toward = s0 + r0 < 0.0f && s1 + r1 < 0.0f;
+            if (away || toward) continue;
+        }
+        float w = safe_acosf(v3_dot(v3_normalize(q), v3_normalize(v3_sub(pb, c))));
+        if (!(w > 0.0f)) {
+            vec3 side = frame_from_normal(axis).s;
+            vec3 rim = v3_fma(c, side, a);
+            w = 0.1f * safe_acosf(v3_dot(v3_normalize(v3_sub(pa, rim)), v3_normalize(v3_sub(pb, rim))));
+        }
+        if (!(w > 0.0f)) continue;
+        out[n].bshape = bi;
+        out[n].item = k;
+        weight[n++] = w;
+    }
+    return n;
+}
+
+/* The point at u along edge `item`, seen along d = normalize(x_b - c), or
+ * along dir when parallel. */
+static bool silhouette_point_seen(const shape *sh, const bshape *b, uint32_t item, vec3 c, vec3 dir, bool parallel,
+                                  float u, bsample *out, vec3 *t, float *len)
 {
     const bedge *e = &b->as.mesh.edges[item];
     edge_geom g = edge_point(sh, e, item, u, out);
     mesh_bpoint *mp = &out->as.mesh;
     *t = g.t;
     *len = e->length;
-    out->d = v3_normalize(v3_sub(out->xb, c));
+    out->d = parallel ? dir : v3_normalize(v3_sub(out->xb, c));
     if (!mesh_edge_normal(sh, e, &g, out->d, &out->nb, &out->geom, &mp->face)) return false;
     mp->bary = face_bary(sh, mp->face, out->xb);
     return true;
+}
+
+bool mesh_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3 c, float u, bsample *out, vec3 *t,
+                           float *len)
+{
+    return silhouette_point_seen(sh, b, item, c, v3s(0.0f), false, u, out, t, len);
+}
+
+bool mesh_silhouette_point_parallel(const shape *sh, const bshape *b, uint32_t item, vec3 dir, float u, bsample *out,
+                                    vec3 *t, float *len)
+{
+    return silhouette_point_seen(sh, b, item, v3s(0.0f), dir, true, u, out, t, len);
 }
 
 /* The edge's sensor-side face at x_b (exactly on the edge). */

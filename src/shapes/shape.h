@@ -1,6 +1,6 @@
 /* What every shape kind provides to the renderer: the description of a ray
  * hit, area sampling (for area emitters), and the per-kind hit construction.
- * Each kind's code lives in its own file (mesh.c, sphere.c). */
+ * Each kind's code lives in its own file (mesh.c, sphere.c, curve.c). */
 #ifndef PN_SHAPES_SHAPE_H
 #define PN_SHAPES_SHAPE_H
 
@@ -61,6 +61,7 @@ typedef struct shape_tangent {
     const float *texcoords;   /* 2 * vertex_count */
     vec3 center;              /* spheres */
     float radius;
+    const float *control_points; /* curves: 4 * cp_count (x, y, z, radius) */
 } shape_tangent;
 
 /* Tangent of a hit. */
@@ -87,6 +88,7 @@ typedef struct shape_grad {
     float *texcoords;         /* 2 * vertex_count */
     float *center;            /* 3 */
     float *radius;            /* 1 */
+    float *control_points;    /* curves: 4 * cp_count */
 } shape_grad;
 
 /* Reverse mode of shape_hit_tangent: accumulates into *o_bar, *d_bar and g. */

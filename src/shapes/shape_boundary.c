@@ -13,6 +13,7 @@ pn_status shape_bspace_build(bshape *b, const shape *sh, double *weight, errbuf 
     switch (b->kind) {
     case SHAPE_MESH: return mesh_bspace_build(b, sh, weight, err);
     case SHAPE_SPHERE: return sphere_bspace_build(b, sh, weight, err);
+    case SHAPE_CURVE: return curve_bspace_build(b, sh, weight, err);
     case SHAPE_KIND_COUNT: break;
     }
     return PN_OK;
@@ -23,6 +24,7 @@ void shape_bspace_free(bshape *b)
     switch (b->kind) {
     case SHAPE_MESH: mesh_bspace_free(b); return;
     case SHAPE_SPHERE: return;
+    case SHAPE_CURVE: return;
     case SHAPE_KIND_COUNT: return;
     }
 }
@@ -33,6 +35,7 @@ void shape_bspace_sample(const shape *sh, const bshape *b, float us, float u1, f
     switch (b->kind) {
     case SHAPE_MESH: mesh_bspace_sample(sh, b, us, u1, u2, mode, out); return;
     case SHAPE_SPHERE: sphere_bspace_sample(sh, b, us, u1, u2, out); return;
+    case SHAPE_CURVE: curve_bspace_sample(sh, b, us, u1, u2, out); return;
     case SHAPE_KIND_COUNT: break;
     }
     out->valid = false;
@@ -46,6 +49,7 @@ bool shape_bspace_invert(const shape *sh, const bshape *b, const bsample *smp, v
     switch (b->kind) {
     case SHAPE_MESH: return mesh_bspace_invert(sh, b, smp, d, mode, us, u);
     case SHAPE_SPHERE: return sphere_bspace_invert(sh, smp, d, us, u);
+    case SHAPE_CURVE: return curve_bspace_invert(sh, smp, d, us, u);
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -58,6 +62,7 @@ const float *shape_bspace_pieces(const shape *sh, const bshape *b, uint32_t *n, 
         *n = b->as.mesh.edge_count;
         *key_bound = 3u * sh->face_count;
         return b->as.mesh.edge_distrib.cdf;
+    case SHAPE_CURVE: break;
     case SHAPE_SPHERE: break;
     case SHAPE_KIND_COUNT: break;
     }
@@ -75,6 +80,7 @@ uint32_t shape_bspace_piece_key(const bshape *b, uint32_t i)
         return 3u * e->f0 + (3u - e->corner0[0] - e->corner0[1]);
     }
     case SHAPE_SPHERE: return 0;
+    case SHAPE_CURVE: return 0;
     case SHAPE_KIND_COUNT: break;
     }
     return 0;
@@ -85,6 +91,7 @@ float shape_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec
     switch (b->kind) {
     case SHAPE_MESH: return mesh_bspace_pdf(sh, b, smp, d, mode);
     case SHAPE_SPHERE: return sphere_bspace_pdf(sh, b);
+    case SHAPE_CURVE: return curve_bspace_pdf(sh, b, smp, d);
     case SHAPE_KIND_COUNT: break;
     }
     return 0.0f;
@@ -95,6 +102,7 @@ uint32_t shape_silhouette_cap(const bshape *b)
     switch (b->kind) {
     case SHAPE_MESH: return b->as.mesh.edge_count;
     case SHAPE_SPHERE: return 1u;
+    case SHAPE_CURVE: return curve_silhouette_cap(b);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -105,6 +113,7 @@ uint32_t shape_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c
     switch (b->kind) {
     case SHAPE_MESH: return mesh_silhouettes(sh, b, bi, c, out, angle);
     case SHAPE_SPHERE: return sphere_silhouettes(sh, bi, c, out, angle);
+    case SHAPE_CURVE: return curve_silhouettes(sh, bi, c, out, angle);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -116,6 +125,53 @@ bool shape_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec
     switch (b->kind) {
     case SHAPE_MESH: return mesh_silhouette_point(sh, b, item, c, u, out, t, len);
     case SHAPE_SPHERE: return sphere_silhouette_point(sh, c, u, out, t, len);
+    case SHAPE_CURVE: return curve_silhouette_point(sh, item, c, u, out, t, len);
+    case SHAPE_KIND_COUNT: break;
+    }
+    return false;
+}
+
+uint32_t shape_silhouettes_parallel(const shape *sh, const bshape *b, uint32_t bi, vec3 dir, sil_item *out, float *len)
+{
+    switch (b->kind) {
+    case SHAPE_MESH: return mesh_silhouettes_parallel(sh, b, bi, dir, out, len);
+    case SHAPE_SPHERE: return sphere_silhouettes_parallel(sh, bi, out, len);
+    case SHAPE_CURVE: return 0u; /* not yet: shape_has_sensor_silhouettes */
+    case SHAPE_KIND_COUNT: break;
+    }
+    return 0u;
+}
+
+bool shape_has_sensor_silhouettes(const shape *sh)
+{
+    switch (sh->kind) {
+    case SHAPE_MESH: return true;
+    case SHAPE_SPHERE: return true;
+    case SHAPE_CURVE: return false;
+    case SHAPE_KIND_COUNT: break;
+    }
+    return false;
+}
+
+uint32_t shape_silhouettes_disk(const shape *sh, const bshape *b, uint32_t bi, vec3 c, vec3 axis, float a,
+                                sil_item *out, float *weight)
+{
+    switch (b->kind) {
+    case SHAPE_MESH: return mesh_silhouettes_disk(sh, b, bi, c, axis, a, out, weight);
+    case SHAPE_SPHERE: return sphere_silhouettes_disk(sh, bi, c, a, out, weight);
+    case SHAPE_CURVE: return 0u; /* not yet: shape_has_sensor_silhouettes */
+    case SHAPE_KIND_COUNT: break;
+    }
+    return 0u;
+}
+
+bool shape_silhouette_point_parallel(const shape *sh, const bshape *b, uint32_t item, vec3 dir, float u, bsample *out,
+                                     vec3 *t, float *len)
+{
+    switch (b->kind) {
+    case SHAPE_MESH: return mesh_silhouette_point_parallel(sh, b, item, dir, u, out, t, len);
+    case SHAPE_SPHERE: return sphere_silhouette_point_parallel(sh, dir, u, out, t, len);
+    case SHAPE_CURVE: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -126,6 +182,7 @@ void shape_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h)
     switch (smp->kind) {
     case SHAPE_MESH: mesh_silhouette_hit(sh, smp, h); return;
     case SHAPE_SPHERE: sphere_silhouette_hit(sh, smp, h); return;
+    case SHAPE_CURVE: curve_silhouette_hit(sh, smp, h); return;
     case SHAPE_KIND_COUNT: break;
     }
     memset(h, 0, sizeof *h);
@@ -137,6 +194,7 @@ bool shape_is_own_prim(const bshape *b, const bsample *smp, uint32_t prim)
     switch (b->kind) {
     case SHAPE_MESH: return mesh_is_own_prim(b, smp, prim);
     case SHAPE_SPHERE: return true;
+    case SHAPE_CURVE: return curve_is_own_prim(smp, prim);
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -147,6 +205,7 @@ vec3 shape_xb_velocity(const shape *sh, const bshape *b, const bsample *smp, con
     switch (b->kind) {
     case SHAPE_MESH: return mesh_xb_velocity(sh, b, smp, st);
     case SHAPE_SPHERE: return sphere_xb_velocity(sh, smp, st);
+    case SHAPE_CURVE: return curve_xb_velocity(sh, smp, st);
     case SHAPE_KIND_COUNT: break;
     }
     return v3s(0.0f);
@@ -157,6 +216,7 @@ void shape_xb_adjoint(const shape *sh, const bshape *b, const bsample *smp, vec3
     switch (b->kind) {
     case SHAPE_MESH: mesh_xb_adjoint(sh, b, smp, g, sg); return;
     case SHAPE_SPHERE: sphere_xb_adjoint(sh, smp, g, sg); return;
+    case SHAPE_CURVE: curve_xb_adjoint(sh, smp, g, sg); return;
     case SHAPE_KIND_COUNT: return;
     }
 }
@@ -166,6 +226,7 @@ uint32_t shape_boundary_gaps(const shape *sh)
     switch (sh->kind) {
     case SHAPE_MESH: return mesh_boundary_gaps(sh);
     case SHAPE_SPHERE: return 0u;
+    case SHAPE_CURVE: return curve_boundary_gaps(sh);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -176,6 +237,7 @@ pn_status shape_proj_build(proj_shape *ps, const bshape *b, const shape *sh, err
     switch (b->kind) {
     case SHAPE_MESH: return mesh_proj_build(&ps->as.mesh, b, sh, err);
     case SHAPE_SPHERE: return PN_OK;
+    case SHAPE_CURVE: return PN_OK;
     case SHAPE_KIND_COUNT: break;
     }
     return PN_OK;
@@ -186,6 +248,7 @@ void shape_proj_free(proj_shape *ps, const bshape *b)
     switch (b->kind) {
     case SHAPE_MESH: mesh_proj_free(&ps->as.mesh); return;
     case SHAPE_SPHERE: return;
+    case SHAPE_CURVE: return;
     case SHAPE_KIND_COUNT: return;
     }
 }
@@ -196,6 +259,7 @@ bool shape_project(const shape *sh, const bshape *b, const proj_shape *ps, proj_
     switch (b->kind) {
     case SHAPE_MESH: return mesh_project(sh, b, &ps->as.mesh, mode, walk_steps, xa, h, r, out);
     case SHAPE_SPHERE: return sphere_project(sh, xa, w, out);
+    case SHAPE_CURVE: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;

@@ -20,6 +20,10 @@
  *                                    subtends
  *   shape_silhouette_point           the point at u along one of them, its
  *                                    boundary normal, tangent and length
+ *   shape_silhouettes_parallel /     the same two seen along a direction
+ *   shape_silhouette_point_parallel  (an orthographic camera)
+ *   shape_silhouettes_disk           those seen from some point of a disk
+ *                                    (a thin lens)
  *   shape_silhouette_hit             the hit on the silhouette primitive at x_b
  *   shape_is_own_prim                which ray hits are the silhouette's own
  *                                    primitive (visibility tests pass them)
@@ -75,6 +79,7 @@ typedef struct bshape {
     float weight;           /* probability of this shape along u.x */
     union {
         mesh_bspace mesh;   /* spheres: nothing beyond the shape itself */
+        uint32_t curve_items; /* curves: the number of silhouette items (curve_boundary.c) */
     } as;
 } bshape;
 
@@ -85,6 +90,14 @@ typedef struct mesh_bpoint {
     uint32_t face;          /* the adjacent face seen from the sensor side (its normal faces -d), for shading */
     vec2 bary;              /* barycentrics of xb on `face` (of its 2nd and 3rd vertices) */
 } mesh_bpoint;
+
+/* Where on a curve a boundary sample lies. */
+typedef struct curve_bpoint {
+    uint32_t seg;           /* the segment */
+    float v;                /* its local parameter */
+    bool rim;               /* on the rim of an open end (a perimeter sample), else on the tube's contour */
+    uint32_t own_lo, own_hi; /* the segments a ray grazing x_b may report (its own and, near its ends, the next) */
+} curve_bpoint;
 
 /* A boundary sample. */
 typedef struct bsample {
@@ -100,6 +113,7 @@ typedef struct bsample {
     float geom;             /* sin(phi) = |t x d| for edges; |kappa| = 1/r for spheres */
     union {
         mesh_bpoint mesh;   /* spheres: nothing */
+        curve_bpoint curve;
     } as;
 } bsample;
 
@@ -186,6 +200,26 @@ uint32_t shape_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c
  * normal is not defined. */
 bool shape_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec3 c, float u, bsample *out, vec3 *t,
                             float *len);
+/* The same two for parallel views along unit direction dir (an
+ * orthographic camera): the silhouettes where rays along dir graze the
+ * shape, each weighted by its length across dir (> 0), and the point at u
+ * along one of them, with d = dir. */
+uint32_t shape_silhouettes_parallel(const shape *sh, const bshape *b, uint32_t bi, vec3 dir, sil_item *out,
+                                    float *len);
+/* Whether sh's kind has shape_silhouettes_parallel and _disk, the
+ * silhouettes of the orthographic and thinlens sensors (curves: not yet; a
+ * primary term through those sensors fails for them). */
+bool shape_has_sensor_silhouettes(const shape *sh);
+/* Every silhouette of b seen from some point of the disk of centre c,
+ * unit normal axis and radius a (a thin lens; a superset is allowed), each
+ * weighted by a positive number (the angle it subtends at c); the point
+ * along one of them seen from a given point of the disk is
+ * shape_silhouette_point's, which fails where it is not a silhouette from
+ * there. */
+uint32_t shape_silhouettes_disk(const shape *sh, const bshape *b, uint32_t bi, vec3 c, vec3 axis, float a,
+                                sil_item *out, float *weight);
+bool shape_silhouette_point_parallel(const shape *sh, const bshape *b, uint32_t item, vec3 dir, float u, bsample *out,
+                                     vec3 *t, float *len);
 
 /* The surface interaction on the silhouette primitive at smp's x_b, seen
  * along smp's d (its shading normal as the primitive gives it). */

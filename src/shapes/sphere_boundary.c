@@ -94,6 +94,39 @@ bool sphere_silhouette_point(const shape *sh, vec3 c, float u, bsample *out, vec
     return true;
 }
 
+/* Seen from a disk of radius a around c that lies outside the sphere, one
+ * contour, weighted by its angle from c. */
+uint32_t sphere_silhouettes_disk(const shape *sh, uint32_t bi, vec3 c, float a, sil_item *out, float *weight)
+{
+    float D = v3_length(v3_sub(sh->center, c));
+    if (!(D > sh->radius + a)) return 0u;
+    return sphere_silhouettes(sh, bi, c, out, weight);
+}
+
+/* Seen along a direction, the contour is the great circle across it. */
+uint32_t sphere_silhouettes_parallel(const shape *sh, uint32_t bi, sil_item *out, float *len)
+{
+    if (!(sh->radius > 0.0f)) return 0u;
+    out[0].bshape = bi;
+    out[0].item = 0u;
+    len[0] = 2.0f * PN_PI * sh->radius;
+    return 1u;
+}
+
+/* The point at azimuth 2 pi u on that great circle. */
+bool sphere_silhouette_point_parallel(const shape *sh, vec3 dir, float u, bsample *out, vec3 *t, float *len)
+{
+    frame fr = frame_from_normal(dir);
+    float psi = 2.0f * PN_PI * u;
+    vec3 radial = v3_add(v3_scale(fr.s, cosf(psi)), v3_scale(fr.t, sinf(psi)));
+    out->xb = v3_fma(sh->center, radial, sh->radius);
+    *t = v3_sub(v3_scale(fr.t, cosf(psi)), v3_scale(fr.s, sinf(psi)));
+    out->d = dir;
+    out->nb = radial;
+    *len = 2.0f * PN_PI * sh->radius;
+    return true;
+}
+
 void sphere_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h)
 {
     shape_fill_hit(sh, smp->shape, v3_sub(smp->xb, smp->d), smp->d, 1.0f, 0u, v2(0.0f, 0.0f), h);

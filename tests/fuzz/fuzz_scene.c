@@ -1,10 +1,13 @@
 /* XML scenes through pn_scene_load_string, which also commits them. File
  * names resolve against a scratch folder that LLVMFuzzerInitialize fills with
- * one small file of each kind a scene can name (mesh.obj, mesh.ply, tex.pfm,
- * tex.png, tex.exr, tex.npy), written by the project's own writers, so that
- * references resolve and the fuzzer reaches the readers behind them. */
+ * one small file of each kind a scene can name (mesh.obj, mesh.ply,
+ * mesh.serialized, tex.pfm, tex.png, tex.exr, tex.npy, and part.xml for
+ * <include>), written by the project's own writers where it has one, so
+ * that references resolve and the fuzzer reaches the readers behind them. */
 #include <stdlib.h>
 #include <string.h>
+
+#include <zlib.h>
 
 #include "core/image.h"
 #include "fuzz.h"
@@ -18,6 +21,32 @@ static void write_text(const char *name, const char *text)
     fuzz_write(fuzz_path(name), (const uint8_t *)text, strlen(text));
 }
 
+/* One triangle with uv as a version-4 serialized file (its only shape, so
+ * without the offset table that shape_index > 0 would need). */
+static void write_serialized(const char *name)
+{
+    unsigned char raw[128], out[256];
+    const uint32_t flags = 0x0002u;
+    const uint64_t counts[2] = {3, 1};
+    const float data[15] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1};
+    const uint32_t tri[3] = {0, 1, 2};
+    size_t n = 0;
+    memcpy(raw + n, &flags, 4);
+    n += 4;
+    raw[n++] = '\0';
+    memcpy(raw + n, counts, sizeof counts);
+    n += sizeof counts;
+    memcpy(raw + n, data, sizeof data);
+    n += sizeof data;
+    memcpy(raw + n, tri, sizeof tri);
+    n += sizeof tri;
+    const unsigned char head[4] = {0x1C, 0x04, 4, 0};
+    memcpy(out, head, 4);
+    uLongf clen = sizeof out - 4;
+    if (compress2(out + 4, &clen, raw, n, 6) != Z_OK) abort();
+    fuzz_write(fuzz_path(name), out, 4 + clen);
+}
+
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
     (void)argc;
@@ -28,6 +57,9 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
                            "property float z\nproperty float u\nproperty float v\nelement face 1\n"
                            "property list uchar int vertex_indices\nend_header\n"
                            "0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 1\n3 0 1 2\n");
+    write_serialized("mesh.serialized");
+    write_text("part.xml", "<scene version=\"3.0.0\"><bsdf type=\"diffuse\" id=\"inc\"/>"
+                           "<shape type=\"sphere\"><ref id=\"inc\"/></shape></scene>");
     float px[2 * 2 * 3] = {0.1f, 0.2f, 0.3f, 0.4f, 0.5f, 0.6f, 0.7f, 0.8f, 0.9f, 1.0f, 0.5f, 0.25f};
     image img = {2, 2, 3, px};
     const char *names[] = {"tex.pfm", "tex.png", "tex.exr", "tex.npy"};

@@ -1,0 +1,42 @@
+/* The shading frame a BSDF is evaluated in, and its derivatives. Isotropic
+ * BSDFs take any frame about the shading normal (frame_from_normal); those
+ * whose value depends on the tangent (bsdf_uses_tangent) take Mitsuba 3's:
+ * s = dp/du orthogonalised against the shading normal n and normalised,
+ * t = n x s, with dp/du of the surface's uv parameterisation (meshes: of
+ * the triangle's positions and texture coordinates, or dp/db1 = p1 - p0
+ * without them; spheres: the azimuth's direction (-l.y, l.x, 0) of the
+ * local point l). Where dp/du is degenerate (zero, or along n) the frame
+ * falls back to frame_from_normal(n), as Mitsuba's coordinate_system.
+ *
+ * The frame's tangent s is a smooth function of n, of the triangle's
+ * vertices and texture coordinates (meshes) or of the hit point and the
+ * centre (spheres); the functions below carry its derivatives, so that the
+ * derivative passes follow an anisotropic highlight as the mesh moves. */
+#ifndef PN_BSDFS_FRAME_H
+#define PN_BSDFS_FRAME_H
+
+#include "math/vec.h"
+#include "scene/scene.h"
+#include "shapes/shape.h"
+
+/* True when b's value depends on the frame's tangent (anisotropic
+ * roughness, also nested in a blendbsdf of s). */
+bool bsdf_uses_tangent(const scene *s, const bsdf *b);
+
+/* The frame b is evaluated in at hit h of shape s->shapes[h->shape]. */
+frame bsdf_shading_frame(const scene *s, const bsdf *b, const surface_hit *h);
+
+/* Tangent (forward mode) of the frame's s for bsdf_uses_tangent(b), given
+ * the tangents of the shading normal (ns_dot) and of the hit point (p_dot)
+ * and the shape's parameter tangents st (NULL: none); zero otherwise. */
+vec3 bsdf_shading_tangent_dot(const scene *s, const bsdf *b, const surface_hit *h, vec3 ns_dot, vec3 p_dot,
+                              const shape_tangent *st);
+
+/* Reverse mode of the frame's s: for s_bar, the adjoint of s, accumulates
+ * into *ns_bar, into *p_bar (the hit point's adjoint: spheres) and into g
+ * (mesh positions and texture coordinates, a sphere's centre). Does nothing
+ * unless bsdf_uses_tangent(b). */
+void d_bsdf_shading_tangent(const scene *s, const bsdf *b, const surface_hit *h, vec3 s_bar, vec3 *ns_bar,
+                            vec3 *p_bar, const shape_grad *g);
+
+#endif

@@ -1,0 +1,25 @@
+<!-- Mitsuba's cylinder: placed by p0, p1 and radius, open at both ends, checkered by its uv -->
+<scene version="3.0.0">
+    <default name="spp" value="64"/>
+    <integrator type="path"><integer name="max_depth" value="4"/></integrator>
+    <sensor type="perspective"><float name="fov" value="35"/>
+        <transform name="to_world"><lookat origin="0,-4,2" target="0,0,0.5" up="0,0,1"/></transform>
+        <sampler type="independent"><integer name="sample_count" value="$spp"/></sampler>
+        <film type="hdrfilm"><integer name="width" value="64"/><integer name="height" value="48"/></film>
+    </sensor>
+    <shape type="cylinder">
+        <point name="p0" x="-0.5" y="0" z="0.2"/><point name="p1" x="0.4" y="0.3" z="1.3"/>
+        <float name="radius" value="0.4"/>
+        <bsdf type="twosided"><bsdf type="diffuse">
+            <texture type="checkerboard" name="reflectance"><transform name="to_uv"><scale x="8" y="4"/></transform></texture>
+        </bsdf></bsdf>
+    </shape>
+    <shape type="rectangle"><transform name="to_world"><scale value="3"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="0.5"/><rotate x="1" angle="180"/><translate x="1" y="-1" z="3"/></transform>
+        <emitter type="area"><rgb name="radiance" value="20"/></emitter>
+    </shape>
+    <emitter type="constant"><rgb name="radiance" value="0.1"/></emitter>
+</scene>
