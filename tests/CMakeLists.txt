@@ -11,6 +11,10 @@ target_compile_options(penumbra_faults PRIVATE ${PN_WARNINGS})
 target_compile_definitions(penumbra_faults PUBLIC PN_ALLOC_FAULTS)
 get_target_property(PN_LIBRARY_DEPS penumbra LINK_LIBRARIES)
 target_link_libraries(penumbra_faults PUBLIC ${PN_LIBRARY_DEPS})
+# Programs run as several ctest tests, each a slice of their cases: the
+# derivative checks take about 900 s in all under the sanitizers on a busy
+# 2-core machine, past one test's timeout.
+set(PN_TEST_SLICES_test_derivative 4)
 foreach(src ${PN_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -26,6 +30,15 @@ foreach(src ${PN_TESTS})
     target_link_libraries(${name} PRIVATE penumbra PkgConfig::CMOCKA)
   endif()
   add_dependencies(${name} penumbra_cli)
+  if(DEFINED PN_TEST_SLICES_${name})
+    # one ctest test per slice of the program's cases (tests/shards.h)
+    math(EXPR last "${PN_TEST_SLICES_${name}} - 1")
+    foreach(i RANGE ${last})
+      add_test(NAME ${name}_${i} COMMAND ${name} ${i}/${PN_TEST_SLICES_${name}})
+      set_tests_properties(${name}_${i} PROPERTIES TIMEOUT 900)
+    endforeach()
+    continue()
+  endif()
   add_test(NAME ${name} COMMAND ${name})
   # No program takes more than about 115 CPU-s (under 60 s alone on 2 cores:
   # the statistical boundary checks, split into test_boundary_*.c to stay

@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "penumbra/penumbra.h"
+#include "shards.h"
 
 static pn_context *ctx_;
 static char dir_[64];
@@ -683,7 +684,7 @@ static void backward_deterministic(void **state)
     pn_scene_destroy(sc);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(linear_parameters),
@@ -706,5 +707,5 @@ int main(void)
         cmocka_unit_test(backward_deterministic),
     };
     if (getenv("PN_TEST_FILTER")) cmocka_set_test_filter(getenv("PN_TEST_FILTER"));
-    return cmocka_run_group_tests(tests, setup, teardown);
+    return run_test_shard(argc, argv, tests, setup, teardown);
 }
