@@ -183,6 +183,27 @@ bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_
     return true;
 }
 
+/* Only the rough dielectric: a tag test rather than a switch over every
+ * kind, since a pair sampler is an opt-in that a new kind need not consider. */
+bool bsdf_has_pair(const bsdf_closure *c) { return c->kind == BSDF_ROUGHDIELECTRIC; }
+
+void bsdf_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec out[2], float share[2],
+                      bool ok[2])
+{
+    memset(out, 0, 2 * sizeof *out);
+    share[0] = share[1] = 0.0f;
+    ok[0] = ok[1] = false;
+    if (!bsdf_has_pair(c)) return;
+    roughdielectric_sample_pair(c, wi, u1, u2, out, share, ok);
+    for (int k = 0; k < 2; ++k) {
+        out[k].choice = 0;
+        if (ok[k] && (!(out[k].pdf > 0.0f) || !v3_is_finite(out[k].weight) || !v3_is_finite(out[k].wo) ||
+                      !(share[k] > 0.0f)))
+            ok[k] = false;
+        if (!ok[k]) memset(&out[k], 0, sizeof out[k]);
+    }
+}
+
 bool bsdf_has_smooth(const bsdf_closure *c)
 {
     switch (c->kind) {

@@ -65,6 +65,18 @@ float bsdf_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 /* Samples wo given wi with u1 (lobe choice) and u2. Returns false (and a
  * zero record) when no direction could be produced. */
 bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+/* Antithetic pairs (the derivative passes' `antithetic` integrator
+ * property): true when c's kind draws them, the rough dielectric only, whose
+ * narrow lobes make the continuous derivative's samples a dipole (the
+ * BSDF's change under a turning normal is odd about the lobe's centre). */
+bool bsdf_has_pair(const bsdf_closure *c);
+/* For such a kind, two samples from one (u1, u2): out[0] is bsdf_sample's
+ * (bit for bit), out[1] its mirror image about the normal; each sample's
+ * weight times share[k] (share[0] + share[1] = 1), summed over the pair, is
+ * an unbiased estimate. ok[k] is false (and out[k] a zero record) where a
+ * sample could not be produced. */
+void bsdf_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec out[2], float share[2],
+                      bool ok[2]);
 /* True when the BSDF has a non-delta component (so emitter sampling helps). */
 bool bsdf_has_smooth(const bsdf_closure *c);
 

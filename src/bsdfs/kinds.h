@@ -39,6 +39,11 @@ vec3 roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
 vec3 d_roughdielectric_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
 float roughdielectric_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
 bool roughdielectric_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+/* An antithetic pair from one (u1, u2): roughdielectric_sample's sample and
+ * the one of its microfacet normal turned by pi about the normal, with their
+ * shares (summing to 1); a false ok[k] leaves out[k] unset. */
+bool roughdielectric_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec out[2],
+                                 float share[2], bool ok[2]);
 
 /* plastic.c: smooth dielectric coating over a diffuse base. */
 vec3 plastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo);

@@ -128,13 +128,10 @@ float roughdielectric_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
     return pdf_m * (reflect ? F : 1.0f - F) * jac;
 }
 
-bool roughdielectric_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out)
+/* The sample for microfacet normal m (drawn with density pdf_m by the
+ * sampling distribution): reflection when u1 < F(wi.m), else refraction. */
+static bool sample_at(const bsdf_closure *c, vec3 wi, vec3 m, float pdf_m, float u1, bsdf_sample_rec *out)
 {
-    if (wi.z == 0.0f || !isfinite(wi.z) || !(c->eta_rel > 0.0f)) return false;
-    microfacet sd = sampling_distribution(c, wi.z);
-    vec3 wi_up = wi.z > 0.0f ? wi : v3_neg(wi);
-    float pdf_m;
-    vec3 m = microfacet_sample(&sd, wi_up, u2, &pdf_m);
     if (!(pdf_m > 0.0f)) return false;
     float dot_im = v3_dot(wi, m);
     if (dot_im * wi.z <= 0.0f) return false; /* back of the microfacet */
@@ -174,4 +171,44 @@ bool roughdielectric_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, b
     out->weight = v3_scale(scale, w);
     out->delta = false;
     return true;
+}
+
+bool roughdielectric_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out)
+{
+    if (wi.z == 0.0f || !isfinite(wi.z) || !(c->eta_rel > 0.0f)) return false;
+    microfacet sd = sampling_distribution(c, wi.z);
+    vec3 wi_up = wi.z > 0.0f ? wi : v3_neg(wi);
+    float pdf_m;
+    vec3 m = microfacet_sample(&sd, wi_up, u2, &pdf_m);
+    return sample_at(c, wi, m, pdf_m, u1, out);
+}
+
+/* The antithetic pair: m as roughdielectric_sample draws it and its mirror
+ * m' = (-m.x, -m.y, m.z), the same u1 choosing each one's lobe. Turning m by
+ * pi about the normal is an involution T that keeps solid angle, so with p
+ * the sampling density of m and K the integrand over m,
+ *     G = (K(m) + K(m')) / (p(m) + p(m'))
+ * has expectation int K (substitute m -> T m in the second half): sample k
+ * is an ordinary sample, weight K / p, times share_k = p(m_k) / (p(m) +
+ * p(m')). Where p is symmetric (Walter's sampling of D cos) both shares are
+ * 1/2; visible-normal sampling gives them by its density at wi. */
+bool roughdielectric_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec out[2],
+                                 float share[2], bool ok[2])
+{
+    share[0] = share[1] = 0.0f;
+    ok[0] = ok[1] = false;
+    if (wi.z == 0.0f || !isfinite(wi.z) || !(c->eta_rel > 0.0f)) return false;
+    microfacet sd = sampling_distribution(c, wi.z);
+    vec3 wi_up = wi.z > 0.0f ? wi : v3_neg(wi);
+    float pdf_m;
+    vec3 m = microfacet_sample(&sd, wi_up, u2, &pdf_m);
+    if (!(pdf_m > 0.0f)) return false;
+    vec3 m2 = v3(-m.x, -m.y, m.z);
+    float pdf_m2 = microfacet_pdf(&sd, wi_up, m2);
+    float sum = pdf_m + pdf_m2;
+    share[0] = pdf_m / sum;
+    share[1] = pdf_m2 / sum;
+    ok[0] = sample_at(c, wi, m, pdf_m, u1, &out[0]);
+    ok[1] = sample_at(c, wi, m2, pdf_m2, u1, &out[1]);
+    return ok[0] || ok[1];
 }

@@ -31,7 +31,7 @@ static pn_status read_path(loader *ld, props *ps, integrator *it)
     if ((st = get_small_int(ld, ps, "max_depth", -1, INT32_MAX, &it->max_depth)) != PN_OK ||
         (st = get_small_int(ld, ps, "rr_depth", 0, INT32_MAX, &it->rr_depth)) != PN_OK)
         return st;
-    return PN_OK;
+    return ld_get_bool(ld, ps, "antithetic", &it->antithetic);
 }
 
 /* Sample budgets of the derivative terms and of the projection seeds. */

@@ -236,23 +236,42 @@ shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb
 
 #define MAX_RECORDED 1024
 
-/* Records the path of the camera ray with the path step: vs[0..n) are its
- * hit vertices (n returned, at most MAX_RECORDED); when its last ray escaped
- * with the infinite emitter counted, vs[n] is the escape and *escaped is set. */
-static int record_path(const render_view *v, const outline_set *ol, int max_depth, vec3 o, vec3 d, float tmin,
-                       float tmax, rng *r, path_counters *c, path_vertex *vs, bool *escaped)
+/* Where the path split into an antithetic pair (path_step.h): the index
+ * of the split vertex in the first branch (-1: none), and the second
+ * branch's state and stream. */
+typedef struct pair_split {
+    int at;
+    path_state st;
+    rng r;
+} pair_split;
+
+/* Records a branch of a path with the path step from state st: its hit
+ * vertices go to vs[n0..n) (n returned, at most MAX_RECORDED), vs[i] at path
+ * depth i + depth_off; when its last ray escaped with the infinite emitter
+ * counted, vs[n] is the escape and *escaped is set. At the vertex that
+ * splits an antithetic pair (only when split is not NULL), split is filled
+ * and *second is the record of the pair's second sample with the vertex's
+ * other terms (emission, next event, outline) left to the first. */
+static int record_branch(const render_view *v, const outline_set *ol, path_state *st, rng *r, path_counters *c,
+                         path_vertex *vs, int n0, int depth_off, bool *escaped, pair_split *split,
+                         path_vertex *second)
 {
     *escaped = false;
-    path_state st;
-    if (!path_start(&st, o, d, tmin, tmax, 0, max_depth, v->s->integrator.hide_emitters)) return 0;
-    int n = 0;
+    int n = n0;
     while (n < MAX_RECORDED) {
         path_vertex *x = &vs[n];
-        bool more = path_step(v, &st, NULL, x, r, c);
-        path_outline(v, ol, x, n, r, c);
+        bool more = path_step(v, st, NULL, x, r, c);
+        path_outline(v, ol, x, n + depth_off, r, c);
         if (!x->hit) {
             *escaped = !x->hidden && v->s->env_emitter != PN_NONE;
             break;
+        }
+        if (x->pair && split) {
+            *second = *x;
+            path_pair(v, second, &split->st, &split->r);
+            second->E = second->N = v3s(0.0f);
+            second->nee = second->outline = false;
+            split->at = n;
         }
         ++n;
         if (!more) break;
@@ -509,27 +528,61 @@ static vec3 vertex_adjoint(const sweep *sw, const path_vertex *x, vec3 abar, vec
     return A_in;
 }
 
-/* Returns false (and writes nothing) when the path had non-finite values. */
+/* The sweep over vertices vs[hi - 1] down to vs[lo] of a branch with n
+ * vertices (an escape at vs[n] when `escaped`, whose emission is env_E;
+ * starts there when hi == n): A, p_bar and wo_bar as in vertex_adjoint,
+ * updated in place. */
+static void sweep_branch(const sweep *sw, const path_vertex *vs, int n, bool escaped, vec3 env_E, int hi, int lo,
+                         vec3 d, vec3 abar, vec3 *A, vec3 *p_bar, vec3 *wo_bar)
+{
+    if (hi == n && escaped) {
+        *wo_bar = escape_adjoint(sw, vs, n, d, abar);
+        *A = env_E;
+    }
+    for (int i = hi - 1; i >= lo; --i) *A = vertex_adjoint(sw, &vs[i], abar, *A, p_bar, wo_bar);
+}
+
+/* Returns false (and writes nothing) when the path had non-finite values.
+ * With an antithetic pair, the second branch (vs2: the split vertex's second
+ * record, then its own vertices) is swept down to the split vertex, whose
+ * adjoints are linear in what arrives along each continuation, so the two
+ * branches' are summed there and the shared prefix is swept once. */
 static bool backward_path(const render_view *v, const param_index *ix, const outline_set *ol, int max_depth, vec3 o,
                           vec3 d, float tmin, float tmax, vec3 abar, rng *r, grad_buffers *gb,
                           float *const *derived_bar, path_vertex *vs, path_counters *c)
 {
-    bool escaped;
-    int n = record_path(v, ol, max_depth, o, d, tmin, tmax, r, c, vs, &escaped);
+    path_state st;
+    if (!path_start(&st, o, d, tmin, tmax, 0, max_depth, v->s->integrator.hide_emitters)) return true;
+    st.pairs = v->s->integrator.antithetic;
+    path_vertex *vs2 = vs + MAX_RECORDED + 1;
+    pair_split split;
+    split.at = -1;
+    bool escaped, escaped2 = false;
+    int n = record_branch(v, ol, &st, r, c, vs, 0, 0, &escaped, &split, vs2);
+    bool two = split.at >= 0 && vs2[0].next;
+    int n2 = 0;
+    if (two) n2 = record_branch(v, ol, &split.st, &split.r, c, vs2, 1, split.at, &escaped2, NULL, NULL);
     vec3 env_E = escaped ? v3_scale(vs[n].Le, vs[n].w) : v3s(0.0f);
-    if (!path_finite(vs, n, env_E)) return false;
+    vec3 env_E2 = escaped2 ? v3_scale(vs2[n2].Le, vs2[n2].w) : v3s(0.0f);
+    if (!path_finite(vs, n, env_E) || (two && !path_finite(vs2, n2, env_E2))) return false;
     sweep sw = {v->s, ix, ol, gb, derived_bar};
     vec3 A_next = v3s(0.0f);          /* what arrives at vertex i along its continuation */
     vec3 p_bar = v3s(0.0f);           /* adjoint of vertex i's position from the next ray's origin */
     vec3 wo_bar = v3s(0.0f);          /* adjoint of its outgoing direction (delta lobes only) */
-    if (escaped) {
-        wo_bar = escape_adjoint(&sw, vs, n, d, abar);
-        A_next = env_E;
+    if (!two) {
+        sweep_branch(&sw, vs, n, escaped, env_E, n, 0, d, abar, &A_next, &p_bar, &wo_bar);
+        return true;
     }
-    for (int i = n - 1; i >= 0; --i) A_next = vertex_adjoint(&sw, &vs[i], abar, A_next, &p_bar, &wo_bar);
+    int k = split.at;
+    vec3 A2 = v3s(0.0f), p2 = v3s(0.0f), wo2 = v3s(0.0f);
+    sweep_branch(&sw, vs2, n2, escaped2, env_E2, n2, 0, d, abar, &A2, &p2, &wo2);
+    sweep_branch(&sw, vs, n, escaped, env_E, n, k, d, abar, &A_next, &p_bar, &wo_bar);
+    A_next = v3_add(A_next, A2);
+    p_bar = v3_add(p_bar, p2);
+    wo_bar = v3_add(wo_bar, wo2);
+    sweep_branch(&sw, vs, n, false, env_E, k, 0, d, abar, &A_next, &p_bar, &wo_bar);
     return true;
 }
-
 
 /* ---- the pass ------------------------------------------------------- */
 
@@ -546,7 +599,7 @@ pn_status bwd_worker_init(bwd_worker *w, const scene *s, const param_table *tab,
     w->gb.g = mem_calloc(tab->count ? tab->count : 1u, sizeof(float *));
     w->acc = mem_calloc(tab->count ? tab->count : 1u, sizeof(double *));
     w->derived_bar = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(float *));
-    w->vs = mem_malloc(sizeof(path_vertex) * (MAX_RECORDED + 1));
+    w->vs = mem_malloc(sizeof(path_vertex) * 2u * (MAX_RECORDED + 1)); /* both branches of a pair */
     if (!w->gb.g || !w->acc || !w->derived_bar || !w->vs) goto oom;
     for (uint32_t i = 0; i < tab->count; ++i) {
         w->gb.g[i] = mem_calloc(tab->items[i].size ? tab->items[i].size : 1u, sizeof(float));

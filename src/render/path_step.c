@@ -18,6 +18,8 @@ bool path_start(path_state *st, vec3 o, vec3 d, float tmin, float tmax, int dept
     st->depth = depth0;
     st->max_depth = max_depth < 0 ? INT32_MAX : max_depth;
     st->hide = hide;
+    st->pairs = false;
+    st->share = 1.0f;
     return st->max_depth > depth0;
 }
 
@@ -61,22 +63,40 @@ static void shade_emission(const render_view *v, const path_state *st, path_vert
     x->E = v3_scale(x->Le, x->w);
 }
 
-/* The continuation: a BSDF sample, the state's next ray, then Russian
- * roulette on the throughput with the eta^2 correction. Returns x->sampled. */
-static bool shade_continuation(const render_view *v, path_state *st, path_vertex *x, frame fr, rng *r)
+/* The continuation: a BSDF sample (branch 0), or the first or second sample
+ * of an antithetic pair (branch 1, 2) with its share, the state's next ray,
+ * then Russian roulette on the throughput (without the shares) with the
+ * eta^2 correction. Returns x->sampled. */
+static bool shade_continuation(const render_view *v, path_state *st, path_vertex *x, frame fr, rng *r, int branch)
 {
     const integrator *it = &v->s->integrator;
     const surface_hit *h = &x->h;
     int depth = st->depth;
     float u1 = rng_next_float(r);
     vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
-    if (!bsdf_sample(&x->bc, x->wi_local, u1, u2, &x->bs)) return false;
+    float share = 1.0f;
+    if (branch == 0) {
+        if (!bsdf_sample(&x->bc, x->wi_local, u1, u2, &x->bs)) return false;
+    } else {
+        bsdf_sample_rec pair[2];
+        float shares[2];
+        bool ok[2];
+        bsdf_sample_pair(&x->bc, x->wi_local, u1, u2, pair, shares, ok);
+        x->bs = pair[branch - 1];
+        if (!ok[branch - 1]) return false;
+        share = shares[branch - 1];
+    }
     vec3 wo = frame_to_world(fr, x->bs.wo);
     /* Reject directions whose side disagrees between shading and
      * geometric normals (they would leak light through the surface). */
     if ((v3_dot(wo, h->ng) > 0.0f) != (x->bs.wo.z > 0.0f) && !x->bs.delta) return false;
     x->wo = wo;
     st->thr = v3_mul(st->thr, x->bs.weight);
+    if (branch != 0) {
+        st->thr = v3_scale(st->thr, share);
+        st->share *= share;
+        x->rr = share;
+    }
     st->eta *= x->bs.eta;
     st->prev_pdf = x->bs.pdf;
     st->prev_delta = x->bs.delta;
@@ -88,11 +108,11 @@ static bool shade_continuation(const render_view *v, path_state *st, path_vertex
     st->depth = depth + 1;
     /* depth + 1 segments are traced once this ray is */
     if (depth + 1 >= it->rr_depth) {
-        float tm = v3_max_comp(st->thr) * st->eta * st->eta;
+        float tm = v3_max_comp(st->thr) / st->share * st->eta * st->eta;
         float q = fminf(tm, 0.95f);
         if (!(rng_next_float(r) < q)) return false;
-        x->rr = 1.0f / q;
-        st->thr = v3_scale(st->thr, x->rr);
+        x->rr *= 1.0f / q;
+        st->thr = v3_scale(st->thr, 1.0f / q);
     }
     x->w_next = v3_scale(x->bs.weight, x->rr);
     return true;
@@ -104,7 +124,7 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
     x->T = st->thr;
     x->hidden = st->hide;
     st->hide = false;
-    x->shaded = x->nee_drawn = x->nee = x->sampled = x->next = x->outline = false;
+    x->shaded = x->nee_drawn = x->nee = x->sampled = x->next = x->outline = x->pair = false;
     x->N = v3s(0.0f);
     x->rr = 1.0f;
     x->w_next = v3s(0.0f);
@@ -122,8 +142,28 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
         x->nee_drawn = true;
         x->nee = nee_candidate(v, h, fr, &x->bc, x->wi_local, r, 1.0f, 1.0f, &x->n);
     }
-    x->sampled = shade_continuation(v, st, x, fr, r);
+    int branch = 0;
+    if (st->pairs && bsdf_has_pair(&x->bc)) {
+        st->pairs = false;
+        x->pair = true;
+        x->pair_st = *st;
+        x->pair_r = *r;
+        branch = 1;
+    }
+    x->sampled = shade_continuation(v, st, x, fr, r, branch);
     x->next = x->sampled && !v3_is_zero(st->thr);
+}
+
+bool path_pair(const render_view *v, path_vertex *x, path_state *st, rng *r)
+{
+    *st = x->pair_st;
+    *r = x->pair_r;
+    x->pair = false;
+    x->rr = 1.0f;
+    x->w_next = v3s(0.0f);
+    x->sampled = shade_continuation(v, st, x, x->fr, r, 2);
+    x->next = x->sampled && !v3_is_zero(st->thr);
+    return x->next;
 }
 
 void path_shadow_result(path_vertex *x, bool occluded)

@@ -17,6 +17,18 @@
  *   4. path_outline (derivative passes only): the emitter-outline sample
  *      (render/emitter_outline.h) where a next-event sample was drawn, from
  *      its own stream, so the path's random numbers stay the primal's.
+ * Antithetic pairs (derivative passes only, the integrator's `antithetic`
+ * property, set in the state's `pairs`): at the first vertex whose BSDF
+ * draws them (bsdf_has_pair) the path splits in two. The record's
+ * continuation is the first sample of the pair, the primal's own direction
+ * with its share of the pair in rr; path_pair then turns a copy of the
+ * record into the second, mirrored sample and its own state, which goes on
+ * with the same random numbers as the first (the two branches stay alike but
+ * for the mirrored direction, so that their derivatives' odd parts cancel).
+ * The emission, next-event and outline terms of the split vertex belong to
+ * the first record only. Russian roulette divides the shares out of the
+ * throughput, so the first branch is the primal's path, decision for
+ * decision.
  * A batch version keeps N path states (structure of arrays) and per round
  * gathers the live states' rays into packets for phase 1, shades every lane
  * (phase 2), gathers the shadow rays of the lanes whose record has `nee` into
@@ -44,6 +56,8 @@ typedef struct path_state {
     int depth;                 /* segments before this ray: its hit is vertex `depth` */
     int max_depth;             /* vertices up to max_depth - 1 are shaded; INT32_MAX: unlimited */
     bool hide;                 /* emission found by this ray is not counted */
+    bool pairs;                /* the next vertex whose BSDF draws antithetic pairs splits the path (path_pair) */
+    float share;               /* product of the antithetic shares in thr (Russian roulette divides it out) */
 } path_state;
 
 /* What one step found and sampled at one vertex. Contributions are given
@@ -70,8 +84,13 @@ typedef struct path_vertex {
     bool next;                 /* and the throughput it leaves is nonzero: the path goes on */
     bsdf_sample_rec bs;
     vec3 wo;                   /* bs.wo in world space */
-    float rr;                  /* Russian roulette's factor 1/q (1 when it did not act) */
+    float rr;                  /* the factor on bs.weight: Russian roulette's 1/q times the antithetic share
+                                  (1 when neither acted) */
     vec3 w_next;               /* bs.weight * rr (zero unless sampled) */
+    bool pair;                 /* the continuation is the first sample of an antithetic pair: path_pair gives
+                                  the second from pair_st and pair_r */
+    path_state pair_st;        /* the state before the continuation (when pair) */
+    rng pair_r;                /* and the stream */
     bool outline;              /* phase 4 drew a non-zero emitter-outline sample: T * ol.value * v_n */
     outline_sample ol;
 } path_vertex;
@@ -98,6 +117,13 @@ void path_shadow(const render_view *v, path_vertex *x, path_counters *c);
  * state after phase 2, and r is not advanced. */
 void path_outline(const render_view *v, const outline_set *o, path_vertex *x, int depth, const rng *r,
                   path_counters *c);
+
+/* The second sample of the antithetic pair that x's continuation began
+ * (x->pair): x's continuation fields (bs, wo, rr, w_next, sampled, next) are
+ * replaced by the mirrored sample's and x->pair is cleared; *st and *r become
+ * its branch's state and stream. Returns x->next. The caller keeps the first
+ * record for the vertex's other terms. */
+bool path_pair(const render_view *v, path_vertex *x, path_state *st, rng *r);
 
 /* One whole step: phases 1-3 for the state's ray (or, when `given` is not
  * NULL, for that hit of it). Returns x->next. */

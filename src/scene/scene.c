@@ -116,6 +116,7 @@ void integrator_set_defaults(integrator *it, integrator_kind kind)
     it->max_depth = -1;
     it->rr_depth = 5;
     it->hide_emitters = false;
+    it->antithetic = true;
     it->emitter_samples = 1;
     it->bsdf_samples = 1;
     it->sppc = it->sppp = it->sppi = -1;

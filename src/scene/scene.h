@@ -208,6 +208,7 @@ typedef struct integrator {
     int max_depth;             /* -1: unlimited; 1: emitters only; 2: direct light */
     int rr_depth;
     bool hide_emitters;
+    bool antithetic;           /* derivative passes: antithetic pairs at the first rough dielectric (path_step.h) */
     uint32_t emitter_samples, bsdf_samples; /* direct */
     /* derivative budgets and guiding: parsed now, used by the derivative passes */
     int64_t sppc, sppp, sppi;  /* -1: not set in the scene */
