@@ -1076,6 +1076,79 @@ static void test_resolve(void **state)
     assert_true(rec.weight.x == 1.0f && rec.weight.z == 1.0f);
 }
 
+/* The rough dielectric's antithetic pairs (bsdf_sample_pair): the first
+ * sample is bsdf_sample's bit for bit; the shares sum to 1 (1/2 each
+ * without visible-normal sampling, whose density of m is symmetric about
+ * the normal); the paired estimate of int f |cos_o| h(wo) has the plain
+ * estimate's expectation for an h with even and odd parts (their means over
+ * N samples each agree within 4 standard errors of the difference). From
+ * above, below and near grazing. Printed: the paired variance of the odd
+ * part over the plain one (measured 0.12-0.93: the lobe choice's share of
+ * the variance stays, and bench/refraction_variance.py measures what the
+ * pairs do to derivatives). */
+static void test_antithetic_pair(void **state)
+{
+    (void)state;
+    const bsdf_closure cs[4] = {rough(BSDF_ROUGHDIELECTRIC, MICROFACET_GGX, 0.1f, true),
+                                rough(BSDF_ROUGHDIELECTRIC, MICROFACET_BECKMANN, 0.1f, true),
+                                rough(BSDF_ROUGHDIELECTRIC, MICROFACET_BECKMANN, 0.3f, false),
+                                rough(BSDF_ROUGHDIELECTRIC, MICROFACET_GGX, 0.05f, false)};
+    const vec3 wis[3] = {dir(0.8f, 0.3f), dir(-0.5f, 1.0f), dir(0.15f, 2.0f)};
+    assert_false(bsdf_has_pair(&(bsdf_closure){.kind = BSDF_ROUGHCONDUCTOR}));
+    enum { N = 20000 };
+    rng r = rng_make(11, 4, 5, 6);
+    for (int ci = 0; ci < 4; ++ci)
+        for (int wj = 0; wj < 3; ++wj) {
+            const bsdf_closure *c = &cs[ci];
+            vec3 wi = wis[wj];
+            assert_true(bsdf_has_pair(c));
+            /* sums over samples of the plain and paired estimates of h = 1 + wo.x + wo.y (full) and wo.x + wo.y (odd) */
+            double m[2][2] = {{0.0}}, m2[2][2] = {{0.0}};
+            for (int i = 0; i < N; ++i) {
+                float u1 = rng_next_float(&r);
+                vec2 u2 = rng2(&r);
+                bsdf_sample_rec plain, pair[2];
+                float share[2];
+                bool ok[2];
+                bool okp = bsdf_sample(c, wi, u1, u2, &plain);
+                bsdf_sample_pair(c, wi, u1, u2, pair, share, ok);
+                assert_true(okp == ok[0]);
+                assert_memory_equal(&plain, &pair[0], sizeof plain);
+                assert_true(fabsf(share[0] + share[1] - 1.0f) < 1e-6f || (share[0] == 0.0f && share[1] == 0.0f));
+                if (!c->sample_visible && share[0] > 0.0f) assert_true(share[0] == 0.5f && share[1] == 0.5f);
+                double est[2][2] = {{0.0}};
+                if (okp) {
+                    double odd = (double)plain.wo.x + (double)plain.wo.y;
+                    est[0][0] = (double)plain.weight.x * (1.0 + odd);
+                    est[0][1] = (double)plain.weight.x * odd;
+                }
+                for (int k = 0; k < 2; ++k) {
+                    if (!ok[k]) continue;
+                    double odd = (double)pair[k].wo.x + (double)pair[k].wo.y;
+                    est[1][0] += (double)share[k] * (double)pair[k].weight.x * (1.0 + odd);
+                    est[1][1] += (double)share[k] * (double)pair[k].weight.x * odd;
+                }
+                for (int a = 0; a < 2; ++a)
+                    for (int b = 0; b < 2; ++b) {
+                        m[a][b] += est[a][b];
+                        m2[a][b] += est[a][b] * est[a][b];
+                    }
+            }
+            double var[2][2];
+            for (int a = 0; a < 2; ++a)
+                for (int b = 0; b < 2; ++b) {
+                    m[a][b] /= N;
+                    var[a][b] = m2[a][b] / N - m[a][b] * m[a][b];
+                }
+            for (int b = 0; b < 2; ++b) {
+                double se = sqrt((var[0][b] + var[1][b]) / N);
+                if (!(fabs(m[0][b] - m[1][b]) < 4.0 * se + 1e-9))
+                    fail_msg("closure %d wi %d h %d: plain %.5f paired %.5f (se %.5f)", ci, wj, b, m[0][b], m[1][b], se);
+            }
+            fprintf(stderr, "  closure %d wi %d: odd variance ratio %.3f\n", ci, wj, var[1][1] / var[0][1]);
+        }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1086,6 +1159,7 @@ int main(void)
         cmocka_unit_test(test_chi2),
         cmocka_unit_test(test_anisotropic_reduces),
         cmocka_unit_test(test_roughplastic_tables),
+        cmocka_unit_test(test_antithetic_pair),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -602,6 +602,52 @@ static void delta_lobes(void **state)
     assert_true(c.sum_rel < 0.08 && c.block_rmse < 0.1 && c.adj_rel < 1e-3);
 }
 
+/* A rough glass sphere (GGX alpha 0.1) filling the view under the
+ * environment map, translating: the continuous term through two rough
+ * interfaces, with the integrator's antithetic pairs (docs/derivatives.md)
+ * on and off. Deterministic checks only (test_boundary_refraction compares
+ * the pairs with FD): reverse mode agrees with forward mode for the same
+ * samples, pairs included (two branches summed at the split vertex; measured
+ * 6e-6, float rounding); the primal does not read the property (bit-identical
+ * images, hence the same FD reference for both); and the pairs change the
+ * forward samples (their error against that reference differs), a check that
+ * fails if the property is ignored. At 256 spp their block RMSE against FD
+ * was 0.81 with the pairs and 1.18 without (both FD and forward are noisy
+ * here; bench/refraction_variance.py measures the noise). */
+#define ROUGH_GLASS_SPHERE(anti)                                                                            \
+    "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='4'/>"                 \
+    "<boolean name='antithetic' value='" anti "'/></integrator>" CAMERA("20", "0,0,4", "0,0,0", "0,1,0", "box") \
+    "<emitter type='envmap' id='env'><string name='filename' value='env.exr'/></emitter>"                   \
+    "<shape type='sphere' id='ball'><float name='radius' value='2'/><bsdf type='roughdielectric'>"          \
+    "<string name='distribution' value='ggx'/><float name='alpha' value='0.1'/></bsdf></shape></scene>"
+
+static void rough_glass_antithetic(void **state)
+{
+    (void)state;
+    static const char on[] = ROUGH_GLASS_SPHERE("true"), off[] = ROUGH_GLASS_SPHERE("false");
+    const float dir[3] = {1.0f, 0.0f, 0.0f};
+    check c_on = run_check(on, "ball.center", TAN_VEC, dir, 0.003f, 32);
+    check c_off = run_check(off, "ball.center", TAN_VEC, dir, 0.003f, 32);
+    assert_true(c_on.adj_rel < 1e-4 && c_off.adj_rel < 1e-4);
+    assert_true(c_on.fd_sum == c_off.fd_sum && c_on.block_rmse != c_off.block_rmse);
+    /* the primal alike bit for bit */
+    pn_scene *sa = NULL, *sb = NULL;
+    assert_int_equal(pn_scene_load_string(ctx_, on, dir_, NULL, 0, &sa), PN_OK);
+    assert_int_equal(pn_scene_load_string(ctx_, off, dir_, NULL, 0, &sb), PN_OK);
+    enum { N = 32 * 32 * 3 };
+    static float ia[N], ib[N];
+    pn_render_options ro;
+    memset(&ro, 0, sizeof ro);
+    ro.spp = 16;
+    ro.has_seed = 1;
+    ro.seed = 3;
+    assert_int_equal(pn_render(ctx_, sa, &ro, ia), PN_OK);
+    assert_int_equal(pn_render(ctx_, sb, &ro, ib), PN_OK);
+    assert_memory_equal(ia, ib, sizeof ia);
+    pn_scene_destroy(sa);
+    pn_scene_destroy(sb);
+}
+
 /* The gradient of an L2 loss against finite differences of the loss: with
  * the adjoint 2 (I - T) / N, backward gives d loss / d rho. */
 static void l2_loss_gradient(void **state)
@@ -702,6 +748,7 @@ int main(void)
         cmocka_unit_test(blendbsdf_plane),
         cmocka_unit_test(mask_plane),
         cmocka_unit_test(delta_lobes),
+        cmocka_unit_test(rough_glass_antithetic),
         cmocka_unit_test(l2_loss_gradient),
         cmocka_unit_test(backward_deterministic),
     };

@@ -1,6 +1,7 @@
 /* Renders are bit-identical for a seed whatever the thread count (the
  * header's promise): primal, forward and reverse mode, with every term,
- * every guiding method and every sensor, on 1, 2 and 3 threads. Three threads split the
+ * every guiding method and every sensor, antithetic pairs at a rough
+ * dielectric, on 1, 2 and 3 threads. Three threads split the
  * 32 slices of a pass unevenly (render/pass.h), so a sum that depended on
  * which thread took which slice would show here. */
 #include <setjmp.h>
@@ -14,11 +15,11 @@
 
 #include "penumbra/penumbra.h"
 
-/* A small light, a mesh sphere casting a shadow on a rough-conductor plane
- * and seen in it, under an environment, through the sensor given:
- * primary, shadow and reflection boundaries all contribute. The guiding
- * method comes from the defines. */
-#define SCENE(sensor)                                                                                        \
+/* A small light, a mesh sphere (its bsdf ball_bsdf) casting a shadow on a
+ * rough-conductor plane and seen in it, under an environment, through the
+ * sensor given: primary, shadow and reflection boundaries all contribute.
+ * The guiding method comes from the defines. */
+#define SCENE_WITH(sensor, ball_bsdf)                                                                        \
     "<scene version='3.0.0'><default name='guiding' value='none'/><default name='proj' value='false'/>"      \
     "<integrator type='prb_projective'><integer name='max_depth' value='4'/><integer name='rr_depth' value='2'/>" \
     "<string name='guiding' value='$guiding'/><boolean name='guiding_proj' value='$proj'/></integrator>"      \
@@ -30,16 +31,21 @@
     "<translate x='0.6' z='3'/></transform><emitter type='area'><rgb name='radiance' value='20'/></emitter></shape>" \
     "<shape type='obj' id='ball'><string name='filename' value='boundary/icosphere.obj'/>"                   \
     "<transform name='to_world'><scale value='0.3'/><translate x='0.2' z='0.5'/></transform>"               \
-    "<bsdf type='diffuse'/></shape>"                                                                         \
+    ball_bsdf "</shape>"                                                                                     \
     "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='3'/></transform>"           \
     "<bsdf type='roughconductor'><float name='alpha' value='0.05'/></bsdf></shape>"                          \
     "<emitter type='constant'><rgb name='radiance' value='0.2'/></emitter></scene>"
+#define SCENE(sensor) SCENE_WITH(sensor, "<bsdf type='diffuse'/>")
 static const char scene_xml[] = SCENE("<sensor type='perspective'><float name='fov' value='30'/>");
 /* the same through a thin lens (focused on the sphere) and orthographically */
 static const char thinlens_xml[] = SCENE("<sensor type='thinlens'><float name='fov' value='30'/>"
                                          "<float name='aperture_radius' value='0.1'/>"
                                          "<float name='focus_distance' value='4'/>");
 static const char ortho_xml[] = SCENE("<sensor type='orthographic'>");
+/* the sphere of rough glass: the derivative paths split into antithetic pairs there (path_step.h) */
+static const char glass_xml[] =
+    SCENE_WITH("<sensor type='perspective'><float name='fov' value='30'/>",
+               "<bsdf type='roughdielectric'><float name='alpha' value='0.1'/></bsdf>");
 
 typedef struct outputs {
     float *img, *fwd, *grad;
@@ -141,6 +147,12 @@ static void octree(void **state)
     check_method("octree", "true");
 }
 
+static void antithetic_pairs(void **state)
+{
+    (void)state;
+    check_scene(glass_xml, "octree", "true");
+}
+
 static void other_sensors(void **state)
 {
     (void)state;
@@ -153,6 +165,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(unguided),
         cmocka_unit_test(other_sensors),
+        cmocka_unit_test(antithetic_pairs),
         cmocka_unit_test(uniform_grid),
         cmocka_unit_test(projective_grid),
         cmocka_unit_test(octree),
