@@ -8,7 +8,9 @@ variants taking turns so that the machine's load falls on both alike, and
 prints per variant: seconds per render, the seed-to-seed difference
 sqrt(mean over seed pairs |g_a - g_b|^2) / |g_ref| per pixel and over 4x4
 blocks (g_ref: the mean over every render of both variants, unbiased
-alike), and the same figures scaled to the off variant's time (noise times
+alike), per pixel without the 1 % of pixels whose seed-to-seed variance
+(over both variants) is largest ("trimmed": the noise apart from rare large
+samples), and the same figures scaled to the off variant's time (noise times
 sqrt(t / t_off), as noise falls with the square root of the samples).
 Give --sppc-on below --sppc to spend about the same time directly.
 
@@ -108,6 +110,13 @@ def seed_to_seed(images, ref, b):
     return math.sqrt(float(np.mean(d2)) / float(np.sum(r ** 2)))
 
 
+def trimmed(images, ref, drop):
+    """seed_to_seed per pixel without the pixels in the mask `drop`."""
+    keep = ~drop
+    d2 = [np.sum(((x - y)[keep]) ** 2) for x, y in itertools.combinations(images, 2)]
+    return math.sqrt(float(np.mean(d2)) / float(np.sum(ref[keep] ** 2)))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scene", choices=["sphere", "plate"], default="sphere")
@@ -147,14 +156,19 @@ def main():
     ref = np.mean([x for name in images for x in images[name]], axis=0)
     print("scene %s, %dx%d, terms %s, %d seeds per variant; seed-to-seed difference relative to the mean image"
           % (a.scene, a.res, a.res, a.terms, a.seeds))
-    print("%-10s %6s %9s %9s %9s %13s %13s" % ("antithetic", "spp", "s/render", "per px", "4x4", "per px @t_off",
-                                             "4x4 @t_off"))
+    # the 1 % of pixels with the largest seed-to-seed variance over both variants (rare large samples)
+    var = sum(np.var(images[name], axis=0).sum(axis=-1) for name in images)
+    drop = var >= np.quantile(var, 0.99)
+    print("%-10s %6s %9s %9s %9s %9s %13s %13s %13s" % ("antithetic", "spp", "s/render", "per px", "4x4", "trimmed",
+                                                      "per px @t_off", "4x4 @t_off", "trimmed @t_off"))
     t_off = secs["off"] / a.seeds
     for name, _, spp in variants:
         t = secs[name] / a.seeds
         p1, p4 = seed_to_seed(images[name], ref, 1), seed_to_seed(images[name], ref, 4)
+        pt = trimmed(images[name], ref, drop)
         k = math.sqrt(t / t_off)
-        print("%-10s %6d %9.3f %9.3f %9.3f %13.3f %13.3f" % (name, spp, t, p1, p4, p1 * k, p4 * k))
+        print("%-10s %6d %9.3f %9.3f %9.3f %9.3f %13.3f %13.3f %13.3f" % (name, spp, t, p1, p4, pt, p1 * k, p4 * k,
+                                                                        pt * k))
     sys.stdout.flush()
 
 

@@ -1076,12 +1076,14 @@ static void test_resolve(void **state)
     assert_true(rec.weight.x == 1.0f && rec.weight.z == 1.0f);
 }
 
-/* The rough dielectric's antithetic pairs (bsdf_sample_pair): the first
- * sample is bsdf_sample's bit for bit; the shares sum to 1 (1/2 each
- * without visible-normal sampling, whose density of m is symmetric about
- * the normal); the paired estimate of int f |cos_o| h(wo) has the plain
- * estimate's expectation for an h with even and odd parts (their means over
- * N samples each agree within 4 standard errors of the difference). From
+/* The rough dielectric's antithetic pairs (bsdf_sample_pair) and mirrored
+ * samples (bsdf_sample_mirrored): the pair's first sample is bsdf_sample's
+ * bit for bit; the shares sum to 1 (1/2 each without visible-normal
+ * sampling, whose density of m is symmetric about the normal); the mirrored
+ * sample's pdf is bsdf_pdf's at its direction; the paired and the mirrored
+ * estimates of int f |cos_o| h(wo) have the plain estimate's expectation
+ * for an h with even and odd parts (their means over N samples each agree
+ * within 4 standard errors of the difference). From
  * above, below and near grazing. Printed: the paired variance of the odd
  * part over the plain one (measured 0.12-0.93: the lobe choice's share of
  * the variance stays, and bench/refraction_variance.py measures what the
@@ -1103,7 +1105,7 @@ static void test_antithetic_pair(void **state)
             vec3 wi = wis[wj];
             assert_true(bsdf_has_pair(c));
             /* sums over samples of the plain and paired estimates of h = 1 + wo.x + wo.y (full) and wo.x + wo.y (odd) */
-            double m[2][2] = {{0.0}}, m2[2][2] = {{0.0}};
+            double m[3][2] = {{0.0}}, m2[3][2] = {{0.0}};
             for (int i = 0; i < N; ++i) {
                 float u1 = rng_next_float(&r);
                 vec2 u2 = rng2(&r);
@@ -1116,7 +1118,15 @@ static void test_antithetic_pair(void **state)
                 assert_memory_equal(&plain, &pair[0], sizeof plain);
                 assert_true(fabsf(share[0] + share[1] - 1.0f) < 1e-6f || (share[0] == 0.0f && share[1] == 0.0f));
                 if (!c->sample_visible && share[0] > 0.0f) assert_true(share[0] == 0.5f && share[1] == 0.5f);
-                double est[2][2] = {{0.0}};
+                double est[3][2] = {{0.0}};
+                bsdf_sample_rec mir;
+                if (bsdf_sample_mirrored(c, wi, u1, u2, &mir)) {
+                    double odd = (double)mir.wo.x + (double)mir.wo.y;
+                    est[2][0] = (double)mir.weight.x * (1.0 + odd);
+                    est[2][1] = (double)mir.weight.x * odd;
+                    /* its pdf is the ordinary density at its direction (for MIS) */
+                    check_close(mir.pdf, bsdf_pdf(c, wi, mir.wo), 2e-3, 1e-6, "mirrored pdf", __FILE__, __LINE__);
+                }
                 if (okp) {
                     double odd = (double)plain.wo.x + (double)plain.wo.y;
                     est[0][0] = (double)plain.weight.x * (1.0 + odd);
@@ -1128,23 +1138,25 @@ static void test_antithetic_pair(void **state)
                     est[1][0] += (double)share[k] * (double)pair[k].weight.x * (1.0 + odd);
                     est[1][1] += (double)share[k] * (double)pair[k].weight.x * odd;
                 }
-                for (int a = 0; a < 2; ++a)
+                for (int a = 0; a < 3; ++a)
                     for (int b = 0; b < 2; ++b) {
                         m[a][b] += est[a][b];
                         m2[a][b] += est[a][b] * est[a][b];
                     }
             }
-            double var[2][2];
-            for (int a = 0; a < 2; ++a)
+            double var[3][2];
+            for (int a = 0; a < 3; ++a)
                 for (int b = 0; b < 2; ++b) {
                     m[a][b] /= N;
                     var[a][b] = m2[a][b] / N - m[a][b] * m[a][b];
                 }
-            for (int b = 0; b < 2; ++b) {
-                double se = sqrt((var[0][b] + var[1][b]) / N);
-                if (!(fabs(m[0][b] - m[1][b]) < 4.0 * se + 1e-9))
-                    fail_msg("closure %d wi %d h %d: plain %.5f paired %.5f (se %.5f)", ci, wj, b, m[0][b], m[1][b], se);
-            }
+            for (int a = 1; a < 3; ++a)
+                for (int b = 0; b < 2; ++b) {
+                    double se = sqrt((var[0][b] + var[a][b]) / N);
+                    if (!(fabs(m[0][b] - m[a][b]) < 4.0 * se + 1e-9))
+                        fail_msg("closure %d wi %d h %d: plain %.5f %s %.5f (se %.5f)", ci, wj, b, m[0][b],
+                                 a == 1 ? "paired" : "mirrored", m[a][b], se);
+                }
             fprintf(stderr, "  closure %d wi %d: odd variance ratio %.3f\n", ci, wj, var[1][1] / var[0][1]);
         }
 }

@@ -204,6 +204,17 @@ void bsdf_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sa
     }
 }
 
+bool bsdf_sample_mirrored(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out)
+{
+    memset(out, 0, sizeof *out);
+    bool ok = bsdf_has_pair(c) && roughdielectric_sample_mirrored(c, wi, u1, u2, out);
+    if (!ok || !(out->pdf > 0.0f) || !v3_is_finite(out->weight) || !v3_is_finite(out->wo)) {
+        memset(out, 0, sizeof *out);
+        return false;
+    }
+    return true;
+}
+
 bool bsdf_has_smooth(const bsdf_closure *c)
 {
     switch (c->kind) {

@@ -77,6 +77,12 @@ bool bsdf_has_pair(const bsdf_closure *c);
  * sample could not be produced. */
 void bsdf_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec out[2], float share[2],
                       bool ok[2]);
+/* For such a kind, the mirror image of bsdf_sample's sample for the same
+ * (u1, u2): an ordinary unbiased sample (its weight allows for the density
+ * it was drawn with; its pdf is bsdf_pdf's, for MIS) whose BSDF change is
+ * about opposite to that of bsdf_sample's. The second branch of a pair
+ * draws these past its split, so the branches' later vertices pair too. */
+bool bsdf_sample_mirrored(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
 /* True when the BSDF has a non-delta component (so emitter sampling helps). */
 bool bsdf_has_smooth(const bsdf_closure *c);
 

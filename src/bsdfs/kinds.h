@@ -44,6 +44,9 @@ bool roughdielectric_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, b
  * shares (summing to 1); a false ok[k] leaves out[k] unset. */
 bool roughdielectric_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec out[2],
                                  float share[2], bool ok[2]);
+/* The sample of the normal turned by pi (where the density there is within a
+ * factor 2), weighted for the density it was drawn with. */
+bool roughdielectric_sample_mirrored(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
 
 /* plastic.c: smooth dielectric coating over a diffuse base. */
 vec3 plastic_eval(const bsdf_closure *c, vec3 wi, vec3 wo);

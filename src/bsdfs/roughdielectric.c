@@ -212,3 +212,29 @@ bool roughdielectric_sample_pair(const bsdf_closure *c, vec3 wi, float u1, vec2 
     ok[1] = sample_at(c, wi, m2, pdf_m2, u1, &out[1]);
     return ok[0] || ok[1];
 }
+
+/* The mirrored sample of a pair's second branch past its split: m drawn as
+ * roughdielectric_sample draws it, turned by pi about the normal (m' = T m)
+ * where the sampling density there is within a factor 2 of its density at
+ * m, kept otherwise. The rule holds for m' exactly when it holds for m, so
+ * the map T' is an involution that keeps solid angle and the sample's
+ * density at T' m is p(m): its weight is K(T' m) / p(m), the ordinary
+ * weight times p(m') / p(m) (1 for Walter's symmetric sampling; at most 2,
+ * where an unrestricted mirror would divide by a vanishing p(m) near
+ * grazing). The density for MIS stays the ordinary one at wo: the weights
+ * still sum to 1 over the two strategies. */
+bool roughdielectric_sample_mirrored(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out)
+{
+    if (wi.z == 0.0f || !isfinite(wi.z) || !(c->eta_rel > 0.0f)) return false;
+    microfacet sd = sampling_distribution(c, wi.z);
+    vec3 wi_up = wi.z > 0.0f ? wi : v3_neg(wi);
+    float pdf_m;
+    vec3 m = microfacet_sample(&sd, wi_up, u2, &pdf_m);
+    if (!(pdf_m > 0.0f)) return false;
+    vec3 m2 = v3(-m.x, -m.y, m.z);
+    float pdf_m2 = microfacet_pdf(&sd, wi_up, m2);
+    if (!(pdf_m2 >= 0.5f * pdf_m && pdf_m2 <= 2.0f * pdf_m)) return sample_at(c, wi, m, pdf_m, u1, out);
+    if (!sample_at(c, wi, m2, pdf_m2, u1, out)) return false;
+    if (pdf_m2 != pdf_m) out->weight = v3_scale(out->weight, pdf_m2 / pdf_m);
+    return true;
+}

@@ -250,8 +250,7 @@ typedef struct pair_split {
  * depth i + depth_off; when its last ray escaped with the infinite emitter
  * counted, vs[n] is the escape and *escaped is set. At the vertex that
  * splits an antithetic pair (only when split is not NULL), split is filled
- * and *second is the record of the pair's second sample with the vertex's
- * other terms (emission, next event, outline) left to the first. */
+ * and *second is the record of the pair's second sample (path_pair). */
 static int record_branch(const render_view *v, const outline_set *ol, path_state *st, rng *r, path_counters *c,
                          path_vertex *vs, int n0, int depth_off, bool *escaped, pair_split *split,
                          path_vertex *second)
@@ -268,9 +267,7 @@ static int record_branch(const render_view *v, const outline_set *ol, path_state
         }
         if (x->pair && split) {
             *second = *x;
-            path_pair(v, second, &split->st, &split->r);
-            second->E = second->N = v3s(0.0f);
-            second->nee = second->outline = false;
+            path_pair(v, second, &split->st, &split->r, c);
             split->at = n;
         }
         ++n;
@@ -559,9 +556,9 @@ static bool backward_path(const render_view *v, const param_index *ix, const out
     split.at = -1;
     bool escaped, escaped2 = false;
     int n = record_branch(v, ol, &st, r, c, vs, 0, 0, &escaped, &split, vs2);
-    bool two = split.at >= 0 && vs2[0].next;
-    int n2 = 0;
-    if (two) n2 = record_branch(v, ol, &split.st, &split.r, c, vs2, 1, split.at, &escaped2, NULL, NULL);
+    bool two = split.at >= 0;
+    int n2 = two ? 1 : 0;             /* the second record, then the vertices its continuation finds */
+    if (two && vs2[0].next) n2 = record_branch(v, ol, &split.st, &split.r, c, vs2, 1, split.at, &escaped2, NULL, NULL);
     vec3 env_E = escaped ? v3_scale(vs[n].Le, vs[n].w) : v3s(0.0f);
     vec3 env_E2 = escaped2 ? v3_scale(vs2[n2].Le, vs2[n2].w) : v3s(0.0f);
     if (!path_finite(vs, n, env_E) || (two && !path_finite(vs2, n2, env_E2))) return false;

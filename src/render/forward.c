@@ -369,7 +369,8 @@ vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec
                 /* the pair's second sample leaves the same vertex with the same prefix tangents */
                 path_vertex x2 = x;
                 t2 = t;
-                path_pair(v, &x2, &st2, &r2);
+                path_pair(v, &x2, &st2, &r2, c);
+                if (x2.nee) L_dot = v3_add(L_dot, nee_forward(v, f, &x2, &ht, wi_w, wi_w_dot, &fd, t.T_dot));
                 if (x2.sampled) {
                     continuation_forward(s, f, &x2, &ht, wi_w, wi_w_dot, &fd, &t2);
                     pending = !(v3_is_zero(st2.thr) && v3_is_zero(t2.T_dot));

@@ -66,6 +66,7 @@ typedef struct nee_rec {
     vec3 f;                    /* bsdf_eval(wi, wo) */
     float mis_over_sel;        /* MIS weight / emitter selection probability */
     shadow_ray shadow;         /* it contributes when this ray is unoccluded */
+    float u[3];                /* the random numbers it was drawn from: emitter choice, point on it */
 } nee_rec;
 struct bsdf_closure;
 /* Draws the sample (three random numbers when the scene has emitters) into
@@ -73,6 +74,11 @@ struct bsdf_closure;
  * direction, f != 0); the shadow ray is left to nee_unoccluded. */
 bool nee_candidate(const render_view *v, const surface_hit *h, frame fr, const struct bsdf_closure *bc,
                    vec3 wi_local, rng *r, float light_count, float bsdf_count, nee_rec *out);
+/* The random numbers nee_candidate draws from r (when the scene has emitters). */
+void nee_numbers(rng *r, float u[3]);
+/* nee_candidate from the given random numbers u (out->u keeps them). */
+bool nee_candidate_at(const render_view *v, const surface_hit *h, frame fr, const struct bsdf_closure *bc,
+                      vec3 wi_local, const float u[3], float light_count, float bsdf_count, nee_rec *out);
 /* True when the candidate's shadow ray reaches the light (one query). */
 bool nee_unoccluded(const render_view *v, const nee_rec *n, path_counters *c);
 

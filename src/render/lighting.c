@@ -18,13 +18,32 @@ bool trace_ray(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, sur
 
 static float emitter_select_pdf(const scene *s) { return s->emitter_count ? 1.0f / (float)s->emitter_count : 0.0f; }
 
+void nee_numbers(rng *r, float u[3])
+{
+    float u0 = rng_next_float(r);
+    vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+    u[0] = u0;
+    u[1] = u2.x;
+    u[2] = u2.y;
+}
+
 bool nee_candidate(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc, vec3 wi_local,
                    rng *r, float light_count, float bsdf_count, nee_rec *out)
 {
+    if (v->s->emitter_count == 0) return false;
+    float u[3];
+    nee_numbers(r, u);
+    return nee_candidate_at(v, h, fr, bc, wi_local, u, light_count, bsdf_count, out);
+}
+
+bool nee_candidate_at(const render_view *v, const surface_hit *h, frame fr, const bsdf_closure *bc, vec3 wi_local,
+                      const float uu[3], float light_count, float bsdf_count, nee_rec *out)
+{
     const scene *s = v->s;
+    for (int i = 0; i < 3; ++i) out->u[i] = uu[i];
     if (s->emitter_count == 0) return false;
-    float u = rng_next_float(r);
-    vec2 u2 = v2(rng_next_float(r), rng_next_float(r));
+    float u = uu[0];
+    vec2 u2 = v2(uu[1], uu[2]);
     uint32_t idx = (uint32_t)(u * (float)s->emitter_count);
     if (idx >= s->emitter_count) idx = s->emitter_count - 1;
     const emitter *e = &s->emitters[idx];

@@ -18,7 +18,7 @@ bool path_start(path_state *st, vec3 o, vec3 d, float tmin, float tmax, int dept
     st->depth = depth0;
     st->max_depth = max_depth < 0 ? INT32_MAX : max_depth;
     st->hide = hide;
-    st->pairs = false;
+    st->pairs = st->mirrored = false;
     st->share = 1.0f;
     return st->max_depth > depth0;
 }
@@ -63,8 +63,9 @@ static void shade_emission(const render_view *v, const path_state *st, path_vert
     x->E = v3_scale(x->Le, x->w);
 }
 
-/* The continuation: a BSDF sample (branch 0), or the first or second sample
- * of an antithetic pair (branch 1, 2) with its share, the state's next ray,
+/* The continuation: a BSDF sample (branch 0), the first or second sample of
+ * an antithetic pair (branch 1, 2) with its share, or a mirrored sample
+ * (branch 3, on a pair's second branch), the state's next ray,
  * then Russian roulette on the throughput (without the shares) with the
  * eta^2 correction. Returns x->sampled. */
 static bool shade_continuation(const render_view *v, path_state *st, path_vertex *x, frame fr, rng *r, int branch)
@@ -77,6 +78,8 @@ static bool shade_continuation(const render_view *v, path_state *st, path_vertex
     float share = 1.0f;
     if (branch == 0) {
         if (!bsdf_sample(&x->bc, x->wi_local, u1, u2, &x->bs)) return false;
+    } else if (branch == 3) {
+        if (!bsdf_sample_mirrored(&x->bc, x->wi_local, u1, u2, &x->bs)) return false;
     } else {
         bsdf_sample_rec pair[2];
         float shares[2];
@@ -92,7 +95,7 @@ static bool shade_continuation(const render_view *v, path_state *st, path_vertex
     if ((v3_dot(wo, h->ng) > 0.0f) != (x->bs.wo.z > 0.0f) && !x->bs.delta) return false;
     x->wo = wo;
     st->thr = v3_mul(st->thr, x->bs.weight);
-    if (branch != 0) {
+    if (branch == 1 || branch == 2) {
         st->thr = v3_scale(st->thr, share);
         st->share *= share;
         x->rr = share;
@@ -118,6 +121,14 @@ static bool shade_continuation(const render_view *v, path_state *st, path_vertex
     return true;
 }
 
+/* The random numbers of a next-event sample paired with the one drawn from
+ * u: the point on the light moved by half along its first coordinate, which
+ * keeps u uniform. On a rectangle (two triangles, each the other's image
+ * through the centre, chosen by that coordinate) it is the point reflected
+ * through the light's centre, so that the BSDF's change across the light
+ * cancels to first order within the pair. */
+static void mirror_nee(float u[3]) { u[1] = u[1] < 0.5f ? u[1] + 0.5f : u[1] - 0.5f; }
+
 void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
 {
     const scene *s = v->s;
@@ -138,12 +149,23 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
     frame fr = bsdf_shading_frame(s, b, h);
     x->fr = fr;
     x->wi_local = frame_to_local(fr, v3_neg(x->d));
+    bool has_pair = bsdf_has_pair(&x->bc);
+    bool split = st->pairs && !st->mirrored && has_pair, mirrored = st->mirrored && has_pair;
     if (bsdf_has_smooth(&x->bc)) {
         x->nee_drawn = true;
-        x->nee = nee_candidate(v, h, fr, &x->bc, x->wi_local, r, 1.0f, 1.0f, &x->n);
+        if (!mirrored) {
+            x->nee = nee_candidate(v, h, fr, &x->bc, x->wi_local, r, 1.0f, 1.0f, &x->n);
+        } else if (s->emitter_count) {
+            float u[3];
+            nee_numbers(r, u);
+            mirror_nee(u);
+            x->nee = nee_candidate_at(v, h, fr, &x->bc, x->wi_local, u, 1.0f, 1.0f, &x->n);
+        }
+        /* the pair's two next-event samples count half each */
+        if (split && x->nee) x->n.mis_over_sel *= 0.5f;
     }
-    int branch = 0;
-    if (st->pairs && bsdf_has_pair(&x->bc)) {
+    int branch = mirrored ? 3 : 0;
+    if (split) {
         st->pairs = false;
         x->pair = true;
         x->pair_st = *st;
@@ -154,15 +176,28 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
     x->next = x->sampled && !v3_is_zero(st->thr);
 }
 
-bool path_pair(const render_view *v, path_vertex *x, path_state *st, rng *r)
+bool path_pair(const render_view *v, path_vertex *x, path_state *st, rng *r, path_counters *c)
 {
     *st = x->pair_st;
     *r = x->pair_r;
     x->pair = false;
+    x->E = v3s(0.0f);
+    x->outline = false;
+    x->N = v3s(0.0f);
+    if (x->nee_drawn && v->s->emitter_count) {
+        float u[3] = {x->n.u[0], x->n.u[1], x->n.u[2]};
+        mirror_nee(u);
+        x->nee = nee_candidate_at(v, &x->h, x->fr, &x->bc, x->wi_local, u, 1.0f, 1.0f, &x->n);
+        if (x->nee) {
+            x->n.mis_over_sel *= 0.5f;
+            path_shadow(v, x, c);
+        }
+    }
     x->rr = 1.0f;
     x->w_next = v3s(0.0f);
     x->sampled = shade_continuation(v, st, x, x->fr, r, 2);
     x->next = x->sampled && !v3_is_zero(st->thr);
+    st->mirrored = true;
     return x->next;
 }
 

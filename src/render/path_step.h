@@ -24,9 +24,13 @@
  * with its share of the pair in rr; path_pair then turns a copy of the
  * record into the second, mirrored sample and its own state, which goes on
  * with the same random numbers as the first (the two branches stay alike but
- * for the mirrored direction, so that their derivatives' odd parts cancel).
- * The emission, next-event and outline terms of the split vertex belong to
- * the first record only. Russian roulette divides the shares out of the
+ * for the mirrored direction, so that their derivatives' odd parts cancel;
+ * at its later vertices with such BSDFs the second branch draws the mirror
+ * images of the first's samples, bsdf_sample_mirrored and mirrored light
+ * points, so that they pair too).
+ * The split vertex's next-event sample pairs with one whose point on the
+ * light is mirrored, half weight each; its emission and outline terms belong
+ * to the first record only. Russian roulette divides the shares out of the
  * throughput, so the first branch is the primal's path, decision for
  * decision.
  * A batch version keeps N path states (structure of arrays) and per round
@@ -57,6 +61,7 @@ typedef struct path_state {
     int max_depth;             /* vertices up to max_depth - 1 are shaded; INT32_MAX: unlimited */
     bool hide;                 /* emission found by this ray is not counted */
     bool pairs;                /* the next vertex whose BSDF draws antithetic pairs splits the path (path_pair) */
+    bool mirrored;             /* the pair's second branch: such vertices draw mirrored samples */
     float share;               /* product of the antithetic shares in thr (Russian roulette divides it out) */
 } path_state;
 
@@ -119,11 +124,13 @@ void path_outline(const render_view *v, const outline_set *o, path_vertex *x, in
                   path_counters *c);
 
 /* The second sample of the antithetic pair that x's continuation began
- * (x->pair): x's continuation fields (bs, wo, rr, w_next, sampled, next) are
- * replaced by the mirrored sample's and x->pair is cleared; *st and *r become
- * its branch's state and stream. Returns x->next. The caller keeps the first
- * record for the vertex's other terms. */
-bool path_pair(const render_view *v, path_vertex *x, path_state *st, rng *r);
+ * (x->pair): x becomes the pair's second record, its continuation fields
+ * (bs, wo, rr, w_next, sampled, next) the mirrored sample's, its next-event
+ * sample (n, nee, N: resolved with one shadow query) the mirror of the
+ * first's, at half weight each, and no emission or outline (E, outline: the
+ * first record's); x->pair is cleared, and *st and *r become the second
+ * branch's state and stream. Returns x->next. */
+bool path_pair(const render_view *v, path_vertex *x, path_state *st, rng *r, path_counters *c);
 
 /* One whole step: phases 1-3 for the state's ray (or, when `given` is not
  * NULL, for that hit of it). Returns x->next. */
