@@ -57,7 +57,7 @@ void param_index_free(param_index *ix);
 struct path_vertex;
 typedef struct bwd_worker {
     grad_buffers gb;
-    double **acc;              /* small parameters: per-tile sums flushed into double precision */
+    double **acc;              /* small parameters: float sums flushed into double precision */
     float **derived_bar;
     uint32_t shape_count;
     struct path_vertex *vs;    /* the recorded path (path_step.h) */
@@ -68,7 +68,8 @@ void bwd_worker_free(bwd_worker *w);
 /* Moves the float sums of small parameters (which every sample touches, so a
  * float accumulator would lose precision over a render) into doubles. */
 void bwd_worker_flush(bwd_worker *w, const param_table *tab);
-/* Parameters up to this many floats are flushed per tile. */
+/* Parameters up to this many floats are flushed per pixel (the continuous
+ * term) or per 256 samples (the boundary terms). */
 #define PN_SMALL_PARAM 64
 
 /* Adds adjoint . d(radiance)/d(pi) for the camera ray to the worker's

@@ -318,8 +318,10 @@ static void backward_slice(void *user, uint32_t slice, uint32_t slot, int worker
                                           &j->workers[slot], &c))
                         ++dropped;
                 }
+                /* per pixel: the small parameters' float sums stay short, whose terms can be large and
+                 * cancel (antithetic pairs at rough dielectrics: path_step.h) */
+                bwd_worker_flush(&j->workers[slot], j->ix->tab);
             }
-        bwd_worker_flush(&j->workers[slot], j->ix->tab);
     }
     p->counters[slot].rays += c.rays;
     p->samples[slot] += samples;
