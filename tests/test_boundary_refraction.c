@@ -128,13 +128,17 @@ static void plate_scene(char *xml, size_t len, const char *integrator, const cha
  * (Beckmann alpha 0.1 front and back): the refracted backdrop shifts, all
  * of it the continuous term through two rough interfaces (no outline is in
  * view). Its samples carry the BSDF's change under the turning shading
- * normal, of order 1/alpha: the forward estimate is the noisy one. At this
- * budget, measured 0.084 (0.095 at seeds 6 / 10); seed to seed the forward
- * estimate differs by 0.098 and FD by 0.026, which predict 0.072 (at 4
- * times the budget 0.071 and 0.059 against 0.051; continuous term alone
- * at 8192 spp against three FD references at 4096 spp, 0.038: no bias
- * beyond the noise). The bar 0.12 leaves 1.7 times the predicted noise;
- * with the continuous term off, 1.0. */
+ * normal, of order 1/alpha, a dipole about the lobe's centre that the
+ * integrator's antithetic pairs (on by default, docs/derivatives.md) cancel
+ * within each pair. With them, at this budget, measured 0.032 (0.032 at
+ * seeds 6 / 10); seed to seed the forward estimate differs by 0.034 and FD
+ * by 0.026, which predict 0.031. Without them (antithetic false) the
+ * forward estimate is the noisy one: measured 0.084 (0.095 at seeds
+ * 6 / 10), seed to seed 0.098 forward, predicting 0.072 (at 4 times the
+ * budget 0.071 and 0.059 against 0.051; continuous term alone at 8192 spp
+ * against three FD references at 4096 spp, 0.038: no bias beyond the
+ * noise). The bar 0.12 holds either way (1.7 times the noise predicted
+ * without pairs); with the continuous term off, 1.0. */
 static void height_field_plate(void **state)
 {
     (void)state;
@@ -148,10 +152,11 @@ static void height_field_plate(void **state)
 /* A diffuse sphere lit by a point light moving sideways between the rough
  * plate and the backdrop: its outline is seen only through the plate's two
  * rough interfaces (the indirect term, its sensor side a walk from the
- * plate's back through its front to the camera). Measured 0.053 (0.047 at
- * seeds 6 / 10); seed to seed the forward estimate differs by 0.040 and FD
- * by 0.042, which predict 0.041, hence the bar 0.08; with the indirect
- * term off, 0.94. */
+ * plate's back through its front to the camera). Measured 0.063 (0.046 at
+ * seeds 6 / 10); seed to seed the forward estimate differs by 0.043 and FD
+ * by 0.042, which predict 0.042 (without the antithetic pairs 0.053, 0.047
+ * at seeds 6 / 10, predicting 0.041), hence the bar 0.08; with the
+ * indirect term off, 0.94. */
 static void object_behind_plate(void **state)
 {
     (void)state;
@@ -176,13 +181,16 @@ static void object_behind_plate(void **state)
  * at 2048). Needs the foreground's geometric normal bent toward the camera
  * at the contour (test_boundary_primary's sphere_outline_seen_obliquely):
  * with it flipped by the sign of a rounding-sized dot product, measured
- * 0.17 here. With it, 0.113 (0.116 at seeds 6 / 10); seed to seed the
- * forward estimate differs by 0.16 and FD by 0.051, which predict 0.117.
- * The forward noise is the continuous term's at the sphere's contour,
- * where the fixed-direction hit moves as 1/cos and the microfacet lobe
- * changes fastest: heavy-tailed, it fell only from 0.18 to 0.16 between
- * 4096 and 16384 spp. The bar 0.15 is 1.3 times the predicted noise; with
- * the continuous term off, 0.38; the primary, 0.51; the indirect, 0.49. */
+ * 0.17 here. With it and the antithetic pairs (the default), 0.076 (0.118
+ * at seeds 6 / 10); seed to seed the forward estimate differs by 0.119 and
+ * FD by 0.051, which predict 0.091. Without the pairs, 0.113 (0.116 at
+ * seeds 6 / 10), seed to seed 0.16 forward, predicting 0.117. The forward
+ * noise is the continuous term's at the sphere's contour, where the
+ * fixed-direction hit moves as 1/cos and the microfacet lobe changes
+ * fastest: heavy-tailed, it fell only from 0.18 to 0.16 between 4096 and
+ * 16384 spp (without pairs). The bar 0.15 is 1.3 times the noise predicted
+ * without pairs; with the continuous term off, 0.38; the primary, 0.51; the
+ * indirect, 0.49. */
 static void rough_sphere_over_floor(void **state)
 {
     (void)state;
