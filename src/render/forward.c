@@ -341,50 +341,46 @@ vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec
     rng r2;
     int depth2 = 0;
     for (int depth = 0;; ++depth) {
-        bool more = true;
         path_step(v, &st, NULL, &x, r, c);
         path_outline(v, f->outlines, &x, depth, r, c);
         if (!x.hit) {
             if (!x.hidden && s->env_emitter != PN_NONE) L_dot = v3_add(L_dot, emission_forward(v, f, &x, NULL, &t));
-            more = false;
+            goto branch_end;
         }
-        const shape *sh = more ? &s->shapes[x.h.shape] : NULL;
+        const shape *sh = &s->shapes[x.h.shape];
         hit_tangent ht;
-        if (more) {
-            shape_hit_tangent(sh, &x.h, x.o, x.d, t.o_dot, t.d_dot, &f->st[x.h.shape], &ht);
-            if (!x.hidden && sh->emitter != PN_NONE && !v3_is_zero(x.Le))
-                L_dot = v3_add(L_dot, emission_forward(v, f, &x, &ht, &t));
-            more = x.shaded;
-        }
-        if (more) {
-            vec3 wi_w = v3_neg(x.d), wi_w_dot = v3_neg(t.d_dot);
-            frame_dot fd;
-            fd.ci = v3_dot(ht.ns, wi_w) + v3_dot(x.h.ns, wi_w_dot);
-            fd.s = bsdf_shading_tangent_dot(s, &s->bsdfs[sh->bsdf], &x.h, ht.ns, ht.p, &f->st[x.h.shape]);
-            fd.ti = v3_dot(fd.s, wi_w) + v3_dot(x.fr.s, wi_w_dot);
-            if (x.nee_drawn)
-                L_dot = v3_add(L_dot, x.nee ? nee_forward(v, f, &x, &ht, wi_w, wi_w_dot, &fd, t.T_dot) : v3s(0.0f));
-            if (x.outline) L_dot = v3_add(L_dot, outline_forward(v, f, &x, ht.p));
-            if (x.pair) {
-                /* the pair's second sample leaves the same vertex with the same prefix tangents */
-                path_vertex x2 = x;
-                t2 = t;
-                path_pair(v, &x2, &st2, &r2, c);
-                if (x2.nee) L_dot = v3_add(L_dot, nee_forward(v, f, &x2, &ht, wi_w, wi_w_dot, &fd, t.T_dot));
-                if (x2.sampled) {
-                    continuation_forward(s, f, &x2, &ht, wi_w, wi_w_dot, &fd, &t2);
-                    pending = !(v3_is_zero(st2.thr) && v3_is_zero(t2.T_dot));
-                    depth2 = depth;
-                }
-            }
-            more = x.sampled;
-            if (more) {
-                continuation_forward(s, f, &x, &ht, wi_w, wi_w_dot, &fd, &t);
-                /* a path whose throughput vanished still carries its tangent */
-                more = !(v3_is_zero(st.thr) && v3_is_zero(t.T_dot));
+        shape_hit_tangent(sh, &x.h, x.o, x.d, t.o_dot, t.d_dot, &f->st[x.h.shape], &ht);
+        if (!x.hidden && sh->emitter != PN_NONE && !v3_is_zero(x.Le))
+            L_dot = v3_add(L_dot, emission_forward(v, f, &x, &ht, &t));
+        if (!x.shaded) goto branch_end;
+
+        vec3 wi_w = v3_neg(x.d), wi_w_dot = v3_neg(t.d_dot);
+        frame_dot fd;
+        fd.ci = v3_dot(ht.ns, wi_w) + v3_dot(x.h.ns, wi_w_dot);
+        fd.s = bsdf_shading_tangent_dot(s, &s->bsdfs[sh->bsdf], &x.h, ht.ns, ht.p, &f->st[x.h.shape]);
+        fd.ti = v3_dot(fd.s, wi_w) + v3_dot(x.fr.s, wi_w_dot);
+        if (x.nee_drawn)
+            L_dot = v3_add(L_dot, x.nee ? nee_forward(v, f, &x, &ht, wi_w, wi_w_dot, &fd, t.T_dot) : v3s(0.0f));
+        if (x.outline) L_dot = v3_add(L_dot, outline_forward(v, f, &x, ht.p));
+        if (x.pair) {
+            /* the pair's second record leaves the same vertex with the same prefix tangents */
+            path_vertex x2 = x;
+            t2 = t;
+            path_pair(v, &x2, &st2, &r2, c);
+            if (x2.nee) L_dot = v3_add(L_dot, nee_forward(v, f, &x2, &ht, wi_w, wi_w_dot, &fd, t.T_dot));
+            if (x2.sampled) {
+                continuation_forward(s, f, &x2, &ht, wi_w, wi_w_dot, &fd, &t2);
+                pending = !(v3_is_zero(st2.thr) && v3_is_zero(t2.T_dot));
+                depth2 = depth;
             }
         }
-        if (more) continue;
+        if (!x.sampled) goto branch_end;
+        continuation_forward(s, f, &x, &ht, wi_w, wi_w_dot, &fd, &t);
+        /* a path whose throughput vanished still carries its tangent */
+        if (v3_is_zero(st.thr) && v3_is_zero(t.T_dot)) goto branch_end;
+        continue;
+    branch_end:
+        /* the branch ended: the path ends, or its pair's second branch goes on */
         if (!pending) break;
         pending = false;
         st = st2;
