@@ -20,8 +20,9 @@ scene, test_boundary_refraction's rough_sphere_over_floor); `plate`, the
 magic-lens plate of that test (a Beckmann alpha 0.1 height field in front of
 a textured emitting backdrop, its vertices translating).
 
-Run from the repository root after `make`:
-    PYTHONPATH=build/python python3 bench/refraction_variance.py --terms C --seeds 12 --sppc 1024 --sppc-on 768
+Run from the repository root after `make` (docs/benchmarks.md has the figures):
+    PYTHONPATH=build/python python3 bench/refraction_variance.py --scene plate --terms C --seeds 12 --sppc 256 --sppc-on 144
+    PYTHONPATH=build/python python3 bench/refraction_variance.py --scene sphere --terms C --seeds 24 --sppc 512 --sppc-on 384
 """
 import argparse
 import itertools
