@@ -275,7 +275,11 @@ static void print_stats(pn_context *ctx, const char *what)
     if (rs.boundary_gaps & PN_GAP_FLAT_CREASES)
         fprintf(stderr, "\nwarning: shading creases of meshes with face_normals=true are not differentiated");
     if (rs.boundary_gaps & PN_GAP_POINT_SHADOWS)
-        fprintf(stderr, "\nwarning: shadow edges of point, spot and directional lights have no boundary term (use a small area light)");
+        fprintf(stderr, "\nwarning: shadow edges that point, spot, projector and directional lights cast from curves have "
+                        "no boundary term (use a small area light)");
+    if (rs.boundary_gaps & PN_GAP_EMITTER_EDGES)
+        fprintf(stderr, "\nwarning: the edges of a projector's frustum and of a spot's cone with beam_width >= cutoff_angle "
+                        "have no boundary term");
     if (rs.boundary_gaps & PN_GAP_MASKS)
         fprintf(stderr, "\nwarning: the boundary terms take masked surfaces (bsdf 'mask') as opaque; their opacity edges "
                         "have no boundary term");

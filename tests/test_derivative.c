@@ -230,8 +230,8 @@ static void plane_along_normal_point_light(void **state)
     const float up[3] = {0.0f, 0.0f, 1.0f};
     check c = run_check(plane_point, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
     assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
-    /* a point light's shadow edges have no boundary term: the render says so */
-    assert_true(c.gaps & PN_GAP_POINT_SHADOWS);
+    /* a point light's shadow edges have their term (render/delta_shadow.h): nothing is reported */
+    assert_false(c.gaps & (PN_GAP_POINT_SHADOWS | PN_GAP_EMITTER_EDGES));
     assert_false(c.gaps & PN_GAP_FLAT_CREASES);
 }
 
@@ -253,7 +253,7 @@ static void plane_along_normal_spot_light(void **state)
     const float up[3] = {0.0f, 0.0f, 1.0f};
     check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
     assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
-    assert_true(c.gaps & PN_GAP_POINT_SHADOWS);
+    assert_false(c.gaps & (PN_GAP_POINT_SHADOWS | PN_GAP_EMITTER_EDGES)); /* a continuous profile */
     c = run_check(xml, "light.intensity.value", TAN_CONST, NULL, 0.1f, 16);
     assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
 }
@@ -279,7 +279,8 @@ static void plane_along_normal_textured_lights(void **state)
     const float up[3] = {0.0f, 0.0f, 1.0f};
     check c = run_check(projector, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
     assert_true(c.sum_rel < 2e-3 && c.block_rmse < 5e-3 && c.adj_rel < 1e-5);
-    assert_true(c.gaps & PN_GAP_POINT_SHADOWS); /* the frustum's edges, and shadows */
+    assert_true(c.gaps & PN_GAP_EMITTER_EDGES); /* the frustum's edges (shadows have their term) */
+    assert_false(c.gaps & PN_GAP_POINT_SHADOWS);
     c = run_check(projector, "light.irradiance.data", TAN_CONST, NULL, 0.05f, 16);
     assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
     c = run_check(projector, "light.scale", TAN_CONST, NULL, 0.1f, 16);

@@ -312,15 +312,18 @@ typedef struct pn_render_stats {
 } pn_render_stats;
 
 /* pn_render_stats.boundary_gaps: shading creases of meshes with face normals
- * (face_normals=true), and the shadow edges of point, spot, projector and
- * directional lights (and a spot's cone edge when its beam_width is not
- * below its cutoff_angle: its profile is then a step; a projector's frustum
- * edges); surfaces under a `mask` bsdf, whose silhouettes and shadows the
- * boundary terms take as opaque and whose opacity edges have no boundary
- * term. */
+ * (face_normals=true); the shadow edges that point, spot, projector and
+ * directional lights cast from curves (those cast from meshes and spheres
+ * have their term, in the indirect budget sppi); surfaces under a `mask`
+ * bsdf, whose silhouettes and shadows the boundary terms take as opaque
+ * and whose opacity edges have no boundary term; and the steps of a
+ * light's own profile (EMITTER_EDGES): a spot's cone edge when its
+ * beam_width is not below its cutoff_angle (with a transition the profile
+ * is continuous), a projector's frustum edges. */
 #define PN_GAP_FLAT_CREASES 1u
 #define PN_GAP_POINT_SHADOWS 2u
 #define PN_GAP_MASKS 4u
+#define PN_GAP_EMITTER_EDGES 32u
 /* Silhouettes of linear curves, which no boundary term covers yet, seen
  * directly (PRIMARY) or after a bounce (INDIRECT: shadows, reflections);
  * B-splines have both terms. A derivative render of a scene with a linear

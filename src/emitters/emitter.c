@@ -62,6 +62,39 @@ int32_t emitter_outline_shape(const scene *s, const emitter *e)
     return PN_NONE;
 }
 
+emitter_caster emitter_shadow_caster(const emitter *e, vec3 *at)
+{
+    switch (e->kind) {
+    case EMITTER_POINT:
+    case EMITTER_SPOT:
+    case EMITTER_PROJECTOR: *at = e->position; return CASTER_POINT;
+    case EMITTER_DIRECTIONAL:
+        *at = v3_normalize(e->direction);
+        return v3_is_zero(*at) ? CASTER_NONE : CASTER_PARALLEL;
+    case EMITTER_AREA:
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP:
+    case EMITTER_KIND_COUNT: break;
+    }
+    *at = v3s(0.0f);
+    return CASTER_NONE;
+}
+
+bool emitter_profile_steps(const emitter *e)
+{
+    switch (e->kind) {
+    case EMITTER_SPOT: return spot_profile_steps(e);
+    case EMITTER_PROJECTOR: return true;
+    case EMITTER_AREA:
+    case EMITTER_CONSTANT:
+    case EMITTER_ENVMAP:
+    case EMITTER_DIRECTIONAL:
+    case EMITTER_POINT:
+    case EMITTER_KIND_COUNT: break;
+    }
+    return false;
+}
+
 float emitter_pdf_area_hit(const scene *s, const emitter *e, vec3 ref, const surface_hit *h)
 {
     switch (e->kind) {

@@ -36,6 +36,18 @@ bool emitter_sample_direction(const scene *s, const emitter *e, vec3 ref, vec2 u
  * only there (render/emitter_outline.h). */
 int32_t emitter_outline_shape(const scene *s, const emitter *e);
 
+/* Where e's shadows are cast from: a point (point, spot and projector
+ * lights: *at is the position), a direction (a directional light: *at is
+ * the unit direction its light travels), or neither (area and infinite
+ * lights, whose shadow edges the indirect boundary term samples). The
+ * delta lights' shadow edges are render/delta_shadow.h's. */
+typedef enum emitter_caster { CASTER_NONE, CASTER_POINT, CASTER_PARALLEL } emitter_caster;
+emitter_caster emitter_shadow_caster(const emitter *e, vec3 *at);
+/* Whether e's own profile has a step that moves no shadow: a spot whose
+ * beam_width is not below its cutoff_angle (the cone's edge), a
+ * projector (its frustum's sides). No boundary term covers those. */
+bool emitter_profile_steps(const emitter *e);
+
 /* Solid-angle density with which emitter_sample_direction from ref would have
  * produced the area-light point h (area emitters). */
 float emitter_pdf_area_hit(const scene *s, const emitter *e, vec3 ref, const surface_hit *h);

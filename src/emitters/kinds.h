@@ -38,6 +38,9 @@ bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
 bool point_delta_light(const emitter *e, vec3 ref, bool partials, delta_light *out);
 bool spot_sample_direction(const scene *s, const emitter *e, vec3 ref, emitter_sample *out);
 bool spot_delta_light(const scene *s, const emitter *e, vec3 ref, bool partials, delta_light *out);
+/* Whether the spot's profile is a step at its cone's edge (beam_width not
+ * below cutoff_angle: no transition). */
+bool spot_profile_steps(const emitter *e);
 /* projector_commit derives tan_x, tan_y from the fov and the image's aspect. */
 bool projector_commit(const scene *s, emitter *e);
 bool projector_sample_direction(const scene *s, const emitter *e, vec3 ref, emitter_sample *out);

@@ -36,6 +36,8 @@ float spot_falloff(const emitter *e, vec3 u, vec3 *grad)
     return f;
 }
 
+bool spot_profile_steps(const emitter *e) { return !(e->beam_width < e->cutoff_angle); }
+
 /* Mitsuba's projection of the texture along the cone: the direction l (in
  * the light's frame) looks up uv = 1/2 + l.xy / (2 l.z tan(cutoff)), so
  * that the texture's unit square spans [-tan(cutoff), tan(cutoff)]^2 at

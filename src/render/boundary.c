@@ -35,6 +35,7 @@
 #include "core/parallel.h"
 #include "math/warp.h"
 #include "render/camera.h"
+#include "render/delta_shadow.h"
 #include "render/emitter_outline.h"
 #include "render/film.h"
 #include "render/gradient.h"
@@ -52,7 +53,8 @@ typedef struct bpass {
     distrib1d sil_distrib;
     uint32_t threads;        /* workers: counters are per worker */
     uint32_t slices, slots;  /* the samples' slices and the buffers they are rendered into (render/pass.h) */
-    uint64_t np, ni;         /* sample counts of the two terms */
+    uint64_t np, ni, nd;     /* sample counts of the primary, indirect and delta-shadow terms */
+    delta_shadow_set ds;     /* the delta lights' silhouettes (nd > 0 only where it has some) */
     float **img;             /* forward: per slot */
     double *img_total;       /* forward: the merged image */
     bwd_worker *workers;     /* reverse: per slot */
@@ -431,44 +433,35 @@ static bool sensor_hit(const bpass *p, const bsample *b, path_counters *c, surfa
     return true;
 }
 
-/* The indirect sample at u (mode: how u encodes the direction). The sensor
- * side is x_a, the first hit along -d, connected directly to the camera,
- * and for prb_projective also SENSOR_WALKS short random walks from it
- * toward the camera (BSDF sampling in importance transport: the weight of
- * a step from light side w_l to w is f(w, w_l) |n_s.w_l| |n_g.w| /
- * (|n_s.w| |n_g.w_l| pdf), with f(w, w_l) = f(w_l, w) eta^2 across a
- * refraction). Every walk vertex with a smooth lobe is a candidate camera
- * connection (its importance divided by the number of walks); one
- * candidate is kept by weighted reservoir sampling on its importance and
- * scaled by (sum of weights) / (its weight), which keeps the sum over all
- * connections in expectation (uniform weights would give the count of
- * valid connections). Delta vertices only pass a walk on. The whole path
- * respects max_depth. */
-static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng *r, path_counters *c, bsample *b,
-                          sensor_vertex *sv, vec3 *value, float *fx, float *fy)
+/* The sensor side of boundary sample b, x_a = wv[0].h found by the caller
+ * (the first hit along -d): x_a connected directly to the camera, and for
+ * prb_projective also SENSOR_WALKS short random walks from it toward the
+ * camera (BSDF sampling in importance transport: the weight of a step from
+ * light side w_l to w is f(w, w_l) |n_s.w_l| |n_g.w| / (|n_s.w| |n_g.w_l|
+ * pdf), with f(w, w_l) = f(w_l, w) eta^2 across a refraction). Every walk
+ * vertex with a smooth lobe is a candidate camera connection (its
+ * importance divided by the number of walks); one candidate is kept by
+ * weighted reservoir sampling on its importance and scaled by (sum of
+ * weights) / (its weight), which keeps the sum over all connections in
+ * expectation (uniform weights would give the count of valid
+ * connections). Delta vertices only pass a walk on. The whole path
+ * respects max_depth: vertex m of a walk is at depth m (the camera
+ * connection's hit is depth 0) and the boundary segment's far end at depth
+ * m + 1. `shared`: x_a's BSDF factor is weighted by 1 - outline_weight (a
+ * light's outline that the continuous pass samples too; delta lobes are
+ * left whole). On success *W is the kept connection's importance, *m its
+ * vertex, sv its chain and (fx, fy) its film position. */
+static bool sensor_side(const bpass *p, const bsample *b, bool shared, rng *r, path_counters *c, walk_vertex *wv,
+                        sensor_vertex *sv, vec3 *W, int *m_kept, float *fx, float *fy)
 {
     const scene *s = p->s;
     const render_view *v = p->job->v;
-    boundary_sample_eval(p->job->bs, s, u[0], u[1], u[2], mode, b);
-    if (!b->valid || !(b->pdf > 0.0f)) return false;
-    b->valid = false;
-    float eps = boundary_eps(s, b->xb);
-    walk_vertex wv[SENSOR_WALK_MAX];
-    vec3 o;
-    if (!sensor_hit(p, b, c, &wv[0].h) || !background_origin(v, b, wv[0].h.p, eps, c, &o)) return false;
     wv[0].wl = b->d;
-    /* vertex m of a walk is at depth m (the camera connection's hit is
-     * depth 0) and the boundary segment's far end at depth m + 1 */
     int walk = p->walk ? SENSOR_WALK_MAX : 1;
     int md = s->integrator.max_depth;
     if (md >= 0 && walk > md - 1) walk = md - 1;
     reservoir rs = {0.0f, 0.0f, {0.0f, 0.0f, 0.0f}, -1, 0.0f, 0.0f};
     const float inv_walks = 1.0f / (float)SENSOR_WALKS;
-    /* a light's outline seen from x_a through a smooth lobe is shared with
-     * the continuous pass's outline samples (emitter_outline.h): x_a's BSDF
-     * factor is weighted by 1 - outline_weight, delta lobes are left whole */
-    const struct outline_set *ol = p->job->outlines;
-    bool shared = ol && ol->covered[b->shape];
     for (int j = 0; j < (walk > 1 ? SENSOR_WALKS : 1); ++j) {
         vec3 beta = v3s(1.0f);
         for (int m = 0; m < walk; ++m) {
@@ -517,12 +510,73 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
     if (rs.m < 0) return false;
     *fx = rs.fx;
     *fy = rs.fy;
-    vec3 W = v3_scale(rs.W, rs.wsum / rs.w);
-    vec3 Lbg = path_li_ex(v, o, b->d, 0.0f, INFINITY, NULL, 1 + rs.m, false, r, c);
+    *m_kept = rs.m;
+    *W = v3_scale(rs.W, rs.wsum / rs.w);
+    return true;
+}
+
+/* The indirect sample at u (mode: how u encodes the direction): the sensor
+ * side (sensor_side) from x_a, the first hit along -d, and the radiance
+ * jump across the segment, both estimates starting at the depth of the
+ * kept connection. */
+static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng *r, path_counters *c, bsample *b,
+                          sensor_vertex *sv, vec3 *value, float *fx, float *fy)
+{
+    const scene *s = p->s;
+    const render_view *v = p->job->v;
+    boundary_sample_eval(p->job->bs, s, u[0], u[1], u[2], mode, b);
+    if (!b->valid || !(b->pdf > 0.0f)) return false;
+    b->valid = false;
+    float eps = boundary_eps(s, b->xb);
+    walk_vertex wv[SENSOR_WALK_MAX];
+    vec3 o;
+    if (!sensor_hit(p, b, c, &wv[0].h) || !background_origin(v, b, wv[0].h.p, eps, c, &o)) return false;
+    /* a light's outline seen from x_a through a smooth lobe is shared with
+     * the continuous pass's outline samples (emitter_outline.h) */
+    const struct outline_set *ol = p->job->outlines;
+    bool shared = ol && ol->covered[b->shape];
+    vec3 W;
+    int m;
+    if (!sensor_side(p, b, shared, r, c, wv, sv, &W, &m, fx, fy)) return false;
+    vec3 Lbg = path_li_ex(v, o, b->d, 0.0f, INFINITY, NULL, 1 + m, false, r, c);
     surface_hit hf;
     foreground_hit(s, b, &hf);
-    vec3 Lfg = path_li_ex(v, wv[0].h.p, b->d, 0.0f, INFINITY, &hf, 1 + rs.m, false, r, c);
+    vec3 Lfg = path_li_ex(v, wv[0].h.p, b->d, 0.0f, INFINITY, &hf, 1 + m, false, r, c);
     *value = v3_scale(v3_mul(v3_sub(Lfg, Lbg), W), b->geom / b->pdf);
+    b->valid = true;
+    return true;
+}
+
+/* ---- the shadows of delta lights ------------------------------------------ */
+
+/* One sample of the delta lights' shadow edges (render/delta_shadow.h):
+ * x_b on a silhouette seen from the light, d toward the light, the
+ * receiver y = x_a the first hit along -d (as the indirect term finds it),
+ * its importance from the sensor side (sensor_side, no outline sharing: a
+ * delta light has no outline), and the value W (-E) sin(phi) / pdf, E the
+ * light's weight at x_b. *ka = r_b / (r_a + r_b): the share of x_a's
+ * velocity in that of the segment's point at x_b (1 for a directional
+ * light, whose segments keep their direction). */
+static bool delta_sample(const bpass *p, rng *r, path_counters *c, bsample *b, sensor_vertex *sv, vec3 *value,
+                         float *fx, float *fy, float *ka)
+{
+    const scene *s = p->s;
+    const render_view *v = p->job->v;
+    const delta_caster *dc;
+    float u0 = rng_next_float(r), u1 = rng_next_float(r);
+    if (!delta_shadow_sample(&p->ds, s, p->job->bs, u0, u1, b, &dc)) return false;
+    b->valid = false;
+    walk_vertex wv[SENSOR_WALK_MAX];
+    vec3 o, E, W;
+    float r_b;
+    int m;
+    if (!sensor_hit(p, b, c, &wv[0].h) || !background_origin(v, b, wv[0].h.p, boundary_eps(s, b->xb), c, &o))
+        return false;
+    if (!delta_shadow_light(v, dc, b, o, c, &E, &r_b)) return false;
+    if (!sensor_side(p, b, false, r, c, wv, sv, &W, &m, fx, fy)) return false;
+    float r_a = v3_length(v3_sub(b->xb, wv[0].h.p));
+    *ka = isinf(r_b) ? 1.0f : r_b / (r_a + r_b);
+    *value = v3_scale(v3_mul(E, W), -b->geom / b->pdf);
     b->valid = true;
     return true;
 }
@@ -875,9 +929,11 @@ static pn_status build_octree(struct pn_context *ctx, bpass *p, uint64_t seeds, 
 /* ---- the passes ------------------------------------------------------------ */
 
 /* Splats one sample's value at (fx, fy): forward mode adds value * v_n to
- * the slot's image, reverse mode scatters the adjoint's share along n_b to
- * the parameters that move x_b and (indirect term) x_a. */
-static void splat_sample(bpass *p, uint32_t slot, int term, const bsample *b, const sensor_vertex *sv, vec3 value,
+ * the slot's image, v_n = n_b . (xdot_b - ka xdot_a), reverse mode scatters
+ * the adjoint's share along n_b to the parameters that move x_b and (ka
+ * times, opposite) x_a: ka is 0 for the primary term (a static camera), 1
+ * for the indirect term, the segment's lever for delta shadows. */
+static void splat_sample(bpass *p, uint32_t slot, float ka, const bsample *b, const sensor_vertex *sv, vec3 value,
                          float fx, float fy, uint64_t *flush)
 {
     const boundary_job *job = p->job;
@@ -888,7 +944,7 @@ static void splat_sample(bpass *p, uint32_t slot, int term, const bsample *b, co
     int n = footprint_pixels(&fp, p->film.W, p->film.H, idx, w);
     if (job->mode == PASS_FORWARD) {
         vec3 vel = xb_velocity(p, b);
-        if (term == 1) vel = v3_sub(vel, xa_velocity(p, sv));
+        if (ka != 0.0f) vel = v3_sub(vel, v3_scale(xa_velocity(p, sv), ka));
         float vn = v3_dot(b->nb, vel);
         if (vn == 0.0f) return;
         for (int q = 0; q < n; ++q) {
@@ -909,36 +965,38 @@ static void splat_sample(bpass *p, uint32_t slot, int term, const bsample *b, co
     if (cs == 0.0f) return;
     bwd_worker *bw = &p->workers[slot];
     xb_adjoint(p, bw, b, v3_scale(b->nb, cs));
-    if (term == 1) xa_adjoint(p, bw, sv, v3_scale(b->nb, -cs));
+    if (ka != 0.0f) xa_adjoint(p, bw, sv, v3_scale(b->nb, -cs * ka));
     if (++*flush % 256 == 0) bwd_worker_flush(bw, job->ix->tab);
 }
 
-/* Slice `slice` of the samples of both terms (primary samples 0 .. np-1,
- * then indirect samples; each keyed by its own index) into `slot`. */
+/* Slice `slice` of the samples of the three terms (primary samples 0 ..
+ * np-1, then indirect samples, then delta-shadow samples; each keyed by its
+ * own index) into `slot`. */
 static void boundary_slice(void *user, uint32_t slice, uint32_t slot, int worker)
 {
     bpass *p = (bpass *)user;
     const boundary_job *job = p->job;
     path_counters c = {0};
     uint64_t nonfinite = 0, flush = 0, guided[2] = {0, 0}, lo, hi;
-    pass_slice_range(p->np + p->ni, p->slices, slice, &lo, &hi);
+    pass_slice_range(p->np + p->ni + p->nd, p->slices, slice, &lo, &hi);
     for (uint64_t q = lo; q < hi; ++q) {
-        int term = q < p->np ? 0 : 1;
-        uint64_t k = term == 0 ? q : q - p->np;
-        rng r = rng_make(job->seed, k, 0, term == 0 ? 2u : 3u);
+        int term = q < p->np ? 0 : q < p->np + p->ni ? 1 : 2;
+        uint64_t k = term == 0 ? q : term == 1 ? q - p->np : q - p->np - p->ni;
+        rng r = rng_make(job->seed, k, 0, term == 0 ? 2u : term == 1 ? 3u : 8u);
         bsample b;
         sensor_vertex sv;
         vec3 value;
-        float fx, fy;
+        float fx, fy, ka = (float)term;
         bool ok = term == 0 ? primary_sample(p, &r, &c, &b, &value, &fx, &fy)
-                            : indirect_sample(p, &r, &c, &b, &sv, &value, &fx, &fy, guided);
+                  : term == 1 ? indirect_sample(p, &r, &c, &b, &sv, &value, &fx, &fy, guided)
+                              : delta_sample(p, &r, &c, &b, &sv, &value, &fx, &fy, &ka);
         if (!ok) continue;
         if (!v3_is_finite(value)) {
             ++nonfinite;
             continue;
         }
-        value = v3_scale(value, 1.0f / (float)(term == 0 ? p->np : p->ni));
-        splat_sample(p, slot, term, &b, &sv, value, fx, fy, &flush);
+        value = v3_scale(value, 1.0f / (float)(term == 0 ? p->np : term == 1 ? p->ni : p->nd));
+        splat_sample(p, slot, ka, &b, &sv, value, fx, fy, &flush);
     }
     if (job->mode == PASS_REVERSE) bwd_worker_flush(&p->workers[slot], job->ix->tab);
     p->counters[worker].rays += c.rays;
@@ -1021,6 +1079,7 @@ static void bpass_free(bpass *p)
     mem_free(p->guided);
     mem_free(p->sil);
     if (p->sil_count) distrib1d_free(&p->sil_distrib);
+    delta_shadow_free(&p->ds);
 }
 
 /* Guiding structures of the indirect term. */
@@ -1373,14 +1432,12 @@ static unsigned boundary_gaps(const bpass *p)
     const scene *s = p->s;
     unsigned gaps = 0;
     for (uint32_t i = 0; i < s->shape_count; ++i) {
-        gaps |= shape_boundary_gaps(&s->shapes[i]);
+        gaps |= shape_boundary_gaps(&s->shapes[i]) & ~PN_GAP_POINT_SHADOWS;
         int32_t bi = s->shapes[i].bsdf;
         if (bi >= 0 && (uint32_t)bi < s->bsdf_count && bsdf_tree_has(s, &s->bsdfs[bi], BSDF_MASK)) gaps |= PN_GAP_MASKS;
     }
-    for (uint32_t i = 0; p->ni > 0 && i < s->emitter_count; ++i)
-        if (s->emitters[i].kind == EMITTER_POINT || s->emitters[i].kind == EMITTER_DIRECTIONAL ||
-            s->emitters[i].kind == EMITTER_SPOT || s->emitters[i].kind == EMITTER_PROJECTOR)
-            gaps |= PN_GAP_POINT_SHADOWS;
+    /* the delta lights' discontinuities that the delta-shadow term leaves out */
+    if (p->ni > 0) gaps |= delta_shadow_gaps(s);
     return gaps;
 }
 
@@ -1420,9 +1477,13 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
     if (cst != PN_OK) return cst;
     if (p.np == 0 && p.ni == 0) return PN_OK;
     ctx->stats.boundary_gaps |= boundary_gaps(&p);
-    p.slices = pass_slice_count(p.np + p.ni);
+    /* the delta lights' shadow edges take the indirect budget as well */
+    pn_status st = p.ni > 0 ? delta_shadow_init(&p.ds, p.s, job->bs, &ctx->err) : PN_OK;
+    if (st != PN_OK) return st;
+    p.nd = p.ds.count > 0 ? p.ni : 0;
+    p.slices = pass_slice_count(p.np + p.ni + p.nd);
     p.slots = pass_slot_count(ctx, p.slices);
-    pn_status st = build_silhouettes(&p, &ctx->err);
+    st = build_silhouettes(&p, &ctx->err);
     if (st == PN_OK) st = bpass_alloc(ctx, &p);
     bguides own;
     guide_warp warp;
@@ -1451,7 +1512,7 @@ pn_status render_boundary(struct pn_context *ctx, const boundary_job *job)
         /* this rank's samples (the group's total is summed by the caller) */
         for (uint32_t i = comm_rank(ctx); i < p.slices; i += comm_size(ctx)) {
             uint64_t lo, hi;
-            pass_slice_range(p.np + p.ni, p.slices, i, &lo, &hi);
+            pass_slice_range(p.np + p.ni + p.nd, p.slices, i, &lo, &hi);
             ctx->stats.samples += hi - lo;
         }
         judge_kept_guide(&p, guided);

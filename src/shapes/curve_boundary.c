@@ -35,9 +35,12 @@
  * the bisected azimuth ~1e-5 of the radius over the step. */
 #define CONTOUR_DV 2e-3f
 
+/* Curves also leave delta lights' shadows out (render/delta_shadow.h
+ * samples mesh and sphere silhouettes only: the contour seen from a light
+ * has not been validated for curves); the bit counts where such a light is. */
 uint32_t curve_boundary_gaps(const shape *sh)
 {
-    return sh->curve_linear ? PN_GAP_CURVE_PRIMARY | PN_GAP_CURVE_INDIRECT : 0u;
+    return (sh->curve_linear ? PN_GAP_CURVE_PRIMARY | PN_GAP_CURVE_INDIRECT : 0u) | PN_GAP_POINT_SHADOWS;
 }
 
 /* Weight along u.x: the tube's area, roughly (2 pi r |chord| per segment). */

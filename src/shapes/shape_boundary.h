@@ -234,7 +234,9 @@ vec3 shape_xb_velocity(const shape *sh, const bshape *b, const bsample *smp, con
 /* Its transpose: the adjoint g of x_b onto g's buffers (accumulated). */
 void shape_xb_adjoint(const shape *sh, const bshape *b, const bsample *smp, vec3 g, const shape_grad *sg);
 
-/* PN_GAP_* bits of what the boundary terms do not cover on sh. */
+/* PN_GAP_* bits of what the boundary terms do not cover on sh
+ * (PN_GAP_POINT_SHADOWS: its silhouettes cast no delta-light shadow term;
+ * it counts only in scenes with such a light). */
 uint32_t shape_boundary_gaps(const shape *sh);
 
 /* Builds / frees b's projection data in *ps (arriving zeroed). */
