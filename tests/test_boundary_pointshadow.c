@@ -1,7 +1,12 @@
 /* The shadow edges of delta lights (render/delta_shadow.h): occluders
- * between a point, spot or directional light and a diffuse plane, the
- * full derivative against finite differences (boundary_check.h gives the
- * check and its bars), and what a render reports as left out. */
+ * between a point, spot, projector or directional light and a diffuse
+ * plane, the full derivative against finite differences (boundary_check.h
+ * gives the check and its bars), and what a render reports as left out.
+ * Each case's figures: the block error measured, the error that the
+ * forward and FD estimates' own seed-to-seed noise predicts
+ * (PN_BOUNDARY_NOISE=1), and the error with the indirect budget, which
+ * carries this term, off (PN_BOUNDARY_OFF=i; the other indirect boundaries
+ * are nearly zero in these scenes at max_depth 2). */
 #define _POSIX_C_SOURCE 200809L
 #include "boundary_check.h"
 
@@ -17,7 +22,7 @@
 static const char quad_point[] = DEPTH2 CAMERA("30", "0,-0.01,4") POINT_LIGHT QUAD PLANE "</scene>";
 
 /* The quad translating under the point light: its shadow's outline moves
- * (r_a + r_b) / r_b times as fast. */
+ * (r_a + r_b) / r_b times as fast (measured 0.026, noise 0.026; off 0.39). */
 static void point_light_moving_occluder(void **state)
 {
     (void)state;
@@ -28,9 +33,9 @@ static void point_light_moving_occluder(void **state)
 
 /* The plane moving along its normal under the static quad: the receiver
  * point y slides along the camera ray, and the segment y -> x_L, pinned at
- * the light, moves at x_b by r_b / (r_a + r_b) of y's velocity (with y's
- * full velocity, as a segment of fixed direction would, the shadow term is
- * (r_a + r_b) / r_b = 1.8 times too large). */
+ * the light, moves at x_b by r_b / (r_a + r_b) of y's velocity (measured
+ * 0.017, noise 0.013; off 0.32; with y's full velocity, as a segment of
+ * fixed direction would move, 0.22). */
 static void point_light_moving_receiver(void **state)
 {
     (void)state;
@@ -41,7 +46,7 @@ static void point_light_moving_receiver(void **state)
 
 /* Occluder and plane rising together: relative to them the light comes
  * down (no parameter moves a light), and the shadow grows about the
- * light's foot. */
+ * light's foot (measured 0.018, noise 0.019; off 0.23). */
 static void point_light_relative_motion(void **state)
 {
     (void)state;
@@ -54,7 +59,8 @@ static void point_light_relative_motion(void **state)
 /* A spot light aimed down past the quad, its profile falling from 5 to 22
  * degrees across the shadow: the shadow's edge is weighted by the profile,
  * and the cone's edge itself, continuous (a kink: Mitsuba's profile is
- * linear in the angle), has no boundary. */
+ * linear in the angle), has no boundary (measured 0.027, noise 0.029; off
+ * 0.34). */
 static void spot_light(void **state)
 {
     (void)state;
@@ -68,7 +74,7 @@ static void spot_light(void **state)
 }
 
 /* An analytic sphere under the point light: its contour seen from the
- * light casts the shadow. */
+ * light casts the shadow (measured 0.019, noise 0.023; off 0.34). */
 static void point_light_sphere(void **state)
 {
     (void)state;
@@ -81,7 +87,7 @@ static void point_light_sphere(void **state)
 }
 
 /* A directional light, slanted: the silhouettes seen along its direction,
- * segments of fixed direction. */
+ * segments of fixed direction (measured 0.015, noise 0.031; off 0.78). */
 static void directional_light(void **state)
 {
     (void)state;
@@ -90,6 +96,27 @@ static void directional_light(void **state)
         "<rgb name='irradiance' value='2'/></emitter>" QUAD PLANE "</scene>";
     motion m = {"quad.vertex_positions", {1.0f, 0.3f, 0.0f}};
     result r = check(xml, &m, 1, 256, 256, 1024, 4096, 0.005f);
+    ASSERT_AGREES(r);
+}
+
+/* A projector whose frustum's edges lie outside the view (its image
+ * constant), and a point and a directional light together (a light is
+ * picked uniformly per sample): measured 0.026 and 0.022, noise 0.026 and
+ * 0.038. */
+static void projector_and_two_lights(void **state)
+{
+    (void)state;
+    static const char projector[] = DEPTH2 CAMERA("30", "0,-0.01,4")
+        "<emitter type='projector'><rgb name='irradiance' value='1'/><float name='scale' value='2'/>"
+        "<float name='fov' value='110'/><transform name='to_world'>"
+        "<lookat origin='0.6,0,3' target='0.2,0,0' up='0,1,0'/></transform></emitter>" QUAD PLANE "</scene>";
+    motion m = {"quad.vertex_positions", {1.0f, 0.3f, 0.0f}};
+    result r = check(projector, &m, 1, 256, 256, 1024, 4096, 0.005f);
+    ASSERT_AGREES(r);
+    static const char two[] = DEPTH2 CAMERA("30", "0,-0.01,4") POINT_LIGHT
+        "<emitter type='directional'><vector name='direction' x='0.4' y='-0.2' z='-1'/>"
+        "<rgb name='irradiance' value='1'/></emitter>" QUAD PLANE "</scene>";
+    r = check(two, &m, 1, 256, 256, 1024, 4096, 0.005f);
     ASSERT_AGREES(r);
 }
 
@@ -124,7 +151,8 @@ static unsigned gaps_of(const char *xml, const char *key)
 
 /* Meshes and spheres under delta lights leave nothing out; a spot whose
  * profile is a step (beam_width = cutoff_angle) and a projector (its
- * frustum) have edges of their own that no term covers. */
+ * frustum) have edges of their own that no term covers, and curves cast
+ * shadows without a term. */
 static void reported_gaps(void **state)
 {
     (void)state;
@@ -142,6 +170,16 @@ static void reported_gaps(void **state)
     g = gaps_of(projector, "quad.vertex_positions");
     assert_true(g & PN_GAP_EMITTER_EDGES);
     assert_false(g & PN_GAP_POINT_SHADOWS);
+    /* a B-spline curve casts no such term: under a point light it is
+     * reported, under an area light it is not */
+    static const char curve_point[] = DEPTH2 CAMERA("30", "0,-0.01,4") POINT_LIGHT
+        "<shape type='bsplinecurve' id='tube'><string name='filename' value='curves/strand.txt'/></shape>" PLANE
+        "</scene>";
+    assert_true(gaps_of(curve_point, "tube.control_points") & PN_GAP_POINT_SHADOWS);
+    static const char curve_area[] = DEPTH2 CAMERA("30", "0,-0.01,4") SMALL_LIGHT
+        "<shape type='bsplinecurve' id='tube'><string name='filename' value='curves/strand.txt'/></shape>" PLANE
+        "</scene>";
+    assert_false(gaps_of(curve_area, "tube.control_points") & PN_GAP_POINT_SHADOWS);
 }
 
 int main(void)
@@ -153,6 +191,7 @@ int main(void)
         cmocka_unit_test(spot_light),
         cmocka_unit_test(point_light_sphere),
         cmocka_unit_test(directional_light),
+        cmocka_unit_test(projector_and_two_lights),
         cmocka_unit_test(reported_gaps),
     };
     return BOUNDARY_RUN(tests);
