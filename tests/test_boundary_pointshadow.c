@@ -74,8 +74,11 @@ static void spot_light(void **state)
 }
 
 /* An analytic sphere under the point light: its contour seen from the
- * light casts the shadow (measured 0.019, noise 0.023; off 0.34). */
-static void point_light_sphere(void **state)
+ * light casts the shadow (measured 0.019, noise 0.023; off 0.34); and a
+ * closed mesh sphere, whose shadow's outline is cast by the edges between
+ * a face turned toward the light and one turned away (measured 0.027,
+ * noise 0.018; seeds 6 / 10 0.015). */
+static void point_light_spheres(void **state)
 {
     (void)state;
     static const char xml[] = DEPTH2 CAMERA("30", "0,-0.01,4") POINT_LIGHT
@@ -83,6 +86,13 @@ static void point_light_sphere(void **state)
         "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
     motion m = {"ball.center", {1.0f, 0.0f, 0.0f}};
     result r = check(xml, &m, 1, 256, 256, 1024, 4096, 0.005f);
+    ASSERT_AGREES(r);
+    static const char mesh[] = DEPTH2 CAMERA("30", "0,-0.01,4") POINT_LIGHT
+        "<shape type='obj' id='ball'><string name='filename' value='boundary/icosphere.obj'/>"
+        "<transform name='to_world'><scale value='0.25'/><translate x='0.3' z='1.2'/></transform>"
+        "<bsdf type='diffuse'/></shape>" PLANE "</scene>";
+    motion mm = {"ball.vertex_positions", {1.0f, 0.0f, 0.0f}};
+    r = check(mesh, &mm, 1, 256, 256, 1024, 4096, 0.005f);
     ASSERT_AGREES(r);
 }
 
@@ -117,6 +127,26 @@ static void projector_and_two_lights(void **state)
         "<emitter type='directional'><vector name='direction' x='0.4' y='-0.2' z='-1'/>"
         "<rgb name='irradiance' value='1'/></emitter>" QUAD PLANE "</scene>";
     r = check(two, &m, 1, 256, 256, 1024, 4096, 0.005f);
+    ASSERT_AGREES(r);
+}
+
+/* The shadow seen directly and in a rough metal wall behind it, through
+ * prb_projective's sensor-side walks (max_depth 3: camera, wall, floor,
+ * light). */
+static void shadow_in_a_rough_mirror(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='prb_projective'><integer name='max_depth' value='3'/></integrator>"
+        "<sensor type='perspective'><float name='fov' value='45'/><transform name='to_world'>"
+        "<lookat origin='0,-2.5,1.2' target='0.1,1,0.3' up='0,0,1'/></transform>"
+        "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"
+        "<rfilter type='box'/></film></sensor>" POINT_LIGHT QUAD PLANE
+        "<shape type='rectangle'><transform name='to_world'><scale x='1.5' y='1'/><rotate x='1' angle='90'/>"
+        "<translate y='1.2' z='1'/></transform><bsdf type='roughconductor'><float name='alpha' value='0.15'/>"
+        "</bsdf></shape></scene>";
+    motion m = {"quad.vertex_positions", {1.0f, 0.3f, 0.0f}};
+    result r = check(xml, &m, 1, 256, 256, 1024, 4096, 0.005f);
     ASSERT_AGREES(r);
 }
 
@@ -189,9 +219,10 @@ int main(void)
         cmocka_unit_test(point_light_moving_receiver),
         cmocka_unit_test(point_light_relative_motion),
         cmocka_unit_test(spot_light),
-        cmocka_unit_test(point_light_sphere),
+        cmocka_unit_test(point_light_spheres),
         cmocka_unit_test(directional_light),
         cmocka_unit_test(projector_and_two_lights),
+        cmocka_unit_test(shadow_in_a_rough_mirror),
         cmocka_unit_test(reported_gaps),
     };
     return BOUNDARY_RUN(tests);

@@ -400,7 +400,9 @@ typedef struct pn_derivative_options {
     uint32_t spp;        /* default for every budget the scene does not set */
     uint32_t sppc;       /* continuous term samples per pixel */
     uint32_t sppp;       /* primary boundary term: silhouettes seen by the camera */
-    uint32_t sppi;       /* indirect boundary term: shadows, reflections */
+    uint32_t sppi;       /* indirect boundary term: shadows, reflections; a scene with point, spot,
+                            projector or directional lights draws as many samples again for their
+                            shadow edges (docs/derivatives.md) */
     uint64_t seed;
     int has_seed;
 } pn_derivative_options;
