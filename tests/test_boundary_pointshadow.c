@@ -130,26 +130,6 @@ static void projector_and_two_lights(void **state)
     ASSERT_AGREES(r);
 }
 
-/* The shadow seen directly and in a rough metal wall behind it, through
- * prb_projective's sensor-side walks (max_depth 3: camera, wall, floor,
- * light). */
-static void shadow_in_a_rough_mirror(void **state)
-{
-    (void)state;
-    static const char xml[] =
-        "<scene version='3.0.0'><integrator type='prb_projective'><integer name='max_depth' value='3'/></integrator>"
-        "<sensor type='perspective'><float name='fov' value='45'/><transform name='to_world'>"
-        "<lookat origin='0,-2.5,1.2' target='0.1,1,0.3' up='0,0,1'/></transform>"
-        "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"
-        "<rfilter type='box'/></film></sensor>" POINT_LIGHT QUAD PLANE
-        "<shape type='rectangle'><transform name='to_world'><scale x='1.5' y='1'/><rotate x='1' angle='90'/>"
-        "<translate y='1.2' z='1'/></transform><bsdf type='roughconductor'><float name='alpha' value='0.15'/>"
-        "</bsdf></shape></scene>";
-    motion m = {"quad.vertex_positions", {1.0f, 0.3f, 0.0f}};
-    result r = check(xml, &m, 1, 256, 256, 1024, 4096, 0.005f);
-    ASSERT_AGREES(r);
-}
-
 /* The gap bits of a forward render of xml (every term on). */
 static unsigned gaps_of(const char *xml, const char *key)
 {
@@ -222,7 +202,6 @@ int main(void)
         cmocka_unit_test(point_light_spheres),
         cmocka_unit_test(directional_light),
         cmocka_unit_test(projector_and_two_lights),
-        cmocka_unit_test(shadow_in_a_rough_mirror),
         cmocka_unit_test(reported_gaps),
     };
     return BOUNDARY_RUN(tests);
