@@ -15,6 +15,11 @@
  *   K = W H / (4 tan_x tan_y) |n_a . w_c| / (r^2 cos^3 theta) the film-to-
  *   surface change of variables of a pixel, f without the cosine of d
  *   (the ray measure has it).
+ * - Delta-light shadows (render/delta_shadow.h): x_b on a silhouette seen
+ *   from a point, spot, projector or directional light, d toward it, the
+ *   sensor side as the indirect term's, Delta L = -E (the light's weight
+ *   at x_b), and x_a's velocity scaled by r_b / (r_a + r_b): the segment
+ *   is pinned at the light. Its own sppi samples per pixel.
  * Background radiance is traced from x_b (offset along +n_b) along +d;
  * foreground radiance is estimated on the silhouette primitive at x_b
  * itself (never by tracing toward it), its shading normal bent just past

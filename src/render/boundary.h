@@ -1,8 +1,9 @@
 /* The boundary terms of the derivative (DESIGN.md section 3): the primary
  * term (silhouettes seen directly by the camera, budget sppp) and the
- * indirect term (silhouettes seen after a bounce: shadows, reflections;
- * budget sppi), in forward mode (added to a derivative image) and reverse
- * mode (added to gradient buffers). */
+ * indirect term (silhouettes seen after a bounce: shadows, reflections,
+ * and the shadow edges of delta lights; budget sppi), in forward mode
+ * (added to a derivative image) and reverse mode (added to gradient
+ * buffers). */
 #ifndef PN_RENDER_BOUNDARY_H
 #define PN_RENDER_BOUNDARY_H
 
@@ -69,7 +70,8 @@ typedef struct boundary_job {
 bool boundary_radiance_jump(const render_view *v, const bsample *b, vec3 xa, int depth0, rng *r, path_counters *c,
                             vec3 *dl);
 
-/* Runs both terms (those with a non-zero budget). Deterministic for a seed
+/* Runs both terms (those with a non-zero budget; the indirect budget also
+ * covers the shadow edges of delta lights, render/delta_shadow.h). Deterministic for a seed
  * whatever the thread count: samples are keyed by their index and cut into
  * slices merged in slice order (render/pass.h). Non-finite sample values
  * are dropped and added to ctx->stats.nonfinite. */
