@@ -10,7 +10,8 @@
  * n the frame's z axis (to_world applied), so that a plane at unit depth
  * facing the projector receives pi scale E. A delta in position: pdf 1.
  * The frustum's sides are a step in the weight, a boundary that no term
- * covers (boundary_gaps reports it, as a point light's shadow edges). */
+ * covers (reported as PN_GAP_EMITTER_EDGES; the shadows it casts have
+ * their term, render/delta_shadow.h). */
 #include <math.h>
 #include <string.h>
 
