@@ -334,6 +334,8 @@ static bool eval_uses(bsdf_kind kind, int p)
     case BSDF_THINDIELECTRIC:
     case BSDF_BLENDBSDF:
     case BSDF_MASK:
+    case BSDF_NORMALMAP: /* nesting kinds: their nested bsdfs' parameters (test_shading_nested) */
+    case BSDF_BUMPMAP:
     case BSDF_KIND_COUNT:
         return false;
     }

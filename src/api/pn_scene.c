@@ -217,6 +217,15 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
             snprintf(a, sizeof a, "opacity %g of bsdf %d", (double)bs->weight.value.x, (int)bs->nested[0]);
             b[0] = 0;
             break;
+        case BSDF_NORMALMAP:
+            snprintf(a, sizeof a, "normal map texture %d over bsdf %d", (int)bs->shading.tex, (int)bs->nested[0]);
+            b[0] = 0;
+            break;
+        case BSDF_BUMPMAP:
+            snprintf(a, sizeof a, "height texture %d, scale %g, over bsdf %d", (int)bs->shading.tex,
+                     (double)bs->bump_scale, (int)bs->nested[0]);
+            b[0] = 0;
+            break;
         case BSDF_KIND_COUNT: a[0] = b[0] = 0; break;
         }
         if (bs->kind == BSDF_ROUGHCONDUCTOR || bs->kind == BSDF_ROUGHDIELECTRIC) {

@@ -24,7 +24,7 @@ bsdf_closure blendbsdf_nested(const bsdf_closure *c, int k)
         z.index = -1;
         return z;
     }
-    return bsdf_resolve(s, &s->bsdfs[b->nested[k]], c->uv);
+    return bsdf_resolve_at(s, &s->bsdfs[b->nested[k]], &c->at);
 }
 
 vec3 blendbsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo)

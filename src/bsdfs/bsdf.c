@@ -17,6 +17,12 @@ void bsdf_precompute(bsdf *b)
 
 bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
 {
+    tex_point at = tex_point_uv(uv);
+    return bsdf_resolve_at(s, b, &at);
+}
+
+bsdf_closure bsdf_resolve_at(const scene *s, const bsdf *b, const tex_point *at)
+{
     bsdf_closure c;
     memset(&c, 0, sizeof c);
     c.kind = b->kind;
@@ -30,51 +36,57 @@ bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv)
     c.alpha = PN_MIN_ALPHA;
     c.index = -1;
     if (s && s->bsdfs) { /* s may be NULL for an untextured bsdf outside any scene */
-        uintptr_t at = (uintptr_t)b, lo = (uintptr_t)s->bsdfs;
-        if (at >= lo && at < lo + sizeof(bsdf) * s->bsdf_count) c.index = (int32_t)((at - lo) / sizeof(bsdf));
+        uintptr_t addr = (uintptr_t)b, lo = (uintptr_t)s->bsdfs;
+        if (addr >= lo && addr < lo + sizeof(bsdf) * s->bsdf_count) c.index = (int32_t)((addr - lo) / sizeof(bsdf));
     }
     c.scene = s;
-    c.uv = uv;
+    c.at = *at;
+    c.base_n = v3(0.0f, 0.0f, 1.0f);
+    c.shadowing = false;
     /* look up only the textures the kind reads */
     switch (b->kind) {
     case BSDF_DIFFUSE:
-        c.reflectance = tparam_eval(s, &b->reflectance, uv);
+        c.reflectance = tparam_eval_at(s, &b->reflectance, at);
         break;
     case BSDF_CONDUCTOR:
-        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        c.specular_reflectance = tparam_eval_at(s, &b->specular_reflectance, at);
         break;
     case BSDF_ROUGHCONDUCTOR:
-        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
-        c.alpha = tparam_eval(s, &b->alpha, uv).x;
+        c.specular_reflectance = tparam_eval_at(s, &b->specular_reflectance, at);
+        c.alpha = tparam_eval_at(s, &b->alpha, at).x;
         if (b->anisotropic) {
             c.anisotropic = true;
-            c.alpha_v = tparam_eval(s, &b->alpha_v, uv).x;
+            c.alpha_v = tparam_eval_at(s, &b->alpha_v, at).x;
         }
         break;
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
-        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
-        c.specular_transmittance = tparam_eval(s, &b->specular_transmittance, uv);
+        c.specular_reflectance = tparam_eval_at(s, &b->specular_reflectance, at);
+        c.specular_transmittance = tparam_eval_at(s, &b->specular_transmittance, at);
         break;
     case BSDF_ROUGHDIELECTRIC:
-        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
-        c.specular_transmittance = tparam_eval(s, &b->specular_transmittance, uv);
-        c.alpha = tparam_eval(s, &b->alpha, uv).x;
+        c.specular_reflectance = tparam_eval_at(s, &b->specular_reflectance, at);
+        c.specular_transmittance = tparam_eval_at(s, &b->specular_transmittance, at);
+        c.alpha = tparam_eval_at(s, &b->alpha, at).x;
         break;
     case BSDF_PLASTIC:
-        c.reflectance = tparam_eval(s, &b->reflectance, uv);
-        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        c.reflectance = tparam_eval_at(s, &b->reflectance, at);
+        c.specular_reflectance = tparam_eval_at(s, &b->specular_reflectance, at);
         break;
     case BSDF_ROUGHPLASTIC:
-        c.reflectance = tparam_eval(s, &b->reflectance, uv);
-        c.specular_reflectance = tparam_eval(s, &b->specular_reflectance, uv);
+        c.reflectance = tparam_eval_at(s, &b->reflectance, at);
+        c.specular_reflectance = tparam_eval_at(s, &b->specular_reflectance, at);
         c.alpha = b->alpha.value.x;
         c.rough_t = b->rough_transmittance;
         c.rough_fdr_int = b->rough_internal_reflectance;
         break;
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP:
+        c.shadowing = b->shadowing; /* the frame is bsdf_at_hit's */
+        break;
     case BSDF_BLENDBSDF:
     case BSDF_MASK: {
-        float w = tparam_eval(s, &b->weight, uv).x;
+        float w = tparam_eval_at(s, &b->weight, at).x;
         c.weight_clipped = !(w > 0.0f && w < 1.0f);
         c.weight = w > 0.0f ? (w < 1.0f ? w : 1.0f) : 0.0f; /* NaN -> 0 */
         break;
@@ -104,6 +116,8 @@ static bool mirrors_to_upper(const bsdf_closure *c, vec3 wi)
     case BSDF_DIELECTRIC:
     case BSDF_ROUGHDIELECTRIC:
     case BSDF_THINDIELECTRIC:
+    case BSDF_NORMALMAP: /* a twosided one is mirrored by its frame (bsdf_at_hit) */
+    case BSDF_BUMPMAP:
     case BSDF_KIND_COUNT:
         return false;
     }
@@ -124,6 +138,8 @@ vec3 bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHPLASTIC: return roughplastic_eval(c, wi, wo);
     case BSDF_BLENDBSDF: return blendbsdf_eval(c, wi, wo);
     case BSDF_MASK: return mask_eval(c, wi, wo);
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP: return normalmap_eval(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -147,6 +163,8 @@ float bsdf_pdf(const bsdf_closure *c, vec3 wi, vec3 wo)
     case BSDF_ROUGHPLASTIC: return roughplastic_pdf(c, wi, wo);
     case BSDF_BLENDBSDF: return blendbsdf_pdf(c, wi, wo);
     case BSDF_MASK: return mask_pdf(c, wi, wo);
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP: return normalmap_pdf(c, wi, wo);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -173,6 +191,8 @@ bool bsdf_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_
     case BSDF_THINDIELECTRIC: ok = thindielectric_sample(c, wi, u1, out); break;
     case BSDF_BLENDBSDF: ok = blendbsdf_sample(c, wi, u1, u2, out); break;
     case BSDF_MASK: ok = mask_sample(c, wi, u1, u2, out); break;
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP: ok = normalmap_sample(c, wi, u1, u2, out); break;
     case BSDF_KIND_COUNT: break;
     }
     if (!ok || !(out->pdf > 0.0f) || !v3_is_finite(out->weight) || !v3_is_finite(out->wo)) {
@@ -194,6 +214,8 @@ bool bsdf_has_smooth(const bsdf_closure *c)
         return true;
     case BSDF_BLENDBSDF: return blendbsdf_has_smooth(c);
     case BSDF_MASK: return mask_has_smooth(c);
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP: return normalmap_has_smooth(c);
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -238,6 +260,8 @@ static void drop_non_finite(bsdf_eval_d *d)
     drop_non_finite3(&d->tan_o);
     drop_non_finite3(&d->alpha_v);
     drop_non_finite3(&d->weight);
+    drop_non_finite3(&d->cos_ob);
+    drop_non_finite3(&d->cos_nb);
 }
 
 vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
@@ -257,6 +281,8 @@ vec3 d_bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d)
     case BSDF_ROUGHPLASTIC: v = d_roughplastic_eval(c, wi, wo, d); break;
     case BSDF_BLENDBSDF: v = d_blendbsdf_eval(c, wi, wo, d); break;
     case BSDF_MASK: v = d_mask_eval(c, wi, wo, d); break;
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP: v = d_normalmap_eval(c, wi, wo, d); break;
     case BSDF_CONDUCTOR:
     case BSDF_DIELECTRIC:
     case BSDF_THINDIELECTRIC:
@@ -286,6 +312,8 @@ vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bs
     case BSDF_THINDIELECTRIC: v = d_thindielectric_delta(c, wi, &r, d); break;
     case BSDF_BLENDBSDF: v = d_blendbsdf_delta(c, wi, &r, d); break;
     case BSDF_MASK: v = d_mask_delta(c, wi, &r, d); break;
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP: v = d_normalmap_delta(c, wi, &r, d); break;
     case BSDF_DIFFUSE:
     case BSDF_ROUGHCONDUCTOR:
     case BSDF_ROUGHDIELECTRIC:
@@ -306,10 +334,29 @@ static void scale_partials(bsdf_eval_d *d, float s)
     for (size_t i = 0; i < sizeof *d / sizeof(vec3); ++i) p[i] = v3_scale(p[i], s);
 }
 
+static bool perturbs(const bsdf_closure *c) { return c->kind == BSDF_NORMALMAP || c->kind == BSDF_BUMPMAP; }
+
 static vec3 visit_eval(const bsdf_closure *c, vec3 wi, vec3 wo, float scale, bool flip, int depth,
                        bsdf_partials_fn fn, void *ctx)
 {
     bsdf_eval_d d;
+    if (perturbs(c) && depth < PN_MAX_BSDF_NESTING) {
+        /* G f_n: the nested tree scaled by G, then G's own partials (no mirroring: the frame did it) */
+        float co, dg_dco, dg_dcn;
+        memset(&d, 0, sizeof d);
+        if (!normalmap_same_side(c, wo, &co)) {
+            fn(ctx, c, &d);
+            return v3s(0.0f);
+        }
+        float g = normalmap_shadow_term(c, co, &dg_dco, &dg_dcn);
+        bsdf_closure n = blendbsdf_nested(c, 0);
+        vec3 v = visit_eval(&n, wi, wo, scale * g, flip, depth + 1, fn, ctx);
+        d.cos_ob = v3_scale(v, scale * dg_dco);
+        d.cos_nb = v3_scale(v, scale * dg_dcn);
+        drop_non_finite(&d);
+        fn(ctx, c, &d);
+        return v3_scale(v, g);
+    }
     if (c->kind == BSDF_MASK && depth < PN_MAX_BSDF_NESTING) {
         float o = c->weight;
         bool f = mirrors_to_upper(c, wi);
@@ -357,6 +404,22 @@ static vec3 visit_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *r
                         int depth, bsdf_partials_fn fn, void *ctx)
 {
     bsdf_eval_d d;
+    if (perturbs(c) && depth < PN_MAX_BSDF_NESTING) {
+        float co, dg_dco, dg_dcn;
+        memset(&d, 0, sizeof d);
+        if (!rec->delta || !(rec->pdf > 0.0f) || !normalmap_same_side(c, rec->wo, &co)) {
+            fn(ctx, c, &d);
+            return v3s(0.0f);
+        }
+        float g = normalmap_shadow_term(c, co, &dg_dco, &dg_dcn);
+        bsdf_closure n = blendbsdf_nested(c, 0);
+        vec3 v = visit_delta(&n, wi, rec, scale * g, flip, depth + 1, fn, ctx);
+        d.cos_ob = v3_scale(v, scale * dg_dco);
+        d.cos_nb = v3_scale(v, scale * dg_dcn);
+        drop_non_finite(&d);
+        fn(ctx, c, &d);
+        return v3_scale(v, g);
+    }
     if (c->kind == BSDF_MASK && depth < PN_MAX_BSDF_NESTING && rec->delta && rec->pdf > 0.0f) {
         float o = c->weight;
         memset(&d, 0, sizeof d);
@@ -426,7 +489,7 @@ bool bsdf_tree_has(const scene *s, const bsdf *b, bsdf_kind kind)
                 return true;
             if (!(b->nested[1] >= 0 && (uint32_t)b->nested[1] < s->bsdf_count)) return false;
             b = &s->bsdfs[b->nested[1]];
-        } else if (b->kind == BSDF_MASK) {
+        } else if (b->kind == BSDF_MASK || b->kind == BSDF_NORMALMAP || b->kind == BSDF_BUMPMAP) {
             if (!(b->nested[0] >= 0 && (uint32_t)b->nested[0] < s->bsdf_count)) return false;
             b = &s->bsdfs[b->nested[0]];
         } else {

@@ -14,6 +14,7 @@
 #define PN_BSDFS_BSDF_H
 
 #include "scene/scene.h"
+#include "textures/texture.h"
 
 typedef struct bsdf_closure {
     bsdf_kind kind;
@@ -37,7 +38,12 @@ typedef struct bsdf_closure {
     float weight;
     bool weight_clipped;         /* the weight was clipped to 0 or 1 (its derivative is zero) */
     const scene *scene;
-    vec2 uv;
+    tex_point at;                /* where its textures (and its nested bsdfs') are looked up */
+    /* normalmap, bumpmap (top level only): the unperturbed shading normal,
+     * on the viewer's side for a twosided one, in the perturbed frame the
+     * closure is evaluated in (bsdf_at_hit), and use_shadowing_function */
+    vec3 base_n;
+    bool shadowing;
 } bsdf_closure;
 
 typedef struct bsdf_sample_rec {
@@ -56,8 +62,12 @@ typedef struct bsdf_sample_rec {
  * every hit (roughplastic's coating tables, from alpha, the distribution and
  * the IORs); the loader calls it, and it must run again when they change. */
 void bsdf_precompute(bsdf *b);
-/* Looks up the textured parameters of b at surface uv. */
+/* Looks up the textured parameters of b at surface uv (mesh attributes
+ * are black: they need bsdf_resolve_at)... */
 bsdf_closure bsdf_resolve(const scene *s, const bsdf *b, vec2 uv);
+/* ...or at a lookup point. A normalmap or bumpmap closure is complete only
+ * from bsdf_at_hit (bsdfs/frame.h), which places it in its perturbed frame. */
+bsdf_closure bsdf_resolve_at(const scene *s, const bsdf *b, const tex_point *at);
 /* f(wi, wo) |cos theta_o| for the non-delta lobes. */
 vec3 bsdf_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
 /* Solid-angle density of bsdf_sample producing wo (non-delta lobes only). */
@@ -91,6 +101,12 @@ typedef struct bsdf_eval_d {
     vec3 tan_i, tan_o;           /* anisotropic kinds only; zero otherwise */
     vec3 alpha_v;
     vec3 weight;                 /* blendbsdf: d value / d weight */
+    /* normalmap, bumpmap: d value / d cos_ob and d value / d cos_nb, with
+     * cos_ob = wo . n_b and cos_nb = n . n_b the outgoing direction's and the
+     * perturbed normal n's cosines to the unperturbed normal n_b
+     * (bsdf_closure.base_n); for a delta lobe, cos_ob's partial is taken with
+     * wo as a coordinate of its own (its motion is the caller's) */
+    vec3 cos_ob, cos_nb;
 } bsdf_eval_d;
 
 /* Returns bsdf_eval(c, wi, wo) and fills *d. Partials that would overflow
@@ -117,7 +133,7 @@ vec3 d_bsdf_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bs
  * in the caller's frame (the sum over the nodes is the top value's
  * Jacobian). Both return the top value. */
 typedef void (*bsdf_partials_fn)(void *ctx, const bsdf_closure *node, const bsdf_eval_d *d);
-/* True when b is, or nests (blendbsdf, mask), a bsdf of `kind`. */
+/* True when b is, or nests (blendbsdf, mask, normalmap, bumpmap), a bsdf of `kind`. */
 bool bsdf_tree_has(const scene *s, const bsdf *b, bsdf_kind kind);
 vec3 d_bsdf_eval_visit(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_partials_fn fn, void *ctx);
 vec3 d_bsdf_delta_visit(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_partials_fn fn, void *ctx);

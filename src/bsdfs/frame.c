@@ -10,6 +10,7 @@
 #include "bsdfs/frame.h"
 
 #include "bsdfs/bsdf.h"
+#include "bsdfs/kinds.h"
 
 static vec3 vtx3(const float *a, uint32_t i) { return v3(a[3 * i], a[3 * i + 1], a[3 * i + 2]); }
 static vec2 vtx2(const float *a, uint32_t i) { return v2(a[2 * i], a[2 * i + 1]); }
@@ -23,7 +24,8 @@ static bool uses_tangent(const scene *s, const bsdf *b, int depth)
                 return true;
         return false;
     }
-    return b->kind == BSDF_ROUGHCONDUCTOR && b->anisotropic;
+    /* a normal map's normals are given in Mitsuba's tangent frame */
+    return (b->kind == BSDF_ROUGHCONDUCTOR && b->anisotropic) || b->kind == BSDF_NORMALMAP;
 }
 
 bool bsdf_uses_tangent(const scene *s, const bsdf *b) { return uses_tangent(s, b, 0); }
@@ -231,4 +233,52 @@ void d_bsdf_shading_tangent(const scene *s, const bsdf *b, const surface_hit *h,
     case SHAPE_CURVE: break; /* no dp/du: the fallback frame returned above */
     case SHAPE_KIND_COUNT: break;
     }
+}
+
+/* The perturbed frame of a normalmap or bumpmap, as Mitsuba builds it: the
+ * perturbed normal n_l in the unperturbed frame f0 = (s, t, n) (the normal
+ * map's normalised value; the bump-mapped normal's components), mirrored
+ * in x and y where it faces away from the viewer while n does not (Mitsuba's
+ * flip_invalid_normals: cos_theta(wi) (wi . n_l) <= 0), placed in f0 with
+ * its normal on the viewer's side for a twosided bsdf seen from below (the
+ * mirror image that Mitsuba's twosided evaluates), with the tangent
+ * s_l = normalize(e_x - n_l n_l.x) of Mitsuba's normalmap. */
+static frame perturbed_frame(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, frame f0, vec3 *base)
+{
+    float side = b->twosided && v3_dot(wi, f0.n) < 0.0f ? -1.0f : 1.0f;
+    frame fm = f0;
+    fm.n = v3_scale(f0.n, side);
+    vec3 nl;
+    if (b->kind == BSDF_NORMALMAP) {
+        tex_point at = {h->uv, h->shape, h->prim, h->bary};
+        nl = normalmap_local_normal(s, b, &at);
+    } else {
+        vec3 m = bumpmap_normal(s, b, h);
+        nl = v3(v3_dot(m, f0.s), v3_dot(m, f0.t), v3_dot(m, f0.n));
+    }
+    float len = v3_length(nl);
+    nl = len > 0.0f && isfinite(len) ? v3_scale(nl, 1.0f / len) : v3(0.0f, 0.0f, 1.0f);
+    vec3 wl = frame_to_local(fm, wi);
+    if (b->flip_invalid_normals && wl.z * v3_dot(wl, nl) <= 0.0f) {
+        nl.x = -nl.x;
+        nl.y = -nl.y;
+    }
+    vec3 sl = v3_sub(v3(1.0f, 0.0f, 0.0f), v3_scale(nl, nl.x));
+    float sl_len = v3_length(sl);
+    sl = sl_len > 1e-6f ? v3_scale(sl, 1.0f / sl_len) : frame_from_normal(nl).s;
+    frame f;
+    f.n = frame_to_world(fm, nl);
+    f.s = frame_to_world(fm, sl);
+    f.t = frame_to_world(fm, v3_cross(nl, sl));
+    *base = frame_to_local(f, fm.n);
+    return f;
+}
+
+frame bsdf_at_hit(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, bsdf_closure *c)
+{
+    tex_point at = {h->uv, h->shape, h->prim, h->bary};
+    *c = bsdf_resolve_at(s, b, &at);
+    frame f0 = bsdf_shading_frame(s, b, h);
+    if (b->kind != BSDF_NORMALMAP && b->kind != BSDF_BUMPMAP) return f0;
+    return perturbed_frame(s, b, h, wi, f0, &c->base_n);
 }

@@ -26,6 +26,14 @@ bool bsdf_uses_tangent(const scene *s, const bsdf *b);
 /* The frame b is evaluated in at hit h of shape s->shapes[h->shape]. */
 frame bsdf_shading_frame(const scene *s, const bsdf *b, const surface_hit *h);
 
+/* b resolved at hit h for a viewer in direction wi (world, unit, away from
+ * the surface): its closure in *c (textures and mesh attributes looked up at
+ * h) and the frame it is evaluated in: bsdf_shading_frame's, or for a
+ * normalmap or bumpmap the perturbed frame (normalmap.c), whose closure
+ * then holds the unperturbed normal. */
+struct bsdf_closure;
+frame bsdf_at_hit(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, struct bsdf_closure *c);
+
 /* Tangent (forward mode) of the frame's s for bsdf_uses_tangent(b), given
  * the tangents of the shading normal (ns_dot) and of the hit point (p_dot)
  * and the shape's parameter tangents st (NULL: none); zero otherwise. */

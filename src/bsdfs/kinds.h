@@ -85,4 +85,30 @@ bool mask_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_
 bool mask_has_smooth(const bsdf_closure *c);
 vec3 d_mask_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
 
+/* normalmap.c: normalmap and bumpmap, the nested bsdf (nested[0], resolved
+ * by blendbsdf_nested(c, 0)) in the perturbed frame of bsdf_at_hit, zero
+ * where wo is not on the same side of the perturbed and the unperturbed
+ * normal (c->base_n), times the bump-terminator shadowing G with
+ * c->shadowing. */
+vec3 normalmap_eval(const bsdf_closure *c, vec3 wi, vec3 wo);
+vec3 d_normalmap_eval(const bsdf_closure *c, vec3 wi, vec3 wo, bsdf_eval_d *d);
+float normalmap_pdf(const bsdf_closure *c, vec3 wi, vec3 wo);
+bool normalmap_sample(const bsdf_closure *c, vec3 wi, float u1, vec2 u2, bsdf_sample_rec *out);
+bool normalmap_has_smooth(const bsdf_closure *c);
+vec3 d_normalmap_delta(const bsdf_closure *c, vec3 wi, const bsdf_sample_rec *rec, bsdf_eval_d *d);
+/* The side test for wo (its cos_ob = wo . base_n in *cos_ob) and G with its
+ * partials in cos_ob and cos_nb = base_n.z (the visitors' share). */
+bool normalmap_same_side(const bsdf_closure *c, vec3 wo, float *cos_ob);
+float normalmap_shadow_term(const bsdf_closure *c, float cos_ob, float *dg_dco, float *dg_dcn);
+/* The normal map's normal at `at` in the unperturbed shading frame,
+ * 2 m - 1 for the texture's value m (not normalised). */
+vec3 normalmap_local_normal(const scene *s, const bsdf *b, const tex_point *at);
+
+/* bumpmap.c: the bump-mapped normal (world, unit, on the geometric
+ * normal's side) at mesh hit h, and the triangle's dp/du, dp/dv it uses. */
+struct surface_hit;
+struct shape;
+vec3 bumpmap_normal(const scene *s, const bsdf *b, const struct surface_hit *h);
+void bumpmap_dpduv(const struct shape *sh, const struct surface_hit *h, vec3 *dpdu, vec3 *dpdv);
+
 #endif

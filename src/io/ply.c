@@ -1,7 +1,15 @@
 /* Stanford PLY reader (Turk's format as Mitsuba 3's PLY loader reads it):
  * ascii and binary bodies, any elements and properties, of which vertex
- * x/y/z, nx/ny/nz, u/v (s/t, texture_u/texture_v) and the face index list are
- * kept and everything else is skipped. */
+ * x/y/z, nx/ny/nz, u/v (s/t, texture_u/texture_v), the face index list and
+ * the vertex attributes that Mitsuba names are kept, everything else is
+ * skipped. Attributes, as Mitsuba groups them: r g b (or red green blue) is
+ * vertex_color; a run of one or three consecutive properties PREFIX_c with
+ * one-letter postfixes in one of the orders x y z, r g b, 0 1 2, 1 2 3 is
+ * vertex_PREFIX (vertex_PREFIX_color for r g b); other runs, alpha and
+ * properties without a postfix are skipped, as Mitsuba skips them (with a
+ * warning there). Integer values are taken as they are (uchar colours
+ * 0-255, as Mitsuba 3 takes them, warning that colours are expected in
+ * [0, 1]); shape_attribute.integer says so, for the loader's warning. */
 #include "io/mesh_io.h"
 
 #include <math.h>
@@ -27,7 +35,7 @@ typedef enum ply_format { PLY_ASCII, PLY_BINARY_LE, PLY_BINARY_BE } ply_format;
 
 /* What a property feeds in the output (vertex element / face element). */
 typedef enum ply_role {
-    ROLE_NONE, ROLE_X, ROLE_Y, ROLE_Z, ROLE_NX, ROLE_NY, ROLE_NZ, ROLE_U, ROLE_V, ROLE_INDICES
+    ROLE_NONE, ROLE_X, ROLE_Y, ROLE_Z, ROLE_NX, ROLE_NY, ROLE_NZ, ROLE_U, ROLE_V, ROLE_INDICES, ROLE_ATTR
 } ply_role;
 
 typedef struct ply_prop {
@@ -35,6 +43,8 @@ typedef struct ply_prop {
     ply_type count_type;  /* lists only */
     bool is_list;
     ply_role role;
+    char name[64];        /* vertex properties: the name, for the attribute grouping */
+    uint32_t attr, channel; /* ROLE_ATTR: which attribute (index into the mesh's list) and channel */
 } ply_prop;
 
 typedef enum elem_kind { ELEM_OTHER, ELEM_VERTEX, ELEM_FACE } elem_kind;
@@ -188,6 +198,7 @@ static pn_status parse_header(ply_reader *r, const char *text, size_t size, size
                 pname = tok[2];
             }
             if (e->kind == ELEM_VERTEX && !pr.is_list) pr.role = vertex_role(pname);
+            snprintf(pr.name, sizeof pr.name, "%s", pname);
             if (e->kind == ELEM_FACE && (strcmp(pname, "vertex_indices") == 0 || strcmp(pname, "vertex_index") == 0)) {
                 if (!pr.is_list || pr.type == PLY_FLOAT || pr.type == PLY_DOUBLE)
                     return pn_error(r->err, PN_ERROR_PARSE, "%s:%u: '%s' must be a list of integers", r->path,
@@ -293,6 +304,8 @@ static uint64_t min_item_bytes(const ply_reader *r, const ply_elem *e)
 typedef struct ply_mesh {
     uint32_t nv;
     float *pos, *nrm, *uv;
+    shape_attribute *attrs;
+    uint32_t attr_count;
     uint32_t *faces;
     size_t face_ints, face_cap;   /* 3 per triangle */
     uint32_t *poly;               /* scratch for one polygon */
@@ -312,14 +325,102 @@ static pn_status skip_prop(ply_reader *r, const ply_elem *e, const ply_prop *pr,
     return st;
 }
 
+/* ---- vertex attributes ------------------------------------------------- */
+static pn_status add_attribute(ply_reader *r, ply_mesh *m, const char *name, uint32_t channels, uint32_t *index)
+{
+    shape_attribute *na = mem_realloc(m->attrs, (m->attr_count + 1) * sizeof *na);
+    if (!na) return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", r->path);
+    m->attrs = na;
+    shape_attribute *a = &m->attrs[m->attr_count];
+    memset(a, 0, sizeof *a);
+    a->name = mem_strdup(name);
+    if (!a->name) return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", r->path);
+    a->channels = channels;
+    *index = m->attr_count++;
+    return PN_OK;
+}
+
+static int find_prop(const ply_elem *e, const char *name)
+{
+    for (uint32_t k = 0; k < e->prop_count; ++k)
+        if (!e->props[k].is_list && e->props[k].role == ROLE_NONE && strcmp(e->props[k].name, name) == 0) return (int)k;
+    return -1;
+}
+
+static void mark(ply_elem *e, ply_mesh *m, int k, uint32_t attr, uint32_t channel)
+{
+    if (e->props[k].type != PLY_FLOAT && e->props[k].type != PLY_DOUBLE) m->attrs[attr].integer = true;
+    e->props[k].role = ROLE_ATTR;
+    e->props[k].attr = attr;
+    e->props[k].channel = channel;
+}
+
+/* The postfix orders a run may follow (Mitsuba's). */
+static const char *const postfix_orders[4] = {"xyzw", "rgba", "0123", "1234"};
+
+/* Marks the vertex properties that form attributes and adds those to m
+ * (their data is allocated by read_body). */
+static pn_status group_attributes(ply_reader *r, ply_elem *e, ply_mesh *m)
+{
+    pn_status st;
+    uint32_t ai;
+    int c[3] = {find_prop(e, "r"), find_prop(e, "g"), find_prop(e, "b")};
+    if (c[0] < 0 || c[1] < 0 || c[2] < 0) {
+        c[0] = find_prop(e, "red");
+        c[1] = find_prop(e, "green");
+        c[2] = find_prop(e, "blue");
+    }
+    if (c[0] >= 0 && c[1] >= 0 && c[2] >= 0) {
+        if ((st = add_attribute(r, m, "vertex_color", 3, &ai)) != PN_OK) return st;
+        for (uint32_t k = 0; k < 3; ++k) mark(e, m, c[k], ai, k);
+    }
+    for (uint32_t k = 0; k < e->prop_count;) {
+        const ply_prop *pr = &e->props[k];
+        const char *us = strrchr(pr->name, '_');
+        int order = -1;
+        if (!pr->is_list && pr->role == ROLE_NONE && us && us[1] && !us[2] && us != pr->name)
+            for (int o = 0; o < 4; ++o)
+                if (us[1] == postfix_orders[o][0]) order = o;
+        if (order < 0) {
+            ++k;
+            continue;
+        }
+        size_t plen = (size_t)(us - pr->name);
+        uint32_t n = 1;
+        while (k + n < e->prop_count && n < 4) {
+            const ply_prop *q = &e->props[k + n];
+            if (q->is_list || q->role != ROLE_NONE || strlen(q->name) != plen + 2 ||
+                strncmp(q->name, pr->name, plen + 1) != 0 || q->name[plen + 1] != postfix_orders[order][n])
+                break;
+            ++n;
+        }
+        if (n == 1 || n == 3) {
+            char name[96];
+            snprintf(name, sizeof name, "vertex_%.*s%s", (int)plen, pr->name, order == 1 ? "_color" : "");
+            if ((st = add_attribute(r, m, name, n, &ai)) != PN_OK) return st;
+            for (uint32_t j = 0; j < n; ++j) mark(e, m, (int)(k + j), ai, j);
+        }
+        k += n;
+    }
+    return PN_OK;
+}
+
 static pn_status read_vertices(ply_reader *r, const ply_elem *e, ply_mesh *m)
 {
-    double v[ROLE_INDICES + 1];
+    double v[ROLE_ATTR + 1];
     for (uint64_t i = 0; i < e->count; ++i) {
         for (uint32_t k = 0; k < e->prop_count; ++k) {
             const ply_prop *pr = &e->props[k];
-            pn_status st = pr->is_list || pr->role == ROLE_NONE ? skip_prop(r, e, pr, i)
-                                                                : read_value(r, pr->type, e, i, &v[pr->role]);
+            pn_status st;
+            if (pr->role == ROLE_ATTR) {
+                double x;
+                if ((st = read_value(r, pr->type, e, i, &x)) != PN_OK) return st;
+                shape_attribute *a = &m->attrs[pr->attr];
+                a->data[(size_t)a->channels * i + pr->channel] = (float)x;
+                continue;
+            }
+            st = pr->is_list || pr->role == ROLE_NONE ? skip_prop(r, e, pr, i)
+                                                      : read_value(r, pr->type, e, i, &v[pr->role]);
             if (st != PN_OK) return st;
         }
         for (int c = 0; c < 3; ++c) {
@@ -425,7 +526,7 @@ static pn_status read_body(ply_reader *r, ply_mesh *m)
     }
     if (!ve) return pn_error(r->err, PN_ERROR_PARSE, "%s: no 'vertex' element", r->path);
     if (!fe) return pn_error(r->err, PN_ERROR_PARSE, "%s: no 'face' element", r->path);
-    bool has[ROLE_INDICES + 1] = {false};
+    bool has[ROLE_ATTR + 1] = {false};
     for (uint32_t k = 0; k < ve->prop_count; ++k) has[ve->props[k].role] = true;
     if (!has[ROLE_X] || !has[ROLE_Y] || !has[ROLE_Z])
         return pn_error(r->err, PN_ERROR_PARSE, "%s: vertex element lacks x, y or z", r->path);
@@ -450,6 +551,12 @@ static pn_status read_body(ply_reader *r, ply_mesh *m)
     if (!m->pos || (has[ROLE_NX] && has[ROLE_NY] && has[ROLE_NZ] && !m->nrm) || (has[ROLE_U] && has[ROLE_V] && !m->uv))
         return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", r->path);
 
+    pn_status gst = group_attributes(r, &r->elems[ve - r->elems], m);
+    if (gst != PN_OK) return gst;
+    for (uint32_t k = 0; k < m->attr_count; ++k) {
+        m->attrs[k].data = mem_malloc((size_t)m->attrs[k].channels * nv * sizeof(float) + 1);
+        if (!m->attrs[k].data) return pn_error(r->err, PN_ERROR_OUT_OF_MEMORY, "%s: out of memory", r->path);
+    }
     for (uint32_t i = 0; i < r->elem_count; ++i) {
         const ply_elem *e = &r->elems[i];
         pn_status st;
@@ -497,9 +604,16 @@ static pn_status parse_ply(const char *path, const char *text, size_t size, shap
         mem_free(m.nrm);
         mem_free(m.uv);
         mem_free(m.faces);
+        for (uint32_t k = 0; k < m.attr_count; ++k) {
+            mem_free(m.attrs[k].name);
+            mem_free(m.attrs[k].data);
+        }
+        mem_free(m.attrs);
         return st;
     }
     mesh_take_arrays(out, m.nv, m.pos, m.nrm, m.uv, m.faces, m.face_ints);
+    out->attributes = m.attrs;
+    out->attribute_count = m.attr_count;
     return PN_OK;
 }
 

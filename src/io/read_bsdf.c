@@ -246,6 +246,15 @@ static pn_status check_nesting(loader *ld, props *ps, const bsdf *b)
     if (depth > PN_MAX_BSDF_NESTING)
         return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "blendbsdfs and masks nested %d deep (at most %d)", depth,
                        PN_MAX_BSDF_NESTING);
+    for (int k = 0; k < 2; ++k) {
+        if (b->nested[k] < 0) continue;
+        const bsdf *n = &ld->s->bsdfs[b->nested[k]];
+        if (bsdf_tree_has(ld->s, n, BSDF_NORMALMAP) || bsdf_tree_has(ld->s, n, BSDF_BUMPMAP))
+            return ld_fail(ld, ps->owner, PN_ERROR_UNSUPPORTED,
+                           "a normalmap or bumpmap nested in the %s is not supported (it must be the bsdf the "
+                           "shape holds, possibly twosided)",
+                           ps->what);
+    }
     return PN_OK;
 }
 
@@ -262,6 +271,66 @@ static pn_status read_mask(loader *ld, props *ps, bsdf *b)
                        count);
     if ((st = nested_bsdf(ld, ps, a, &b->nested[0])) != PN_OK) return st;
     return check_nesting(ld, ps, b);
+}
+
+/* The nested bsdf of a normalmap or bumpmap: a perturbed frame is built
+ * for the bsdf a shape holds, so the nested one may not perturb again, and
+ * its value must not depend on the frame's tangent (anisotropic
+ * roughconductors: the perturbed tangent is not differentiated). */
+static pn_status perturbed_nested(loader *ld, props *ps, bsdf *b)
+{
+    prop *a, *c;
+    uint32_t count = ld_take_objects(ps, CAT_BSDF, &a, &c);
+    if (count != 1)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s needs exactly one nested bsdf (it has %u)", ps->what,
+                       count);
+    pn_status st = nested_bsdf(ld, ps, a, &b->nested[0]);
+    if (st != PN_OK) return st;
+    const bsdf *n = &ld->s->bsdfs[b->nested[0]];
+    if (bsdf_tree_has(ld->s, n, BSDF_NORMALMAP) || bsdf_tree_has(ld->s, n, BSDF_BUMPMAP))
+        return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED,
+                       "a normalmap or bumpmap nested in the %s is not supported (one perturbed frame per surface)",
+                       ps->what);
+    if (n->kind == BSDF_ROUGHCONDUCTOR && n->anisotropic)
+        return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED,
+                       "an anisotropic bsdf nested in the %s is not supported (its perturbed tangent frame)",
+                       ps->what);
+    if ((st = ld_get_bool(ld, ps, "flip_invalid_normals", &b->flip_invalid_normals)) != PN_OK) return st;
+    return ld_get_bool(ld, ps, "use_shadowing_function", &b->shadowing);
+}
+
+/* normalmap: the texture `normalmap` (RGB, (n + 1) / 2 in the unperturbed
+ * shading frame; Mitsuba requires it) and one nested bsdf. */
+static pn_status read_normalmap(loader *ld, props *ps, bsdf *b)
+{
+    if (!ld_has_prop(ps, "normalmap"))
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s needs a texture named normalmap", ps->what);
+    pn_status st = ld_get_tparam(ld, ps, "normalmap", &b->shading);
+    if (st != PN_OK) return st;
+    return perturbed_nested(ld, ps, b);
+}
+
+/* bumpmap: one nested texture (the height, its luminance; a bitmap or
+ * checkerboard), `scale` (1) and one nested bsdf. */
+static pn_status read_bumpmap(loader *ld, props *ps, bsdf *b)
+{
+    prop *a, *c;
+    uint32_t count = ld_take_objects(ps, CAT_TEXTURE, &a, &c);
+    if (count != 1)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s needs exactly one nested texture (it has %u)",
+                       ps->what, count);
+    pn_status st;
+    if (a->kind == PROP_REF) {
+        b->shading.tex = a->ref;
+        if (a->ref < 0) return ld_fail(ld, a->node, PN_ERROR_SCENE, "the %s refers to a texture that is not built", ps->what);
+    } else if ((st = ld_read_texture(ld, a->node, &b->shading.tex)) != PN_OK) {
+        return st;
+    }
+    if (ld->s->textures[b->shading.tex].source != TEX_SOURCE_TEXELS)
+        return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED, "the %s's height must be a bitmap or checkerboard", ps->what);
+    b->shading.value = v3s(1.0f);
+    if ((st = ld_get_float(ld, ps, "scale", &b->bump_scale)) != PN_OK) return st;
+    return perturbed_nested(ld, ps, b);
 }
 
 /* blendbsdf: a weight (float or texture, required as in Mitsuba) and
@@ -334,13 +403,14 @@ static const struct bsdf_entry {
     {"roughplastic", BSDF_ROUGHPLASTIC, true, read_roughplastic},
     {"blendbsdf", BSDF_BLENDBSDF, false, read_blendbsdf},
     {"mask", BSDF_MASK, false, read_mask},
+    {"normalmap", BSDF_NORMALMAP, false, read_normalmap},
+    {"bumpmap", BSDF_BUMPMAP, false, read_bumpmap},
     {"twosided", BSDF_DIFFUSE, false, NULL}, /* kind unused: the nested bsdf has its own */
 };
 
 /* Mitsuba 3 bsdfs outside the subset. */
 static const char *const unsupported_bsdfs[] = {"principled",
-                                                "principledthin", "bumpmap",
-                                                "normalmap", "null", "measured", "polarizer",
+                                                "principledthin", "null", "measured", "polarizer",
                                                 "retarder", "pplastic", "hair", "circular", NULL};
 
 /* ---- the family ---------------------------------------------------------------- */

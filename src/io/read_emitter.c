@@ -6,9 +6,20 @@
 #include "io/loader_internal.h"
 #include "textures/texture.h"
 
+/* An emitter's texture is looked up by uv or direction: a mesh attribute
+ * (which needs a bsdf's hit) is refused. */
+static pn_status texels_only(loader *ld, props *ps, const char *name, const tparam *t)
+{
+    if (t->tex == PN_NONE || ld->s->textures[t->tex].source == TEX_SOURCE_TEXELS) return PN_OK;
+    return ld_fail(ld, ld_find_prop(ps, name)->node, PN_ERROR_UNSUPPORTED,
+                   "a mesh_attribute texture as the %s's %s is not supported (bsdf parameters take them)", ps->what,
+                   name);
+}
+
 static pn_status read_area(loader *ld, props *ps, emitter *e)
 {
-    return ld_get_tparam(ld, ps, "radiance", &e->radiance);
+    pn_status st = ld_get_tparam(ld, ps, "radiance", &e->radiance);
+    return st != PN_OK ? st : texels_only(ld, ps, "radiance", &e->radiance);
 }
 
 static pn_status read_constant(loader *ld, props *ps, emitter *e)
@@ -103,6 +114,7 @@ static pn_status read_spot(loader *ld, props *ps, emitter *e)
     if (ld_has_prop(ps, "texture") && e->radiance.tex == PN_NONE)
         return ld_fail(ld, ld_find_prop(ps, "texture")->node, PN_ERROR_SCENE,
                        "the %s's texture must be a texture (bitmap or checkerboard), as Mitsuba requires", ps->what);
+    if ((st = texels_only(ld, ps, "texture", &e->radiance)) != PN_OK) return st;
     e->beam_width = 0.75f * e->cutoff_angle;
     if ((st = ld_get_float(ld, ps, "beam_width", &e->beam_width)) != PN_OK) return st;
     if (!(e->cutoff_angle > 0.0f && e->cutoff_angle <= 180.0f))

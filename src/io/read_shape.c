@@ -7,6 +7,8 @@
 #include "core/alloc.h"
 #include "io/curve_io.h"
 #include "io/loader_internal.h"
+#include "bsdfs/bsdf.h"
+#include "textures/texture.h"
 #include "io/mesh_io.h"
 #include "scene/procedural.h"
 
@@ -42,6 +44,13 @@ static pn_status read_mesh_file(loader *ld, props *ps, shape *sh, mat4 to_world,
         goto done;
     }
     if (obj && flip_tex) mesh_flip_texcoords(sh);
+    for (uint32_t k = 0; k < sh->attribute_count; ++k)
+        if (sh->attributes[k].integer && sh->attributes[k].channels == 3 &&
+            (st = ld_warn(ld, ps->owner,
+                          "mesh attribute '%s' of %s has integer fields, taken as they are (as Mitsuba does): "
+                          "colours are expected in [0, 1]",
+                          sh->attributes[k].name, path)) != PN_OK)
+            goto done;
     st = finish_mesh(ld, ps, sh, to_world, path);
 done:
     mem_free(path);
@@ -235,6 +244,40 @@ static const char *const unsupported_shapes[] = {"shapegroup", "instance",
                                                  "sdfgrid",
                                                  "ellipsoids", "ellipsoidsmesh", "merge", NULL};
 
+/* What the bsdf tree at bi asks of the shape sh that holds it: a bump map
+ * needs a mesh (its dp/du and dp/dv), a normalmap or bumpmap must be the
+ * tree's top, and each mesh_attribute texture needs the mesh to have the
+ * attribute. */
+static pn_status check_tex(loader *ld, props *ps, const shape *sh, const tparam *t)
+{
+    if (t->tex == PN_NONE) return PN_OK;
+    const texture *tx = &ld->s->textures[t->tex];
+    if (tx->source != TEX_SOURCE_MESH_ATTRIBUTE) return PN_OK;
+    const shape_attribute *a = sh->kind == SHAPE_MESH ? shape_find_attribute(sh, tx->attribute) : NULL;
+    if (!a)
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE,
+                       "the %s has no attribute '%s' that its bsdf's mesh_attribute texture asks for", ps->what,
+                       tx->attribute);
+    return PN_OK;
+}
+
+static pn_status check_bsdf_needs(loader *ld, props *ps, const shape *sh, int32_t bi, int depth)
+{
+    if (bi < 0 || (uint32_t)bi >= ld->s->bsdf_count || depth > PN_MAX_BSDF_NESTING + 1) return PN_OK;
+    const bsdf *b = &ld->s->bsdfs[bi];
+    if (b->kind == BSDF_BUMPMAP && sh->kind != SHAPE_MESH)
+        return ld_fail(ld, ps->owner, PN_ERROR_UNSUPPORTED, "a bumpmap bsdf on a %s is not supported (meshes only)",
+                       ps->what);
+    const tparam *ts[] = {&b->reflectance, &b->specular_reflectance, &b->specular_transmittance, &b->alpha,
+                          &b->alpha_v, &b->weight, &b->shading};
+    pn_status st;
+    for (size_t k = 0; k < sizeof ts / sizeof ts[0]; ++k)
+        if ((st = check_tex(ld, ps, sh, ts[k])) != PN_OK) return st;
+    for (int k = 0; k < 2; ++k)
+        if ((st = check_bsdf_needs(ld, ps, sh, b->nested[k], depth + 1)) != PN_OK) return st;
+    return PN_OK;
+}
+
 /* The bsdf of shape idx: one nested or referenced; Mitsuba's default is
  * diffuse 0.5, and diffuse 0 on a shape that emits (read its emitter
  * first). */
@@ -255,7 +298,7 @@ static pn_status shape_bsdf(loader *ld, props *ps, int32_t idx)
         if (ld->s->shapes[idx].emitter != PN_NONE) ld->s->bsdfs[bi].reflectance.value = v3s(0.0f);
     }
     ld->s->shapes[idx].bsdf = bi;
-    return PN_OK;
+    return check_bsdf_needs(ld, ps, &ld->s->shapes[idx], bi, 0);
 }
 
 /* The area emitter nested in shape idx, if any. */

@@ -13,6 +13,7 @@ typedef pn_status (*texture_reader)(loader *ld, props *ps, int32_t *idx);
 
 static pn_status read_bitmap(loader *ld, props *ps, int32_t *idx);
 static pn_status read_checkerboard(loader *ld, props *ps, int32_t *idx);
+static pn_status read_mesh_attribute(loader *ld, props *ps, int32_t *idx);
 
 static const struct texture_entry {
     const char *type;
@@ -20,6 +21,7 @@ static const struct texture_entry {
 } texture_readers[] = {
     {"bitmap", read_bitmap},
     {"checkerboard", read_checkerboard},
+    {"mesh_attribute", read_mesh_attribute},
 };
 
 /* to_uv as a texture holds it: Mitsuba uses the 2-D part (rows and columns
@@ -75,6 +77,42 @@ static pn_status read_checkerboard(loader *ld, props *ps, int32_t *idx)
     t->wrap = TEX_WRAP_REPEAT;
     t->raw = true;
     ld->textures.used += 4u * TEXTURE_TEXEL_BYTES;
+    return PN_OK;
+}
+
+/* mesh_attribute (Mitsuba's): `name`, a vertex attribute of the mesh that
+ * is hit (vertex_color, vertex_NAME; Mitsuba's face_ attributes are not
+ * read), and `scale` (1). Whether each shape using it has the attribute is
+ * checked with the shape (read_shape.c). */
+static pn_status read_mesh_attribute(loader *ld, props *ps, int32_t *idx)
+{
+    const char *name = NULL;
+    float scale = 1.0f;
+    pn_status st;
+    if ((st = ld_get_string(ld, ps, "name", &name)) != PN_OK || (st = ld_get_float(ld, ps, "scale", &scale)) != PN_OK)
+        return st;
+    if (!name) return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "the %s needs a string named name", ps->what);
+    if (strncmp(name, "face_", 5) == 0)
+        return ld_fail(ld, ld_find_prop(ps, "name")->node, PN_ERROR_UNSUPPORTED,
+                       "face attributes ('%s') are not supported (vertex_ attributes are)", name);
+    if (strncmp(name, "vertex_", 7) != 0)
+        return ld_fail(ld, ld_find_prop(ps, "name")->node, PN_ERROR_SCENE,
+                       "invalid mesh attribute name '%s': it must start with vertex_ (or face_)", name);
+    if ((st = ld_check_unused(ld, ps)) != PN_OK) return st;
+    char *copy = mem_strdup(name);
+    if (!copy) return ld_oom(ld, ps->owner);
+    *idx = scene_add_texture(ld->s);
+    if (*idx < 0) {
+        mem_free(copy);
+        return ld_oom(ld, ps->owner);
+    }
+    texture *t = &ld->s->textures[*idx];
+    memset(t, 0, sizeof *t);
+    t->source = TEX_SOURCE_MESH_ATTRIBUTE;
+    t->attribute = copy;
+    t->attribute_scale = scale;
+    t->uv_scale[0] = t->uv_scale[1] = 1.0f;
+    t->raw = true;
     return PN_OK;
 }
 

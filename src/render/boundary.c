@@ -474,8 +474,8 @@ static bool indirect_eval(const bpass *p, const float u[3], bdir_mode mode, rng 
         for (int m = 0; m < walk; ++m) {
             walk_vertex *x = &wv[m];
             const shape *sh = &s->shapes[x->h.shape];
-            bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], x->h.uv);
-            frame fr = bsdf_shading_frame(s, &s->bsdfs[sh->bsdf], &x->h);
+            bsdf_closure bc;
+            frame fr = bsdf_at_hit(s, &s->bsdfs[sh->bsdf], &x->h, x->wl, &bc);
             vec3 wl_local = frame_to_local(fr, x->wl);
             float cos_l = fabsf(v3_dot(x->h.ng, x->wl));
             if (!(cos_l > 1e-6f)) break;

@@ -17,8 +17,8 @@ vec3 direct_li(const render_view *v, vec3 o, vec3 d, float tmin, float tmax, rng
     if (it->max_depth >= 0 && it->max_depth < 2) return L;
 
     const shape *sh = &s->shapes[h.shape];
-    bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
-    frame fr = bsdf_shading_frame(s, &s->bsdfs[sh->bsdf], &h);
+    bsdf_closure bc;
+    frame fr = bsdf_at_hit(s, &s->bsdfs[sh->bsdf], &h, v3_neg(d), &bc);
     vec3 wi_local = frame_to_local(fr, v3_neg(d));
     float ne = (float)it->emitter_samples, nb = (float)it->bsdf_samples;
     if (bsdf_has_smooth(&bc) && it->emitter_samples > 0) {

@@ -114,8 +114,7 @@ void path_shade(const render_view *v, path_state *st, path_vertex *x, rng *r)
     const surface_hit *h = &x->h;
     x->shaded = true;
     const bsdf *b = &s->bsdfs[s->shapes[h->shape].bsdf];
-    x->bc = bsdf_resolve(s, b, h->uv);
-    frame fr = bsdf_shading_frame(s, b, h);
+    frame fr = bsdf_at_hit(s, b, h, v3_neg(x->d), &x->bc);
     x->fr = fr;
     x->wi_local = frame_to_local(fr, v3_neg(x->d));
     if (bsdf_has_smooth(&x->bc)) {

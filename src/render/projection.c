@@ -48,8 +48,8 @@ bool projection_seed_path(const projector *pj, const render_view *v, const camer
         surface_hit h;
         if (!trace_ray(v, o, d, tmin, tmax, &h, c)) break;
         const shape *sh = &s->shapes[h.shape];
-        bsdf_closure bc = bsdf_resolve(s, &s->bsdfs[sh->bsdf], h.uv);
-        frame fr = bsdf_shading_frame(s, &s->bsdfs[sh->bsdf], &h);
+        bsdf_closure bc;
+        frame fr = bsdf_at_hit(s, &s->bsdfs[sh->bsdf], &h, v3_neg(d), &bc);
         vec3 wi_local = frame_to_local(fr, v3_neg(d));
         if (use_nee && bsdf_has_smooth(&bc) && s->emitter_count > 0) {
             uint32_t ei = (uint32_t)(rng_next_float(r) * (float)s->emitter_count);

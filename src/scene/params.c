@@ -149,6 +149,10 @@ static pn_status add_bsdf(builder *b, const char *name, int32_t i)
     case BSDF_ROUGHDIELECTRIC: spec = trans = alpha = true; break;
     case BSDF_BLENDBSDF: return add_tparam(b, name, "weight", &bs->weight, PARAM_BSDF_WEIGHT, i, 1);
     case BSDF_MASK: return add_tparam(b, name, "opacity", &bs->weight, PARAM_BSDF_WEIGHT, i, 1);
+    /* their own parameters (the normal map, the height texture, scale) move the perturbed frame, whose
+     * derivatives are not computed (docs/derivatives.md): none are listed; the nested bsdf's are its own */
+    case BSDF_NORMALMAP:
+    case BSDF_BUMPMAP: return PN_OK;
     case BSDF_KIND_COUNT: break;
     }
     if (refl) st = add_tparam(b, name, refl_name, &bs->reflectance, PARAM_BSDF_REFLECTANCE, i, 3);

@@ -64,6 +64,10 @@ void bsdf_set_defaults(bsdf *b, bsdf_kind kind)
     b->alpha_v = tconst(0.1f);
     b->weight = tconst(0.5f); /* a mask's default opacity; a blend's weight is required */
     b->nested[0] = b->nested[1] = PN_NONE;
+    b->shading = tconst(0.5f);
+    b->bump_scale = 1.0f;
+    b->flip_invalid_normals = true;
+    b->shadowing = true;
     b->distribution = MICROFACET_BECKMANN;
     b->sample_visible = true;
     /* material "none": a perfect mirror, flagged by eta = k = 0 */
@@ -144,6 +148,11 @@ void scene_clear(scene *s)
         mem_free(sh->normals);
         mem_free(sh->texcoords);
         mem_free(sh->faces);
+        for (uint32_t k = 0; k < sh->attribute_count; ++k) {
+            mem_free(sh->attributes[k].name);
+            mem_free(sh->attributes[k].data);
+        }
+        mem_free(sh->attributes);
         distrib1d_free(&sh->area_distrib);
         mem_free(sh->face_normals_cache);
         mem_free(sh->derived_normals);
@@ -160,6 +169,7 @@ void scene_clear(scene *s)
     for (uint32_t i = 0; i < s->texture_count; ++i) {
         mem_free(s->textures[i].id);
         mem_free(s->textures[i].data);
+        mem_free(s->textures[i].attribute);
     }
     mem_free(s->sensors);
     mem_free(s->shapes);

@@ -20,7 +20,8 @@
     X(ROUGHCONDUCTOR, "roughconductor") X(DIELECTRIC, "dielectric")             \
     X(ROUGHDIELECTRIC, "roughdielectric") X(PLASTIC, "plastic")                 \
     X(ROUGHPLASTIC, "roughplastic") X(THINDIELECTRIC, "thindielectric")       \
-    X(BLENDBSDF, "blendbsdf") X(MASK, "mask")
+    X(BLENDBSDF, "blendbsdf") X(MASK, "mask") X(NORMALMAP, "normalmap")     \
+    X(BUMPMAP, "bumpmap")
 #define PN_EMITTER_KINDS(X)                                                     \
     X(AREA, "area") X(CONSTANT, "constant") X(ENVMAP, "envmap")                 \
     X(DIRECTIONAL, "directional") X(POINT, "point") X(SPOT, "spot")           \
@@ -73,6 +74,9 @@ extern const char *const proj_mode_names[PROJ_MODE_COUNT];
 /* ---- textures --------------------------------------------------------- */
 typedef enum tex_filter { TEX_FILTER_BILINEAR, TEX_FILTER_NEAREST } tex_filter;
 typedef enum tex_wrap { TEX_WRAP_REPEAT, TEX_WRAP_MIRROR, TEX_WRAP_CLAMP } tex_wrap;
+/* What a texture looks up: its own texels (bitmap, checkerboard), or a
+ * vertex attribute of the mesh that is hit (mesh_attribute). */
+typedef enum tex_source { TEX_SOURCE_TEXELS, TEX_SOURCE_MESH_ATTRIBUTE } tex_source;
 
 /* A bitmap texture: linear RGB floats, row-major, row 0 at the top; uv (0, 0)
  * is the top-left corner (see textures/texture.h). Single-channel images are
@@ -85,6 +89,9 @@ typedef struct texture {
     tex_wrap wrap;
     float uv_scale[2], uv_offset[2]; /* to_uv transform restricted to scale+offset */
     bool raw;                  /* data used as is (no sRGB decoding was done) */
+    tex_source source;
+    char *attribute;           /* mesh_attribute: the attribute's name (vertex_color, vertex_NAME), owned */
+    float attribute_scale;     /* mesh_attribute: its `scale` */
 } texture;
 
 /* A BSDF or emitter parameter that may be textured: `value` when tex is PN_NONE,
@@ -109,7 +116,12 @@ typedef struct bsdf {
     tparam alpha_v;            /* roughconductor: roughness along the bitangent when anisotropic */
     bool anisotropic;          /* roughconductor given alpha_u and alpha_v */
     tparam weight;             /* blendbsdf: the share of nested[1]; mask: the opacity (value.x, clipped to [0, 1]) */
-    int32_t nested[2];         /* blendbsdf: its two bsdfs; mask: its bsdf in nested[0] (indices into scene.bsdfs) */
+    int32_t nested[2];         /* blendbsdf: its two bsdfs; mask, normalmap, bumpmap: its bsdf in nested[0]
+                                  (indices into scene.bsdfs) */
+    tparam shading;            /* normalmap: the normal map (RGB, (n + 1) / 2); bumpmap: the height texture */
+    float bump_scale;          /* bumpmap: `scale` of the height's gradient */
+    bool flip_invalid_normals; /* normalmap, bumpmap: Mitsuba's flip_invalid_normals (default true) */
+    bool shadowing;            /* normalmap, bumpmap: use_shadowing_function (default true) */
     microfacet_kind distribution;
     bool sample_visible;
     vec3 eta, k;               /* conductor complex IOR (per channel); eta = k = 0 means perfect mirror */
@@ -124,6 +136,15 @@ typedef struct bsdf {
 } bsdf;
 
 /* ---- shapes ----------------------------------------------------------- */
+/* A per-vertex attribute of a mesh, as Mitsuba names it (vertex_color,
+ * vertex_NAME): `channels` (1 or 3) floats per vertex. */
+typedef struct shape_attribute {
+    char *name;
+    uint32_t channels;
+    float *data;               /* channels * vertex_count, owned */
+    bool integer;              /* read from integer fields, taken as they are (Mitsuba's rule) */
+} shape_attribute;
+
 /* Meshes store world-space positions (to_world applied at load), so
  * `<id>.vertex_positions` are world coordinates, as in Mitsuba. Spheres store
  * a world-space centre and radius. */
@@ -140,6 +161,8 @@ typedef struct shape {
     float *texcoords;          /* 2 * vertex_count, or NULL */
     uint32_t *faces;           /* 3 * face_count */
     bool face_normals;         /* ignore stored normals */
+    struct shape_attribute *attributes; /* named per-vertex attributes (PLY), attribute_count of them, owned */
+    uint32_t attribute_count;
     /* sphere */
     vec3 center;
     float radius;

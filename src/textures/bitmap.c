@@ -276,3 +276,63 @@ pn_status texture_load(texture *t, const char *path, bool raw, texture_budget *b
         budget->used += (uint64_t)TEXTURE_TEXEL_BYTES * n;
     return PN_OK;
 }
+
+/* Second order. With the notation of texture_eval_duv,
+ *     d2f/dax day = T_11 - T_10 - T_01 + T_00,
+ * so d2f/du dv = (T_11 - T_10 - T_01 + T_00) dx_du dy_dv. The partials are
+ * linear in the texels with the weights
+ *     df/du: dx_du (-(1 - ay), (1 - ay), -ay, ay) on (T_00, T_10, T_01, T_11),
+ *     df/dv: dy_dv (-(1 - ax), -ax, (1 - ax), ax),
+ * which the data tangent applies and the adjoint transposes. */
+vec3 texture_eval_duv2(const texture *t, vec2 uv, vec3 *d_du, vec3 *d_dv, vec3 *d_dudv)
+{
+    footprint fp;
+    vec3 f = texture_eval_duv(t, uv, d_du, d_dv);
+    *d_dudv = v3s(0.0f);
+    if (!lookup_footprint(t, uv, &fp) || fp.nearest) return f;
+    vec3 t00 = texel(t, t->data, fp.i[0], fp.j[0]), t10 = texel(t, t->data, fp.i[1], fp.j[0]);
+    vec3 t01 = texel(t, t->data, fp.i[0], fp.j[1]), t11 = texel(t, t->data, fp.i[1], fp.j[1]);
+    *d_dudv = v3_scale(v3_add(v3_sub(v3_sub(t11, t10), t01), t00), fp.dx_du * fp.dy_dv);
+    return f;
+}
+
+/* The weights of the partials on texels (i[a], j[b]), index a + 2 b. */
+static void duv_weights(const footprint *fp, float wu[4], float wv[4])
+{
+    wu[0] = -(1.0f - fp->ay) * fp->dx_du;
+    wu[1] = (1.0f - fp->ay) * fp->dx_du;
+    wu[2] = -fp->ay * fp->dx_du;
+    wu[3] = fp->ay * fp->dx_du;
+    wv[0] = -(1.0f - fp->ax) * fp->dy_dv;
+    wv[1] = -fp->ax * fp->dy_dv;
+    wv[2] = (1.0f - fp->ax) * fp->dy_dv;
+    wv[3] = fp->ax * fp->dy_dv;
+}
+
+void texture_eval_duv_data_tangent(const texture *t, vec2 uv, const float *data_dot, vec3 *du_dot, vec3 *dv_dot)
+{
+    footprint fp;
+    *du_dot = *dv_dot = v3s(0.0f);
+    if (!data_dot || !lookup_footprint(t, uv, &fp) || fp.nearest) return;
+    float wu[4], wv[4];
+    duv_weights(&fp, wu, wv);
+    for (int b = 0; b < 2; b++)
+        for (int a = 0; a < 2; a++) {
+            vec3 d = texel(t, data_dot, fp.i[a], fp.j[b]);
+            *du_dot = v3_add(*du_dot, v3_scale(d, wu[a + 2 * b]));
+            *dv_dot = v3_add(*dv_dot, v3_scale(d, wv[a + 2 * b]));
+        }
+}
+
+void d_texture_eval_duv_data(const texture *t, vec2 uv, vec3 a_du, vec3 a_dv, float *d_data)
+{
+    footprint fp;
+    if (!d_data || !lookup_footprint(t, uv, &fp) || fp.nearest) return;
+    float wu[4], wv[4];
+    duv_weights(&fp, wu, wv);
+    for (int b = 0; b < 2; b++)
+        for (int a = 0; a < 2; a++) {
+            accumulate(t, d_data, fp.i[a], fp.j[b], a_du, wu[a + 2 * b]);
+            accumulate(t, d_data, fp.i[a], fp.j[b], a_dv, wv[a + 2 * b]);
+        }
+}
