@@ -53,7 +53,48 @@ static int setup(void **state)
             p[2] = (float)(0.8 + 0.6 * cos(0.5 * pi2 * v));
         }
     snprintf(path, sizeof path, "%s/env.exr", dir_);
-    return pn_image_write(ctx_, path, W, H, 3, tex) == PN_OK ? 0 : -1;
+    if (pn_image_write(ctx_, path, W, H, 3, tex) != PN_OK) return -1;
+    /* a smooth normal map, (n + 1) / 2 of n = normalize(0.3 sin 2 pi u, 0.3 cos 2 pi v, 1) */
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            double u = (x + 0.5) / W, v = (y + 0.5) / H, pi2 = 6.283185307179586;
+            double nx = 0.3 * sin(pi2 * u), ny = 0.3 * cos(pi2 * v), l = sqrt(nx * nx + ny * ny + 1.0);
+            float *p = tex + 3 * (y * W + x);
+            p[0] = (float)(0.5 * (nx / l + 1.0));
+            p[1] = (float)(0.5 * (ny / l + 1.0));
+            p[2] = (float)(0.5 * (1.0 / l + 1.0));
+        }
+    snprintf(path, sizeof path, "%s/normals.exr", dir_);
+    if (pn_image_write(ctx_, path, W, H, 3, tex) != PN_OK) return -1;
+    /* a bilinear height 0.2 + 0.5 u + 0.3 v + 0.8 u v, which bilinear
+     * lookups reproduce exactly, so that its gradient is continuous (a bump
+     * map's normal jumps across texel-centre lines otherwise:
+     * docs/derivatives.md) */
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            double u = (x + 0.5) / W, v = (y + 0.5) / H;
+            float *p = tex + 3 * (y * W + x);
+            p[0] = p[1] = p[2] = (float)(0.2 + 0.5 * u + 0.3 * v + 0.8 * u * v);
+        }
+    snprintf(path, sizeof path, "%s/height.exr", dir_);
+    if (pn_image_write(ctx_, path, W, H, 3, tex) != PN_OK) return -1;
+    /* a 5 x 5 vertex sheet with smooth vertex colours and a one-channel attribute */
+    snprintf(path, sizeof path, "%s/sheet.ply", dir_);
+    FILE *f = fopen(path, "w");
+    if (!f) return -1;
+    fprintf(f, "ply\nformat ascii 1.0\nelement vertex 25\nproperty float x\nproperty float y\nproperty float z\n"
+               "property float r\nproperty float g\nproperty float b\nproperty float w_x\n"
+               "element face 32\nproperty list uchar int vertex_indices\nend_header\n");
+    for (int j = 0; j < 5; ++j)
+        for (int i = 0; i < 5; ++i)
+            fprintf(f, "%g %g 0 %g %g %g %g\n", -2.0 + i, -2.0 + j, 0.2 + 0.15 * i, 0.3 + 0.1 * j,
+                    0.8 - 0.1 * (i + j) / 2.0, 0.3 + 0.1 * ((i * j) % 3));
+    for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) {
+            int a = 5 * j + i;
+            fprintf(f, "3 %d %d %d\n3 %d %d %d\n", a, a + 1, a + 6, a, a + 6, a + 5);
+        }
+    return fclose(f) == 0 ? 0 : -1;
 }
 
 static int teardown(void **state)
@@ -602,6 +643,120 @@ static void delta_lobes(void **state)
     assert_true(c.sum_rel < 0.08 && c.block_rmse < 0.1 && c.adj_rel < 1e-3);
 }
 
+/* A plane filling the view under a point light, its bsdf perturbing the
+ * shading frame: the perturbed normal follows the hit's uv (the plane
+ * moving along its normal slides the hits over the map), the tangent frame
+ * the normal map is given in (the plane turning about its normal), the
+ * map's texels, a bump map's scale, and the nested bsdf's parameters; the
+ * bump-terminator shadowing (on, Mitsuba's default) with them. */
+#define PERTURBED_PLANE(bsdf)                                                                                  \
+    "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA( \
+        "40", "0,0,3", "0,0,0", "0,1,0", "box")                                                                 \
+    "<emitter type='point' id='light'><point name='position' x='0.6' y='0.4' z='1.2'/>"                        \
+    "<rgb name='intensity' value='5'/></emitter>"                                                               \
+    "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='1.5'/></transform>" bsdf    \
+    "</shape></scene>"
+
+/* The light and the maps are smooth and 16 spp carry little noise: the
+ * tolerances are 2-5x the errors measured (seed 11, given beside each).
+ * They catch the terms that matter least: without the shadowing's cos_ob
+ * partial the plane moving along its normal has block RMSE 1.9e-3 (the
+ * mirror 3.2e-3), without the tangent frame's turn the turning plane 0.64. */
+static void normalmap_plane(void **state)
+{
+    (void)state;
+    static const char xml[] = PERTURBED_PLANE(
+        "<bsdf type='normalmap' id='mat'><texture type='bitmap' name='normalmap'><string name='filename' "
+        "value='normals.exr'/><boolean name='raw' value='true'/></texture>"
+        "<bsdf type='roughplastic' id='inner'><rgb name='diffuse_reflectance' value='0.5,0.4,0.3'/>"
+        "<float name='alpha' value='0.3'/></bsdf></bsdf>");
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(fabs(c.fd_sum) > 0.1);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 5e-4 && c.adj_rel < 1e-5); /* 3e-5, 1.1e-4, 2e-7 */
+    c = run_check(xml, "plane.vertex_positions", TAN_ROT_Z, NULL, 0.005f, 16);
+    assert_true(c.sum_rel_l1 < 1e-3 && c.block_rmse < 3e-3 && c.adj_rel < 1e-5); /* 2e-4, 8e-4, 1.2e-6 */
+    c = run_check(xml, "mat.normalmap.data", TAN_CONST, NULL, 0.005f, 16);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 2e-3 && c.adj_rel < 1e-5); /* 1e-4, 6e-4 */
+    c = run_check(xml, "inner.diffuse_reflectance.value", TAN_CONST, NULL, 0.05f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+}
+
+static void bumpmap_plane(void **state)
+{
+    (void)state;
+    static const char xml[] = PERTURBED_PLANE(
+        "<bsdf type='bumpmap' id='mat'><texture type='bitmap'><string name='filename' value='height.exr'/>"
+        "<string name='wrap_mode' value='clamp'/></texture><float name='scale' value='0.5'/>"
+        "<bsdf type='diffuse' id='inner'><rgb name='reflectance' value='0.6'/></bsdf></bsdf>");
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(fabs(c.fd_sum) > 0.1);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 5e-4 && c.adj_rel < 1e-5); /* 1e-5, 1e-4 */
+    /* the plane scaled and tilted: dp/du and dp/dv change */
+    c = run_check(xml, "plane.vertex_positions", TAN_SCALE, NULL, 0.01f, 16);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 5e-4 && c.adj_rel < 1e-5); /* 1e-4, 1e-4 */
+    c = run_check(xml, "plane.vertex_positions", TAN_ROT_Y, NULL, 0.005f, 16);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 5e-4 && c.adj_rel < 2e-5); /* 0, 4e-5, 2.7e-6 */
+    const float shear[3] = {0.3f, -0.2f, 0.5f};
+    c = run_check(xml, "plane.vertex_texcoords", TAN_VEC, shear, 0.002f, 16);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 2e-3 && c.adj_rel < 2e-5); /* 1e-4, 3e-4, 3.8e-6 */
+    c = run_check(xml, "mat.scale", TAN_CONST, NULL, 0.005f, 16);
+    assert_true(fabs(c.fd_sum) > 0.1);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 5e-4 && c.adj_rel < 1e-5);
+    /* texels scaled about their mean: the gradient scales (a constant tangent would not change it) */
+    c = run_check(xml, "mat.nested_texture.data", TAN_SCALE, NULL, 0.005f, 16);
+    assert_true(fabs(c.fd_sum) > 0.1);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 5e-4 && c.adj_rel < 1e-5);
+    c = run_check(xml, "inner.reflectance.value", TAN_CONST, NULL, 0.05f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+}
+
+/* A normal-mapped mirror under the smooth environment map: the reflected
+ * direction follows the perturbed normal as the plane slides (the delta
+ * lobe's direction and the shadowing's cos_ob with it). */
+static void normalmap_mirror(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "30", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='envmap'><string name='filename' value='env.exr'/></emitter>"
+        "<shape type='rectangle' id='plane'><transform name='to_world'><scale value='1.5'/></transform>"
+        "<bsdf type='normalmap'><texture type='bitmap' name='normalmap'><string name='filename' value='normals.exr'/>"
+        "</texture><bsdf type='conductor' id='inner'/></bsdf></shape></scene>";
+    const float up[3] = {0.0f, 0.0f, 1.0f};
+    check c = run_check(xml, "plane.vertex_positions", TAN_VEC, up, 0.01f, 16);
+    assert_true(fabs(c.fd_sum) > 0.1);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 2e-3 && c.adj_rel < 1e-5); /* 0, 6e-4, 2.7e-7 */
+}
+
+/* A PLY sheet's vertex colours (mesh_attribute) as the diffuse
+ * reflectance and its one-channel attribute as a blend weight, under a
+ * point light: linear in the attribute values; the sheet sliding in its
+ * plane moves the barycentrics of every hit. */
+static void mesh_attribute_sheet(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>" CAMERA(
+            "40", "0,0,3", "0,0,0", "0,1,0", "box")
+        "<emitter type='point'><point name='position' x='0.6' y='0.4' z='1.2'/><rgb name='intensity' value='5'/></emitter>"
+        "<shape type='ply' id='sheet'><string name='filename' value='sheet.ply'/>"
+        "<bsdf type='blendbsdf'><texture type='mesh_attribute' name='weight'><string name='name' value='vertex_w'/>"
+        "</texture><bsdf type='diffuse'><texture type='mesh_attribute' name='reflectance'>"
+        "<string name='name' value='vertex_color'/></texture></bsdf>"
+        "<bsdf type='diffuse'><rgb name='reflectance' value='0.9,0.1,0.1'/></bsdf></bsdf></shape></scene>";
+    check c = run_check(xml, "sheet.vertex_color", TAN_CONST, NULL, 0.05f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+    c = run_check(xml, "sheet.vertex_w", TAN_CONST, NULL, 0.05f, 16);
+    assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
+    const float dir[3] = {0.3f, 0.2f, 0.0f};
+    c = run_check(xml, "sheet.vertex_positions", TAN_VEC, dir, 0.01f, 16);
+    assert_true(fabs(c.fd_sum) > 0.1);
+    assert_true(c.sum_rel_l1 < 5e-4 && c.block_rmse < 6e-3 && c.adj_rel < 1e-5); /* 1e-4, 2.3e-3, 2.2e-7 */
+}
+
 /* The gradient of an L2 loss against finite differences of the loss: with
  * the adjoint 2 (I - T) / N, backward gives d loss / d rho. */
 static void l2_loss_gradient(void **state)
@@ -702,6 +857,10 @@ int main(void)
         cmocka_unit_test(blendbsdf_plane),
         cmocka_unit_test(mask_plane),
         cmocka_unit_test(delta_lobes),
+        cmocka_unit_test(normalmap_plane),
+        cmocka_unit_test(bumpmap_plane),
+        cmocka_unit_test(normalmap_mirror),
+        cmocka_unit_test(mesh_attribute_sheet),
         cmocka_unit_test(l2_loss_gradient),
         cmocka_unit_test(backward_deterministic),
     };

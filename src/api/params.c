@@ -30,6 +30,8 @@ static const char *kind_name(param_kind k)
     case PARAM_EMITTER_INTENSITY:
     case PARAM_EMITTER_IRRADIANCE: return "rgb";
     case PARAM_TEXTURE_DATA: return "texels";
+    case PARAM_MESH_ATTRIBUTE: return "attribute";
+    case PARAM_BSDF_SCALE: return "scalar";
     case PARAM_KIND_COUNT: break;
     }
     return "unknown";
@@ -119,7 +121,9 @@ static void record_change(commit_state *cs, const param *p)
     case PARAM_BSDF_ALPHA_V:
     case PARAM_BSDF_WEIGHT:
     case PARAM_BSDF_ETA:
-    case PARAM_BSDF_K: break;
+    case PARAM_BSDF_K:
+    case PARAM_BSDF_SCALE:
+    case PARAM_MESH_ATTRIBUTE: break;
     /* emitter values and texels (an envmap's distribution follows its texture) */
     case PARAM_EMITTER_RADIANCE:
     case PARAM_EMITTER_INTENSITY:

@@ -128,56 +128,6 @@ static pn_status run_boundary(pn_context *ctx, const pn_scene *sc, const budgets
     return render_boundary(ctx, job);
 }
 
-/* Derivatives that move hit points (geometry) are not carried through
- * normalmap and bumpmap frames nor mesh_attribute lookups (docs/derivatives.md):
- * such a request is refused rather than answered without those terms. */
-static bool moves_hits(param_kind k)
-{
-    switch (k) {
-    case PARAM_MESH_POSITIONS:
-    case PARAM_MESH_NORMALS:
-    case PARAM_MESH_TEXCOORDS:
-    case PARAM_SPHERE_CENTER:
-    case PARAM_SPHERE_RADIUS:
-    case PARAM_CURVE_CONTROL_POINTS:
-        return true;
-    case PARAM_BSDF_REFLECTANCE:
-    case PARAM_BSDF_SPECULAR_REFLECTANCE:
-    case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
-    case PARAM_BSDF_ALPHA:
-    case PARAM_BSDF_ETA:
-    case PARAM_BSDF_K:
-    case PARAM_BSDF_ALPHA_V:
-    case PARAM_BSDF_WEIGHT:
-    case PARAM_EMITTER_RADIANCE:
-    case PARAM_EMITTER_INTENSITY:
-    case PARAM_EMITTER_IRRADIANCE:
-    case PARAM_EMITTER_SCALE:
-    case PARAM_TEXTURE_DATA:
-    case PARAM_KIND_COUNT:
-        return false;
-    }
-    return false;
-}
-
-static pn_status shading_support(pn_context *ctx, const pn_scene *sc, const param *p, const char *fn)
-{
-    if (!moves_hits(p->kind)) return PN_OK;
-    const scene *s = &sc->s;
-    for (uint32_t i = 0; i < s->bsdf_count; ++i)
-        if (s->bsdfs[i].kind == BSDF_NORMALMAP || s->bsdfs[i].kind == BSDF_BUMPMAP)
-            return pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
-                            "%s: derivatives with respect to '%s' through the %s bsdf's perturbed frame are not "
-                            "supported",
-                            fn, p->key, bsdf_kind_names[s->bsdfs[i].kind]);
-    for (uint32_t i = 0; i < s->texture_count; ++i)
-        if (s->textures[i].source == TEX_SOURCE_MESH_ATTRIBUTE)
-            return pn_error(&ctx->err, PN_ERROR_UNSUPPORTED,
-                            "%s: derivatives with respect to '%s' through a mesh_attribute texture are not supported",
-                            fn, p->key);
-    return PN_OK;
-}
-
 pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index, const float *tangent,
                             const pn_derivative_options *options, float *d_rgb)
 {
@@ -192,10 +142,8 @@ pn_status pn_render_forward(pn_context *ctx, const pn_scene *sc, uint32_t index,
     for (uint32_t i = 0; i < p->size; ++i)
         if (!isfinite(tangent[i]))
             return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_forward: tangent of '%s' is not finite at %u", p->key, i);
-    pn_status st = shading_support(ctx, sc, p, "pn_render_forward");
-    if (st != PN_OK) return st;
     budgets b;
-    st = resolve_budgets(ctx, sc, options, &b);
+    pn_status st = resolve_budgets(ctx, sc, options, &b);
     if (st != PN_OK) return st;
     call_summary c;
     memset(&c, 0, sizeof c);
@@ -256,11 +204,8 @@ pn_status pn_render_backward(pn_context *ctx, const pn_scene *sc, const float *a
         if (!isfinite(adjoint[i]))
             return pn_error(&ctx->err, PN_ERROR_INVALID_ARGUMENT, "pn_render_backward: the adjoint image is not finite at pixel %zu",
                             i / 3u);
-    pn_status st;
-    for (uint32_t k = 0; k < sc->params.count; ++k)
-        if (grads[k] && (st = shading_support(ctx, sc, &sc->params.items[k], "pn_render_backward")) != PN_OK) return st;
     budgets b;
-    st = resolve_budgets(ctx, sc, options, &b);
+    pn_status st = resolve_budgets(ctx, sc, options, &b);
     if (st != PN_OK) return st;
     call_summary c;
     memset(&c, 0, sizeof c);

@@ -242,27 +242,50 @@ void d_bsdf_shading_tangent(const scene *s, const bsdf *b, const surface_hit *h,
  * flip_invalid_normals: cos_theta(wi) (wi . n_l) <= 0), placed in f0 with
  * its normal on the viewer's side for a twosided bsdf seen from below (the
  * mirror image that Mitsuba's twosided evaluates), with the tangent
- * s_l = normalize(e_x - n_l n_l.x) of Mitsuba's normalmap. */
-static frame perturbed_frame(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, frame f0, vec3 *base)
+ * s_l = normalize(e_x - n_l n_l.x) of Mitsuba's normalmap. The world normal
+ * is m = sigma (n_l.x s + n_l.y t) + n_l.z side n (sigma = -1 where
+ * flipped, side = -1 for the mirror image). */
+typedef struct placement {
+    frame f0;
+    float side, sigma;
+    vec3 raw;                  /* normalmap: 2 m - 1; bumpmap: the bump normal m0 (world) */
+    float raw_len;
+    vec3 nl;                   /* the perturbed normal in f0, flipped and with the side applied to z */
+    tex_point at;
+} placement;
+
+static bool perturbs(const bsdf *b) { return b->kind == BSDF_NORMALMAP || b->kind == BSDF_BUMPMAP; }
+
+static void place(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, placement *pl)
 {
-    float side = b->twosided && v3_dot(wi, f0.n) < 0.0f ? -1.0f : 1.0f;
-    frame fm = f0;
-    fm.n = v3_scale(f0.n, side);
+    pl->f0 = bsdf_shading_frame(s, b, h);
+    frame f0 = pl->f0;
+    pl->side = b->twosided && v3_dot(wi, f0.n) < 0.0f ? -1.0f : 1.0f;
+    tex_point at = {h->uv, h->shape, h->prim, h->bary};
+    pl->at = at;
     vec3 nl;
     if (b->kind == BSDF_NORMALMAP) {
-        tex_point at = {h->uv, h->shape, h->prim, h->bary};
-        nl = normalmap_local_normal(s, b, &at);
+        pl->raw = normalmap_local_normal(s, b, &at);
+        nl = pl->raw;
     } else {
-        vec3 m = bumpmap_normal(s, b, h);
-        nl = v3(v3_dot(m, f0.s), v3_dot(m, f0.t), v3_dot(m, f0.n));
+        pl->raw = bumpmap_normal(s, b, h);
+        nl = frame_to_local(f0, pl->raw);
     }
-    float len = v3_length(nl);
-    nl = len > 0.0f && isfinite(len) ? v3_scale(nl, 1.0f / len) : v3(0.0f, 0.0f, 1.0f);
+    pl->raw_len = v3_length(nl);
+    nl = pl->raw_len > 0.0f && isfinite(pl->raw_len) ? v3_scale(nl, 1.0f / pl->raw_len) : v3(0.0f, 0.0f, 1.0f);
+    if (!(pl->raw_len > 0.0f && isfinite(pl->raw_len))) pl->raw_len = 0.0f;
+    frame fm = f0;
+    fm.n = v3_scale(f0.n, pl->side);
     vec3 wl = frame_to_local(fm, wi);
-    if (b->flip_invalid_normals && wl.z * v3_dot(wl, nl) <= 0.0f) {
-        nl.x = -nl.x;
-        nl.y = -nl.y;
-    }
+    pl->sigma = b->flip_invalid_normals && wl.z * v3_dot(wl, nl) <= 0.0f ? -1.0f : 1.0f;
+    pl->nl = v3(pl->sigma * nl.x, pl->sigma * nl.y, nl.z);
+}
+
+static frame perturbed_frame(const placement *pl, vec3 *base)
+{
+    frame fm = pl->f0;
+    fm.n = v3_scale(pl->f0.n, pl->side);
+    vec3 nl = pl->nl;
     vec3 sl = v3_sub(v3(1.0f, 0.0f, 0.0f), v3_scale(nl, nl.x));
     float sl_len = v3_length(sl);
     sl = sl_len > 1e-6f ? v3_scale(sl, 1.0f / sl_len) : frame_from_normal(nl).s;
@@ -278,7 +301,87 @@ frame bsdf_at_hit(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, 
 {
     tex_point at = {h->uv, h->shape, h->prim, h->bary};
     *c = bsdf_resolve_at(s, b, &at);
-    frame f0 = bsdf_shading_frame(s, b, h);
-    if (b->kind != BSDF_NORMALMAP && b->kind != BSDF_BUMPMAP) return f0;
-    return perturbed_frame(s, b, h, wi, f0, &c->base_n);
+    if (!perturbs(b)) return bsdf_shading_frame(s, b, h);
+    placement pl;
+    place(s, b, h, wi, &pl);
+    return perturbed_frame(&pl, &c->base_n);
+}
+
+vec3 bsdf_base_normal(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi)
+{
+    (void)s;
+    if (!perturbs(b)) return v3s(0.0f);
+    return b->twosided && v3_dot(wi, h->ns) < 0.0f ? v3_neg(h->ns) : h->ns;
+}
+
+/* Forward mode of m. The unit normal before the flip, u = raw / |raw| (in f0
+ * for the normal map, in the world for the bump map), has the tangent
+ * u' = (raw' - u (u.raw')) / |raw|. For the normal map, with n_l = (sigma
+ * u.x, sigma u.y, side u.z):
+ *   m' = n_l'.x s + n_l.x s' + n_l'.y t + n_l.y t' + n_l'.z n + n_l.z n',
+ *   t = n x s, t' = n' x s + n x s'  (s' from the tangent frame: frame.h).
+ * For the bump map m = sigma u + (side - sigma)(u.n) n, independent of s:
+ *   m' = sigma u' + (side - sigma)((u'.n + u.n') n + (u.n) n'). */
+vec3 bsdf_frame_normal_dot(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, const frame_motion *fm)
+{
+    if (!perturbs(b)) return fm->ns_dot;
+    placement pl;
+    place(s, b, h, wi, &pl);
+    if (pl.raw_len == 0.0f) return v3s(0.0f);
+    vec3 n = pl.f0.n, nd = fm->ns_dot;
+    if (b->kind == BSDF_NORMALMAP) {
+        vec3 raw_dot = normalmap_local_normal_dot(s, b, &pl.at, fm->uv_dot, fm->tex_dot);
+        vec3 u = v3_scale(pl.raw, 1.0f / pl.raw_len);
+        vec3 ud = v3_scale(v3_sub(raw_dot, v3_scale(u, v3_dot(u, raw_dot))), 1.0f / pl.raw_len);
+        vec3 nld = v3(pl.sigma * ud.x, pl.sigma * ud.y, pl.side * ud.z);
+        vec3 nl = v3(pl.nl.x, pl.nl.y, pl.side * pl.nl.z);
+        vec3 sv = pl.f0.s, tv = pl.f0.t;
+        vec3 sd = bsdf_shading_tangent_dot(s, b, h, nd, fm->p_dot, fm->st);
+        vec3 td = v3_add(v3_cross(nd, sv), v3_cross(n, sd));
+        vec3 r = v3_add(v3_add(v3_scale(sv, nld.x), v3_scale(sd, nl.x)), v3_add(v3_scale(tv, nld.y), v3_scale(td, nl.y)));
+        return v3_add(r, v3_add(v3_scale(n, nld.z), v3_scale(nd, nl.z)));
+    }
+    bump_tangent bt = {fm->st, nd, fm->uv_dot, fm->tex_dot, fm->scale_dot};
+    vec3 ud = bumpmap_normal_dot(s, b, h, &bt);
+    vec3 u = pl.raw;
+    float k = pl.side - pl.sigma, un = v3_dot(u, n);
+    return v3_add(v3_scale(ud, pl.sigma),
+                  v3_scale(v3_add(v3_scale(n, v3_dot(ud, n) + v3_dot(u, nd)), v3_scale(nd, un)), k));
+}
+
+/* Reverse mode: the transposes of the steps above, in the opposite order;
+ * for the normal map s_bar = n_l.x m_bar + t_bar x n, n_bar += n_l.z m_bar
+ * + s x t_bar with t_bar = n_l.y m_bar, and s_bar goes on through the
+ * tangent frame (d_bsdf_shading_tangent). */
+void d_bsdf_frame_normal(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, vec3 m_bar,
+                         const frame_grad *fg, vec3 *ns_bar, vec3 *p_bar, vec2 *uv_bar)
+{
+    if (!perturbs(b)) {
+        *ns_bar = v3_add(*ns_bar, m_bar);
+        return;
+    }
+    placement pl;
+    place(s, b, h, wi, &pl);
+    if (pl.raw_len == 0.0f) return;
+    vec3 n = pl.f0.n;
+    if (b->kind == BSDF_NORMALMAP) {
+        vec3 nl = v3(pl.nl.x, pl.nl.y, pl.side * pl.nl.z);
+        vec3 sv = pl.f0.s, tv = pl.f0.t;
+        vec3 nlb = v3(v3_dot(m_bar, sv), v3_dot(m_bar, tv), v3_dot(m_bar, n));
+        vec3 t_bar = v3_scale(m_bar, nl.y);
+        vec3 s_bar = v3_add(v3_scale(m_bar, nl.x), v3_cross(t_bar, n));
+        *ns_bar = v3_add(*ns_bar, v3_add(v3_scale(m_bar, nl.z), v3_cross(sv, t_bar)));
+        d_bsdf_shading_tangent(s, b, h, s_bar, ns_bar, p_bar, fg->g);
+        vec3 ub = v3(pl.sigma * nlb.x, pl.sigma * nlb.y, pl.side * nlb.z);
+        vec3 u = v3_scale(pl.raw, 1.0f / pl.raw_len);
+        vec3 raw_bar = v3_scale(v3_sub(ub, v3_scale(u, v3_dot(u, ub))), 1.0f / pl.raw_len);
+        d_normalmap_local_normal(s, b, &pl.at, raw_bar, uv_bar, fg->tex);
+        return;
+    }
+    vec3 u = pl.raw;
+    float k = pl.side - pl.sigma, un = v3_dot(u, n), nm = v3_dot(n, m_bar);
+    vec3 ub = v3_add(v3_scale(m_bar, pl.sigma), v3_scale(n, k * nm));
+    *ns_bar = v3_add(*ns_bar, v3_scale(v3_add(v3_scale(u, nm), v3_scale(m_bar, un)), k));
+    bump_grad bg = {fg->g, fg->tex, fg->scale};
+    d_bumpmap_normal(s, b, h, ub, ns_bar, uv_bar, &bg);
 }

@@ -47,4 +47,34 @@ vec3 bsdf_shading_tangent_dot(const scene *s, const bsdf *b, const surface_hit *
 void d_bsdf_shading_tangent(const scene *s, const bsdf *b, const surface_hit *h, vec3 s_bar, vec3 *ns_bar,
                             vec3 *p_bar, const shape_grad *g);
 
+/* ---- the perturbed normal of normalmap and bumpmap ----------------------
+ * The frame bsdf_at_hit gives a normalmap or bumpmap has the perturbed
+ * normal m, a smooth function of the unperturbed shading normal (and the
+ * tangent frame about it), the lookup's uv, the perturbing texture's texels,
+ * the bump scale and (bump maps) the triangle's vertices and texture
+ * coordinates; the choices that Mitsuba makes from the directions (the flip
+ * of invalid normals, the twosided mirror image) are held as they are. For
+ * other bsdfs m is the shading normal itself. */
+typedef struct frame_motion {
+    const shape_tangent *st;   /* the hit shape's parameter tangents (NULL: none) */
+    vec3 ns_dot, p_dot;        /* of the hit's shading normal and point */
+    vec2 uv_dot;               /* of its uv */
+    const float *tex_dot;      /* of the perturbing texture's texels (NULL: fixed) */
+    float scale_dot;           /* bumpmap: of its scale */
+} frame_motion;
+vec3 bsdf_frame_normal_dot(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, const frame_motion *fm);
+
+typedef struct frame_grad {
+    const shape_grad *g;       /* the hit shape's gradient buffers */
+    float *tex;                /* the perturbing texture's texels' gradient (NULL: none) */
+    float *scale;              /* bumpmap: its scale's (NULL: none) */
+} frame_grad;
+/* m_bar, the adjoint of m, onto *ns_bar, *p_bar, *uv_bar and fg (+=). */
+void d_bsdf_frame_normal(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi, vec3 m_bar,
+                         const frame_grad *fg, vec3 *ns_bar, vec3 *p_bar, vec2 *uv_bar);
+/* The unperturbed normal n_b of a normalmap or bumpmap in world space (the
+ * shading normal, turned to the viewer for a twosided one seen from below;
+ * its tangent is +-ns_dot likewise); zero for other bsdfs. */
+vec3 bsdf_base_normal(const scene *s, const bsdf *b, const surface_hit *h, vec3 wi);
+
 #endif

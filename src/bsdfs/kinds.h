@@ -103,6 +103,11 @@ float normalmap_shadow_term(const bsdf_closure *c, float cos_ob, float *dg_dco, 
 /* The normal map's normal at `at` in the unperturbed shading frame,
  * 2 m - 1 for the texture's value m (not normalised). */
 vec3 normalmap_local_normal(const scene *s, const bsdf *b, const tex_point *at);
+/* Its tangent for the lookup's uv tangent and the texels' tangent tex_dot
+ * (NULL: fixed), and its adjoint onto *uv_bar and tex_grad (NULL: none). */
+vec3 normalmap_local_normal_dot(const scene *s, const bsdf *b, const tex_point *at, vec2 uv_dot, const float *tex_dot);
+void d_normalmap_local_normal(const scene *s, const bsdf *b, const tex_point *at, vec3 raw_bar, vec2 *uv_bar,
+                              float *tex_grad);
 
 /* bumpmap.c: the bump-mapped normal (world, unit, on the geometric
  * normal's side) at mesh hit h, and the triangle's dp/du, dp/dv it uses. */
@@ -110,5 +115,24 @@ struct surface_hit;
 struct shape;
 vec3 bumpmap_normal(const scene *s, const bsdf *b, const struct surface_hit *h);
 void bumpmap_dpduv(const struct shape *sh, const struct surface_hit *h, vec3 *dpdu, vec3 *dpdv);
+/* What moves the bump-mapped normal, and where its adjoint goes. */
+struct shape_tangent;
+struct shape_grad;
+typedef struct bump_tangent {
+    const struct shape_tangent *st; /* the mesh's parameter tangents (positions, texcoords; NULL: none) */
+    vec3 ns_dot;                /* of the unperturbed shading normal */
+    vec2 uv_dot;                /* of the lookup */
+    const float *tex_dot;       /* of the height texture's texels (NULL: fixed) */
+    float scale_dot;            /* of the scale */
+} bump_tangent;
+typedef struct bump_grad {
+    const struct shape_grad *g; /* the mesh's gradient buffers (positions, texcoords) */
+    float *tex;                 /* the height texture's texels' (NULL: none) */
+    float *scale;               /* the scale's (NULL: none) */
+} bump_grad;
+vec3 bumpmap_normal_dot(const scene *s, const bsdf *b, const struct surface_hit *h, const bump_tangent *bt);
+/* m_bar, the adjoint of bumpmap_normal, onto *ns_bar, *uv_bar and bg. */
+void d_bumpmap_normal(const scene *s, const bsdf *b, const struct surface_hit *h, vec3 m_bar, vec3 *ns_bar,
+                      vec2 *uv_bar, const bump_grad *bg);
 
 #endif

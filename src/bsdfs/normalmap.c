@@ -134,3 +134,28 @@ vec3 normalmap_local_normal(const scene *s, const bsdf *b, const tex_point *at)
     vec3 m = tparam_eval_at(s, &b->shading, at);
     return v3(2.0f * m.x - 1.0f, 2.0f * m.y - 1.0f, 2.0f * m.z - 1.0f);
 }
+
+/* raw = 2 m(uv) - 1 is linear in the texture's lookup: raw' = 2 (dm/du u' +
+ * dm/dv v' + m_data'), and its adjoint goes to uv and to the texels. */
+vec3 normalmap_local_normal_dot(const scene *s, const bsdf *b, const tex_point *at, vec2 uv_dot, const float *tex_dot)
+{
+    if (b->shading.tex == PN_NONE) return v3s(0.0f);
+    const texture *t = &s->textures[b->shading.tex];
+    vec3 du, dv;
+    texture_eval_duv(t, at->uv, &du, &dv);
+    vec3 r = v3_add(v3_scale(du, uv_dot.x), v3_scale(dv, uv_dot.y));
+    if (tex_dot) r = v3_add(r, texture_eval_data_tangent(t, at->uv, tex_dot));
+    return v3_scale(r, 2.0f);
+}
+
+void d_normalmap_local_normal(const scene *s, const bsdf *b, const tex_point *at, vec3 raw_bar, vec2 *uv_bar,
+                              float *tex_grad)
+{
+    if (b->shading.tex == PN_NONE) return;
+    const texture *t = &s->textures[b->shading.tex];
+    vec3 a = v3_scale(raw_bar, 2.0f), du, dv;
+    texture_eval_duv(t, at->uv, &du, &dv);
+    uv_bar->x += v3_dot(a, du);
+    uv_bar->y += v3_dot(a, dv);
+    if (tex_grad) d_texture_eval_data(t, at->uv, a, tex_grad);
+}

@@ -42,8 +42,15 @@ pn_status param_index_build(param_index *ix, const scene *s, const param_table *
     ix->sphere_radius = fill(s->shape_count);
     ix->curve_points = fill(s->shape_count);
     ix->texture_data = fill(s->texture_count);
+    ix->attribute_base = fill(s->shape_count);
+    uint32_t attrs = 0;
+    for (uint32_t k = 0; k < s->shape_count && ix->attribute_base; ++k) {
+        ix->attribute_base[k] = (int32_t)attrs;
+        attrs += s->shapes[k].attribute_count;
+    }
+    ix->mesh_attribute = fill(attrs);
     bool ok = ix->shape_positions && ix->shape_normals && ix->shape_texcoords && ix->sphere_center &&
-              ix->sphere_radius && ix->curve_points && ix->texture_data;
+              ix->sphere_radius && ix->curve_points && ix->texture_data && ix->attribute_base && ix->mesh_attribute;
     for (int k = 0; k < PARAM_KIND_COUNT && ok; ++k) {
         ix->bsdf_slot[k] = fill(s->bsdf_count);
         ix->emitter_slot[k] = fill(s->emitter_count);
@@ -70,7 +77,9 @@ pn_status param_index_build(param_index *ix, const scene *s, const param_table *
         case PARAM_BSDF_ALPHA_V:
         case PARAM_BSDF_WEIGHT:
         case PARAM_BSDF_ETA:
-        case PARAM_BSDF_K: ix->bsdf_slot[p->kind][o] = (int32_t)i; break;
+        case PARAM_BSDF_K:
+        case PARAM_BSDF_SCALE: ix->bsdf_slot[p->kind][o] = (int32_t)i; break;
+        case PARAM_MESH_ATTRIBUTE: ix->mesh_attribute[ix->attribute_base[o] + p->item] = (int32_t)i; break;
         case PARAM_EMITTER_RADIANCE:
         case PARAM_EMITTER_INTENSITY:
         case PARAM_EMITTER_IRRADIANCE:
@@ -91,6 +100,8 @@ void param_index_free(param_index *ix)
     mem_free(ix->sphere_radius);
     mem_free(ix->curve_points);
     mem_free(ix->texture_data);
+    mem_free(ix->attribute_base);
+    mem_free(ix->mesh_attribute);
     for (int k = 0; k < PARAM_KIND_COUNT; ++k) {
         mem_free(ix->bsdf_slot[k]);
         mem_free(ix->emitter_slot[k]);
@@ -136,34 +147,65 @@ static void slot_adjoint(const scene *s, const param_index *ix, grad_buffers *gb
     if (g) d_texture_eval_data(t, uv, a, g);
 }
 
+/* slot_adjoint for a bsdf's slot at a hit, whose texture may be a mesh
+ * attribute: onto the barycentrics (*bary_bar) and the attribute's values. */
+static void slot_adjoint_at(const scene *s, const param_index *ix, grad_buffers *gb, const tparam *tp,
+                            int32_t value_param, const tex_point *at, vec3 a, vec2 *uv_bar, vec2 *bary_bar)
+{
+    if (tp->tex == PN_NONE || s->textures[tp->tex].source == TEX_SOURCE_TEXELS) {
+        slot_adjoint(s, ix, gb, tp, value_param, at->uv, a, uv_bar);
+        return;
+    }
+    if (v3_is_zero(a)) return;
+    const texture *t = &s->textures[tp->tex];
+    vec3 d1, d2;
+    mesh_attribute_eval_dbary(s, t, at, &d1, &d2);
+    bary_bar->x += v3_dot(a, d1);
+    bary_bar->y += v3_dot(a, d2);
+    const shape *sh = &s->shapes[at->shape];
+    const shape_attribute *at_a = shape_find_attribute(sh, t->attribute);
+    if (!at_a) return;
+    float *g = gbuf(gb, ix->mesh_attribute[ix->attribute_base[at->shape] + (int32_t)(at_a - sh->attributes)]);
+    if (g) d_mesh_attribute_eval_data(s, t, at, a, g);
+}
+
+/* The adjoints of the coordinates of bsdf_eval_d (cos_i, cos_o, cos_io,
+ * tan_i, tan_o, cos_ob, cos_nb), and where the lookups' adjoints go. */
+typedef struct coord_bar {
+    float ci, co, cio, ti, to, cob, cnb;
+    vec2 uv, bary;
+} coord_bar;
+
 /* Adjoints of a BSDF value with Jacobian dd, for value adjoint a: onto the
- * coordinates (returned in *ci, *co, *cio, and tan_i, tan_o in tio[0..1])
- * and the closure's parameters. */
-static void bsdf_value_adjoint(const scene *s, const param_index *ix, grad_buffers *gb, int32_t bi, vec2 uv,
-                               const bsdf_eval_d *dd, vec3 a, float *ci, float *co, float *cio, float *tio,
-                               vec2 *uv_bar)
+ * coordinates (accumulated in *k) and the closure's parameters, looked up
+ * at `at`. */
+static void bsdf_value_adjoint(const scene *s, const param_index *ix, grad_buffers *gb, int32_t bi, const tex_point *at,
+                               const bsdf_eval_d *dd, vec3 a, coord_bar *k)
 {
     const bsdf *b = &s->bsdfs[bi];
-    *ci += v3_dot(a, dd->cos_i);
-    *co += v3_dot(a, dd->cos_o);
-    *cio += v3_dot(a, dd->cos_io);
-    tio[0] += v3_dot(a, dd->tan_i);
-    tio[1] += v3_dot(a, dd->tan_o);
+    vec2 *uv_bar = &k->uv, *bary_bar = &k->bary;
+    k->ci += v3_dot(a, dd->cos_i);
+    k->co += v3_dot(a, dd->cos_o);
+    k->cio += v3_dot(a, dd->cos_io);
+    k->ti += v3_dot(a, dd->tan_i);
+    k->to += v3_dot(a, dd->tan_o);
+    k->cob += v3_dot(a, dd->cos_ob);
+    k->cnb += v3_dot(a, dd->cos_nb);
     float avbar = v3_dot(a, dd->alpha_v);
     if (avbar != 0.0f)
-        slot_adjoint(s, ix, gb, &b->alpha_v, ix->bsdf_slot[PARAM_BSDF_ALPHA_V][bi], uv, v3(avbar, 0.0f, 0.0f), uv_bar);
-    slot_adjoint(s, ix, gb, &b->reflectance, ix->bsdf_slot[PARAM_BSDF_REFLECTANCE][bi], uv, v3_mul(a, dd->reflectance), uv_bar);
-    slot_adjoint(s, ix, gb, &b->specular_reflectance, ix->bsdf_slot[PARAM_BSDF_SPECULAR_REFLECTANCE][bi], uv,
-                 v3_mul(a, dd->specular_reflectance), uv_bar);
-    slot_adjoint(s, ix, gb, &b->specular_transmittance, ix->bsdf_slot[PARAM_BSDF_SPECULAR_TRANSMITTANCE][bi], uv,
-                 v3_mul(a, dd->specular_transmittance), uv_bar);
+        slot_adjoint_at(s, ix, gb, &b->alpha_v, ix->bsdf_slot[PARAM_BSDF_ALPHA_V][bi], at, v3(avbar, 0.0f, 0.0f), uv_bar, bary_bar);
+    slot_adjoint_at(s, ix, gb, &b->reflectance, ix->bsdf_slot[PARAM_BSDF_REFLECTANCE][bi], at, v3_mul(a, dd->reflectance), uv_bar, bary_bar);
+    slot_adjoint_at(s, ix, gb, &b->specular_reflectance, ix->bsdf_slot[PARAM_BSDF_SPECULAR_REFLECTANCE][bi], at,
+                 v3_mul(a, dd->specular_reflectance), uv_bar, bary_bar);
+    slot_adjoint_at(s, ix, gb, &b->specular_transmittance, ix->bsdf_slot[PARAM_BSDF_SPECULAR_TRANSMITTANCE][bi], at,
+                 v3_mul(a, dd->specular_transmittance), uv_bar, bary_bar);
     /* alpha is a scalar (the texture's first channel) */
     float abar = v3_dot(a, dd->alpha);
-    if (abar != 0.0f) slot_adjoint(s, ix, gb, &b->alpha, ix->bsdf_slot[PARAM_BSDF_ALPHA][bi], uv, v3(abar, 0.0f, 0.0f), uv_bar);
+    if (abar != 0.0f) slot_adjoint_at(s, ix, gb, &b->alpha, ix->bsdf_slot[PARAM_BSDF_ALPHA][bi], at, v3(abar, 0.0f, 0.0f), uv_bar, bary_bar);
     add_rgb(gb, ix, ix->bsdf_slot[PARAM_BSDF_ETA][bi], v3_mul(a, dd->eta));
     add_rgb(gb, ix, ix->bsdf_slot[PARAM_BSDF_K][bi], v3_mul(a, dd->k));
     float wbar = v3_dot(a, dd->weight);
-    if (wbar != 0.0f) slot_adjoint(s, ix, gb, &b->weight, ix->bsdf_slot[PARAM_BSDF_WEIGHT][bi], uv, v3(wbar, 0.0f, 0.0f), uv_bar);
+    if (wbar != 0.0f) slot_adjoint_at(s, ix, gb, &b->weight, ix->bsdf_slot[PARAM_BSDF_WEIGHT][bi], at, v3(wbar, 0.0f, 0.0f), uv_bar, bary_bar);
 }
 
 /* bsdf_value_adjoint over every node of a closure's tree (the visitors of
@@ -172,26 +214,24 @@ typedef struct value_adjoint_ctx {
     const scene *s;
     const param_index *ix;
     grad_buffers *gb;
-    vec2 uv;
+    tex_point at;
     vec3 a;
-    float *ci, *co, *cio, *tio;
-    vec2 *uv_bar;
+    coord_bar *k;
 } value_adjoint_ctx;
 
 static void node_adjoint(void *ctx, const bsdf_closure *node, const bsdf_eval_d *d)
 {
     value_adjoint_ctx *v = ctx;
     if (node->index < 0) return;
-    bsdf_value_adjoint(v->s, v->ix, v->gb, node->index, v->uv, d, v->a, v->ci, v->co, v->cio, v->tio, v->uv_bar);
+    bsdf_value_adjoint(v->s, v->ix, v->gb, node->index, &v->at, d, v->a, v->k);
 }
 
 /* The adjoint a of the BSDF value at (wi, wo) (or of the delta lobe of rec
- * when rec is not NULL) onto the coordinates and every parameter. */
-static void bsdf_tree_adjoint(const scene *s, const param_index *ix, grad_buffers *gb, const bsdf_closure *c, vec2 uv,
-                              vec3 wi, vec3 wo, const bsdf_sample_rec *rec, vec3 a, float *ci, float *co, float *cio,
-                              float *tio, vec2 *uv_bar)
+ * when rec is not NULL) at hit h onto the coordinates and every parameter. */
+static void bsdf_tree_adjoint(const scene *s, const param_index *ix, grad_buffers *gb, const bsdf_closure *c,
+                              const surface_hit *h, vec3 wi, vec3 wo, const bsdf_sample_rec *rec, vec3 a, coord_bar *k)
 {
-    value_adjoint_ctx v = {s, ix, gb, uv, a, ci, co, cio, tio, uv_bar};
+    value_adjoint_ctx v = {s, ix, gb, {h->uv, h->shape, h->prim, h->bary}, a, k};
     if (rec)
         d_bsdf_delta_visit(c, wi, rec, node_adjoint, &v);
     else
@@ -315,12 +355,27 @@ typedef struct sweep {
  * normal, uv), its viewer direction wi = -d, cos_i = ns.wi, tan_i = s.wi and
  * the frame's tangent s (anisotropic BSDFs). */
 typedef struct vertex_bar {
-    vec3 p, ns, wi;
-    vec2 uv;
+    vec3 p, ns, wi;            /* ns: of the frame's normal n (the shading normal, or a perturbed one) */
+    vec2 uv, bary;
     float ci;
     float ti;
     vec3 s;
+    vec3 nb;                   /* normalmap, bumpmap: of the unperturbed normal n_b */
+    float cnb;                 /* and of cos_nb = n . n_b */
 } vertex_bar;
+
+/* The coordinates' adjoints that every estimate shares: cos_i, tan_i,
+ * cos_nb and the lookups'. */
+static void add_coord_bar(vertex_bar *b, const coord_bar *k)
+{
+    b->ci += k->ci;
+    b->ti += k->ti;
+    b->cnb += k->cnb;
+    b->uv.x += k->uv.x;
+    b->uv.y += k->uv.y;
+    b->bary.x += k->bary.x;
+    b->bary.y += k->bary.y;
+}
 
 /* Emission seen at the vertex: E = Le * w with w detached, so dE = dLe *
  * (E / Le) channel-wise; Abar = abar * T. */
@@ -352,11 +407,11 @@ static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex
     vec3 wo = es->wi, wi = v3_neg(x->d);
     vec3 f_bar = v3_scale(v3_mul(Abar, es->weight), nr->mis_over_sel);
     vec3 weight_bar = v3_scale(v3_mul(Abar, nr->f), nr->mis_over_sel);
-    float co_bar = 0.0f, cio_bar = 0.0f, tio[2] = {0.0f, 0.0f};
-    bsdf_tree_adjoint(s, ix, gb, &x->bc, h->uv, x->wi_local, nr->wo_local, NULL, f_bar, &b->ci, &co_bar, &cio_bar, tio,
-                      &b->uv);
-    b->ti += tio[0];
-    float to_bar = tio[1];
+    coord_bar k;
+    memset(&k, 0, sizeof k);
+    bsdf_tree_adjoint(s, ix, gb, &x->bc, h, x->wi_local, nr->wo_local, NULL, f_bar, &k);
+    add_coord_bar(b, &k);
+    float co_bar = k.co, cio_bar = k.cio, to_bar = k.to, cob_bar = k.cob;
     switch (e->kind) {
     case EMITTER_AREA: {
         /* weight = Le(x_L) / pdf; x_L = hit of the fixed direction from x */
@@ -396,7 +451,8 @@ static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex
         float *gs = gbuf(gb, ix->emitter_slot[PARAM_EMITTER_SCALE][nr->emitter]);
         if (gs) gs[0] += v3_dot(weight_bar, dl.d_scale);
         /* wo = (p_L - x)/dist moves with x: wo_bar onto x */
-        vec3 wo_bar = v3_add(v3_add(v3_scale(h->ns, co_bar), v3_scale(wi, cio_bar)), v3_scale(x->fr.s, to_bar));
+        vec3 wo_bar = v3_add(v3_add(v3_scale(x->fr.n, co_bar), v3_scale(wi, cio_bar)), v3_scale(x->fr.s, to_bar));
+        wo_bar = v3_add(wo_bar, v3_scale(bsdf_base_normal(s, &s->bsdfs[s->shapes[h->shape].bsdf], h, wi), cob_bar));
         vec3 proj = v3_sub(wo_bar, v3_scale(wo, v3_dot(wo, wo_bar)));
         b->p = v3_sub(b->p, v3_scale(proj, 1.0f / dist));
         break;
@@ -410,10 +466,11 @@ static void nee_adjoint(const sweep *sw, const path_vertex *x, vec3 Abar, vertex
         break;
     case EMITTER_KIND_COUNT: break;
     }
-    /* cos_o = ns.wo, cos_io = wi.wo, tan_o = s.wo (wo fixed but for point lights, done above) */
+    /* cos_o = n.wo, cos_io = wi.wo, tan_o = s.wo, cos_ob = n_b.wo (wo fixed but for point lights, done above) */
     b->ns = v3_add(b->ns, v3_scale(wo, co_bar));
     b->wi = v3_add(b->wi, v3_scale(wo, cio_bar));
     b->s = v3_add(b->s, v3_scale(wo, to_bar));
+    b->nb = v3_add(b->nb, v3_scale(wo, cob_bar));
 }
 
 /* The emitter-outline sample: its detached value T * value times
@@ -439,18 +496,23 @@ static void continuation_adjoint(const sweep *sw, const path_vertex *x, vec3 Aba
     const scene *s = sw->s;
     const surface_hit *h = &x->h;
     vec3 wbar = v3_scale(v3_mul(Abar, A_next), x->rr / x->bs.pdf);
-    float co_bar = 0.0f, cio_bar = 0.0f, tio[2] = {0.0f, 0.0f};
+    coord_bar k;
+    memset(&k, 0, sizeof k);
     if (!x->bs.delta) {
-        bsdf_tree_adjoint(s, sw->ix, sw->gb, &x->bc, h->uv, x->wi_local, x->bs.wo, NULL, wbar, &b->ci, &co_bar,
-                          &cio_bar, tio, &b->uv);
-        b->ns = v3_add(b->ns, v3_scale(x->wo, co_bar));
-        b->wi = v3_add(b->wi, v3_scale(x->wo, cio_bar));
-        b->ti += tio[0];
-        b->s = v3_add(b->s, v3_scale(x->wo, tio[1]));
+        bsdf_tree_adjoint(s, sw->ix, sw->gb, &x->bc, h, x->wi_local, x->bs.wo, NULL, wbar, &k);
+        add_coord_bar(b, &k);
+        b->ns = v3_add(b->ns, v3_scale(x->wo, k.co));
+        b->wi = v3_add(b->wi, v3_scale(x->wo, k.cio));
+        b->s = v3_add(b->s, v3_scale(x->wo, k.to));
+        b->nb = v3_add(b->nb, v3_scale(x->wo, k.cob));
     } else {
-        bsdf_tree_adjoint(s, sw->ix, sw->gb, &x->bc, h->uv, x->wi_local, x->bs.wo, &x->bs, wbar, &b->ci, &co_bar,
-                          &cio_bar, tio, &b->uv);
-        d_delta_direction(v3_neg(x->d), h->ns, x->wo, x->bs.eta, wo_bar, &b->wi, &b->ns);
+        bsdf_tree_adjoint(s, sw->ix, sw->gb, &x->bc, h, x->wi_local, x->bs.wo, &x->bs, wbar, &k);
+        add_coord_bar(b, &k);
+        /* cos_ob = n_b.wo with wo following the frame's normal */
+        vec3 nb = bsdf_base_normal(s, &s->bsdfs[s->shapes[h->shape].bsdf], h, v3_neg(x->d));
+        b->nb = v3_add(b->nb, v3_scale(x->wo, k.cob));
+        wo_bar = v3_add(wo_bar, v3_scale(nb, k.cob));
+        d_delta_direction(v3_neg(x->d), x->fr.n, x->wo, x->bs.eta, wo_bar, &b->wi, &b->ns);
     }
 }
 
@@ -470,6 +532,33 @@ static vec3 escape_adjoint(const sweep *sw, const path_vertex *vs, int n, vec3 d
     return d_envmap_eval_dir(s, &s->emitters[s->env_emitter], vs[n - 1].wo, v3_scale(v3_mul(abar, Tn), esc->w));
 }
 
+/* The frame's adjoints at shaded vertex x onto its hit: returns the
+ * shading normal's. The frame's tangent follows the normal and the surface
+ * (anisotropic BSDFs); a normalmap's or bumpmap's perturbed normal takes
+ * b->ns and passes it on to the hit, the uv and its own parameters, and the
+ * unperturbed normal n_b = +-ns its own share. */
+static vec3 frame_adjoint(const sweep *sw, const path_vertex *x, vertex_bar *b, shape_grad *g)
+{
+    const scene *s = sw->s;
+    const surface_hit *h = &x->h;
+    int32_t bi = s->shapes[h->shape].bsdf;
+    const bsdf *bs = &s->bsdfs[bi];
+    vec3 wi = v3_neg(x->d), ns_bar = v3s(0.0f);
+    if (bs->kind != BSDF_NORMALMAP && bs->kind != BSDF_BUMPMAP) {
+        ns_bar = b->ns;
+        d_bsdf_shading_tangent(s, bs, h, b->s, &ns_bar, &b->p, g);
+        return ns_bar;
+    }
+    vec3 nb = bsdf_base_normal(s, bs, h, wi);
+    b->ns = v3_add(b->ns, v3_scale(nb, b->cnb));
+    b->nb = v3_add(b->nb, v3_scale(x->fr.n, b->cnb));
+    ns_bar = v3_dot(nb, h->ns) < 0.0f ? v3_neg(b->nb) : b->nb;
+    frame_grad fg = {g, NULL, gbuf(sw->gb, sw->ix->bsdf_slot[PARAM_BSDF_SCALE][bi])};
+    if (bs->shading.tex != PN_NONE) fg.tex = gbuf(sw->gb, sw->ix->texture_data[bs->shading.tex]);
+    d_bsdf_frame_normal(s, bs, h, wi, b->ns, &fg, &ns_bar, &b->p, &b->uv);
+    return ns_bar;
+}
+
 /* The sweep at vertex x: with A_i = E_i + N_i + w_i A_{i+1}, the local
  * terms' adjoints onto the hit and through d_shape_hit onto the ray that
  * found it (the previous vertex's position and outgoing direction, in
@@ -480,28 +569,28 @@ static vec3 vertex_adjoint(const sweep *sw, const path_vertex *x, vec3 abar, vec
     const surface_hit *h = &x->h;
     vec3 Abar = v3_mul(abar, x->T);
     vec3 A_in = v3_add(v3_add(x->E, x->N), x->next ? v3_mul(x->w_next, A_next) : v3s(0.0f));
-    vertex_bar b = {*p_bar, v3s(0.0f), v3s(0.0f), v2(0.0f, 0.0f), 0.0f, 0.0f, v3s(0.0f)};
+    vertex_bar b = {*p_bar, v3s(0.0f), v3s(0.0f), v2(0.0f, 0.0f), v2(0.0f, 0.0f), 0.0f, 0.0f, v3s(0.0f), v3s(0.0f), 0.0f};
     vec3 wi = v3_neg(x->d);
     emission_adjoint(sw, x, Abar, &b);
     if (x->nee) nee_adjoint(sw, x, Abar, &b);
     if (x->outline) outline_adjoint(sw, x, Abar, &b);
     if (x->next) continuation_adjoint(sw, x, Abar, A_next, *wo_bar, &b);
-    /* cos_i = ns.wi, tan_i = s.wi */
-    b.ns = v3_add(b.ns, v3_scale(wi, b.ci));
-    b.wi = v3_add(b.wi, v3_scale(h->ns, b.ci));
+    shape_grad g = shape_buffers(sw->s, sw->ix, sw->gb, sw->derived_bar, h->shape);
+    vec3 ns_bar = b.ns;
     if (x->shaded) {
+        /* cos_i = n.wi, tan_i = s.wi, cos_nb = n.n_b */
+        b.ns = v3_add(b.ns, v3_scale(wi, b.ci));
+        b.wi = v3_add(b.wi, v3_scale(x->fr.n, b.ci));
         b.s = v3_add(b.s, v3_scale(wi, b.ti));
         b.wi = v3_add(b.wi, v3_scale(x->fr.s, b.ti));
+        ns_bar = frame_adjoint(sw, x, &b, &g);
     }
-    shape_grad g = shape_buffers(sw->s, sw->ix, sw->gb, sw->derived_bar, h->shape);
-    /* the frame's tangent follows the normal and the surface (anisotropic BSDFs) */
-    if (x->shaded)
-        d_bsdf_shading_tangent(sw->s, &sw->s->bsdfs[sw->s->shapes[h->shape].bsdf], h, b.s, &b.ns, &b.p, &g);
     hit_adjoint ha;
     memset(&ha, 0, sizeof ha);
     ha.p = b.p;
-    ha.ns = b.ns;
+    ha.ns = ns_bar;
     ha.uv = b.uv;
+    ha.bary = b.bary;
     vec3 o_bar = v3s(0.0f), d_bar = v3_neg(b.wi);
     d_shape_hit(&sw->s->shapes[h->shape], h, x->o, x->d, &ha, &o_bar, &d_bar, &g);
     *p_bar = o_bar;

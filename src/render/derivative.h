@@ -46,6 +46,8 @@ typedef struct param_index {
     int32_t *bsdf_slot[PARAM_KIND_COUNT];  /* per bsdf, for the BSDF kinds */
     int32_t *emitter_slot[PARAM_KIND_COUNT];
     int32_t *texture_data;     /* per texture */
+    int32_t *attribute_base;   /* per shape: where its attributes start in mesh_attribute */
+    int32_t *mesh_attribute;   /* per attribute of every shape */
 } param_index;
 
 pn_status param_index_build(param_index *ix, const scene *s, const param_table *tab, errbuf *err);

@@ -57,6 +57,8 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
     case PARAM_EMITTER_IRRADIANCE:
     case PARAM_EMITTER_SCALE:
     case PARAM_TEXTURE_DATA:
+    case PARAM_MESH_ATTRIBUTE:
+    case PARAM_BSDF_SCALE:
     case PARAM_KIND_COUNT:
         break;
     }
@@ -92,18 +94,42 @@ static vec3 slot_dot(const scene *s, const fwd_spec *f, const tparam *tp, param_
     return r;
 }
 
-static closure_dot closure_tangent(const scene *s, const fwd_spec *f, int32_t bi, vec2 uv, vec2 uv_dot)
+/* slot_dot for a bsdf's slot at a hit, whose texture may be a mesh
+ * attribute: linear in the barycentrics (moving with the hit) and in the
+ * attribute's values (the parameter `<shape>.<attribute>`). */
+static vec3 slot_dot_at(const scene *s, const fwd_spec *f, const tparam *tp, param_kind k, int32_t obj,
+                        const tex_point *at, vec2 uv_dot, vec2 bary_dot)
+{
+    if (tp->tex == PN_NONE || s->textures[tp->tex].source == TEX_SOURCE_TEXELS)
+        return slot_dot(s, f, tp, k, obj, at->uv, uv_dot);
+    const texture *t = &s->textures[tp->tex];
+    vec3 d1, d2;
+    mesh_attribute_eval_dbary(s, t, at, &d1, &d2);
+    vec3 r = v3_add(v3_scale(d1, bary_dot.x), v3_scale(d2, bary_dot.y));
+    if (f->p->kind == PARAM_MESH_ATTRIBUTE && f->p->object == at->shape) {
+        const shape *sh = &s->shapes[at->shape];
+        const shape_attribute *a = shape_find_attribute(sh, t->attribute);
+        if (a && (uint32_t)(a - sh->attributes) == f->p->item)
+            r = v3_add(r, mesh_attribute_eval_data_tangent(s, t, at, f->tangent));
+    }
+    return r;
+}
+
+static closure_dot closure_tangent(const scene *s, const fwd_spec *f, int32_t bi, const tex_point *at, vec2 uv_dot,
+                                   vec2 bary_dot)
 {
     const bsdf *b = &s->bsdfs[bi];
     closure_dot cd;
     memset(&cd, 0, sizeof cd);
-    cd.reflectance = slot_dot(s, f, &b->reflectance, PARAM_BSDF_REFLECTANCE, bi, uv, uv_dot);
-    cd.specular_reflectance = slot_dot(s, f, &b->specular_reflectance, PARAM_BSDF_SPECULAR_REFLECTANCE, bi, uv, uv_dot);
+    cd.reflectance = slot_dot_at(s, f, &b->reflectance, PARAM_BSDF_REFLECTANCE, bi, at, uv_dot, bary_dot);
+    cd.specular_reflectance =
+        slot_dot_at(s, f, &b->specular_reflectance, PARAM_BSDF_SPECULAR_REFLECTANCE, bi, at, uv_dot, bary_dot);
     cd.specular_transmittance =
-        slot_dot(s, f, &b->specular_transmittance, PARAM_BSDF_SPECULAR_TRANSMITTANCE, bi, uv, uv_dot);
-    cd.alpha = slot_dot(s, f, &b->alpha, PARAM_BSDF_ALPHA, bi, uv, uv_dot).x;
-    if (b->anisotropic) cd.alpha_v = slot_dot(s, f, &b->alpha_v, PARAM_BSDF_ALPHA_V, bi, uv, uv_dot).x;
-    if (b->kind == BSDF_BLENDBSDF || b->kind == BSDF_MASK) cd.weight = slot_dot(s, f, &b->weight, PARAM_BSDF_WEIGHT, bi, uv, uv_dot).x;
+        slot_dot_at(s, f, &b->specular_transmittance, PARAM_BSDF_SPECULAR_TRANSMITTANCE, bi, at, uv_dot, bary_dot);
+    cd.alpha = slot_dot_at(s, f, &b->alpha, PARAM_BSDF_ALPHA, bi, at, uv_dot, bary_dot).x;
+    if (b->anisotropic) cd.alpha_v = slot_dot_at(s, f, &b->alpha_v, PARAM_BSDF_ALPHA_V, bi, at, uv_dot, bary_dot).x;
+    if (b->kind == BSDF_BLENDBSDF || b->kind == BSDF_MASK)
+        cd.weight = slot_dot_at(s, f, &b->weight, PARAM_BSDF_WEIGHT, bi, at, uv_dot, bary_dot).x;
     if (is_param(f, PARAM_BSDF_ETA, bi)) cd.eta = tan3(f);
     if (is_param(f, PARAM_BSDF_K, bi)) cd.k = tan3(f);
     return cd;
@@ -111,11 +137,18 @@ static closure_dot closure_tangent(const scene *s, const fwd_spec *f, int32_t bi
 
 /* The tangent of a BSDF value summed over the nodes of its tree (the
  * visitors of bsdf.h), each with its own parameters' tangents. */
+/* The tangents of the coordinates of bsdf_eval_d: cos_i, cos_o, cos_io,
+ * tan_i, tan_o, and for a normalmap or bumpmap cos_ob and cos_nb. */
+typedef struct coord_dot {
+    float ci, co, cio, ti, to, cob, cnb;
+} coord_dot;
+
 typedef struct value_tangent_ctx {
     const scene *s;
     const fwd_spec *f;
-    vec2 uv, uv_dot;
-    float ci, co, cio, ti, to;
+    tex_point at;
+    vec2 uv_dot, bary_dot;
+    coord_dot k;
     vec3 sum;
 } value_tangent_ctx;
 
@@ -124,20 +157,24 @@ static void node_tangent(void *ctx, const bsdf_closure *node, const bsdf_eval_d 
     value_tangent_ctx *v = ctx;
     closure_dot cd;
     if (node->index >= 0) {
-        cd = closure_tangent(v->s, v->f, node->index, v->uv, v->uv_dot);
+        cd = closure_tangent(v->s, v->f, node->index, &v->at, v->uv_dot, v->bary_dot);
     } else {
         memset(&cd, 0, sizeof cd);
     }
-    v->sum = v3_add(v->sum, bsdf_value_tangent_aniso(d, v->ci, v->co, v->cio, v->ti, v->to, &cd));
+    const coord_dot *k = &v->k;
+    vec3 r = bsdf_value_tangent_aniso(d, k->ci, k->co, k->cio, k->ti, k->to, &cd);
+    r = v3_add(r, v3_add(v3_scale(d->cos_ob, k->cob), v3_scale(d->cos_nb, k->cnb)));
+    v->sum = v3_add(v->sum, r);
 }
 
 /* The value (returned) and its tangent *dot at (wi, wo), or of the delta
- * lobe of rec when rec is not NULL. */
-static vec3 bsdf_tree_tangent(const scene *s, const fwd_spec *f, const bsdf_closure *c, vec2 uv, vec2 uv_dot, vec3 wi,
-                              vec3 wo, const bsdf_sample_rec *rec, float ci, float co, float cio, float ti, float to,
+ * lobe of rec when rec is not NULL, for the closure c of hit h (hit
+ * tangent ht). */
+static vec3 bsdf_tree_tangent(const scene *s, const fwd_spec *f, const bsdf_closure *c, const surface_hit *h,
+                              const hit_tangent *ht, vec3 wi, vec3 wo, const bsdf_sample_rec *rec, const coord_dot *k,
                               vec3 *dot)
 {
-    value_tangent_ctx v = {s, f, uv, uv_dot, ci, co, cio, ti, to, v3s(0.0f)};
+    value_tangent_ctx v = {s, f, {h->uv, h->shape, h->prim, h->bary}, ht->uv, ht->bary, *k, v3s(0.0f)};
     vec3 r = rec ? d_bsdf_delta_visit(c, wi, rec, node_tangent, &v) : d_bsdf_eval_visit(c, wi, wo, node_tangent, &v);
     *dot = v.sum;
     return r;
@@ -168,11 +205,41 @@ typedef struct path_tangent {
 } path_tangent;
 
 /* The tangents at a shaded vertex: of cos_i, of tan_i = s.wi and of the
- * frame's tangent s (anisotropic BSDFs; zero otherwise). */
+ * frame's tangent s (anisotropic BSDFs; zero otherwise); the frame's normal
+ * n (the shading normal, or a normalmap's or bumpmap's perturbed normal)
+ * and its tangent, and for those the unperturbed normal n_b, its tangent
+ * and that of cos_nb = n . n_b (zero otherwise). */
 typedef struct frame_dot {
     float ci, ti;
     vec3 s;
+    vec3 n, n_dot, nb, nb_dot;
+    float cnb;
 } frame_dot;
+
+/* The frame tangents of vertex x (hit tangent ht, viewer direction wi_w
+ * with tangent wi_w_dot). The perturbed frame of a normalmap or bumpmap
+ * follows the surface, the lookup and its own parameters (its texture's
+ * texels, the bump scale); its tangent s is not needed (its nested bsdf is
+ * isotropic: the loader refuses others). */
+static void vertex_frame_dot(const scene *s, const fwd_spec *f, const path_vertex *x, const hit_tangent *ht, vec3 wi_w,
+                             vec3 wi_w_dot, frame_dot *fd)
+{
+    const shape *sh = &s->shapes[x->h.shape];
+    const bsdf *b = &s->bsdfs[sh->bsdf];
+    bool perturbed = b->kind == BSDF_NORMALMAP || b->kind == BSDF_BUMPMAP;
+    frame_motion fm = {&f->st[x->h.shape], ht->ns, ht->p, ht->uv, NULL, 0.0f};
+    if (perturbed && b->shading.tex != PN_NONE && is_param(f, PARAM_TEXTURE_DATA, b->shading.tex))
+        fm.tex_dot = f->tangent;
+    if (is_param(f, PARAM_BSDF_SCALE, sh->bsdf)) fm.scale_dot = f->tangent[0];
+    fd->n = x->fr.n;
+    fd->n_dot = bsdf_frame_normal_dot(s, b, &x->h, wi_w, &fm);
+    fd->nb = bsdf_base_normal(s, b, &x->h, wi_w);
+    fd->nb_dot = v3_dot(fd->nb, x->h.ns) < 0.0f ? v3_neg(ht->ns) : perturbed ? ht->ns : v3s(0.0f);
+    fd->cnb = v3_dot(fd->n_dot, fd->nb) + v3_dot(fd->n, fd->nb_dot);
+    fd->ci = v3_dot(fd->n_dot, wi_w) + v3_dot(fd->n, wi_w_dot);
+    fd->s = perturbed ? v3s(0.0f) : bsdf_shading_tangent_dot(s, b, &x->h, ht->ns, ht->p, &f->st[x->h.shape]);
+    fd->ti = v3_dot(fd->s, wi_w) + v3_dot(x->fr.s, wi_w_dot);
+}
 
 /* Tangent of the next-event estimate N = f * weight * mis/sel of vertex x
  * (drawn by the path step) times its throughput x->T, whose tangent is
@@ -230,12 +297,11 @@ static vec3 nee_forward(const render_view *v, const fwd_spec *f, const path_vert
         break;
     case EMITTER_KIND_COUNT: break;
     }
-    float co_dot = v3_dot(ht->ns, wo) + v3_dot(h->ns, wo_dot);
-    float cio_dot = v3_dot(wi_w_dot, wo) + v3_dot(wi_w, wo_dot);
-    float to_dot = v3_dot(fd->s, wo) + v3_dot(x->fr.s, wo_dot);
+    coord_dot k = {fd->ci, v3_dot(fd->n_dot, wo) + v3_dot(fd->n, wo_dot), v3_dot(wi_w_dot, wo) + v3_dot(wi_w, wo_dot),
+                   fd->ti, v3_dot(fd->s, wo) + v3_dot(x->fr.s, wo_dot),
+                   v3_dot(fd->nb_dot, wo) + v3_dot(fd->nb, wo_dot), fd->cnb};
     vec3 f_dot;
-    vec3 fv = bsdf_tree_tangent(s, f, &x->bc, h->uv, ht->uv, x->wi_local, x->n.wo_local, NULL, fd->ci, co_dot, cio_dot,
-                                fd->ti, to_dot, &f_dot);
+    vec3 fv = bsdf_tree_tangent(s, f, &x->bc, h, ht, x->wi_local, x->n.wo_local, NULL, &k, &f_dot);
     vec3 dC = v3_add(v3_add(v3_mul(v3_mul(T_dot, fv), es.weight), v3_mul(v3_mul(T, f_dot), es.weight)),
                      v3_mul(v3_mul(T, fv), weight_dot));
     return v3_scale(dC, w);
@@ -292,19 +358,19 @@ static vec3 emission_forward(const render_view *v, const fwd_spec *f, const path
 static void continuation_forward(const scene *s, const fwd_spec *f, const path_vertex *x, const hit_tangent *ht,
                                  vec3 wi_w, vec3 wi_w_dot, const frame_dot *fd, path_tangent *t)
 {
-    float ci_dot = fd->ci;
     const bsdf_sample_rec *bs = &x->bs;
     vec3 w_dot, next_d_dot = v3s(0.0f);
     if (!bs->delta) {
-        float co_dot = v3_dot(ht->ns, x->wo), cio_dot = v3_dot(wi_w_dot, x->wo), to_dot = v3_dot(fd->s, x->wo);
-        bsdf_tree_tangent(s, f, &x->bc, x->h.uv, ht->uv, x->wi_local, bs->wo, NULL, ci_dot, co_dot, cio_dot, fd->ti,
-                          to_dot, &w_dot);
+        coord_dot k = {fd->ci, v3_dot(fd->n_dot, x->wo), v3_dot(wi_w_dot, x->wo), fd->ti, v3_dot(fd->s, x->wo),
+                       v3_dot(fd->nb_dot, x->wo), fd->cnb};
+        bsdf_tree_tangent(s, f, &x->bc, &x->h, ht, x->wi_local, bs->wo, NULL, &k, &w_dot);
         w_dot = v3_scale(w_dot, 1.0f / bs->pdf);
     } else {
-        bsdf_tree_tangent(s, f, &x->bc, x->h.uv, ht->uv, x->wi_local, bs->wo, bs, ci_dot, 0.0f, 0.0f, 0.0f, 0.0f,
-                          &w_dot);
+        /* the direction follows the frame's normal; cos_ob follows the direction */
+        next_d_dot = delta_direction_dot(wi_w, wi_w_dot, fd->n, fd->n_dot, x->wo, bs->eta);
+        coord_dot k = {fd->ci, 0.0f, 0.0f, 0.0f, 0.0f, v3_dot(fd->nb_dot, x->wo) + v3_dot(fd->nb, next_d_dot), fd->cnb};
+        bsdf_tree_tangent(s, f, &x->bc, &x->h, ht, x->wi_local, bs->wo, bs, &k, &w_dot);
         w_dot = v3_scale(w_dot, 1.0f / bs->pdf);
-        next_d_dot = delta_direction_dot(wi_w, wi_w_dot, x->h.ns, ht->ns, x->wo, bs->eta);
     }
     t->T_dot = v3_add(v3_mul(t->T_dot, bs->weight), v3_mul(x->T, w_dot));
     if (x->rr != 1.0f) t->T_dot = v3_scale(t->T_dot, x->rr);
@@ -349,9 +415,7 @@ vec3 path_li_forward(const render_view *v, const fwd_spec *f, int max_depth, vec
 
         vec3 wi_w = v3_neg(x.d), wi_w_dot = v3_neg(t.d_dot);
         frame_dot fd;
-        fd.ci = v3_dot(ht.ns, wi_w) + v3_dot(x.h.ns, wi_w_dot);
-        fd.s = bsdf_shading_tangent_dot(s, &s->bsdfs[sh->bsdf], &x.h, ht.ns, ht.p, &f->st[x.h.shape]);
-        fd.ti = v3_dot(fd.s, wi_w) + v3_dot(x.fr.s, wi_w_dot);
+        vertex_frame_dot(s, f, &x, &ht, wi_w, wi_w_dot, &fd);
         if (x.nee_drawn)
             L_dot = v3_add(L_dot, x.nee ? nee_forward(v, f, &x, &ht, wi_w, wi_w_dot, &fd, t.T_dot) : v3s(0.0f));
         if (x.outline) L_dot = v3_add(L_dot, outline_forward(v, f, &x, ht.p));

@@ -43,6 +43,7 @@ static pn_status add(builder *b, const char *base, const char *suffix, param_kin
     if (!p->key) return pn_error(b->err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the parameter table");
     p->kind = kind;
     p->object = object;
+    p->item = 0;
     p->size = (uint32_t)size;
     b->t.count++;
     return PN_OK;
@@ -120,6 +121,12 @@ static pn_status add_shape(builder *b, const char *name, int32_t i)
             st = add(b, name, "vertex_normals", PARAM_MESH_NORMALS, i, 3ull * sh->vertex_count);
         if (st == PN_OK && sh->texcoords)
             st = add(b, name, "vertex_texcoords", PARAM_MESH_TEXCOORDS, i, 2ull * sh->vertex_count);
+        /* its attributes under their own names, as Mitsuba's traverse lists them */
+        for (uint32_t k = 0; k < sh->attribute_count && st == PN_OK; ++k) {
+            st = add(b, name, sh->attributes[k].name, PARAM_MESH_ATTRIBUTE, i,
+                     (uint64_t)sh->attributes[k].channels * sh->vertex_count);
+            if (st == PN_OK) b->t.items[b->t.count - 1].item = k;
+        }
         break;
     case SHAPE_SPHERE:
         st = add(b, name, "center", PARAM_SPHERE_CENTER, i, 3);
@@ -149,10 +156,13 @@ static pn_status add_bsdf(builder *b, const char *name, int32_t i)
     case BSDF_ROUGHDIELECTRIC: spec = trans = alpha = true; break;
     case BSDF_BLENDBSDF: return add_tparam(b, name, "weight", &bs->weight, PARAM_BSDF_WEIGHT, i, 1);
     case BSDF_MASK: return add_tparam(b, name, "opacity", &bs->weight, PARAM_BSDF_WEIGHT, i, 1);
-    /* their own parameters (the normal map, the height texture, scale) move the perturbed frame, whose
-     * derivatives are not computed (docs/derivatives.md): none are listed; the nested bsdf's are its own */
+    /* the perturbing texture's texels (a normal map given as a constant has none) and the bump scale; the
+     * nested bsdf's parameters are its own */
     case BSDF_NORMALMAP:
-    case BSDF_BUMPMAP: return PN_OK;
+        return bs->shading.tex == PN_NONE ? PN_OK : add_tparam(b, name, "normalmap", &bs->shading, PARAM_TEXTURE_DATA, i, 3);
+    case BSDF_BUMPMAP:
+        st = add_tparam(b, name, "nested_texture", &bs->shading, PARAM_TEXTURE_DATA, i, 3);
+        return st != PN_OK ? st : add(b, name, "scale", PARAM_BSDF_SCALE, i, 1);
     case BSDF_KIND_COUNT: break;
     }
     if (refl) st = add_tparam(b, name, refl_name, &bs->reflectance, PARAM_BSDF_REFLECTANCE, i, 3);
@@ -273,6 +283,8 @@ float *param_data(scene *s, const param *p)
     /* envmap lookups multiply by e->scale (radiance.value only mirrors it at load) */
     case PARAM_EMITTER_SCALE: return &s->emitters[p->object].scale;
     case PARAM_TEXTURE_DATA: return s->textures[p->object].data;
+    case PARAM_MESH_ATTRIBUTE: return s->shapes[p->object].attributes[p->item].data;
+    case PARAM_BSDF_SCALE: return &s->bsdfs[p->object].bump_scale;
     case PARAM_KIND_COUNT: break;
     }
     return NULL;

@@ -27,7 +27,9 @@ typedef enum param_kind {
     PARAM_EMITTER_INTENSITY,   /* point */
     PARAM_EMITTER_IRRADIANCE,  /* directional */
     PARAM_EMITTER_SCALE,       /* envmap */
-    PARAM_TEXTURE_DATA,        /* object: texture (a textured slot or an envmap) */
+    PARAM_TEXTURE_DATA,        /* object: texture (a textured slot, an envmap, a normal map or bump map) */
+    PARAM_MESH_ATTRIBUTE,      /* object: shape, item: its attribute (mesh_attribute's values) */
+    PARAM_BSDF_SCALE,          /* bsdf: a bumpmap's scale */
     PARAM_KIND_COUNT
 } param_kind;
 
@@ -35,6 +37,7 @@ typedef struct param {
     char *key;
     param_kind kind;
     int32_t object;            /* index of the shape, bsdf, emitter or texture */
+    uint32_t item;             /* PARAM_MESH_ATTRIBUTE: the attribute's index in the shape (else 0) */
     uint32_t size;             /* floats */
 } param;
 

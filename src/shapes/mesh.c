@@ -433,6 +433,8 @@ void d_mesh_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hit
         bb[1] += adj->uv.x;
         bb[2] += adj->uv.y;
     }
+    bb[1] += adj->bary.x;
+    bb[2] += adj->bary.y;
     if (tt.inv_mlen > 0.0f) {
         vec3 m_bar = project_scaled(adj->ns, tt.u, tt.s * tt.inv_mlen);
         for (int i = 0; i < 3; ++i) {

@@ -79,6 +79,7 @@ void shape_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, ve
 typedef struct hit_adjoint {
     vec3 p, ng, ns;
     vec2 uv;
+    vec2 bary;                /* meshes: of the barycentrics b1, b2 (mesh attributes); ignored by other kinds */
 } hit_adjoint;
 
 /* Gradient buffers of one shape (accumulated); NULL pointers are skipped. */
