@@ -327,13 +327,75 @@ static void test_feature_scenes(void **state)
     }
     closedir(d);
     /* the set of bench/mitsuba_compat.py (a scene lost would go unnoticed) */
-    assert_true(count >= 7);
+    assert_true(count >= 13);
 }
 
 /* ---- sensors and their parts ------------------------------------------------------ */
 /* Top-level samplers, films and filters with an id, referenced from sensors
  * and films (Mitsuba's documentation scenes share one sampler so); the
  * orthographic and thinlens sensors. */
+/* normalmap, bumpmap and mesh_attribute: what the feature scenes load to,
+ * the integer-colour warning Mitsuba gives too, and the errors. */
+#define EMIT "<emitter type=\"constant\"/>"
+#define TRI "<shape type=\"ply\"><string name=\"filename\" value=\"meshes/uchar_colors.ply\"/>\n"
+static void test_shading_plugins(void **state)
+{
+    (void)state;
+    scene s;
+    warning_list w;
+    load_ok(DATA "/features/normalmap.xml", NULL, &s, &w);
+    assert_int_equal(s.bsdfs[s.shapes[0].bsdf].kind, BSDF_NORMALMAP);
+    assert_true(s.bsdfs[s.shapes[0].bsdf].twosided && s.bsdfs[s.shapes[0].bsdf].shadowing);
+    assert_int_equal(s.bsdfs[s.bsdfs[s.shapes[1].bsdf].nested[0]].kind, BSDF_DIFFUSE);
+    scene_clear(&s);
+    warnings_clear(&w);
+    load_ok(DATA "/features/bumpmap.xml", NULL, &s, &w);
+    assert_int_equal(s.bsdfs[s.shapes[1].bsdf].kind, BSDF_BUMPMAP);
+    assert_true(s.bsdfs[s.shapes[1].bsdf].bump_scale == 0.05f);
+    scene_clear(&s);
+    warnings_clear(&w);
+    load_ok(DATA "/features/mesh_attribute.xml", NULL, &s, &w);
+    assert_int_equal(s.shapes[0].attribute_count, 2);
+    assert_string_equal(s.shapes[0].attributes[0].name, "vertex_color");
+    assert_string_equal(s.shapes[0].attributes[1].name, "vertex_gloss");
+    scene_clear(&s);
+    warnings_clear(&w);
+    /* uchar colours are taken as they are (0-255), with Mitsuba's warning */
+    load_ok(NULL, HEAD EMIT TRI "<bsdf type=\"diffuse\"><texture type=\"mesh_attribute\" name=\"reflectance\">"
+                  "<string name=\"name\" value=\"vertex_color\"/></texture></bsdf></shape></scene>", &s, &w);
+    assert_int_equal(w.count, 1);
+    assert_non_null(strstr(w.msgs[0], "integer fields"));
+    assert_true(s.shapes[0].attributes[0].data[0] == 255.0f);
+    scene_clear(&s);
+    warnings_clear(&w);
+    expect_error(NULL, HEAD EMIT TRI "<bsdf type=\"diffuse\"><texture type=\"mesh_attribute\" name=\"reflectance\">"
+                 "<string name=\"name\" value=\"vertex_uv\"/></texture></bsdf></shape></scene>", false,
+                 PN_ERROR_SCENE, "no attribute 'vertex_uv'", NULL);
+    expect_error(NULL, HEAD EMIT TRI "<bsdf type=\"diffuse\"><texture type=\"mesh_attribute\" name=\"reflectance\">"
+                 "<string name=\"name\" value=\"face_color\"/></texture></bsdf></shape></scene>", false,
+                 PN_ERROR_UNSUPPORTED, "face attributes", NULL);
+    expect_error(NULL, HEAD EMIT TRI "<bsdf type=\"diffuse\"><texture type=\"mesh_attribute\" name=\"reflectance\">"
+                 "<string name=\"name\" value=\"color\"/></texture></bsdf></shape></scene>", false,
+                 PN_ERROR_SCENE, "must start with vertex_", NULL);
+    expect_error(NULL, HEAD TRI "<emitter type=\"area\"><texture type=\"mesh_attribute\" name=\"radiance\">"
+                 "<string name=\"name\" value=\"vertex_color\"/></texture></emitter></shape></scene>", false,
+                 PN_ERROR_UNSUPPORTED, "mesh_attribute", "radiance");
+    expect_error(NULL, HEAD EMIT "<shape type=\"sphere\"><bsdf type=\"bumpmap\"><texture type=\"checkerboard\"/>"
+                 "<bsdf type=\"diffuse\"/></bsdf></shape></scene>", false, PN_ERROR_UNSUPPORTED, "meshes only", NULL);
+    expect_error(NULL, HEAD EMIT "<shape type=\"rectangle\"><bsdf type=\"blendbsdf\"><float name=\"weight\" "
+                 "value=\"0.5\"/><bsdf type=\"normalmap\"><rgb name=\"normalmap\" value=\"0.5,0.5,1\"/>"
+                 "<bsdf type=\"diffuse\"/></bsdf><bsdf type=\"diffuse\"/></bsdf></shape></scene>", false,
+                 PN_ERROR_UNSUPPORTED, "normalmap or bumpmap nested", NULL);
+    expect_error(NULL, HEAD EMIT "<shape type=\"rectangle\"><bsdf type=\"normalmap\"><bsdf type=\"diffuse\"/>"
+                 "</bsdf></shape></scene>", false, PN_ERROR_SCENE, "needs a texture named normalmap", NULL);
+    expect_error(NULL, HEAD EMIT "<shape type=\"rectangle\"><bsdf type=\"normalmap\"><rgb name=\"normalmap\" "
+                 "value=\"0.5,0.5,1\"/><bsdf type=\"roughconductor\"><float name=\"alpha_u\" value=\"0.1\"/>"
+                 "<float name=\"alpha_v\" value=\"0.3\"/></bsdf></bsdf></shape></scene>", false,
+                 PN_ERROR_UNSUPPORTED, "anisotropic", NULL);
+    expect_error(NULL, HEAD EMIT "<shape type=\"rectangle\"><bsdf type=\"bumpmap\"><bsdf type=\"diffuse\"/>"
+                 "</bsdf></shape></scene>", false, PN_ERROR_SCENE, "exactly one nested texture", NULL);
+}
+
 static void test_sensor_parts(void **state)
 {
     (void)state;
@@ -421,6 +483,7 @@ int main(void)
         cmocka_unit_test(test_unused_properties),
         cmocka_unit_test(test_define_without_default),
         cmocka_unit_test(test_feature_scenes),
+        cmocka_unit_test(test_shading_plugins),
         cmocka_unit_test(test_sensor_parts),
         cmocka_unit_test(test_sensor_errors),
     };

@@ -247,6 +247,46 @@ static void test_ply_ascii_extras(void **state)
     mesh_free_arrays(&s);
 }
 
+/* Vertex attributes as Mitsuba groups them: red green blue (uchar, taken
+ * as they are) is vertex_color, a run PREFIX_x PREFIX_y PREFIX_z is
+ * vertex_PREFIX, a one-field run vertex_PREFIX with one channel, a run of
+ * r g b postfixes vertex_PREFIX_color; alpha, two-field runs and names
+ * without a postfix are skipped. */
+static void test_ply_attributes(void **state)
+{
+    (void)state;
+    static const char text[] =
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+        "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n"
+        "property float dir_x\nproperty float dir_y\nproperty float dir_z\nproperty double w_x\n"
+        "property float tint_r\nproperty float tint_g\nproperty float tint_b\n"
+        "property float pair_x\nproperty float pair_y\nproperty float plain\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0 255 128 0 7 1 0 0 0.5 0.1 0.2 0.3 9 9 9\n"
+        "1 0 0 0 255 64 7 0 1 0 0.25 0.4 0.5 0.6 9 9 9\n"
+        "0 1 0 10 20 30 7 0 0 1 0.125 0.7 0.8 0.9 9 9 9\n3 0 1 2\n";
+    shape s = blank();
+    errbuf err;
+    pn_status st = read_text(text, true, &err, &s);
+    if (st != PN_OK) fprintf(stderr, "%s\n", err.msg);
+    assert_int_equal(st, PN_OK);
+    assert_int_equal(s.attribute_count, 4);
+    const char *names[4] = {"vertex_color", "vertex_dir", "vertex_w", "vertex_tint_color"};
+    const uint32_t channels[4] = {3, 3, 1, 3};
+    for (int k = 0; k < 4; ++k) {
+        assert_string_equal(s.attributes[k].name, names[k]);
+        assert_int_equal(s.attributes[k].channels, channels[k]);
+    }
+    assert_true(s.attributes[0].integer && !s.attributes[1].integer);
+    const float *c = s.attributes[0].data;
+    assert_true(c[0] == 255.0f && c[1] == 128.0f && c[2] == 0.0f && c[5] == 64.0f && c[8] == 30.0f);
+    assert_true(s.attributes[1].data[4] == 1.0f && s.attributes[1].data[8] == 1.0f);
+    assert_true(s.attributes[2].data[0] == 0.5f && s.attributes[2].data[2] == 0.125f);
+    assert_true(s.attributes[3].data[3] == 0.4f && s.attributes[3].data[8] == 0.9f);
+    mesh_free_arrays(&s);
+    assert_null(s.attributes);
+}
+
 typedef struct bytes { unsigned char data[4096]; size_t n; bool be; } bytes;
 
 static void put(bytes *b, const void *v, size_t size)
@@ -841,7 +881,7 @@ int main(void)
         cmocka_unit_test(test_obj_uv_seam),      cmocka_unit_test(test_obj_mixed_lines),
         cmocka_unit_test(test_obj_errors),       cmocka_unit_test(test_ply_ascii_extras),
         cmocka_unit_test(test_ply_binary_le),    cmocka_unit_test(test_ply_binary_be),
-        cmocka_unit_test(test_ply_errors),       cmocka_unit_test(test_serialized),       cmocka_unit_test(test_rectangle),
+        cmocka_unit_test(test_ply_errors),       cmocka_unit_test(test_ply_attributes),       cmocka_unit_test(test_serialized),       cmocka_unit_test(test_rectangle),
         cmocka_unit_test(test_cube),             cmocka_unit_test(test_disk), cmocka_unit_test(test_cylinder),
         cmocka_unit_test(test_torus_knot),       cmocka_unit_test(test_transform),
         cmocka_unit_test(test_validate),

@@ -366,12 +366,16 @@ void pn_free(void *ptr);
  *   .specular_transmittance.value (3 each), .alpha.value (1), .eta, .k (3),
  *   <bsdf id>.<slot>.data for a textured slot (3 floats per texel),
  *   <emitter id>.radiance.value / .intensity.value / .irradiance.value (3),
- *   <emitter id>.scale (1) and <emitter id>.data (envmap texels).
+ *   <emitter id>.scale (1) and <emitter id>.data (envmap texels),
+ *   <shape id>.vertex_color, .vertex_NAME (a PLY's vertex attributes, 1 or
+ *   3 floats per vertex, flat), <bsdf id>.normalmap.data (a normalmap's
+ *   texels), <bsdf id>.nested_texture.data and .scale (1) of a bumpmap.
  * Objects without an id are named by kind and index: shape_2, bsdf_0, ... */
 typedef struct pn_param_info {
     const char *key;    /* lives as long as the scene */
     uint32_t size;      /* number of floats */
-    const char *kind;   /* "positions", "normals", "texcoords", "point", "scalar", "rgb", "texels" */
+    const char *kind;   /* "positions", "normals", "texcoords", "point", "scalar", "rgb", "texels",
+                           "attribute" (a mesh's vertex attribute, 1 or 3 floats per vertex) */
 } pn_param_info;
 
 /* Number of differentiable parameters of the scene. */

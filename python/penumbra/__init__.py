@@ -45,7 +45,7 @@ __version__ = "%d.%d.%d" % (_core.VERSION_MAJOR, _core.VERSION_MINOR, _core.VERS
 # The array shape of each parameter kind (pn_param_info.kind): the trailing
 # dimension, or None for a flat array.
 _KIND_COLUMNS = {"positions": 3, "normals": 3, "texcoords": 2, "texels": 3,
-                 "point": None, "rgb": None, "scalar": None}
+                 "point": None, "rgb": None, "scalar": None, "attribute": None}
 
 
 def _define_value(value):
@@ -233,7 +233,7 @@ class SceneParameters:
         return self._entry(key)[0]
 
     def kind(self, key):
-        """"positions", "normals", "texcoords", "point", "scalar", "rgb" or "texels"."""
+        """"positions", "normals", "texcoords", "point", "scalar", "rgb", "texels" or "attribute"."""
         return self._entry(key)[1]
 
     def shape(self, key):

@@ -16,6 +16,13 @@ void mesh_free_arrays(shape *sh)
     mem_free(sh->normals);
     mem_free(sh->texcoords);
     mem_free(sh->faces);
+    for (uint32_t k = 0; k < sh->attribute_count; ++k) {
+        mem_free(sh->attributes[k].name);
+        mem_free(sh->attributes[k].data);
+    }
+    mem_free(sh->attributes);
+    sh->attributes = NULL;
+    sh->attribute_count = 0;
     sh->positions = sh->normals = sh->texcoords = NULL;
     sh->faces = NULL;
     sh->vertex_count = sh->face_count = 0;
