@@ -10,6 +10,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -255,6 +256,142 @@ static void test_texture_data_tangent_and_adjoint(void **state)
             }
 }
 
+/* Bump maps' second order: the mixed partial against central differences of
+ * texture_eval_duv (d f_u / dv; d f_u / du is zero inside a cell), and the
+ * partials' data tangent against differences of perturbed data with its
+ * adjoint as its transpose (the partials are linear in the texels). */
+static void test_duv2_and_gradient_data(void **state)
+{
+    (void)state;
+    rng r = rng_make(75, 0, 0, 0);
+    for (int wi = 0; wi < 3; ++wi) {
+        texture t = make_texture(&r, 6, 5, TEX_FILTER_BILINEAR, WRAPS[wi]);
+        t.uv_scale[0] = 1.3f;
+        t.uv_scale[1] = -0.9f;
+        t.uv_offset[0] = -0.21f;
+        t.uv_offset[1] = 0.95f; /* v s + o in [0.14, 0.86]: inside the clamp's centres */
+        size_t n = 3 * 6 * 5;
+        float *v = random_array(&r, n, -1.0f, 1.0f), *g = malloc(sizeof(float) * n), *base = t.data;
+        float *plus = malloc(sizeof(float) * n), *minus = malloc(sizeof(float) * n);
+        assert_non_null(g);
+        assert_non_null(plus);
+        assert_non_null(minus);
+        int checked = 0, nonzero = 0;
+        for (int it = 0; it < 3000 && checked < 300; ++it) {
+            vec2 uv = v2(rand_range(&r, 0.25f, 0.85f), rand_range(&r, 0.1f, 0.9f));
+            float x = (uv.x * t.uv_scale[0] + t.uv_offset[0]) * 6.0f - 0.5f;
+            float y = (uv.y * t.uv_scale[1] + t.uv_offset[1]) * 5.0f - 0.5f;
+            /* a step of 1e-3 moves y by < 0.005 texels: both points in one cell */
+            if (dist_to_int(x) < 0.03f || dist_to_int(y) < 0.03f) continue;
+            vec3 du, dv, duv, dup, dvp, dum, dvm;
+            texture_eval_duv2(&t, uv, &du, &dv, &duv);
+            const float h = 1e-3f;
+            float vp = uv.y + h, vm = uv.y - h;
+            texture_eval_duv(&t, v2(uv.x, vp), &dup, &dvp);
+            texture_eval_duv(&t, v2(uv.x, vm), &dum, &dvm);
+            vec3 fd = v3_scale(v3_sub(dup, dum), 1.0f / (vp - vm));
+            /* f_u is linear in v within a cell: rounding only, f_u ~ 10 rounded to 1e-6 over 2e-3 */
+            assert_true(vmaxabs(v3_sub(fd, duv)) <= 2e-3f * (1.0f + vmaxabs(duv)));
+            if (vmaxabs(duv) > 1.0f) ++nonzero;
+            /* data: f_u and f_v of base +- v/2 */
+            for (size_t k = 0; k < n; ++k) {
+                plus[k] = base[k] + 0.5f * v[k];
+                minus[k] = base[k] - 0.5f * v[k];
+            }
+            vec3 jdu, jdv, pu, pv, mu, mv;
+            texture_eval_duv_data_tangent(&t, uv, v, &jdu, &jdv);
+            t.data = plus;
+            texture_eval_duv(&t, uv, &pu, &pv);
+            t.data = minus;
+            texture_eval_duv(&t, uv, &mu, &mv);
+            t.data = base;
+            /* linear: rounding of partials ~10 (1e-6) */
+            assert_true(vmaxabs(v3_sub(v3_sub(pu, mu), jdu)) <= 1e-4f);
+            assert_true(vmaxabs(v3_sub(v3_sub(pv, mv), jdv)) <= 1e-4f);
+            vec3 au = v3(rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f));
+            vec3 av = v3(rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f), rand_range(&r, -1.0f, 1.0f));
+            for (size_t k = 0; k < n; ++k) g[k] = 0.25f;
+            d_texture_eval_duv_data(&t, uv, au, av, g);
+            double lhs = vdot(au, jdu) + vdot(av, jdv), rhs = 0.0, mag = 0.0;
+            for (size_t k = 0; k < n; ++k) {
+                rhs += ((double)g[k] - 0.25) * (double)v[k];
+                mag += fabs(((double)g[k] - 0.25) * (double)v[k]);
+            }
+            assert_true(fabs(lhs - rhs) <= 1e-5 * (mag + fabs(lhs)) + 1e-6);
+            ++checked;
+        }
+        assert_true(checked == 300 && nonzero > 200);
+        free(v);
+        free(g);
+        free(plus);
+        free(minus);
+        free(t.data);
+    }
+}
+
+/* mesh_attribute: the barycentric interpolation of a mesh's vertex
+ * attribute (3 channels, and 1 channel as gray) times the scale, its
+ * barycentric partials against differences (exact: it is linear), its data
+ * tangent and adjoint; a lookup without a mesh hit is black. */
+static void test_mesh_attribute(void **state)
+{
+    (void)state;
+    float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0}, col[9] = {0.1f, 0.2f, 0.3f, 0.5f, 0.4f, 0.9f, 0.7f, 0.0f, 0.6f};
+    float w1[3] = {0.25f, 0.75f, 0.5f};
+    uint32_t faces[3] = {0, 1, 2};
+    shape_attribute attrs[2] = {{"vertex_color", 3, col, false}, {"vertex_w", 1, w1, false}};
+    shape sh;
+    memset(&sh, 0, sizeof sh);
+    sh.kind = SHAPE_MESH;
+    sh.vertex_count = 3;
+    sh.face_count = 1;
+    sh.positions = pos;
+    sh.faces = faces;
+    sh.attributes = attrs;
+    sh.attribute_count = 2;
+    scene s;
+    memset(&s, 0, sizeof s);
+    s.shapes = &sh;
+    s.shape_count = 1;
+    texture t;
+    memset(&t, 0, sizeof t);
+    t.source = TEX_SOURCE_MESH_ATTRIBUTE;
+    t.attribute = "vertex_color";
+    t.attribute_scale = 2.0f;
+    tex_point p = {v2(0.0f, 0.0f), 0, 0, v2(0.2f, 0.3f)};
+    vec3 c = texture_eval_at(&s, &t, &p);
+    /* 2 (0.5 (0.1, 0.2, 0.3) + 0.2 (0.5, 0.4, 0.9) + 0.3 (0.7, 0, 0.6)) */
+    assert_true(fabsf(c.x - 0.72f) < 1e-6f && fabsf(c.y - 0.36f) < 1e-6f && fabsf(c.z - 1.02f) < 1e-6f);
+    vec3 d1, d2;
+    mesh_attribute_eval_dbary(&s, &t, &p, &d1, &d2);
+    tex_point q = p;
+    q.bary.x += 0.1f;
+    vec3 c1 = texture_eval_at(&s, &t, &q);
+    assert_true(vmaxabs(v3_sub(v3_scale(v3_sub(c1, c), 10.0f), d1)) < 1e-5f);
+    q = p;
+    q.bary.y += 0.1f;
+    vec3 c2 = texture_eval_at(&s, &t, &q);
+    assert_true(vmaxabs(v3_sub(v3_scale(v3_sub(c2, c), 10.0f), d2)) < 1e-5f);
+    float vdot_[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, g[9] = {0};
+    vec3 jt = mesh_attribute_eval_data_tangent(&s, &t, &p, vdot_);
+    assert_true(fabsf(jt.x - 1.0f) < 1e-6f && fabsf(jt.y - 0.4f) < 1e-6f && fabsf(jt.z - 0.6f) < 1e-6f);
+    vec3 a = v3(0.3f, -0.7f, 0.2f);
+    d_mesh_attribute_eval_data(&s, &t, &p, a, g);
+    double rhs = 0.0;
+    for (int k = 0; k < 9; ++k) rhs += (double)g[k] * (double)vdot_[k];
+    assert_true(fabs(vdot(a, jt) - rhs) < 1e-6);
+    t.attribute = "vertex_w";
+    c = texture_eval_at(&s, &t, &p);
+    assert_true(fabsf(c.x - 2.0f * (0.5f * 0.25f + 0.2f * 0.75f + 0.3f * 0.5f)) < 1e-6f && c.x == c.y && c.y == c.z);
+    float gw[3] = {0};
+    d_mesh_attribute_eval_data(&s, &t, &p, v3(1.0f, 1.0f, 1.0f), gw);
+    assert_true(fabsf(gw[0] - 3.0f) < 1e-6f && fabsf(gw[1] - 1.2f) < 1e-6f && fabsf(gw[2] - 1.8f) < 1e-6f);
+    tex_point none = tex_point_uv(v2(0.3f, 0.3f));
+    assert_true(v3_is_zero(texture_eval_at(&s, &t, &none)));
+    t.attribute = "vertex_missing";
+    assert_true(v3_is_zero(texture_eval_at(&s, &t, &p)));
+}
+
 /* ---- envmap data tangent and adjoint ------------------------------------- */
 static mat4 rotation(vec3 a, float angle)
 {
@@ -491,6 +628,8 @@ int main(void)
         cmocka_unit_test(test_duv_mirror_and_clamp),
         cmocka_unit_test(test_duv_nearest_is_zero),
         cmocka_unit_test(test_texture_data_tangent_and_adjoint),
+        cmocka_unit_test(test_duv2_and_gradient_data),
+        cmocka_unit_test(test_mesh_attribute),
         cmocka_unit_test(test_envmap_data_tangent_and_adjoint),
         cmocka_unit_test(test_envmap_direction_derivative),
         cmocka_unit_test(test_area_sample_reports_shape_point),
