@@ -76,7 +76,7 @@ static bsdf_closure rough_aniso(microfacet_kind dist, float au, float av, bool v
  * roughconductor 1; weight 0.4); bsdf 5 = blend(blend(diffuse 0,
  * anisotropic roughconductor 3; 0.7) 4, roughdielectric 6; 0.3). */
 static scene g_blend_scene;
-static bsdf g_blend_bsdfs[8];
+static bsdf g_blend_bsdfs[9];
 
 static bsdf_closure blend_closure(int top)
 {
@@ -112,10 +112,24 @@ static bsdf_closure blend_closure(int top)
         bsdf_set_defaults(&b[7], BSDF_MASK);
         b[7].nested[0] = 2;
         b[7].weight.value = v3s(0.6f);
+        /* bsdf 8: normalmap over the blend 2 (its frame is set by normalmap_closure) */
+        bsdf_set_defaults(&b[8], BSDF_NORMALMAP);
+        b[8].nested[0] = 2;
         g_blend_scene.bsdfs = b;
-        g_blend_scene.bsdf_count = 8;
+        g_blend_scene.bsdf_count = 9;
     }
     return bsdf_resolve(&g_blend_scene, &g_blend_bsdfs[top], v2(0.5f, 0.5f));
+}
+
+/* The normalmap over blendbsdf(diffuse, roughconductor) in a perturbed frame
+ * whose unperturbed normal is tilted by ~25 degrees (as bsdf_at_hit would
+ * set it), with the bump-terminator shadowing: the side test rejects some
+ * directions, the shadowing scales the rest. */
+static bsdf_closure normalmap_closure(void)
+{
+    bsdf_closure c = blend_closure(8);
+    c.base_n = v3_normalize(v3(0.35f, -0.2f, 0.9f));
+    return c;
 }
 
 /* A roughplastic closure (diffuse reflectance (0.2, 0.5, 0.8)). Its coating
@@ -378,6 +392,13 @@ static int build_chi2_cases(chi2_case *cases)
         snprintf(tc->name, sizeof tc->name, "mask 0.6 of blendbsdf(diffuse, roughconductor) cos_i=%.2f",
                  (double)tc->wi.z);
     }
+    for (int w = 0; w < 2; ++w) {
+        chi2_case *tc = &cases[n++];
+        tc->c = normalmap_closure();
+        tc->wi = dir(w ? 0.35f : 0.8f, 1.3f);
+        snprintf(tc->name, sizeof tc->name, "normalmap over blendbsdf(diffuse, roughconductor) cos_i=%.2f",
+                 (double)tc->wi.z);
+    }
     for (int top = 0; top < 2; ++top)
         for (int w = 0; w < 2; ++w) {
             chi2_case *tc = &cases[n++];
@@ -467,12 +488,14 @@ static int build_all_closures(bsdf_closure *out)
     out[n++] = blend_closure(2);
     out[n++] = blend_closure(5);
     out[n++] = blend_closure(7);
+    out[n++] = normalmap_closure();
     return n;
 }
 
 static bool is_opaque(bsdf_kind k)
 {
-    return k != BSDF_DIELECTRIC && k != BSDF_ROUGHDIELECTRIC && k != BSDF_BLENDBSDF && k != BSDF_MASK;
+    return k != BSDF_DIELECTRIC && k != BSDF_ROUGHDIELECTRIC && k != BSDF_BLENDBSDF && k != BSDF_MASK &&
+           k != BSDF_NORMALMAP && k != BSDF_BUMPMAP;
 }
 
 /* Anisotropic roughness with alpha_u = alpha_v is the isotropic lobe: value,
