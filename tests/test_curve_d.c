@@ -476,6 +476,7 @@ static void adjoint_identity(void **state)
         hit_tangent ht;
         shape_hit_tangent(&sh, &h, to_f(o), to_f(d), od, dd, &st, &ht);
         hit_adjoint adj;
+        memset(&adj, 0, sizeof adj);
         adj.p = v3(rng_next_float(&r), rng_next_float(&r), rng_next_float(&r));
         adj.ng = v3(rng_next_float(&r), rng_next_float(&r), rng_next_float(&r));
         adj.ns = v3(rng_next_float(&r), rng_next_float(&r), rng_next_float(&r));

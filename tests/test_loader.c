@@ -782,8 +782,8 @@ static void test_unsupported_content(void **state)
     expect_error(HEAD "<texture type=\"bitmap\"><string name=\"filename\" value=\"tex.pfm\"/>\n"
                       "<transform name=\"to_uv\"><rotate z=\"1\" angle=\"30\"/></transform></texture></scene>",
                  PN_ERROR_UNSUPPORTED, "<string>:3:", "to_uv");
-    expect_error(HEAD "<texture type=\"mesh_attribute\"/>\n</scene>", PN_ERROR_UNSUPPORTED, "<string>:2:",
-                 "mesh_attribute");
+    expect_error(HEAD "<texture type=\"mesh_attribute\"/>\n</scene>", PN_ERROR_SCENE, "<string>:2:",
+                 "needs a string named name");
     expect_error(HEAD "<shape type=\"sphere\">\n<transform name=\"to_world\"><lookat origin=\"0 0 0\" "
                       "target=\"0 1 0\" up=\"0 1 0\"/></transform></shape></scene>",
                  PN_ERROR_SCENE, "<string>:3:", "lookat");

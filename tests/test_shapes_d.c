@@ -379,11 +379,13 @@ static void mesh_adjoint_identity(void **state)
         a.ng = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
         a.ns = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
         a.uv = v2((float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
-        double lhs_terms[11] = {a.p.x * ht.p.x,   a.p.y * ht.p.y,   a.p.z * ht.p.z,  a.ng.x * ht.ng.x,
+        a.bary = v2((float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
+        double lhs_terms[13] = {a.p.x * ht.p.x,   a.p.y * ht.p.y,   a.p.z * ht.p.z,  a.ng.x * ht.ng.x,
                                 a.ng.y * ht.ng.y, a.ng.z * ht.ng.z, a.ns.x * ht.ns.x, a.ns.y * ht.ns.y,
-                                a.ns.z * ht.ns.z, a.uv.x * ht.uv.x, a.uv.y * ht.uv.y};
+                                a.ns.z * ht.ns.z, a.uv.x * ht.uv.x, a.uv.y * ht.uv.y, a.bary.x * ht.bary.x,
+                                a.bary.y * ht.bary.y};
         double lhs = 0.0, scale = 0.0;
-        for (int k = 0; k < 11; ++k) {
+        for (int k = 0; k < 13; ++k) {
             lhs += lhs_terms[k];
             scale += fabs(lhs_terms[k]);
         }
@@ -456,6 +458,7 @@ static void mesh_degenerate(void **state)
     memset(&st, 0, sizeof st);
     st.positions = pd;
     hit_adjoint a;
+    memset(&a, 0, sizeof a);
     a.p = a.ng = a.ns = v3(1.0f, 1.0f, 1.0f);
     a.uv = v2(1.0f, 1.0f);
     for (int c = 0; c < 2; ++c) {
@@ -651,6 +654,7 @@ static void sphere_adjoint_identity(void **state)
         hit_tangent ht;
         sphere_tangent(flip, x, v, &ht);
         hit_adjoint a;
+        memset(&a, 0, sizeof a);
         a.p = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
         a.ng = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
         a.ns = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
@@ -699,6 +703,7 @@ static void sphere_degenerate(void **state)
     st.center = v3(0.1f, 0.2f, 0.3f);
     st.radius = 0.5f;
     hit_adjoint a;
+    memset(&a, 0, sizeof a);
     a.p = a.ng = a.ns = v3(1.0f, 1.0f, 1.0f);
     a.uv = v2(1.0f, 1.0f);
     /* grazing: the ray (1, 0, -1) + t (0, 0, 1) touches the unit sphere at (1, 0, 0) */
@@ -868,6 +873,7 @@ static void derived_normals_chain(void **state)
         hit_tangent ht;
         mesh_tangent(&c, x, v, &ht);
         hit_adjoint a;
+        memset(&a, 0, sizeof a);
         a.p = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
         a.ng = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
         a.ns = v3((float)urand(&r, -1, 1), (float)urand(&r, -1, 1), (float)urand(&r, -1, 1));
