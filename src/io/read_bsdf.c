@@ -291,6 +291,9 @@ static pn_status perturbed_nested(loader *ld, props *ps, bsdf *b)
         return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED,
                        "a normalmap or bumpmap nested in the %s is not supported (one perturbed frame per surface)",
                        ps->what);
+    if (1 + blend_depth(ld->s, b->nested[0], 0) > PN_MAX_BSDF_NESTING)
+        return ld_fail(ld, a->node, PN_ERROR_SCENE, "blendbsdfs and masks nested %d deep under the %s (at most %d)",
+                       blend_depth(ld->s, b->nested[0], 0), ps->what, PN_MAX_BSDF_NESTING - 1);
     if (n->kind == BSDF_ROUGHCONDUCTOR && n->anisotropic)
         return ld_fail(ld, a->node, PN_ERROR_UNSUPPORTED,
                        "an anisotropic bsdf nested in the %s is not supported (its perturbed tangent frame)",
