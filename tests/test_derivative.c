@@ -712,6 +712,28 @@ static void bumpmap_plane(void **state)
     assert_true(c.sum_rel < 1e-4 && c.adj_rel < 1e-5);
 }
 
+/* A normal-mapped diffuse sphere filling the view from the side (its poles,
+ * where the tangent frame's azimuth swirls, out of view) under a point
+ * light beside the camera (the shadow terminator out of view), moving and
+ * growing: the sphere's tangent frame and uv carry the perturbed normal. */
+static void normalmap_sphere(void **state)
+{
+    (void)state;
+    static const char xml[] =
+        "<scene version='3.0.0'><integrator type='path'><integer name='max_depth' value='2'/></integrator>"
+        CAMERA("20", "4,0,0.3", "0,0,0.3", "0,0,1", "box")
+        "<emitter type='point'><point name='position' x='4' y='0.6' z='1'/><rgb name='intensity' value='20'/></emitter>"
+        "<shape type='sphere' id='ball'><float name='radius' value='2'/>"
+        "<bsdf type='normalmap'><texture type='bitmap' name='normalmap'><string name='filename' value='normals.exr'/>"
+        "<string name='wrap_mode' value='repeat'/></texture><bsdf type='diffuse'/></bsdf></shape></scene>";
+    const float dir[3] = {0.0f, 1.0f, 0.3f};
+    check c = run_check(xml, "ball.center", TAN_VEC, dir, 0.003f, 16);
+    assert_true(fabs(c.fd_sum) > 0.1);
+    assert_true(c.sum_rel_l1 < 2e-3 && c.block_rmse < 2e-3 && c.adj_rel < 1e-5);
+    c = run_check(xml, "ball.radius", TAN_CONST, NULL, 0.003f, 16);
+    assert_true(c.sum_rel_l1 < 2e-3 && c.block_rmse < 2e-3 && c.adj_rel < 1e-5);
+}
+
 /* A normal-mapped mirror under the smooth environment map: the reflected
  * direction follows the perturbed normal as the plane slides (the delta
  * lobe's direction and the shadowing's cos_ob with it). */
@@ -860,6 +882,7 @@ int main(void)
         cmocka_unit_test(normalmap_plane),
         cmocka_unit_test(bumpmap_plane),
         cmocka_unit_test(normalmap_mirror),
+        cmocka_unit_test(normalmap_sphere),
         cmocka_unit_test(mesh_attribute_sheet),
         cmocka_unit_test(l2_loss_gradient),
         cmocka_unit_test(backward_deterministic),
