@@ -328,6 +328,13 @@ typedef struct pn_render_stats {
  * has samples (sppp, sppi): render without those terms. */
 #define PN_GAP_CURVE_PRIMARY 8u
 #define PN_GAP_CURVE_INDIRECT 16u
+/* SDF grids (sdfgrid), whose boundary terms (the silhouettes of each
+ * voxel's smooth patch and the curves where the surface crosses voxel
+ * faces) are not built yet, in the primary and the indirect term alike. A
+ * derivative render of a scene with an sdfgrid fails with
+ * PN_ERROR_UNSUPPORTED when sppp or sppi has samples (the continuous term,
+ * sppc, is exact): render with sppp=0 and sppi=0. */
+#define PN_GAP_SDF_BOUNDARY 32u
 
 /* Copies the statistics of the last successful render on `ctx`. */
 void pn_context_render_stats(const pn_context *ctx, pn_render_stats *out);

@@ -3,13 +3,16 @@
  * spheres are user geometry intersected by shapes/sphere.c so that their hit
  * distances match the analytic code used elsewhere; curves are Embree's round
  * curves (B-spline or linear), their control points (x, y, z, radius) copied
- * as they are. */
+ * as they are; SDF grids are user geometry of one primitive per voxel
+ * (shapes/sdf.h), an empty box where the surface cannot pass, intersected by
+ * shapes/sdf.c. */
 #include <embree3/rtcore.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "accel/accel.h"
 #include "core/alloc.h"
+#include "shapes/sdf.h"
 #include "shapes/shape.h"
 
 struct accel {
@@ -86,6 +89,64 @@ static void sphere_occluded_cb(const struct RTCOccludedFunctionNArguments *args)
     if (sphere_intersect(s->center, s->radius, o, d, r->tnear, r->tfar, &t)) r->tfar = -INFINITY;
 }
 
+/* SDF grids: the callbacks read the shape itself (its grid and transforms,
+ * which a commit refreshes in place) through this record. */
+typedef struct sdf_data {
+    const shape *sh;
+    unsigned geom_id;
+} sdf_data;
+
+static void sdf_bounds(const struct RTCBoundsFunctionArguments *args)
+{
+    const sdf_data *g = (const sdf_data *)args->geometryUserPtr;
+    struct RTCBounds *b = args->bounds_o;
+    if (!sdf_voxel_occupied(g->sh, args->primID)) {
+        /* an empty box (lower > upper): Embree leaves the primitive out */
+        b->lower_x = b->lower_y = b->lower_z = INFINITY;
+        b->upper_x = b->upper_y = b->upper_z = -INFINITY;
+        return;
+    }
+    vec3 lo, hi;
+    sdf_voxel_bounds(g->sh, args->primID, &lo, &hi);
+    b->lower_x = lo.x;
+    b->lower_y = lo.y;
+    b->lower_z = lo.z;
+    b->upper_x = hi.x;
+    b->upper_y = hi.y;
+    b->upper_z = hi.z;
+}
+
+static void sdf_intersect_cb(const struct RTCIntersectFunctionNArguments *args)
+{
+    if (!args->valid[0]) return;
+    const sdf_data *g = (const sdf_data *)args->geometryUserPtr;
+    struct RTCRayHit *rh = (struct RTCRayHit *)args->rayhit;
+    vec3 o = v3(rh->ray.org_x, rh->ray.org_y, rh->ray.org_z);
+    vec3 d = v3(rh->ray.dir_x, rh->ray.dir_y, rh->ray.dir_z);
+    float t;
+    if (!sdf_intersect(g->sh, args->primID, o, d, rh->ray.tnear, rh->ray.tfar, &t)) return;
+    rh->ray.tfar = t;
+    rh->hit.Ng_x = 0.0f;
+    rh->hit.Ng_y = 0.0f;
+    rh->hit.Ng_z = 1.0f;
+    rh->hit.u = 0.0f;
+    rh->hit.v = 0.0f;
+    rh->hit.primID = args->primID;
+    rh->hit.geomID = g->geom_id;
+    rh->hit.instID[0] = args->context->instID[0];
+}
+
+static void sdf_occluded_cb(const struct RTCOccludedFunctionNArguments *args)
+{
+    if (!args->valid[0]) return;
+    const sdf_data *g = (const sdf_data *)args->geometryUserPtr;
+    struct RTCRay *r = (struct RTCRay *)args->ray;
+    vec3 o = v3(r->org_x, r->org_y, r->org_z);
+    vec3 d = v3(r->dir_x, r->dir_y, r->dir_z);
+    float t;
+    if (sdf_intersect(g->sh, args->primID, o, d, r->tnear, r->tfar, &t)) r->tfar = -INFINITY;
+}
+
 /* Curves are seen from outside only: a hit whose geometric normal faces
  * along the ray (the inside of a tube, through an open end) is passed over,
  * and the ray goes on to what lies beyond. Mitsuba 3's Embree is built with
@@ -109,6 +170,7 @@ static void curve_cull(const struct RTCFilterFunctionNArguments *args)
 typedef struct accel_full {
     struct accel a;
     sphere_data *spheres;
+    sdf_data *sdfs;
 } accel_full;
 
 pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
@@ -121,7 +183,8 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
     a->geom_to_shape = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(unsigned));
     a->shape_to_geom = mem_malloc((s->shape_count ? s->shape_count : 1u) * sizeof(unsigned));
     af->spheres = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(sphere_data));
-    if (!a->geom_to_shape || !a->shape_to_geom || !af->spheres) {
+    af->sdfs = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(sdf_data));
+    if (!a->geom_to_shape || !a->shape_to_geom || !af->spheres || !af->sdfs) {
         accel_free(a);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
     }
@@ -180,6 +243,17 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
             rtcSetGeometryOccludedFilterFunction(g, curve_cull);
             break;
         }
+        case SHAPE_SDF: {
+            g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
+            sdf_data *sd = &af->sdfs[i];
+            sd->sh = sh;
+            rtcSetGeometryUserPrimitiveCount(g, sdf_voxel_total(sh));
+            rtcSetGeometryUserData(g, sd);
+            rtcSetGeometryBoundsFunction(g, sdf_bounds, NULL);
+            rtcSetGeometryIntersectFunction(g, sdf_intersect_cb);
+            rtcSetGeometryOccludedFunction(g, sdf_occluded_cb);
+            break;
+        }
         case SHAPE_KIND_COUNT: break;
         }
         if (!g) continue;
@@ -187,6 +261,7 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
         unsigned id = rtcAttachGeometry(a->scene, g);
         rtcReleaseGeometry(g);
         if (sh->kind == SHAPE_SPHERE) af->spheres[i].geom_id = id;
+        if (sh->kind == SHAPE_SDF) af->sdfs[i].geom_id = id;
         if (id >= s->shape_count) {
             accel_free(a);
             return pn_error(err, PN_ERROR_INTERNAL, "unexpected Embree geometry id %u", id);
@@ -214,6 +289,7 @@ void accel_free(accel *a)
     mem_free(a->geom_to_shape);
     mem_free(a->shape_to_geom);
     mem_free(af->spheres);
+    mem_free(af->sdfs);
     mem_free(af);
 }
 
@@ -255,6 +331,12 @@ pn_status accel_refit(accel *a, const scene *s, const uint8_t *moved, errbuf *er
                 rtcUpdateGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0);
             }
             if (!a->two_level) rtcSetGeometryBuildQuality(g, RTC_BUILD_QUALITY_REFIT);
+            break;
+        case SHAPE_SDF:
+            /* new grid values change which voxels are empty: the geometry's
+             * hierarchy is rebuilt (a refit keeps the primitives of the last
+             * build), its bounds callback reading the shape again */
+            af->sdfs[i].sh = sh;
             break;
         case SHAPE_KIND_COUNT: break;
         }

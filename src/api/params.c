@@ -16,6 +16,7 @@ static const char *kind_name(param_kind k)
     case PARAM_MESH_TEXCOORDS: return "texcoords";
     case PARAM_SPHERE_CENTER: return "point";
     case PARAM_CURVE_CONTROL_POINTS: return "control_points";
+    case PARAM_SDF_GRID: return "grid";
     case PARAM_SPHERE_RADIUS:
     case PARAM_BSDF_ALPHA:
     case PARAM_BSDF_ALPHA_V:
@@ -110,7 +111,8 @@ static void record_change(commit_state *cs, const param *p)
     case PARAM_MESH_TEXCOORDS: commit_mark_shape(cs, obj, SHAPE_CHANGED_TEXCOORDS); break;
     case PARAM_SPHERE_CENTER:
     case PARAM_SPHERE_RADIUS: commit_mark_shape(cs, obj, SHAPE_CHANGED_SPHERE); break;
-    case PARAM_CURVE_CONTROL_POINTS: commit_mark_shape(cs, obj, SHAPE_CHANGED_POSITIONS); break;
+    case PARAM_CURVE_CONTROL_POINTS:
+    case PARAM_SDF_GRID: commit_mark_shape(cs, obj, SHAPE_CHANGED_POSITIONS); break;
     /* BSDF values: nothing derived at commit reads them */
     case PARAM_BSDF_REFLECTANCE:
     case PARAM_BSDF_SPECULAR_REFLECTANCE:

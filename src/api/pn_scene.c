@@ -181,6 +181,10 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
             snprintf(sc->detail, sizeof sc->detail, "%s, %u control points, %u segments, %u curves, bsdf #%d%s",
                      sh->curve_linear ? "linear" : "B-spline", sh->cp_count, sh->segment_count, sh->curve_count,
                      sh->bsdf, sh->emitter != PN_NONE ? ", emitter" : "");
+        else if (sh->kind == SHAPE_SDF)
+            snprintf(sc->detail, sizeof sc->detail, "%u x %u x %u grid, %s normals, bsdf #%d%s", sh->grid_res[0],
+                     sh->grid_res[1], sh->grid_res[2], sh->grid_smooth ? "smooth" : "analytic", sh->bsdf,
+                     sh->emitter != PN_NONE ? ", emitter" : "");
         else
             snprintf(sc->detail, sizeof sc->detail, "center (%g %g %g), radius %g, bsdf #%d%s",
                      (double)sh->center.x, (double)sh->center.y, (double)sh->center.z, (double)sh->radius,

@@ -74,6 +74,7 @@ static vec3 hit_dpdu(const shape *sh, const surface_hit *h)
     /* curves: none, so the frame is frame_from_normal's (and its derivative
      * the fallback's); Mitsuba's tangent there would be the azimuthal dp/du */
     case SHAPE_CURVE: break;
+    case SHAPE_SDF: break; /* sdfgrid: no uv, so no dp/du (Mitsuba's frame is its normal's) */
     case SHAPE_KIND_COUNT: break;
     }
     return v3s(0.0f);
@@ -155,6 +156,7 @@ vec3 bsdf_shading_tangent_dot(const scene *s, const bsdf *b, const surface_hit *
         break;
     }
     case SHAPE_CURVE: break; /* no dp/du: the fallback frame returned above */
+    case SHAPE_SDF: break;
     case SHAPE_KIND_COUNT: break;
     }
     float len = v3_length(r);
@@ -229,6 +231,7 @@ void d_bsdf_shading_tangent(const scene *s, const bsdf *b, const surface_hit *h,
         break;
     }
     case SHAPE_CURVE: break; /* no dp/du: the fallback frame returned above */
+    case SHAPE_SDF: break;
     case SHAPE_KIND_COUNT: break;
     }
 }

@@ -108,6 +108,7 @@ typedef struct loader {
     uint32_t id_slot_count;    /* a power of two, at least twice id_count (0: none yet) */
     const xml_node *sensor_node, *integrator_node, *env_node; /* the first of each, for messages */
     texture_budget textures;   /* texel memory allowed to the scene and used so far */
+    const mat4 *instance_to_world; /* while an <instance> builds its shapegroup's shapes: its to_world */
 } loader;
 
 /* ---- helpers (io/props.c) ------------------------------------------------- */

@@ -8,6 +8,7 @@
 #include "io/curve_io.h"
 #include "io/loader_internal.h"
 #include "io/mesh_io.h"
+#include "io/vol_io.h"
 #include "scene/procedural.h"
 
 #define DISK_SEGMENTS 128u
@@ -211,6 +212,32 @@ static pn_status read_linearcurve(loader *ld, props *ps, shape *sh, mat4 to_worl
     return read_curve(ld, ps, sh, to_world, true);
 }
 
+/* ---- SDF grids ----------------------------------------------------------------- */
+/* sdfgrid: filename (a .vol grid of one channel) and normals ("smooth",
+ * Mitsuba's default, or "analytic"); the grid spans [0, 1]^3 in object
+ * space, placed by to_world (any affine map: a rotation, which Mitsuba asks
+ * to give through an instance, works here as well). */
+static pn_status read_sdfgrid(loader *ld, props *ps, shape *sh, mat4 to_world)
+{
+    char *path = NULL;
+    const char *normals = "smooth";
+    pn_status st;
+    if ((st = ld_get_string(ld, ps, "normals", &normals)) != PN_OK) return st;
+    if (strcmp(normals, "smooth") == 0) sh->grid_smooth = true;
+    else if (strcmp(normals, "analytic") == 0) sh->grid_smooth = false;
+    else
+        return ld_fail(ld, ld_find_prop(ps, "normals")->node, PN_ERROR_SCENE,
+                       "sdfgrid normals '%s' (expected \"smooth\" or \"analytic\")", normals);
+    if ((st = ld_get_filename(ld, ps, &path)) != PN_OK) return st;
+    st = vol_read_grid(path, sh, ld->err);
+    mem_free(path);
+    if (st != PN_OK) return ld_rewrap(ld, ps->owner, st, ps->what);
+    sh->grid_to_world = to_world;
+    if (!mat4_inverse(to_world, &sh->grid_to_object))
+        return ld_fail(ld, ps->owner, PN_ERROR_SCENE, "sdfgrid to_world is singular");
+    return PN_OK;
+}
+
 /* ---- the family ---------------------------------------------------------------- */
 /* Plugin type -> reader and the kind of shape it makes. */
 static const struct shape_entry {
@@ -228,12 +255,11 @@ static const struct shape_entry {
     {"sphere", SHAPE_SPHERE, read_sphere},
     {"bsplinecurve", SHAPE_CURVE, read_bsplinecurve},
     {"linearcurve", SHAPE_CURVE, read_linearcurve},
+    {"sdfgrid", SHAPE_SDF, read_sdfgrid},
 };
 
 /* Mitsuba 3 shapes outside the subset. */
-static const char *const unsupported_shapes[] = {"shapegroup", "instance",
-                                                 "sdfgrid",
-                                                 "ellipsoids", "ellipsoidsmesh", "merge", NULL};
+static const char *const unsupported_shapes[] = {"ellipsoids", "ellipsoidsmesh", "merge", NULL};
 
 /* The bsdf of shape idx: one nested or referenced; Mitsuba's default is
  * diffuse 0.5, and diffuse 0 on a shape that emits (read its emitter
@@ -295,8 +321,10 @@ static pn_status build_shape(loader *ld, props *ps, const ld_object *o, void *ct
     pn_status st;
     if ((st = ld_copy_id(ld, o, &sh->id)) != PN_OK ||
         (st = ld_get_bool(ld, ps, "flip_normals", &sh->flip_normals)) != PN_OK ||
-        (st = ld_get_transform(ld, ps, "to_world", &to_world)) != PN_OK ||
-        (st = r->read(ld, ps, sh, to_world)) != PN_OK || (st = shape_emitter(ld, ps, *idx)) != PN_OK)
+        (st = ld_get_transform(ld, ps, "to_world", &to_world)) != PN_OK)
+        return st;
+    if (ld->instance_to_world) to_world = mat4_mul(*ld->instance_to_world, to_world);
+    if ((st = r->read(ld, ps, sh, to_world)) != PN_OK || (st = shape_emitter(ld, ps, *idx)) != PN_OK)
         return st;
     return shape_bsdf(ld, ps, *idx);
 }
@@ -305,7 +333,89 @@ static const ld_family shape_family = {
     .cat = CAT_SHAPE, .table = LD_TABLE(shape_readers), .unsupported = unsupported_shapes, .build = build_shape,
 };
 
+/* ---- shapegroup and instance ------------------------------------------------------
+ * A shapegroup (with an id) holds shapes that are built only through an
+ * <instance>, which references it and places its shapes with its to_world
+ * (applied after each shape's own). The instance's shapes are ordinary
+ * shapes of the scene, keeping their ids (so an sdfgrid's `ID.grid` is a
+ * parameter through its instance); a group is therefore instanced once. */
+static bool has_type(const xml_node *n, const char *type)
+{
+    const char *t = xml_attr_get(n, "type");
+    return t && strcmp(t, type) == 0;
+}
+
+static pn_status check_group_child(loader *ld, const xml_node *c)
+{
+    if (strcmp(c->tag, "shape") != 0)
+        return ld_fail(ld, c, PN_ERROR_SCENE, "a shapegroup holds shapes only, not <%s>", c->tag);
+    if (has_type(c, "shapegroup") || has_type(c, "instance"))
+        return ld_fail(ld, c, PN_ERROR_UNSUPPORTED, "a shapegroup holds no shapegroup or instance (nesting is not read)");
+    return PN_OK;
+}
+
+static pn_status read_shapegroup(loader *ld, const xml_node *n)
+{
+    const char *type, *id;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    if (!id) return ld_fail(ld, n, PN_ERROR_SCENE, "a shapegroup needs an id (an <instance> references it)");
+    for (uint32_t i = 0; i < n->child_count; ++i)
+        if ((st = check_group_child(ld, n->children[i])) != PN_OK) return st;
+    return PN_OK;
+}
+
+static pn_status read_instance(loader *ld, const xml_node *n)
+{
+    const char *type, *id, *ref = NULL;
+    const xml_node *ref_node = NULL;
+    mat4 m = mat4_identity();
+    bool have_m = false;
+    pn_status st = ld_object_type(ld, n, &type, &id);
+    if (st != PN_OK) return st;
+    for (uint32_t i = 0; i < n->child_count; ++i) {
+        const xml_node *c = n->children[i];
+        const char *name = xml_attr_get(c, "name");
+        if (strcmp(c->tag, "ref") == 0 && !ref) {
+            static const char *const allowed[] = {"id", "name", NULL};
+            if ((st = ld_check_attrs(ld, c, allowed)) != PN_OK || (st = ld_need_attr(ld, c, "id", &ref)) != PN_OK)
+                return st;
+            ref_node = c;
+        } else if (strcmp(c->tag, "transform") == 0 && name && strcmp(name, "to_world") == 0 && !have_m) {
+            if ((st = ld_parse_transform(ld, c, &m)) != PN_OK) return st;
+            have_m = true;
+        } else {
+            return ld_fail(ld, c, PN_ERROR_SCENE,
+                           "an instance takes one <ref> to a shapegroup and one <transform name=\"to_world\">, not "
+                           "this <%s>",
+                           c->tag);
+        }
+    }
+    if (!ref) return ld_fail(ld, n, PN_ERROR_SCENE, "an instance needs a <ref id=\"...\"> to a shapegroup");
+    id_entry *e = ld_find_id(ld, ref);
+    if (!e || !e->node || strcmp(e->node->tag, "shape") != 0 || !has_type(e->node, "shapegroup"))
+        return ld_fail(ld, ref_node, PN_ERROR_SCENE, "<ref id=\"%s\">: an instance references a shapegroup", ref);
+    if (e->state == ID_BUILT)
+        return ld_fail(ld, n, PN_ERROR_UNSUPPORTED,
+                       "the shapegroup '%s' is instanced a second time: a shapegroup is instanced once here (its "
+                       "shapes keep their ids and parameters)",
+                       ref);
+    const xml_node *g = e->node;
+    if ((st = read_shapegroup(ld, g)) != PN_OK) return st;
+    if (ld->instance_to_world) return ld_fail(ld, n, PN_ERROR_INTERNAL, "nested instance");
+    ld->instance_to_world = &m;
+    uint32_t first = ld->s->shape_count;
+    for (uint32_t i = 0; i < g->child_count && st == PN_OK; ++i)
+        st = ld_read_object(ld, g->children[i], &shape_family, NULL, NULL, NULL);
+    ld->instance_to_world = NULL;
+    if (st != PN_OK) return st;
+    if ((st = ld_register_id(ld, g, ref, CAT_SHAPE, (int32_t)first)) != PN_OK) return st;
+    return ld_register_id(ld, n, id, CAT_SHAPE, (int32_t)first);
+}
+
 pn_status ld_read_shape(loader *ld, const xml_node *n)
 {
+    if (has_type(n, "shapegroup")) return read_shapegroup(ld, n);
+    if (has_type(n, "instance")) return read_instance(ld, n);
     return ld_read_object(ld, n, &shape_family, NULL, NULL, NULL);
 }

@@ -41,9 +41,10 @@ pn_status param_index_build(param_index *ix, const scene *s, const param_table *
     ix->sphere_center = fill(s->shape_count);
     ix->sphere_radius = fill(s->shape_count);
     ix->curve_points = fill(s->shape_count);
+    ix->sdf_grid = fill(s->shape_count);
     ix->texture_data = fill(s->texture_count);
     bool ok = ix->shape_positions && ix->shape_normals && ix->shape_texcoords && ix->sphere_center &&
-              ix->sphere_radius && ix->curve_points && ix->texture_data;
+              ix->sphere_radius && ix->curve_points && ix->sdf_grid && ix->texture_data;
     for (int k = 0; k < PARAM_KIND_COUNT && ok; ++k) {
         ix->bsdf_slot[k] = fill(s->bsdf_count);
         ix->emitter_slot[k] = fill(s->emitter_count);
@@ -63,6 +64,7 @@ pn_status param_index_build(param_index *ix, const scene *s, const param_table *
         case PARAM_SPHERE_CENTER: ix->sphere_center[o] = (int32_t)i; break;
         case PARAM_SPHERE_RADIUS: ix->sphere_radius[o] = (int32_t)i; break;
         case PARAM_CURVE_CONTROL_POINTS: ix->curve_points[o] = (int32_t)i; break;
+        case PARAM_SDF_GRID: ix->sdf_grid[o] = (int32_t)i; break;
         case PARAM_BSDF_REFLECTANCE:
         case PARAM_BSDF_SPECULAR_REFLECTANCE:
         case PARAM_BSDF_SPECULAR_TRANSMITTANCE:
@@ -90,6 +92,7 @@ void param_index_free(param_index *ix)
     mem_free(ix->sphere_center);
     mem_free(ix->sphere_radius);
     mem_free(ix->curve_points);
+    mem_free(ix->sdf_grid);
     mem_free(ix->texture_data);
     for (int k = 0; k < PARAM_KIND_COUNT; ++k) {
         mem_free(ix->bsdf_slot[k]);
@@ -225,6 +228,7 @@ shape_grad shape_buffers(const scene *s, const param_index *ix, grad_buffers *gb
     g.center = gbuf(gb, ix->sphere_center[si]);
     g.radius = gbuf(gb, ix->sphere_radius[si]);
     g.control_points = gbuf(gb, ix->curve_points[si]);
+    g.grid = gbuf(gb, ix->sdf_grid[si]);
     if (sh->normals)
         g.normals = gbuf(gb, ix->shape_normals[si]);
     else if (sh->derived_normals && g.positions)

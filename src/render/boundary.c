@@ -1385,8 +1385,8 @@ static unsigned boundary_gaps(const bpass *p)
 }
 
 /* Fails when a term with samples would miss silhouettes that no boundary
- * sample space covers yet (PN_GAP_CURVE_*): a derivative without them would
- * look plausible and be wrong. */
+ * sample space covers yet (PN_GAP_CURVE_*, PN_GAP_SDF_BOUNDARY): a
+ * derivative without them would look plausible and be wrong. */
 static pn_status check_uncovered(const bpass *p, errbuf *err)
 {
     const scene *s = p->s;
@@ -1400,6 +1400,12 @@ static pn_status check_uncovered(const bpass *p, errbuf *err)
                             i, s->shapes[i].id ? s->shapes[i].id : "", shape_kind_names[s->shapes[i].kind],
                             sensor_kind_names[s->sensor.kind]);
         uint32_t g = shape_boundary_gaps(&s->shapes[i]);
+        if ((g & PN_GAP_SDF_BOUNDARY) && (p->job->sppp > 0 || (p->job->sppi > 0 && indirect)))
+            return pn_error(err, PN_ERROR_UNSUPPORTED,
+                            "shape %u ('%s') is an sdfgrid, whose boundary terms (interior and perimeter) are not "
+                            "built yet: the derivative would miss its silhouettes (set sppp=0%s to render the "
+                            "continuous term alone)",
+                            i, s->shapes[i].id ? s->shapes[i].id : "", indirect ? " and sppi=0" : "");
         bool primary = (g & PN_GAP_CURVE_PRIMARY) && p->job->sppp > 0;
         bool bounced = (g & PN_GAP_CURVE_INDIRECT) && p->job->sppi > 0 && indirect;
         if (primary || bounced)

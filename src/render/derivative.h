@@ -42,7 +42,7 @@ typedef struct grad_buffers {
 typedef struct param_index {
     const param_table *tab;
     int32_t *shape_positions, *shape_normals, *shape_texcoords, *sphere_center, *sphere_radius,
-        *curve_points; /* per shape */
+        *curve_points, *sdf_grid; /* per shape */
     int32_t *bsdf_slot[PARAM_KIND_COUNT];  /* per bsdf, for the BSDF kinds */
     int32_t *emitter_slot[PARAM_KIND_COUNT];
     int32_t *texture_data;     /* per texture */

@@ -43,6 +43,7 @@ pn_status fwd_spec_init(fwd_spec *f, const scene *s, const param *p, const float
     case PARAM_SPHERE_CENTER: st->center = v3(tangent[0], tangent[1], tangent[2]); break;
     case PARAM_SPHERE_RADIUS: st->radius = tangent[0]; break;
     case PARAM_CURVE_CONTROL_POINTS: st->control_points = tangent; break;
+    case PARAM_SDF_GRID: st->grid = tangent; break;
     /* material and emitter parameters are looked up where they are evaluated */
     case PARAM_BSDF_REFLECTANCE:
     case PARAM_BSDF_SPECULAR_REFLECTANCE:

@@ -60,6 +60,21 @@ static pn_status check_and_bound(const scene *s, uint32_t i, vec3 *lo, vec3 *hi,
             if (sh->segments[k] > sh->cp_count - (sh->curve_linear ? 2u : 4u))
                 return pn_error(err, PN_ERROR_SCENE, "curve '%s': segment index out of range", name_of(sh));
         break;
+    case SHAPE_SDF: {
+        size_t n = (size_t)sh->grid_res[0] * sh->grid_res[1] * sh->grid_res[2];
+        if (sh->grid_res[0] < 2 || sh->grid_res[1] < 2 || sh->grid_res[2] < 2 || !sh->grid)
+            return pn_error(err, PN_ERROR_SCENE, "sdfgrid '%s': the grid needs at least 2 points along each axis",
+                            name_of(sh));
+        for (size_t k = 0; k < n; ++k)
+            if (!isfinite(sh->grid[k]))
+                return pn_error(err, PN_ERROR_SCENE, "sdfgrid '%s': grid value %zu is not finite", name_of(sh), k);
+        for (int c = 0; c < 8; ++c) {
+            vec3 p = mat4_point(sh->grid_to_world, v3((float)(c & 1), (float)((c >> 1) & 1), (float)((c >> 2) & 1)));
+            *lo = v3_min(*lo, p);
+            *hi = v3_max(*hi, p);
+        }
+        break;
+    }
     case SHAPE_KIND_COUNT: break;
     }
     return PN_OK;

@@ -126,6 +126,10 @@ static pn_status add_shape(builder *b, const char *name, int32_t i)
         if (st == PN_OK) st = add(b, name, "radius", PARAM_SPHERE_RADIUS, i, 1);
         break;
     case SHAPE_CURVE: st = add(b, name, "control_points", PARAM_CURVE_CONTROL_POINTS, i, 4ull * sh->cp_count); break;
+    case SHAPE_SDF:
+        st = add(b, name, "grid", PARAM_SDF_GRID, i,
+                 (unsigned long long)sh->grid_res[0] * sh->grid_res[1] * sh->grid_res[2]);
+        break;
     case SHAPE_KIND_COUNT: break;
     }
     return st;
@@ -255,6 +259,7 @@ float *param_data(scene *s, const param *p)
     case PARAM_SPHERE_CENTER: return &s->shapes[p->object].center.x;
     case PARAM_SPHERE_RADIUS: return &s->shapes[p->object].radius;
     case PARAM_CURVE_CONTROL_POINTS: return s->shapes[p->object].control_points;
+    case PARAM_SDF_GRID: return s->shapes[p->object].grid;
     case PARAM_BSDF_REFLECTANCE: return &s->bsdfs[p->object].reflectance.value.x;
     case PARAM_BSDF_SPECULAR_REFLECTANCE: return &s->bsdfs[p->object].specular_reflectance.value.x;
     case PARAM_BSDF_SPECULAR_TRANSMITTANCE: return &s->bsdfs[p->object].specular_transmittance.value.x;

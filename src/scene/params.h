@@ -15,6 +15,7 @@ typedef enum param_kind {
     PARAM_SPHERE_CENTER,       /* shape */
     PARAM_SPHERE_RADIUS,       /* shape */
     PARAM_CURVE_CONTROL_POINTS, /* shape: 4 per control point (x, y, z, radius) */
+    PARAM_SDF_GRID,            /* shape: one per grid point (x fastest) */
     PARAM_BSDF_REFLECTANCE,    /* bsdf, untextured value */
     PARAM_BSDF_SPECULAR_REFLECTANCE,
     PARAM_BSDF_SPECULAR_TRANSMITTANCE,

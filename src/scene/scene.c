@@ -151,6 +151,7 @@ void scene_clear(scene *s)
         mem_free(sh->control_points);
         mem_free(sh->segments);
         mem_free(sh->curve_first);
+        mem_free(sh->grid);
     }
     for (uint32_t i = 0; i < s->bsdf_count; ++i) mem_free(s->bsdfs[i].id);
     for (uint32_t i = 0; i < s->emitter_count; ++i) {

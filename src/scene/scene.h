@@ -14,7 +14,7 @@
 #include "math/vec.h"
 
 /* ---- kinds: one X-macro list per family generates the enum and names ---- */
-#define PN_SHAPE_KINDS(X) X(MESH, "mesh") X(SPHERE, "sphere") X(CURVE, "curve")
+#define PN_SHAPE_KINDS(X) X(MESH, "mesh") X(SPHERE, "sphere") X(CURVE, "curve") X(SDF, "sdfgrid")
 #define PN_BSDF_KINDS(X)                                                        \
     X(DIFFUSE, "diffuse") X(CONDUCTOR, "conductor")                             \
     X(ROUGHCONDUCTOR, "roughconductor") X(DIELECTRIC, "dielectric")             \
@@ -149,6 +149,13 @@ typedef struct shape {
     uint32_t *curve_first;     /* curve_count + 1: the first segment of each curve, then segment_count */
     uint32_t cp_count, segment_count, curve_count;
     bool curve_linear;         /* linearcurve (else bsplinecurve) */
+    /* sdfgrid (shapes/sdf.h): the values of a field at the points (i, j, k) / (res - 1) of [0, 1]^3 in
+       object space, interpolated trilinearly in each voxel; the surface is its zero set */
+    float *grid;               /* grid_res[0] * grid_res[1] * grid_res[2], x fastest ((k * ry + j) * rx + i:
+                                  Mitsuba's tensor order z, y, x) */
+    uint32_t grid_res[3];      /* points along x, y, z (at least 2 each) */
+    mat4 grid_to_world, grid_to_object; /* object space [0, 1]^3 <-> world */
+    bool grid_smooth;          /* normals="smooth" (Mitsuba's default), else "analytic" */
     /* derived at commit */
     float area;
     distrib1d area_distrib;    /* over faces (meshes) */

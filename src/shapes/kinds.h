@@ -31,4 +31,11 @@ void curve_point_hit(const shape *sh, int32_t si, uint32_t seg, float v, vec3 p,
 void d_curve_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hit_adjoint *adj, vec3 *o_bar,
                  vec3 *d_bar, const shape_grad *g);
 
+bool sdf_commit(shape *sh);
+void sdf_fill_hit(const shape *sh, vec3 o, vec3 d, float t, uint32_t prim, surface_hit *h);
+void sdf_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, vec3 o_dot, vec3 d_dot,
+                     const shape_tangent *st, hit_tangent *out);
+void d_sdf_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hit_adjoint *adj, vec3 *o_bar,
+               vec3 *d_bar, const shape_grad *g);
+
 #endif

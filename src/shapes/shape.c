@@ -11,6 +11,7 @@ bool shape_commit(shape *sh)
     case SHAPE_MESH: return mesh_commit(sh);
     case SHAPE_SPHERE: return sphere_commit(sh);
     case SHAPE_CURVE: return curve_commit(sh);
+    case SHAPE_SDF: return sdf_commit(sh);
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -22,6 +23,7 @@ bool shape_sample_area(const shape *sh, vec2 u, shape_sample *out)
     case SHAPE_MESH: return mesh_sample_area(sh, u, out);
     case SHAPE_SPHERE: return sphere_sample_area(sh, u, out);
     case SHAPE_CURVE: return false;
+    case SHAPE_SDF: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -38,6 +40,7 @@ void shape_fill_hit(const shape *sh, int32_t shape_index, vec3 o, vec3 d, float 
     case SHAPE_MESH: mesh_fill_hit(sh, o, d, t, prim, bary, h); break;
     case SHAPE_SPHERE: sphere_fill_hit(sh, o, d, t, h); break;
     case SHAPE_CURVE: curve_fill_hit(sh, o, d, t, prim, bary, h); break;
+    case SHAPE_SDF: sdf_fill_hit(sh, o, d, t, prim, h); break;
     case SHAPE_KIND_COUNT: break;
     }
 }
@@ -52,6 +55,7 @@ void shape_hit_tangent(const shape *sh, const surface_hit *h, vec3 o, vec3 d, ve
     case SHAPE_MESH: mesh_hit_tangent(sh, h, o, d, o_dot, d_dot, st, out); return;
     case SHAPE_SPHERE: sphere_hit_tangent(sh, h, o, d, o_dot, d_dot, st, out); return;
     case SHAPE_CURVE: curve_hit_tangent(sh, h, o, d, o_dot, d_dot, st, out); return;
+    case SHAPE_SDF: sdf_hit_tangent(sh, h, o, d, o_dot, d_dot, st, out); return;
     case SHAPE_KIND_COUNT: break;
     }
     memset(out, 0, sizeof *out);
@@ -66,6 +70,7 @@ void d_shape_hit(const shape *sh, const surface_hit *h, vec3 o, vec3 d, const hi
     case SHAPE_MESH: d_mesh_hit(sh, h, o, d, adj, o_bar, d_bar, g); return;
     case SHAPE_SPHERE: d_sphere_hit(sh, h, o, d, adj, o_bar, d_bar, g); return;
     case SHAPE_CURVE: d_curve_hit(sh, h, o, d, adj, o_bar, d_bar, g); return;
+    case SHAPE_SDF: d_sdf_hit(sh, h, o, d, adj, o_bar, d_bar, g); return;
     case SHAPE_KIND_COUNT: break;
     }
 }

@@ -1,6 +1,6 @@
 /* What every shape kind provides to the renderer: the description of a ray
  * hit, area sampling (for area emitters), and the per-kind hit construction.
- * Each kind's code lives in its own file (mesh.c, sphere.c, curve.c). */
+ * Each kind's code lives in its own file (mesh.c, sphere.c, curve.c, sdf.c). */
 #ifndef PN_SHAPES_SHAPE_H
 #define PN_SHAPES_SHAPE_H
 
@@ -14,7 +14,7 @@ typedef struct surface_hit {
     vec3 ns;         /* unit shading normal (interpolated vertex normal, or ng) */
     vec2 uv;         /* surface texture coordinates */
     int32_t shape;   /* index into scene.shapes */
-    uint32_t prim;   /* triangle index (meshes), 0 for spheres */
+    uint32_t prim;   /* triangle index (meshes), 0 for spheres, segment (curves), voxel (sdfgrid) */
     vec2 bary;       /* barycentrics (b1, b2) of vertices 1 and 2 (meshes) */
 } surface_hit;
 
@@ -62,6 +62,7 @@ typedef struct shape_tangent {
     vec3 center;              /* spheres */
     float radius;
     const float *control_points; /* curves: 4 * cp_count (x, y, z, radius) */
+    const float *grid;        /* sdfgrid: one per grid point */
 } shape_tangent;
 
 /* Tangent of a hit. */
@@ -89,6 +90,7 @@ typedef struct shape_grad {
     float *center;            /* 3 */
     float *radius;            /* 1 */
     float *control_points;    /* curves: 4 * cp_count */
+    float *grid;              /* sdfgrid: one per grid point */
 } shape_grad;
 
 /* Reverse mode of shape_hit_tangent: accumulates into *o_bar, *d_bar and g. */

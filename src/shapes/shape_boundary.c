@@ -5,6 +5,7 @@
 
 #include <string.h>
 
+#include "penumbra/penumbra.h"
 #include "shapes/boundary_kinds.h"
 
 pn_status shape_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *err)
@@ -14,6 +15,7 @@ pn_status shape_bspace_build(bshape *b, const shape *sh, double *weight, errbuf 
     case SHAPE_MESH: return mesh_bspace_build(b, sh, weight, err);
     case SHAPE_SPHERE: return sphere_bspace_build(b, sh, weight, err);
     case SHAPE_CURVE: return curve_bspace_build(b, sh, weight, err);
+    case SHAPE_SDF: return PN_OK; /* no boundary sample space yet: PN_GAP_SDF_BOUNDARY */
     case SHAPE_KIND_COUNT: break;
     }
     return PN_OK;
@@ -25,6 +27,7 @@ void shape_bspace_free(bshape *b)
     case SHAPE_MESH: mesh_bspace_free(b); return;
     case SHAPE_SPHERE: return;
     case SHAPE_CURVE: return;
+    case SHAPE_SDF: return;
     case SHAPE_KIND_COUNT: return;
     }
 }
@@ -36,6 +39,7 @@ void shape_bspace_sample(const shape *sh, const bshape *b, float us, float u1, f
     case SHAPE_MESH: mesh_bspace_sample(sh, b, us, u1, u2, mode, out); return;
     case SHAPE_SPHERE: sphere_bspace_sample(sh, b, us, u1, u2, out); return;
     case SHAPE_CURVE: curve_bspace_sample(sh, b, us, u1, u2, out); return;
+    case SHAPE_SDF: break;
     case SHAPE_KIND_COUNT: break;
     }
     out->valid = false;
@@ -50,6 +54,7 @@ bool shape_bspace_invert(const shape *sh, const bshape *b, const bsample *smp, v
     case SHAPE_MESH: return mesh_bspace_invert(sh, b, smp, d, mode, us, u);
     case SHAPE_SPHERE: return sphere_bspace_invert(sh, smp, d, us, u);
     case SHAPE_CURVE: return curve_bspace_invert(sh, smp, d, us, u);
+    case SHAPE_SDF: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -63,6 +68,7 @@ const float *shape_bspace_pieces(const shape *sh, const bshape *b, uint32_t *n, 
         *key_bound = 3u * sh->face_count;
         return b->as.mesh.edge_distrib.cdf;
     case SHAPE_CURVE: break;
+    case SHAPE_SDF: break;
     case SHAPE_SPHERE: break;
     case SHAPE_KIND_COUNT: break;
     }
@@ -81,6 +87,7 @@ uint32_t shape_bspace_piece_key(const bshape *b, uint32_t i)
     }
     case SHAPE_SPHERE: return 0;
     case SHAPE_CURVE: return 0;
+    case SHAPE_SDF: return 0;
     case SHAPE_KIND_COUNT: break;
     }
     return 0;
@@ -92,6 +99,7 @@ float shape_bspace_pdf(const shape *sh, const bshape *b, const bsample *smp, vec
     case SHAPE_MESH: return mesh_bspace_pdf(sh, b, smp, d, mode);
     case SHAPE_SPHERE: return sphere_bspace_pdf(sh, b);
     case SHAPE_CURVE: return curve_bspace_pdf(sh, b, smp, d);
+    case SHAPE_SDF: return 0.0f;
     case SHAPE_KIND_COUNT: break;
     }
     return 0.0f;
@@ -103,6 +111,7 @@ uint32_t shape_silhouette_cap(const bshape *b)
     case SHAPE_MESH: return b->as.mesh.edge_count;
     case SHAPE_SPHERE: return 1u;
     case SHAPE_CURVE: return curve_silhouette_cap(b);
+    case SHAPE_SDF: return 0u;
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -114,6 +123,7 @@ uint32_t shape_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c
     case SHAPE_MESH: return mesh_silhouettes(sh, b, bi, c, out, angle);
     case SHAPE_SPHERE: return sphere_silhouettes(sh, bi, c, out, angle);
     case SHAPE_CURVE: return curve_silhouettes(sh, bi, c, out, angle);
+    case SHAPE_SDF: return 0u;
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -126,6 +136,7 @@ bool shape_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec
     case SHAPE_MESH: return mesh_silhouette_point(sh, b, item, c, u, out, t, len);
     case SHAPE_SPHERE: return sphere_silhouette_point(sh, c, u, out, t, len);
     case SHAPE_CURVE: return curve_silhouette_point(sh, item, c, u, out, t, len);
+    case SHAPE_SDF: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -137,6 +148,7 @@ uint32_t shape_silhouettes_parallel(const shape *sh, const bshape *b, uint32_t b
     case SHAPE_MESH: return mesh_silhouettes_parallel(sh, b, bi, dir, out, len);
     case SHAPE_SPHERE: return sphere_silhouettes_parallel(sh, bi, out, len);
     case SHAPE_CURVE: return 0u; /* not yet: shape_has_sensor_silhouettes */
+    case SHAPE_SDF: return 0u;
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -148,6 +160,7 @@ bool shape_has_sensor_silhouettes(const shape *sh)
     case SHAPE_MESH: return true;
     case SHAPE_SPHERE: return true;
     case SHAPE_CURVE: return false;
+    case SHAPE_SDF: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -160,6 +173,7 @@ uint32_t shape_silhouettes_disk(const shape *sh, const bshape *b, uint32_t bi, v
     case SHAPE_MESH: return mesh_silhouettes_disk(sh, b, bi, c, axis, a, out, weight);
     case SHAPE_SPHERE: return sphere_silhouettes_disk(sh, bi, c, a, out, weight);
     case SHAPE_CURVE: return 0u; /* not yet: shape_has_sensor_silhouettes */
+    case SHAPE_SDF: return 0u;
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -172,6 +186,7 @@ bool shape_silhouette_point_parallel(const shape *sh, const bshape *b, uint32_t 
     case SHAPE_MESH: return mesh_silhouette_point_parallel(sh, b, item, dir, u, out, t, len);
     case SHAPE_SPHERE: return sphere_silhouette_point_parallel(sh, dir, u, out, t, len);
     case SHAPE_CURVE: return false;
+    case SHAPE_SDF: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -183,6 +198,7 @@ void shape_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h)
     case SHAPE_MESH: mesh_silhouette_hit(sh, smp, h); return;
     case SHAPE_SPHERE: sphere_silhouette_hit(sh, smp, h); return;
     case SHAPE_CURVE: curve_silhouette_hit(sh, smp, h); return;
+    case SHAPE_SDF: break;
     case SHAPE_KIND_COUNT: break;
     }
     memset(h, 0, sizeof *h);
@@ -195,6 +211,7 @@ bool shape_is_own_prim(const bshape *b, const bsample *smp, uint32_t prim)
     case SHAPE_MESH: return mesh_is_own_prim(b, smp, prim);
     case SHAPE_SPHERE: return true;
     case SHAPE_CURVE: return curve_is_own_prim(smp, prim);
+    case SHAPE_SDF: return true;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -206,6 +223,7 @@ vec3 shape_xb_velocity(const shape *sh, const bshape *b, const bsample *smp, con
     case SHAPE_MESH: return mesh_xb_velocity(sh, b, smp, st);
     case SHAPE_SPHERE: return sphere_xb_velocity(sh, smp, st);
     case SHAPE_CURVE: return curve_xb_velocity(sh, smp, st);
+    case SHAPE_SDF: break;
     case SHAPE_KIND_COUNT: break;
     }
     return v3s(0.0f);
@@ -217,6 +235,7 @@ void shape_xb_adjoint(const shape *sh, const bshape *b, const bsample *smp, vec3
     case SHAPE_MESH: mesh_xb_adjoint(sh, b, smp, g, sg); return;
     case SHAPE_SPHERE: sphere_xb_adjoint(sh, smp, g, sg); return;
     case SHAPE_CURVE: curve_xb_adjoint(sh, smp, g, sg); return;
+    case SHAPE_SDF: return;
     case SHAPE_KIND_COUNT: return;
     }
 }
@@ -227,6 +246,7 @@ uint32_t shape_boundary_gaps(const shape *sh)
     case SHAPE_MESH: return mesh_boundary_gaps(sh);
     case SHAPE_SPHERE: return 0u;
     case SHAPE_CURVE: return curve_boundary_gaps(sh);
+    case SHAPE_SDF: return PN_GAP_SDF_BOUNDARY; /* no boundary term yet (interior, perimeter) */
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -238,6 +258,7 @@ pn_status shape_proj_build(proj_shape *ps, const bshape *b, const shape *sh, err
     case SHAPE_MESH: return mesh_proj_build(&ps->as.mesh, b, sh, err);
     case SHAPE_SPHERE: return PN_OK;
     case SHAPE_CURVE: return PN_OK;
+    case SHAPE_SDF: return PN_OK;
     case SHAPE_KIND_COUNT: break;
     }
     return PN_OK;
@@ -249,6 +270,7 @@ void shape_proj_free(proj_shape *ps, const bshape *b)
     case SHAPE_MESH: mesh_proj_free(&ps->as.mesh); return;
     case SHAPE_SPHERE: return;
     case SHAPE_CURVE: return;
+    case SHAPE_SDF: return;
     case SHAPE_KIND_COUNT: return;
     }
 }
@@ -260,6 +282,7 @@ bool shape_project(const shape *sh, const bshape *b, const proj_shape *ps, proj_
     case SHAPE_MESH: return mesh_project(sh, b, &ps->as.mesh, mode, walk_steps, xa, h, r, out);
     case SHAPE_SPHERE: return sphere_project(sh, xa, w, out);
     case SHAPE_CURVE: return false;
+    case SHAPE_SDF: return false;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
