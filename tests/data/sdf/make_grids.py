@@ -2,8 +2,9 @@
 float32, one channel; values indexed [z, y, x], x fastest in the file):
 
   terrain.vol  12 x 12 x 8: f = z - h(x, y), a gentle height field
-               h = 0.5 + 0.08 sin(2 pi x) cos(2 pi y) (not a distance: its
-               gradient's length varies, as an optimised grid's does)
+               h = 0.5 + 0.05 sin(2 pi x) cos(2 pi y) (not a distance: its
+               gradient's length varies, as an optimised grid's does),
+               between the grid planes z = 3/7 and 4/7
   torus.vol    20 x 20 x 20: the exact signed distance of a torus (radii
                0.28 and 0.12 about the grid's centre, axis z)
 
@@ -32,7 +33,7 @@ def points(nx, ny, nz):
 def main():
     here = os.path.dirname(os.path.abspath(__file__))
     x, y, z = points(12, 12, 8)
-    write_vol(os.path.join(here, "terrain.vol"), z - (0.5 + 0.08 * np.sin(2 * np.pi * x) * np.cos(2 * np.pi * y)))
+    write_vol(os.path.join(here, "terrain.vol"), z - (0.5 + 0.05 * np.sin(2 * np.pi * x) * np.cos(2 * np.pi * y)))
     x, y, z = points(20, 20, 20)
     q = np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2) - 0.28
     write_vol(os.path.join(here, "torus.vol"), np.sqrt(q * q + (z - 0.5) ** 2) - 0.12)
