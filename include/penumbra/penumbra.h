@@ -328,12 +328,14 @@ typedef struct pn_render_stats {
  * has samples (sppp, sppi): render without those terms. */
 #define PN_GAP_CURVE_PRIMARY 8u
 #define PN_GAP_CURVE_INDIRECT 16u
-/* SDF grids (sdfgrid), whose boundary terms (the silhouettes of each
- * voxel's smooth patch and the curves where the surface crosses voxel
- * faces) are not built yet, in the primary and the indirect term alike. A
- * derivative render of a scene with an sdfgrid fails with
- * PN_ERROR_UNSUPPORTED when sppp or sppi has samples (the continuous term,
- * sppc, is exact): render with sppp=0 and sppi=0. */
+/* SDF grids (sdfgrid): the silhouettes of their surfaces seen after a
+ * bounce (and their shadows), which the indirect term does not cover yet;
+ * the primary term has both of their parts (the contours of each voxel's
+ * smooth patch, and the creases where the surface crosses voxel faces) for
+ * a perspective sensor. A derivative render of a scene with an sdfgrid
+ * fails with PN_ERROR_UNSUPPORTED when sppi has samples and max_depth
+ * allows a bounce (set sppi=0), and when sppp has samples through an
+ * orthographic or thinlens sensor. */
 #define PN_GAP_SDF_BOUNDARY 32u
 
 /* Copies the statistics of the last successful render on `ctx`. */

@@ -1400,12 +1400,12 @@ static pn_status check_uncovered(const bpass *p, errbuf *err)
                             i, s->shapes[i].id ? s->shapes[i].id : "", shape_kind_names[s->shapes[i].kind],
                             sensor_kind_names[s->sensor.kind]);
         uint32_t g = shape_boundary_gaps(&s->shapes[i]);
-        if ((g & PN_GAP_SDF_BOUNDARY) && (p->job->sppp > 0 || (p->job->sppi > 0 && indirect)))
+        if ((g & PN_GAP_SDF_BOUNDARY) && p->job->sppi > 0 && indirect)
             return pn_error(err, PN_ERROR_UNSUPPORTED,
-                            "shape %u ('%s') is an sdfgrid, whose boundary terms (interior and perimeter) are not "
-                            "built yet: the derivative would miss its silhouettes (set sppp=0%s to render the "
-                            "continuous term alone)",
-                            i, s->shapes[i].id ? s->shapes[i].id : "", indirect ? " and sppi=0" : "");
+                            "shape %u ('%s') is an sdfgrid, whose indirect boundary term is not built yet: the "
+                            "derivative would miss its silhouettes seen after a bounce and its shadows (set sppi=0 "
+                            "to render the continuous and primary terms)",
+                            i, s->shapes[i].id ? s->shapes[i].id : "");
         bool primary = (g & PN_GAP_CURVE_PRIMARY) && p->job->sppp > 0;
         bool bounced = (g & PN_GAP_CURVE_INDIRECT) && p->job->sppi > 0 && indirect;
         if (primary || bounced)

@@ -78,4 +78,15 @@ bool curve_is_own_prim(const bsample *smp, uint32_t prim);
 vec3 curve_xb_velocity(const shape *sh, const bsample *smp, const shape_tangent *st);
 void curve_xb_adjoint(const shape *sh, const bsample *smp, vec3 g, const shape_grad *sg);
 
+/* ---- SDF grids (sdf_boundary.c) ----------------------------------------------- */
+pn_status sdf_bspace_build(bshape *b, const shape *sh, double *weight, errbuf *err);
+uint32_t sdf_boundary_gaps(const shape *sh);
+uint32_t sdf_silhouette_cap(const bshape *b);
+uint32_t sdf_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, float *angle);
+bool sdf_silhouette_point(const shape *sh, uint32_t item, vec3 c, float u, bsample *out, vec3 *t, float *len);
+void sdf_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h);
+bool sdf_is_own_prim(const bsample *smp, uint32_t prim);
+vec3 sdf_xb_velocity(const shape *sh, const bsample *smp, const shape_tangent *st);
+void sdf_xb_adjoint(const shape *sh, const bsample *smp, vec3 g, const shape_grad *sg);
+
 #endif

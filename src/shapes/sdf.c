@@ -496,6 +496,15 @@ bool sdf_commit(shape *sh)
     return true;
 }
 
+void sdf_point_hit(const shape *sh, int32_t si, uint32_t voxel, vec3 p, surface_hit *h)
+{
+    memset(h, 0, sizeof *h);
+    h->shape = si;
+    h->prim = voxel;
+    h->t = 1.0f;
+    sdf_fill_hit(sh, p, v3s(0.0f), 0.0f, voxel, h);
+}
+
 void sdf_fill_hit(const shape *sh, vec3 o, vec3 d, float t, uint32_t prim, surface_hit *h)
 {
     h->p = v3_fma(o, d, t);

@@ -7,10 +7,11 @@
 #ifndef PN_SHAPES_SDF_H
 #define PN_SHAPES_SDF_H
 
-#include "scene/scene.h"
+#include "shapes/shape.h"
 
-/* The largest grid side read (points along one axis). */
-#define SDF_MAX_RES 2048u
+/* The largest grid side read (points along one axis): 18 boundary items
+ * per voxel (sdf_boundary.c) stay within 32 bits. */
+#define SDF_MAX_RES 512u
 
 static inline uint32_t sdf_voxel_total(const shape *sh)
 {
@@ -38,6 +39,63 @@ static inline void sdf_voxel_corners(const shape *sh, const uint32_t v[3], float
         c[k] = sh->grid[sdf_point_index(sh, v[0] + (k & 1), v[1] + ((k >> 1) & 1), v[2] + ((k >> 2) & 1))];
 }
 
+/* A voxel's patch in double precision: f(w) = sum_k c[k] W_k(w) over local
+ * coordinates w in [0, 1]^3, W_k the trilinear weights (corner numbering as
+ * sdf_voxel_corners). */
+typedef struct sdf_patch {
+    double c[8];
+} sdf_patch;
+
+static inline void sdf_patch_of(const shape *sh, const uint32_t v[3], sdf_patch *p)
+{
+    float c[8];
+    sdf_voxel_corners(sh, v, c);
+    for (int k = 0; k < 8; ++k) p->c[k] = (double)c[k];
+}
+
+/* The trilinear weights of the eight corners at w. */
+static inline void sdf_weights(const double w[3], double wk[8])
+{
+    for (int k = 0; k < 8; ++k) {
+        double x = 1.0;
+        for (int a = 0; a < 3; ++a) x *= ((k >> a) & 1) ? w[a] : 1.0 - w[a];
+        wk[k] = x;
+    }
+}
+
+static inline double sdf_patch_eval(const sdf_patch *p, const double w[3])
+{
+    double wk[8], f = 0.0;
+    sdf_weights(w, wk);
+    for (int k = 0; k < 8; ++k) f += wk[k] * p->c[k];
+    return f;
+}
+
+/* Gradient and Hessian (zero diagonal) of the patch in local coordinates. */
+static inline void sdf_patch_derivs(const sdf_patch *p, const double w[3], double g[3], double h[3][3])
+{
+    for (int a = 0; a < 3; ++a) {
+        g[a] = 0.0;
+        for (int b = 0; b < 3; ++b) h[a][b] = 0.0;
+    }
+    for (int k = 0; k < 8; ++k) {
+        double f[3], df[3];
+        for (int a = 0; a < 3; ++a) {
+            f[a] = ((k >> a) & 1) ? w[a] : 1.0 - w[a];
+            df[a] = ((k >> a) & 1) ? 1.0 : -1.0;
+        }
+        g[0] += p->c[k] * df[0] * f[1] * f[2];
+        g[1] += p->c[k] * f[0] * df[1] * f[2];
+        g[2] += p->c[k] * f[0] * f[1] * df[2];
+        h[0][1] += p->c[k] * df[0] * df[1] * f[2];
+        h[0][2] += p->c[k] * df[0] * f[1] * df[2];
+        h[1][2] += p->c[k] * f[0] * df[1] * df[2];
+    }
+    h[1][0] = h[0][1];
+    h[2][0] = h[0][2];
+    h[2][1] = h[1][2];
+}
+
 /* False when the surface cannot pass through the voxel (all corners > 0 or
  * all < 0, Mitsuba's rule). */
 bool sdf_voxel_occupied(const shape *sh, uint32_t voxel);
@@ -57,5 +115,9 @@ bool sdf_intersect(const shape *sh, uint32_t voxel, vec3 o, vec3 d, float tmin, 
  * patch, extended beyond it). For tests and the boundary code. */
 float sdf_field(const shape *sh, vec3 p);
 vec3 sdf_voxel_gradient(const shape *sh, uint32_t voxel, vec3 p);
+
+/* The hit at world point p (on the surface: a boundary point) of voxel
+ * `voxel`, as sdf_fill_hit would make it; shape index si. */
+void sdf_point_hit(const shape *sh, int32_t si, uint32_t voxel, vec3 p, surface_hit *h);
 
 #endif

@@ -15,7 +15,7 @@ pn_status shape_bspace_build(bshape *b, const shape *sh, double *weight, errbuf 
     case SHAPE_MESH: return mesh_bspace_build(b, sh, weight, err);
     case SHAPE_SPHERE: return sphere_bspace_build(b, sh, weight, err);
     case SHAPE_CURVE: return curve_bspace_build(b, sh, weight, err);
-    case SHAPE_SDF: return PN_OK; /* no boundary sample space yet: PN_GAP_SDF_BOUNDARY */
+    case SHAPE_SDF: return sdf_bspace_build(b, sh, weight, err);
     case SHAPE_KIND_COUNT: break;
     }
     return PN_OK;
@@ -111,7 +111,7 @@ uint32_t shape_silhouette_cap(const bshape *b)
     case SHAPE_MESH: return b->as.mesh.edge_count;
     case SHAPE_SPHERE: return 1u;
     case SHAPE_CURVE: return curve_silhouette_cap(b);
-    case SHAPE_SDF: return 0u;
+    case SHAPE_SDF: return sdf_silhouette_cap(b);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -123,7 +123,7 @@ uint32_t shape_silhouettes(const shape *sh, const bshape *b, uint32_t bi, vec3 c
     case SHAPE_MESH: return mesh_silhouettes(sh, b, bi, c, out, angle);
     case SHAPE_SPHERE: return sphere_silhouettes(sh, bi, c, out, angle);
     case SHAPE_CURVE: return curve_silhouettes(sh, bi, c, out, angle);
-    case SHAPE_SDF: return 0u;
+    case SHAPE_SDF: return sdf_silhouettes(sh, bi, c, out, angle);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -136,7 +136,7 @@ bool shape_silhouette_point(const shape *sh, const bshape *b, uint32_t item, vec
     case SHAPE_MESH: return mesh_silhouette_point(sh, b, item, c, u, out, t, len);
     case SHAPE_SPHERE: return sphere_silhouette_point(sh, c, u, out, t, len);
     case SHAPE_CURVE: return curve_silhouette_point(sh, item, c, u, out, t, len);
-    case SHAPE_SDF: return false;
+    case SHAPE_SDF: return sdf_silhouette_point(sh, item, c, u, out, t, len);
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -198,7 +198,7 @@ void shape_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h)
     case SHAPE_MESH: mesh_silhouette_hit(sh, smp, h); return;
     case SHAPE_SPHERE: sphere_silhouette_hit(sh, smp, h); return;
     case SHAPE_CURVE: curve_silhouette_hit(sh, smp, h); return;
-    case SHAPE_SDF: break;
+    case SHAPE_SDF: sdf_silhouette_hit(sh, smp, h); return;
     case SHAPE_KIND_COUNT: break;
     }
     memset(h, 0, sizeof *h);
@@ -211,7 +211,7 @@ bool shape_is_own_prim(const bshape *b, const bsample *smp, uint32_t prim)
     case SHAPE_MESH: return mesh_is_own_prim(b, smp, prim);
     case SHAPE_SPHERE: return true;
     case SHAPE_CURVE: return curve_is_own_prim(smp, prim);
-    case SHAPE_SDF: return true;
+    case SHAPE_SDF: return sdf_is_own_prim(smp, prim);
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -223,7 +223,7 @@ vec3 shape_xb_velocity(const shape *sh, const bshape *b, const bsample *smp, con
     case SHAPE_MESH: return mesh_xb_velocity(sh, b, smp, st);
     case SHAPE_SPHERE: return sphere_xb_velocity(sh, smp, st);
     case SHAPE_CURVE: return curve_xb_velocity(sh, smp, st);
-    case SHAPE_SDF: break;
+    case SHAPE_SDF: return sdf_xb_velocity(sh, smp, st);
     case SHAPE_KIND_COUNT: break;
     }
     return v3s(0.0f);
@@ -235,7 +235,7 @@ void shape_xb_adjoint(const shape *sh, const bshape *b, const bsample *smp, vec3
     case SHAPE_MESH: mesh_xb_adjoint(sh, b, smp, g, sg); return;
     case SHAPE_SPHERE: sphere_xb_adjoint(sh, smp, g, sg); return;
     case SHAPE_CURVE: curve_xb_adjoint(sh, smp, g, sg); return;
-    case SHAPE_SDF: return;
+    case SHAPE_SDF: sdf_xb_adjoint(sh, smp, g, sg); return;
     case SHAPE_KIND_COUNT: return;
     }
 }
@@ -246,7 +246,7 @@ uint32_t shape_boundary_gaps(const shape *sh)
     case SHAPE_MESH: return mesh_boundary_gaps(sh);
     case SHAPE_SPHERE: return 0u;
     case SHAPE_CURVE: return curve_boundary_gaps(sh);
-    case SHAPE_SDF: return PN_GAP_SDF_BOUNDARY; /* no boundary term yet (interior, perimeter) */
+    case SHAPE_SDF: return sdf_boundary_gaps(sh);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;

@@ -80,6 +80,7 @@ typedef struct bshape {
     union {
         mesh_bspace mesh;   /* spheres: nothing beyond the shape itself */
         uint32_t curve_items; /* curves: the number of silhouette items (curve_boundary.c) */
+        uint32_t sdf_items;   /* SDF grids: an upper bound on their silhouette items (sdf_boundary.c) */
     } as;
 } bshape;
 
@@ -99,6 +100,15 @@ typedef struct curve_bpoint {
     uint32_t own_lo, own_hi; /* the segments a ray grazing x_b may report (its own and, near its ends, the next) */
 } curve_bpoint;
 
+/* Where on an SDF grid a boundary sample lies. */
+typedef struct sdf_bpoint {
+    uint32_t voxel;         /* the voxel whose patch x_b is on (for a crease: the side facing the sensor) */
+    float w[3];             /* x_b in the voxel's local coordinates */
+    uint8_t mode;           /* 3: an interior contour point; 0..2: on a voxel face normal to that axis (a crease) */
+    uint8_t own_n;          /* the voxels a ray grazing x_b may report (those within 1e-3 of it) */
+    uint32_t own[8];
+} sdf_bpoint;
+
 /* A boundary sample. */
 typedef struct bsample {
     bool valid;             /* false: zero-weight sample (degenerate or outside a lune/validity) */
@@ -114,6 +124,7 @@ typedef struct bsample {
     union {
         mesh_bpoint mesh;   /* spheres: nothing */
         curve_bpoint curve;
+        sdf_bpoint sdf;
     } as;
 } bsample;
 

@@ -7,6 +7,13 @@ float32, one channel; values indexed [z, y, x], x fastest in the file):
                between the grid planes z = 3/7 and 4/7
   torus.vol    20 x 20 x 20: the exact signed distance of a torus (radii
                0.28 and 0.12 about the grid's centre, axis z)
+  octahedron.vol  5 x 5 x 5: |x - 1/2| + |y - 1/2| + |z - 1/2| - 0.35, affine
+               in every voxel (the grid planes hold its kinks), so its
+               surface is flat in each voxel: no contour inside a voxel,
+               every silhouette a crease on a voxel face
+  saddle.vol   6 x 6 x 3: f = 0.14 - x y, trilinear everywhere (no crease
+               inside the grid): a hyperbolic cylinder along z, whose
+               silhouettes inside the grid are contours
 
     python3 tests/data/sdf/make_grids.py
 """
@@ -37,6 +44,10 @@ def main():
     x, y, z = points(20, 20, 20)
     q = np.sqrt((x - 0.5) ** 2 + (y - 0.5) ** 2) - 0.28
     write_vol(os.path.join(here, "torus.vol"), np.sqrt(q * q + (z - 0.5) ** 2) - 0.12)
+    x, y, z = points(5, 5, 5)
+    write_vol(os.path.join(here, "octahedron.vol"), np.abs(x - 0.5) + np.abs(y - 0.5) + np.abs(z - 0.5) - 0.35)
+    x, y, z = points(6, 6, 3)
+    write_vol(os.path.join(here, "saddle.vol"), 0.14 - x * y)
 
 
 if __name__ == "__main__":
