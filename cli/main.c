@@ -273,7 +273,8 @@ static void print_stats(pn_context *ctx, const char *what)
     if (rs.guiding_truncated)
         fprintf(stderr, "\nwarning: the guiding octree reached its leaf budget and is coarser than asked");
     if (rs.boundary_gaps & PN_GAP_FLAT_CREASES)
-        fprintf(stderr, "\nwarning: shading creases of meshes with face_normals=true are not differentiated");
+        fprintf(stderr, "\nwarning: shading creases of meshes with face_normals=true (and of sdfgrids with analytic "
+                        "normals) are not differentiated");
     if (rs.boundary_gaps & PN_GAP_POINT_SHADOWS)
         fprintf(stderr, "\nwarning: shadow edges of point, spot and directional lights have no boundary term (use a small area light)");
     if (rs.boundary_gaps & PN_GAP_MASKS)

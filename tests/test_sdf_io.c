@@ -3,7 +3,7 @@
  * `ID.grid` in Mitsuba's order (x fastest), to_world composed with an
  * instance's, every malformed file and scene refused with a message that
  * names the file (and the scene's line), and the refusal of derivative
- * renders whose boundary terms would have to cover an SDF's silhouettes. */
+ * renders whose indirect term would have to cover an SDF's silhouettes. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <setjmp.h>
@@ -254,23 +254,25 @@ static void bad_input(void **state)
     }
 }
 
-/* A derivative render whose primary or indirect boundary term has samples
- * fails, naming the shape, rather than return a derivative without the
- * SDF's silhouettes; the continuous term alone renders. */
+/* A derivative render whose indirect boundary term has samples fails,
+ * naming the shape, rather than return a derivative without the SDF's
+ * silhouettes seen after a bounce; so does the primary term through an
+ * orthographic sensor. The continuous and primary terms render. */
+#define REFUSAL_SCENE(sensor)                                                                                \
+    "<integrator type='path'><integer name='max_depth' value='3'/></integrator>"                             \
+    "<sensor type='" sensor "'><transform name='to_world'><lookat origin='0,0,4' target='0,0,0' "            \
+    "up='0,1,0'/></transform><film type='hdrfilm'><integer name='width' value='8'/>"                         \
+    "<integer name='height' value='8'/></film></sensor>"                                                      \
+    "<emitter type='constant'/><shape type='sdfgrid' id='ball'>"                                              \
+    "<string name='filename' value='ball.vol'/></shape>"
+
 static void boundary_terms_refused(void **state)
 {
     (void)state;
     const int res[3] = {9, 9, 9};
     write_vol("ball.vol", 3, 1, res, 1, 729, ball);
     pn_scene *sc = NULL;
-    assert_int_equal(load("<integrator type='path'><integer name='max_depth' value='3'/></integrator>"
-                          "<sensor type='perspective'><transform name='to_world'><lookat origin='0,0,4' target='0,0,0' "
-                          "up='0,1,0'/></transform><film type='hdrfilm'><integer name='width' value='8'/>"
-                          "<integer name='height' value='8'/></film></sensor>"
-                          "<emitter type='constant'/><shape type='sdfgrid' id='ball'>"
-                          "<string name='filename' value='ball.vol'/></shape>",
-                          &sc),
-                     PN_OK);
+    assert_int_equal(load(REFUSAL_SCENE("perspective"), &sc), PN_OK);
     uint32_t idx;
     assert_int_equal(pn_scene_param_find(sc, "ball.grid", &idx), PN_OK);
     float t[729], img[8 * 8 * 3];
@@ -279,21 +281,28 @@ static void boundary_terms_refused(void **state)
     memset(&o, 0, sizeof o);
     o.sppc = 1;
     o.sppp = 1;
-    o.sppi = PN_SPP_OFF;
+    o.sppi = 1;
     assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_ERROR_UNSUPPORTED);
     assert_non_null(strstr(pn_context_message(ctx_), "'ball'"));
     assert_non_null(strstr(pn_context_message(ctx_), "sdfgrid"));
-    o.sppp = PN_SPP_OFF;
-    o.sppi = 1;
-    assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_ERROR_UNSUPPORTED);
     float **g = calloc(pn_scene_param_count(sc), sizeof(float *));
     g[idx] = calloc(729, sizeof(float));
     assert_int_equal(pn_render_backward(ctx_, sc, img, &o, g), PN_ERROR_UNSUPPORTED);
     o.sppi = PN_SPP_OFF;
     assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_OK);
+    pn_render_stats rs;
+    pn_context_render_stats(ctx_, &rs);
+    assert_true((rs.boundary_gaps & PN_GAP_SDF_BOUNDARY) != 0);
+    assert_true((rs.boundary_gaps & PN_GAP_FLAT_CREASES) == 0); /* smooth normals */
     assert_int_equal(pn_render_backward(ctx_, sc, img, &o, g), PN_OK);
     free(g[idx]);
     free(g);
+    pn_scene_destroy(sc);
+    assert_int_equal(load(REFUSAL_SCENE("orthographic"), &sc), PN_OK);
+    assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_ERROR_UNSUPPORTED);
+    assert_non_null(strstr(pn_context_message(ctx_), "orthographic"));
+    o.sppp = PN_SPP_OFF;
+    assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_OK);
     pn_scene_destroy(sc);
 }
 

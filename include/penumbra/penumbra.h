@@ -312,7 +312,7 @@ typedef struct pn_render_stats {
 } pn_render_stats;
 
 /* pn_render_stats.boundary_gaps: shading creases of meshes with face normals
- * (face_normals=true), and the shadow edges of point, spot, projector and
+ * (face_normals=true) and of SDF grids with analytic normals, and the shadow edges of point, spot, projector and
  * directional lights (and a spot's cone edge when its beam_width is not
  * below its cutoff_angle: its profile is then a step; a projector's frustum
  * edges); surfaces under a `mask` bsdf, whose silhouettes and shadows the

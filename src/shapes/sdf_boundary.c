@@ -40,10 +40,12 @@
 
 #define SDF_ITEMS 18u
 
+/* The indirect term, and with analytic normals the shading creases along
+ * the voxel faces (the normal jumps there: a shading discontinuity, as a
+ * mesh's with face normals, that no term covers). */
 uint32_t sdf_boundary_gaps(const shape *sh)
 {
-    (void)sh;
-    return PN_GAP_SDF_BOUNDARY;
+    return PN_GAP_SDF_BOUNDARY | (sh->grid_smooth ? 0u : PN_GAP_FLAT_CREASES);
 }
 
 /* The weight along u.x (used by no term yet: a render with an indirect
