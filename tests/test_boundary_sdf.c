@@ -104,31 +104,60 @@ static result sdf_check(const char *xml, int kind, const uint32_t res[3], uint32
     return out;
 }
 
-/* Interior contours alone (the saddle), offset: measured MEAS_INTERIOR. */
+/* Interior contours alone (the saddle), offset: measured block RMSE 0.036
+ * where the seed-to-seed noise predicts 0.048 (PN_BOUNDARY_NOISE=1); with
+ * the primary term off (PN_BOUNDARY_OFF=p), 1.0. The contour moves a pixel
+ * for an offset of 0.002 here: h is 0.0003. */
 static void interior_contours(void **state)
 {
     (void)state;
     static const char xml[] = SDF_SCENE(SADDLE_CAMERA, "saddle.vol", "smooth", SADDLE_PLACE);
     static const uint32_t res[3] = {6, 6, 3};
-    result r = sdf_check(xml, MOVE_OFFSET, res, 32, 1024, 2048, 0.0003f, 4);
+    result r = sdf_check(xml, MOVE_OFFSET, res, 32, 512, 2048, 0.0003f, 4);
     ASSERT_AGREES(r);
 }
 
-/* Perimeter creases alone (the octahedron), offset and bump: measured
- * MEAS_PERIMETER. */
+/* Perimeter creases alone (the octahedron), the bump: measured 0.041
+ * (noise 0.039; the offset measured 0.031 against 0.029); with the primary
+ * term off, 1.0. */
 static void perimeter_creases(void **state)
 {
     (void)state;
     static const char xml[] = SDF_SCENE(CAMERA("40", "0.7,1.1,3.6"), "octahedron.vol", "analytic", CENTRED);
     static const uint32_t res[3] = {5, 5, 5};
-    result r = sdf_check(xml, MOVE_OFFSET, res, 0, 256, 2048, 0.005f, 4);
+    result r = sdf_check(xml, MOVE_BUMP, res, 0, 256, 2048, 0.005f, 4);
     ASSERT_AGREES(r);
-    r = sdf_check(xml, MOVE_BUMP, res, 0, 256, 2048, 0.005f, 4);
+}
+
+/* The perimeter creases through an orthographic and a thin-lens sensor
+ * (the octahedron, offset): measured 0.031 and 0.040 (noise 0.037 and
+ * 0.039); with the primary term off, 1.0. */
+#define ORTHO_CAMERA                                                                                         \
+    "<sensor type='orthographic'><transform name='to_world'><scale x='1.3' y='1.3'/>"                        \
+    "<lookat origin='0.7,1.1,3.6' target='0,0,0' up='0,1,0'/></transform>"                                    \
+    "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"             \
+    "<rfilter type='box'/></film></sensor>"
+#define LENS_CAMERA                                                                                          \
+    "<sensor type='thinlens'><float name='fov' value='40'/><float name='aperture_radius' value='0.15'/>"     \
+    "<float name='focus_distance' value='3'/>"                                                                \
+    "<transform name='to_world'><lookat origin='0.7,1.1,3.6' target='0,0,0' up='0,1,0'/></transform>"       \
+    "<film type='hdrfilm'><integer name='width' value='32'/><integer name='height' value='32'/>"             \
+    "<rfilter type='box'/></film></sensor>"
+
+static void other_sensors(void **state)
+{
+    (void)state;
+    static const char ortho[] = SDF_SCENE(ORTHO_CAMERA, "octahedron.vol", "analytic", CENTRED);
+    static const char lens[] = SDF_SCENE(LENS_CAMERA, "octahedron.vol", "analytic", CENTRED);
+    static const uint32_t res[3] = {5, 5, 5};
+    result r = sdf_check(ortho, MOVE_OFFSET, res, 0, 256, 2048, 0.005f, 4);
+    ASSERT_AGREES(r);
+    r = sdf_check(lens, MOVE_OFFSET, res, 0, 256, 2048, 0.005f, 4);
     ASSERT_AGREES(r);
 }
 
 /* Both (the torus), offset and bump, the continuous term on as well:
- * measured MEAS_SUM. */
+ * measured 0.057 and 0.070 (noise 0.056 and 0.072). */
 static void torus_both_parts(void **state)
 {
     (void)state;
@@ -145,6 +174,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(interior_contours),
         cmocka_unit_test(perimeter_creases),
+        cmocka_unit_test(other_sensors),
         cmocka_unit_test(torus_both_parts),
     };
     return BOUNDARY_RUN(tests);

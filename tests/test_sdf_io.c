@@ -256,8 +256,8 @@ static void bad_input(void **state)
 
 /* A derivative render whose indirect boundary term has samples fails,
  * naming the shape, rather than return a derivative without the SDF's
- * silhouettes seen after a bounce; so does the primary term through an
- * orthographic sensor. The continuous and primary terms render. */
+ * silhouettes seen after a bounce. The continuous and primary terms
+ * render. */
 #define REFUSAL_SCENE(sensor)                                                                                \
     "<integrator type='path'><integer name='max_depth' value='3'/></integrator>"                             \
     "<sensor type='" sensor "'><transform name='to_world'><lookat origin='0,0,4' target='0,0,0' "            \
@@ -298,10 +298,8 @@ static void boundary_terms_refused(void **state)
     free(g[idx]);
     free(g);
     pn_scene_destroy(sc);
+    /* the orthographic sensor has the primary term too */
     assert_int_equal(load(REFUSAL_SCENE("orthographic"), &sc), PN_OK);
-    assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_ERROR_UNSUPPORTED);
-    assert_non_null(strstr(pn_context_message(ctx_), "orthographic"));
-    o.sppp = PN_SPP_OFF;
     assert_int_equal(pn_render_forward(ctx_, sc, idx, t, &o, img), PN_OK);
     pn_scene_destroy(sc);
 }

@@ -331,11 +331,10 @@ typedef struct pn_render_stats {
 /* SDF grids (sdfgrid): the silhouettes of their surfaces seen after a
  * bounce (and their shadows), which the indirect term does not cover yet;
  * the primary term has both of their parts (the contours of each voxel's
- * smooth patch, and the creases where the surface crosses voxel faces) for
- * a perspective sensor. A derivative render of a scene with an sdfgrid
- * fails with PN_ERROR_UNSUPPORTED when sppi has samples and max_depth
- * allows a bounce (set sppi=0), and when sppp has samples through an
- * orthographic or thinlens sensor. */
+ * smooth patch, and the creases where the surface crosses voxel faces). A
+ * derivative render of a scene with an sdfgrid fails with
+ * PN_ERROR_UNSUPPORTED when sppi has samples and max_depth allows a bounce:
+ * set sppi=0. */
 #define PN_GAP_SDF_BOUNDARY 32u
 
 /* Copies the statistics of the last successful render on `ctx`. */

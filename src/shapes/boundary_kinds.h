@@ -84,6 +84,10 @@ uint32_t sdf_boundary_gaps(const shape *sh);
 uint32_t sdf_silhouette_cap(const bshape *b);
 uint32_t sdf_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, float *angle);
 bool sdf_silhouette_point(const shape *sh, uint32_t item, vec3 c, float u, bsample *out, vec3 *t, float *len);
+uint32_t sdf_silhouettes_parallel(const shape *sh, uint32_t bi, vec3 dir, sil_item *out, float *len);
+bool sdf_silhouette_point_parallel(const shape *sh, uint32_t item, vec3 dir, float u, bsample *out, vec3 *t,
+                                   float *len);
+uint32_t sdf_silhouettes_disk(const shape *sh, uint32_t bi, vec3 c, vec3 axis, float a, sil_item *out, float *weight);
 void sdf_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h);
 bool sdf_is_own_prim(const bsample *smp, uint32_t prim);
 vec3 sdf_xb_velocity(const shape *sh, const bsample *smp, const shape_tangent *st);

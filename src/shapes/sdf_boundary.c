@@ -125,11 +125,46 @@ static void cross3(const double a[3], const double b[3], double r[3])
     r[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-/* Interval [lo, hi] of g = sum_a df/dw_a (w_a - wc_a) over the box
- * [blo, bhi] of local coordinates (df/dw_a, bilinear in the other two
- * coordinates, takes its extremes at the box's corners). */
-static void g_interval(const sdf_patch *p, const double blo[3], const double bhi[3], const double wc[3], double *lo,
-                       double *hi)
+/* Where the silhouettes are seen from, in grid coordinates: the vector
+ * from the viewer to grid point q is rel = lam q - qc, with lam = 1 and qc
+ * the camera's position (a pinhole, a lens point), or lam = 0 and qc minus
+ * the view direction (an orthographic camera); `spread` bounds how far the
+ * position may move (a lens disk: items for every point of it). */
+typedef struct viewer {
+    double qc[3], lam, spread[3];
+    vec3 c, dir;
+    bool parallel;
+} viewer;
+
+static void viewer_point(const sdf_frame *f, vec3 c, viewer *vw)
+{
+    memset(vw, 0, sizeof *vw);
+    world_to_q(f, c, vw->qc);
+    vw->lam = 1.0;
+    vw->c = c;
+}
+
+static void viewer_parallel(const sdf_frame *f, vec3 dir, viewer *vw)
+{
+    memset(vw, 0, sizeof *vw);
+    double d[3] = {(double)dir.x, (double)dir.y, (double)dir.z};
+    for (int a = 0; a < 3; ++a) vw->qc[a] = -(f->inv[a][0] * d[0] + f->inv[a][1] * d[1] + f->inv[a][2] * d[2]) * f->s[a];
+    vw->dir = dir;
+    vw->parallel = true;
+}
+
+/* Local coordinates of the viewer for voxel v: rel = lam w - wc. */
+static void viewer_local(const viewer *vw, const uint32_t v[3], double wc[3])
+{
+    for (int a = 0; a < 3; ++a) wc[a] = vw->qc[a] - vw->lam * (double)v[a];
+}
+
+/* Interval [lo, hi] of g = sum_a df/dw_a rel_a over the box [blo, bhi] of
+ * local coordinates, rel_a = lam w_a - wc_a with wc_a within spread_a
+ * (df/dw_a, bilinear in the other two coordinates, takes its extremes at
+ * the box's corners). */
+static void g_interval(const sdf_patch *p, const double blo[3], const double bhi[3], const double wc[3],
+                       const viewer *vw, double *lo, double *hi)
 {
     double glo[3], ghi[3];
     for (int a = 0; a < 3; ++a) {
@@ -148,7 +183,7 @@ static void g_interval(const sdf_patch *p, const double blo[3], const double bhi
     *lo = 0.0;
     *hi = 0.0;
     for (int a = 0; a < 3; ++a) {
-        double x0 = blo[a] - wc[a], x1 = bhi[a] - wc[a];
+        double x0 = vw->lam * blo[a] - wc[a] - vw->spread[a], x1 = vw->lam * bhi[a] - wc[a] + vw->spread[a];
         double c[4] = {glo[a] * x0, glo[a] * x1, ghi[a] * x0, ghi[a] * x1};
         *lo += fmin(fmin(c[0], c[1]), fmin(c[2], c[3]));
         *hi += fmax(fmax(c[0], c[1]), fmax(c[2], c[3]));
@@ -170,12 +205,12 @@ static bool face_has_crossing(const sdf_patch *p, int a, int side)
 
 /* ---- the silhouettes seen from c ------------------------------------------------ */
 
-uint32_t sdf_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, float *angle)
+/* The items whose silhouettes vw may see, weighted by the angle a voxel
+ * subtends at vw->c (parallel: by its size). */
+static uint32_t silhouettes(const shape *sh, const sdf_frame *fr, uint32_t bi, const viewer *vw, sil_item *out,
+                            float *angle)
 {
-    sdf_frame f;
-    frame_of(sh, &f);
-    double qc[3];
-    world_to_q(&f, c, qc);
+    const sdf_frame f = *fr;
     uint32_t total = sdf_voxel_total(sh), n = 0;
     double diag = 0.0;
     {
@@ -190,15 +225,16 @@ uint32_t sdf_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, fl
         sdf_voxel_coords(sh, vi, v);
         sdf_patch p;
         sdf_patch_of(sh, v, &p);
-        double wc[3] = {qc[0] - v[0], qc[1] - v[1], qc[2] - v[2]};
+        double wc[3];
+        viewer_local(vw, v, wc);
         double centre[3] = {v[0] + 0.5, v[1] + 0.5, v[2] + 0.5};
         vec3 xc = q_to_world(sh, &f, centre);
-        float dist = v3_length(v3_sub(xc, c));
+        float dist = vw->parallel ? 1.0f : v3_length(v3_sub(xc, vw->c));
         float ang = dist > 0.0f ? (float)diag / dist : 1.0f;
         if (!(ang > 0.0f) || !isfinite(ang)) continue;
         const double blo[3] = {0, 0, 0}, bhi[3] = {1, 1, 1};
         double lo, hi;
-        g_interval(&p, blo, bhi, wc, &lo, &hi);
+        g_interval(&p, blo, bhi, wc, vw, &lo, &hi);
         if (lo <= 0.0 && hi >= 0.0)
             for (uint32_t k = 0; k < 6; ++k) {
                 out[n].bshape = bi;
@@ -219,11 +255,11 @@ uint32_t sdf_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, fl
                     double flo[3] = {0, 0, 0}, fhi[3] = {1, 1, 1};
                     fhi[a] = 0.0;
                     double l1, h1, l2, h2;
-                    g_interval(&p, flo, fhi, wc, &l1, &h1);
-                    double ulo[3] = {0, 0, 0}, uhi[3] = {1, 1, 1}, wu[3] = {wc[0], wc[1], wc[2]};
+                    g_interval(&p, flo, fhi, wc, vw, &l1, &h1);
+                    double ulo[3] = {0, 0, 0}, uhi[3] = {1, 1, 1}, wu[3];
                     ulo[a] = 1.0;
-                    wu[a] += 1.0;
-                    g_interval(&q, ulo, uhi, wu, &l2, &h2);
+                    viewer_local(vw, u, wu);
+                    g_interval(&q, ulo, uhi, wu, vw, &l2, &h2);
                     bool same = (l1 > 0.0 && l2 > 0.0) || (h1 < 0.0 && h2 < 0.0);
                     if (same) continue;
                 }
@@ -236,6 +272,40 @@ uint32_t sdf_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, fl
         }
     }
     return n;
+}
+
+uint32_t sdf_silhouettes(const shape *sh, uint32_t bi, vec3 c, sil_item *out, float *angle)
+{
+    sdf_frame f;
+    frame_of(sh, &f);
+    viewer vw;
+    viewer_point(&f, c, &vw);
+    return silhouettes(sh, &f, bi, &vw, out, angle);
+}
+
+uint32_t sdf_silhouettes_parallel(const shape *sh, uint32_t bi, vec3 dir, sil_item *out, float *len)
+{
+    sdf_frame f;
+    frame_of(sh, &f);
+    viewer vw;
+    viewer_parallel(&f, dir, &vw);
+    return silhouettes(sh, &f, bi, &vw, out, len);
+}
+
+/* Seen from the disk of centre c, unit normal axis and radius a: its
+ * points lie within a * sqrt(1 - axis_i^2) of c along world axis i. */
+uint32_t sdf_silhouettes_disk(const shape *sh, uint32_t bi, vec3 c, vec3 axis, float a, sil_item *out, float *weight)
+{
+    sdf_frame f;
+    frame_of(sh, &f);
+    viewer vw;
+    viewer_point(&f, c, &vw);
+    double e[3] = {(double)a * sqrt(fmax(0.0, 1.0 - (double)(axis.x * axis.x))),
+                   (double)a * sqrt(fmax(0.0, 1.0 - (double)(axis.y * axis.y))),
+                   (double)a * sqrt(fmax(0.0, 1.0 - (double)(axis.z * axis.z)))};
+    for (int k = 0; k < 3; ++k)
+        vw.spread[k] = f.s[k] * (fabs(f.inv[k][0]) * e[0] + fabs(f.inv[k][1]) * e[1] + fabs(f.inv[k][2]) * e[2]);
+    return silhouettes(sh, &f, bi, &vw, out, weight);
 }
 
 /* The voxels whose boxes, grown by 1e-3 of a side, hold grid point q. */
@@ -334,11 +404,11 @@ static int quad_roots(double a, double b, double c, double r[2])
 
 /* Fills what every sample shares: x_b, d, the payload. */
 static void finish(const shape *sh, const sdf_frame *f, uint32_t voxel, const uint32_t v[3], const double w[3],
-                   int mode, vec3 c, bsample *out)
+                   int mode, const viewer *vw, bsample *out)
 {
     double q[3] = {v[0] + w[0], v[1] + w[1], v[2] + w[2]};
     out->xb = q_to_world(sh, f, q);
-    out->d = v3_normalize(v3_sub(out->xb, c));
+    out->d = vw->parallel ? vw->dir : v3_normalize(v3_sub(out->xb, vw->c));
     out->as.sdf.voxel = voxel;
     for (int a = 0; a < 3; ++a) out->as.sdf.w[a] = (float)w[a];
     out->as.sdf.mode = (uint8_t)mode;
@@ -346,16 +416,15 @@ static void finish(const shape *sh, const sdf_frame *f, uint32_t voxel, const ui
 }
 
 /* Interior item: slicing axis a, root r, slice coordinate s. */
-static bool interior_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, int r, double s, vec3 c,
-                           bsample *out, vec3 *t, float *len)
+static bool interior_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, int r, double s,
+                           const viewer *vw, bsample *out, vec3 *t, float *len)
 {
     uint32_t v[3];
     sdf_voxel_coords(sh, vi, v);
     sdf_patch p;
     sdf_patch_of(sh, v, &p);
-    double qc[3];
-    world_to_q(f, c, qc);
-    double wc[3] = {qc[0] - v[0], qc[1] - v[1], qc[2] - v[2]};
+    double wc[3], lam = vw->lam;
+    viewer_local(vw, v, wc);
     int b0 = a == 0 ? 1 : 0, b1 = a == 2 ? 1 : 2;
     double fc[4], dc[4];
     plane_bilinear(&p, a, s, b0, b1, fc);
@@ -374,11 +443,12 @@ static bool interior_point(const shape *sh, const sdf_frame *f, uint32_t vi, int
         B1 = C1;
         C1 = x;
     }
-    double S = s - wc[a], cu = wc[fu], cv = wc[fv];
-    /* G(u) = g (C + D u) = S T1 + T2 + T3 (file comment) */
-    double g0 = S * (A1 * C - C1 * A) - (B * C - A * D) * cu - C * A - cv * C * C;
-    double g1 = S * (A1 * D + B1 * C - C1 * B - D1 * A) + (B * C - A * D) - (C * B + D * A) - 2.0 * cv * C * D;
-    double g2 = S * (B1 * D - D1 * B) - D * B - cv * D * D;
+    /* G(u) = g (C + D u), with rel = lam w - wc: a quadratic (docs/derivatives.md) */
+    double S = lam * s - wc[a], cu = wc[fu], cv = wc[fv];
+    double g0 = S * (A1 * C - C1 * A) - (B * C - A * D) * cu - lam * C * A - cv * C * C;
+    double g1 = S * (A1 * D + B1 * C - C1 * B - D1 * A) + lam * (B * C - A * D) - lam * (C * B + D * A) -
+                2.0 * cv * C * D;
+    double g2 = S * (B1 * D - D1 * B) - lam * D * B - cv * D * D;
     double roots[2];
     int nr = quad_roots(g2, g1, g0, roots);
     if (r >= nr) return false;
@@ -392,8 +462,8 @@ static bool interior_point(const shape *sh, const sdf_frame *f, uint32_t vi, int
     w[fv] = vv;
     double g[3], h[3][3];
     sdf_patch_derivs(&p, w, g, h);
-    double rel[3] = {w[0] - wc[0], w[1] - wc[1], w[2] - wc[2]}, gg[3], tt[3];
-    for (int k = 0; k < 3; ++k) gg[k] = h[k][0] * rel[0] + h[k][1] * rel[1] + h[k][2] * rel[2] + g[k];
+    double rel[3] = {lam * w[0] - wc[0], lam * w[1] - wc[1], lam * w[2] - wc[2]}, gg[3], tt[3];
+    for (int k = 0; k < 3; ++k) gg[k] = h[k][0] * rel[0] + h[k][1] * rel[1] + h[k][2] * rel[2] + lam * g[k];
     cross3(g, gg, tt);
     if (!dominant(tt, a) || !(fabs(tt[a]) > 0.0)) return false;
     /* the patch must bend away from the view ray (outside on both sides of x_b) */
@@ -406,15 +476,15 @@ static bool interior_point(const shape *sh, const sdf_frame *f, uint32_t vi, int
     if (!(l > 0.0) || !isfinite(l)) return false;
     *len = (float)l;
     *t = v3((float)(dx[0] / l), (float)(dx[1] / l), (float)(dx[2] / l));
-    finish(sh, f, vi, v, w, 3, c, out);
+    finish(sh, f, vi, v, w, 3, vw, out);
     out->nb = normal_to_world(f, g);
     return v3_length2(out->nb) > 0.0f;
 }
 
 /* Face item: the face of voxel vi normal to axis a on side `side` (0:
  * w_a = 0, 1: w_a = 1), parameterised along its pick-th in-plane axis. */
-static bool face_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, int side, int pick, double u, vec3 c,
-                       bsample *out, vec3 *t, float *len)
+static bool face_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, int side, int pick, double u,
+                       const viewer *vw, bsample *out, vec3 *t, float *len)
 {
     uint32_t v[3];
     sdf_voxel_coords(sh, vi, v);
@@ -446,8 +516,6 @@ static bool face_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, 
     *len = (float)l;
     *t = v3((float)(dx[0] / l), (float)(dx[1] / l), (float)(dx[2] / l));
     /* the two sides: lo (w_a < face) and hi; on the grid's outer faces one of them */
-    double qc[3];
-    world_to_q(f, c, qc);
     double q[3] = {v[0] + w[0], v[1] + w[1], v[2] + w[2]};
     uint32_t sv[2][3];
     bool has[2];
@@ -466,7 +534,7 @@ static bool face_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, 
         sdf_patch_of(sh, sv[k], &ps);
         double wl[3] = {q[0] - sv[k][0], q[1] - sv[k][1], q[2] - sv[k][2]}, h[3][3];
         sdf_patch_derivs(&ps, wl, grad[k], h);
-        double rel[3] = {q[0] - qc[0], q[1] - qc[1], q[2] - qc[2]};
+        double rel[3] = {vw->lam * q[0] - vw->qc[0], vw->lam * q[1] - vw->qc[1], vw->lam * q[2] - vw->qc[2]};
         gs[k] = dot3(grad[k], rel);
     }
     if (has[0] && has[1] && !(gs[0] * gs[1] < 0.0)) return false;
@@ -474,7 +542,7 @@ static bool face_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, 
     int front = has[0] && has[1] ? (gs[0] < 0.0 ? 0 : 1) : (has[0] ? 0 : 1);
     uint32_t fvi = (sv[front][2] * (sh->grid_res[1] - 1u) + sv[front][1]) * (sh->grid_res[0] - 1u) + sv[front][0];
     double wf[3] = {q[0] - sv[front][0], q[1] - sv[front][1], q[2] - sv[front][2]};
-    finish(sh, f, fvi, sv[front], wf, a, c, out);
+    finish(sh, f, fvi, sv[front], wf, a, vw, out);
     double sheet[3], sw[3];
     cross3(grad[front], dq, sheet);
     if ((sheet[a] < 0.0) != (front == 0)) for (int m = 0; m < 3; ++m) sheet[m] = -sheet[m];
@@ -488,16 +556,34 @@ static bool face_point(const shape *sh, const sdf_frame *f, uint32_t vi, int a, 
     return true;
 }
 
-bool sdf_silhouette_point(const shape *sh, uint32_t item, vec3 c, float u, bsample *out, vec3 *t, float *len)
+static bool silhouette_point(const shape *sh, const sdf_frame *f, uint32_t item, const viewer *vw, float u,
+                             bsample *out, vec3 *t, float *len)
 {
     uint32_t vi = item / SDF_ITEMS, code = item % SDF_ITEMS;
     if (vi >= sdf_voxel_total(sh)) return false;
+    double s = (double)u;
+    if (code < 6u) return interior_point(sh, f, vi, (int)(code / 2u), (int)(code % 2u), s, vw, out, t, len);
+    uint32_t k = code < 12u ? code - 6u : code - 12u;
+    return face_point(sh, f, vi, (int)(k / 2u), code < 12u ? 0 : 1, (int)(k % 2u), s, vw, out, t, len);
+}
+
+bool sdf_silhouette_point(const shape *sh, uint32_t item, vec3 c, float u, bsample *out, vec3 *t, float *len)
+{
     sdf_frame f;
     frame_of(sh, &f);
-    double s = (double)u;
-    if (code < 6u) return interior_point(sh, &f, vi, (int)(code / 2u), (int)(code % 2u), s, c, out, t, len);
-    uint32_t k = code < 12u ? code - 6u : code - 12u;
-    return face_point(sh, &f, vi, (int)(k / 2u), code < 12u ? 0 : 1, (int)(k % 2u), s, c, out, t, len);
+    viewer vw;
+    viewer_point(&f, c, &vw);
+    return silhouette_point(sh, &f, item, &vw, u, out, t, len);
+}
+
+bool sdf_silhouette_point_parallel(const shape *sh, uint32_t item, vec3 dir, float u, bsample *out, vec3 *t,
+                                   float *len)
+{
+    sdf_frame f;
+    frame_of(sh, &f);
+    viewer vw;
+    viewer_parallel(&f, dir, &vw);
+    return silhouette_point(sh, &f, item, &vw, u, out, t, len);
 }
 
 void sdf_silhouette_hit(const shape *sh, const bsample *smp, surface_hit *h)

@@ -148,7 +148,7 @@ uint32_t shape_silhouettes_parallel(const shape *sh, const bshape *b, uint32_t b
     case SHAPE_MESH: return mesh_silhouettes_parallel(sh, b, bi, dir, out, len);
     case SHAPE_SPHERE: return sphere_silhouettes_parallel(sh, bi, out, len);
     case SHAPE_CURVE: return 0u; /* not yet: shape_has_sensor_silhouettes */
-    case SHAPE_SDF: return 0u;
+    case SHAPE_SDF: return sdf_silhouettes_parallel(sh, bi, dir, out, len);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -160,7 +160,7 @@ bool shape_has_sensor_silhouettes(const shape *sh)
     case SHAPE_MESH: return true;
     case SHAPE_SPHERE: return true;
     case SHAPE_CURVE: return false;
-    case SHAPE_SDF: return false;
+    case SHAPE_SDF: return true;
     case SHAPE_KIND_COUNT: break;
     }
     return false;
@@ -173,7 +173,7 @@ uint32_t shape_silhouettes_disk(const shape *sh, const bshape *b, uint32_t bi, v
     case SHAPE_MESH: return mesh_silhouettes_disk(sh, b, bi, c, axis, a, out, weight);
     case SHAPE_SPHERE: return sphere_silhouettes_disk(sh, bi, c, a, out, weight);
     case SHAPE_CURVE: return 0u; /* not yet: shape_has_sensor_silhouettes */
-    case SHAPE_SDF: return 0u;
+    case SHAPE_SDF: return sdf_silhouettes_disk(sh, bi, c, axis, a, out, weight);
     case SHAPE_KIND_COUNT: break;
     }
     return 0u;
@@ -186,7 +186,7 @@ bool shape_silhouette_point_parallel(const shape *sh, const bshape *b, uint32_t 
     case SHAPE_MESH: return mesh_silhouette_point_parallel(sh, b, item, dir, u, out, t, len);
     case SHAPE_SPHERE: return sphere_silhouette_point_parallel(sh, dir, u, out, t, len);
     case SHAPE_CURVE: return false;
-    case SHAPE_SDF: return false;
+    case SHAPE_SDF: return sdf_silhouette_point_parallel(sh, item, dir, u, out, t, len);
     case SHAPE_KIND_COUNT: break;
     }
     return false;
