@@ -379,7 +379,8 @@ void pn_free(void *ptr);
 typedef struct pn_param_info {
     const char *key;    /* lives as long as the scene */
     uint32_t size;      /* number of floats */
-    const char *kind;   /* "positions", "normals", "texcoords", "point", "scalar", "rgb", "texels" */
+    const char *kind;   /* "positions", "normals", "texcoords", "point", "scalar", "rgb", "texels",
+                           "control_points" (curves), "grid" (an sdfgrid's values) */
 } pn_param_info;
 
 /* Number of differentiable parameters of the scene. */

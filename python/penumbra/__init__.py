@@ -233,7 +233,7 @@ class SceneParameters:
         return self._entry(key)[0]
 
     def kind(self, key):
-        """"positions", "normals", "texcoords", "point", "scalar", "rgb" or "texels"."""
+        """"positions", "normals", "texcoords", "point", "scalar", "rgb", "texels", "control_points" or "grid"."""
         return self._entry(key)[1]
 
     def shape(self, key):
