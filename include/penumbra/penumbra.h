@@ -312,7 +312,7 @@ typedef struct pn_render_stats {
 } pn_render_stats;
 
 /* pn_render_stats.boundary_gaps: shading creases of meshes with face normals
- * (face_normals=true); the shadow edges that point, spot, projector and
+ * (face_normals=true) and of SDF grids with analytic normals; the shadow edges that point, spot, projector and
  * directional lights cast from curves (those cast from meshes and spheres
  * have their term, in the indirect budget sppi); surfaces under a `mask`
  * bsdf, whose silhouettes and shadows the boundary terms take as opaque
@@ -331,6 +331,14 @@ typedef struct pn_render_stats {
  * has samples (sppp, sppi): render without those terms. */
 #define PN_GAP_CURVE_PRIMARY 8u
 #define PN_GAP_CURVE_INDIRECT 16u
+/* SDF grids (sdfgrid): the silhouettes of their surfaces seen after a
+ * bounce (and their shadows), which the indirect term does not cover yet;
+ * the primary term has both of their parts (the contours of each voxel's
+ * smooth patch, and the creases where the surface crosses voxel faces). A
+ * derivative render of a scene with an sdfgrid fails with
+ * PN_ERROR_UNSUPPORTED when sppi has samples and max_depth allows a bounce:
+ * set sppi=0. */
+#define PN_GAP_SDF_BOUNDARY 64u
 
 /* Copies the statistics of the last successful render on `ctx`. */
 void pn_context_render_stats(const pn_context *ctx, pn_render_stats *out);
@@ -378,7 +386,8 @@ typedef struct pn_param_info {
     const char *key;    /* lives as long as the scene */
     uint32_t size;      /* number of floats */
     const char *kind;   /* "positions", "normals", "texcoords", "point", "scalar", "rgb", "texels",
-                           "attribute" (a mesh's vertex attribute, 1 or 3 floats per vertex) */
+                           "attribute" (a mesh's vertex attribute, 1 or 3 floats per vertex),
+                           "control_points" (curves), "grid" (an sdfgrid's values) */
 } pn_param_info;
 
 /* Number of differentiable parameters of the scene. */

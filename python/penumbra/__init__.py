@@ -233,7 +233,8 @@ class SceneParameters:
         return self._entry(key)[0]
 
     def kind(self, key):
-        """"positions", "normals", "texcoords", "point", "scalar", "rgb", "texels" or "attribute"."""
+        """"positions", "normals", "texcoords", "point", "scalar", "rgb", "texels", "attribute",
+        "control_points" or "grid"."""
         return self._entry(key)[1]
 
     def shape(self, key):

@@ -1447,8 +1447,8 @@ static unsigned boundary_gaps(const bpass *p)
 }
 
 /* Fails when a term with samples would miss silhouettes that no boundary
- * sample space covers yet (PN_GAP_CURVE_*): a derivative without them would
- * look plausible and be wrong. */
+ * sample space covers yet (PN_GAP_CURVE_*, PN_GAP_SDF_BOUNDARY): a
+ * derivative without them would look plausible and be wrong. */
 static pn_status check_uncovered(const bpass *p, errbuf *err)
 {
     const scene *s = p->s;
@@ -1462,6 +1462,12 @@ static pn_status check_uncovered(const bpass *p, errbuf *err)
                             i, s->shapes[i].id ? s->shapes[i].id : "", shape_kind_names[s->shapes[i].kind],
                             sensor_kind_names[s->sensor.kind]);
         uint32_t g = shape_boundary_gaps(&s->shapes[i]);
+        if ((g & PN_GAP_SDF_BOUNDARY) && p->job->sppi > 0 && indirect)
+            return pn_error(err, PN_ERROR_UNSUPPORTED,
+                            "shape %u ('%s') is an sdfgrid, whose indirect boundary term is not built yet: the "
+                            "derivative would miss its silhouettes seen after a bounce and its shadows (set sppi=0 "
+                            "to render the continuous and primary terms)",
+                            i, s->shapes[i].id ? s->shapes[i].id : "");
         bool primary = (g & PN_GAP_CURVE_PRIMARY) && p->job->sppp > 0;
         bool bounced = (g & PN_GAP_CURVE_INDIRECT) && p->job->sppi > 0 && indirect;
         if (primary || bounced)
