@@ -156,7 +156,9 @@ static void height_field_plate(void **state)
  * seeds 6 / 10); seed to seed the forward estimate differs by 0.043 and FD
  * by 0.042, which predict 0.042 (without the antithetic pairs 0.053, 0.047
  * at seeds 6 / 10, predicting 0.041), hence the bar 0.08; with the
- * indirect term off, 0.94. */
+ * indirect term off, 0.94. At four times every budget
+ * (PN_REFR_SPP_SCALE=4) 0.0256 (0.0250 at seeds 6 / 10) where the noise
+ * predicts 0.0252: the error falls with the noise. */
 static void object_behind_plate(void **state)
 {
     (void)state;
