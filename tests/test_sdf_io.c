@@ -20,21 +20,17 @@
 #include "penumbra/penumbra.h"
 
 #include "context_fixture.h"
-
-static char dir_[64];
+#include "temp_dir.h"
 
 static int setup_all(void **state)
 {
-    strcpy(dir_, "/tmp/pn_sdf_io_XXXXXX");
-    if (!mkdtemp(dir_)) return -1;
+    if (temp_dir_create("pn_sdf_io") != 0) return -1;
     return setup(state);
 }
 
 static int teardown_all(void **state)
 {
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir_);
-    if (system(cmd) != 0) return -1;
+    if (temp_dir_remove() != 0) return -1;
     return teardown(state);
 }
 

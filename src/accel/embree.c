@@ -173,6 +173,78 @@ typedef struct accel_full {
     sdf_data *sdfs;
 } accel_full;
 
+/* A geometry of `type` with a vertex and an index buffer filled from `v`
+ * (nv items of vsize bytes) and `idx` (ni items of isize bytes); NULL when
+ * Embree could not allocate them. */
+static RTCGeometry buffered_geometry(RTCDevice dev, enum RTCGeometryType type, enum RTCFormat vformat, size_t vsize,
+                                     const void *v, size_t nv, enum RTCFormat iformat, size_t isize, const void *idx,
+                                     size_t ni)
+{
+    RTCGeometry g = rtcNewGeometry(dev, type);
+    void *vb = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, vformat, vsize, nv);
+    void *ib = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, iformat, isize, ni);
+    if (!vb || !ib) {
+        rtcReleaseGeometry(g);
+        return NULL;
+    }
+    memcpy(vb, v, vsize * nv);
+    memcpy(ib, idx, isize * ni);
+    return g;
+}
+
+/* The Embree geometry of shape i (not committed): NULL with *oom set when
+ * its buffers could not be allocated. Spheres and SDF grids are user
+ * geometry whose callbacks read their slot of af's side arrays. */
+static RTCGeometry shape_geometry(accel_full *af, RTCDevice dev, const shape *sh, uint32_t i, bool *oom)
+{
+    RTCGeometry g = NULL;
+    *oom = false;
+    switch (sh->kind) {
+    case SHAPE_MESH:
+        g = buffered_geometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE, RTC_FORMAT_FLOAT3, 3 * sizeof(float), sh->positions,
+                              sh->vertex_count, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), sh->faces, sh->face_count);
+        *oom = !g;
+        break;
+    case SHAPE_SPHERE: {
+        g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
+        sphere_data *sd = &af->spheres[i];
+        sd->center = sh->center;
+        sd->radius = sh->radius;
+        rtcSetGeometryUserPrimitiveCount(g, 1);
+        rtcSetGeometryUserData(g, sd);
+        rtcSetGeometryBoundsFunction(g, sphere_bounds, NULL);
+        rtcSetGeometryIntersectFunction(g, sphere_intersect_cb);
+        rtcSetGeometryOccludedFunction(g, sphere_occluded_cb);
+        break;
+    }
+    case SHAPE_CURVE:
+        g = buffered_geometry(dev,
+                              sh->curve_linear ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
+                                               : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE,
+                              RTC_FORMAT_FLOAT4, 4 * sizeof(float), sh->control_points, sh->cp_count, RTC_FORMAT_UINT,
+                              sizeof(unsigned), sh->segments, sh->segment_count);
+        *oom = !g;
+        if (g) {
+            rtcSetGeometryIntersectFilterFunction(g, curve_cull);
+            rtcSetGeometryOccludedFilterFunction(g, curve_cull);
+        }
+        break;
+    case SHAPE_SDF: {
+        g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
+        sdf_data *sd = &af->sdfs[i];
+        sd->sh = sh;
+        rtcSetGeometryUserPrimitiveCount(g, sdf_voxel_total(sh));
+        rtcSetGeometryUserData(g, sd);
+        rtcSetGeometryBoundsFunction(g, sdf_bounds, NULL);
+        rtcSetGeometryIntersectFunction(g, sdf_intersect_cb);
+        rtcSetGeometryOccludedFunction(g, sdf_occluded_cb);
+        break;
+    }
+    case SHAPE_KIND_COUNT: break;
+    }
+    return g;
+}
+
 pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
 {
     *out = NULL;
@@ -180,10 +252,11 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
     if (!af) return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
     accel *a = &af->a;
     a->src = s;
-    a->geom_to_shape = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(unsigned));
-    a->shape_to_geom = mem_malloc((s->shape_count ? s->shape_count : 1u) * sizeof(unsigned));
-    af->spheres = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(sphere_data));
-    af->sdfs = mem_calloc(s->shape_count ? s->shape_count : 1u, sizeof(sdf_data));
+    size_t n = s->shape_count ? s->shape_count : 1u;
+    a->geom_to_shape = mem_calloc(n, sizeof(unsigned));
+    a->shape_to_geom = mem_malloc(n * sizeof(unsigned));
+    af->spheres = mem_calloc(n, sizeof(sphere_data));
+    af->sdfs = mem_calloc(n, sizeof(sdf_data));
     if (!a->geom_to_shape || !a->shape_to_geom || !af->spheres || !af->sdfs) {
         accel_free(a);
         return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory building the acceleration structure");
@@ -196,65 +269,11 @@ pn_status accel_build(void *device, const scene *s, accel **out, errbuf *err)
     rtcSetSceneFlags(a->scene, RTC_SCENE_FLAG_ROBUST);
     for (uint32_t i = 0; i < s->shape_count; ++i) {
         const shape *sh = &s->shapes[i];
-        RTCGeometry g = NULL;
-        switch (sh->kind) {
-        case SHAPE_MESH: {
-            g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-            float *vb = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                3 * sizeof(float), sh->vertex_count);
-            unsigned *ib = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                   3 * sizeof(unsigned), sh->face_count);
-            if (!vb || !ib) {
-                rtcReleaseGeometry(g);
-                accel_free(a);
-                return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the geometry of shape %u", i);
-            }
-            memcpy(vb, sh->positions, sizeof(float) * 3 * sh->vertex_count);
-            memcpy(ib, sh->faces, sizeof(unsigned) * 3 * sh->face_count);
-            break;
-        }
-        case SHAPE_SPHERE: {
-            g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
-            sphere_data *sd = &af->spheres[i];
-            sd->center = sh->center;
-            sd->radius = sh->radius;
-            rtcSetGeometryUserPrimitiveCount(g, 1);
-            rtcSetGeometryUserData(g, sd);
-            rtcSetGeometryBoundsFunction(g, sphere_bounds, NULL);
-            rtcSetGeometryIntersectFunction(g, sphere_intersect_cb);
-            rtcSetGeometryOccludedFunction(g, sphere_occluded_cb);
-            break;
-        }
-        case SHAPE_CURVE: {
-            g = rtcNewGeometry(dev, sh->curve_linear ? RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE
-                                                     : RTC_GEOMETRY_TYPE_ROUND_BSPLINE_CURVE);
-            float *vb = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4,
-                                                4 * sizeof(float), sh->cp_count);
-            unsigned *ib = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT, sizeof(unsigned),
-                                                   sh->segment_count);
-            if (!vb || !ib) {
-                rtcReleaseGeometry(g);
-                accel_free(a);
-                return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the geometry of shape %u", i);
-            }
-            memcpy(vb, sh->control_points, sizeof(float) * 4 * sh->cp_count);
-            memcpy(ib, sh->segments, sizeof(unsigned) * sh->segment_count);
-            rtcSetGeometryIntersectFilterFunction(g, curve_cull);
-            rtcSetGeometryOccludedFilterFunction(g, curve_cull);
-            break;
-        }
-        case SHAPE_SDF: {
-            g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_USER);
-            sdf_data *sd = &af->sdfs[i];
-            sd->sh = sh;
-            rtcSetGeometryUserPrimitiveCount(g, sdf_voxel_total(sh));
-            rtcSetGeometryUserData(g, sd);
-            rtcSetGeometryBoundsFunction(g, sdf_bounds, NULL);
-            rtcSetGeometryIntersectFunction(g, sdf_intersect_cb);
-            rtcSetGeometryOccludedFunction(g, sdf_occluded_cb);
-            break;
-        }
-        case SHAPE_KIND_COUNT: break;
+        bool oom;
+        RTCGeometry g = shape_geometry(af, dev, sh, i, &oom);
+        if (oom) {
+            accel_free(a);
+            return pn_error(err, PN_ERROR_OUT_OF_MEMORY, "out of memory for the geometry of shape %u", i);
         }
         if (!g) continue;
         rtcCommitGeometry(g);

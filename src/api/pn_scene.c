@@ -161,34 +161,135 @@ static pn_status describe_range(pn_scene *sc, const char *what, uint32_t index, 
                     what, index, count);
 }
 
+/* A shape's line of pn_scene_describe, in sc->detail. */
+static void describe_shape(pn_scene *sc, const shape *sh)
+{
+    if (sh->kind == SHAPE_MESH)
+        snprintf(sc->detail, sizeof sc->detail, "%u vertices, %u triangles%s%s, area %g, bsdf #%d%s",
+                 sh->vertex_count, sh->face_count, sh->normals && !sh->face_normals ? ", normals" : "",
+                 sh->texcoords ? ", uv" : "", (double)sh->area, sh->bsdf,
+                 sh->emitter != PN_NONE ? ", emitter" : "");
+    else if (sh->kind == SHAPE_CURVE)
+        snprintf(sc->detail, sizeof sc->detail, "%s, %u control points, %u segments, %u curves, bsdf #%d%s",
+                 sh->curve_linear ? "linear" : "B-spline", sh->cp_count, sh->segment_count, sh->curve_count,
+                 sh->bsdf, sh->emitter != PN_NONE ? ", emitter" : "");
+    else if (sh->kind == SHAPE_SDF)
+        snprintf(sc->detail, sizeof sc->detail, "%u x %u x %u grid, %s normals, bsdf #%d%s", sh->grid_res[0],
+                 sh->grid_res[1], sh->grid_res[2], sh->grid_smooth ? "smooth" : "analytic", sh->bsdf,
+                 sh->emitter != PN_NONE ? ", emitter" : "");
+    else
+        snprintf(sc->detail, sizeof sc->detail, "center (%g %g %g), radius %g, bsdf #%d%s",
+                 (double)sh->center.x, (double)sh->center.y, (double)sh->center.z, (double)sh->radius,
+                 sh->bsdf, sh->emitter != PN_NONE ? ", emitter" : "");
+}
+
+/* A bsdf's line of pn_scene_describe, in sc->detail. */
+static void describe_bsdf(pn_scene *sc, const bsdf *bs)
+{
+    char a[160], b[160];
+    switch (bs->kind) {
+    case BSDF_DIFFUSE: rgb_str(a, sizeof a, "reflectance", &bs->reflectance); b[0] = 0; break;
+    case BSDF_PLASTIC:
+    case BSDF_ROUGHPLASTIC: rgb_str(a, sizeof a, "diffuse_reflectance", &bs->reflectance); snprintf(b, sizeof b, " ior %g", (double)(bs->int_ior / bs->ext_ior)); break;
+    case BSDF_CONDUCTOR:
+    case BSDF_ROUGHCONDUCTOR:
+        snprintf(a, sizeof a, "eta=(%g %g %g) k=(%g %g %g)", (double)bs->eta.x, (double)bs->eta.y,
+                 (double)bs->eta.z, (double)bs->k.x, (double)bs->k.y, (double)bs->k.z);
+        b[0] = 0;
+        break;
+    case BSDF_DIELECTRIC:
+    case BSDF_ROUGHDIELECTRIC:
+    case BSDF_THINDIELECTRIC:
+        snprintf(a, sizeof a, "ior %g", (double)(bs->int_ior / bs->ext_ior));
+        b[0] = 0;
+        break;
+    case BSDF_BLENDBSDF:
+        snprintf(a, sizeof a, "weight %g of bsdfs %d and %d", (double)bs->weight.value.x, (int)bs->nested[0],
+                 (int)bs->nested[1]);
+        b[0] = 0;
+        break;
+    case BSDF_MASK:
+        snprintf(a, sizeof a, "opacity %g of bsdf %d", (double)bs->weight.value.x, (int)bs->nested[0]);
+        b[0] = 0;
+        break;
+    case BSDF_NORMALMAP:
+        snprintf(a, sizeof a, "normal map texture %d over bsdf %d", (int)bs->shading.tex, (int)bs->nested[0]);
+        b[0] = 0;
+        break;
+    case BSDF_BUMPMAP:
+        snprintf(a, sizeof a, "height texture %d, scale %g, over bsdf %d", (int)bs->shading.tex,
+                 (double)bs->bump_scale, (int)bs->nested[0]);
+        b[0] = 0;
+        break;
+    case BSDF_KIND_COUNT: a[0] = b[0] = 0; break;
+    }
+    if (bs->kind == BSDF_ROUGHCONDUCTOR || bs->kind == BSDF_ROUGHDIELECTRIC) {
+        size_t l = strlen(b);
+        snprintf(b + l, sizeof b - l, " %s alpha=%g", bs->distribution == MICROFACET_GGX ? "ggx" : "beckmann",
+                 (double)bs->alpha.value.x);
+        if (bs->anisotropic) {
+            l = strlen(b);
+            snprintf(b + l, sizeof b - l, " alpha_v=%g", (double)bs->alpha_v.value.x);
+        }
+    }
+    snprintf(sc->detail, sizeof sc->detail, "%s%s%s", a, b, bs->twosided ? " twosided" : "");
+}
+
+/* An emitter's line of pn_scene_describe, in sc->detail. */
+static void describe_emitter(pn_scene *sc, const emitter *e)
+{
+    char a[160];
+    switch (e->kind) {
+    case EMITTER_AREA: rgb_str(a, sizeof a, "radiance", &e->radiance); snprintf(sc->detail, sizeof sc->detail, "%s on shape #%d", a, e->shape); break;
+    case EMITTER_CONSTANT: rgb_str(sc->detail, sizeof sc->detail, "radiance", &e->radiance); break;
+    case EMITTER_ENVMAP: snprintf(sc->detail, sizeof sc->detail, "texture #%d scale %g", e->tex, (double)e->scale); break;
+    case EMITTER_DIRECTIONAL:
+        snprintf(sc->detail, sizeof sc->detail, "irradiance (%g %g %g) direction (%g %g %g)", (double)e->irradiance.x,
+                 (double)e->irradiance.y, (double)e->irradiance.z, (double)e->direction.x,
+                 (double)e->direction.y, (double)e->direction.z);
+        break;
+    case EMITTER_POINT:
+        snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g)", (double)e->intensity.x,
+                 (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
+                 (double)e->position.y, (double)e->position.z);
+        break;
+    case EMITTER_SPOT:
+        snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g), cutoff %g, beam %g degrees",
+                 (double)e->intensity.x, (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
+                 (double)e->position.y, (double)e->position.z, (double)e->cutoff_angle, (double)e->beam_width);
+        if (e->radiance.tex != PN_NONE) {
+            size_t n = strlen(sc->detail);
+            snprintf(sc->detail + n, sizeof sc->detail - n, ", texture #%d", e->radiance.tex);
+        }
+        break;
+    case EMITTER_PROJECTOR:
+        if (e->radiance.tex != PN_NONE)
+            snprintf(sc->detail, sizeof sc->detail, "irradiance texture #%d", e->radiance.tex);
+        else
+            snprintf(sc->detail, sizeof sc->detail, "irradiance (%g %g %g)", (double)e->radiance.value.x,
+                     (double)e->radiance.value.y, (double)e->radiance.value.z);
+        {
+            size_t n = strlen(sc->detail);
+            snprintf(sc->detail + n, sizeof sc->detail - n, " at (%g %g %g), fov %g, scale %g",
+                     (double)e->position.x, (double)e->position.y, (double)e->position.z, (double)e->fov,
+                     (double)e->scale);
+        }
+        break;
+    case EMITTER_KIND_COUNT: sc->detail[0] = 0; break;
+    }
+}
+
 pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, pn_object_desc *out)
 {
     if (!sc || !out) return PN_ERROR_INVALID_ARGUMENT;
     const scene *s = &sc->s;
-    char a[160], b[160];
     switch (kind) {
     case PN_OBJECT_SHAPE: {
         if (index >= s->shape_count) return describe_range(sc, "shape", index, s->shape_count);
         const shape *sh = &s->shapes[index];
         out->id = sh->id ? sh->id : "";
         out->type = shape_kind_names[sh->kind];
-        if (sh->kind == SHAPE_MESH)
-            snprintf(sc->detail, sizeof sc->detail, "%u vertices, %u triangles%s%s, area %g, bsdf #%d%s",
-                     sh->vertex_count, sh->face_count, sh->normals && !sh->face_normals ? ", normals" : "",
-                     sh->texcoords ? ", uv" : "", (double)sh->area, sh->bsdf,
-                     sh->emitter != PN_NONE ? ", emitter" : "");
-        else if (sh->kind == SHAPE_CURVE)
-            snprintf(sc->detail, sizeof sc->detail, "%s, %u control points, %u segments, %u curves, bsdf #%d%s",
-                     sh->curve_linear ? "linear" : "B-spline", sh->cp_count, sh->segment_count, sh->curve_count,
-                     sh->bsdf, sh->emitter != PN_NONE ? ", emitter" : "");
-        else if (sh->kind == SHAPE_SDF)
-            snprintf(sc->detail, sizeof sc->detail, "%u x %u x %u grid, %s normals, bsdf #%d%s", sh->grid_res[0],
-                     sh->grid_res[1], sh->grid_res[2], sh->grid_smooth ? "smooth" : "analytic", sh->bsdf,
-                     sh->emitter != PN_NONE ? ", emitter" : "");
-        else
-            snprintf(sc->detail, sizeof sc->detail, "center (%g %g %g), radius %g, bsdf #%d%s",
-                     (double)sh->center.x, (double)sh->center.y, (double)sh->center.z, (double)sh->radius,
-                     sh->bsdf, sh->emitter != PN_NONE ? ", emitter" : "");
+        describe_shape(sc, sh);
         break;
     }
     case PN_OBJECT_BSDF: {
@@ -196,52 +297,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         const bsdf *bs = &s->bsdfs[index];
         out->id = bs->id ? bs->id : "";
         out->type = bsdf_kind_names[bs->kind];
-        switch (bs->kind) {
-        case BSDF_DIFFUSE: rgb_str(a, sizeof a, "reflectance", &bs->reflectance); b[0] = 0; break;
-        case BSDF_PLASTIC:
-        case BSDF_ROUGHPLASTIC: rgb_str(a, sizeof a, "diffuse_reflectance", &bs->reflectance); snprintf(b, sizeof b, " ior %g", (double)(bs->int_ior / bs->ext_ior)); break;
-        case BSDF_CONDUCTOR:
-        case BSDF_ROUGHCONDUCTOR:
-            snprintf(a, sizeof a, "eta=(%g %g %g) k=(%g %g %g)", (double)bs->eta.x, (double)bs->eta.y,
-                     (double)bs->eta.z, (double)bs->k.x, (double)bs->k.y, (double)bs->k.z);
-            b[0] = 0;
-            break;
-        case BSDF_DIELECTRIC:
-        case BSDF_ROUGHDIELECTRIC:
-        case BSDF_THINDIELECTRIC:
-            snprintf(a, sizeof a, "ior %g", (double)(bs->int_ior / bs->ext_ior));
-            b[0] = 0;
-            break;
-        case BSDF_BLENDBSDF:
-            snprintf(a, sizeof a, "weight %g of bsdfs %d and %d", (double)bs->weight.value.x, (int)bs->nested[0],
-                     (int)bs->nested[1]);
-            b[0] = 0;
-            break;
-        case BSDF_MASK:
-            snprintf(a, sizeof a, "opacity %g of bsdf %d", (double)bs->weight.value.x, (int)bs->nested[0]);
-            b[0] = 0;
-            break;
-        case BSDF_NORMALMAP:
-            snprintf(a, sizeof a, "normal map texture %d over bsdf %d", (int)bs->shading.tex, (int)bs->nested[0]);
-            b[0] = 0;
-            break;
-        case BSDF_BUMPMAP:
-            snprintf(a, sizeof a, "height texture %d, scale %g, over bsdf %d", (int)bs->shading.tex,
-                     (double)bs->bump_scale, (int)bs->nested[0]);
-            b[0] = 0;
-            break;
-        case BSDF_KIND_COUNT: a[0] = b[0] = 0; break;
-        }
-        if (bs->kind == BSDF_ROUGHCONDUCTOR || bs->kind == BSDF_ROUGHDIELECTRIC) {
-            size_t l = strlen(b);
-            snprintf(b + l, sizeof b - l, " %s alpha=%g", bs->distribution == MICROFACET_GGX ? "ggx" : "beckmann",
-                     (double)bs->alpha.value.x);
-            if (bs->anisotropic) {
-                l = strlen(b);
-                snprintf(b + l, sizeof b - l, " alpha_v=%g", (double)bs->alpha_v.value.x);
-            }
-        }
-        snprintf(sc->detail, sizeof sc->detail, "%s%s%s", a, b, bs->twosided ? " twosided" : "");
+        describe_bsdf(sc, bs);
         break;
     }
     case PN_OBJECT_EMITTER: {
@@ -249,44 +305,7 @@ pn_status pn_scene_describe(pn_scene *sc, pn_object_kind kind, uint32_t index, p
         const emitter *e = &s->emitters[index];
         out->id = e->id ? e->id : "";
         out->type = emitter_kind_names[e->kind];
-        switch (e->kind) {
-        case EMITTER_AREA: rgb_str(a, sizeof a, "radiance", &e->radiance); snprintf(sc->detail, sizeof sc->detail, "%s on shape #%d", a, e->shape); break;
-        case EMITTER_CONSTANT: rgb_str(sc->detail, sizeof sc->detail, "radiance", &e->radiance); break;
-        case EMITTER_ENVMAP: snprintf(sc->detail, sizeof sc->detail, "texture #%d scale %g", e->tex, (double)e->scale); break;
-        case EMITTER_DIRECTIONAL:
-            snprintf(sc->detail, sizeof sc->detail, "irradiance (%g %g %g) direction (%g %g %g)", (double)e->irradiance.x,
-                     (double)e->irradiance.y, (double)e->irradiance.z, (double)e->direction.x,
-                     (double)e->direction.y, (double)e->direction.z);
-            break;
-        case EMITTER_POINT:
-            snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g)", (double)e->intensity.x,
-                     (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
-                     (double)e->position.y, (double)e->position.z);
-            break;
-        case EMITTER_SPOT:
-            snprintf(sc->detail, sizeof sc->detail, "intensity (%g %g %g) at (%g %g %g), cutoff %g, beam %g degrees",
-                     (double)e->intensity.x, (double)e->intensity.y, (double)e->intensity.z, (double)e->position.x,
-                     (double)e->position.y, (double)e->position.z, (double)e->cutoff_angle, (double)e->beam_width);
-            if (e->radiance.tex != PN_NONE) {
-                size_t n = strlen(sc->detail);
-                snprintf(sc->detail + n, sizeof sc->detail - n, ", texture #%d", e->radiance.tex);
-            }
-            break;
-        case EMITTER_PROJECTOR:
-            if (e->radiance.tex != PN_NONE)
-                snprintf(sc->detail, sizeof sc->detail, "irradiance texture #%d", e->radiance.tex);
-            else
-                snprintf(sc->detail, sizeof sc->detail, "irradiance (%g %g %g)", (double)e->radiance.value.x,
-                         (double)e->radiance.value.y, (double)e->radiance.value.z);
-            {
-                size_t n = strlen(sc->detail);
-                snprintf(sc->detail + n, sizeof sc->detail - n, " at (%g %g %g), fov %g, scale %g",
-                         (double)e->position.x, (double)e->position.y, (double)e->position.z, (double)e->fov,
-                         (double)e->scale);
-            }
-            break;
-        case EMITTER_KIND_COUNT: sc->detail[0] = 0; break;
-        }
+        describe_emitter(sc, e);
         break;
     }
     case PN_OBJECT_TEXTURE: {
