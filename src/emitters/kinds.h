@@ -34,6 +34,10 @@ vec3 envmap_lookup(const texture *t, vec2 uv);
 /* directional.c, point.c, spot.c and projector.c: delta lights; the last
  * three in position, with their emitter_delta_light. */
 bool directional_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
+/* The sample of a light at `position` seen from ref with weight `weight`: a
+ * delta in position (pdf 1, no normal, no shape point); ref must differ from
+ * position. Point, spot and projector lights share it. */
+void position_light_sample(vec3 position, vec3 ref, vec3 weight, emitter_sample *out);
 bool point_sample_direction(const emitter *e, vec3 ref, emitter_sample *out);
 bool point_delta_light(const emitter *e, vec3 ref, bool partials, delta_light *out);
 bool spot_sample_direction(const scene *s, const emitter *e, vec3 ref, emitter_sample *out);

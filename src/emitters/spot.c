@@ -94,16 +94,6 @@ bool spot_sample_direction(const scene *s, const emitter *e, vec3 ref, emitter_s
     delta_light dl;
     memset(&dl, 0, sizeof dl);
     if (!spot_delta_light(s, e, ref, false, &dl)) return false;
-    vec3 d = v3_sub(e->position, ref);
-    float dist = v3_length(d);
-    out->wi = v3_scale(d, 1.0f / dist);
-    out->dist = dist;
-    out->p = e->position;
-    out->n = v3s(0.0f);
-    out->pdf = 1.0f;
-    out->delta = true;
-    out->weight = dl.weight;
-    out->prim = 0;
-    out->bary = out->uv = v2(0.0f, 0.0f);
+    position_light_sample(e->position, ref, dl.weight, out);
     return true;
 }
