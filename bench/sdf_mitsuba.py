@@ -21,7 +21,7 @@ import tempfile
 
 import numpy as np
 
-import penumbra as pn
+from mitsuba_side import compare_two_seeds
 
 
 def write_vol(path, f):
@@ -102,31 +102,8 @@ def main(argv=None):
     xml = os.path.join(d, "sdf.xml")
     with open(xml, "w") as f:
         f.write(SCENE.format(spp=args.spp))
-    import mitsuba as mi
-    mi.set_variant("scalar_rgb")
-    imgs = {"penumbra": [], "Mitsuba": []}
-    for seed in (1, 2):
-        imgs["penumbra"].append(np.asarray(pn.render(pn.load_file(xml), seed=seed), np.float64))
-        imgs["Mitsuba"].append(np.array(mi.render(mi.load_file(xml), seed=seed, spp=args.spp), np.float64))
-    win = (slice(10, 110), slice(20, 140))
-    print("sdfgrid scene, 160x120, %d spp, seeds 1 and 2" % args.spp)
-    for label, sl in (("whole image", (slice(None), slice(None))), ("grid window", win)):
-        means = {k: np.mean([im[sl].reshape(-1, 3).mean(axis=0) for im in v], axis=0) for k, v in imgs.items()}
-        noise = {k: np.abs(v[0][sl].reshape(-1, 3).mean(axis=0) - v[1][sl].reshape(-1, 3).mean(axis=0))
-                 / np.maximum(means[k], 1e-6) for k, v in imgs.items()}
-        diff = (means["penumbra"] - means["Mitsuba"]) / np.maximum(means["Mitsuba"], 1e-6)
-        print("  %-12s penumbra %s  Mitsuba %s  diff %s %%  seed-to-seed %.2f %% / %.2f %%" % (
-            label, np.array2string(means["penumbra"], precision=4), np.array2string(means["Mitsuba"], precision=4),
-            np.array2string(100 * diff, precision=2), 100 * noise["penumbra"].max(), 100 * noise["Mitsuba"].max()))
-
-    def blocks(im):
-        h, w = im.shape[0] // 8 * 8, im.shape[1] // 8 * 8
-        return im[:h, :w].reshape(h // 8, 8, w // 8, 8, 3).mean(axis=(1, 3))
-    a = blocks(0.5 * (imgs["penumbra"][0] + imgs["penumbra"][1]))
-    b = blocks(0.5 * (imgs["Mitsuba"][0] + imgs["Mitsuba"][1]))
-    s = blocks(imgs["Mitsuba"][0]) - blocks(imgs["Mitsuba"][1])
-    print("  8x8 blocks: relative RMSE penumbra vs Mitsuba %.4f, Mitsuba seed 1 vs 2 %.4f" % (
-        np.sqrt(np.sum((a - b) ** 2) / np.sum(b ** 2)), np.sqrt(np.sum(s ** 2) / np.sum(b ** 2))))
+    imgs = compare_two_seeds(xml, args.spp, (slice(10, 110), slice(20, 140)),
+                             "sdfgrid scene, 160x120, %d spp, seeds 1 and 2" % args.spp, "grid window")
     if os.environ.get("PN_SDF_SAVE"):
         np.save(os.environ["PN_SDF_SAVE"] + "_pn.npy", imgs["penumbra"][0])
         np.save(os.environ["PN_SDF_SAVE"] + "_mi.npy", imgs["Mitsuba"][0])
