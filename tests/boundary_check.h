@@ -230,18 +230,16 @@ static inline void print_noise(pn_scene *sc, const uint32_t *idx, float *const *
     free(im);
 }
 
-/* Forward (summed over the nm <= 4 moving parameters, seed 5) against FD
- * moving all of them together by h (seed 9) over B x B-pixel blocks, and
- * backward against forward for the first parameter. Budgets of 0 switch a
- * term off. */
-static inline result check_blocks(const char *xml, const motion *m, int nm, uint32_t sppc, uint32_t sppp,
-                                  uint32_t sppi, uint32_t fd_spp, float h, uint32_t B)
+/* Forward (summed over the nm <= 4 parameters idx moving along t, seed 5 of
+ * o) against FD moving all of them together by h from p0 (seed 9, fd_spp)
+ * over B x B-pixel blocks, and backward against forward for the first
+ * parameter; prints the figures under `label` (and the noise that explains
+ * them with PN_BOUNDARY_NOISE=1). */
+static inline result check_tangents(pn_scene *sc, const uint32_t *idx, float *const *p0, float *const *t,
+                                    const uint32_t *size, int nm, pn_derivative_options o, uint32_t fd_spp, float h,
+                                    uint32_t B, const char *label)
 {
     result out;
-    pn_scene *sc = NULL;
-    pn_status st = pn_scene_load_string(ctx_, xml, PN_TEST_DATA, NULL, 0, &sc);
-    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx_));
-    assert_int_equal(st, PN_OK);
     pn_scene_info info;
     pn_scene_get_info(sc, &info);
     uint32_t W = info.width, H = info.height;
@@ -249,8 +247,24 @@ static inline result check_blocks(const char *xml, const motion *m, int nm, uint
     double *fw = calloc(n, sizeof(double));
     float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float));
     float *img0 = malloc(n * sizeof(float));
-    uint32_t idx[4], size[4];
-    float *p0[4], *t[4];
+    forward_sum(sc, idx, t, nm, o, 5, n, fw, img0);
+    render_fd(sc, idx, p0, t, size, nm, fd_spp, h, ip, im);
+    compare_blocks_n(fw, ip, im, W, H, h, B, &out);
+    out.adj_rel = adjoint_mismatch(sc, idx[0], t[0], size[0], img0, n, &o);
+    fprintf(stderr, "  %-24s block rmse %.4f  sum err %.4f  fwd/bwd %.2e\n", label, out.block_rmse, out.sum_err,
+            out.adj_rel);
+    if (getenv("PN_BOUNDARY_NOISE")) print_noise(sc, idx, p0, t, size, nm, &o, fd_spp, h, W, H, B, fw, ip, im);
+    free(fw);
+    free(ip);
+    free(im);
+    free(img0);
+    return out;
+}
+
+/* The derivative options of a check: the three terms' budgets (0 switches
+ * a term off, PN_BOUNDARY_OFF too) and seed 5. */
+static inline pn_derivative_options check_options(uint32_t sppc, uint32_t sppp, uint32_t sppi)
+{
     pn_derivative_options o;
     memset(&o, 0, sizeof o);
     o.sppc = term_budget(sppc, 'c');
@@ -258,6 +272,28 @@ static inline result check_blocks(const char *xml, const motion *m, int nm, uint
     o.sppi = term_budget(sppi, 'i');
     o.has_seed = 1;
     o.seed = 5;
+    return o;
+}
+
+/* Loads xml from PN_TEST_DATA's folder, failing the test with the loader's
+ * message. */
+static inline pn_scene *check_load(const char *xml)
+{
+    pn_scene *sc = NULL;
+    pn_status st = pn_scene_load_string(ctx_, xml, PN_TEST_DATA, NULL, 0, &sc);
+    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx_));
+    assert_int_equal(st, PN_OK);
+    return sc;
+}
+
+/* check_tangents for the nm <= 4 motions m of the scene xml (each
+ * parameter's 3-vectors moving by m[k].v). Budgets of 0 switch a term off. */
+static inline result check_blocks(const char *xml, const motion *m, int nm, uint32_t sppc, uint32_t sppp,
+                                  uint32_t sppi, uint32_t fd_spp, float h, uint32_t B)
+{
+    pn_scene *sc = check_load(xml);
+    uint32_t idx[4], size[4];
+    float *p0[4], *t[4];
     for (int k = 0; k < nm; ++k) {
         assert_int_equal(pn_scene_param_find(sc, m[k].key, &idx[k]), PN_OK);
         pn_param_info pi;
@@ -268,21 +304,11 @@ static inline result check_blocks(const char *xml, const motion *m, int nm, uint
         pn_scene_param_get(sc, idx[k], p0[k]);
         for (uint32_t i = 0; i < pi.size; ++i) t[k][i] = m[k].v[i % 3];
     }
-    forward_sum(sc, idx, t, nm, o, 5, n, fw, img0);
-    render_fd(sc, idx, p0, t, size, nm, fd_spp, h, ip, im);
-    compare_blocks_n(fw, ip, im, W, H, h, B, &out);
-    out.adj_rel = adjoint_mismatch(sc, idx[0], t[0], size[0], img0, n, &o);
-    fprintf(stderr, "  %-24s block rmse %.4f  sum err %.4f  fwd/bwd %.2e\n", m[0].key, out.block_rmse, out.sum_err,
-            out.adj_rel);
-    if (getenv("PN_BOUNDARY_NOISE")) print_noise(sc, idx, p0, t, size, nm, &o, fd_spp, h, W, H, B, fw, ip, im);
+    result out = check_tangents(sc, idx, p0, t, size, nm, check_options(sppc, sppp, sppi), fd_spp, h, B, m[0].key);
     for (int k = 0; k < nm; ++k) {
         free(p0[k]);
         free(t[k]);
     }
-    free(fw);
-    free(ip);
-    free(im);
-    free(img0);
     pn_scene_destroy(sc);
     return out;
 }

@@ -49,15 +49,7 @@ static void make_tangent(int kind, uint32_t n, float *t)
  * and backward against forward. */
 static result sdf_check(const char *xml, int kind, uint32_t sppc, uint32_t fd_spp, float h)
 {
-    result out;
-    pn_scene *sc = NULL;
-    pn_status st = pn_scene_load_string(ctx_, xml, PN_TEST_DATA, NULL, 0, &sc);
-    if (st != PN_OK) fprintf(stderr, "%s\n", pn_context_message(ctx_));
-    assert_int_equal(st, PN_OK);
-    pn_scene_info info;
-    pn_scene_get_info(sc, &info);
-    uint32_t W = info.width, H = info.height;
-    size_t n = (size_t)W * H * 3u;
+    pn_scene *sc = check_load(xml);
     uint32_t idx;
     assert_int_equal(pn_scene_param_find(sc, "terrain.grid", &idx), PN_OK);
     pn_param_info pi;
@@ -66,29 +58,12 @@ static result sdf_check(const char *xml, int kind, uint32_t sppc, uint32_t fd_sp
     float *p0 = malloc(sizeof(float) * pi.size), *t = malloc(sizeof(float) * pi.size);
     pn_scene_param_get(sc, idx, p0);
     make_tangent(kind, pi.size, t);
-    pn_derivative_options o;
-    memset(&o, 0, sizeof o);
-    o.sppc = term_budget(sppc, 'c');
-    o.sppp = PN_SPP_OFF;
-    o.sppi = PN_SPP_OFF;
-    o.has_seed = 1;
-    o.seed = 5;
-    double *fw = calloc(n, sizeof(double));
-    float *ip = malloc(n * sizeof(float)), *im = malloc(n * sizeof(float)), *img0 = malloc(n * sizeof(float));
+    char label[32];
+    snprintf(label, sizeof label, "motion %d", kind);
     uint32_t size = pi.size;
-    forward_sum(sc, &idx, &t, 1, o, 5, n, fw, img0);
-    render_fd(sc, &idx, &p0, &t, &size, 1, fd_spp, h, ip, im);
-    compare_blocks_n(fw, ip, im, W, H, h, 4, &out);
-    out.adj_rel = adjoint_mismatch(sc, idx, t, size, img0, n, &o);
-    fprintf(stderr, "  motion %d: block rmse %.4f  sum err %.4f  fwd/bwd %.2e\n", kind, out.block_rmse, out.sum_err,
-            out.adj_rel);
-    if (getenv("PN_BOUNDARY_NOISE")) print_noise(sc, &idx, &p0, &t, &size, 1, &o, fd_spp, h, W, H, 4, fw, ip, im);
+    result out = check_tangents(sc, &idx, &p0, &t, &size, 1, check_options(sppc, 0, 0), fd_spp, h, 4, label);
     free(p0);
     free(t);
-    free(fw);
-    free(ip);
-    free(im);
-    free(img0);
     pn_scene_destroy(sc);
     return out;
 }
